@@ -1,0 +1,53 @@
+#!/bin/bash
+# Set up gelfem on a fresh Debian 12/13 machine (as root) and run the demo or the tests.
+#   bash docker/install.sh demo    # install, then run the main demo into out/
+#   bash docker/install.sh test    # install, then run the whole test suite
+#   bash docker/install.sh none    # install only
+# Idempotent: a second run skips what is already there.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+what="${1:-none}"
+say() { echo "[gelfem setup] $*"; }
+
+APT_PKGS="python3-dolfinx-real python3-petsc4py python3-mpi4py python3-gmsh python3-meshio \
+python3-h5py python3-venv python3-dev python3-scipy python3-matplotlib libopenblas0-pthread openmpi-bin git"
+missing=""
+for p in $APT_PKGS; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"
+done
+if [ -n "$missing" ]; then
+    say "apt-get install:$missing"
+    export DEBIAN_FRONTEND=noninteractive
+    apt-get update -qq
+    apt-get install -y -qq --no-install-recommends $missing >/dev/null
+else
+    say "Debian packages present (dolfinx stack, OpenBLAS)"
+fi
+
+if [ ! -x .venv/bin/python ]; then
+    say "creating .venv (with Debian's site packages)"
+    /usr/bin/python3 -m venv --system-site-packages .venv
+fi
+if ! .venv/bin/python -c "import gelfem, pytest" 2>/dev/null; then
+    say "pip install -e .[test] into .venv"
+    .venv/bin/pip install -q --disable-pip-version-check -e ".[test]"
+else
+    say "gelfem already installed in .venv"
+fi
+.venv/bin/python -c "import dolfinx; print('[gelfem setup] dolfinx', dolfinx.__version__)"
+
+export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_btl_tcp_if_include=lo
+case "$what" in
+    demo)
+        say "running the main demo: gelfem run demos/fixed_domain_1d.toml --out out/fixed_domain_1d"
+        .venv/bin/gelfem run demos/fixed_domain_1d.toml --out out/fixed_domain_1d
+        say "running the statistical demo: gelfem run demos/statistical.toml --out out/statistical"
+        .venv/bin/gelfem run demos/statistical.toml --out out/statistical
+        ;;
+    test)
+        say "running the test suite"
+        .venv/bin/python -m pytest -q -ra tests
+        ;;
+    none) ;;
+    *) echo "usage: bash docker/install.sh [demo|test|none]" >&2; exit 2 ;;
+esac

@@ -1,0 +1,113 @@
+"""Every difference between dolfinx 0.5.2 (Debian 12) and 0.9.0 (Debian 13), nothing else.
+
+Imported only by ``gelfem.fem``; importing it imports dolfinx.
+"""
+from __future__ import annotations
+
+import dolfinx
+import dolfinx.fem.petsc  # noqa: F401
+import ufl
+
+VERSION = tuple(int(p) for p in dolfinx.__version__.split(".")[:2])
+LEGACY = VERSION < (0, 7)
+
+
+def element(family: str, cell: str, degree: int, shape: tuple[int, ...] = ()):
+    """A Lagrange-type element, scalar or blocked (shape=(n,))."""
+    if LEGACY:
+        if shape:
+            return ufl.VectorElement(family, cell, degree, dim=shape[0])
+        return ufl.FiniteElement(family, cell, degree)
+    import basix.ufl
+    return basix.ufl.element(family, cell, degree, shape=shape or None)
+
+
+def mixed_element(elements):
+    if LEGACY:
+        return ufl.MixedElement(elements)
+    import basix.ufl
+    return basix.ufl.mixed_element(elements)
+
+
+def function_space(mesh, el):
+    if LEGACY:
+        return dolfinx.fem.FunctionSpace(mesh, el)
+    return dolfinx.fem.functionspace(mesh, el)
+
+
+def cell_name(mesh) -> str:
+    if LEGACY:
+        return mesh.ufl_cell().cellname()
+    return mesh.basix_cell().name if hasattr(mesh, "basix_cell") else mesh.ufl_cell().cellname()
+
+
+def petsc_vec(u):
+    """The PETSc vector behind a Function."""
+    return u.vector if LEGACY else u.x.petsc_vec
+
+
+def form(f, options: dict | None = None):
+    options = options or {}
+    if LEGACY:
+        return dolfinx.fem.form(f, form_compiler_params=options)
+    return dolfinx.fem.form(f, form_compiler_options=options)
+
+
+def model_to_mesh(gmsh_model, comm, rank: int, gdim: int):
+    from dolfinx.io import gmshio
+    out = gmshio.model_to_mesh(gmsh_model, comm, rank, gdim=gdim)
+    return out[0], out[1], out[2]
+
+
+def locate_dofs_topological(V, dim: int, entities):
+    return dolfinx.fem.locate_dofs_topological(V, dim, entities)
+
+
+def num_cells_global(mesh) -> int:
+    tdim = mesh.topology.dim
+    return mesh.topology.index_map(tdim).size_global
+
+
+def create_connectivity(mesh, d0: int, d1: int) -> None:
+    mesh.topology.create_connectivity(d0, d1)
+
+
+def xdmf_write_mesh(xdmf, mesh) -> None:
+    xdmf.write_mesh(mesh)
+
+
+def collapse(sub):
+    """Collapse a sub-function into a new Function (0.5 and 0.9 both return a Function)."""
+    return sub.collapse()
+
+
+def sub_space_collapse(Vsub):
+    """(collapsed space, map from collapsed dofs to parent dofs)."""
+    out = Vsub.collapse()
+    return out[0], out[1]
+
+
+def mesh_geometry_x(mesh):
+    return mesh.geometry.x
+
+
+def ghost_update_forward(vec):
+    from petsc4py import PETSc
+    vec.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+
+
+def ghost_update_reverse_add(vec):
+    from petsc4py import PETSc
+    vec.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+
+
+def cell_geometry_dofs(mesh):
+    """(num_local_cells, nodes per cell) array of geometry node indices."""
+    import numpy as np
+    dm = mesh.geometry.dofmap
+    ncells = mesh.topology.index_map(mesh.topology.dim).size_local
+    if LEGACY:
+        arr = np.asarray(dm.array).reshape(-1, dm.links(0).size)
+    else:
+        arr = np.asarray(dm)
+    return arr[:ncells]

@@ -1,0 +1,59 @@
+"""Scene meshes in dolfinx: built by Gmsh on rank 0 (or read from .msh) and distributed."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from mpi4py import MPI
+
+from .. import compat
+from ..geometry.box import GROUPS, mesh_spec, smallest_debye
+from ..geometry.build import gmsh_session
+
+
+@dataclass
+class SceneMesh:
+    mesh: object
+    cell_tags: object
+    facet_tags: object
+    debye: float
+    h_min: float
+    cells: int
+
+    @property
+    def h_min_over_debye(self) -> float:
+        return self.h_min / self.debye
+
+
+def load_mesh(scene, comm=MPI.COMM_WORLD) -> SceneMesh:
+    g = scene.geometry
+    with gmsh_session() as gmsh:
+        if comm.rank == 0:
+            if g.mesh is not None:
+                gmsh.open(g.mesh)
+            else:
+                from ..geometry.box import build_gel_in_bath
+                build_gel_in_bath(mesh_spec(scene), gmsh)
+        mesh, ct, ft = compat.model_to_mesh(gmsh.model, comm, 0, g.dim)
+        if comm.rank == 0:
+            gmsh.model.remove()
+    return SceneMesh(mesh, ct, ft, smallest_debye(scene), global_h_min(mesh),
+                     compat.num_cells_global(mesh))
+
+
+def global_h_min(mesh) -> float:
+    """Shortest distance between two nodes of a cell, over all ranks (m)."""
+    x = mesh.geometry.x
+    dofs = compat.cell_geometry_dofs(mesh)
+    h = np.inf
+    n = dofs.shape[1]
+    for a in range(n):
+        for b in range(a + 1, n):
+            d = np.linalg.norm(x[dofs[:, a]] - x[dofs[:, b]], axis=1)
+            if d.size:
+                h = min(h, float(d.min()))
+    return mesh.comm.allreduce(h, op=MPI.MIN)
+
+
+def tags(name: str) -> int:
+    return GROUPS[name]

@@ -1,0 +1,92 @@
+"""Make, write and read gel-in-bath meshes (Gmsh on rank 0; meshio for the DE model)."""
+from __future__ import annotations
+
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .box import GROUPS, MeshSpec, build_gel_in_bath, mesh_spec
+
+
+@dataclass(frozen=True)
+class MeshReport:
+    cells: int
+    h_min: float
+    debye: float
+
+    @property
+    def h_min_over_debye(self) -> float:
+        return self.h_min / self.debye
+
+    def line(self) -> str:
+        return (f"mesh: {self.cells} cells, h_min = {self.h_min:.3e} m, "
+                f"h_min/Debye = {self.h_min_over_debye:.3g} (Debye length {self.debye:.3e} m)")
+
+
+_GMSH_DEPTH = [0]
+
+
+@contextmanager
+def gmsh_session():
+    """Initialise gmsh once (nested uses share it), quiet, finalised on the way out."""
+    import gmsh
+    if _GMSH_DEPTH[0] == 0:
+        gmsh.initialize(["gelfem"], readConfigFiles=False)
+        gmsh.option.setNumber("General.Terminal", 0)
+    _GMSH_DEPTH[0] += 1
+    try:
+        yield gmsh
+    finally:
+        _GMSH_DEPTH[0] -= 1
+        if _GMSH_DEPTH[0] == 0:
+            gmsh.finalize()
+
+
+def write_msh(scene, path: str | Path) -> MeshReport:
+    """Build the scene's gel-in-bath mesh with Gmsh and write it as .msh (4.1)."""
+    spec = mesh_spec(scene)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with gmsh_session() as gmsh:
+        build_gel_in_bath(spec, gmsh)
+        gmsh.option.setNumber("Mesh.MshFileVersion", 4.1)
+        gmsh.write(str(path))
+        gmsh.model.remove()
+    return MeshReport(spec.cells, spec.h_min, spec.debye)
+
+
+def gmsh_model(scene, gmsh) -> MeshSpec:
+    """Build the scene's mesh into the current gmsh model (caller initialises/finalises)."""
+    spec = mesh_spec(scene)
+    build_gel_in_bath(spec, gmsh)
+    return spec
+
+
+def read_meshio(path: str | Path):
+    """Read a .msh with meshio: (points[:, :dim], cells of the top dimension, dict group -> mask
+    over those cells, dict facet group -> array of facet vertex lists)."""
+    import meshio
+    m = meshio.read(str(path))
+    tdim = max(_cell_dim(b.type) for b in m.cells)
+    phys = m.cell_data.get("gmsh:physical")
+    cells, groups_cell, facets = [], [], {}
+    names = {v[0]: k for k, v in m.field_data.items()}
+    for block, tags in zip(m.cells, phys):
+        d = _cell_dim(block.type)
+        if d == tdim:
+            cells.append(block.data)
+            groups_cell.append(tags)
+        elif d == tdim - 1:
+            for tag in np.unique(tags):
+                facets.setdefault(names.get(int(tag), str(tag)), []).append(block.data[tags == tag])
+    cells = np.concatenate(cells)
+    gtags = np.concatenate(groups_cell)
+    cell_groups = {"gel": gtags == GROUPS["gel"], "bath": gtags == GROUPS["bath"]}
+    facets = {k: np.concatenate(v) for k, v in facets.items()}
+    return m.points[:, :tdim], cells, cell_groups, facets
+
+
+def _cell_dim(kind: str) -> int:
+    return {"vertex": 0, "line": 1, "triangle": 2, "quad": 2, "tetra": 3, "hexahedron": 3}[kind]
