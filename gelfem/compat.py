@@ -111,3 +111,11 @@ def cell_geometry_dofs(mesh):
     else:
         arr = np.asarray(dm)
     return arr[:ncells]
+
+
+def lumped_metadata(cellname: str) -> dict:
+    """Quadrature metadata for nodal (lumped) integration of P1 terms. FFCx 0.5 cannot
+    generate the 'vertex' scheme on intervals; the 2-point Gauss-Lobatto rule is the same."""
+    if cellname == "interval":
+        return {"quadrature_rule": "GLL", "quadrature_degree": 1}
+    return {"quadrature_rule": "vertex", "quadrature_degree": 1}

@@ -1,0 +1,128 @@
+"""Command line: ``gelfem run|mesh|curves|check SCENE.toml``.
+
+Bad scene input exits with status 2 and one line naming the key; a run that cannot go on
+exits with status 3 and a clear message, leaving every file written so far readable.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from .scene import SceneError, load
+
+
+def _rank() -> int:
+    try:
+        from mpi4py import MPI
+        return MPI.COMM_WORLD.rank
+    except ImportError:  # pragma: no cover
+        return 0
+
+
+def _print(*args, **kw) -> None:
+    if _rank() == 0:
+        print(*args, **kw, flush=True)
+
+
+def cmd_run(args) -> int:
+    scene = load(args.scene)
+    out = Path(args.out)
+    t0 = time.perf_counter()
+    _print(f"gelfem: model {scene.model!r} from {args.scene} -> {out.resolve()}")
+    if scene.model == "statistical":
+        from .theory.statistical import run
+        summary = run(scene, out)
+    elif scene.model == "chemo-electric":
+        from .fem.runner import run
+        summary = run(scene, out)
+    elif scene.model == "chemo-electro-mechanical":
+        from .fem.cem_runner import run
+        summary = run(scene, out)
+    elif scene.model == "discrete-element":
+        from .de.runner import run
+        summary = run(scene, out)
+    else:  # pragma: no cover - validated in scene
+        raise SceneError(f"model: {scene.model!r} not known")
+    summary["dolfinx_version"] = _dolfinx_version()
+    summary["wall_time"] = time.perf_counter() - t0
+    if _rank() == 0:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
+        _print(f"gelfem: wrote {out.resolve() / 'summary.json'}")
+        for k in ("gel_center", "donnan_potential", "interface_potential", "swelling_ratio"):
+            _print(f"  {k}: {summary.get(k)}")
+    return 0
+
+
+def _dolfinx_version():
+    try:
+        import dolfinx
+        return dolfinx.__version__
+    except ImportError:
+        return None
+
+
+def cmd_mesh(args) -> int:
+    from .geometry.build import write_msh
+    scene = load(args.scene)
+    if _rank() == 0:
+        rep = write_msh(scene, args.out)
+        _print(f"gelfem: wrote {Path(args.out).resolve()}")
+        _print(rep.line())
+    return 0
+
+
+def cmd_curves(args) -> int:
+    from .theory.statistical import curves
+    scene = load(args.scene)
+    if _rank() == 0:
+        png = curves(scene, Path(args.out))
+        _print(f"gelfem: wrote {png.resolve()} and CSV files beside it")
+    return 0
+
+
+def cmd_check(args) -> int:
+    scene = load(args.scene)
+    _print(f"{args.scene}: valid {scene.model} scene")
+    return 0
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="gelfem", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run", help="run a scene, write DIR/summary.json and fields")
+    r.add_argument("scene")
+    r.add_argument("--out", required=True)
+    r.set_defaults(func=cmd_run)
+    m = sub.add_parser("mesh", help="write the scene's Gmsh gel-in-bath mesh (.msh)")
+    m.add_argument("scene")
+    m.add_argument("--out", required=True)
+    m.set_defaults(func=cmd_mesh)
+    c = sub.add_parser("curves", help="statistical theory: swelling/Donnan curves (CSV + PNG)")
+    c.add_argument("scene")
+    c.add_argument("--out", required=True)
+    c.set_defaults(func=cmd_curves)
+    k = sub.add_parser("check", help="validate a scene file")
+    k.add_argument("scene")
+    k.set_defaults(func=cmd_check)
+    args = p.parse_args(argv)
+    try:
+        return args.func(args)
+    except SceneError as err:
+        if _rank() == 0:
+            print(f"gelfem: error: {err}", file=sys.stderr)
+        return 2
+    except Exception as err:  # solver failures: clear message, files so far stay readable
+        from .errors import is_run_failure
+        if is_run_failure(err):
+            if _rank() == 0:
+                print(f"gelfem: run stopped: {err}", file=sys.stderr)
+            return 3
+        raise
+
+
+if __name__ == "__main__":
+    sys.exit(main())

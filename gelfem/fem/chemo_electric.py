@@ -1,0 +1,275 @@
+"""Chemo-electric multi-field model: monolithic Nernst-Planck-Poisson on gel + bath with
+space-time dG(q) slabs. Set-up (spaces, boundary conditions, forms) and the slab stepper.
+
+Data flow: Scene -> ChemoElectric (spaces, forms, solver; scene untouched) -> stepper
+generator yielding SlabResult -> hooks (output, progress) in ``fem.runner``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import ufl
+from dolfinx import fem
+from mpi4py import MPI
+from petsc4py import PETSc
+
+from .. import compat
+from ..errors import RunFailure
+from ..geometry.box import GROUPS
+from ..theory.donnan import bath_concentrations, donnan_state
+from ..units import Scales, VACUUM_PERMITTIVITY
+from . import npp_forms
+from .dg_time import scheme_degree, slab
+from .newton import NewtonSolver
+
+
+class SolverFailure(RunFailure):
+    """The run cannot go on (Newton failed at the smallest allowed step)."""
+
+
+def scales_of(scene) -> Scales:
+    p = scene.physics
+    return Scales(length=min(scene.geometry.gel) / 2, concentration=scene.bath.salt_initial,
+                  diffusivity=max(sp.D for sp in scene.species), temperature=p.temperature,
+                  permittivity=p.relative_permittivity * p.permittivity_scaling * VACUUM_PERMITTIVITY)
+
+
+@dataclass
+class SlabResult:
+    t: float                 # s, slab end
+    dt: float                # s
+    iterations: int
+    linear_solves: int
+    retries: int
+    min_concentration: float  # mol/m^3, smallest nodal concentration at the slab end
+    slab: int
+
+
+@dataclass
+class ChemoElectric:
+    scene: object
+    smesh: object
+    scales: Scales
+    data: npp_forms.NPPData
+    W1: object                  # one copy: [u_1..u_n, phi]
+    W: object                   # slab: (q+1) copies
+    w: object                   # slab unknown
+    w1: object                  # steady / slab-start state (one copy)
+    fixed: object               # DG0 nondimensional fixed charge
+    D_field: object             # DG0 diffusivity multiplier (bath mixing)
+    bc_values: list             # Constants: log/conc value per species on `outer`
+    q: int
+    info: dict = field(default_factory=dict)
+
+    @property
+    def ns(self) -> int:
+        return len(self.data.z)
+
+    @property
+    def nf(self) -> int:
+        return self.ns + 1
+
+
+def _dg0(mesh, cell_tags, gel_value: float, bath_value: float):
+    V0 = compat.function_space(mesh, compat.element("DG", compat.cell_name(mesh), 0))
+    f = fem.Function(V0)
+    f.x.array[:] = bath_value
+    gel_cells = cell_tags.find(GROUPS["gel"])
+    f.x.array[gel_cells] = gel_value
+    f.x.scatter_forward()
+    return f
+
+
+def build(scene, smesh, bath_mixing: float = 1.0, closed: bool = False) -> ChemoElectric:
+    """Spaces, fixed charge, boundary conditions for a scene on a loaded mesh."""
+    sc = scales_of(scene)
+    mesh = smesh.mesh
+    ns = len(scene.species)
+    data = npp_forms.NPPData(
+        z=tuple(sp.z for sp in scene.species), D=tuple(sp.D / sc.diffusivity for sp in scene.species),
+        ell2=sc.ell2, length=sc.length, dim=scene.geometry.dim, variable=scene.numerics.variable)
+    q = scheme_degree(scene.time.scheme)
+    cell = compat.cell_name(mesh)
+    deg = scene.numerics.degree
+    W1 = compat.function_space(mesh, compat.element("Lagrange", cell, deg, (ns + 1,)))
+    W = compat.function_space(mesh, compat.element("Lagrange", cell, deg, ((ns + 1) * (q + 1),)))
+    fixed = _dg0(mesh, smesh.cell_tags, scene.gel.fixed_charge / sc.concentration, 0.0)
+    D_field = _dg0(mesh, smesh.cell_tags, 1.0, bath_mixing)
+    cb = bath_concentrations(scene.species, scene.bath.salt_initial)
+    bc_values = [fem.Constant(mesh, PETSc.ScalarType(_var(c / sc.concentration, data.variable)))
+                 for c in cb]
+    prob = ChemoElectric(scene, smesh, sc, data, W1, W, fem.Function(W), fem.Function(W1), fixed,
+                         D_field, bc_values, q)
+    prob.info["closed"] = closed
+    return prob
+
+
+def _var(c: float, variable: str) -> float:
+    return math.log(c) if variable == "log" else c
+
+
+def dirichlet(prob: ChemoElectric, space, copies: int):
+    """Bath values (species) and zero potential on `outer`, for every temporal copy."""
+    mesh = prob.smesh.mesh
+    fdim = mesh.topology.dim - 1
+    facets = prob.smesh.facet_tags.find(GROUPS["outer"])
+    bcs = []
+    for j in range(copies):
+        for k in range(prob.nf):
+            sub = space.sub(j * prob.nf + k)
+            dofs = compat.locate_dofs_topological(sub, fdim, facets)
+            if k < prob.ns:
+                if prob.info["closed"]:
+                    continue
+                bcs.append(fem.dirichletbc(prob.bc_values[k], dofs, sub))
+            else:
+                bcs.append(fem.dirichletbc(PETSc.ScalarType(0.0), dofs, sub))
+    return bcs
+
+
+def set_bath(prob: ChemoElectric, salt: float) -> None:
+    for const, c in zip(prob.bc_values, bath_concentrations(prob.scene.species, salt)):
+        const.value = _var(c / prob.scales.concentration, prob.data.variable)
+
+
+def gel_mask(prob: ChemoElectric, space) -> np.ndarray:
+    """Dofs (nodes) inside the closed gel box."""
+    x = space.tabulate_dof_coordinates()
+    half = np.array(prob.scene.geometry.gel) / 2
+    tol = 1e-9 * half.min()
+    return np.all(np.abs(x[:, :len(half)]) <= half + tol, axis=1)
+
+
+def donnan_guess(prob: ChemoElectric, salt: float) -> None:
+    """Piecewise Donnan state into w1: the flat start of the equilibrium solve."""
+    sc = prob.scales
+    cb = bath_concentrations(prob.scene.species, salt)
+    st = donnan_state(prob.data.z, cb, prob.scene.gel.fixed_charge,
+                      temperature=prob.scene.physics.temperature)
+    inside = gel_mask(prob, prob.W1)
+    arr = prob.w1.x.array.reshape(-1, prob.nf)
+    for a in range(prob.ns):
+        arr[:, a] = np.where(inside, _var(st.c_gel[a] / sc.concentration, prob.data.variable),
+                             _var(cb[a] / sc.concentration, prob.data.variable))
+    arr[:, prob.ns] = np.where(inside, st.y, 0.0)
+    prob.w1.x.scatter_forward()
+
+
+def equilibrium_solver(prob: ChemoElectric) -> NewtonSolver:
+    mesh = prob.smesh.mesh
+    dx, dxl, scale = npp_forms.measures(mesh, prob.smesh.cell_tags, prob.data,
+                                        prob.scene.numerics.lumped, prob.scene.numerics.degree)
+    U = [prob.w1[k] for k in range(prob.nf)]
+    V = ufl.TestFunction(prob.W1)
+    Vs = [V[k] for k in range(prob.nf)]
+    r = npp_forms.steady_residual(U, Vs, prob.fixed, prob.data, dx, dxl, scale, prob.D_field)
+    n = prob.scene.numerics
+    return NewtonSolver(r, prob.w1, dirichlet(prob, prob.W1, 1), n.solver, n.newton_rtol,
+                        n.newton_atol, max(n.newton_max_it, 50), dict(n.petsc))
+
+
+def slab_solver(prob: ChemoElectric, dt_const, sources=None) -> NewtonSolver:
+    mesh = prob.smesh.mesh
+    dx, dxl, scale = npp_forms.measures(mesh, prob.smesh.cell_tags, prob.data,
+                                        prob.scene.numerics.lumped, prob.scene.numerics.degree)
+    q, nf, ns = prob.q, prob.nf, prob.ns
+    U = [[prob.w[j * nf + k] for k in range(nf)] for j in range(q + 1)]
+    V = ufl.TestFunction(prob.W)
+    Vs = [[V[j * nf + k] for k in range(nf)] for j in range(q + 1)]
+    c_old = [npp_forms.concentration(prob.w1[a], prob.data.variable) for a in range(ns)]
+    r = npp_forms.slab_residual(U, Vs, c_old, prob.fixed, prob.data, slab(q), dt_const, dx, dxl,
+                                scale, sources, prob.D_field)
+    n = prob.scene.numerics
+    return NewtonSolver(r, prob.w, dirichlet(prob, prob.W, q + 1), n.solver, n.newton_rtol,
+                        n.newton_atol, n.newton_max_it, dict(n.petsc))
+
+
+def spread_start(prob: ChemoElectric) -> None:
+    """Every temporal copy of the slab unknown := slab-start state (Newton's first guess)."""
+    start = prob.w1.x.array.reshape(-1, prob.nf)
+    arr = prob.w.x.array.reshape(-1, prob.nf * (prob.q + 1))
+    for j in range(prob.q + 1):
+        arr[:, j * prob.nf:(j + 1) * prob.nf] = start
+    prob.w.x.scatter_forward()
+
+
+def take_end(prob: ChemoElectric) -> None:
+    arr = prob.w.x.array.reshape(-1, prob.nf * (prob.q + 1))
+    prob.w1.x.array.reshape(-1, prob.nf)[:] = arr[:, prob.q * prob.nf:(prob.q + 1) * prob.nf]
+    prob.w1.x.scatter_forward()
+
+
+def min_concentration(prob: ChemoElectric, arr=None) -> float:
+    arr = prob.w1.x.array.reshape(-1, prob.nf) if arr is None else arr
+    n_own = prob.W1.dofmap.index_map.size_local
+    vals = arr[:n_own, :prob.ns]
+    c = np.exp(vals) if prob.data.variable == "log" else vals
+    local = float(c.min()) if c.size else np.inf
+    return prob.smesh.mesh.comm.allreduce(local, op=MPI.MIN) * prob.scales.concentration
+
+
+def replace_bath(prob: ChemoElectric, salt_old: float, salt_new: float) -> None:
+    """t = 0: the bath is exchanged, its ion concentrations scale by salt_new/salt_old."""
+    ratio = salt_new / salt_old
+    outside = ~gel_mask(prob, prob.W1)
+    arr = prob.w1.x.array.reshape(-1, prob.nf)
+    for a in range(prob.ns):
+        if prob.data.variable == "log":
+            arr[outside, a] += math.log(ratio)
+        else:
+            arr[outside, a] *= ratio
+    prob.w1.x.scatter_forward()
+
+
+def march(prob: ChemoElectric, t_end: float, dt0: float, dt_max: float, tol: float,
+          max_slabs: int, sources_factory=None, fixed_dt: bool = False):
+    """Generator of accepted slabs from the state in w1 at t = 0 to t_end (s).
+
+    Slab length control: grow by up to 2x when the largest nodal change of the species
+    variables is below ``tol`` and Newton converged easily; shrink to a quarter and retry
+    when Newton fails; stop with SolverFailure below 1e-9 of the first step."""
+    sc = prob.scales
+    dt_const = fem.Constant(prob.smesh.mesh, PETSc.ScalarType(dt0 / sc.time))
+    t_const = fem.Constant(prob.smesh.mesh, PETSc.ScalarType(0.0))
+    sources = sources_factory(t_const, dt_const) if sources_factory else None
+    solver = slab_solver(prob, dt_const, sources)
+    prob.info["slab_dofs"] = prob.W.dofmap.index_map.size_global * prob.W.dofmap.index_map_bs
+    comm = prob.smesh.mesh.comm
+    t, dt, n = 0.0, dt0, 0
+    dt_floor = dt0 * 1e-9
+    try:
+        while t < t_end * (1 - 1e-12) and n < max_slabs:
+            dt = min(dt, t_end - t)
+            retries = 0
+            while True:
+                dt_const.value = dt / sc.time
+                t_const.value = t / sc.time
+                spread_start(prob)
+                res = solver.solve()
+                if res.converged:
+                    break
+                retries += 1
+                if fixed_dt or dt * 0.25 < dt_floor:
+                    raise SolverFailure(
+                        f"Newton failed at t = {t:.6g} s with dt = {dt:.3g} s "
+                        f"(SNES reason {res.reason}); cannot go on")
+                dt *= 0.25
+            old = prob.w1.x.array.reshape(-1, prob.nf)[:, :prob.ns].copy()
+            take_end(prob)
+            new = prob.w1.x.array.reshape(-1, prob.nf)[:, :prob.ns]
+            n_own = prob.W1.dofmap.index_map.size_local
+            local = float(np.abs(new[:n_own] - old[:n_own]).max()) if n_own else 0.0
+            change = comm.allreduce(local, op=MPI.MAX)
+            t += dt
+            n += 1
+            yield SlabResult(t, dt, res.iterations, res.linear_solves, retries,
+                             min_concentration(prob), n)
+            if not fixed_dt:
+                factor = 2.0 if change < 1e-14 else min(2.0, max(0.5, 0.9 * tol / change))
+                if res.iterations > 8:
+                    factor = min(factor, 0.7)
+                dt = min(dt * factor, dt_max)
+    finally:
+        solver.destroy()

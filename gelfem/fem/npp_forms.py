@@ -1,0 +1,109 @@
+"""Nernst-Planck-Poisson residuals in nondimensional form (pure functions of UFL objects).
+
+    d_t c_a = div( D_a (grad c_a + z_a c_a grad phi) )      for each mobile species a
+    -ell^2 lap phi = sum_a z_a c_a + z_fix c_fix
+
+Variables: ``log`` (u_a = ln c_a, c_a = exp(u_a) > 0 always) or ``concentration`` (u_a = c_a).
+The mesh stays in metres; gradients are scaled by the reference length (grad~ = L grad) and
+the measure by L^-d, which is the nondimensional problem on the unit-scaled domain.
+Mass and charge terms may use vertex quadrature (lumping), which keeps the discrete Donnan
+balance exact at interface nodes.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import ufl
+
+
+@dataclass(frozen=True)
+class NPPData:
+    z: tuple[int, ...]           # valences of the mobile species
+    D: tuple[float, ...]         # nondimensional diffusivities D_a / D_ref
+    ell2: float                  # eps RT / (F^2 c_ref L^2)
+    length: float                # L (m), for the gradient scaling
+    dim: int
+    variable: str = "log"
+    z_fixed: int = -1
+
+
+def concentration(u, variable: str):
+    return ufl.exp(u) if variable == "log" else u
+
+
+def flux(u, phi, z: int, variable: str, grad):
+    """Minus the nondimensional flux per unit D: c (grad ln c + z grad phi)."""
+    if variable == "log":
+        return ufl.exp(u) * (grad(u) + z * grad(phi))
+    return grad(u) + z * u * grad(phi)
+
+
+def _grad(data: NPPData):
+    L = data.length
+    return lambda f: L * ufl.grad(f)
+
+
+def measures(mesh, cell_tags, data: NPPData, lumped: bool, degree: int):
+    """(dx, dx for mass/charge terms), both scaled by L^-d, with gel cells tagged 1."""
+    from .. import compat
+    md = compat.lumped_metadata(compat.cell_name(mesh)) if (lumped and degree == 1) else {}
+    dx = ufl.Measure("dx", domain=mesh, subdomain_data=cell_tags)
+    dxl = ufl.Measure("dx", domain=mesh, subdomain_data=cell_tags, metadata=md)
+    return dx, dxl, data.length ** (-data.dim)
+
+
+def charge(cs, fixed, data: NPPData):
+    return sum(z * c for z, c in zip(data.z, cs)) + data.z_fixed * fixed
+
+
+def poisson(phi, cs, fixed, w, data: NPPData, dx, dxl, source=None):
+    grad = _grad(data)
+    r = data.ell2 * ufl.inner(grad(phi), grad(w)) * dx - charge(cs, fixed, data) * w * dxl
+    if source is not None:
+        r -= source * w * dx
+    return r
+
+
+def steady_residual(U, V, fixed, data: NPPData, dx, dxl, scale, D_field=None):
+    """Equilibrium/steady residual (no time derivative) for one copy U = [u_1..u_n, phi]."""
+    ns = len(data.z)
+    grad = _grad(data)
+    phi = U[ns]
+    cs = [concentration(U[a], data.variable) for a in range(ns)]
+    r = 0
+    for a in range(ns):
+        Da = data.D[a] if D_field is None else data.D[a] * D_field
+        r += Da * ufl.inner(flux(U[a], phi, data.z[a], data.variable, grad), grad(V[a])) * dx
+    r += poisson(phi, cs, fixed, V[ns], data, dx, dxl)
+    return scale * r
+
+
+def slab_residual(U, V, c_old, fixed, data: NPPData, slab, dt, dx, dxl, scale,
+                  sources=None, D_field=None):
+    """dG(q) slab residual. U[j][k], V[j][k]: copy j (temporal node), field k (species..., phi).
+    c_old: slab-start concentrations (UFL); dt: nondimensional slab length (Constant);
+    sources(j) -> (list of species sources, Poisson source) at node j, for manufactured solutions."""
+    ns = len(data.z)
+    grad = _grad(data)
+    q = slab.q
+    cs = [[concentration(U[j][a], data.variable) for a in range(ns)] for j in range(q + 1)]
+    r = 0
+    for i in range(q + 1):
+        src = sources(i) if sources is not None else None
+        for a in range(ns):
+            v = V[i][a]
+            mass = -slab.start_values[i] * c_old[a]
+            if i == q:
+                mass += cs[q][a]
+            for k in range(q + 1):
+                mass -= slab.weights[k] * slab.derivative[i, k] * cs[k][a]
+            Da = data.D[a] if D_field is None else data.D[a] * D_field
+            phi = U[i][ns]
+            r += mass * v * dxl
+            r += dt * slab.weights[i] * Da * ufl.inner(
+                flux(U[i][a], phi, data.z[a], data.variable, grad), grad(v)) * dx
+            if src is not None:
+                r -= dt * slab.weights[i] * src[0][a] * v * dx
+        r += poisson(U[i][ns], cs[i], fixed, V[i][ns], data, dx, dxl,
+                     None if src is None else src[1])
+    return scale * r

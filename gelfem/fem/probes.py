@@ -1,0 +1,66 @@
+"""Point values and gel integrals of the chemo-electric state (parallel-safe)."""
+from __future__ import annotations
+
+import numpy as np
+import ufl
+from dolfinx import fem
+from mpi4py import MPI
+
+from .. import compat
+from ..geometry.box import GROUPS
+
+
+class NodeProbe:
+    """Value of a P1/P2 blocked function at a mesh node (the node nearest a point)."""
+
+    def __init__(self, space, point):
+        comm = space.mesh.comm
+        x = space.tabulate_dof_coordinates()
+        n_own = space.dofmap.index_map.size_local
+        p = np.zeros(3)
+        p[:len(point)] = point
+        d = np.linalg.norm(x[:n_own] - p, axis=1) if n_own else np.array([np.inf])
+        i = int(np.argmin(d))
+        best = comm.allreduce((float(d[i]), comm.rank), op=MPI.MINLOC)
+        self.distance = best[0]
+        self.owner = best[1]
+        self.index = i if comm.rank == self.owner else -1
+        self.comm = comm
+
+    def values(self, function, bs: int) -> np.ndarray:
+        if self.comm.rank == self.owner:
+            v = function.x.array.reshape(-1, bs)[self.index].copy()
+        else:
+            v = None
+        return self.comm.bcast(v, root=self.owner)
+
+
+def gel_forms(prob):
+    """Compiled forms: per-species integral over the gel and over the whole domain, gel volume."""
+    mesh = prob.smesh.mesh
+    from . import npp_forms
+    dx, dxl, _ = npp_forms.measures(mesh, prob.smesh.cell_tags, prob.data, prob.scene.numerics.lumped,
+                                    prob.scene.numerics.degree)
+    gel = GROUPS["gel"]
+    cs = [npp_forms.concentration(prob.w1[a], prob.data.variable) for a in range(prob.ns)]
+    one = fem.Constant(mesh, 1.0)
+    return {"gel": [compat.form(c * dxl(gel)) for c in cs],
+            "total": [compat.form(c * dxl) for c in cs],
+            "fixed_total": compat.form(prob.fixed * dx),
+            "gel_volume": compat.form(one * dx(gel))}
+
+
+def integrate(form, comm) -> float:
+    return comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM)
+
+
+def gel_average(prob, forms) -> list[float]:
+    comm = prob.smesh.mesh.comm
+    vol = integrate(forms["gel_volume"], comm)
+    return [integrate(f, comm) / vol * prob.scales.concentration for f in forms["gel"]]
+
+
+def totals(prob, forms) -> list[float]:
+    """Amount of every species in the whole domain (nondimensional, per L^0 measure)."""
+    comm = prob.smesh.mesh.comm
+    return [integrate(f, comm) for f in forms["total"]]

@@ -1,0 +1,147 @@
+"""`gelfem run` for model = "chemo-electric": equilibrium at the initial bath, bath exchange at
+t = 0, dG(q) slabs to the end time, outputs through hooks, summary values."""
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from mpi4py import MPI
+
+from . import chemo_electric as ce
+from . import probes
+from .mesh import load_mesh
+from .output import FieldWriter, History
+
+
+def say(comm, *args, file=sys.stdout) -> None:
+    if comm.rank == 0:
+        print(*args, file=file, flush=True)
+
+
+def resolution_warning(smesh, scene) -> str | None:
+    r = smesh.h_min_over_debye
+    if r > 1.0:
+        return (f"WARNING: the mesh does not resolve the Debye layer: h_min/Debye = {r:.3g} > 1 "
+                f"(Debye length {smesh.debye:.3e} m). The concentration variable gets the Donnan "
+                "jump wrong on such meshes; use numerics.variable = \"log\", refine "
+                "geometry.interface_size, or declare physics.permittivity_scaling.")
+    return None
+
+
+def points(scene):
+    g = scene.geometry
+    d = g.dim
+    centre = np.zeros(d)
+    face = np.zeros(d)
+    face[0] = g.gel[0] / 2
+    far = np.array(g.bath) / 2
+    return centre, face, far
+
+
+def run(scene, out: Path, comm=MPI.COMM_WORLD, hooks=()) -> dict:
+    t_wall = time.perf_counter()
+    out = Path(out)
+    if comm.rank == 0:
+        out.mkdir(parents=True, exist_ok=True)
+    comm.barrier()
+    smesh = load_mesh(scene, comm)
+    say(comm, f"mesh: {smesh.cells} cells, h_min = {smesh.h_min:.3e} m, "
+              f"h_min/Debye = {smesh.h_min_over_debye:.3g} (Debye length {smesh.debye:.3e} m)")
+    if scene.physics.permittivity_scaling != 1.0:
+        say(comm, f"NOTE: permittivity scaled by {scene.physics.permittivity_scaling:g} "
+                  "(Debye layer widened on purpose)")
+    warn = resolution_warning(smesh, scene)
+    if warn:
+        say(comm, warn, file=sys.stderr)
+    prob = ce.build(scene, smesh)
+    nf = prob.nf
+    centre, face, far = points(scene)
+    p_centre, p_face, p_far = (probes.NodeProbe(prob.W1, p) for p in (centre, face, far))
+    forms = probes.gel_forms(prob)
+    sc = prob.scales
+
+    # t < 0: equilibrium with the initial bath (Poisson-Boltzmann, from the Donnan start)
+    ce.donnan_guess(prob, scene.bath.salt_initial)
+    eq = ce.equilibrium_solver(prob)
+    res = eq.solve()
+    eq.destroy()
+    if not res.converged:
+        raise ce.SolverFailure(f"initial equilibrium did not converge (SNES reason {res.reason})")
+    newton_total = res.iterations
+    say(comm, f"t < 0: equilibrium with the initial bath in {res.iterations} Newton iterations")
+
+    writer = FieldWriter(prob, out / "fields.xdmf") if scene.output.xdmf else None
+    names = [sp.name for sp in scene.species]
+    history = History(out / "history.csv", names, comm)
+
+    def record(t, dt, its, cmin):
+        vals = p_centre.values(prob.w1, nf)
+        conc = np.exp(vals[:prob.ns]) if prob.data.variable == "log" else vals[:prob.ns]
+        history.add(t, dt, its, probes.gel_average(prob, forms), list(conc * sc.concentration),
+                    float(vals[prob.ns] * sc.potential), cmin)
+
+    record(0.0, 0.0, 0, ce.min_concentration(prob))
+    if writer:
+        writer.write(0.0)
+    initial_totals = probes.totals(prob, forms)
+    ce.set_bath(prob, scene.bath.salt)
+    ce.replace_bath(prob, scene.bath.salt_initial, scene.bath.salt)
+    tm = scene.time
+    steps, lin, cmin, t = 0, 0, np.inf, 0.0
+    try:
+        for st in ce.march(prob, tm.end, tm.dt_initial, tm.dt_max, tm.tolerance, tm.max_slabs):
+            steps, t = st.slab, st.t
+            newton_total += st.iterations
+            lin += st.linear_solves
+            cmin = min(cmin, st.min_concentration)
+            record(st.t, st.dt, st.iterations, st.min_concentration)
+            if writer and scene.output.every and st.slab % scene.output.every == 0:
+                writer.write(st.t)
+            if comm.rank == 0 and (st.slab % 10 == 0 or st.t >= tm.end):
+                print(f"  slab {st.slab:4d}  t = {st.t:10.4g} s  dt = {st.dt:9.3g} s  "
+                      f"Newton {st.iterations}  min c = {st.min_concentration:.4g} mM", flush=True)
+            for hook in hooks:
+                hook(prob, st)
+    finally:
+        if writer:
+            if not (scene.output.every and steps % max(scene.output.every, 1) == 0):
+                writer.write(t)
+            writer.close()
+        history.close()
+
+    vals = p_centre.values(prob.w1, nf)
+    conc = np.exp(vals[:prob.ns]) if prob.data.variable == "log" else vals[:prob.ns]
+    psi = lambda p: float(p.values(prob.w1, nf)[prob.ns] * sc.potential)  # noqa: E731
+    summary = {
+        "model": scene.model,
+        "final_time": t,
+        "gel_center": {n: float(c * sc.concentration) for n, c in zip(names, conc)},
+        "donnan_potential": psi(p_centre) - psi(p_far),
+        "interface_potential": psi(p_face) - psi(p_far),
+        "swelling_ratio": None,
+        "mesh": {"cells": smesh.cells,
+                 "dofs": prob.W1.dofmap.index_map.size_global * prob.W1.dofmap.index_map_bs,
+                 "slab_dofs": prob.info.get("slab_dofs"),
+                 "h_min": smesh.h_min, "h_min_over_debye": smesh.h_min_over_debye,
+                 "debye_length": smesh.debye},
+        "steps": steps,
+        "newton_iterations": newton_total,
+        "linear_solves": lin,
+        "min_concentration": cmin,
+        "scheme": scene.time.scheme,
+        "variable": scene.numerics.variable,
+        "permittivity_scaling": scene.physics.permittivity_scaling,
+        "gel_mean": dict(zip(names, probes.gel_average(prob, forms))),
+        "species_totals_change": [abs(a - b) / max(abs(b), 1e-300) for a, b in
+                                  zip(probes.totals(prob, forms), initial_totals)],
+        "warnings": [warn] if warn else [],
+        "wall_time": time.perf_counter() - t_wall,
+    }
+    if scene.output.png:
+        from .pictures import final_fields_png, history_png
+        final_fields_png(prob, out / "fields.png")
+        if comm.rank == 0:
+            history_png(history.rows, names, out / "history.png")
+    return summary

@@ -1,0 +1,105 @@
+"""The statistical model as a run: homogeneous gel, final bath state, and the salt curves."""
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+from ..units import thermal_voltage
+from .donnan import bath_concentrations, donnan_state
+from .poisson_boltzmann import interface_potential
+from .swelling import Material, swelling_ratio
+
+
+def equilibrium(scene, salt: float | None = None, fixed_charge: float | None = None) -> dict:
+    """Swelling ratio and Donnan state of the scene's gel in a bath of ``salt`` (mol/m^3)."""
+    salt = scene.bath.salt if salt is None else salt
+    ca0 = scene.gel.fixed_charge if fixed_charge is None else fixed_charge
+    mat = Material.from_scene(scene)
+    dim = scene.geometry.dim
+    dilute = scene.physics.swell_fixed_charge
+    Q = swelling_ratio(mat, ca0, scene.bath.salt_initial, salt, dim, dilute)
+    ca = ca0 / Q if dilute else ca0
+    z = [sp.z for sp in scene.species]
+    cb = bath_concentrations(scene.species, salt)
+    T = scene.physics.temperature
+    st = donnan_state(z, cb, ca, temperature=T,
+                      relative_permittivity=scene.physics.relative_permittivity)
+    _, y0 = interface_potential(z, cb, ca)
+    return {"swelling_ratio": Q, "fixed_charge": ca, "state": st,
+            "interface_potential": y0 * thermal_voltage(T)}
+
+
+def run(scene, out: Path) -> dict:
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    eq = equilibrium(scene)
+    st = eq["state"]
+    names = [sp.name for sp in scene.species]
+    return {
+        "model": scene.model,
+        "final_time": None,
+        "gel_center": dict(zip(names, st.c_gel)),
+        "donnan_potential": st.potential,
+        "interface_potential": eq["interface_potential"],
+        "swelling_ratio": eq["swelling_ratio"],
+        "fixed_charge": eq["fixed_charge"],
+        "osmotic_pressure": st.osmotic_pressure,
+        "debye_length": {"gel": st.debye_gel, "bath": st.debye_bath},
+        "mesh": None, "steps": None, "newton_iterations": None,
+    }
+
+
+def curves(scene, out: Path, n: int = 61) -> Path:
+    """Swelling ratio, Donnan potential and osmotic pressure against bath salt (1e-3..1e3 mM)
+    and against fixed charge, as CSV and one PNG."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    salts = np.logspace(-3, 3, n)
+    charges = np.logspace(-2, 2, n) * scene.gel.fixed_charge
+    rows_s, rows_c = [], []
+    for s in salts:
+        e = equilibrium(scene, salt=float(s))
+        rows_s.append((s, e["swelling_ratio"], e["state"].potential, e["state"].osmotic_pressure,
+                       e["fixed_charge"]))
+    for c in charges:
+        e = equilibrium(scene.with_(gel={"fixed_charge": float(c)}), salt=scene.bath.salt)
+        rows_c.append((c, e["swelling_ratio"], e["state"].potential, e["state"].osmotic_pressure,
+                       e["fixed_charge"]))
+    head = ["swelling_ratio", "donnan_potential [V]", "osmotic_pressure [Pa]",
+            "fixed_charge_swollen [mol/m^3]"]
+    for name, first, rows in (("salt_curve.csv", "bath_salt [mol/m^3]", rows_s),
+                              ("fixed_charge_curve.csv", "fixed_charge [mol/m^3]", rows_c)):
+        with open(out / name, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow([first] + head)
+            w.writerows([[f"{v:.10g}" for v in r] for r in rows])
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    rs, rc = np.array(rows_s), np.array(rows_c)
+    fig, ax = plt.subplots(2, 3, figsize=(13, 7))
+    labels = ("swelling ratio Q = V/V0", "Donnan potential [mV]", "osmotic pressure [Pa]")
+    scale = (1.0, 1e3, 1.0)
+    for k in range(3):
+        ax[0, k].semilogx(rs[:, 0], rs[:, 1 + k] * scale[k], lw=2)
+        ax[0, k].set_xlabel("bath salt [mM]")
+        ax[1, k].semilogx(rc[:, 0], rc[:, 1 + k] * scale[k], lw=2, color="C1")
+        ax[1, k].set_xlabel("fixed charge c_A0 [mM]")
+        for a in (ax[0, k], ax[1, k]):
+            a.set_ylabel(labels[k])
+            a.grid(alpha=0.3, which="both")
+    ax[0, 0].axhline(rs[-1, 1], color="0.5", ls=":", lw=1)
+    ax[0, 0].annotate("approaching the neutral gel", (rs[-8, 0], rs[-1, 1]), fontsize=8,
+                      va="bottom", ha="right")
+    for k in range(2):
+        ax[0, k].axvline(scene.bath.salt, color="0.6", ls="--", lw=0.8)
+    fig.suptitle(f"Statistical theory (Flory-Rehner + Donnan), dim = {scene.geometry.dim}, "
+                 f"G = {scene.gel.shear_modulus:g} Pa, chi = {scene.gel.chi:g}; "
+                 f"reference: gel in {scene.bath.salt_initial:g} mM")
+    fig.tight_layout()
+    png = out / "statistical_curves.png"
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+    return png
