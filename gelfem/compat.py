@@ -115,7 +115,8 @@ def cell_geometry_dofs(mesh):
 
 def lumped_metadata(cellname: str) -> dict:
     """Quadrature metadata for nodal (lumped) integration of P1 terms. FFCx 0.5 cannot
-    generate the 'vertex' scheme on intervals; the 2-point Gauss-Lobatto rule is the same."""
-    if cellname == "interval":
+    generate the 'vertex' scheme on intervals and tensor cells; the 2-point Gauss-Lobatto
+    (tensor) rule is the same."""
+    if cellname in ("interval", "quadrilateral", "hexahedron"):
         return {"quadrature_rule": "GLL", "quadrature_degree": 1}
     return {"quadrature_rule": "vertex", "quadrature_degree": 1}

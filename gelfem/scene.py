@@ -35,7 +35,7 @@ class Geometry:
     interface_size: float | None = None        # first cell at the interface, m (None: Debye/4)
     bulk_size: float | None = None             # largest cell, m (None: smallest gel side / 25)
     growth: float = 1.15                       # geometric growth of cells away from the interface
-    cells: str = "simplex"                     # "simplex" or "quad"/"hex" (tensor product)
+    cells: str = "quad"                        # "quad" (hex in 3D; tensor product) or "simplex"
     mesh: str | None = None                    # an existing .msh file instead of building one
 
 
@@ -69,7 +69,7 @@ class Time:
     scheme: str = "dG1"
     dt_initial: float = 1e-3
     dt_max: float = 100.0
-    tolerance: float = 0.05           # largest change of log c (or of c~) allowed in one slab
+    tolerance: float = 2e-3           # target jump of log c (or c~) at a slab start (local error)
     max_slabs: int = 400
 
 

@@ -223,53 +223,80 @@ def replace_bath(prob: ChemoElectric, salt_old: float, salt_new: float) -> None:
     prob.w1.x.scatter_forward()
 
 
+def slab_jump(prob: ChemoElectric, sl) -> float:
+    """max |U(t_{n-1}^+) - U(t_{n-1}^-)| over owned nodes and species: the jump that dG(q)
+    penalises at the slab start, a local error indicator of order dt^(q+1)."""
+    nf, q = prob.nf, prob.q
+    n_own = prob.W1.dofmap.index_map.size_local
+    arr = prob.w.x.array.reshape(-1, nf * (q + 1))[:n_own]
+    start = sum(sl.start_values[j] * arr[:, j * nf:j * nf + prob.ns] for j in range(q + 1))
+    old = prob.w1.x.array.reshape(-1, nf)[:n_own, :prob.ns]
+    local = float(np.abs(start - old).max()) if n_own else 0.0
+    return prob.smesh.mesh.comm.allreduce(local, op=MPI.MAX)
+
+
 def march(prob: ChemoElectric, t_end: float, dt0: float, dt_max: float, tol: float,
-          max_slabs: int, sources_factory=None, fixed_dt: bool = False):
+          max_slabs: int, sources_factory=None, fixed_dt: bool = False, reuse: bool = True):
     """Generator of accepted slabs from the state in w1 at t = 0 to t_end (s).
 
-    Slab length control: grow by up to 2x when the largest nodal change of the species
-    variables is below ``tol`` and Newton converged easily; shrink to a quarter and retry
-    when Newton fails; stop with SolverFailure below 1e-9 of the first step."""
+    Slab length control: the jump at the slab start (max norm of the species variables) is
+    an O(dt^(q+1)) local error indicator; the ideal next length dt (tol/jump)^(1/(q+1)) is
+    rounded down to dt0 * 2^k, so that runs of equal slabs reuse the LU factorisation of the
+    slab Jacobian (modified Newton; a fresh Jacobian when the reused one converges slowly or
+    fails). A slab whose jump exceeds 4 tol is redone at half length. A Newton failure with a
+    fresh Jacobian retries the slab at a quarter of the length; below 1e-9 of the first length
+    the run stops with SolverFailure."""
     sc = prob.scales
+    sl = slab(prob.q)
     dt_const = fem.Constant(prob.smesh.mesh, PETSc.ScalarType(dt0 / sc.time))
     t_const = fem.Constant(prob.smesh.mesh, PETSc.ScalarType(0.0))
     sources = sources_factory(t_const, dt_const) if sources_factory else None
     solver = slab_solver(prob, dt_const, sources)
+    solver.reuse = reuse
     prob.info["slab_dofs"] = prob.W.dofmap.index_map.size_global * prob.W.dofmap.index_map_bs
-    comm = prob.smesh.mesh.comm
     t, dt, n = 0.0, dt0, 0
     dt_floor = dt0 * 1e-9
+    last_dt = None
+    order = prob.q + 1
     try:
         while t < t_end * (1 - 1e-12) and n < max_slabs:
-            dt = min(dt, t_end - t)
-            retries = 0
+            step = min(dt, t_end - t)
+            retries, lin = 0, 0
             while True:
-                dt_const.value = dt / sc.time
+                if step != last_dt:
+                    solver.refresh()
+                    last_dt = step
+                dt_const.value = step / sc.time
                 t_const.value = t / sc.time
                 spread_start(prob)
                 res = solver.solve()
-                if res.converged:
-                    break
+                lin += res.linear_solves
+                if res.converged and not (reuse and res.iterations > 12):
+                    jump = slab_jump(prob, sl)
+                    if fixed_dt or jump <= 4 * tol or step <= dt0:
+                        break
+                    step *= 0.5          # too large a jump: redo at half length
+                    dt = step
+                    retries += 1
+                    continue
+                if reuse and res.linear_solves == 0:
+                    solver.refresh()      # stale Jacobian: try once more with a fresh one
+                    continue
                 retries += 1
-                if fixed_dt or dt * 0.25 < dt_floor:
+                if fixed_dt or step * 0.25 < dt_floor:
                     raise SolverFailure(
-                        f"Newton failed at t = {t:.6g} s with dt = {dt:.3g} s "
+                        f"Newton failed at t = {t:.6g} s with dt = {step:.3g} s "
                         f"(SNES reason {res.reason}); cannot go on")
-                dt *= 0.25
-            old = prob.w1.x.array.reshape(-1, prob.nf)[:, :prob.ns].copy()
+                step *= 0.25
+                dt = step
             take_end(prob)
-            new = prob.w1.x.array.reshape(-1, prob.nf)[:, :prob.ns]
-            n_own = prob.W1.dofmap.index_map.size_local
-            local = float(np.abs(new[:n_own] - old[:n_own]).max()) if n_own else 0.0
-            change = comm.allreduce(local, op=MPI.MAX)
-            t += dt
+            t += step
             n += 1
-            yield SlabResult(t, dt, res.iterations, res.linear_solves, retries,
-                             min_concentration(prob), n)
+            yield SlabResult(t, step, res.iterations, lin, retries, min_concentration(prob), n)
             if not fixed_dt:
-                factor = 2.0 if change < 1e-14 else min(2.0, max(0.5, 0.9 * tol / change))
-                if res.iterations > 8:
-                    factor = min(factor, 0.7)
-                dt = min(dt * factor, dt_max)
+                ideal = step * (tol / max(jump, 1e-300)) ** (1.0 / order)
+                ideal = min(ideal, 2.0 * step, dt_max)
+                k = math.floor(math.log2(max(ideal, dt0) / dt0) + 1e-9)
+                dt = min(dt0 * 2.0**k, dt_max)
     finally:
         solver.destroy()

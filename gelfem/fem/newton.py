@@ -34,6 +34,10 @@ class NewtonResult:
 
 
 class NewtonSolver:
+    """SNES Newton for ``residual(w) = 0``. With ``reuse = True`` the last Jacobian and its LU
+    factorisation are kept across iterations and solves (modified Newton); ``refresh()`` asks
+    for a new one at the next iteration."""
+
     def __init__(self, residual, w, bcs, solver: str = "lu", rtol: float = 1e-10, atol: float = 1e-11,
                  max_it: int = 25, options: dict | None = None, jit: dict | None = None):
         self.w = w
@@ -47,7 +51,7 @@ class NewtonSolver:
         comm = w.function_space.mesh.comm
         self.prefix = f"gelfem_{next(_COUNTER)}_"
         opts = dict(DEFAULTS_LU if solver == "lu" else DEFAULTS_ITERATIVE)
-        opts.update({"snes_rtol": rtol, "snes_atol": atol, "snes_stol": 1e-10, "snes_max_it": max_it})
+        opts.update({"snes_rtol": rtol, "snes_atol": atol, "snes_stol": 1e-9, "snes_max_it": max_it})
         opts.update(options or {})
         db = PETSc.Options()
         for k, v in opts.items():
@@ -61,7 +65,9 @@ class NewtonSolver:
         self.snes.getKSP().getPC().setFromOptions()
         for k in opts:
             del db[self.prefix + k]
-        self.linear_solves = 0
+        self.linear_solves = 0       # Jacobian assemblies = LU factorisations with "lu"
+        self.reuse = False           # True: keep the last Jacobian (and its factorisation)
+        self._have_jacobian = False
 
     def _sync(self, x):
         if x.handle != self.x.handle:
@@ -78,11 +84,17 @@ class NewtonSolver:
         fem.petsc.set_bc(b, self.bcs, x, -1.0)
 
     def _jacobian(self, snes, x, A, P):
+        if self.reuse and self._have_jacobian:
+            return  # matrix state unchanged: PETSc keeps the factorisation
         self._sync(x)
+        self._have_jacobian = True
         A.zeroEntries()
         fem.petsc.assemble_matrix(A, self.J, self.bcs)
         A.assemble()
         self.linear_solves += 1
+
+    def refresh(self) -> None:
+        self._have_jacobian = False
 
     def solve(self) -> NewtonResult:
         before = self.linear_solves

@@ -47,7 +47,9 @@ def measures(mesh, cell_tags, data: NPPData, lumped: bool, degree: int):
     """(dx, dx for mass/charge terms), both scaled by L^-d, with gel cells tagged 1."""
     from .. import compat
     md = compat.lumped_metadata(compat.cell_name(mesh)) if (lumped and degree == 1) else {}
-    dx = ufl.Measure("dx", domain=mesh, subdomain_data=cell_tags)
+    # P1/P2 with smooth exp(u) coefficients: 2p is plenty (UFL's estimate for exp is far higher)
+    dx = ufl.Measure("dx", domain=mesh, subdomain_data=cell_tags,
+                     metadata={"quadrature_degree": 2 * degree})
     dxl = ufl.Measure("dx", domain=mesh, subdomain_data=cell_tags, metadata=md)
     return dx, dxl, data.length ** (-data.dim)
 

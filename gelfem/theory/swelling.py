@@ -112,3 +112,11 @@ def swelling_ratio(mat: Material, fixed_charge: float, salt_initial: float, salt
                    dim: int = 3, dilute: bool = True) -> float:
     """Q = V/V0 relative to the gel equilibrated in the initial bath."""
     return equilibrium_stretch(mat, fixed_charge, salt_initial, salt, dim, dilute) ** dim
+
+
+def neutral_swelling_ratio(mat: Material, fixed_charge: float, salt_initial: float,
+                           dim: int = 3) -> float:
+    """The high-salt limit: the same network with no ionic pressure (V/V0 of the reference)."""
+    l0 = prestretch(mat, fixed_charge, salt_initial)
+    lam = _solve_stretch(lambda s: free_stress(math.exp(s), dim, mat, l0), "neutral swelling")
+    return lam**dim
