@@ -1,0 +1,166 @@
+"""Chemo-electric model against exact results: Donnan, Poisson-Boltzmann, conservation,
+the electroneutral diffusion series, serial = parallel."""
+import json
+import math
+
+import numpy as np
+import pytest
+
+from conftest import ROOT, run_cli, run_mpi
+from gelfem import scene as scn
+from gelfem.theory import donnan_state, interface_potential
+
+
+def scene_1d(**over):
+    base = {"model": "chemo-electric",
+            "geometry": {"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "half",
+                         "growth": 1.3, "bulk_size": 2.5e-4},
+            "time": {"end": 3000.0, "scheme": "dG1"},
+            "output": {"xdmf": False, "png": False}}
+    for k, v in over.items():
+        if isinstance(v, dict):
+            base.setdefault(k, {}).update(v)
+        else:
+            base[k] = v
+    return scn.parse(base)
+
+
+def equilibrium(scene, salt):
+    from gelfem.fem import chemo_electric as ce
+    from gelfem.fem.mesh import load_mesh
+    sm = load_mesh(scene)
+    p = ce.build(scene, sm)
+    ce.set_bath(p, salt)
+    ce.donnan_guess(p, salt)
+    sol = ce.equilibrium_solver(p)
+    res = sol.solve()
+    sol.destroy()
+    assert res.converged
+    return p
+
+
+def node_values(p, point):
+    from gelfem.fem.probes import NodeProbe
+    pr = NodeProbe(p.W1, point)
+    assert pr.distance < 1e-15
+    v = pr.values(p.w1, p.nf)
+    c = np.exp(v[:p.ns]) if p.data.variable == "log" else v[:p.ns]
+    return c * p.scales.concentration, v[p.ns]
+
+
+@pytest.mark.parametrize("D", [(1e-7, 1e-7), (1.33e-9, 2.03e-9)])
+def test_equilibrium_is_donnan(D):
+    s = scene_1d(species=[{"name": "Na", "z": 1, "D": D[0]}, {"name": "Cl", "z": -1, "D": D[1]}])
+    p = equilibrium(s, 2.0)
+    c, y = node_values(p, [0.0])
+    st = donnan_state((1, -1), (2.0, 2.0), 2.0)
+    assert c == pytest.approx(st.c_gel, rel=1e-6)
+    assert y == pytest.approx(st.y, rel=1e-6)
+
+
+@pytest.mark.parametrize("dim", [1, 2])
+def test_interface_potential_matches_poisson_boltzmann(dim):
+    geo = ({"dim": 2, "bath": [0.015, 0.015], "gel": [0.005, 0.005], "symmetry": "quarter",
+            "growth": 1.3, "bulk_size": 5e-4} if dim == 2 else {})
+    s = scene_1d(geometry=geo) if dim == 2 else scene_1d()
+    p = equilibrium(s, 1.0)
+    face = np.zeros(dim)
+    face[0] = 0.0025
+    _, y0 = node_values(p, face)
+    _, y0_exact = interface_potential((1, -1), (1.0, 1.0), 2.0)
+    assert y0 == pytest.approx(y0_exact, rel=0.01)
+    # and the resolution is what the mesh reports
+    assert p.smesh.h_min_over_debye == pytest.approx(0.25, rel=0.02)
+
+
+def test_steady_state_after_dilution_unequal_diffusivities():
+    """Transient with D_Na != D_Cl ends in the Donnan state of the new bath."""
+    from gelfem.fem import chemo_electric as ce
+    s = scene_1d(species=[{"name": "Na", "z": 1, "D": 1.33e-9}, {"name": "Cl", "z": -1, "D": 2.03e-9}])
+    p = equilibrium(s, 2.0)
+    ce.set_bath(p, 1.0)
+    ce.replace_bath(p, 2.0, 1.0)
+    for st in ce.march(p, 2e6, 1e-2, 2e5, 5e-3, 300):
+        pass
+    c, y = node_values(p, [0.0])
+    ref = donnan_state((1, -1), (1.0, 1.0), 2.0)
+    assert c == pytest.approx(ref.c_gel, rel=1e-6)
+    assert y == pytest.approx(ref.y, rel=1e-6)
+    assert st.t == pytest.approx(2e6)
+
+
+def test_closed_domain_conserves_ions_and_charge():
+    from gelfem.fem import chemo_electric as ce
+    from gelfem.fem import probes
+    from gelfem.fem.mesh import load_mesh
+    s = scene_1d()
+    sm = load_mesh(s)
+    p = ce.build(s, sm, closed=True)
+    ce.donnan_guess(p, 2.0)
+    ce.replace_bath(p, 2.0, 1.0)     # far from equilibrium: ions must move
+    forms = probes.gel_forms(p)
+    before = probes.totals(p, forms)
+    gel_before = probes.gel_average(p, forms)
+    for st in ce.march(p, 50.0, 1e-3, 10.0, 2e-3, 200):
+        pass
+    after = probes.totals(p, forms)
+    gel_after = probes.gel_average(p, forms)
+    for a, b in zip(after, before):
+        assert abs(a - b) <= 1e-9 * b
+    fixed = probes.integrate(forms["fixed_total"], sm.mesh.comm)
+    charge = lambda tot: tot[0] - tot[1] - fixed  # noqa: E731
+    assert abs(charge(after) - charge(before)) <= 1e-9 * before[0]
+    assert abs(gel_after[1] - gel_before[1]) > 0.05   # the test is not trivial: ions moved
+
+
+def _slab_series(D, a, t, terms=200):
+    n = np.arange(terms)
+    k = (2 * n + 1) * math.pi / (2 * a)
+    return float(np.sum(8 / ((2 * n + 1) ** 2 * math.pi**2) * np.exp(-k**2 * D * t)))
+
+
+def test_electroneutral_transient_matches_series():
+    """Equal D, well-mixed bath: gel-mean Cl- follows plain diffusion into a slab with the
+    Donnan value on its face (the fixed charge makes grad(psi) vanish in the gel)."""
+    from gelfem.fem import chemo_electric as ce
+    from gelfem.fem import probes
+    from gelfem.fem.mesh import load_mesh
+    s = scene_1d()
+    sm = load_mesh(s)
+    p = ce.build(s, sm, bath_mixing=1e3)
+    forms = probes.gel_forms(p)
+    ce.set_bath(p, 2.0)
+    ce.donnan_guess(p, 2.0)
+    sol = ce.equilibrium_solver(p)
+    assert sol.solve().converged
+    sol.destroy()
+    c0 = donnan_state((1, -1), (2.0, 2.0), 2.0).c_gel[1]
+    c1 = donnan_state((1, -1), (1.0, 1.0), 2.0).c_gel[1]
+    ce.set_bath(p, 1.0)
+    ce.replace_bath(p, 2.0, 1.0)
+    worst = 0.0
+    for st in ce.march(p, 400.0, 1e-3, 10.0, 1e-3, 400):
+        if st.t < 5.0:
+            continue
+        mean = probes.gel_average(p, forms)[1]
+        exact = c1 + (c0 - c1) * _slab_series(1e-7, 0.0025, st.t)
+        worst = max(worst, abs(mean - exact) / (c0 - c1))
+    assert worst < 0.01
+
+
+def test_serial_and_two_ranks_agree(tmp_path):
+    text = (ROOT / "demos" / "fixed_domain_1d.toml").read_text()
+    text = text.replace("end = 3000.0", "end = 50.0")
+    f = tmp_path / "s.toml"
+    f.write_text(text)
+    p1 = run_cli(["run", f, "--out", tmp_path / "serial"])
+    assert p1.returncode == 0, p1.stderr[-2000:]
+    run_mpi(["-m", "gelfem.cli", "run", f, "--out", tmp_path / "par"])
+    a = json.loads((tmp_path / "serial" / "summary.json").read_text())
+    b = json.loads((tmp_path / "par" / "summary.json").read_text())
+    for k in ("Na", "Cl"):
+        assert a["gel_center"][k] == pytest.approx(b["gel_center"][k], rel=1e-8)
+    assert a["donnan_potential"] == pytest.approx(b["donnan_potential"], rel=1e-8)
+    assert a["interface_potential"] == pytest.approx(b["interface_potential"], rel=1e-8)
+    assert a["steps"] == b["steps"] and a["mesh"]["cells"] == b["mesh"]["cells"]
+    assert a["mesh"]["dofs"] == b["mesh"]["dofs"]
