@@ -3,6 +3,7 @@
 #   bash docker/install.sh demo    # install, then run the main demo into out/
 #   bash docker/install.sh test    # install, then run the whole test suite
 #   bash docker/install.sh none    # install only
+#   bash docker/install.sh apt     # only the Debian packages (container layer)
 # Idempotent: a second run skips what is already there.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -23,6 +24,8 @@ if [ -n "$missing" ]; then
 else
     say "Debian packages present (dolfinx stack, OpenBLAS)"
 fi
+
+if [ "$what" = "apt" ]; then exit 0; fi
 
 if [ ! -x .venv/bin/python ]; then
     say "creating .venv (with Debian's site packages)"
@@ -49,5 +52,5 @@ case "$what" in
         .venv/bin/python -m pytest -q -ra tests
         ;;
     none) ;;
-    *) echo "usage: bash docker/install.sh [demo|test|none]" >&2; exit 2 ;;
+    *) echo "usage: bash docker/install.sh [demo|test|none|apt]" >&2; exit 2 ;;
 esac

@@ -53,8 +53,26 @@ def write_msh(scene, path: str | Path) -> MeshReport:
         build_gel_in_bath(spec, gmsh)
         gmsh.option.setNumber("Mesh.MshFileVersion", 4.1)
         gmsh.write(str(path))
+        cells, h_min = _measure(gmsh, spec.dim)
         gmsh.model.remove()
-    return MeshReport(spec.cells, spec.h_min, spec.debye)
+    return MeshReport(cells, h_min, spec.debye)
+
+
+def _measure(gmsh, dim: int) -> tuple[int, float]:
+    """(number of cells, shortest distance between two nodes of a cell) of the gmsh mesh."""
+    tags, coords, _ = gmsh.model.mesh.getNodes()
+    x = np.zeros((int(tags.max()) + 1, 3))
+    x[tags.astype(int)] = coords.reshape(-1, 3)
+    n, h = 0, np.inf
+    types, _, conn = gmsh.model.mesh.getElements(dim)
+    for t, c in zip(types, conn):
+        nv = gmsh.model.mesh.getElementProperties(t)[3]
+        c = c.astype(int).reshape(-1, nv)
+        n += len(c)
+        for a in range(nv):
+            for b in range(a + 1, nv):
+                h = min(h, float(np.linalg.norm(x[c[:, a]] - x[c[:, b]], axis=1).min()))
+    return n, h
 
 
 def gmsh_model(scene, gmsh) -> MeshSpec:
