@@ -10,6 +10,10 @@ WORKDIR /opt/gelfem
 # the Debian stack first, so that code changes do not reinstall it
 COPY docker/install.sh docker/install.sh
 RUN bash docker/install.sh apt
+# the host's extra CA certificates (a TLS-intercepting proxy), if the builder put any there
+COPY docker/certs/ /usr/local/share/ca-certificates/
+RUN update-ca-certificates >/dev/null 2>&1 || true
+ENV PIP_CERT=/etc/ssl/certs/ca-certificates.crt
 COPY . .
 RUN bash docker/install.sh none
 CMD ["bash", "docker/install.sh", "demo"]

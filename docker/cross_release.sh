@@ -34,6 +34,8 @@ if ! podman image exists "docker.io/library/debian:$rel"; then
     say "importing the $rel base image"
     tar -C "$root" -c . | podman import - "docker.io/library/debian:$rel" >/dev/null
 fi
+# a TLS-intercepting proxy on the host: hand its CA certificates to the build
+cp /usr/local/share/ca-certificates/*.crt docker/certs/ 2>/dev/null || true
 say "building gelfem:$rel from docker/Dockerfile"
 podman build --pull=never --build-arg DEBIAN="$rel" -t "gelfem:$rel" -f docker/Dockerfile . 
 say "running the test suite in gelfem:$rel"

@@ -82,6 +82,7 @@ class Numerics:
     lumped: bool = True               # vertex quadrature for mass and charge terms
     newton_rtol: float = 1e-10
     newton_atol: float = 1e-11
+    newton_stol: float = 1e-9         # relative size of the last Newton update
     newton_max_it: int = 25
     petsc: tuple[tuple[str, Any], ...] = ()   # extra PETSc options, applied after the defaults
 
@@ -330,6 +331,7 @@ def validate(s: Scene) -> Scene:
     _choice("numerics.coupling", n.coupling, ("monolithic", "staggered"))
     _positive("numerics.newton_rtol", n.newton_rtol)
     _positive("numerics.newton_atol", n.newton_atol)
+    _positive("numerics.newton_stol", n.newton_stol)
     if n.newton_max_it < 1:
         raise SceneError(f"numerics.newton_max_it: must be >= 1, got {n.newton_max_it}")
 

@@ -167,7 +167,7 @@ def equilibrium_solver(prob: ChemoElectric) -> NewtonSolver:
     r = npp_forms.steady_residual(U, Vs, prob.fixed, prob.data, dx, dxl, scale, prob.D_field)
     n = prob.scene.numerics
     return NewtonSolver(r, prob.w1, dirichlet(prob, prob.W1, 1), n.solver, n.newton_rtol,
-                        n.newton_atol, max(n.newton_max_it, 50), dict(n.petsc))
+                        n.newton_atol, max(n.newton_max_it, 50), dict(n.petsc), stol=n.newton_stol)
 
 
 def slab_solver(prob: ChemoElectric, dt_const, sources=None) -> NewtonSolver:
@@ -183,7 +183,7 @@ def slab_solver(prob: ChemoElectric, dt_const, sources=None) -> NewtonSolver:
                                 scale, sources, prob.D_field)
     n = prob.scene.numerics
     return NewtonSolver(r, prob.w, dirichlet(prob, prob.W, q + 1), n.solver, n.newton_rtol,
-                        n.newton_atol, n.newton_max_it, dict(n.petsc))
+                        n.newton_atol, n.newton_max_it, dict(n.petsc), stol=n.newton_stol)
 
 
 def spread_start(prob: ChemoElectric) -> None:

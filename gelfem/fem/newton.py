@@ -39,7 +39,8 @@ class NewtonSolver:
     for a new one at the next iteration."""
 
     def __init__(self, residual, w, bcs, solver: str = "lu", rtol: float = 1e-10, atol: float = 1e-11,
-                 max_it: int = 25, options: dict | None = None, jit: dict | None = None):
+                 max_it: int = 25, options: dict | None = None, jit: dict | None = None,
+                 stol: float = 1e-9):
         self.w = w
         self.bcs = list(bcs)
         du = ufl.TrialFunction(w.function_space)
@@ -51,7 +52,7 @@ class NewtonSolver:
         comm = w.function_space.mesh.comm
         self.prefix = f"gelfem_{next(_COUNTER)}_"
         opts = dict(DEFAULTS_LU if solver == "lu" else DEFAULTS_ITERATIVE)
-        opts.update({"snes_rtol": rtol, "snes_atol": atol, "snes_stol": 1e-9, "snes_max_it": max_it})
+        opts.update({"snes_rtol": rtol, "snes_atol": atol, "snes_stol": stol, "snes_max_it": max_it})
         opts.update(options or {})
         db = PETSc.Options()
         for k, v in opts.items():

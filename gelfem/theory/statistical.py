@@ -57,14 +57,18 @@ def curves(scene, out: Path, n: int = 61) -> Path:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     salts = np.logspace(-3, 3, n)
-    charges = np.logspace(-2, 2, n) * scene.gel.fixed_charge
+    charges = np.logspace(-2, 1, n) * scene.gel.fixed_charge
     rows_s, rows_c = [], []
     for s in salts:
         e = equilibrium(scene, salt=float(s))
         rows_s.append((s, e["swelling_ratio"], e["state"].potential, e["state"].osmotic_pressure,
                        e["fixed_charge"]))
     for c in charges:
-        e = equilibrium(scene.with_(gel={"fixed_charge": float(c)}), salt=scene.bath.salt)
+        try:
+            e = equilibrium(scene.with_(gel={"fixed_charge": float(c)}), salt=scene.bath.salt)
+        except ValueError:   # no equilibrium: the Gaussian network cannot hold that pressure
+            rows_c.append((c, np.nan, np.nan, np.nan, np.nan))
+            continue
         rows_c.append((c, e["swelling_ratio"], e["state"].potential, e["state"].osmotic_pressure,
                        e["fixed_charge"]))
     head = ["swelling_ratio", "donnan_potential [V]", "osmotic_pressure [Pa]",
@@ -86,7 +90,8 @@ def curves(scene, out: Path, n: int = 61) -> Path:
         ax[0, k].semilogx(rs[:, 0], rs[:, 1 + k] * scale[k], lw=2)
         ax[0, k].set_xlabel("bath salt [mM]")
         ax[1, k].semilogx(rc[:, 0], rc[:, 1 + k] * scale[k], lw=2, color="C1")
-        ax[1, k].set_xlabel("fixed charge c_A0 [mM]")
+        ax[1, k].set_xlabel(f"fixed charge c_A0 [mM] (bath {scene.bath.salt_initial:g} -> "
+                            f"{scene.bath.salt:g} mM; no equilibrium beyond the curve's end)")
         for a in (ax[0, k], ax[1, k]):
             a.set_ylabel(labels[k])
             a.grid(alpha=0.3, which="both")

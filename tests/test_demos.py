@@ -1,0 +1,100 @@
+"""The demos, run as a user would (shortened under CI=true where they are long)."""
+import json
+import os
+from pathlib import Path
+
+import pytest
+
+from conftest import ROOT, run_cli, run_mpi
+
+DEMOS = ROOT / "demos"
+
+
+def _run(scene: Path, out: Path, mpi: bool = False) -> dict:
+    if mpi:
+        run_mpi(["-m", "gelfem.cli", "run", scene, "--out", out])
+    else:
+        p = run_cli(["run", scene, "--out", out])
+        assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-3000:]
+    return json.loads((out / "summary.json").read_text())
+
+
+FIXED_KEYS = {"model", "dolfinx_version", "wall_time", "final_time", "gel_center", "donnan_potential",
+              "interface_potential", "swelling_ratio", "mesh", "steps", "newton_iterations"}
+
+
+def test_statistical_demo(tmp_path):
+    s = _run(DEMOS / "statistical.toml", tmp_path)
+    assert FIXED_KEYS <= set(s)
+    assert s["mesh"] is None and s["steps"] is None
+    assert 1.02 < s["swelling_ratio"] < 1.4
+    assert s["gel_center"]["Na"] == pytest.approx(s["gel_center"]["Cl"] + s["fixed_charge"], rel=1e-12)
+    p = run_cli(["curves", DEMOS / "statistical.toml", "--out", tmp_path / "curves"])
+    assert p.returncode == 0, p.stderr
+    assert (tmp_path / "curves" / "statistical_curves.png").stat().st_size > 20000
+    lines = (tmp_path / "curves" / "salt_curve.csv").read_text().splitlines()
+    assert len(lines) == 62
+
+
+def _check_outputs(out: Path, dim: int):
+    import xml.etree.ElementTree as ET
+
+    import h5py
+    assert (out / "fields.png").stat().st_size > 10000
+    assert (out / "history.png").stat().st_size > 10000
+    rows = (out / "history.csv").read_text().splitlines()
+    assert rows[0].startswith("t [s]") and len(rows) > 3
+    # the XDMF that ParaView opens: every attribute's data exists in the HDF5 file
+    tree = ET.parse(out / "fields.xdmf")
+    attrs = tree.findall(".//Attribute")
+    names = {a.get("Name") for a in attrs}
+    assert {"c_Na [mol/m^3]", "c_Cl [mol/m^3]", "psi [V]", "charge density [C/m^3]"} <= names
+    with h5py.File(out / "fields.h5", "r") as h5:
+        for a in attrs:
+            path = a.find("DataItem").text.strip().split(":")[1]
+            assert path in h5 and h5[path].shape[0] > 0
+        geom = tree.find(".//Geometry/DataItem").text.strip().split(":")[1]
+        assert h5[geom].shape[1] == dim or dim == 1
+
+
+def test_fixed_domain_1d_reaches_paper_values(tmp_path):
+    s = _run(DEMOS / "fixed_domain_1d.toml", tmp_path)
+    assert FIXED_KEYS <= set(s)
+    assert s["gel_center"]["Na"] == pytest.approx(2.414214, abs=2e-6)
+    assert s["gel_center"]["Cl"] == pytest.approx(0.414214, abs=2e-6)
+    assert s["donnan_potential"] == pytest.approx(-0.02225, abs=1e-5)
+    assert s["mesh"]["h_min_over_debye"] == pytest.approx(0.25, rel=0.02)
+    assert s["min_concentration"] > 0
+    _check_outputs(tmp_path, 1)
+
+
+def test_fixed_domain_2d_paper_case(tmp_path):
+    """The paper's test case 1 in 2D (quarter, Debye-resolved). Full run unless CI shortens it."""
+    scene = DEMOS / "fixed_domain.toml"
+    short = bool(os.environ.get("CI"))
+    if short:
+        text = scene.read_text().replace("end = 3000.0", "end = 20.0")
+        scene = tmp_path / "short.toml"
+        scene.write_text(text)
+    s = _run(scene, tmp_path / "out")
+    assert s["mesh"]["h_min_over_debye"] <= 0.26
+    if short:
+        assert s["gel_center"]["Na"] < 3.2361 and s["gel_center"]["Cl"] < 1.2361
+    else:
+        assert s["gel_center"]["Na"] == pytest.approx(2.414214, abs=1e-5)
+        assert s["gel_center"]["Cl"] == pytest.approx(0.414214, abs=1e-5)
+    _check_outputs(tmp_path / "out", 2)
+
+
+@pytest.mark.mpi
+def test_fixed_domain_2d_two_ranks_short(tmp_path):
+    text = (DEMOS / "fixed_domain.toml").read_text().replace("end = 3000.0", "end = 2.0")
+    text += "\n[numerics]\nnewton_stol = 1e-13\nnewton_max_it = 60\n"   # agree to 1e-8: converge past it
+    scene = tmp_path / "short.toml"
+    scene.write_text(text)
+    a = _run(scene, tmp_path / "serial")
+    b = _run(scene, tmp_path / "par", mpi=True)
+    for k in ("Na", "Cl"):
+        assert a["gel_center"][k] == pytest.approx(b["gel_center"][k], rel=1e-8)
+    assert a["interface_potential"] == pytest.approx(b["interface_potential"], rel=1e-8)
+    _check_outputs(tmp_path / "par", 2)
