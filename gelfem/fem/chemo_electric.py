@@ -271,7 +271,8 @@ def march(prob: ChemoElectric, t_end: float, dt0: float, dt_max: float, tol: flo
                 spread_start(prob)
                 res = solver.solve()
                 lin += res.linear_solves
-                if res.converged and not (reuse and res.iterations > 12):
+                fresh = res.linear_solves > 0      # this solve started from a new Jacobian
+                if res.converged and (fresh or not reuse or res.iterations <= 12):
                     jump = slab_jump(prob, sl)
                     if fixed_dt or jump <= 4 * tol or step <= dt0:
                         break

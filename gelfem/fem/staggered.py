@@ -1,0 +1,88 @@
+"""A staggered (Poisson, then Nernst-Planck) step: a demonstration of why gelfem couples
+monolithically. Each step solves Poisson with the old concentrations, then backward-Euler
+Nernst-Planck with that potential. Above the charge-relaxation time lambda_D^2/D the lagged
+potential over-corrects the space charge and the iteration diverges."""
+from __future__ import annotations
+
+import numpy as np
+import ufl
+from dolfinx import fem
+from mpi4py import MPI
+from petsc4py import PETSc
+
+from .. import compat
+from ..geometry.box import GROUPS
+from . import npp_forms
+from .chemo_electric import ChemoElectric
+from .newton import NewtonSolver
+
+
+def charge_relaxation_time(prob: ChemoElectric) -> float:
+    """lambda_D^2 / D_max (s) for the smallest Debye length of the scene."""
+    return prob.smesh.debye**2 / max(sp.D for sp in prob.scene.species)
+
+
+def max_space_charge(prob: ChemoElectric) -> float:
+    """max |sum z c + z_fix c_fix| / c_ref over owned nodes (charge of the nodal state)."""
+    arr = prob.w1.x.array.reshape(-1, prob.nf)
+    n_own = prob.W1.dofmap.index_map.size_local
+    c = np.exp(arr[:n_own, :prob.ns]) if prob.data.variable == "log" else arr[:n_own, :prob.ns]
+    x = prob.W1.tabulate_dof_coordinates()[:n_own]
+    half = np.array(prob.scene.geometry.gel) / 2
+    inside = np.all(np.abs(x[:, :len(half)]) < half * (1 - 1e-12), axis=1)
+    rho = c @ np.array(prob.data.z, float) - np.where(inside, prob.fixed.x.array.max(), 0.0)
+    local = float(np.abs(rho).max()) if n_own else 0.0
+    return prob.smesh.mesh.comm.allreduce(local, op=MPI.MAX)
+
+
+def staggered_run(prob: ChemoElectric, dt: float, steps: int):
+    """Yield (step, max space charge, converged) for ``steps`` staggered steps of length dt (s)."""
+    mesh = prob.smesh.mesh
+    cell = compat.cell_name(mesh)
+    deg = prob.scene.numerics.degree
+    ns = prob.ns
+    Vc = compat.function_space(mesh, compat.element("Lagrange", cell, deg, (ns,)))
+    Vp = compat.function_space(mesh, compat.element("Lagrange", cell, deg))
+    c, c_old, phi = fem.Function(Vc), fem.Function(Vc), fem.Function(Vp)
+    dx, dxl, scale = npp_forms.measures(mesh, prob.smesh.cell_tags, prob.data,
+                                        prob.scene.numerics.lumped, deg)
+    grad = lambda f: prob.data.length * ufl.grad(f)  # noqa: E731
+    var = prob.data.variable
+    dtc = fem.Constant(mesh, PETSc.ScalarType(dt / prob.scales.time))
+    vc, vp = ufl.TestFunction(Vc), ufl.TestFunction(Vp)
+    cs_old = [npp_forms.concentration(c_old[a], var) for a in range(ns)]
+    r_p = scale * npp_forms.poisson(phi, cs_old, prob.fixed, vp, prob.data, dx, dxl)
+    r_c = 0
+    for a in range(ns):
+        ca = npp_forms.concentration(c[a], var)
+        r_c += (ca - cs_old[a]) * vc[a] * dxl
+        r_c += dtc * prob.data.D[a] * ufl.inner(
+            npp_forms.flux(c[a], phi, prob.data.z[a], var, grad), grad(vc[a])) * dx
+    r_c = scale * r_c
+    fdim = mesh.topology.dim - 1
+    facets = prob.smesh.facet_tags.find(GROUPS["outer"])
+    bc_p = [fem.dirichletbc(PETSc.ScalarType(0.0), compat.locate_dofs_topological(Vp, fdim, facets), Vp)]
+    bc_c = [fem.dirichletbc(prob.bc_values[a], compat.locate_dofs_topological(Vc.sub(a), fdim, facets),
+                            Vc.sub(a)) for a in range(ns)]
+    n = prob.scene.numerics
+    sp = NewtonSolver(r_p, phi, bc_p, n.solver, n.newton_rtol, n.newton_atol, 10)
+    sc = NewtonSolver(r_c, c, bc_c, n.solver, n.newton_rtol, n.newton_atol, n.newton_max_it)
+    src = prob.w1.x.array.reshape(-1, prob.nf)
+    c.x.array.reshape(-1, ns)[:] = src[:, :ns]
+    phi.x.array[:] = src[:, ns]
+    try:
+        for k in range(1, steps + 1):
+            c_old.x.array[:] = c.x.array
+            ok = sp.solve().converged
+            ok = sc.solve().converged and ok
+            arr = prob.w1.x.array.reshape(-1, prob.nf)
+            arr[:, :ns] = c.x.array.reshape(-1, ns)
+            arr[:, ns] = phi.x.array
+            finite = bool(np.all(np.isfinite(arr)))
+            rho = max_space_charge(prob) if finite else np.inf
+            yield k, rho, ok and finite
+            if not (ok and finite):
+                return
+    finally:
+        sp.destroy()
+        sc.destroy()
