@@ -1,0 +1,125 @@
+# %% [markdown]
+# # Speed against accuracy: the chemo-electric model
+# Runs the paper's fixed-domain case in 1D and 2D (quarter, Debye-resolved) on several
+# meshes with dG(0) and dG(1), and writes wall time, dofs, Newton iterations, slabs, LU
+# factorisations and errors to CSV:
+# * `steady_s`: the equilibrium (steady) solve alone;
+# * `transient_s`: t = 0 to the end time (form compilation excluded: a warm-up run first);
+# * `donnan_err`: gel-centre Cl- at the end against the Donnan value (relative);
+# * `trajectory_err`: the largest gap of the gel-centre Cl- history from a tightly converged
+#   reference on the same mesh (dG(2), tolerance 2e-5), as a fraction of its total change.
+#
+#     python demos/benchmark_chemo_electric.py [--quick] [--out out/benchmark]
+#     mpirun -n 2 python demos/benchmark_chemo_electric.py
+# Under CI=true (or --quick) only the 1D cases run.
+
+# %%
+import argparse
+import csv
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from mpi4py import MPI
+
+from gelfem import scene as scn
+from gelfem.fem import chemo_electric as ce
+from gelfem.fem.mesh import load_mesh
+from gelfem.fem.runner import run
+from gelfem.theory import donnan_state
+
+COMM = MPI.COMM_WORLD
+
+
+def say(*a):
+    if COMM.rank == 0:
+        print(*a, flush=True)
+
+
+def case(dim, growth, bulk, scheme, tol, end=3000.0):
+    geo = ({"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "half"} if dim == 1 else
+           {"dim": 2, "bath": [0.015, 0.015], "gel": [0.005, 0.005], "symmetry": "quarter"})
+    geo.update(growth=growth, bulk_size=bulk)
+    return scn.parse({"model": "chemo-electric", "geometry": geo,
+                      "time": {"end": end, "scheme": scheme, "tolerance": tol, "dt_max": 400.0},
+                      "output": {"xdmf": False, "png": False}})
+
+
+def history(out: Path):
+    rows = np.loadtxt(out / "history.csv", delimiter=",", skiprows=1, ndmin=2)
+    return rows[:, 0], rows[:, 6]     # t, gel-centre Cl-
+
+
+def steady_time(s) -> float:
+    sm = load_mesh(s, COMM)
+    p = ce.build(s, sm)
+    ce.donnan_guess(p, s.bath.salt_initial)
+    sol = ce.equilibrium_solver(p)
+    COMM.barrier()
+    t0 = time.perf_counter()
+    res = sol.solve()
+    dt = time.perf_counter() - t0
+    sol.destroy()
+    assert res.converged
+    return COMM.allreduce(dt, op=MPI.MAX)
+
+
+def timed_run(s, out: Path):
+    run(s.with_(time={"end": 1e-3}), out)        # warm-up: JIT compilation, caches
+    COMM.barrier()
+    t0 = time.perf_counter()
+    summary = run(s, out)
+    return summary, COMM.allreduce(time.perf_counter() - t0, op=MPI.MAX)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--out", default="out/benchmark")
+    args = ap.parse_args()
+    quick = args.quick or bool(os.environ.get("CI"))
+    out = Path(args.out)
+    meshes = [(1, 1.3, 2.5e-4), (1, 1.15, 1e-4)]
+    if not quick:
+        meshes += [(2, 1.3, 2.5e-4), (2, 1.15, 1e-4)]
+    schemes = [("dG0", 2e-3), ("dG1", 2e-3), ("dG1", 5e-4)]
+    c_end = donnan_state((1, -1), (1.0, 1.0), 2.0).c_gel[1]
+    c_start = donnan_state((1, -1), (2.0, 2.0), 2.0).c_gel[1]
+    rows = []
+    for dim, growth, bulk in meshes:
+        tag = f"{dim}d_g{growth}_b{bulk:g}"
+        ref_scene = case(dim, growth, bulk, "dG2", 2e-5)
+        run(ref_scene, out / f"{tag}_ref")
+        t_ref, c_ref = history(out / f"{tag}_ref")
+        t_steady = steady_time(ref_scene)
+        for scheme, tol in schemes:
+            s = case(dim, growth, bulk, scheme, tol)
+            d = out / f"{tag}_{scheme}_{tol:g}"
+            summ, wall = timed_run(s, d)
+            t, c = history(d)
+            traj = float(np.max(np.abs(c - np.interp(t, t_ref, c_ref)))) / (c_start - c_end)
+            row = {"case": tag, "dim": dim, "ranks": COMM.size, "scheme": scheme, "tolerance": tol,
+                   "cells": summ["mesh"]["cells"], "dofs": summ["mesh"]["dofs"],
+                   "slab_dofs": summ["mesh"]["slab_dofs"],
+                   "h_min_over_debye": round(summ["mesh"]["h_min_over_debye"], 4),
+                   "steady_s": round(t_steady, 3), "transient_s": round(wall, 3),
+                   "slabs": summ["steps"], "newton_iterations": summ["newton_iterations"],
+                   "lu_factorisations": summ["linear_solves"],
+                   "donnan_err": abs(summ["gel_center"]["Cl"] - c_end) / c_end,
+                   "trajectory_err": traj}
+            rows.append(row)
+            say(" ".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}" for k, v in row.items()))
+    if COMM.rank == 0:
+        out.mkdir(parents=True, exist_ok=True)
+        f = out / f"chemo_electric_np{COMM.size}.csv"
+        with open(f, "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+            w.writeheader()
+            w.writerows(rows)
+        say(f"wrote {f.resolve()}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,86 @@
+"""Forces of 2D corotational Euler-Bernoulli beams, vectorised over all beams at once.
+
+Beam e joins particles i, j. With d = x_j - x_i, l = |d|, n = d/l, t = (-n_y, n_x), the
+chord rotation beta from the reference vector d0, and end rotations phi = theta - beta:
+  axial      N = k_a (l - L_rest)                  E_a = k_a/2 (l - L_rest)^2
+  bending    M_i = k_b (2 phi_i + phi_j),  M_j = k_b (phi_i + 2 phi_j)
+                                                   E_b = k_b (phi_i^2 + phi_i phi_j + phi_j^2)
+Forces are minus the energy gradient: F_i = N n - (M_i + M_j) t / l, F_j = -F_i,
+moments on the particles -M_i, -M_j. One arctan2 per beam, no other transcendental.
+k_a = alpha E and k_b = beta E L0^2 per unit thickness (see calibrate.py)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class BeamSet:
+    i: np.ndarray
+    j: np.ndarray
+    d0: np.ndarray        # (nb, 2) reference vectors
+    ka: np.ndarray        # (nb,) axial stiffness, N/m per unit thickness
+    kb: np.ndarray        # (nb,) bending stiffness 2EI/L0, N per unit thickness
+    n_particles: int
+
+
+def beam_forces(b: BeamSet, x: np.ndarray, theta: np.ndarray, rest: np.ndarray):
+    """(forces (n, 2), moments (n,), elastic energy) for positions x, rotations theta and
+    beam rest lengths ``rest``."""
+    d = x[b.j] - x[b.i]
+    dx, dy = d[:, 0], d[:, 1]
+    l = np.sqrt(dx * dx + dy * dy)
+    inv_l = 1.0 / l
+    beta = np.arctan2(b.d0[:, 0] * dy - b.d0[:, 1] * dx, b.d0[:, 0] * dx + b.d0[:, 1] * dy)
+    phi_i = theta[b.i] - beta
+    phi_j = theta[b.j] - beta
+    Mi = b.kb * (2.0 * phi_i + phi_j)
+    Mj = b.kb * (phi_i + 2.0 * phi_j)
+    stretch = l - rest
+    N = b.ka * stretch
+    S = (Mi + Mj) * inv_l
+    # F_i = N n - S t with n = d/l, t = (-n_y, n_x)
+    fx = (N * dx + S * dy) * inv_l
+    fy = (N * dy - S * dx) * inv_l
+    n = b.n_particles
+    F = np.empty((n, 2))
+    F[:, 0] = np.bincount(b.i, fx, n) - np.bincount(b.j, fx, n)
+    F[:, 1] = np.bincount(b.i, fy, n) - np.bincount(b.j, fy, n)
+    M = -(np.bincount(b.i, Mi, n) + np.bincount(b.j, Mj, n))
+    energy = 0.5 * float(np.dot(b.ka, stretch * stretch)) + \
+        float(np.dot(b.kb, phi_i * phi_i + phi_i * phi_j + phi_j * phi_j))
+    return F, M, energy
+
+
+def stiffness_matrix(b: BeamSet, x0: np.ndarray):
+    """Linearised (reference) stiffness, sparse (3n x 3n), dofs (u_x, u_y, theta) per particle."""
+    import scipy.sparse as sp
+    d = x0[b.j] - x0[b.i]
+    L = np.linalg.norm(d, axis=1)
+    c, s = d[:, 0] / L, d[:, 1] / L
+    nb = len(L)
+    # local frame: axial along n, transverse along t; 6 dofs [ui_n, ui_t, th_i, uj_n, uj_t, th_j]
+    ka, kb = b.ka, b.kb
+    kt = 6.0 * kb / L**2          # 12 EI / L^3 with kb = 2 EI / L
+    km = 3.0 * kb / L             # 6 EI / L^2
+    Kl = np.zeros((nb, 6, 6))
+    Kl[:, 0, 0] = Kl[:, 3, 3] = ka
+    Kl[:, 0, 3] = Kl[:, 3, 0] = -ka
+    Kl[:, 1, 1] = Kl[:, 4, 4] = kt
+    Kl[:, 1, 4] = Kl[:, 4, 1] = -kt
+    Kl[:, 1, 2] = Kl[:, 2, 1] = Kl[:, 1, 5] = Kl[:, 5, 1] = km
+    Kl[:, 4, 2] = Kl[:, 2, 4] = Kl[:, 4, 5] = Kl[:, 5, 4] = -km
+    Kl[:, 2, 2] = Kl[:, 5, 5] = 2.0 * kb
+    Kl[:, 2, 5] = Kl[:, 5, 2] = kb
+    T = np.zeros((nb, 6, 6))
+    for o in (0, 3):
+        T[:, o, o], T[:, o, o + 1] = c, s
+        T[:, o + 1, o], T[:, o + 1, o + 1] = -s, c
+        T[:, o + 2, o + 2] = 1.0
+    Kg = np.einsum("eki,ekl,elj->eij", T, Kl, T)
+    dofs = np.concatenate([3 * b.i[:, None] + np.arange(3), 3 * b.j[:, None] + np.arange(3)], axis=1)
+    rows = np.repeat(dofs, 6, axis=1).ravel()
+    cols = np.tile(dofs, (1, 6)).ravel()
+    n = 3 * b.n_particles
+    return sp.csr_matrix((Kg.ravel(), (rows, cols)), shape=(n, n))

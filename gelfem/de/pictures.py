@@ -1,0 +1,61 @@
+"""PNG pictures of the DE run: particle fields at three times (paper figure 5), the outline
+before and after (figure 6), and the swelling ratio over time."""
+from __future__ import annotations
+
+import numpy as np
+
+
+def _outline(lat):
+    """Boundary edges of the gel cells (edges of exactly one cell)."""
+    k = lat.cells.shape[1]
+    e = np.sort(np.concatenate([lat.cells[:, [a, (a + 1) % k]] for a in range(k)]), axis=1)
+    u, cnt = np.unique(e, axis=0, return_counts=True)
+    return u[cnt == 1]
+
+
+def de_pictures(out, scene, lat, snaps, rows) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import LineCollection
+    keys = sorted(snaps)
+    fig, ax = plt.subplots(2, len(keys), figsize=(4.3 * len(keys), 7.5))
+    for col, k in enumerate(keys):
+        t, x, cm, cA = snaps[k]
+        for row, (val, name) in enumerate(((cA, "fixed charge c_A [mM]"), (cm, "mobile anions c_Cl [mM]"))):
+            a = ax[row, col]
+            sc = a.scatter(x[:, 0] * 1e3, x[:, 1] * 1e3, c=val, s=6, cmap="viridis")
+            fig.colorbar(sc, ax=a, shrink=0.8)
+            a.set_aspect("equal")
+            a.set_title(f"{name}\nt = {t:.3g} s", fontsize=9)
+            a.set_xlabel("x [mm]")
+    fig.tight_layout()
+    fig.savefig(out / "particles.png", dpi=100)
+    plt.close(fig)
+
+    edges = _outline(lat)
+    t0, x0 = snaps[keys[0]][0], snaps[keys[0]][1]
+    t1, x1 = snaps[keys[-1]][0], snaps[keys[-1]][1]
+    fig, a = plt.subplots(figsize=(5.5, 5.5))
+    for x, color, label in ((x0, "black", f"t <= 0"), (x1, "0.55", f"steady state (t = {t1:.3g} s)")):
+        segs = x[edges] * 1e3
+        a.add_collection(LineCollection(segs, colors=color, linewidths=2, label=label))
+    a.autoscale()
+    a.set_aspect("equal")
+    a.legend(loc="lower left")
+    a.set_xlabel("x [mm]")
+    a.set_ylabel("y [mm]")
+    a.set_title(f"gel outline, V/V0 = {rows[-1][1]:.4f}")
+    fig.tight_layout()
+    fig.savefig(out / "outline.png", dpi=110)
+    plt.close(fig)
+
+    r = np.array(rows)
+    fig, a = plt.subplots(figsize=(6, 4))
+    a.semilogx(np.maximum(r[:, 0], r[1, 0] / 3), r[:, 1], "o-", ms=3)
+    a.set_xlabel("t [s]")
+    a.set_ylabel("swelling ratio V/V0")
+    a.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out / "swelling.png", dpi=110)
+    plt.close(fig)

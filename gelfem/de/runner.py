@@ -1,0 +1,106 @@
+"""`gelfem run` for model = "discrete-element": mesh -> lattice -> chemical steps, each
+followed by damped relaxation of the lattice; particle fields through meshio for ParaView."""
+from __future__ import annotations
+
+import csv
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..geometry.build import write_msh
+from ..theory.donnan import donnan_state
+from ..theory.poisson_boltzmann import interface_potential
+from ..units import thermal_voltage
+from . import model as dem
+from .lattice import from_msh
+
+
+def _times(end: float, n: int) -> np.ndarray:
+    return np.concatenate([[0.0], np.geomspace(end * 1e-4, end, n)])
+
+
+def run(scene, out: Path, log=print) -> dict:
+    t_wall = time.perf_counter()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    msh = Path(scene.geometry.mesh) if scene.geometry.mesh else out / "mesh.msh"
+    rep = write_msh(scene, msh) if not scene.geometry.mesh else None
+    lat = from_msh(msh)
+    m = dem.build(scene, lat)
+    log(f"lattice: {lat.n} particles, {len(lat.beams)} beams; E = {m.youngs:.4g} Pa, nu = {m.poisson}; "
+        f"critical step {m.integrator.dt_crit:.3e} s, step {m.integrator.dt:.3e} s")
+    ch = dem.initial_chemistry(m)
+    st = m.integrator.start(dem.start_state(m), lat.L0.copy())
+    salt = scene.bath.salt
+    times = _times(scene.time.end, scene.discrete.chem_steps)
+    f_scale = float(np.abs(m.beams.ka).max() * lat.L0.min() * 1e-7)
+    rows, snaps, mech_steps = [], {}, 0
+    keep = {0, len(times) // 2, len(times) - 1}
+    V0 = lat.volume0.sum()
+    centre = int(np.argmin(np.linalg.norm(lat.x0, axis=1)))
+    face_pt = np.zeros(2)
+    face_pt[0] = scene.geometry.gel[0] / 2
+    face = int(np.argmin(np.linalg.norm(lat.x0 - face_pt, axis=1)))
+    with open(out / "history.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["t [s]", "swelling_ratio", "gel_centre_Cl [mol/m^3]", "gel_centre_fixed [mol/m^3]",
+                    "mechanical_steps"])
+        for k, t in enumerate(times):
+            if k > 0:
+                ch = dem.chem_step(m, ch, st.x, salt, t - times[k - 1])
+                lam = dem.eigen_stretch(m, ch, salt)
+                st, n = m.integrator.relax(st, dem.rest_lengths(m, lam), f_scale, 200000)
+                mech_steps += n
+            Q = float(dem.dual_volumes(st.x, lat.cells, lat.n).sum() / V0)
+            rows.append((t, Q, ch.c_minus[centre], ch.c_fixed[centre], mech_steps))
+            w.writerow([f"{v:.10g}" for v in rows[-1]])
+            fh.flush()
+            if k in keep:
+                snaps[k] = (t, st.x.copy(), ch.c_minus.copy(), ch.c_fixed.copy())
+            if k % 10 == 0 or k == len(times) - 1:
+                log(f"  step {k:3d}  t = {t:9.4g} s  V/V0 = {Q:.5f}  c_Cl(centre) = {ch.c_minus[centre]:.5f} mM")
+    _write_fields(out, lat, snaps)
+    if scene.output.png:
+        from .pictures import de_pictures
+        de_pictures(out, scene, lat, snaps, rows)
+    T = scene.physics.temperature
+    cc, cA = float(ch.c_minus[centre]), float(ch.c_fixed[centre])
+    st_c = donnan_state((1, -1), (salt, salt), cA, temperature=T)
+    _, y0 = interface_potential((1, -1), (salt, salt), float(ch.c_fixed[face]))
+    h_min = float(lat.L0.min())
+    return {
+        "model": scene.model, "final_time": float(times[-1]),
+        "gel_center": {"Na": cc + cA, "Cl": cc},
+        "fixed_charge_center": cA,
+        "donnan_potential": thermal_voltage(T) * math.log(salt / (cc + cA)),
+        "donnan_potential_check": st_c.potential,
+        "interface_potential": y0 * thermal_voltage(T),
+        "swelling_ratio": rows[-1][1],
+        "mesh": {"cells": int(len(lat.cells)), "dofs": 3 * lat.n, "particles": lat.n,
+                 "beams": int(len(lat.beams)), "h_min": h_min,
+                 "h_min_over_debye": h_min / st_c.debye_gel},
+        "steps": len(times) - 1, "newton_iterations": None, "mechanical_steps": mech_steps,
+        "critical_step": m.integrator.dt_crit, "mechanical_step": m.integrator.dt,
+        "youngs_modulus": m.youngs, "poisson_ratio": m.poisson,
+        "fixed_charge_moles_change": abs(float((ch.c_fixed * ch.volume).sum() - m.n_fixed.sum()))
+        / float(m.n_fixed.sum()),
+        "wall_time": time.perf_counter() - t_wall,
+        "mesh_report": None if rep is None else rep.line(),
+    }
+
+
+def _write_fields(out: Path, lat, snaps) -> None:
+    """Particle fields at t <= 0, an intermediate time and the end, as an XDMF time series
+    (meshio) with the displacement for ParaView's Warp By Vector."""
+    import meshio
+    pts = np.column_stack([lat.x0, np.zeros(lat.n)])
+    cells = [("quad" if lat.cells.shape[1] == 4 else "triangle", lat.cells)]
+    with meshio.xdmf.TimeSeriesWriter(str(out / "particles.xdmf")) as w:
+        w.write_points_cells(pts, cells)
+        for k in sorted(snaps):
+            t, x, cm, cA = snaps[k]
+            u = np.column_stack([x - lat.x0, np.zeros(lat.n)])
+            w.write_data(t, point_data={"c_Cl [mol/m^3]": cm, "c_Na [mol/m^3]": cm + cA,
+                                        "c_fixed [mol/m^3]": cA, "displacement [m]": u})
