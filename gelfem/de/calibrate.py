@@ -8,7 +8,7 @@ diagonals). The effective moduli scale with alpha; the Poisson ratio depends on 
 The calibration runs a numerical uniaxial-stress test (linear statics) on a regular block,
 finds gamma for the target nu (Brent), then alpha for E.
 
-Limits: nu in about (0, 0.45); a cubic lattice: E along the diagonals differs from E along
+Limits: nu in about (-0.05, 0.99); a cubic lattice: E along the diagonals differs from E along
 the axes (the calibration holds along the mesh axes); graded meshes see locally varying
 moduli. Triangle meshes (right triangles) reach nu of at most ~0.03: use quadrilaterals.
 """

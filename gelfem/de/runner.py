@@ -94,10 +94,22 @@ def run(scene, out: Path, log=print) -> dict:
 def _write_fields(out: Path, lat, snaps) -> None:
     """Particle fields at t <= 0, an intermediate time and the end, as an XDMF time series
     (meshio) with the displacement for ParaView's Warp By Vector."""
+    import os
+
     import meshio
     pts = np.column_stack([lat.x0, np.zeros(lat.n)])
     cells = [("quad" if lat.cells.shape[1] == 4 else "triangle", lat.cells)]
-    with meshio.xdmf.TimeSeriesWriter(str(out / "particles.xdmf")) as w:
+    here = os.getcwd()
+    os.chdir(out)   # meshio writes the .h5 beside the working directory, not the .xdmf
+    try:
+        _write_series(lat, snaps, pts, cells)
+    finally:
+        os.chdir(here)
+
+
+def _write_series(lat, snaps, pts, cells) -> None:
+    import meshio
+    with meshio.xdmf.TimeSeriesWriter("particles.xdmf") as w:
         w.write_points_cells(pts, cells)
         for k in sorted(snaps):
             t, x, cm, cA = snaps[k]
