@@ -48,8 +48,10 @@ case "$what" in
         .venv/bin/gelfem run demos/statistical.toml --out out/statistical
         ;;
     test)
-        say "running the test suite"
-        .venv/bin/python -m pytest -q -ra tests
+        # CI (CI=true) also runs the slow tests: the suite inside the other Debian release
+        slow=""; [ -n "${CI:-}" ] && slow="--runslow"
+        say "running the test suite ${slow:+(with the slow cross-release container test)}"
+        .venv/bin/python -m pytest -q -ra $slow tests
         ;;
     none) ;;
     *) echo "usage: bash docker/install.sh [demo|test|none|apt]" >&2; exit 2 ;;
