@@ -71,6 +71,7 @@ class Time:
     dt_max: float = 100.0
     tolerance: float = 2e-3           # target jump of log c (or c~) at a slab start (local error)
     max_slabs: int = 400
+    adaptive: bool = True             # false: equal slabs of dt_initial (reproducible sequences)
 
 
 @dataclass(frozen=True)
@@ -80,6 +81,7 @@ class Numerics:
     solver: str = "lu"                # "lu" (MUMPS) or "iterative" (GMRES + ASM/ILU)
     coupling: str = "monolithic"      # "staggered" only as a demonstration of failure
     lumped: bool = True               # vertex quadrature for mass and charge terms
+    reuse_factorisation: bool = True  # modified Newton: keep the slab LU across iterations/slabs
     newton_rtol: float = 1e-10
     newton_atol: float = 1e-11
     newton_stol: float = 1e-9         # relative size of the last Newton update

@@ -91,7 +91,8 @@ def run(scene, out: Path, comm=MPI.COMM_WORLD, hooks=()) -> dict:
     tm = scene.time
     steps, lin, cmin, t = 0, 0, np.inf, 0.0
     try:
-        for st in ce.march(prob, tm.end, tm.dt_initial, tm.dt_max, tm.tolerance, tm.max_slabs):
+        for st in ce.march(prob, tm.end, tm.dt_initial, tm.dt_max, tm.tolerance, tm.max_slabs,
+                           fixed_dt=not tm.adaptive, reuse=scene.numerics.reuse_factorisation):
             steps, t = st.slab, st.t
             newton_total += st.iterations
             lin += st.linear_solves
