@@ -78,19 +78,22 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--out", default="out/benchmark")
+    ap.add_argument("--fine", action="store_true", help="also the 2D growth-1.15 mesh (slow)")
     args = ap.parse_args()
     quick = args.quick or bool(os.environ.get("CI"))
     out = Path(args.out)
     meshes = [(1, 1.3, 2.5e-4), (1, 1.15, 1e-4)]
     if not quick:
-        meshes += [(2, 1.3, 2.5e-4), (2, 1.15, 1e-4)]
-    schemes = [("dG0", 2e-3), ("dG1", 2e-3), ("dG1", 5e-4)]
+        meshes += [(2, 1.3, 2.5e-4)]
+        if args.fine:
+            meshes += [(2, 1.15, 1e-4)]
+    schemes = [("dG0", 2e-3), ("dG1", 2e-3), ("dG1", 1e-2)]
     c_end = donnan_state((1, -1), (1.0, 1.0), 2.0).c_gel[1]
     c_start = donnan_state((1, -1), (2.0, 2.0), 2.0).c_gel[1]
     rows = []
     for dim, growth, bulk in meshes:
         tag = f"{dim}d_g{growth}_b{bulk:g}"
-        ref_scene = case(dim, growth, bulk, "dG2", 2e-5)
+        ref_scene = case(dim, growth, bulk, "dG2", 2e-5 if dim == 1 else 1e-4)
         run(ref_scene, out / f"{tag}_ref")
         t_ref, c_ref = history(out / f"{tag}_ref")
         t_steady = steady_time(ref_scene)

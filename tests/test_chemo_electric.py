@@ -164,3 +164,15 @@ def test_serial_and_two_ranks_agree(tmp_path):
     assert a["interface_potential"] == pytest.approx(b["interface_potential"], rel=1e-8)
     assert a["steps"] == b["steps"] and a["mesh"]["cells"] == b["mesh"]["cells"]
     assert a["mesh"]["dofs"] == b["mesh"]["dofs"]
+
+
+def test_three_dimensional_equilibrium_donnan_and_interface():
+    """3D (eighth symmetry, hexahedra, coarse growth): Donnan at the centre, PB at the face."""
+    s = scene_1d(geometry={"dim": 3, "bath": [0.015] * 3, "gel": [0.005] * 3, "symmetry": "eighth",
+                           "growth": 3.0, "bulk_size": 2.5e-3})
+    p = equilibrium(s, 2.0)
+    c, _ = node_values(p, [0.0, 0.0, 0.0])
+    assert c == pytest.approx(donnan_state((1, -1), (2.0, 2.0), 2.0).c_gel, rel=1e-6)
+    _, y0 = node_values(p, [0.0025, 0.0, 0.0])
+    assert y0 == pytest.approx(interface_potential((1, -1), (2.0, 2.0), 2.0)[1], rel=0.01)
+    assert p.smesh.h_min_over_debye == pytest.approx(0.25, rel=0.05)
