@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 from mpi4py import MPI
+from scipy.interpolate import PchipInterpolator
 
 from gelfem import scene as scn
 from gelfem.fem import chemo_electric as ce
@@ -79,6 +80,7 @@ def main():
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--out", default="out/benchmark")
     ap.add_argument("--fine", action="store_true", help="also the 2D growth-1.15 mesh (slow)")
+    ap.add_argument("--only2d", action="store_true", help="only the 2D meshes")
     args = ap.parse_args()
     quick = args.quick or bool(os.environ.get("CI"))
     out = Path(args.out)
@@ -87,6 +89,8 @@ def main():
         meshes += [(2, 1.3, 2.5e-4)]
         if args.fine:
             meshes += [(2, 1.15, 1e-4)]
+    if args.only2d:
+        meshes = [m for m in meshes if m[0] == 2]
     schemes = [("dG0", 2e-3), ("dG1", 2e-3), ("dG1", 1e-2)]
     c_end = donnan_state((1, -1), (1.0, 1.0), 2.0).c_gel[1]
     c_start = donnan_state((1, -1), (2.0, 2.0), 2.0).c_gel[1]
@@ -102,7 +106,12 @@ def main():
             d = out / f"{tag}_{scheme}_{tol:g}"
             summ, wall = timed_run(s, d)
             t, c = history(d)
-            traj = float(np.max(np.abs(c - np.interp(t, t_ref, c_ref)))) / (c_start - c_end)
+            # the reference between its slab ends: monotone cubic (PCHIP) in log t, so that the
+            # measure is not the reference's own linear-interpolation error
+            ref = PchipInterpolator(np.log(t_ref[1:]), c_ref[1:])
+            late = t > t_ref[1]
+            gap = np.abs(c[late] - ref(np.log(t[late])))
+            traj = float(gap.max()) / (c_start - c_end)
             row = {"case": tag, "dim": dim, "ranks": COMM.size, "scheme": scheme, "tolerance": tol,
                    "cells": summ["mesh"]["cells"], "dofs": summ["mesh"]["dofs"],
                    "slab_dofs": summ["mesh"]["slab_dofs"],

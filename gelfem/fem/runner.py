@@ -112,6 +112,12 @@ def run(scene, out: Path, comm=MPI.COMM_WORLD, hooks=()) -> dict:
             writer.close()
         history.close()
 
+    warnings = [warn] if warn else []
+    if t < tm.end * (1 - 1e-12):
+        w = (f"WARNING: stopped at time.max_slabs = {tm.max_slabs} at t = {t:.4g} s, before "
+             f"time.end = {tm.end:g} s; raise time.max_slabs or time.tolerance")
+        say(comm, w, file=sys.stderr)
+        warnings.append(w)
     vals = p_centre.values(prob.w1, nf)
     conc = np.exp(vals[:prob.ns]) if prob.data.variable == "log" else vals[:prob.ns]
     psi = lambda p: float(p.values(prob.w1, nf)[prob.ns] * sc.potential)  # noqa: E731
@@ -137,7 +143,7 @@ def run(scene, out: Path, comm=MPI.COMM_WORLD, hooks=()) -> dict:
         "gel_mean": dict(zip(names, probes.gel_average(prob, forms))),
         "species_totals_change": [abs(a - b) / max(abs(b), 1e-300) for a, b in
                                   zip(probes.totals(prob, forms), initial_totals)],
-        "warnings": [warn] if warn else [],
+        "warnings": warnings,
         "wall_time": time.perf_counter() - t_wall,
     }
     if scene.output.png:
