@@ -176,3 +176,10 @@ def test_three_dimensional_equilibrium_donnan_and_interface():
     _, y0 = node_values(p, [0.0025, 0.0, 0.0])
     assert y0 == pytest.approx(interface_potential((1, -1), (2.0, 2.0), 2.0)[1], rel=0.01)
     assert p.smesh.h_min_over_debye == pytest.approx(0.25, rel=0.05)
+
+
+def test_iterative_solver_option_reaches_donnan():
+    s = scene_1d(numerics={"solver": "iterative"})
+    p = equilibrium(s, 2.0)
+    c, _ = node_values(p, [0.0])
+    assert c == pytest.approx(donnan_state((1, -1), (2.0, 2.0), 2.0).c_gel, rel=1e-6)

@@ -100,9 +100,23 @@ def test_fixed_domain_2d_two_ranks_short(tmp_path):
     b = _run(scene, tmp_path / "par", mpi=True)
     for k in ("Na", "Cl"):
         assert a["gel_center"][k] == pytest.approx(b["gel_center"][k], rel=1e-8)
-    # measured: 2.3e-5 relative. The Newton stop (residual norm) in the stiff double-layer
-    # phase leaves the potential there converged to ~1e-5 only; 1e-8 agreement needs a
-    # solution-based stop that the present SNES set-up does not reach (open, issue 4 note)
+    # measured 6.5e-6 relative: in the stiff double-layer phase the residual-norm Newton stop
+    # leaves the potential converged to ~1e-5 (issue 4 note); the adaptive run below agrees
+    # to 1e-8 once the layer has relaxed
     assert a["interface_potential"] == pytest.approx(b["interface_potential"], rel=1e-4)
     assert a["steps"] == b["steps"] == 20
     _check_outputs(tmp_path / "par", 2)
+
+
+@pytest.mark.mpi
+def test_fixed_domain_2d_two_ranks_adaptive(tmp_path):
+    text = (DEMOS / "fixed_domain.toml").read_text().replace("end = 3000.0", "end = 20.0")
+    scene = tmp_path / "short.toml"
+    scene.write_text(text)
+    a = _run(scene, tmp_path / "serial")
+    b = _run(scene, tmp_path / "par", mpi=True)
+    assert a["steps"] == b["steps"]
+    for k in ("Na", "Cl"):
+        assert a["gel_center"][k] == pytest.approx(b["gel_center"][k], rel=1e-8)
+        assert a["gel_mean"][k] == pytest.approx(b["gel_mean"][k], rel=1e-8)
+    assert a["interface_potential"] == pytest.approx(b["interface_potential"], rel=1e-8)

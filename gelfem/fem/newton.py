@@ -80,9 +80,11 @@ class NewtonSolver:
         with b.localForm() as loc:
             loc.set(0.0)
         fem.petsc.assemble_vector(b, self.F)
-        fem.petsc.apply_lifting(b, [self.J], [self.bcs], [x], -1.0)
+        # self.x holds x with updated ghosts (x itself may be an SNES work vector whose
+        # ghosts are stale: lifting with it is wrong in parallel)
+        fem.petsc.apply_lifting(b, [self.J], [self.bcs], [self.x], -1.0)
         compat.ghost_update_reverse_add(b)
-        fem.petsc.set_bc(b, self.bcs, x, -1.0)
+        fem.petsc.set_bc(b, self.bcs, self.x, -1.0)
 
     def _jacobian(self, snes, x, A, P):
         if self.reuse and self._have_jacobian:
