@@ -50,9 +50,14 @@ def final_fields_png(prob, path) -> None:
         ins.tick_params(labelsize=6)
     else:
         import matplotlib.tri as mtri
+        if dim == 3:   # the plane z = 0 (or the lowest node plane)
+            zmin = x[:, 2].min()
+            keep = np.isclose(x[:, 2], zmin)
+            x, v = x[keep], v[keep]
         tri = mtri.Triangulation(x[:, 0] * 1e3, x[:, 1] * 1e3)
         for ax, k, name in zip(axes, range(len(names)), names):
-            m = ax.tricontourf(tri, v[:, k], levels=30, cmap="viridis")
+            # tripcolor fills every triangle (contour levels leave the extreme values blank)
+            m = ax.tripcolor(tri, v[:, k], shading="gouraud", cmap="viridis")
             fig.colorbar(m, ax=ax, shrink=0.8)
             ax.set_aspect("equal")
             ax.set_xlabel("x [mm]")
