@@ -23,26 +23,47 @@ class BeamSet:
     ka: np.ndarray        # (nb,) axial stiffness, N/m per unit thickness
     kb: np.ndarray        # (nb,) bending stiffness 2EI/L0, N per unit thickness
     n_particles: int
+    _d0x: np.ndarray = None   # contiguous components of d0 (filled on first use)
+    _d0y: np.ndarray = None
 
 
 def beam_forces(b: BeamSet, x: np.ndarray, theta: np.ndarray, rest: np.ndarray):
     """(forces (n, 2), moments (n,), elastic energy) for positions x, rotations theta and
-    beam rest lengths ``rest``."""
-    d = x[b.j] - x[b.i]
-    dx, dy = d[:, 0], d[:, 1]
-    l = np.sqrt(dx * dx + dy * dy)
-    inv_l = 1.0 / l
-    beta = np.arctan2(b.d0[:, 0] * dy - b.d0[:, 1] * dx, b.d0[:, 0] * dx + b.d0[:, 1] * dy)
-    phi_i = theta[b.i] - beta
-    phi_j = theta[b.j] - beta
-    Mi = b.kb * (2.0 * phi_i + phi_j)
-    Mj = b.kb * (phi_i + 2.0 * phi_j)
+    beam rest lengths ``rest``. Gathers from contiguous component arrays, arithmetic in place
+    (the kernel is memory-bound: temporaries cost more than flops)."""
+    if b._d0x is None:
+        b._d0x = np.ascontiguousarray(b.d0[:, 0])
+        b._d0y = np.ascontiguousarray(b.d0[:, 1])
+    xs = np.ascontiguousarray(x[:, 0])
+    ys = np.ascontiguousarray(x[:, 1])
+    dx = np.take(xs, b.j)
+    dx -= np.take(xs, b.i)
+    dy = np.take(ys, b.j)
+    dy -= np.take(ys, b.i)
+    l = np.hypot(dx, dy)
+    beta = np.arctan2(b._d0x * dy - b._d0y * dx, b._d0x * dx + b._d0y * dy)
+    phi_i = np.take(theta, b.i)
+    phi_i -= beta
+    phi_j = np.take(theta, b.j)
+    phi_j -= beta
+    Mi = 2.0 * phi_i
+    Mi += phi_j
+    Mi *= b.kb
+    Mj = 2.0 * phi_j
+    Mj += phi_i
+    Mj *= b.kb
     stretch = l - rest
     N = b.ka * stretch
-    S = (Mi + Mj) * inv_l
+    inv_l = 1.0 / l
+    S = Mi + Mj
+    S *= inv_l
+    S *= inv_l          # (M_i + M_j) / l, times the 1/l of t = (-d_y, d_x) / l
+    N *= inv_l
     # F_i = N n - S t with n = d/l, t = (-n_y, n_x)
-    fx = (N * dx + S * dy) * inv_l
-    fy = (N * dy - S * dx) * inv_l
+    fx = N * dx
+    fx += S * dy
+    fy = N * dy
+    fy -= S * dx
     n = b.n_particles
     F = np.empty((n, 2))
     F[:, 0] = np.bincount(b.i, fx, n) - np.bincount(b.j, fx, n)
