@@ -200,11 +200,12 @@ def build_gel_in_bath(spec: MeshSpec, gmsh, name: str = "gel_in_bath") -> None:
             mesh.setRecombine(3, tag)
 
     # physical groups
-    cells = {1: {(0, idx[:1]): t for (d, idx), t in lines.items()} if dim == 1 else None,
-             2: {idx: t for (_, idx), t in faces.items()} if dim == 2 else None,
-             3: vols if dim == 3 else None}[dim]
     if dim == 1:
-        cells = {idx: t for (d, idx), t in lines.items()}
+        cells = {idx: t for (_, idx), t in lines.items()}
+    elif dim == 2:
+        cells = {idx: t for (_, idx), t in faces.items()}
+    else:
+        cells = vols
     gel_cells, bath_cells = [], []
     for idx, tag in cells.items():
         inside = all(spec.axes[d][idx[d]].in_gel for d in range(dim))

@@ -53,7 +53,7 @@ def pb_profile(z, c_bath, fixed_charge: float, gel_depth: float = 25.0, bath_dep
     def bc(ua, ub):
         return np.array([ua[0] - yD, ub[2], ub[0] - ua[2], ub[1] - ua[3]])
 
-    s = 1.0 - (1.0 - np.linspace(0, 1, n)) ** 1  # uniform in s; solve_bvp refines where needed
+    s = np.linspace(0.0, 1.0, n)  # uniform in s; solve_bvp refines where needed
     xg, xb = -gel_depth * (1 - s), bath_depth * s
     guess = np.vstack([yD + (y0 - yD) * np.exp(xg), (y0 - yD) * np.exp(xg),
                        y0 * np.exp(-xb), -y0 * np.exp(-xb)])
@@ -65,4 +65,4 @@ def pb_profile(z, c_bath, fixed_charge: float, gel_depth: float = 25.0, bath_dep
     y = np.concatenate([sol.y[0], sol.y[2][1:]])
     dy = np.concatenate([sol.y[1], sol.y[3][1:]])
     return {"x": x, "y": y, "dy": dy, "y0": float(sol.y[0][-1]), "yD": yD, "solution": sol,
-            "strength": strength, "rho": lambda s_, gel: rho(s_, gel)}
+            "strength": strength}
