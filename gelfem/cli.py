@@ -39,8 +39,8 @@ def cmd_run(args) -> int:
         from .fem.runner import run
         summary = run(scene, out)
     elif scene.model == "chemo-electro-mechanical":
-        from .fem.cem_runner import run
-        summary = run(scene, out)
+        raise SceneError("model: \"chemo-electro-mechanical\" is not implemented yet (issue 5); "
+                         "allowed now: statistical, chemo-electric, discrete-element")
     elif scene.model == "discrete-element":
         from .de.runner import run
         summary = run(scene, out)
@@ -93,21 +93,16 @@ def cmd_check(args) -> int:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="gelfem", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
-    r = sub.add_parser("run", help="run a scene, write DIR/summary.json and fields")
-    r.add_argument("scene")
-    r.add_argument("--out", required=True)
-    r.set_defaults(func=cmd_run)
-    m = sub.add_parser("mesh", help="write the scene's Gmsh gel-in-bath mesh (.msh)")
-    m.add_argument("scene")
-    m.add_argument("--out", required=True)
-    m.set_defaults(func=cmd_mesh)
-    c = sub.add_parser("curves", help="statistical theory: swelling/Donnan curves (CSV + PNG)")
-    c.add_argument("scene")
-    c.add_argument("--out", required=True)
-    c.set_defaults(func=cmd_curves)
-    k = sub.add_parser("check", help="validate a scene file")
-    k.add_argument("scene")
-    k.set_defaults(func=cmd_check)
+    commands = [("run", cmd_run, True, "run a scene, write DIR/summary.json and fields"),
+                ("mesh", cmd_mesh, True, "write the scene's Gmsh gel-in-bath mesh (.msh)"),
+                ("curves", cmd_curves, True, "statistical theory: swelling/Donnan curves (CSV + PNG)"),
+                ("check", cmd_check, False, "validate a scene file")]
+    for name, func, has_out, text in commands:
+        c = sub.add_parser(name, help=text)
+        c.add_argument("scene")
+        if has_out:
+            c.add_argument("--out", required=True)
+        c.set_defaults(func=func)
     args = p.parse_args(argv)
     try:
         return args.func(args)

@@ -22,11 +22,6 @@ def element(family: str, cell: str, degree: int, shape: tuple[int, ...] = ()):
     return basix.ufl.element(family, cell, degree, shape=shape or None)
 
 
-def mixed_element(elements):
-    if LEGACY:
-        return ufl.MixedElement(elements)
-    import basix.ufl
-    return basix.ufl.mixed_element(elements)
 
 
 def function_space(mesh, el):
@@ -68,17 +63,10 @@ def num_cells_global(mesh) -> int:
     return mesh.topology.index_map(tdim).size_global
 
 
-def create_connectivity(mesh, d0: int, d1: int) -> None:
-    mesh.topology.create_connectivity(d0, d1)
 
 
-def xdmf_write_mesh(xdmf, mesh) -> None:
-    xdmf.write_mesh(mesh)
 
 
-def collapse(sub):
-    """Collapse a sub-function into a new Function (0.5 and 0.9 both return a Function)."""
-    return sub.collapse()
 
 
 def sub_space_collapse(Vsub):
@@ -87,8 +75,6 @@ def sub_space_collapse(Vsub):
     return out[0], out[1]
 
 
-def mesh_geometry_x(mesh):
-    return mesh.geometry.x
 
 
 def ghost_update_forward(vec):

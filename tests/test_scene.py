@@ -92,3 +92,10 @@ def test_dimension_defaults():
     assert s.geometry.bath == (0.015,) and s.geometry.symmetry == "half"
     with pytest.raises(SceneError, match="geometry.symmetry"):
         parse({"model": "statistical", "geometry": {"dim": 1, "symmetry": "quarter"}})
+
+
+def test_unbuilt_model_is_a_clear_error(tmp_path):
+    f = tmp_path / "cem.toml"
+    f.write_text('model = "chemo-electro-mechanical"\n')
+    p = run_cli(["run", f, "--out", tmp_path / "o"])
+    assert p.returncode == 2 and "not implemented yet" in p.stderr and "Traceback" not in p.stderr

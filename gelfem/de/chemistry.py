@@ -50,7 +50,6 @@ def diffuse(n_minus: np.ndarray, volume: np.ndarray, G: sp.csr_matrix, dt: float
             boundary: np.ndarray, c_boundary: np.ndarray) -> np.ndarray:
     """Backward Euler for dn/dt = G c, c = n / V, with Dirichlet c on ``boundary``.
     Returns the new anion concentrations (mol/m^3)."""
-    n = len(volume)
     A = (sp.diags(volume) - dt * G).tolil()
     rhs = n_minus.copy()
     A[boundary, :] = 0.0

@@ -133,9 +133,6 @@ def initial_chemistry(model: DEModel) -> ChemState:
     return ChemState(cm * V, cm, cA, V)
 
 
-def osmotic_pressure(model: DEModel, ch: ChemState, salt: float) -> np.ndarray:
-    T = model.scene.physics.temperature
-    return GAS_CONSTANT * T * (2.0 * ch.c_minus + ch.c_fixed - 2.0 * salt)
 
 
 def rest_lengths(model: DEModel, lam: np.ndarray) -> np.ndarray:

@@ -34,10 +34,10 @@ def de_pictures(out, scene, lat, snaps, rows) -> None:
     plt.close(fig)
 
     edges = _outline(lat)
-    t0, x0 = snaps[keys[0]][0], snaps[keys[0]][1]
+    x0 = snaps[keys[0]][1]
     t1, x1 = snaps[keys[-1]][0], snaps[keys[-1]][1]
     fig, a = plt.subplots(figsize=(5.5, 5.5))
-    for x, color, label in ((x0, "black", f"t <= 0"), (x1, "0.55", f"steady state (t = {t1:.3g} s)")):
+    for x, color, label in ((x0, "black", "t <= 0"), (x1, "0.55", f"steady state (t = {t1:.3g} s)")):
         segs = x[edges] * 1e3
         a.add_collection(LineCollection(segs, colors=color, linewidths=2, label=label))
     a.autoscale()

@@ -96,7 +96,6 @@ def _write_fields(out: Path, lat, snaps) -> None:
     (meshio) with the displacement for ParaView's Warp By Vector."""
     import os
 
-    import meshio
     pts = np.column_stack([lat.x0, np.zeros(lat.n)])
     cells = [("quad" if lat.cells.shape[1] == 4 else "triangle", lat.cells)]
     here = os.getcwd()

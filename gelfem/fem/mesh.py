@@ -7,7 +7,7 @@ import numpy as np
 from mpi4py import MPI
 
 from .. import compat
-from ..geometry.box import GROUPS, mesh_spec, smallest_debye
+from ..geometry.box import mesh_spec, smallest_debye
 from ..geometry.build import gmsh_session
 
 
@@ -53,7 +53,3 @@ def global_h_min(mesh) -> float:
             if d.size:
                 h = min(h, float(d.min()))
     return mesh.comm.allreduce(h, op=MPI.MIN)
-
-
-def tags(name: str) -> int:
-    return GROUPS[name]

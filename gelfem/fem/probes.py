@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import numpy as np
-import ufl
 from dolfinx import fem
 from mpi4py import MPI
 

@@ -123,17 +123,11 @@ def smallest_debye(scene) -> float:
     z = [sp.z for sp in scene.species]
     out = []
     for salt in (scene.bath.salt_initial, scene.bath.salt):
-        cb = _bath_composition(scene, salt)
+        cb = bath_concentrations(scene.species, salt)
         st = donnan_state(z, cb, scene.gel.fixed_charge, temperature=p.temperature,
                           relative_permittivity=eps_r)
         out += [st.debye_gel, st.debye_bath]
     return min(out)
-
-
-def _bath_composition(scene, salt: float) -> list[float]:
-    """Bath concentrations of the scene's species for a 1:1 salt of ``salt`` mol/m^3 (a
-    cation/anion pair carries the salt; further species are scaled to stay electroneutral)."""
-    return bath_concentrations(scene.species, salt)
 
 
 def mesh_spec(scene) -> MeshSpec:
@@ -156,7 +150,6 @@ def build_gel_in_bath(spec: MeshSpec, gmsh, name: str = "gel_in_bath") -> None:
     dim = spec.dim
     coords = [np.array([s.a for s in ax] + [ax[-1].b]) for ax in spec.axes]
     shape = tuple(len(c) for c in coords)
-    pad = lambda idx: tuple(idx) + (0,) * (3 - dim)  # noqa: E731
     pts = {}
     for idx in product(*(range(n) for n in shape)):
         xyz = [coords[d][idx[d]] for d in range(dim)] + [0.0] * (3 - dim)
