@@ -20,7 +20,7 @@ from ..errors import RunFailure
 from ..geometry.box import GROUPS
 from ..theory.donnan import bath_concentrations, donnan_state
 from ..units import Scales, VACUUM_PERMITTIVITY
-from . import npp_forms
+from . import mechanics, npp_forms
 from .dg_time import scheme_degree, slab
 from .newton import NewtonSolver
 
@@ -62,6 +62,8 @@ class ChemoElectric:
     bc_values: list             # Constants: log/conc value per species on `outer`
     q: int
     info: dict = field(default_factory=dict)
+    nd: int = 0                 # displacement components (chemo-electro-mechanical model)
+    mech: object = None         # mechanics.MechData when nd > 0
 
     @property
     def ns(self) -> int:
@@ -69,7 +71,7 @@ class ChemoElectric:
 
     @property
     def nf(self) -> int:
-        return self.ns + 1
+        return self.ns + 1 + self.nd
 
 
 def _dg0(mesh, cell_tags, gel_value: float, bath_value: float):
@@ -93,15 +95,18 @@ def build(scene, smesh, bath_mixing: float = 1.0, closed: bool = False) -> Chemo
     q = scheme_degree(scene.time.scheme)
     cell = compat.cell_name(mesh)
     deg = scene.numerics.degree
-    W1 = compat.function_space(mesh, compat.element("Lagrange", cell, deg, (ns + 1,)))
-    W = compat.function_space(mesh, compat.element("Lagrange", cell, deg, ((ns + 1) * (q + 1),)))
+    nd = scene.geometry.dim if scene.model == "chemo-electro-mechanical" else 0
+    nf = ns + 1 + nd
+    W1 = compat.function_space(mesh, compat.element("Lagrange", cell, deg, (nf,)))
+    W = compat.function_space(mesh, compat.element("Lagrange", cell, deg, (nf * (q + 1),)))
     fixed = _dg0(mesh, smesh.cell_tags, scene.gel.fixed_charge / sc.concentration, 0.0)
     D_field = _dg0(mesh, smesh.cell_tags, 1.0, bath_mixing)
     cb = bath_concentrations(scene.species, scene.bath.salt_initial)
     bc_values = [fem.Constant(mesh, PETSc.ScalarType(_var(c / sc.concentration, data.variable)))
                  for c in cb]
     prob = ChemoElectric(scene, smesh, sc, data, W1, W, fem.Function(W), fem.Function(W1), fixed,
-                         D_field, bc_values, q)
+                         D_field, bc_values, q, nd=nd,
+                         mech=mechanics.setup(scene, mesh, sc) if nd else None)
     prob.info["closed"] = closed
     return prob
 
@@ -111,13 +116,14 @@ def _var(c: float, variable: str) -> float:
 
 
 def dirichlet(prob: ChemoElectric, space, copies: int):
-    """Bath values (species) and zero potential on `outer`, for every temporal copy."""
+    """Bath values (species) and zero potential on `outer`, for every temporal copy; the
+    displacement's conditions from ``mechanics``."""
     mesh = prob.smesh.mesh
     fdim = mesh.topology.dim - 1
     facets = prob.smesh.facet_tags.find(GROUPS["outer"])
-    bcs = []
+    bcs = mechanics.dirichlet(prob, space, copies) if prob.nd else []
     for j in range(copies):
-        for k in range(prob.nf):
+        for k in range(prob.ns + 1):
             sub = space.sub(j * prob.nf + k)
             dofs = compat.locate_dofs_topological(sub, fdim, facets)
             if k < prob.ns:
@@ -132,6 +138,8 @@ def dirichlet(prob: ChemoElectric, space, copies: int):
 def set_bath(prob: ChemoElectric, salt: float) -> None:
     for const, c in zip(prob.bc_values, bath_concentrations(prob.scene.species, salt)):
         const.value = _var(c / prob.scales.concentration, prob.data.variable)
+    if prob.nd:
+        mechanics.set_bath(prob.mech, prob.scene.species, salt, prob.scales.concentration)
 
 
 def gel_mask(prob: ChemoElectric, space) -> np.ndarray:
@@ -142,11 +150,16 @@ def gel_mask(prob: ChemoElectric, space) -> np.ndarray:
     return np.all(np.abs(x[:, :len(half)]) <= half + tol, axis=1)
 
 
-def donnan_guess(prob: ChemoElectric, salt: float) -> None:
-    """Piecewise Donnan state into w1: the flat start of the equilibrium solve."""
+def donnan_guess(prob: ChemoElectric, salt: float, stretch: float = 1.0) -> None:
+    """Piecewise Donnan state into w1: the flat start of the equilibrium solve. On a
+    deforming domain the gel is given the homogeneous ``stretch`` (statistical theory) and
+    the Donnan state of its diluted fixed charge."""
     sc = prob.scales
     cb = bath_concentrations(prob.scene.species, salt)
-    st = donnan_state(prob.data.z, cb, prob.scene.gel.fixed_charge,
+    if prob.nd:
+        mechanics.homogeneous_guess(prob, stretch)
+    st = donnan_state(prob.data.z, cb, prob.scene.gel.fixed_charge / stretch**max(prob.nd, 1)
+                      if prob.nd else prob.scene.gel.fixed_charge,
                       temperature=prob.scene.physics.temperature)
     inside = gel_mask(prob, prob.W1)
     arr = prob.w1.x.array.reshape(-1, prob.nf)
@@ -164,7 +177,10 @@ def equilibrium_solver(prob: ChemoElectric) -> NewtonSolver:
     U = [prob.w1[k] for k in range(prob.nf)]
     V = ufl.TestFunction(prob.W1)
     Vs = [V[k] for k in range(prob.nf)]
-    r = npp_forms.steady_residual(U, Vs, prob.fixed, prob.data, dx, dxl, scale, prob.D_field)
+    r = npp_forms.steady_residual(U, Vs, prob.fixed, prob.data, dx, dxl, scale, prob.D_field,
+                                  pb=mechanics.pullback(U, prob))
+    if prob.nd:
+        r += scale * mechanics.residual(U, Vs, prob, dx)
     n = prob.scene.numerics
     return NewtonSolver(r, prob.w1, dirichlet(prob, prob.W1, 1), n.solver, n.newton_rtol,
                         n.newton_atol, max(n.newton_max_it, 50), dict(n.petsc), stol=n.newton_stol)
@@ -179,8 +195,12 @@ def slab_solver(prob: ChemoElectric, dt_const, sources=None) -> NewtonSolver:
     V = ufl.TestFunction(prob.W)
     Vs = [[V[j * nf + k] for k in range(nf)] for j in range(q + 1)]
     c_old = [npp_forms.concentration(prob.w1[a], prob.data.variable) for a in range(ns)]
+    pbs = [mechanics.pullback(U[j], prob) for j in range(q + 1)]
     r = npp_forms.slab_residual(U, Vs, c_old, prob.fixed, prob.data, slab(q), dt_const, dx, dxl,
-                                scale, sources, prob.D_field)
+                                scale, sources, prob.D_field, pbs,
+                                mechanics.pullback(prob.w1, prob))
+    if prob.nd:     # quasi-static balance at every temporal node, like Poisson
+        r += scale * sum(mechanics.residual(U[j], Vs[j], prob, dx) for j in range(q + 1))
     n = prob.scene.numerics
     return NewtonSolver(r, prob.w, dirichlet(prob, prob.W, q + 1), n.solver, n.newton_rtol,
                         n.newton_atol, n.newton_max_it, dict(n.petsc), stol=n.newton_stol)
@@ -243,8 +263,8 @@ def march(prob: ChemoElectric, t_end: float, dt0: float, dt_max: float, tol: flo
     an O(dt^(q+1)) local error indicator; the ideal next length dt (tol/jump)^(1/(q+1)) is
     rounded down to dt0 * 2^k, so that runs of equal slabs reuse the LU factorisation of the
     slab Jacobian (modified Newton; a fresh Jacobian when the reused one converges slowly or
-    fails). A slab whose jump exceeds 4 tol is redone at half length. A Newton failure with a
-    fresh Jacobian retries the slab at a quarter of the length; below 1e-9 of the first length
+    fails, then full Newton). A slab whose jump exceeds 4 tol is redone at half length. A
+    failure of full Newton retries the slab at a quarter of the length; below 1e-9 of the first length
     the run stops with SolverFailure."""
     sc = prob.scales
     sl = slab(prob.q)
@@ -280,9 +300,14 @@ def march(prob: ChemoElectric, t_end: float, dt0: float, dt_max: float, tol: flo
                     dt = step
                     retries += 1
                     continue
-                if reuse and res.linear_solves == 0:
+                if solver.reuse and res.linear_solves == 0:
                     solver.refresh()      # stale Jacobian: try once more with a fresh one
                     continue
+                if solver.reuse:          # modified Newton failed: full Newton, same slab
+                    solver.reuse = False
+                    solver.refresh()
+                    continue
+                solver.reuse = reuse
                 retries += 1
                 if fixed_dt or step * 0.25 < dt_floor:
                     raise SolverFailure(
@@ -290,6 +315,7 @@ def march(prob: ChemoElectric, t_end: float, dt0: float, dt_max: float, tol: flo
                         f"(SNES reason {res.reason}); cannot go on")
                 step *= 0.25
                 dt = step
+            solver.reuse = reuse
             take_end(prob)
             t += step
             n += 1

@@ -8,6 +8,11 @@ The mesh stays in metres; gradients are scaled by the reference length (grad~ = 
 the measure by L^-d, which is the nondimensional problem on the unit-scaled domain.
 Mass and charge terms may use vertex quadrature (lumping), which keeps the discrete Donnan
 balance exact at interface nodes.
+
+On a deforming domain (chemo-electro-mechanical model) every form is the pull-back to the
+reference configuration: with J = det F and K = J C^-1 (C = F^T F), fluxes become K grad,
+amounts J c, and the fixed charge J c_A = c_A0 stays the reference value. ``Pullback(None,
+None)`` (the default) is the fixed domain.
 """
 from __future__ import annotations
 
@@ -25,6 +30,21 @@ class NPPData:
     dim: int
     variable: str = "log"
     z_fixed: int = -1
+
+
+@dataclass(frozen=True)
+class Pullback:
+    J: object = None             # det F (UFL), None on a fixed domain
+    K: object = None             # J C^-1 (UFL), None on a fixed domain
+
+    def amount(self, c):
+        return c if self.J is None else self.J * c
+
+    def flux(self, f):
+        return f if self.K is None else ufl.dot(self.K, f)
+
+
+FIXED = Pullback()
 
 
 def concentration(u, variable: str):
@@ -58,15 +78,22 @@ def charge(cs, fixed, data: NPPData):
     return sum(z * c for z, c in zip(data.z, cs)) + data.z_fixed * fixed
 
 
-def poisson(phi, cs, fixed, w, data: NPPData, dx, dxl, source=None):
+def charge_pulled(cs, fixed, data: NPPData, pb: Pullback):
+    """J times the charge density; the fixed charge is per reference volume already."""
+    return pb.amount(sum(z * c for z, c in zip(data.z, cs))) + data.z_fixed * fixed
+
+
+def poisson(phi, cs, fixed, w, data: NPPData, dx, dxl, source=None, pb: Pullback = FIXED):
     grad = _grad(data)
-    r = data.ell2 * ufl.inner(grad(phi), grad(w)) * dx - charge(cs, fixed, data) * w * dxl
+    r = (data.ell2 * ufl.inner(pb.flux(grad(phi)), grad(w)) * dx
+         - charge_pulled(cs, fixed, data, pb) * w * dxl)
     if source is not None:
         r -= source * w * dx
     return r
 
 
-def steady_residual(U, V, fixed, data: NPPData, dx, dxl, scale, D_field=None):
+def steady_residual(U, V, fixed, data: NPPData, dx, dxl, scale, D_field=None,
+                    pb: Pullback = FIXED):
     """Equilibrium/steady residual (no time derivative) for one copy U = [u_1..u_n, phi]."""
     ns = len(data.z)
     grad = _grad(data)
@@ -75,37 +102,41 @@ def steady_residual(U, V, fixed, data: NPPData, dx, dxl, scale, D_field=None):
     r = 0
     for a in range(ns):
         Da = data.D[a] if D_field is None else data.D[a] * D_field
-        r += Da * ufl.inner(flux(U[a], phi, data.z[a], data.variable, grad), grad(V[a])) * dx
-    r += poisson(phi, cs, fixed, V[ns], data, dx, dxl)
+        r += Da * ufl.inner(pb.flux(flux(U[a], phi, data.z[a], data.variable, grad)),
+                            grad(V[a])) * dx
+    r += poisson(phi, cs, fixed, V[ns], data, dx, dxl, pb=pb)
     return scale * r
 
 
 def slab_residual(U, V, c_old, fixed, data: NPPData, slab, dt, dx, dxl, scale,
-                  sources=None, D_field=None):
+                  sources=None, D_field=None, pbs=None, pb_old: Pullback = FIXED):
     """dG(q) slab residual. U[j][k], V[j][k]: copy j (temporal node), field k (species..., phi).
     c_old: slab-start concentrations (UFL); dt: nondimensional slab length (Constant);
-    sources(j) -> (list of species sources, Poisson source) at node j, for manufactured solutions."""
+    sources(j) -> (list of species sources, Poisson source) at node j, for manufactured solutions;
+    pbs[j]: pull-back at node j and pb_old at the slab start (deforming domain)."""
     ns = len(data.z)
     grad = _grad(data)
     q = slab.q
     cs = [[concentration(U[j][a], data.variable) for a in range(ns)] for j in range(q + 1)]
+    pbs = pbs or [FIXED] * (q + 1)
+    am = [[pbs[j].amount(cs[j][a]) for a in range(ns)] for j in range(q + 1)]
     r = 0
     for i in range(q + 1):
         src = sources(i) if sources is not None else None
         for a in range(ns):
             v = V[i][a]
-            mass = -slab.start_values[i] * c_old[a]
+            mass = -slab.start_values[i] * pb_old.amount(c_old[a])
             if i == q:
-                mass += cs[q][a]
+                mass += am[q][a]
             for k in range(q + 1):
-                mass -= slab.weights[k] * slab.derivative[i, k] * cs[k][a]
+                mass -= slab.weights[k] * slab.derivative[i, k] * am[k][a]
             Da = data.D[a] if D_field is None else data.D[a] * D_field
             phi = U[i][ns]
             r += mass * v * dxl
             r += dt * slab.weights[i] * Da * ufl.inner(
-                flux(U[i][a], phi, data.z[a], data.variable, grad), grad(v)) * dx
+                pbs[i].flux(flux(U[i][a], phi, data.z[a], data.variable, grad)), grad(v)) * dx
             if src is not None:
                 r -= dt * slab.weights[i] * src[0][a] * v * dx
         r += poisson(U[i][ns], cs[i], fixed, V[i][ns], data, dx, dxl,
-                     None if src is None else src[1])
+                     None if src is None else src[1], pb=pbs[i])
     return scale * r
