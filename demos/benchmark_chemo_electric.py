@@ -8,6 +8,10 @@
 # * `donnan_err`: gel-centre Cl- at the end against the Donnan value (relative);
 # * `trajectory_err`: the largest gap of the gel-centre Cl- history from a tightly converged
 #   reference on the same mesh (dG(2), tolerance 2e-5), as a fraction of its total change.
+# With --swelling (default when not --quick: the 1D rows always) the same for the
+# chemo-electro-mechanical model (demos/swelling.toml's scene), plus `swelling_err`: the
+# final V/V0 against the statistical theory, relative to its change (Q - 1), and the
+# fixed-charge conservation error. The 2D swelling row has no dG(2) reference (too slow).
 #
 #     python demos/benchmark_chemo_electric.py [--quick] [--out out/benchmark]
 #     mpirun -n 2 python demos/benchmark_chemo_electric.py
@@ -39,11 +43,11 @@ def say(*a):
         print(*a, flush=True)
 
 
-def case(dim, growth, bulk, scheme, tol, end=3000.0):
+def case(dim, growth, bulk, scheme, tol, end=3000.0, model="chemo-electric"):
     geo = ({"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "half"} if dim == 1 else
            {"dim": 2, "bath": [0.015, 0.015], "gel": [0.005, 0.005], "symmetry": "quarter"})
     geo.update(growth=growth, bulk_size=bulk)
-    return scn.parse({"model": "chemo-electric", "geometry": geo,
+    return scn.parse({"model": model, "geometry": geo,
                       "time": {"end": end, "scheme": scheme, "tolerance": tol, "dt_max": 400.0},
                       "output": {"xdmf": False, "png": False}})
 
@@ -53,10 +57,13 @@ def history(out: Path):
     return rows[:, 0], rows[:, 6]     # t, gel-centre Cl-
 
 
-def steady_time(s) -> float:
+def steady_time(s, salt=None) -> float:
+    """Wall time of the equilibrium solve with the bath at ``salt`` (default: initial)."""
     sm = load_mesh(s, COMM)
     p = ce.build(s, sm)
-    ce.donnan_guess(p, s.bath.salt_initial)
+    salt = s.bath.salt_initial if salt is None else salt
+    ce.set_bath(p, salt)
+    ce.donnan_guess(p, salt)
     sol = ce.equilibrium_solver(p)
     COMM.barrier()
     t0 = time.perf_counter()
@@ -75,12 +82,46 @@ def timed_run(s, out: Path):
     return summary, COMM.allreduce(time.perf_counter() - t0, op=MPI.MAX)
 
 
+def measure(s, tag, out, ref_dir, t_steady, c_start, c_end) -> dict:
+    """One timed run and its row; c_end None: the Donnan value of the diluted charge."""
+    d = out / f"{tag}_{s.time.scheme}_{s.time.tolerance:g}"
+    summ, wall = timed_run(s, d)
+    if c_end is None:
+        c_end = donnan_state((1, -1), (1.0, 1.0), 2.0 / summ["swelling_ratio"]).c_gel[1]
+    row = {"case": tag, "model": s.model, "dim": s.geometry.dim, "ranks": COMM.size,
+           "scheme": s.time.scheme, "tolerance": s.time.tolerance,
+           "cells": summ["mesh"]["cells"], "dofs": summ["mesh"]["dofs"],
+           "slab_dofs": summ["mesh"]["slab_dofs"],
+           "h_min_over_debye": round(summ["mesh"]["h_min_over_debye"], 4),
+           "steady_s": round(t_steady, 3), "transient_s": round(wall, 3),
+           "slabs": summ["steps"], "newton_iterations": summ["newton_iterations"],
+           "lu_factorisations": summ["linear_solves"],
+           "donnan_err": abs(summ["gel_center"]["Cl"] - c_end) / c_end,
+           "trajectory_err": ""}
+    if ref_dir is not None:
+        t_ref, c_ref = history(ref_dir)
+        t, c = history(d)
+        # the reference between its slab ends: monotone cubic (PCHIP) in log t, so that the
+        # measure is not the reference's own linear-interpolation error
+        ref = PchipInterpolator(np.log(t_ref[1:]), c_ref[1:])
+        late = t > t_ref[1]
+        row["trajectory_err"] = float(np.abs(c[late] - ref(np.log(t[late]))).max()) \
+            / (c_start - c_end)
+    if s.model == "chemo-electro-mechanical":
+        q, q_stat = summ["swelling_ratio"], summ["statistical"]["swelling_ratio"]
+        row["swelling_err"] = abs(q - q_stat) / (q_stat - 1)
+        row["fixed_charge_change"] = summ["fixed_charge_change"]
+    say(" ".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}" for k, v in row.items()))
+    return row
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--out", default="out/benchmark")
     ap.add_argument("--fine", action="store_true", help="also the 2D growth-1.15 mesh (slow)")
     ap.add_argument("--only2d", action="store_true", help="only the 2D meshes")
+    ap.add_argument("--no-swelling", action="store_true", help="skip the mechanical model")
     args = ap.parse_args()
     quick = args.quick or bool(os.environ.get("CI"))
     out = Path(args.out)
@@ -99,35 +140,29 @@ def main():
         tag = f"{dim}d_g{growth}_b{bulk:g}"
         ref_scene = case(dim, growth, bulk, "dG2", 2e-5 if dim == 1 else 1e-4)
         run(ref_scene, out / f"{tag}_ref")
-        t_ref, c_ref = history(out / f"{tag}_ref")
         t_steady = steady_time(ref_scene)
         for scheme, tol in schemes:
             s = case(dim, growth, bulk, scheme, tol)
-            d = out / f"{tag}_{scheme}_{tol:g}"
-            summ, wall = timed_run(s, d)
-            t, c = history(d)
-            # the reference between its slab ends: monotone cubic (PCHIP) in log t, so that the
-            # measure is not the reference's own linear-interpolation error
-            ref = PchipInterpolator(np.log(t_ref[1:]), c_ref[1:])
-            late = t > t_ref[1]
-            gap = np.abs(c[late] - ref(np.log(t[late])))
-            traj = float(gap.max()) / (c_start - c_end)
-            row = {"case": tag, "dim": dim, "ranks": COMM.size, "scheme": scheme, "tolerance": tol,
-                   "cells": summ["mesh"]["cells"], "dofs": summ["mesh"]["dofs"],
-                   "slab_dofs": summ["mesh"]["slab_dofs"],
-                   "h_min_over_debye": round(summ["mesh"]["h_min_over_debye"], 4),
-                   "steady_s": round(t_steady, 3), "transient_s": round(wall, 3),
-                   "slabs": summ["steps"], "newton_iterations": summ["newton_iterations"],
-                   "lu_factorisations": summ["linear_solves"],
-                   "donnan_err": abs(summ["gel_center"]["Cl"] - c_end) / c_end,
-                   "trajectory_err": traj}
-            rows.append(row)
-            say(" ".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}" for k, v in row.items()))
+            rows.append(measure(s, tag, out, out / f"{tag}_ref", t_steady, c_start, c_end))
+    if not args.no_swelling:
+        model = "chemo-electro-mechanical"
+        for dim, growth, bulk in [m for m in meshes if m[1] == 1.3]:
+            tag = f"{dim}d_g{growth}_b{bulk:g}_swelling"
+            ref_dir = None
+            if dim == 1:
+                ref_dir = out / f"{tag}_ref"
+                run(case(dim, growth, bulk, "dG2", 2e-5, model=model), ref_dir)
+            # the swollen steady state straight from the equilibrium solver
+            t_steady = steady_time(case(dim, growth, bulk, "dG1", 1e-2, model=model), 1.0)
+            for scheme, tol in (schemes if dim == 1 else [("dG1", 1e-2)]):
+                s = case(dim, growth, bulk, scheme, tol, model=model)
+                rows.append(measure(s, tag, out, ref_dir, t_steady, c_start, None))
     if COMM.rank == 0:
         out.mkdir(parents=True, exist_ok=True)
         f = out / f"chemo_electric_np{COMM.size}.csv"
         with open(f, "w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+            w = csv.DictWriter(fh, fieldnames=list(dict.fromkeys(k for r in rows for k in r)),
+                               restval="")
             w.writeheader()
             w.writerows(rows)
         say(f"wrote {f.resolve()}")

@@ -35,12 +35,9 @@ def cmd_run(args) -> int:
     if scene.model == "statistical":
         from .theory.statistical import run
         summary = run(scene, out)
-    elif scene.model == "chemo-electric":
+    elif scene.model in ("chemo-electric", "chemo-electro-mechanical"):
         from .fem.runner import run
         summary = run(scene, out)
-    elif scene.model == "chemo-electro-mechanical":
-        raise SceneError("model: \"chemo-electro-mechanical\" is not implemented yet (issue 5); "
-                         "allowed now: statistical, chemo-electric, discrete-element")
     elif scene.model == "discrete-element":
         from .de.runner import run
         summary = run(scene, out)

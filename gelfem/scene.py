@@ -91,7 +91,8 @@ class Numerics:
 
 @dataclass(frozen=True)
 class Mechanics:
-    boundary: str = "free"            # "free" (symmetry planes only) or "clamped" (gel face x = -gel/2 fixed)
+    boundary: str = "free"            # "free" (symmetry planes only), "walls" (gel faces x = +-gel/2 on
+                                      # frictionless walls) or "clamped" (those faces glued)
     couple_ions: bool = True
     eigen_pressure: float = 0.0       # Pa, prescribed pressure (for verification with couple_ions = false)
 
@@ -337,7 +338,12 @@ def validate(s: Scene) -> Scene:
     if n.newton_max_it < 1:
         raise SceneError(f"numerics.newton_max_it: must be >= 1, got {n.newton_max_it}")
 
-    _choice("mechanics.boundary", s.mechanics.boundary, ("free", "clamped"))
+    _choice("mechanics.boundary", s.mechanics.boundary, ("free", "walls", "clamped"))
+    if s.mechanics.eigen_pressure != 0.0 and s.mechanics.couple_ions:
+        raise SceneError("mechanics.eigen_pressure: only used with mechanics.couple_ions = false "
+                         f"(got {s.mechanics.eigen_pressure} Pa with the ions coupled)")
+    if s.model == "chemo-electro-mechanical" and s.numerics.coupling != "monolithic":
+        raise SceneError("numerics.coupling: the chemo-electro-mechanical model is monolithic only")
     _choice("discrete.beam", s.discrete.beam, ("euler-bernoulli", "timoshenko"))
     if not (0.0 < s.discrete.dt_factor < 1.0):
         raise SceneError(f"discrete.dt_factor: must be in (0, 1) (fraction of the critical step), "

@@ -123,3 +123,34 @@ def test_fixed_domain_2d_two_ranks_adaptive(tmp_path):
         assert a["gel_center"][k] == pytest.approx(b["gel_center"][k], rel=1e-8)
         assert a["gel_mean"][k] == pytest.approx(b["gel_mean"][k], rel=1e-8)
     assert a["interface_potential"] == pytest.approx(b["interface_potential"], rel=1e-8)
+
+
+def test_swelling_demo(tmp_path):
+    """demos/swelling.toml: full run (~2 min) unless CI shortens it to the first second."""
+    scene = DEMOS / "swelling.toml"
+    short = bool(os.environ.get("CI"))
+    if short:
+        scene = tmp_path / "short.toml"
+        scene.write_text((DEMOS / "swelling.toml").read_text().replace("end = 3000.0", "end = 1.0"))
+    s = _run(scene, tmp_path / "out")
+    out = tmp_path / "out"
+    assert FIXED_KEYS <= set(s) and s["mesh"]["h_min_over_debye"] <= 0.26
+    assert s["fixed_charge_change"] < 1e-10
+    assert s["swelling_ratio_max"] > 1.3                      # trapped ions at t = 0+
+    if short:
+        assert s["swelling_ratio"] > s["statistical"]["swelling_ratio"]
+    else:
+        assert s["swelling_ratio"] == pytest.approx(s["statistical"]["swelling_ratio"], rel=1e-4)
+        assert s["gel_center"]["Na"] < 2.414214                # below the fixed domain (fig. 7)
+        assert s["gel_center_fixed_charge"] == pytest.approx(2.0 / s["swelling_ratio"], rel=1e-4)
+    _check_outputs(out, 2)
+    for png in ("profiles.png", "swelling.png"):
+        assert (out / png).stat().st_size > 10000
+    import xml.etree.ElementTree as ET
+    names = {a.get("Name"): a for a in ET.parse(out / "fields.xdmf").findall(".//Attribute")}
+    assert {"displacement [m]", "c_A [mol/m^3]"} <= set(names)
+    assert names["displacement [m]"].get("AttributeType") == "Vector"
+    rows = np.loadtxt(out / "profiles.csv", delimiter=",", skiprows=1)
+    first = rows[rows[:, 0] == 0.0]
+    gel = (first[:, 1] < 0.0025) & (first[:, 3] > 0)
+    assert first[gel, 3] == pytest.approx(2.0, rel=1e-5)      # c_A0 before the change

@@ -23,11 +23,13 @@ from . import mech_forms
 from .npp_forms import FIXED, concentration
 
 # bath mesh-motion stiffness relative to the gel's shear modulus, for the largest cells;
-# smaller cells are stiffer in proportion to 1/volume (Jacobian-based stiffening, Tezduyar),
-# so the Debye-layer cells and the tiny cells at the gel's corners move almost rigidly instead
-# of taking the corner singularity of a harmonic extension (which inverts them). Each cell
-# layer along the interface then resists the gel's surface stretch with ~1e-6 of its force.
+# smaller cells are stiffer by (V_max/V)^STIFFENING (Jacobian-based stiffening, Tezduyar), so
+# the tiny cells at the gel's corners move almost rigidly instead of taking the corner
+# singularity of a harmonic extension (which inverts them: Newton then diverges). Exponent 1
+# also makes the thin Debye-layer cells a stiff skin (the gel's corner then deviates 1e-3 from
+# a homogeneous stretch); 0.5 keeps that below 2e-5 and still converges.
 KAPPA_RELATIVE = 1e-6
+STIFFENING = 0.5
 
 
 @dataclass
@@ -52,7 +54,8 @@ def setup(scene, mesh, scales) -> MechData:
     eigen = fem.Constant(mesh, PETSc.ScalarType(m.eigen_pressure / p_ref))
     kappa = cell_volumes(mesh)
     largest = mesh.comm.allreduce(float(kappa.x.array.max(initial=0.0)), op=MPI.MAX)
-    kappa.x.array[:] = KAPPA_RELATIVE * mat.shear_modulus / p_ref * largest / kappa.x.array
+    kappa.x.array[:] = (KAPPA_RELATIVE * mat.shear_modulus / p_ref
+                        * (largest / kappa.x.array) ** STIFFENING)
     kappa.x.scatter_forward()
     return MechData(mat, l0, p_ref, kappa, bath, m.couple_ions, eigen, m.boundary)
 
@@ -116,25 +119,27 @@ def _facets_where(smesh, group: str, axis: int, value: float):
 
 
 def dirichlet(prob, space, copies: int) -> list:
-    """d = 0 on `outer`; normal component 0 on each symmetry plane; with boundary =
-    "clamped", d = 0 on the gel faces normal to x (x = +-gel/2; the one in the domain)."""
+    """d = 0 on `outer`; normal component 0 on each symmetry plane; on the gel faces normal to
+    x (x = +-gel/2, the one in the domain): boundary = "walls" fixes the normal component
+    (frictionless walls), "clamped" every component (glued)."""
     smesh = prob.smesh
     fdim = smesh.mesh.topology.dim - 1
     zero = PETSc.ScalarType(0.0)
-    outer = smesh.facet_tags.find(GROUPS["outer"])
-    clamped = []
-    if prob.mech.boundary == "clamped":
+    every = range(prob.nd)
+    groups = [(smesh.facet_tags.find(GROUPS["outer"]), every)]
+    groups += [(_facets_where(smesh, "symmetry", i, 0.0), [i]) for i in every]
+    if prob.mech.boundary in ("walls", "clamped"):
         half = prob.scene.geometry.gel[0] / 2
-        clamped = np.concatenate([_facets_where(smesh, "interface", 0, s * half) for s in (1, -1)])
-    sym = [_facets_where(smesh, "symmetry", i, 0.0) for i in range(prob.nd)]
+        faces = np.concatenate([_facets_where(smesh, "interface", 0, s * half) for s in (1, -1)])
+        groups.append((faces, every if prob.mech.boundary == "clamped" else [0]))
     bcs = []
     for j in range(copies):
-        for i in range(prob.nd):
-            sub = space.sub(j * prob.nf + prob.ns + 1 + i)
-            for facets in (outer, sym[i], clamped):
-                if len(facets):
-                    dofs = compat.locate_dofs_topological(sub, fdim, np.asarray(facets, np.int32))
-                    bcs.append(fem.dirichletbc(zero, dofs, sub))
+        for facets, comps in groups:
+            for i in comps:
+                sub = space.sub(j * prob.nf + prob.ns + 1 + i)
+                # on every rank, also with no local facets: locating dofs is collective
+                dofs = compat.locate_dofs_topological(sub, fdim, np.asarray(facets, np.int32))
+                bcs.append(fem.dirichletbc(zero, dofs, sub))
     return bcs
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import itertools
 from dataclasses import dataclass
 
+import numpy as np
 import ufl
 from dolfinx import fem
 from petsc4py import PETSc
@@ -85,6 +86,10 @@ class NewtonSolver:
         fem.petsc.apply_lifting(b, [self.J], [self.bcs], [self.x], -1.0)
         compat.ghost_update_reverse_add(b)
         fem.petsc.set_bc(b, self.bcs, self.x, -1.0)
+        if not np.isfinite(b.norm()):
+            # outside the domain (J <= 0, overflow): a huge residual makes a backtracking
+            # line search shorten the step; plain Newton stops with a clear divergence
+            b.set(1e30)
 
     def _jacobian(self, snes, x, A, P):
         if self.reuse and self._have_jacobian:

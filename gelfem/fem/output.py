@@ -14,12 +14,14 @@ from ..units import FARADAY
 
 class FieldWriter:
     """Per-species concentrations (mol/m^3), potential (V) and charge density (C/m^3) as
-    collapsed P1 functions in one XDMF file."""
+    collapsed P1 functions in one XDMF file; on a deforming domain also the displacement (m,
+    for ParaView's "Warp By Vector") and the fixed charge c_A = c_A0/J (mol/m^3, nodal:
+    the moles of a node's gel share over its deformed volume). ``path = None`` computes the
+    nodal fields (``update``) without writing."""
 
-    def __init__(self, prob, path: Path):
+    def __init__(self, prob, path: Path | None):
         self.prob = prob
         mesh = prob.smesh.mesh
-        self.path = Path(path).resolve()
         cell = compat.cell_name(mesh)
         self.V = compat.function_space(mesh, compat.element("Lagrange", cell, 1))
         self.funcs = []
@@ -31,10 +33,22 @@ class FieldWriter:
         self.psi.name = "psi [V]"
         self.rho = fem.Function(self.V)
         self.rho.name = "charge density [C/m^3]"
-        self.file = XDMFFile(mesh.comm, str(self.path), "w")
-        self.file.write_mesh(mesh)
+        self.extra = []
+        if prob.nd:
+            self.u = fem.Function(compat.function_space(
+                mesh, compat.element("Lagrange", cell, 1, (prob.nd,))))
+            self.u.name = "displacement [m]"
+            self.c_fix = fem.Function(self.V)
+            self.c_fix.name = "c_A [mol/m^3]"
+            self.extra = [self.u, self.c_fix]
+            self._fix_forms = _fixed_charge_forms(prob, self.V)
         # map P1 output nodes to the solution's nodes (same mesh, P1 or P2 solution)
         self._sub = [compat.sub_space_collapse(prob.W1.sub(k)) for k in range(prob.nf)]
+        self.path = None if path is None else Path(path).resolve()
+        self.file = None
+        if self.path is not None:
+            self.file = XDMFFile(mesh.comm, str(self.path), "w")
+            self.file.write_mesh(mesh)
 
     def _nodal(self, k):
         Vk, dofs = self._sub[k]
@@ -46,7 +60,7 @@ class FieldWriter:
             return g.x.array
         return fk.x.array
 
-    def write(self, t: float) -> None:
+    def update(self) -> None:
         prob = self.prob
         sc = prob.scales
         rho = np.zeros_like(self.psi.x.array)
@@ -55,33 +69,70 @@ class FieldWriter:
             f.x.array[:] = (np.exp(v) if prob.data.variable == "log" else v) * sc.concentration
             rho += prob.data.z[a] * f.x.array
         self.psi.x.array[:] = self._nodal(prob.ns) * sc.potential
-        # fixed charge: nodal value from gel membership (the DG0 field is discontinuous)
         self.rho.x.array[:] = FARADAY * rho
-        for f in (*self.funcs, self.psi, self.rho):
-            self.file.write_function(f, t)
+        if prob.nd:
+            arr = self.u.x.array.reshape(-1, prob.nd)
+            for i in range(prob.nd):
+                arr[:, i] = self._nodal(prob.ns + 1 + i) * prob.data.length
+            self.c_fix.x.array[:] = _nodal_ratio(*self._fix_forms) * sc.concentration
+
+    def write(self, t: float) -> None:
+        self.update()
+        if self.file is not None:
+            for f in (*self.funcs, self.psi, self.rho, *self.extra):
+                self.file.write_function(f, t)
 
     def close(self) -> None:
-        self.file.close()
+        if self.file is not None:
+            self.file.close()
+
+
+def _fixed_charge_forms(prob, V):
+    import ufl
+
+    from ..geometry.box import GROUPS
+    from . import mechanics, npp_forms
+    _, dxl, _ = npp_forms.measures(prob.smesh.mesh, prob.smesh.cell_tags, prob.data, True, 1)
+    v = ufl.TestFunction(V)
+    J = mechanics.pullback(prob.w1, prob).J
+    gel = dxl(GROUPS["gel"])
+    return compat.form(prob.fixed * v * gel), compat.form(J * v * gel)
+
+
+def _nodal_ratio(num_form, den_form) -> np.ndarray:
+    """Nodal num/den of two lumped vectors (0 where den vanishes: bath nodes)."""
+    from dolfinx.fem import petsc as fpetsc
+    out = []
+    for f in (num_form, den_form):
+        vec = fpetsc.assemble_vector(f)
+        compat.ghost_update_reverse_add(vec)
+        compat.ghost_update_forward(vec)
+        with vec.localForm() as loc:
+            out.append(loc.array.copy())
+        vec.destroy()
+    num, den = out
+    return np.divide(num, den, out=np.zeros_like(num), where=den > 0)
 
 
 class History:
     """history.csv: one row per slab (rank 0 writes; flushed each row so a stopped run leaves
-    a readable file)."""
+    a readable file). ``extra``: names of further columns (e.g. the swelling ratio)."""
 
-    def __init__(self, path: Path, names, comm):
+    def __init__(self, path: Path, names, comm, extra=()):
         self.rank0 = comm.rank == 0
         self.names = list(names)
+        self.extra = list(extra)
         if self.rank0:
             self.fh = open(path, "w", newline="")
             self.w = csv.writer(self.fh)
             self.w.writerow(["t [s]", "dt [s]", "newton_iterations"]
                             + [f"gel_mean_{n} [mol/m^3]" for n in self.names]
                             + [f"gel_centre_{n} [mol/m^3]" for n in self.names]
-                            + ["gel_centre_psi [V]", "min_concentration [mol/m^3]"])
+                            + ["gel_centre_psi [V]", "min_concentration [mol/m^3]"] + self.extra)
         self.rows = []
 
-    def add(self, t, dt, its, mean, centre, psi_c, cmin) -> None:
-        row = [t, dt, its, *mean, *centre, psi_c, cmin]
+    def add(self, t, dt, its, mean, centre, psi_c, cmin, extra=()) -> None:
+        row = [t, dt, its, *mean, *centre, psi_c, cmin, *extra]
         self.rows.append(row)
         if self.rank0:
             self.w.writerow([f"{v:.10g}" if isinstance(v, float) else v for v in row])

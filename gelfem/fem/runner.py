@@ -1,4 +1,4 @@
-"""`gelfem run` for model = "chemo-electric": equilibrium at the initial bath, bath exchange at
+"""`gelfem run` for model = "chemo-electric" and "chemo-electro-mechanical": equilibrium at the initial bath, bath exchange at
 t = 0, dG(q) slabs to the end time, outputs through hooks, summary values."""
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import numpy as np
 from mpi4py import MPI
 
 from . import chemo_electric as ce
-from . import probes
+from . import probes, swelling
 from .mesh import load_mesh
 from .output import FieldWriter, History
 
@@ -72,19 +72,27 @@ def run(scene, out: Path, comm=MPI.COMM_WORLD, hooks=()) -> dict:
     newton_total = res.iterations
     say(comm, f"t < 0: equilibrium with the initial bath in {res.iterations} Newton iterations")
 
-    writer = FieldWriter(prob, out / "fields.xdmf") if scene.output.xdmf else None
     names = [sp.name for sp in scene.species]
-    history = History(out / "history.csv", names, comm)
+    mech = swelling.Recorder(prob, out, comm) if prob.nd else None
+    writer = None
+    if scene.output.xdmf or mech:
+        writer = FieldWriter(prob, out / "fields.xdmf" if scene.output.xdmf else None)
+    history = History(out / "history.csv", names, comm, mech.columns if mech else ())
 
     def record(t, dt, its, cmin):
         vals = p_centre.values(prob.w1, nf)
         conc = np.exp(vals[:prob.ns]) if prob.data.variable == "log" else vals[:prob.ns]
         history.add(t, dt, its, probes.gel_average(prob, forms), list(conc * sc.concentration),
-                    float(vals[prob.ns] * sc.potential), cmin)
+                    float(vals[prob.ns] * sc.potential), cmin, mech.values() if mech else ())
+
+    def snapshot(t):
+        writer.write(t)
+        if mech:
+            mech.profile(writer, t)
 
     record(0.0, 0.0, 0, ce.min_concentration(prob))
     if writer:
-        writer.write(0.0)
+        snapshot(0.0)
     initial_totals = probes.totals(prob, forms)
     ce.set_bath(prob, scene.bath.salt)
     ce.replace_bath(prob, scene.bath.salt_initial, scene.bath.salt)
@@ -99,18 +107,28 @@ def run(scene, out: Path, comm=MPI.COMM_WORLD, hooks=()) -> dict:
             cmin = min(cmin, st.min_concentration)
             record(st.t, st.dt, st.iterations, st.min_concentration)
             if writer and scene.output.every and st.slab % scene.output.every == 0:
-                writer.write(st.t)
+                snapshot(st.t)
             if comm.rank == 0 and (st.slab % 10 == 0 or st.t >= tm.end):
                 print(f"  slab {st.slab:4d}  t = {st.t:10.4g} s  dt = {st.dt:9.3g} s  "
                       f"Newton {st.iterations}  min c = {st.min_concentration:.4g} mM", flush=True)
             for hook in hooks:
                 hook(prob, st)
+    except ce.SolverFailure as e:
+        if prob.nd and scene.mechanics.boundary == "clamped" and scene.geometry.dim > 1:
+            raise ce.SolverFailure(
+                f"{e}. mechanics.boundary = \"clamped\" glues the gel's x-faces: where a glued "
+                "face meets a free one the strain is unbounded, and on a mesh graded to the Debye "
+                "length there Newton cannot follow the gel's instant swelling at t = 0+ "
+                "(J <= 0 in the corner cells); use \"walls\" (normal displacement fixed)") from e
+        raise
     finally:
         if writer:
             if not (scene.output.every and steps % max(scene.output.every, 1) == 0):
-                writer.write(t)
+                snapshot(t)
             writer.close()
         history.close()
+        if mech:
+            mech.close()
 
     warnings = [warn] if warn else []
     if t < tm.end * (1 - 1e-12):
@@ -146,9 +164,13 @@ def run(scene, out: Path, comm=MPI.COMM_WORLD, hooks=()) -> dict:
         "warnings": warnings,
         "wall_time": time.perf_counter() - t_wall,
     }
+    if mech:
+        summary.update(mech.summary(history.rows))
     if scene.output.png:
         from .pictures import final_fields_png, history_png
         final_fields_png(prob, out / "fields.png")
         if comm.rank == 0:
             history_png(history.rows, names, out / "history.png")
+        if mech:
+            mech.pictures(history.rows)
     return summary

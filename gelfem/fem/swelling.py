@@ -1,0 +1,118 @@
+"""Outputs of the chemo-electro-mechanical model, as a hook of ``fem.runner``: swelling ratio
+V/V0 and fixed-charge conservation per slab (history columns), x-axis profiles, the figure-7
+PNG, the swelling history PNG, and the summary values compared with the statistical theory."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from mpi4py import MPI
+
+from ..theory.donnan import bath_concentrations, donnan_state
+from ..theory.swelling import Material, swelling_ratio
+from . import mechanics, npp_forms, probes
+from .profiles import AxisProfile, figure7_png, pick_times
+
+
+class Recorder:
+    columns = ["swelling_ratio", "fixed_charge_change"]
+
+    def __init__(self, prob, out: Path, comm):
+        self.prob, self.out, self.comm = prob, Path(out), comm
+        dx, _, _ = npp_forms.measures(prob.smesh.mesh, prob.smesh.cell_tags, prob.data,
+                                      prob.scene.numerics.lumped, prob.scene.numerics.degree)
+        self.forms = mechanics.gel_forms(prob, dx)
+        self.volume0 = self._integral("volume0")
+        self.fixed0 = self._integral("fixed_charge0")
+        self.axis = None
+        self.d0 = self._displacement().copy()       # the t < 0 equilibrium (double-layer stress)
+
+    def _integral(self, key: str) -> float:
+        return probes.integrate(self.forms[key], self.comm)
+
+    def swelling_ratio(self) -> float:
+        return self._integral("volume") / self.volume0
+
+    def fixed_charge_change(self) -> float:
+        return abs(self._integral("fixed_charge") - self.fixed0) / abs(self.fixed0)
+
+    def values(self) -> list[float]:
+        return [self.swelling_ratio(), self.fixed_charge_change()]
+
+    def profile(self, writer, t: float) -> None:
+        if self.axis is None:
+            self.axis = AxisProfile(writer, self.out / "profiles.csv", self.comm)
+        self.axis.add(t)
+
+    def _displacement(self) -> np.ndarray:
+        p = self.prob
+        n_own = p.W1.dofmap.index_map.size_local
+        return p.w1.x.array.reshape(-1, p.nf)[:n_own, p.ns + 1:] * p.data.length
+
+    def _max_norm(self, d) -> float:
+        local = float(np.linalg.norm(d, axis=1).max(initial=0.0))
+        return self.comm.allreduce(local, op=MPI.MAX)
+
+    def reference(self) -> dict:
+        """Statistical theory and the fixed-domain Donnan state for the same bath change."""
+        s = self.prob.scene
+        mat = Material.from_scene(s)
+        Q = swelling_ratio(mat, s.gel.fixed_charge, s.bath.salt_initial, s.bath.salt,
+                           dim=s.geometry.dim)
+        cb = bath_concentrations(s.species, s.bath.salt)
+        z = tuple(sp.z for sp in s.species)
+        T = s.physics.temperature
+        fixed = donnan_state(z, cb, s.gel.fixed_charge, temperature=T)
+        swollen = donnan_state(z, cb, s.gel.fixed_charge / Q, temperature=T)
+        names = [sp.name for sp in s.species]
+        return {"swelling_ratio": Q,
+                "fixed_domain": dict(zip(names, map(float, fixed.c_gel)), fixed=s.gel.fixed_charge),
+                "swollen": dict(zip(names, map(float, swollen.c_gel)),
+                                fixed=s.gel.fixed_charge / Q)}
+
+    def summary(self, rows) -> dict:
+        q = [r[-2] for r in rows]
+        centre = None
+        if self.axis is not None and self.axis.snapshots:
+            arr = self.axis.snapshots[-1][1]
+            centre = float(arr[np.argmin(np.abs(arr[:, 0])), 2])
+        centre = self.comm.bcast(centre, root=0)
+        return {"swelling_ratio": float(q[-1]), "swelling_ratio_max": float(max(q)),
+                "fixed_charge_change": float(max(r[-1] for r in rows)),
+                "max_displacement": self._max_norm(self._displacement()),
+                "initial_max_displacement": self._max_norm(self.d0),
+                "max_displacement_change": self._max_norm(self._displacement() - self.d0),
+                "gel_center_fixed_charge": centre,
+                "statistical": self.reference(),
+                "mechanics": {"boundary": self.prob.scene.mechanics.boundary,
+                              "couple_ions": self.prob.scene.mechanics.couple_ions,
+                              "prestretch": self.prob.mech.prestretch}}
+
+    def pictures(self, rows) -> None:
+        if self.comm.rank != 0:
+            return
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        s = self.prob.scene
+        ref = self.reference()
+        if self.axis is not None and self.axis.snapshots:
+            names = [sp.name for sp in s.species]
+            cl = len(names) - 1
+            picks = pick_times(self.axis.snapshots, rows, cl, len(names))
+            figure7_png(self.axis.snapshots, picks, names, s.geometry.gel[0] / 2,
+                        ref["fixed_domain"], self.out / "profiles.png")
+        arr = np.array(rows, dtype=float)
+        fig, ax = plt.subplots(figsize=(5.5, 3.6))
+        ax.semilogx(arr[1:, 0], arr[1:, -2], "o-", ms=3, label="field model")
+        ax.axhline(ref["swelling_ratio"], color="k", ls="--", lw=0.8, label="statistical theory")
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("V/V0 of the gel")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(self.out / "swelling.png", dpi=110)
+        plt.close(fig)
+
+    def close(self) -> None:
+        if self.axis is not None:
+            self.axis.close()
