@@ -22,8 +22,6 @@ def element(family: str, cell: str, degree: int, shape: tuple[int, ...] = ()):
     return basix.ufl.element(family, cell, degree, shape=shape or None)
 
 
-
-
 def function_space(mesh, el):
     if LEGACY:
         return dolfinx.fem.FunctionSpace(mesh, el)
@@ -63,18 +61,31 @@ def num_cells_global(mesh) -> int:
     return mesh.topology.index_map(tdim).size_global
 
 
-
-
-
-
+def write_vtk_functions(vtkfile, functions, t: float, base, count: int) -> None:
+    """All functions on one grid at time t. dolfinx 0.5 lists the rank's piece once per
+    function in the .pvtu (ParaView then loads every point that many times): rank 0 keeps one
+    entry per piece."""
+    vtkfile.write_function(list(functions), t)
+    comm = functions[0].function_space.mesh.comm
+    if LEGACY and comm.rank == 0:
+        from pathlib import Path
+        pvtu = Path(f"{base}{count:06d}.pvtu")
+        lines = pvtu.read_text().splitlines(keepends=True)
+        seen, kept = set(), []
+        for line in lines:
+            if line.strip().startswith("<Piece "):
+                if line in seen:
+                    continue
+                seen.add(line)
+            kept.append(line)
+        pvtu.write_text("".join(kept))
+    comm.barrier()
 
 
 def sub_space_collapse(Vsub):
     """(collapsed space, map from collapsed dofs to parent dofs)."""
     out = Vsub.collapse()
     return out[0], out[1]
-
-
 
 
 def ghost_update_forward(vec):

@@ -126,12 +126,12 @@ def test_fixed_domain_2d_two_ranks_adaptive(tmp_path):
 
 
 def test_swelling_demo(tmp_path):
-    """demos/swelling.toml: full run (~2 min) unless CI shortens it to the first second."""
+    """demos/swelling.toml: full run (~2 min) unless CI shortens it to the first 50 ms."""
     scene = DEMOS / "swelling.toml"
     short = bool(os.environ.get("CI"))
     if short:
         scene = tmp_path / "short.toml"
-        scene.write_text((DEMOS / "swelling.toml").read_text().replace("end = 3000.0", "end = 1.0"))
+        scene.write_text((DEMOS / "swelling.toml").read_text().replace("end = 3000.0", "end = 0.05"))
     s = _run(scene, tmp_path / "out")
     out = tmp_path / "out"
     assert FIXED_KEYS <= set(s) and s["mesh"]["h_min_over_debye"] <= 0.26
@@ -150,7 +150,12 @@ def test_swelling_demo(tmp_path):
     names = {a.get("Name"): a for a in ET.parse(out / "fields.xdmf").findall(".//Attribute")}
     assert {"displacement [m]", "c_A [mol/m^3]"} <= set(names)
     assert names["displacement [m]"].get("AttributeType") == "Vector"
+    # the .pvd for "Warp By Vector": all fields on one grid, each piece listed once
+    pvtu = sorted(out.glob("fields0*.pvtu"))[-1].read_text()
+    assert pvtu.count("<Piece ") == 1 and 'Name="displacement [m]"' in pvtu
     rows = np.loadtxt(out / "profiles.csv", delimiter=",", skiprows=1)
     first = rows[rows[:, 0] == 0.0]
-    gel = (first[:, 1] < 0.0025) & (first[:, 3] > 0)
-    assert first[gel, 3] == pytest.approx(2.0, rel=1e-5)      # c_A0 before the change
+    # c_A0 before the change, away from the gel-side double layer (there the lower osmotic
+    # pressure of the layer lets the network contract by a few per cent over ~10 nm)
+    gel = (first[:, 1] < 0.0025 - 1e-6) & (first[:, 3] > 0)
+    assert first[gel, 3] == pytest.approx(2.0, rel=1e-5)

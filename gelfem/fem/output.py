@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 from dolfinx import fem
-from dolfinx.io import XDMFFile
+from dolfinx.io import VTKFile, XDMFFile
 
 from .. import compat
 from ..units import FARADAY
@@ -45,10 +45,16 @@ class FieldWriter:
         # map P1 output nodes to the solution's nodes (same mesh, P1 or P2 solution)
         self._sub = [compat.sub_space_collapse(prob.W1.sub(k)) for k in range(prob.nf)]
         self.path = None if path is None else Path(path).resolve()
-        self.file = None
+        self.file = self.pvd = None
+        self._pvd_count = 0
         if self.path is not None:
             self.file = XDMFFile(mesh.comm, str(self.path), "w")
             self.file.write_mesh(mesh)
+            if prob.nd:
+                # dolfinx's XDMF puts every function in its own grid (a ParaView block), so
+                # "Warp By Vector" there cannot colour by a concentration: the .pvd has all
+                # fields on one grid per time
+                self.pvd = VTKFile(mesh.comm, str(self.path.with_suffix(".pvd")), "w")
 
     def _nodal(self, k):
         Vk, dofs = self._sub[k]
@@ -79,12 +85,18 @@ class FieldWriter:
     def write(self, t: float) -> None:
         self.update()
         if self.file is not None:
-            for f in (*self.funcs, self.psi, self.rho, *self.extra):
+            fields = [*self.funcs, self.psi, self.rho, *self.extra]
+            for f in fields:
                 self.file.write_function(f, t)
+            if self.pvd is not None:
+                compat.write_vtk_functions(self.pvd, fields, t, self.path.with_suffix(""),
+                                           self._pvd_count)
+                self._pvd_count += 1
 
     def close(self) -> None:
-        if self.file is not None:
-            self.file.close()
+        for f in (self.file, self.pvd):
+            if f is not None:
+                f.close()
 
 
 def _fixed_charge_forms(prob, V):
