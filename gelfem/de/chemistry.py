@@ -12,6 +12,14 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 
+# Gmsh hexahedron: neighbours of each vertex along the local axes 0, 1, 2
+_HEX_NB = [(1, 3, 4), (0, 2, 5), (3, 1, 6), (2, 0, 7), (5, 7, 0), (4, 6, 1), (7, 5, 2), (6, 4, 3)]
+# (start, end, the start's neighbours along the two other axes) for the 12 edges
+_HEX_EDGE_FRAMES = [(a, _HEX_NB[a][d], tuple(_HEX_NB[a][e] for e in range(3) if e != d))
+                    for d, starts in enumerate(((0, 3, 4, 7), (0, 1, 4, 5), (0, 1, 2, 3)))
+                    for a in starts]
+
+
 def conductance(x: np.ndarray, cells: np.ndarray, D: float) -> sp.csr_matrix:
     """Symmetric graph Laplacian G (rows sum to 0): dn_i/dt = sum_j G_ij c_j."""
     n = len(x)
@@ -23,6 +31,15 @@ def conductance(x: np.ndarray, cells: np.ndarray, D: float) -> sp.csr_matrix:
             e1, e2 = x[i] - x[o], x[j] - x[o]
             cross = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
             w = 0.5 * np.sum(e1 * e2, axis=1) / cross        # cot(angle at o) / 2
+            rows += [i, j]
+            cols += [j, i]
+            vals += [D * w, D * w]
+    elif k == 8:  # hexahedra (boxes): two-point flux across the dual face, area (b c)/4
+        for a, b, others in _HEX_EDGE_FRAMES:
+            i, j = cells[:, a], cells[:, b]
+            L = np.linalg.norm(x[j] - x[i], axis=1)
+            area = np.prod([np.linalg.norm(x[cells[:, o]] - x[i], axis=1) for o in others], axis=0)
+            w = 0.25 * area / L
             rows += [i, j]
             cols += [j, i]
             vals += [D * w, D * w]

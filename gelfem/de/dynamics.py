@@ -8,6 +8,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .beams import BeamSet, beam_forces, stiffness_matrix
+from .beams3d import BeamSet3, beam_forces3, stiffness_fd
+
+
+def forces(b, x, theta, rest):
+    """(forces, moments, energy) of a 2D or 3D beam set."""
+    return (beam_forces3 if isinstance(b, BeamSet3) else beam_forces)(b, x, theta, rest)
 
 
 class UnstableStep(ValueError):
@@ -30,8 +36,13 @@ def critical_step(b: BeamSet, x0: np.ndarray, mass: np.ndarray, inertia: np.ndar
     """2 / omega_max of the linearised lattice (Lanczos on M^-1/2 K M^-1/2)."""
     import scipy.sparse as sp
     import scipy.sparse.linalg as spla
-    K = stiffness_matrix(b, x0)
-    m = np.column_stack([mass, mass, inertia]).ravel()
+    if isinstance(b, BeamSet3):
+        K = stiffness_fd(b, x0)
+        K = 0.5 * (K + K.T)
+        m = np.column_stack([mass, mass, mass, inertia, inertia, inertia]).ravel()
+    else:
+        K = stiffness_matrix(b, x0)
+        m = np.column_stack([mass, mass, inertia]).ravel()
     s = sp.diags(1.0 / np.sqrt(m))
     A = s @ K @ s
     try:
@@ -52,6 +63,7 @@ class Integrator:
     fix_x: np.ndarray = None        # particles with u_x = 0
     fix_y: np.ndarray = None
     fix_theta: np.ndarray = None
+    fix_z: np.ndarray = None
 
     def __post_init__(self):
         if not (0 < self.dt <= self.dt_crit):
@@ -60,22 +72,24 @@ class Integrator:
                                "0 < dt_factor < 1")
 
     def _constrain(self, a, alpha):
-        if self.fix_x is not None:
-            a[self.fix_x, 0] = 0.0
-        if self.fix_y is not None:
-            a[self.fix_y, 1] = 0.0
+        for axis, fix in enumerate((self.fix_x, self.fix_y, self.fix_z)):
+            if fix is not None:
+                a[fix, axis] = 0.0
         if self.fix_theta is not None:
             alpha[self.fix_theta] = 0.0
 
+    def _alpha(self, M):
+        return M / (self.inertia if M.ndim == 1 else self.inertia[:, None])
+
     def start(self, st: State, rest: np.ndarray) -> State:
-        st.F, st.M, st.energy = beam_forces(self.beams, st.x, st.theta, rest)
+        st.F, st.M, st.energy = forces(self.beams, st.x, st.theta, rest)
         return st
 
     def step(self, st: State, rest: np.ndarray) -> State:
         """One velocity-Verlet step; damping applied as an exact exponential decay."""
         h = self.dt
         a = st.F / self.mass[:, None]
-        alpha = st.M / self.inertia
+        alpha = self._alpha(st.M)
         self._constrain(a, alpha)
         st.v += 0.5 * h * a
         st.w += 0.5 * h * alpha
@@ -85,16 +99,17 @@ class Integrator:
             st.w *= decay
         st.x += h * st.v
         st.theta += h * st.w
-        st.F, st.M, st.energy = beam_forces(self.beams, st.x, st.theta, rest)
+        st.F, st.M, st.energy = forces(self.beams, st.x, st.theta, rest)
         a = st.F / self.mass[:, None]
-        alpha = st.M / self.inertia
+        alpha = self._alpha(st.M)
         self._constrain(a, alpha)
         st.v += 0.5 * h * a
         st.w += 0.5 * h * alpha
         return st
 
     def kinetic(self, st: State) -> float:
-        return 0.5 * float(np.dot(self.mass, np.sum(st.v**2, axis=1)) + np.dot(self.inertia, st.w**2))
+        w2 = st.w**2 if st.w.ndim == 1 else np.sum(st.w**2, axis=1)
+        return 0.5 * float(np.dot(self.mass, np.sum(st.v**2, axis=1)) + np.dot(self.inertia, w2))
 
     def relax(self, st: State, rest: np.ndarray, force_tol: float, max_steps: int) -> tuple[State, int]:
         """Damped steps until the largest residual force per particle is below force_tol."""
@@ -102,10 +117,9 @@ class Integrator:
             st = self.step(st, rest)
             if k % 20 == 0:
                 F = st.F.copy()
-                if self.fix_x is not None:
-                    F[self.fix_x, 0] = 0.0
-                if self.fix_y is not None:
-                    F[self.fix_y, 1] = 0.0
+                for axis, fix in enumerate((self.fix_x, self.fix_y, self.fix_z)):
+                    if fix is not None:
+                        F[fix, axis] = 0.0
                 if np.abs(F).max() < force_tol:
                     return st, k
             if not np.all(np.isfinite(st.x)):

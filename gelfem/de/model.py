@@ -49,7 +49,7 @@ def stretch_table(scene, n: int = 4001):
     mat = Material.from_scene(scene)
     l0 = prestretch(mat, scene.gel.fixed_charge, scene.bath.salt_initial)
     lam = np.linspace(0.5, 4.0, n)
-    p = np.array([free_stress(v, 2, mat, l0) for v in lam])
+    p = np.array([free_stress(v, scene.geometry.dim, mat, l0) for v in lam])
     # keep the stable (rising) branch
     top = int(np.argmax(p))
     return p[:top + 1], lam[:top + 1]
@@ -57,7 +57,7 @@ def stretch_table(scene, n: int = 4001):
 
 def eigen_stretch(model: DEModel, ch: "ChemState", salt: float) -> np.ndarray:
     """Per particle, the stretch lambda* at which the network holds the osmotic pressure of its
-    own ions *diluted by that stretch* (moles fixed, c = n / (V0 lambda^2); interface particles
+    own ions *diluted by that stretch* (moles fixed, c = n / (V0 lambda^dim); interface particles
     keep the Donnan value for their diluted fixed charge):
         free_stress(lambda) = RT (c+ + c- - 2 c_s)(lambda).
     The left side rises and the right side falls with lambda: one root, found by vectorised
@@ -70,8 +70,10 @@ def eigen_stretch(model: DEModel, ch: "ChemState", salt: float) -> np.ndarray:
     bnd[model.lattice.interface] = True
     n_minus = ch.c_minus * ch.volume
 
+    dim = model.lattice.dim
+
     def residual(lam):
-        V = V0 * lam**2
+        V = V0 * lam**dim
         cA = model.n_fixed / V
         cm = np.where(bnd, donnan_anion(salt, cA), n_minus / V)
         return np.interp(lam, lam_tab, p_tab) - RT * (2 * cm + cA - 2 * salt)
@@ -90,29 +92,34 @@ def eigen_stretch(model: DEModel, ch: "ChemState", salt: float) -> np.ndarray:
 
 
 def build(scene, lattice: Lattice) -> DEModel:
-    if scene.geometry.dim != 2:
-        raise SceneError("geometry.dim: the discrete-element model is 2D; allowed: 2")
-    if lattice.cells.shape[1] != 4:
-        raise SceneError("geometry.cells: the discrete-element lattice needs quadrilaterals "
-                         "(Hrennikoff cells); allowed: \"quad\"")
+    dim = scene.geometry.dim
+    if dim not in (2, 3) or lattice.dim != dim:
+        raise SceneError(f"geometry.dim: the discrete-element model needs a 2D or 3D mesh of "
+                         f"that dimension; allowed: 2, 3 (scene {dim}, mesh {lattice.dim})")
+    if lattice.cells.shape[1] != 2**dim:
+        raise SceneError("geometry.cells: the discrete-element lattice needs quadrilaterals or "
+                         "hexahedra (Hrennikoff cells); allowed: \"quad\"")
     E, nu = elastic_constants(scene)
+    timoshenko = scene.discrete.beam == "timoshenko"
     try:
-        alpha, gamma = calibrate(E, nu)
+        alpha, gamma = calibrate(E, nu, dim, timoshenko)
     except ValueError as err:
         raise SceneError(str(err)) from None
     from .calibrate import beam_set
-    beams = beam_set(lattice.x0, lattice.beams, lattice.diagonal, E, alpha, gamma)
+    beams = beam_set(lattice.x0, lattice.beams, lattice.diagonal, E, alpha, gamma, nu, timoshenko,
+                     lattice.share)
     mass = DENSITY * lattice.volume0
-    inertia = mass * lattice.volume0 / 6.0
-    fix_x = lattice.symmetry.get(0)
-    fix_y = lattice.symmetry.get(1)
+    inertia = mass * lattice.volume0 ** (2.0 / dim) / 6.0      # a square / cube of that size
+    fix = [lattice.symmetry.get(a) for a in range(dim)] + [None] * (3 - dim)
+    # mirror planes: no particle rotation there (in 3D also about the plane's normal, a small
+    # over-constraint: swelling rotates nothing)
     fix_t = np.unique(np.concatenate([v for v in lattice.symmetry.values()])) if lattice.symmetry else None
     dt_crit = critical_step(beams, lattice.x0, mass, inertia)
     # damping: a fraction of critical for the lowest mode, omega ~ pi c / (2 L)
-    half = max(np.ptp(lattice.x0[:, 0]), np.ptp(lattice.x0[:, 1]))
+    half = float(np.ptp(lattice.x0, axis=0).max())
     omega_min = math.pi * math.sqrt(E / DENSITY) / (2.0 * half)
     integ = Integrator(beams, mass, inertia, scene.discrete.dt_factor * dt_crit, dt_crit,
-                       2.0 * scene.discrete.damping * omega_min, fix_x, fix_y, fix_t)
+                       2.0 * scene.discrete.damping * omega_min, fix[0], fix[1], fix_t, fix[2])
     D = next(sp.D for sp in scene.species if sp.z < 0)
     return DEModel(scene, lattice, beams, integ, conductance(lattice.x0, lattice.cells, D),
                    scene.gel.fixed_charge * lattice.volume0, stretch_table(scene), E, nu)
@@ -133,8 +140,6 @@ def initial_chemistry(model: DEModel) -> ChemState:
     return ChemState(cm * V, cm, cA, V)
 
 
-
-
 def rest_lengths(model: DEModel, lam: np.ndarray) -> np.ndarray:
     b = model.beams
     return model.lattice.L0 * 0.5 * (lam[b.i] + lam[b.j])
@@ -150,5 +155,6 @@ def chem_step(model: DEModel, ch: ChemState, x: np.ndarray, salt: float, dt: flo
 
 
 def start_state(model: DEModel) -> State:
-    n = model.lattice.n
-    return State(model.lattice.x0.copy(), np.zeros(n), np.zeros((n, 2)), np.zeros(n))
+    n, dim = model.lattice.n, model.lattice.dim
+    rot = (n,) if dim == 2 else (n, 3)
+    return State(model.lattice.x0.copy(), np.zeros(rot), np.zeros((n, dim)), np.zeros(rot))

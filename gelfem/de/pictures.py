@@ -6,9 +6,16 @@ import numpy as np
 
 
 def _outline(lat):
-    """Boundary edges of the gel cells (edges of exactly one cell)."""
-    k = lat.cells.shape[1]
-    e = np.sort(np.concatenate([lat.cells[:, [a, (a + 1) % k]] for a in range(k)]), axis=1)
+    """Boundary edges of the gel cells (edges of exactly one cell); in 3D the boundary edges
+    of the face z = 0 (the cut the pictures show)."""
+    cells = lat.cells
+    if lat.dim == 3:
+        from .lattice import HEX_FACES
+        on = np.abs(lat.x0[:, 2]) < 1e-12 * np.abs(lat.x0).max()
+        faces = np.concatenate([cells[:, list(f)] for f in HEX_FACES])
+        cells = faces[np.all(on[faces], axis=1)]
+    k = cells.shape[1]
+    e = np.sort(np.concatenate([cells[:, [a, (a + 1) % k]] for a in range(k)]), axis=1)
     u, cnt = np.unique(e, axis=0, return_counts=True)
     return u[cnt == 1]
 
@@ -19,9 +26,12 @@ def de_pictures(out, scene, lat, snaps, rows) -> None:
     import matplotlib.pyplot as plt
     from matplotlib.collections import LineCollection
     keys = sorted(snaps)
+    cut = np.ones(lat.n, bool) if lat.dim == 2 else \
+        np.abs(lat.x0[:, 2]) < 1e-12 * np.abs(lat.x0).max()       # 3D: the particles at z = 0
     fig, ax = plt.subplots(2, len(keys), figsize=(4.3 * len(keys), 7.5))
     for col, k in enumerate(keys):
         t, x, cm, cA = snaps[k]
+        x, cm, cA = x[cut], cm[cut], cA[cut]
         for row, (val, name) in enumerate(((cA, "fixed charge c_A [mM]"), (cm, "mobile anions c_Cl [mM]"))):
             a = ax[row, col]
             sc = a.scatter(x[:, 0] * 1e3, x[:, 1] * 1e3, c=val, s=6, cmap="viridis")
@@ -38,7 +48,7 @@ def de_pictures(out, scene, lat, snaps, rows) -> None:
     t1, x1 = snaps[keys[-1]][0], snaps[keys[-1]][1]
     fig, a = plt.subplots(figsize=(5.5, 5.5))
     for x, color, label in ((x0, "black", "t <= 0"), (x1, "0.55", f"steady state (t = {t1:.3g} s)")):
-        segs = x[edges] * 1e3
+        segs = x[edges][:, :, :2] * 1e3
         a.add_collection(LineCollection(segs, colors=color, linewidths=2, label=label))
     a.autoscale()
     a.set_aspect("equal")

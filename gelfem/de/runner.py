@@ -40,7 +40,7 @@ def run(scene, out: Path, log=print) -> dict:
     keep = {0, len(times) // 2, len(times) - 1}
     V0 = lat.volume0.sum()
     centre = int(np.argmin(np.linalg.norm(lat.x0, axis=1)))
-    face_pt = np.zeros(2)
+    face_pt = np.zeros(lat.dim)
     face_pt[0] = scene.geometry.gel[0] / 2
     face = int(np.argmin(np.linalg.norm(lat.x0 - face_pt, axis=1)))
     with open(out / "history.csv", "w", newline="") as fh:
@@ -78,7 +78,8 @@ def run(scene, out: Path, log=print) -> dict:
         "donnan_potential_check": st_c.potential,
         "interface_potential": y0 * thermal_voltage(T),
         "swelling_ratio": rows[-1][1],
-        "mesh": {"cells": int(len(lat.cells)), "dofs": 3 * lat.n, "particles": lat.n,
+        "mesh": {"cells": int(len(lat.cells)), "dofs": (3 if lat.dim == 2 else 6) * lat.n,
+                 "particles": lat.n,
                  "beams": int(len(lat.beams)), "h_min": h_min,
                  "h_min_over_debye": h_min / st_c.debye_gel},
         "steps": len(times) - 1, "newton_iterations": None, "mechanical_steps": mech_steps,
@@ -96,8 +97,9 @@ def _write_fields(out: Path, lat, snaps) -> None:
     (meshio) with the displacement for ParaView's Warp By Vector."""
     import os
 
-    pts = np.column_stack([lat.x0, np.zeros(lat.n)])
-    cells = [("quad" if lat.cells.shape[1] == 4 else "triangle", lat.cells)]
+    pts = _pad3(lat.x0)
+    kind = {3: "triangle", 4: "quad", 8: "hexahedron"}[lat.cells.shape[1]]
+    cells = [(kind, lat.cells)]
     here = os.getcwd()
     os.chdir(out)   # meshio writes the .h5 beside the working directory, not the .xdmf
     try:
@@ -112,6 +114,10 @@ def _write_series(lat, snaps, pts, cells) -> None:
         w.write_points_cells(pts, cells)
         for k in sorted(snaps):
             t, x, cm, cA = snaps[k]
-            u = np.column_stack([x - lat.x0, np.zeros(lat.n)])
+            u = _pad3(x - lat.x0)
             w.write_data(t, point_data={"c_Cl [mol/m^3]": cm, "c_Na [mol/m^3]": cm + cA,
                                         "c_fixed [mol/m^3]": cA, "displacement [m]": u})
+
+
+def _pad3(a: np.ndarray) -> np.ndarray:
+    return a if a.shape[1] == 3 else np.column_stack([a, np.zeros(len(a))])

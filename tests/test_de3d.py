@@ -1,0 +1,183 @@
+"""Discrete elements in 3D (hexahedral Hrennikoff lattice, 3D corotational beams) and the
+Timoshenko option: calibration, exact beam theory, patch test, energy, critical step, lattice
+diffusion, free swelling against the statistical theory, same mesh as the FE model."""
+import json
+import math
+
+import numpy as np
+import pytest
+
+from conftest import run_cli
+from gelfem import scene as scn
+from gelfem.de import model as dem
+from gelfem.de.beams import BeamSet, stiffness_matrix
+from gelfem.de.beams3d import beam_forces3, stiffness_fd
+from gelfem.de.calibrate import bending_pair, block_moduli, calibrate, regular_block
+from gelfem.de.chemistry import conductance, diffuse
+from gelfem.de.dynamics import Integrator, UnstableStep
+from gelfem.de.lattice import dual_volumes, from_msh
+from gelfem.geometry.build import write_msh
+from gelfem.theory.swelling import Material, swelling_ratio
+
+CUBE = {"model": "discrete-element",
+        "geometry": {"dim": 3, "bath": [0.015] * 3, "gel": [0.005] * 3, "symmetry": "eighth",
+                     "interface_size": 5e-4, "bulk_size": 5e-4, "cells": "quad"},
+        "time": {"end": 1000.0}, "discrete": {"chem_steps": 20},
+        "output": {"png": False}}
+
+
+@pytest.fixture(scope="module")
+def cube(tmp_path_factory):
+    s = scn.parse(CUBE)
+    f = tmp_path_factory.mktemp("de3") / "cube.msh"
+    write_msh(s, f)
+    lat = from_msh(f)
+    return s, f, lat, dem.build(s, lat)
+
+
+@pytest.mark.parametrize("timoshenko", [False, True])
+def test_calibrated_3d_lattice_has_target_E_and_nu(timoshenko):
+    E, nu = 2.4e4, 0.3
+    alpha, gamma = calibrate(E, nu, 3, timoshenko)
+    E_l, nu_l = block_moduli(alpha * E, gamma, n=8, dim=3, nu=nu, timoshenko=timoshenko)
+    assert E_l == pytest.approx(E, rel=0.05)          # a larger block than calibrated on
+    assert nu_l == pytest.approx(nu, rel=0.05)
+
+
+def test_timoshenko_cantilever_is_the_exact_beam_theory():
+    """One beam clamped at i, transverse force at j: Euler-Bernoulli tip deflection
+    P L^3 / 3EI, Timoshenko times (1 + Phi/4), Phi = 12 EI/(kappa G A L^2)."""
+    L, ka, kb, nu = 2.0, 50.0, 3.0, 0.3
+    x = np.array([[0.0, 0.0], [L, 0.0]])
+    tips = {}
+    for timo in (False, True):
+        k1, k2 = bending_pair(np.array([kb]), np.array([ka]), np.array([L]), nu, timo)
+        b = BeamSet(np.array([0]), np.array([1]), x[1:] - x[:1], np.array([ka]), k1, 2, kc=k2)
+        K = stiffness_matrix(b, x).toarray()[3:, 3:]
+        tips[timo] = np.linalg.solve(K, [0.0, 1.0, 0.0])[1]
+    EI = kb * L / 2
+    GA = ka * L / (2 * (1 + nu))                     # EA = k_a L, G = E / (2 (1 + nu))
+    Phi = 12 * EI / ((5 / 6) * GA * L**2)
+    assert tips[False] == pytest.approx(L**3 / (3 * EI), rel=1e-12)
+    assert tips[True] / tips[False] == pytest.approx(1 + Phi / 4, rel=1e-12)
+
+
+def test_3d_stiffness_is_the_derivative_of_the_forces(cube):
+    s, _, lat, m = cube
+    K = stiffness_fd(m.beams, lat.x0)
+    assert abs(K - K.T).max() < 1e-6 * abs(K).max()
+    rng = np.random.default_rng(1)
+    du = 1e-6 * lat.L0.min() * rng.standard_normal((lat.n, 3))
+    dth = 1e-6 * rng.standard_normal((lat.n, 3))
+    F, M, _ = beam_forces3(m.beams, lat.x0 + du, dth, lat.L0)
+    lin = -(K @ np.hstack([du, dth]).ravel()).reshape(-1, 6)
+    assert np.abs(np.hstack([F, M]) - lin).max() < 1e-4 * np.abs(lin).max()
+
+
+def test_3d_patch_uniform_eigenstrain_uniform_expansion(cube):
+    s, _, lat, m = cube
+    rest = lat.L0 * 1.03
+    st = m.integrator.start(dem.start_state(m), rest)
+    st, _ = m.integrator.relax(st, rest, 1e-14, 100000)
+    assert np.allclose(st.x, 1.03 * lat.x0, rtol=0, atol=1e-9 * lat.x0.max())
+    assert np.abs(st.theta).max() < 1e-9
+    V = dual_volumes(st.x, lat.cells, lat.n)
+    assert V.sum() / lat.volume0.sum() == pytest.approx(1.03**3, rel=1e-9)
+
+
+def test_3d_energy_conserved_and_blowup_above_critical(cube):
+    s, _, lat, m = cube
+    it = m.integrator
+    rng = np.random.default_rng(3)
+    integ = Integrator(m.beams, it.mass, it.inertia, 0.05 * it.dt_crit, it.dt_crit, 0.0,
+                       it.fix_x, it.fix_y, it.fix_theta, it.fix_z)
+    st = dem.start_state(m)
+    st.x += 1e-7 * rng.standard_normal(st.x.shape)
+    st.theta += 1e-5 * rng.standard_normal(st.theta.shape)
+    for a, fix in enumerate((it.fix_x, it.fix_y, it.fix_z)):
+        st.x[fix, a] = lat.x0[fix, a]
+    st.theta[it.fix_theta] = 0.0
+    rest = lat.L0.copy()
+    st = integ.start(st, rest)
+    total = []
+    for _ in range(10000):
+        st = integ.step(st, rest)
+        total.append(st.energy + integ.kinetic(st))
+    total = np.array(total)
+    assert abs(total[-1000:].mean() - total[:1000].mean()) / total[:1000].mean() < 1e-6
+    with pytest.raises(UnstableStep, match="critical step"):
+        Integrator(m.beams, it.mass, it.inertia, 1.05 * it.dt_crit, it.dt_crit)
+    bad = Integrator(m.beams, it.mass, it.inertia, 1.3 * it.dt_crit, 10 * it.dt_crit, 0.0,
+                     it.fix_x, it.fix_y, it.fix_theta, it.fix_z)
+    st2 = dem.start_state(m)
+    st2.x += 1e-9 * rng.standard_normal(st2.x.shape)
+    st2 = bad.start(st2, rest)
+    e0 = st2.energy
+    with np.errstate(over="ignore", invalid="ignore"):
+        for _ in range(400):
+            st2 = bad.step(st2, rest)
+    assert not np.isfinite(st2.energy) or st2.energy > 1e6 * e0
+
+
+def _series(x, t, terms=400):
+    k = np.arange(terms)[:, None]
+    lam = (2 * k + 1) * math.pi / 2
+    return np.sum(4 * (-1) ** k / ((2 * k + 1) * math.pi) * np.cos(lam * x) * np.exp(-lam**2 * t), axis=0)
+
+
+def test_3d_lattice_diffusion_conserves_and_converges_at_second_order():
+    x, cells, _, _ = regular_block(3, 2, 2)
+    G = conductance(x, cells, 2.0)
+    assert np.allclose(np.asarray(G.sum(axis=0)).ravel(), 0.0, atol=1e-12)
+    errs, hs = [], []
+    for n in (8, 16, 32):
+        x, cells, _, _ = regular_block(n, 1, 1)
+        x = x / n
+        G = conductance(x, cells, 1.0)
+        V = dual_volumes(x, cells, len(x))
+        bnd = np.where(np.isclose(x[:, 0], 1.0))[0]
+        c = np.ones(len(x))
+        c[bnd] = 0.0
+        T, steps = 0.1, int(round(0.1 / (0.2 / n**2)))
+        for _ in range(steps):
+            c = diffuse(c * V, V, G, T / steps, bnd, np.zeros(len(bnd)))
+        errs.append(np.abs(c - _series(x[:, 0], T)).max())
+        hs.append(1 / n)
+    assert np.polyfit(np.log(hs), np.log(errs), 1)[0] == pytest.approx(2.0, abs=0.25)
+
+
+@pytest.mark.parametrize("beam", ["euler-bernoulli", "timoshenko"])
+def test_3d_free_swelling_is_the_statistical_ratio(tmp_path, cube, beam):
+    s, f, _, _ = cube
+    text = "\n".join([
+        'model = "discrete-element"',
+        "[geometry]", "dim = 3", f'mesh = "{f}"', 'symmetry = "eighth"',
+        "bath = [0.015, 0.015, 0.015]", "gel = [0.005, 0.005, 0.005]",
+        "[time]", "end = 1000.0", "[discrete]", "chem_steps = 20", f'beam = "{beam}"'])
+    (tmp_path / "s.toml").write_text(text + "\n")
+    p = run_cli(["run", tmp_path / "s.toml", "--out", tmp_path / "out"])
+    assert p.returncode == 0, p.stderr[-3000:]
+    r = json.loads((tmp_path / "out" / "summary.json").read_text())
+    Q = swelling_ratio(Material.from_scene(s), 2.0, 2.0, 1.0, dim=3)
+    assert r["swelling_ratio"] == pytest.approx(Q, rel=0.02)      # measured 7e-6
+    assert r["fixed_charge_moles_change"] < 1e-12
+    assert r["mesh"]["particles"] == 216
+    import meshio
+    with meshio.xdmf.TimeSeriesReader(str(tmp_path / "out" / "particles.xdmf")) as rd:
+        pts, cells = rd.read_points_cells()
+        assert cells[0].type == "hexahedron"
+        _, pd, _ = rd.read_data(rd.num_steps - 1)
+        assert np.abs(pd["displacement [m]"][:, 2]).max() > 1e-5
+
+
+def test_3d_particles_are_the_fe_gel_vertices(cube):
+    from mpi4py import MPI
+
+    from gelfem import compat
+    from gelfem.fem.mesh import load_mesh
+    from gelfem.geometry.box import GROUPS
+    s, f, lat, _ = cube
+    sm = load_mesh(s.with_(model="chemo-electric", geometry={"mesh": str(f)}), MPI.COMM_WORLD)
+    gel_cells = sm.cell_tags.find(GROUPS["gel"])
+    nodes = np.unique(compat.cell_geometry_dofs(sm.mesh)[gel_cells])
+    assert MPI.COMM_WORLD.size > 1 or len(nodes) == lat.n
