@@ -41,7 +41,12 @@ def main(path, field, png):
     pv.ColorBy(display, ("POINTS", field))
     display.RescaleTransferFunctionToDataRange(True)
     display.SetScalarBarVisibility(view, True)
-    view.InteractionMode = "2D"
+    zmin, zmax = raw.GetBounds()[4:6]
+    if zmax > zmin:                      # 3D: look at the cube from a corner
+        view.CameraPosition = [1.0, 0.8, 1.2]
+        view.CameraViewUp = [0.0, 0.0, 1.0]
+    else:
+        view.InteractionMode = "2D"
     pv.ResetCamera(view)
     pv.SaveScreenshot(os.path.abspath(png), view, ImageResolution=[900, 700])
     data = pv.servermanager.Fetch(pv.MergeBlocks(Input=source))

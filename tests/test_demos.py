@@ -159,3 +159,15 @@ def test_swelling_demo(tmp_path):
     # pressure of the layer lets the network contract by a few per cent over ~10 nm)
     gel = (first[:, 1] < 0.0025 - 1e-6) & (first[:, 3] > 0)
     assert first[gel, 3] == pytest.approx(2.0, rel=1e-5)
+
+
+def test_cube_de_demo(tmp_path):
+    """demos/cube_de.toml: the 3D discrete-element gel cube reaches the 3D statistical ratio."""
+    from gelfem import scene as scn
+    from gelfem.theory.swelling import Material, swelling_ratio
+    s = _run(DEMOS / "cube_de.toml", tmp_path)
+    Q = swelling_ratio(Material.from_scene(scn.load(DEMOS / "cube_de.toml")), 2.0, 2.0, 1.0, dim=3)
+    assert s["swelling_ratio"] == pytest.approx(Q, rel=1e-3)
+    assert s["mesh"]["particles"] == 11**3
+    for f in ("particles.xdmf", "particles.png", "outline.png", "swelling.png"):
+        assert (tmp_path / f).stat().st_size > 1000

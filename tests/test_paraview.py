@@ -45,3 +45,13 @@ def test_fibre_particles_warp_in_paraview(tmp_path):
     q = json.loads((tmp_path / "out" / "summary.json").read_text())["swelling_ratio"]
     # the warped quarter fibre reaches out to its swollen half-width, about sqrt(Q) 2.5 mm
     assert v["bounds"][1] == pytest.approx(0.0025 * q**0.5, rel=0.02)
+
+
+def test_cube_particles_warp_in_paraview(tmp_path):
+    p = run_cli(["run", ROOT / "demos" / "cube_de.toml", "--out", tmp_path / "out"])
+    assert p.returncode == 0, p.stderr[-3000:]
+    v = paraview_view(tmp_path / "out" / "particles.xdmf", "c_Na [mol/m^3]", tmp_path / "pv.png")
+    q = json.loads((tmp_path / "out" / "summary.json").read_text())["swelling_ratio"]
+    assert v["warped"] and v["points"] == 11**3
+    for axis in range(3):      # the eighth cube reaches out to Q^(1/3) 2.5 mm on every axis
+        assert v["bounds"][2 * axis + 1] == pytest.approx(0.0025 * q ** (1 / 3), rel=0.02)
