@@ -82,6 +82,10 @@ class Numerics:
     coupling: str = "monolithic"      # "staggered" only as a demonstration of failure
     lumped: bool = True               # vertex quadrature for mass and charge terms
     reuse_factorisation: bool = True  # modified Newton: keep the slab LU across iterations/slabs
+    # Newton stops (PETSc SNES: any one suffices). The residual norm is not uniform across the
+    # Debye-layer rows (tiny cells): for slabs far below 1 ms (the double layer relaxing right
+    # after the bath exchange) 1e-11 stops far from the solution; use 1e-14 / 1e-12 / 1e-12
+    # there (the runner warns). Adaptive runs from 1 ms on are converged with the defaults.
     newton_rtol: float = 1e-10
     newton_atol: float = 1e-11
     newton_stol: float = 1e-9         # relative size of the last Newton update

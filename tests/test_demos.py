@@ -94,6 +94,9 @@ def test_fixed_domain_2d_two_ranks_short(tmp_path):
     # (20 slabs of 1 ns: the double layer relaxing after the bath exchange, the stiffest phase)
     text = (DEMOS / "fixed_domain.toml").read_text().replace("end = 3000.0", "end = 2.0e-8")
     text = text.replace("dt_initial = 1.0e-3", "dt_initial = 1.0e-9\nadaptive = false")
+    # ns slabs need the tight Newton stops (the default residual stop gave -0.0193 V here)
+    text = text.replace("[output]", "[numerics]\nnewton_atol = 1e-14\nnewton_rtol = 1e-12\n"
+                                    "newton_stol = 1e-12\nnewton_max_it = 40\n\n[output]")
 
     scene = tmp_path / "short.toml"
     scene.write_text(text)
@@ -101,12 +104,12 @@ def test_fixed_domain_2d_two_ranks_short(tmp_path):
     b = _run(scene, tmp_path / "par", mpi=True)
     for k in ("Na", "Cl"):
         assert a["gel_center"][k] == pytest.approx(b["gel_center"][k], rel=1e-8)
-    # Not asserted: the interface potential in this phase. Known defect (issue 4 note): it
-    # differs between 1 and 2 ranks from 6e-6 up to 15% (-0.019285 V vs -0.016316 V), varying
-    # from run to run; the residual-norm Newton stop is loose in the layer rows and a
-    # solution-based stop does not converge there. The adaptive run below agrees to 1e-8
-    # once the layer has relaxed.
-    assert np.isfinite(b["interface_potential"]) and b["interface_potential"] < 0
+    # The potential in this phase is ill-conditioned (electroneutral bulk, ell^2/h^2 ~ 1e-10):
+    # serial MUMPS, serial PETSc LU and 2-rank MUMPS agree to ~5e-6, not 1e-8 (measured).
+    assert b["interface_potential"] == pytest.approx(a["interface_potential"], rel=2e-5)
+    assert b["donnan_potential"] == pytest.approx(a["donnan_potential"], rel=2e-5)
+    # and it is the converged value
+    assert a["interface_potential"] == pytest.approx(-0.008491, rel=1e-3)
     assert a["steps"] == b["steps"] == 20
     _check_outputs(tmp_path / "par", 2)
 

@@ -94,8 +94,8 @@ def test_dimension_defaults():
         parse({"model": "statistical", "geometry": {"dim": 1, "symmetry": "quarter"}})
 
 
-def test_unbuilt_model_is_a_clear_error(tmp_path):
+def test_bad_mechanics_key_is_a_clear_error(tmp_path):
     f = tmp_path / "cem.toml"
-    f.write_text('model = "chemo-electro-mechanical"\n')
+    f.write_text('model = "chemo-electro-mechanical"\n[mechanics]\nboundary = "glued"\n')
     p = run_cli(["run", f, "--out", tmp_path / "o"])
-    assert p.returncode == 2 and "not implemented yet" in p.stderr and "Traceback" not in p.stderr
+    assert p.returncode == 2 and "mechanics.boundary" in p.stderr and "Traceback" not in p.stderr

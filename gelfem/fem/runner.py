@@ -30,6 +30,18 @@ def resolution_warning(smesh, scene) -> str | None:
     return None
 
 
+def tolerance_warning(scene) -> str | None:
+    """Slabs far below 1 ms with the default Newton stops: measured to stop far from the
+    solution (1-ns slabs: interface potential -19.3 mV instead of -8.49 mV)."""
+    n = scene.numerics
+    if scene.time.dt_initial < 1e-6 and (n.newton_atol > 1e-13 or n.newton_stol > 1e-11):
+        return ("WARNING: time.dt_initial < 1e-6 s with numerics.newton_atol/newton_stol of "
+                f"{n.newton_atol:g}/{n.newton_stol:g}: the residual stop is loose in the "
+                "Debye-layer rows for such slabs; use newton_atol = 1e-14, newton_rtol = 1e-12, "
+                "newton_stol = 1e-12, newton_max_it = 40")
+    return None
+
+
 def points(scene):
     g = scene.geometry
     d = g.dim
@@ -55,6 +67,9 @@ def run(scene, out: Path, comm=MPI.COMM_WORLD, hooks=()) -> dict:
     warn = resolution_warning(smesh, scene)
     if warn:
         say(comm, warn, file=sys.stderr)
+    tight = tolerance_warning(scene)
+    if tight:
+        say(comm, tight, file=sys.stderr)
     prob = ce.build(scene, smesh)
     nf = prob.nf
     centre, face, far = points(scene)
