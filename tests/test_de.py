@@ -7,12 +7,11 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, run_cli
+from de_checks import diffusion_rate, energy_and_blowup
 from gelfem import scene as scn
 from gelfem.de import model as dem
-from gelfem.de.beams import beam_forces
 from gelfem.de.calibrate import block_moduli, calibrate, regular_block
-from gelfem.de.chemistry import conductance, diffuse
-from gelfem.de.dynamics import Integrator, UnstableStep
+from gelfem.de.chemistry import conductance
 from gelfem.de.lattice import dual_volumes, from_msh
 from gelfem.geometry.build import write_msh
 from gelfem.theory.swelling import Material, swelling_ratio
@@ -57,65 +56,12 @@ def test_patch_uniform_eigenstrain_uniform_expansion(fiber):
 
 def test_energy_conserved_without_damping_and_blowup_above_critical(fiber):
     s, _, lat, m = fiber
-    rng = np.random.default_rng(3)
-    integ = Integrator(m.beams, m.integrator.mass, m.integrator.inertia,
-                       0.05 * m.integrator.dt_crit, m.integrator.dt_crit, 0.0,
-                       m.integrator.fix_x, m.integrator.fix_y, m.integrator.fix_theta)
-    st = dem.start_state(m)
-    st.x += 1e-7 * rng.standard_normal(st.x.shape)
-    st.x[integ.fix_x, 0] = lat.x0[integ.fix_x, 0]
-    st.x[integ.fix_y, 1] = lat.x0[integ.fix_y, 1]
-    rest = lat.L0.copy()
-    st = integ.start(st, rest)
-    total = []
-    for k in range(10000):
-        st = integ.step(st, rest)
-        total.append(st.energy + integ.kinetic(st))
-    total = np.array(total)
-    drift = abs(total[-1000:].mean() - total[:1000].mean()) / total[:1000].mean()
-    assert drift < 1e-6
-    # the guard refuses a step above the critical one, with a clear message
-    with pytest.raises(UnstableStep, match="critical step"):
-        Integrator(m.beams, integ.mass, integ.inertia, 1.05 * integ.dt_crit, integ.dt_crit)
-    # and above it the motion does blow up (guard bypassed on purpose)
-    bad = Integrator(m.beams, integ.mass, integ.inertia, 1.3 * integ.dt_crit, 10 * integ.dt_crit, 0.0,
-                     integ.fix_x, integ.fix_y, integ.fix_theta)
-    st2 = dem.start_state(m)
-    st2.x += 1e-9 * rng.standard_normal(st2.x.shape)
-    st2 = bad.start(st2, rest)
-    e0 = st2.energy
-    with np.errstate(over="ignore", invalid="ignore"):
-        for _ in range(400):
-            st2 = bad.step(st2, rest)
-    assert not np.isfinite(st2.energy) or st2.energy > 1e6 * e0
-
-
-def _series(x, t, terms=400):
-    k = np.arange(terms)[:, None]
-    lam = (2 * k + 1) * math.pi / 2
-    return np.sum(4 * (-1) ** k / ((2 * k + 1) * math.pi) * np.cos(lam * x) * np.exp(-lam**2 * t), axis=0)
+    energy_and_blowup(m, lat)
 
 
 def test_lattice_diffusion_converges_at_second_order():
-    """Slab 0 < x < 1, c = 1 initially, c = 0 at x = 1, no flux at x = 0: the particle
-    graph's finite volumes against the Fourier series, dt ~ h^2."""
-    errs, hs = [], []
-    for n in (8, 16, 32, 64):
-        x, cells, _, _ = regular_block(n, 1)
-        x = x / n
-        cells = np.array(cells)
-        G = conductance(x, cells, 1.0)
-        V = dual_volumes(x, cells, len(x))
-        bnd = np.where(np.isclose(x[:, 0], 1.0))[0]
-        c = np.ones(len(x))
-        c[bnd] = 0.0
-        T, steps = 0.1, int(round(0.1 / (0.2 / n**2)))
-        for _ in range(steps):
-            c = diffuse(c * V, V, G, T / steps, bnd, np.zeros(len(bnd)))
-        errs.append(np.abs(c - _series(x[:, 0], T)).max())
-        hs.append(1 / n)
-    rate = np.polyfit(np.log(hs), np.log(errs), 1)[0]
-    print(f"lattice diffusion: max errors {errs}, rate {rate:.3f}")
+    """Slab 0 < x < 1 against the Fourier series on refined bars of squares."""
+    rate = diffusion_rate(lambda n: regular_block(n, 1)[:2], (8, 16, 32, 64))
     assert rate == pytest.approx(2.0, abs=0.25)
 
 

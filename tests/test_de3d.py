@@ -2,19 +2,18 @@
 Timoshenko option: calibration, exact beam theory, patch test, energy, critical step, lattice
 diffusion, free swelling against the statistical theory, same mesh as the FE model."""
 import json
-import math
 
 import numpy as np
 import pytest
 
 from conftest import run_cli
+from de_checks import diffusion_rate, energy_and_blowup
 from gelfem import scene as scn
 from gelfem.de import model as dem
 from gelfem.de.beams import BeamSet, stiffness_matrix
 from gelfem.de.beams3d import beam_forces3, stiffness_fd
 from gelfem.de.calibrate import bending_pair, block_moduli, calibrate, regular_block
-from gelfem.de.chemistry import conductance, diffuse
-from gelfem.de.dynamics import Integrator, UnstableStep
+from gelfem.de.chemistry import conductance
 from gelfem.de.lattice import dual_volumes, from_msh
 from gelfem.geometry.build import write_msh
 from gelfem.theory.swelling import Material, swelling_ratio
@@ -87,63 +86,15 @@ def test_3d_patch_uniform_eigenstrain_uniform_expansion(cube):
 
 def test_3d_energy_conserved_and_blowup_above_critical(cube):
     s, _, lat, m = cube
-    it = m.integrator
-    rng = np.random.default_rng(3)
-    integ = Integrator(m.beams, it.mass, it.inertia, 0.05 * it.dt_crit, it.dt_crit, 0.0,
-                       it.fix_x, it.fix_y, it.fix_theta, it.fix_z)
-    st = dem.start_state(m)
-    st.x += 1e-7 * rng.standard_normal(st.x.shape)
-    st.theta += 1e-5 * rng.standard_normal(st.theta.shape)
-    for a, fix in enumerate((it.fix_x, it.fix_y, it.fix_z)):
-        st.x[fix, a] = lat.x0[fix, a]
-    st.theta[it.fix_theta] = 0.0
-    rest = lat.L0.copy()
-    st = integ.start(st, rest)
-    total = []
-    for _ in range(10000):
-        st = integ.step(st, rest)
-        total.append(st.energy + integ.kinetic(st))
-    total = np.array(total)
-    assert abs(total[-1000:].mean() - total[:1000].mean()) / total[:1000].mean() < 1e-6
-    with pytest.raises(UnstableStep, match="critical step"):
-        Integrator(m.beams, it.mass, it.inertia, 1.05 * it.dt_crit, it.dt_crit)
-    bad = Integrator(m.beams, it.mass, it.inertia, 1.3 * it.dt_crit, 10 * it.dt_crit, 0.0,
-                     it.fix_x, it.fix_y, it.fix_theta, it.fix_z)
-    st2 = dem.start_state(m)
-    st2.x += 1e-9 * rng.standard_normal(st2.x.shape)
-    st2 = bad.start(st2, rest)
-    e0 = st2.energy
-    with np.errstate(over="ignore", invalid="ignore"):
-        for _ in range(400):
-            st2 = bad.step(st2, rest)
-    assert not np.isfinite(st2.energy) or st2.energy > 1e6 * e0
-
-
-def _series(x, t, terms=400):
-    k = np.arange(terms)[:, None]
-    lam = (2 * k + 1) * math.pi / 2
-    return np.sum(4 * (-1) ** k / ((2 * k + 1) * math.pi) * np.cos(lam * x) * np.exp(-lam**2 * t), axis=0)
+    energy_and_blowup(m, lat, theta_noise=1e-5)
 
 
 def test_3d_lattice_diffusion_conserves_and_converges_at_second_order():
     x, cells, _, _ = regular_block(3, 2, 2)
     G = conductance(x, cells, 2.0)
     assert np.allclose(np.asarray(G.sum(axis=0)).ravel(), 0.0, atol=1e-12)
-    errs, hs = [], []
-    for n in (8, 16, 32):
-        x, cells, _, _ = regular_block(n, 1, 1)
-        x = x / n
-        G = conductance(x, cells, 1.0)
-        V = dual_volumes(x, cells, len(x))
-        bnd = np.where(np.isclose(x[:, 0], 1.0))[0]
-        c = np.ones(len(x))
-        c[bnd] = 0.0
-        T, steps = 0.1, int(round(0.1 / (0.2 / n**2)))
-        for _ in range(steps):
-            c = diffuse(c * V, V, G, T / steps, bnd, np.zeros(len(bnd)))
-        errs.append(np.abs(c - _series(x[:, 0], T)).max())
-        hs.append(1 / n)
-    assert np.polyfit(np.log(hs), np.log(errs), 1)[0] == pytest.approx(2.0, abs=0.25)
+    rate = diffusion_rate(lambda n: regular_block(n, 1, 1)[:2], (8, 16, 32))
+    assert rate == pytest.approx(2.0, abs=0.25)
 
 
 @pytest.mark.parametrize("beam", ["euler-bernoulli", "timoshenko"])

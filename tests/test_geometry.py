@@ -37,7 +37,6 @@ def test_groups_sizes_and_readers_agree(geo, extra, tmp_path):
     assert set(facets) == {"interface", "outer", *extra}
     assert groups["gel"].sum() > 0 and groups["bath"].sum() > 0
     assert groups["gel"].sum() + groups["bath"].sum() == len(cells)
-    dim = s.geometry.dim
     g = np.array(s.geometry.gel) / 2
     b = np.array(s.geometry.bath) / 2
     # every gel cell lies inside the gel box, every bath cell outside it

@@ -4,7 +4,6 @@ One exact solution, written once for numpy and UFL (pass the maths module), nond
 on X = x/L in [0, 2] with ell^2 ~ 0.1 (declared permittivity scaling), so that every term of
 Nernst-Planck-Poisson matters."""
 import math
-import types
 
 import numpy as np
 import pytest

@@ -11,7 +11,6 @@ from gelfem.theory.poisson_boltzmann import space_charge
 from gelfem.theory.statistical import equilibrium
 from gelfem.theory.swelling import (Material, free_stress, neutral_swelling_ratio, prestretch,
                                     swelling_ratio)
-from gelfem.units import GAS_CONSTANT
 
 
 @pytest.mark.parametrize("cs,cp,cm,psi_mV,dpi", [(2.0, 3.236068, 1.236068, -12.15, 1150),

@@ -1,0 +1,73 @@
+"""Checks shared by the 2D and 3D discrete-element tests (not collected by pytest)."""
+import math
+
+import numpy as np
+import pytest
+
+from gelfem.de import model as dem
+from gelfem.de.chemistry import conductance, diffuse
+from gelfem.de.dynamics import Integrator, UnstableStep
+from gelfem.de.lattice import dual_volumes
+
+
+def slab_series(x, t, terms=400):
+    """Slab 0 < x < 1, c = 1 at t = 0, c = 0 at x = 1, no flux at x = 0 (Fourier series)."""
+    k = np.arange(terms)[:, None]
+    lam = (2 * k + 1) * math.pi / 2
+    return np.sum(4 * (-1) ** k / ((2 * k + 1) * math.pi) * np.cos(lam * x) * np.exp(-lam**2 * t), axis=0)
+
+
+def diffusion_rate(block, sizes) -> float:
+    """Fitted rate of the max error of the lattice diffusion against ``slab_series`` for the
+    unit bars ``block(n)`` -> (x, cells), dt ~ h^2."""
+    errs, hs = [], []
+    for n in sizes:
+        x, cells = block(n)
+        x = x / n
+        G = conductance(x, cells, 1.0)
+        V = dual_volumes(x, cells, len(x))
+        bnd = np.where(np.isclose(x[:, 0], 1.0))[0]
+        c = np.ones(len(x))
+        c[bnd] = 0.0
+        T, steps = 0.1, int(round(0.1 / (0.2 / n**2)))
+        for _ in range(steps):
+            c = diffuse(c * V, V, G, T / steps, bnd, np.zeros(len(bnd)))
+        errs.append(np.abs(c - slab_series(x[:, 0], T)).max())
+        hs.append(1 / n)
+    return float(np.polyfit(np.log(hs), np.log(errs), 1)[0])
+
+
+def energy_and_blowup(m, lat, theta_noise: float = 0.0):
+    """Energy drift < 1e-6 over 1e4 undamped steps at 0.05 dt_crit; the guard refuses a step
+    above dt_crit; bypassing it, the motion blows up."""
+    it = m.integrator
+    fixes = (it.fix_x, it.fix_y, it.fix_theta, it.fix_z)
+    rng = np.random.default_rng(3)
+    integ = Integrator(m.beams, it.mass, it.inertia, 0.05 * it.dt_crit, it.dt_crit, 0.0, *fixes)
+    st = dem.start_state(m)
+    st.x += 1e-7 * rng.standard_normal(st.x.shape)
+    st.theta += theta_noise * rng.standard_normal(st.theta.shape)
+    for a, fix in enumerate((it.fix_x, it.fix_y, it.fix_z)):
+        if fix is not None:
+            st.x[fix, a] = lat.x0[fix, a]
+    if it.fix_theta is not None:
+        st.theta[it.fix_theta] = 0.0
+    rest = lat.L0.copy()
+    st = integ.start(st, rest)
+    total = []
+    for _ in range(10000):
+        st = integ.step(st, rest)
+        total.append(st.energy + integ.kinetic(st))
+    total = np.array(total)
+    assert abs(total[-1000:].mean() - total[:1000].mean()) / total[:1000].mean() < 1e-6
+    with pytest.raises(UnstableStep, match="critical step"):
+        Integrator(m.beams, it.mass, it.inertia, 1.05 * it.dt_crit, it.dt_crit)
+    bad = Integrator(m.beams, it.mass, it.inertia, 1.3 * it.dt_crit, 10 * it.dt_crit, 0.0, *fixes)
+    st2 = dem.start_state(m)
+    st2.x += 1e-9 * rng.standard_normal(st2.x.shape)
+    st2 = bad.start(st2, rest)
+    e0 = st2.energy
+    with np.errstate(over="ignore", invalid="ignore"):
+        for _ in range(400):
+            st2 = bad.step(st2, rest)
+    assert not np.isfinite(st2.energy) or st2.energy > 1e6 * e0
