@@ -71,3 +71,15 @@ def energy_and_blowup(m, lat, theta_noise: float = 0.0):
         for _ in range(400):
             st2 = bad.step(st2, rest)
     assert not np.isfinite(st2.energy) or st2.energy > 1e6 * e0
+
+
+def patch_expansion(m, lat):
+    """Uniform eigenstrain (rest lengths x 1.03): every position scales by 1.03 about the
+    symmetry corner, no rotations, volume x 1.03^dim."""
+    rest = lat.L0 * 1.03
+    st = m.integrator.start(dem.start_state(m), rest)
+    st, _ = m.integrator.relax(st, rest, 1e-14, 100000)
+    assert np.allclose(st.x, 1.03 * lat.x0, rtol=0, atol=1e-9 * lat.x0.max())
+    assert np.abs(st.theta).max() < 1e-9
+    V = dual_volumes(st.x, lat.cells, lat.n)
+    assert V.sum() / lat.volume0.sum() == pytest.approx(1.03**lat.dim, rel=1e-9)

@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, run_cli
-from de_checks import diffusion_rate, energy_and_blowup
+from de_checks import diffusion_rate, energy_and_blowup, patch_expansion
 from gelfem import scene as scn
 from gelfem.de import model as dem
 from gelfem.de.calibrate import block_moduli, calibrate, regular_block
 from gelfem.de.chemistry import conductance
-from gelfem.de.lattice import dual_volumes, from_msh
+from gelfem.de.lattice import from_msh
 from gelfem.geometry.build import write_msh
 from gelfem.theory.swelling import Material, swelling_ratio
 
@@ -44,14 +44,7 @@ def test_unreachable_poisson_ratio_is_a_clear_error():
 
 def test_patch_uniform_eigenstrain_uniform_expansion(fiber):
     s, _, lat, m = fiber
-    rest = lat.L0 * 1.03
-    st = m.integrator.start(dem.start_state(m), rest)
-    st, _ = m.integrator.relax(st, rest, 1e-14, 100000)
-    # every position scales by 1.03 about the symmetry corner, no rotations
-    assert np.allclose(st.x, 1.03 * lat.x0, rtol=0, atol=1e-9 * lat.x0.max())
-    assert np.abs(st.theta).max() < 1e-9
-    V = dual_volumes(st.x, lat.cells, lat.n)
-    assert V.sum() / lat.volume0.sum() == pytest.approx(1.03**2, rel=1e-9)
+    patch_expansion(m, lat)
 
 
 def test_energy_conserved_without_damping_and_blowup_above_critical(fiber):

@@ -28,13 +28,15 @@ class BeamSet:
     _d0x: np.ndarray = None   # contiguous components of d0 (filled on first use)
     _d0y: np.ndarray = None
 
+    def __post_init__(self):
+        if self.kc is None:
+            self.kc = self.kb
+
 
 def beam_forces(b: BeamSet, x: np.ndarray, theta: np.ndarray, rest: np.ndarray):
     """(forces (n, 2), moments (n,), elastic energy) for positions x, rotations theta and
     beam rest lengths ``rest``. Gathers from contiguous component arrays, arithmetic in place
     (the kernel is memory-bound: temporaries cost more than flops)."""
-    if b.kc is None:
-        b.kc = b.kb
     if b._d0x is None:
         b._d0x = np.ascontiguousarray(b.d0[:, 0])
         b._d0y = np.ascontiguousarray(b.d0[:, 1])
@@ -85,7 +87,7 @@ def stiffness_matrix(b: BeamSet, x0: np.ndarray):
     nb = len(L)
     # local frame: axial along n, transverse along t; 6 dofs [ui_n, ui_t, th_i, uj_n, uj_t, th_j]
     ka, kb = b.ka, b.kb
-    kc = b.kb if b.kc is None else b.kc
+    kc = b.kc
     kt = (4.0 * kb + 2.0 * kc) / L**2   # 12 EI / L^3 for Euler-Bernoulli (kb = kc = 2 EI / L)
     km = (2.0 * kb + kc) / L            # 6 EI / L^2
     Kl = np.zeros((nb, 6, 6))

@@ -12,7 +12,7 @@ a = P phi:
 Forces and moments are minus the exact gradient of E_a + E_b + E_t (so velocity Verlet
 conserves energy): with S = M_i + M_j, M_i = 2 k_b a_i + k_c a_j, M_j = k_c a_i + 2 k_b a_j,
   F_j = -N n + (I - n n^T)(S x n0)/l,  F_i = -F_j,
-moments -M_i - T, -M_j + T with T = k_t ((theta_j - theta_i).n0) n0 on i (sign below).
+moments -M_i + T on i and -M_j - T on j, with T = k_t ((theta_j - theta_i).n0) n0.
 No transcendental function per beam but one square root. Rotations enter linearly, so in
 the (rare) large-rotation regime the frame is approximate; forces stay the exact gradient.
 """
@@ -115,30 +115,26 @@ def stiffness_fd(b: BeamSet3, x0: np.ndarray, h: float | None = None):
     theta0 = np.zeros((nP, 3))
     for c in range(colour.max() + 1):
         group = np.flatnonzero(colour == c)
+        # every row touched by one probed particle belongs to it (distance-2 colouring)
+        owner = _owner_of_rows(b, group, nP)
+        touched = np.flatnonzero(owner >= 0)
         for dof in range(6):
+            step = h if dof < 3 else h / rest.min()
             xp, xm = x0.copy(), x0.copy()
             tp, tm = theta0.copy(), theta0.copy()
-            if dof < 3:
-                xp[group, dof] += h
-                xm[group, dof] -= h
-            else:
-                tp[group, dof - 3] += h / rest.min()
-                tm[group, dof - 3] -= h / rest.min()
-            step = h if dof < 3 else h / rest.min()
+            plus, minus = (xp, xm) if dof < 3 else (tp, tm)
+            plus[group, dof % 3] += step
+            minus[group, dof % 3] -= step
             Fp, Mp, _ = beam_forces3(b, xp, tp, rest)
             Fm, Mm, _ = beam_forces3(b, xm, tm, rest)
             col = -np.hstack([Fp - Fm, Mp - Mm]) / (2 * step)      # K = -dF/du
-            # every row touched by one probed particle belongs to it (distance-2 colouring)
-            owner = _owner_of_rows(b, group, nP)
-            touched = np.flatnonzero(owner >= 0)
-            for r in touched:
-                for k in range(6):
-                    v = col[r, k]
-                    if v != 0.0:
-                        rows.append(6 * r + k)
-                        cols.append(6 * owner[r] + dof)
-                        vals.append(v)
-    return sp.csr_matrix((vals, (rows, cols)), shape=(6 * nP, 6 * nP))
+            block = col[touched]
+            nz = block != 0.0
+            rows.append((6 * touched[:, None] + np.arange(6))[nz])
+            cols.append(np.broadcast_to((6 * owner[touched] + dof)[:, None], block.shape)[nz])
+            vals.append(block[nz])
+    return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                         shape=(6 * nP, 6 * nP))
 
 
 def _colouring(i, j, n):

@@ -120,9 +120,10 @@ def beam_share(cells: np.ndarray, beams: np.ndarray) -> np.ndarray:
     per_cell = [cells[:, list(e)] for e in HEX_EDGES]
     per_diag = [cells[:, [f[0], f[2]]] for f in HEX_FACES] + [cells[:, [f[1], f[3]]] for f in HEX_FACES]
     share = np.zeros(len(beams))
-    key = {tuple(b): n for n, b in enumerate(beams)}
+    n = int(beams.max()) + 1
+    key = beams[:, 0] * n + beams[:, 1]          # beams are sorted pairs, each once
+    order = np.argsort(key)
     for group, bulk in ((per_cell, 4.0), (per_diag, 2.0)):
         u, cnt = np.unique(np.sort(np.concatenate(group), axis=1), axis=0, return_counts=True)
-        idx = np.array([key[tuple(r)] for r in u])
-        share[idx] = cnt / bulk
+        share[order[np.searchsorted(key, u[:, 0] * n + u[:, 1], sorter=order)]] = cnt / bulk
     return share

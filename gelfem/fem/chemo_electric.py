@@ -158,8 +158,7 @@ def donnan_guess(prob: ChemoElectric, salt: float, stretch: float = 1.0) -> None
     cb = bath_concentrations(prob.scene.species, salt)
     if prob.nd:
         mechanics.homogeneous_guess(prob, stretch)
-    st = donnan_state(prob.data.z, cb, prob.scene.gel.fixed_charge / stretch**max(prob.nd, 1)
-                      if prob.nd else prob.scene.gel.fixed_charge,
+    st = donnan_state(prob.data.z, cb, prob.scene.gel.fixed_charge / stretch**prob.nd,
                       temperature=prob.scene.physics.temperature)
     inside = gel_mask(prob, prob.W1)
     arr = prob.w1.x.array.reshape(-1, prob.nf)

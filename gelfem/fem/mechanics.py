@@ -19,7 +19,7 @@ from .. import compat
 from ..geometry.box import GROUPS
 from ..theory.donnan import bath_concentrations
 from ..theory.swelling import Material, prestretch
-from . import mech_forms
+from . import mech_forms, probes
 from .npp_forms import FIXED, concentration
 
 # bath mesh-motion stiffness relative to the gel's shear modulus, for the largest cells;
@@ -64,12 +64,7 @@ def cell_volumes(mesh):
     """DG0 function holding each cell's volume (m^dim)."""
     V0 = compat.function_space(mesh, compat.element("DG", compat.cell_name(mesh), 0))
     vol = fem.Function(V0)
-    vec = fem.petsc.assemble_vector(compat.form(ufl.TestFunction(V0) * ufl.dx(domain=mesh)))
-    compat.ghost_update_reverse_add(vec)
-    n = V0.dofmap.index_map.size_local
-    vol.x.array[:n] = vec.array_r[:n]
-    vol.x.scatter_forward()
-    vec.destroy()
+    vol.x.array[:] = probes.assembled_array(compat.form(ufl.TestFunction(V0) * ufl.dx(domain=mesh)))
     return vol
 
 

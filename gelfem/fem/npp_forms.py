@@ -74,19 +74,16 @@ def measures(mesh, cell_tags, data: NPPData, lumped: bool, degree: int):
     return dx, dxl, data.length ** (-data.dim)
 
 
-def charge(cs, fixed, data: NPPData):
-    return sum(z * c for z, c in zip(data.z, cs)) + data.z_fixed * fixed
-
-
-def charge_pulled(cs, fixed, data: NPPData, pb: Pullback):
-    """J times the charge density; the fixed charge is per reference volume already."""
+def charge(cs, fixed, data: NPPData, pb: Pullback = FIXED):
+    """Charge density (times J on a deforming domain; the fixed charge is per reference
+    volume already)."""
     return pb.amount(sum(z * c for z, c in zip(data.z, cs))) + data.z_fixed * fixed
 
 
 def poisson(phi, cs, fixed, w, data: NPPData, dx, dxl, source=None, pb: Pullback = FIXED):
     grad = _grad(data)
     r = (data.ell2 * ufl.inner(pb.flux(grad(phi)), grad(w)) * dx
-         - charge_pulled(cs, fixed, data, pb) * w * dxl)
+         - charge(cs, fixed, data, pb) * w * dxl)
     if source is not None:
         r -= source * w * dx
     return r

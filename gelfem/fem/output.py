@@ -113,16 +113,8 @@ def _fixed_charge_forms(prob, V):
 
 def _nodal_ratio(num_form, den_form) -> np.ndarray:
     """Nodal num/den of two lumped vectors (0 where den vanishes: bath nodes)."""
-    from dolfinx.fem import petsc as fpetsc
-    out = []
-    for f in (num_form, den_form):
-        vec = fpetsc.assemble_vector(f)
-        compat.ghost_update_reverse_add(vec)
-        compat.ghost_update_forward(vec)
-        with vec.localForm() as loc:
-            out.append(loc.array.copy())
-        vec.destroy()
-    num, den = out
+    from .probes import assembled_array
+    num, den = assembled_array(num_form), assembled_array(den_form)
     return np.divide(num, den, out=np.zeros_like(num), where=den > 0)
 
 

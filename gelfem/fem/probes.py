@@ -49,6 +49,18 @@ def gel_forms(prob):
             "gel_volume": compat.form(one * dx(gel))}
 
 
+def assembled_array(form) -> np.ndarray:
+    """A linear form assembled, ghosts summed and updated: the local array (owned + ghosts)."""
+    from dolfinx.fem import petsc as fpetsc
+    vec = fpetsc.assemble_vector(form)
+    compat.ghost_update_reverse_add(vec)
+    compat.ghost_update_forward(vec)
+    with vec.localForm() as loc:
+        out = loc.array.copy()
+    vec.destroy()
+    return out
+
+
 def integrate(form, comm) -> float:
     return comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM)
 

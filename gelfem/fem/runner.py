@@ -1,5 +1,6 @@
-"""`gelfem run` for model = "chemo-electric" and "chemo-electro-mechanical": equilibrium at the initial bath, bath exchange at
-t = 0, dG(q) slabs to the end time, outputs through hooks, summary values."""
+"""`gelfem run` for model = "chemo-electric" and "chemo-electro-mechanical": equilibrium at
+the initial bath, bath exchange at t = 0, dG(q) slabs to the end time, outputs through hooks,
+summary values."""
 from __future__ import annotations
 
 import sys
