@@ -22,6 +22,28 @@ def _rank() -> int:
         return 0
 
 
+def _on_rank0(compute):
+    """A serial (numpy-only) model under mpirun: rank 0 computes, prints and writes; the
+    other ranks wait for its result (or its error), so files are written once."""
+    try:
+        from mpi4py import MPI
+        comm = MPI.COMM_WORLD
+    except ImportError:  # pragma: no cover
+        return compute()
+    if comm.size == 1:
+        return compute()
+    result = error = None
+    if comm.rank == 0:
+        try:
+            result = compute()
+        except Exception as err:   # re-raised on every rank below
+            error = err
+    result, error = comm.bcast((result, error), root=0)
+    if error is not None:
+        raise error
+    return result
+
+
 def _print(*args, **kw) -> None:
     if _rank() == 0:
         print(*args, **kw, flush=True)
@@ -34,13 +56,13 @@ def cmd_run(args) -> int:
     _print(f"gelfem: model {scene.model!r} from {args.scene} -> {out.resolve()}")
     if scene.model == "statistical":
         from .theory.statistical import run
-        summary = run(scene, out)
+        summary = _on_rank0(lambda: run(scene, out))
     elif scene.model in ("chemo-electric", "chemo-electro-mechanical"):
         from .fem.runner import run
         summary = run(scene, out)
     elif scene.model == "discrete-element":
         from .de.runner import run
-        summary = run(scene, out)
+        summary = _on_rank0(lambda: run(scene, out))
     else:  # pragma: no cover - validated in scene
         raise SceneError(f"model: {scene.model!r} not known")
     summary["dolfinx_version"] = _dolfinx_version()

@@ -174,3 +174,17 @@ def test_cube_de_demo(tmp_path):
     assert s["mesh"]["particles"] == 11**3
     for f in ("particles.xdmf", "particles.png", "outline.png", "swelling.png"):
         assert (tmp_path / f).stat().st_size > 1000
+
+
+@pytest.mark.mpi
+def test_numpy_models_under_mpirun_run_once_and_match_serial(tmp_path):
+    """The statistical and DE models are serial: under mpirun -n 2 rank 0 computes and
+    writes, and the summary equals the serial one."""
+    for demo in ("fiber.toml", "statistical.toml"):
+        a = _run(DEMOS / demo, tmp_path / f"ser_{demo}")
+        p = run_mpi(["-m", "gelfem.cli", "run", DEMOS / demo, "--out", tmp_path / f"par_{demo}"])
+        b = json.loads((tmp_path / f"par_{demo}" / "summary.json").read_text())
+        assert b["swelling_ratio"] == pytest.approx(a["swelling_ratio"], rel=1e-12)
+        for k in a["gel_center"]:
+            assert b["gel_center"][k] == pytest.approx(a["gel_center"][k], rel=1e-12)
+        assert p.stdout.count("gel_center") == 1            # one rank prints
