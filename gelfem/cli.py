@@ -1,35 +1,54 @@
 """Command line: ``gelfem run|mesh|curves|check SCENE.toml``.
 
-Bad scene input exits with status 2 and one line naming the key; a run that cannot go on
-exits with status 3 and a clear message, leaving every file written so far readable.
+Bad input exits with status 2 and one line naming the key; everything a run would reject is
+found at its start, before any mesh is built (``gelfem.guard``, ``gelfem.outdir``). A run
+that cannot go on exits with status 3 and one clear line, leaving every file written so far
+readable and a summary.json with ``"status": "incomplete"``. SIGINT/SIGTERM stop at the next
+slab boundary (``"status": "interrupted"``, exit 130/143). Under mpirun the checks at the
+start are collective: an error on any rank ends every rank with the same line.
 """
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
+import traceback
 from pathlib import Path
 
+from . import guard, outdir, stop
+from .errors import RunFailure, is_run_failure
 from .scene import SceneError, load
 
 
-def _rank() -> int:
+class _Serial:
+    rank, size = 0, 1
+
+    def allgather(self, value):
+        return [value]
+
+    def bcast(self, value, root=0):
+        return value
+
+    def Abort(self, code):   # pragma: no cover
+        raise SystemExit(code)
+
+
+def _world():
     try:
         from mpi4py import MPI
-        return MPI.COMM_WORLD.rank
+        return MPI.COMM_WORLD
     except ImportError:  # pragma: no cover
-        return 0
+        return _Serial()
+
+
+def _rank() -> int:
+    return _world().rank
 
 
 def _on_rank0(compute):
     """A serial (numpy-only) model under mpirun: rank 0 computes, prints and writes; the
     other ranks wait for its result (or its error), so files are written once."""
-    try:
-        from mpi4py import MPI
-        comm = MPI.COMM_WORLD
-    except ImportError:  # pragma: no cover
-        return compute()
+    comm = _world()
     if comm.size == 1:
         return compute()
     result = error = None
@@ -49,31 +68,105 @@ def _print(*args, **kw) -> None:
         print(*args, **kw, flush=True)
 
 
-def cmd_run(args) -> int:
-    scene = load(args.scene)
+def agree(comm, func):
+    """Run ``func`` on every rank; a SceneError on any rank is raised on all of them (the
+    first rank's message), so that no rank is left waiting at a later barrier."""
+    result, err = None, None
+    try:
+        result = func()
+    except SceneError as e:
+        err = str(e)
+    if comm.size > 1:
+        errors = comm.allgather(err)
+        err = next((e for e in errors if e), None)
+    if err:
+        raise SceneError(err)
+    return result
+
+
+def _start(args, comm, command: str):
+    """Scene, size estimate and pre-run checks on every rank (collective)."""
+    def local():
+        scene = load(args.scene)
+        return scene, guard.preflight(scene, command)
+    return agree(comm, local)
+
+
+def _on_root(comm, func):
+    """``func`` on rank 0 only; its SceneError ends every rank."""
+    return agree(comm, lambda: func() if comm.rank == 0 else None)
+
+
+# ---------------------------------------------------------------- run
+def cmd_run(args, comm) -> int:
+    scene, est = _start(args, comm, "run")
+    if args.resume and scene.model == "discrete-element":
+        raise SceneError("--resume: the discrete-element model writes no checkpoints; "
+                         "run it again without --resume")
+    od = _on_root(comm, lambda: outdir.prepare(args.out, resume=args.resume))
     out = Path(args.out)
     t0 = time.perf_counter()
     _print(f"gelfem: model {scene.model!r} from {args.scene} -> {out.resolve()}")
-    if scene.model == "statistical":
-        from .theory.statistical import run
-        summary = _on_rank0(lambda: run(scene, out))
-    elif scene.model in ("chemo-electric", "chemo-electro-mechanical"):
-        from .fem.runner import run
-        summary = run(scene, out)
-    elif scene.model == "discrete-element":
-        from .de.runner import run
-        summary = _on_rank0(lambda: run(scene, out))
-    else:  # pragma: no cover - validated in scene
-        raise SceneError(f"model: {scene.model!r} not known")
-    summary["dolfinx_version"] = _dolfinx_version()
-    summary["wall_time"] = time.perf_counter() - t0
-    if _rank() == 0:
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
+    if est is not None:
+        _print(est.line())
+    stop.install()
+    code, summary = 0, None
+    try:
+        summary = _run_model(scene, out, args.resume)
+        summary.setdefault("status", "complete")
+        end = scene.time.end
+        reached = summary.get("final_time")
+        if reached is not None and reached < end * (1 - 1e-12):
+            summary["status"] = "incomplete"
+            summary["reason"] = next((w for w in summary.get("warnings", ()) if "stopped" in w),
+                                     f"stopped at t = {reached:g} s before time.end = {end:g} s")
+            _print(f"gelfem: run stopped: {summary['reason']}", file=sys.stderr)
+            code = 3
+    except stop.Interrupted as err:
+        summary = {"model": scene.model, "status": "interrupted", "final_time": err.t,
+                   "steps": err.steps, "reason": str(err),
+                   "checkpoint": str(out / "checkpoint.npz") if _has_checkpoint(scene) else None}
+        how = (f"resume with gelfem run {args.scene} --out {args.out} --resume"
+               if _has_checkpoint(scene) else "run it again to redo it")
+        _print(f"gelfem: interrupted at t = {err.t:.6g} s; {how}", file=sys.stderr)
+        code = err.exit_code
+    except RunFailure as err:
+        summary = {"model": scene.model, "status": "incomplete", "reason": str(err)}
+        _print(f"gelfem: run stopped: {err}", file=sys.stderr)
+        code = 3
+    finally:
+        stop.uninstall()
+        if comm.rank == 0 and summary is not None:
+            summary["dolfinx_version"] = _dolfinx_version()
+            summary["wall_time"] = time.perf_counter() - t0
+            try:
+                outdir.write_summary(out / "summary.json", summary)
+            except OSError as err:   # checked at the start; gone since (disk full, removed)
+                print(f"gelfem: run stopped: cannot write {out / 'summary.json'} "
+                      f"({err.strerror})", file=sys.stderr, flush=True)
+                code = code or 3
+        if od is not None:
+            od.release()
+    if code == 0:
         _print(f"gelfem: wrote {out.resolve() / 'summary.json'}")
         for k in ("gel_center", "donnan_potential", "interface_potential", "swelling_ratio"):
             _print(f"  {k}: {summary.get(k)}")
-    return 0
+    return code
+
+
+def _has_checkpoint(scene) -> bool:
+    return scene.model in guard.FE_MODELS
+
+
+def _run_model(scene, out: Path, resume: bool) -> dict:
+    if scene.model == "statistical":
+        from .theory.statistical import run
+        return _on_rank0(lambda: run(scene, out))
+    if scene.model in guard.FE_MODELS:
+        from .fem.runner import run
+        return run(scene, out, resume=resume)
+    from .de.runner import run
+    return _on_rank0(lambda: run(scene, out))
 
 
 def _dolfinx_version():
@@ -84,27 +177,39 @@ def _dolfinx_version():
         return None
 
 
-def cmd_mesh(args) -> int:
+# ---------------------------------------------------------------- mesh, curves, check
+def cmd_mesh(args, comm) -> int:
     from .geometry.build import write_msh
-    scene = load(args.scene)
-    if _rank() == 0:
-        rep = write_msh(scene, args.out)
-        _print(f"gelfem: wrote {Path(args.out).resolve()}")
+    scene, est = _start(args, comm, "mesh")
+    path = _on_root(comm, lambda: outdir.check_file_target(args.out, ".msh"))
+    if est is not None:
+        _print(est.line())
+    if comm.rank == 0:
+        rep = write_msh(scene, path)
+        _print(f"gelfem: wrote {path.resolve()}")
         _print(rep.line())
     return 0
 
 
-def cmd_curves(args) -> int:
+def cmd_curves(args, comm) -> int:
     from .theory.statistical import curves
-    scene = load(args.scene)
-    if _rank() == 0:
-        png = curves(scene, Path(args.out))
-        _print(f"gelfem: wrote {png.resolve()} and CSV files beside it")
+    scene, _ = _start(args, comm, "curves")
+    od = _on_root(comm, lambda: outdir.prepare(args.out))
+    try:
+        if comm.rank == 0:
+            png = curves(scene, Path(args.out))
+            _print(f"gelfem: wrote {png.resolve()} and CSV files beside it")
+    finally:
+        if od is not None:
+            od.release()
     return 0
 
 
-def cmd_check(args) -> int:
-    scene = load(args.scene)
+def cmd_check(args, comm) -> int:
+    scene, est = _start(args, comm, "check")
+    if est is not None:
+        _print(est.line())
+        guard.refuse_if_too_big(est, "run")
     _print(f"{args.scene}: valid {scene.model} scene")
     return 0
 
@@ -115,26 +220,39 @@ def main(argv=None) -> int:
     commands = [("run", cmd_run, True, "run a scene, write DIR/summary.json and fields"),
                 ("mesh", cmd_mesh, True, "write the scene's Gmsh gel-in-bath mesh (.msh)"),
                 ("curves", cmd_curves, True, "statistical theory: swelling/Donnan curves (CSV + PNG)"),
-                ("check", cmd_check, False, "validate a scene file")]
+                ("check", cmd_check, False, "validate a scene file (and estimate its size)")]
     for name, func, has_out, text in commands:
         c = sub.add_parser(name, help=text)
         c.add_argument("scene")
         if has_out:
             c.add_argument("--out", required=True)
+        if name == "run":
+            c.add_argument("--resume", action="store_true",
+                           help="continue from DIR/checkpoint.npz (same scene)")
         c.set_defaults(func=func)
     args = p.parse_args(argv)
+    comm = _world()
     try:
-        return args.func(args)
+        return args.func(args, comm)
     except SceneError as err:
-        if _rank() == 0:
-            print(f"gelfem: error: {err}", file=sys.stderr)
+        if comm.rank == 0:
+            print(f"gelfem: error: {err}", file=sys.stderr, flush=True)
         return 2
+    except KeyboardInterrupt:
+        print("gelfem: interrupted (second signal: stopped at once, files may be incomplete)",
+              file=sys.stderr, flush=True)
+        return 130
     except Exception as err:  # solver failures: clear message, files so far stay readable
-        from .errors import is_run_failure
         if is_run_failure(err):
-            if _rank() == 0:
-                print(f"gelfem: run stopped: {err}", file=sys.stderr)
+            if comm.rank == 0:
+                print(f"gelfem: run stopped: {err}", file=sys.stderr, flush=True)
             return 3
+        if comm.size > 1:
+            # a fault on one rank only: end every rank rather than leave them at a barrier
+            print(f"gelfem: internal error on rank {comm.rank}: {type(err).__name__}: {err}",
+                  file=sys.stderr, flush=True)
+            traceback.print_exc()
+            comm.Abort(1)
         raise
 
 

@@ -6,6 +6,7 @@ and what is allowed; the command line turns it into exit status 2.
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
@@ -13,6 +14,9 @@ from typing import Any
 
 MODELS = ("statistical", "chemo-electric", "chemo-electro-mechanical", "discrete-element")
 SYMMETRIES = {1: ("none", "half"), 2: ("none", "half", "quarter"), 3: ("none", "half", "quarter", "eighth")}
+
+
+MAX_SCENE_BYTES = 1 << 20
 
 
 class SceneError(ValueError):
@@ -114,6 +118,7 @@ class Output:
     xdmf: bool = True
     png: bool = True
     every: int = 1                    # write fields every n-th slab (0: only first and last)
+    checkpoint_every: int = 25        # checkpoint (for --resume) every n-th slab (0: only when stopped)
 
 
 @dataclass(frozen=True)
@@ -154,29 +159,68 @@ def _coerce(key: str, value, default, annotation: str):
     if "tuple[float" in annotation:
         if not isinstance(value, list) or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
                                                    for v in value):
-            raise SceneError(f"{key}: must be a list of numbers (m), got {value!r}")
-        return tuple(float(v) for v in value)
+            raise SceneError(f"{key}: must be a list of numbers (m), got {_short(value)}")
+        return tuple(_float(key, v) for v in value)
     if "tuple[tuple" in annotation:
-        if not isinstance(value, dict):
-            raise SceneError(f"{key}: must be a table of PETSc options, got {value!r}")
-        return tuple(sorted((str(k), v) for k, v in value.items()))
+        return _petsc_options(key, value)
     if annotation.startswith("float") or isinstance(default, float):
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise SceneError(f"{key}: must be a number, got {value!r}")
-        return float(value)
+            raise SceneError(f"{key}: must be a number, got {_short(value)}")
+        return _float(key, value)
     if annotation.startswith("bool"):
         if not isinstance(value, bool):
-            raise SceneError(f"{key}: must be true or false, got {value!r}")
+            raise SceneError(f"{key}: must be true or false, got {_short(value)}")
         return value
     if annotation.startswith("int"):
         if isinstance(value, bool) or not isinstance(value, int):
-            raise SceneError(f"{key}: must be an integer, got {value!r}")
+            raise SceneError(f"{key}: must be an integer, got {_short(value)}")
         return value
     if annotation.startswith("str"):
         if not isinstance(value, str):
-            raise SceneError(f"{key}: must be a string, got {value!r}")
+            raise SceneError(f"{key}: must be a string, got {_short(value)}")
         return value
     return value
+
+
+def _short(value) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _name(key) -> str:
+    """A key as typed when it is a plain name, else quoted and cut."""
+    return key if isinstance(key, str) and re.fullmatch(r"[A-Za-z0-9_-]{1,40}", key) else _short(key)
+
+
+def _float(key: str, value) -> float:
+    try:
+        return float(value)
+    except OverflowError:
+        raise SceneError(f"{key}: {_short(value)} is too large for a number") from None
+
+
+_PETSC_KEY = re.compile(r"[a-z][a-z0-9_]{0,79}")
+
+
+def _petsc_options(key: str, value) -> tuple[tuple[str, Any], ...]:
+    """[numerics.petsc]: option names (without the leading dash or prefix) and scalar values;
+    whether PETSc accepts the values is checked before the run (``gelfem.guard``)."""
+    if not isinstance(value, dict):
+        raise SceneError(f"{key}: must be a table of PETSc options, got {_short(value)}")
+    out = []
+    for name, v in value.items():
+        if not _PETSC_KEY.fullmatch(name):
+            raise SceneError(f"{key}.{_name(name)}: not a PETSc option name (lower case letters, "
+                             "digits and _, e.g. snes_linesearch_type)")
+        if isinstance(v, float) and not math.isfinite(v):
+            raise SceneError(f"{key}.{name}: must be finite, got {v!r}")
+        if not isinstance(v, (str, int, float, bool)) or (isinstance(v, int) and abs(v) > 2**31 - 1):
+            raise SceneError(f"{key}.{name}: must be a string, a number (32-bit for integers) "
+                             f"or true/false, got {_short(v)}")
+        if isinstance(v, str) and not re.fullmatch(r"[A-Za-z0-9_.+-]{1,80}", v):
+            raise SceneError(f"{key}.{name}: {_short(v)} is not a PETSc option value")
+        out.append((name, v))
+    return tuple(sorted(out))
 
 
 def _section(name: str, cls, table) -> Any:
@@ -186,7 +230,7 @@ def _section(name: str, cls, table) -> Any:
     kwargs = {}
     for key, value in table.items():
         if key not in known:
-            raise SceneError(f"{name}.{key}: unknown key; allowed: {', '.join(known)}")
+            raise SceneError(f"{name}.{_name(key)}: unknown key; allowed: {', '.join(known)}")
         f = known[key]
         default = f.default if f.default is not f.default_factory else None
         kwargs[key] = _coerce(f"{name}.{key}", value, default, str(f.type))
@@ -202,7 +246,7 @@ def _species(table) -> tuple[Species, ...]:
             raise SceneError(f"species[{i}]: must be a table with name, z, D")
         for key in sp:
             if key not in ("name", "z", "D"):
-                raise SceneError(f"species[{i}].{key}: unknown key; allowed: name, z, D")
+                raise SceneError(f"species[{i}].{_name(key)}: unknown key; allowed: name, z, D")
         for key in ("name", "z", "D"):
             if key not in sp:
                 raise SceneError(f"species[{i}].{key}: missing; each species needs name, z, D")
@@ -218,8 +262,8 @@ def parse(data: dict, source: str = "<scene>") -> Scene:
     if "model" not in data:
         raise SceneError(f"model: missing; allowed: {', '.join(MODELS)}")
     model = data["model"]
-    if model not in MODELS:
-        raise SceneError(f"model: {model!r} is not known; allowed: {', '.join(MODELS)}")
+    if not isinstance(model, str) or model not in MODELS:
+        raise SceneError(f"model: {_short(model)} is not known; allowed: {', '.join(MODELS)}")
     kwargs: dict[str, Any] = {"model": model, "source": source}
     for key, value in data.items():
         if key == "model":
@@ -229,7 +273,8 @@ def parse(data: dict, source: str = "<scene>") -> Scene:
         elif key in _SECTIONS:
             kwargs[key] = _section(key, _SECTIONS[key], value)
         else:
-            raise SceneError(f"{key}: unknown key; allowed: model, species, {', '.join(_SECTIONS)}")
+            raise SceneError(f"{_name(key)}: unknown key; allowed: model, species, "
+                             f"{', '.join(_SECTIONS)}")
     geometry = kwargs.get("geometry")
     if geometry is not None and "dim" in data["geometry"]:
         dim = geometry.dim
@@ -247,11 +292,23 @@ def load(path: str | Path) -> Scene:
     """Read and validate a scene file."""
     path = Path(path)
     if not path.is_file():
-        raise SceneError(f"scene file: {path} does not exist")
+        raise SceneError(f"scene file: {path} does not exist or is not a file")
     try:
-        data = tomllib.loads(path.read_text())
+        if path.stat().st_size > MAX_SCENE_BYTES:
+            raise SceneError(f"scene file: {path} is larger than {MAX_SCENE_BYTES // 1024} kB; "
+                             "not a scene")
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise SceneError(f"scene file: {path} is not UTF-8 text (byte {err.start}); scene files "
+                         "are TOML in UTF-8") from None
+    except OSError as err:
+        raise SceneError(f"scene file: {path} cannot be read ({err.strerror})") from None
+    try:
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise SceneError(f"scene file: {path} is not valid TOML ({err})") from None
+    except RecursionError:
+        raise SceneError(f"scene file: {path} is nested too deeply to be a scene") from None
     scene = parse(data, source=str(path.resolve()))
     if scene.geometry.mesh is not None and not Path(scene.geometry.mesh).is_absolute():
         mesh = (path.parent / scene.geometry.mesh).resolve()
@@ -260,15 +317,79 @@ def load(path: str | Path) -> Scene:
 
 
 # ---------------------------------------------------------------- validation
+# Physical bounds: beyond them the numbers overflow (Debye lengths of 0, infinite cells) or
+# describe no gel in water; each message names the key and the allowed range.
+BOUNDS = {
+    "geometry.bath": (1e-9, 10.0, "m"),
+    "geometry.interface_size": (1e-12, 10.0, "m"),
+    "geometry.bulk_size": (1e-12, 10.0, "m"),
+    "gel.fixed_charge": (0.0, 1e5, "mol/m^3 (pure water is 5.5e4 mol/m^3)"),
+    "gel.shear_modulus": (1e-6, 1e11, "Pa"),
+    "gel.chi": (-10.0, 10.0, "(Flory-Huggins parameter)"),
+    "gel.solvent_molar_volume": (1e-7, 1e-1, "m^3/mol"),
+    "bath.salt_initial": (1e-6, 1e5, "mol/m^3"),
+    "bath.salt": (1e-6, 1e5, "mol/m^3"),
+    "species.D": (1e-30, 1.0, "m^2/s"),
+    "physics.temperature": (1.0, 1e4, "K"),
+    "physics.relative_permittivity": (1.0, 1e4, ""),
+    "physics.permittivity_scaling": (1e-6, 1e20, "(Debye length widened by its square root)"),
+    "time.end": (1e-15, 1e12, "s"),
+    "time.dt_initial": (1e-18, 1e12, "s"),
+    "time.dt_max": (1e-18, 1e12, "s"),
+    "time.tolerance": (1e-12, 10.0, ""),
+    "numerics.newton_rtol": (1e-300, 1.0, ""),
+    "numerics.newton_atol": (1e-300, 1.0, ""),
+    "numerics.newton_stol": (1e-300, 1.0, ""),
+    "mechanics.eigen_pressure": (-1e9, 1e9, "Pa"),
+    "discrete.damping": (1e-6, 10.0, "(fraction of the critical damping; 1 is critical)"),
+}
+INT_BOUNDS = {
+    "species.z": (-8, 8),
+    "time.max_slabs": (1, 10**7),
+    "numerics.newton_max_it": (1, 1000),
+    "discrete.chem_steps": (1, 10**5),
+    "output.every": (0, 10**9),
+    "output.checkpoint_every": (0, 10**9),
+}
+
+
 def _positive(key: str, value: float, allow_zero: bool = False) -> None:
     ok = math.isfinite(value) and (value >= 0 if allow_zero else value > 0)
     if not ok:
         raise SceneError(f"{key}: must be {'>= 0' if allow_zero else '> 0'} and finite, got {value!r}")
 
 
+def _within(key: str, value: float, bound: str | None = None) -> None:
+    """``value`` finite and inside BOUNDS[bound or key] (lower bound 0 means >= 0, else > 0)."""
+    lo, hi, unit = BOUNDS[bound or key]
+    if not (math.isfinite(value) and lo <= value <= hi):
+        low = "0 <=" if lo == 0 else f"{lo:g} <="
+        raise SceneError(f"{key}: must be finite and {low} {key.split('.')[-1]} <= {hi:g} {unit}, "
+                         f"got {value!r}".rstrip())
+
+
+def _int_within(key: str, value: int, bound: str | None = None) -> None:
+    lo, hi = INT_BOUNDS[bound or key]
+    if not lo <= value <= hi:
+        raise SceneError(f"{key}: must be an integer from {lo} to {hi}, got {_short(value)}")
+
+
 def _choice(key: str, value, allowed) -> None:
     if value not in allowed:
-        raise SceneError(f"{key}: {value!r} is not allowed; allowed: {', '.join(map(str, allowed))}")
+        raise SceneError(f"{key}: {_short(value)} is not allowed; allowed: {', '.join(map(str, allowed))}")
+
+
+def minimum_slabs(t) -> int:
+    """Fewest slabs that reach time.end: equal slabs of dt_initial, or (adaptive) doubling from
+    dt_initial to dt_max (the controller grows a slab at most twofold) and then dt_max."""
+    if not t.adaptive or t.dt_max <= t.dt_initial:
+        dt = t.dt_initial if not t.adaptive else min(t.dt_initial, t.dt_max)
+        return max(1, math.ceil(t.end / dt * (1 - 1e-12)))
+    n_ramp = math.ceil(math.log2(t.dt_max / t.dt_initial) - 1e-12)
+    t_ramp = t.dt_initial * (2.0**n_ramp - 1.0)
+    if t_ramp >= t.end:
+        return max(1, math.ceil(math.log2(t.end / t.dt_initial + 1.0) - 1e-12))
+    return n_ramp + max(1, math.ceil((t.end - t_ramp) / t.dt_max * (1 - 1e-12)))
 
 
 def validate(s: Scene) -> Scene:
@@ -278,7 +399,7 @@ def validate(s: Scene) -> Scene:
         if len(sides) != g.dim:
             raise SceneError(f"{key}: needs {g.dim} side lengths for dim = {g.dim}, got {len(sides)}")
         for v in sides:
-            _positive(key, v)
+            _within(key, v, "geometry.bath")
     for i, (b, gl) in enumerate(zip(g.bath, g.gel)):
         if not gl < b:
             raise SceneError(f"geometry.gel: side {i} ({gl} m) must be smaller than the bath side ({b} m), "
@@ -286,72 +407,86 @@ def validate(s: Scene) -> Scene:
     _choice("geometry.symmetry", g.symmetry, SYMMETRIES[g.dim])
     _choice("geometry.cells", g.cells, ("simplex", "quad", "hex"))
     if g.interface_size is not None:
-        _positive("geometry.interface_size", g.interface_size)
+        _within("geometry.interface_size", g.interface_size)
     if g.bulk_size is not None:
-        _positive("geometry.bulk_size", g.bulk_size)
+        _within("geometry.bulk_size", g.bulk_size)
     if not (1.0 < g.growth <= 3.0):
         raise SceneError(f"geometry.growth: must be in (1, 3], got {g.growth}")
+    if g.mesh is not None and not g.mesh.strip():
+        raise SceneError("geometry.mesh: must name a .msh file, got an empty string")
 
     gel = s.gel
-    _positive("gel.fixed_charge", gel.fixed_charge, allow_zero=True)
-    _positive("gel.shear_modulus", gel.shear_modulus)
-    _positive("gel.solvent_molar_volume", gel.solvent_molar_volume)
+    for key in ("fixed_charge", "shear_modulus", "chi", "solvent_molar_volume"):
+        _within(f"gel.{key}", getattr(gel, key))
     if not (0.0 < gel.polymer_fraction < 1.0):
         raise SceneError(f"gel.polymer_fraction: must be in (0, 1), got {gel.polymer_fraction}")
-    if not math.isfinite(gel.chi):
-        raise SceneError(f"gel.chi: must be finite, got {gel.chi}")
     if not (-1.0 < gel.poisson_ratio < 0.5):
         raise SceneError(f"gel.poisson_ratio: must be in (-1, 0.5), got {gel.poisson_ratio}")
 
-    _positive("bath.salt_initial", s.bath.salt_initial)
-    _positive("bath.salt", s.bath.salt)
+    _within("bath.salt_initial", s.bath.salt_initial)
+    _within("bath.salt", s.bath.salt)
 
     names = [sp.name for sp in s.species]
     if len(set(names)) != len(names):
         raise SceneError(f"species.name: names must be unique, got {names}")
     for i, sp in enumerate(s.species):
-        _positive(f"species[{i}].D", sp.D)
+        if not re.fullmatch(r"[A-Za-z][A-Za-z0-9_+-]{0,15}", sp.name):
+            raise SceneError(f"species[{i}].name: {_short(sp.name)} is not allowed; 1-16 letters, "
+                             "digits, _, + or -, starting with a letter (e.g. \"Na\")")
+        _within(f"species[{i}].D", sp.D, "species.D")
+        _int_within(f"species[{i}].z", sp.z, "species.z")
         if sp.z == 0:
             raise SceneError(f"species[{i}].z: mobile species must be charged (z != 0)")
+    if len(s.species) > 8:
+        raise SceneError(f"species: at most 8 mobile species, got {len(s.species)}")
     zs = [sp.z for sp in s.species]
     if not (any(z > 0 for z in zs) and any(z < 0 for z in zs)):
         raise SceneError("species.z: need at least one cation (z > 0) and one anion (z < 0)")
 
     p = s.physics
-    _positive("physics.temperature", p.temperature)
-    _positive("physics.relative_permittivity", p.relative_permittivity)
-    _positive("physics.permittivity_scaling", p.permittivity_scaling)
+    for key in ("temperature", "relative_permittivity", "permittivity_scaling"):
+        _within(f"physics.{key}", getattr(p, key))
 
     t = s.time
-    _positive("time.end", t.end)
+    for key in ("end", "dt_initial", "dt_max", "tolerance"):
+        _within(f"time.{key}", getattr(t, key))
     _choice("time.scheme", t.scheme, ("dG0", "dG1", "dG2"))
-    _positive("time.dt_initial", t.dt_initial)
-    _positive("time.dt_max", t.dt_max)
-    _positive("time.tolerance", t.tolerance)
-    if t.max_slabs < 1:
-        raise SceneError(f"time.max_slabs: must be >= 1, got {t.max_slabs}")
+    _int_within("time.max_slabs", t.max_slabs)
+    if s.model in ("chemo-electric", "chemo-electro-mechanical"):
+        need = minimum_slabs(t)
+        if need > t.max_slabs:
+            step = (f"equal slabs of time.dt_initial = {t.dt_initial:g} s" if not t.adaptive
+                    else f"time.dt_max = {t.dt_max:g} s")
+            raise SceneError(f"time.end / time.max_slabs: reaching time.end = {t.end:g} s takes at "
+                             f"least {need} slabs at {step}, more than time.max_slabs = "
+                             f"{t.max_slabs}; raise time.dt_max or time.max_slabs, or lower time.end")
 
     n = s.numerics
     _choice("numerics.variable", n.variable, ("log", "concentration"))
     _choice("numerics.degree", n.degree, (1, 2))
     _choice("numerics.solver", n.solver, ("lu", "iterative"))
     _choice("numerics.coupling", n.coupling, ("monolithic", "staggered"))
-    _positive("numerics.newton_rtol", n.newton_rtol)
-    _positive("numerics.newton_atol", n.newton_atol)
-    _positive("numerics.newton_stol", n.newton_stol)
-    if n.newton_max_it < 1:
-        raise SceneError(f"numerics.newton_max_it: must be >= 1, got {n.newton_max_it}")
+    for key in ("newton_rtol", "newton_atol", "newton_stol"):
+        _within(f"numerics.{key}", getattr(n, key))
+    _int_within("numerics.newton_max_it", n.newton_max_it)
 
     _choice("mechanics.boundary", s.mechanics.boundary, ("free", "walls", "clamped"))
+    _within("mechanics.eigen_pressure", s.mechanics.eigen_pressure)
     if s.mechanics.eigen_pressure != 0.0 and s.mechanics.couple_ions:
         raise SceneError("mechanics.eigen_pressure: only used with mechanics.couple_ions = false "
                          f"(got {s.mechanics.eigen_pressure} Pa with the ions coupled)")
     if s.model == "chemo-electro-mechanical" and s.numerics.coupling != "monolithic":
         raise SceneError("numerics.coupling: the chemo-electro-mechanical model is monolithic only")
-    _choice("discrete.beam", s.discrete.beam, ("euler-bernoulli", "timoshenko"))
-    if not (0.0 < s.discrete.dt_factor < 1.0):
+    d = s.discrete
+    _choice("discrete.beam", d.beam, ("euler-bernoulli", "timoshenko"))
+    if not (0.0 < d.dt_factor < 1.0):
         raise SceneError(f"discrete.dt_factor: must be in (0, 1) (fraction of the critical step), "
-                         f"got {s.discrete.dt_factor}")
-    if s.output.every < 0:
-        raise SceneError(f"output.every: must be >= 0, got {s.output.every}")
+                         f"got {d.dt_factor}")
+    _within("discrete.damping", d.damping)
+    _int_within("discrete.chem_steps", d.chem_steps)
+    if s.model == "discrete-element" and g.dim == 1:
+        raise SceneError("geometry.dim: the discrete-element model needs dim = 2 or 3 "
+                         "(a lattice of particles), got 1")
+    _int_within("output.every", s.output.every)
+    _int_within("output.checkpoint_every", s.output.checkpoint_every)
     return s

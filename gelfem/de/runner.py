@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import stop
+from ..errors import RunFailure
 from ..geometry.build import write_msh
 from ..theory.donnan import donnan_state
 from ..theory.poisson_boltzmann import interface_potential
@@ -19,6 +21,9 @@ from .lattice import from_msh
 
 def _times(end: float, n: int) -> np.ndarray:
     return np.concatenate([[0.0], np.geomspace(end * 1e-4, end, n)])
+
+
+MAX_RELAX_STEPS = 200000
 
 
 def run(scene, out: Path, log=print) -> dict:
@@ -49,10 +54,16 @@ def run(scene, out: Path, log=print) -> dict:
                     "mechanical_steps"])
         for k, t in enumerate(times):
             if k > 0:
+                stop.check(None, float(times[k - 1]), k - 1)
                 ch = dem.chem_step(m, ch, st.x, salt, t - times[k - 1])
                 lam = dem.eigen_stretch(m, ch, salt)
-                st, n = m.integrator.relax(st, dem.rest_lengths(m, lam), f_scale, 200000)
+                st, n = m.integrator.relax(st, dem.rest_lengths(m, lam), f_scale, MAX_RELAX_STEPS)
                 mech_steps += n
+                if n >= MAX_RELAX_STEPS:
+                    raise RunFailure(
+                        f"the lattice did not settle within {MAX_RELAX_STEPS} steps at chemistry "
+                        f"step {k} (t = {t:.4g} s); discrete.damping = {scene.discrete.damping:g} "
+                        "is too far from critical (1), or discrete.dt_factor too small")
             Q = float(dem.dual_volumes(st.x, lat.cells, lat.n).sum() / V0)
             rows.append((t, Q, ch.c_minus[centre], ch.c_fixed[centre], mech_steps))
             w.writerow([f"{v:.10g}" for v in rows[-1]])

@@ -45,6 +45,7 @@ class SlabResult:
     retries: int
     min_concentration: float  # mol/m^3, smallest nodal concentration at the slab end
     slab: int
+    next_dt: float = 0.0      # s, the length the next slab will try (checkpoints)
 
 
 @dataclass
@@ -255,7 +256,8 @@ def slab_jump(prob: ChemoElectric, sl) -> float:
 
 
 def march(prob: ChemoElectric, t_end: float, dt0: float, dt_max: float, tol: float,
-          max_slabs: int, sources_factory=None, fixed_dt: bool = False, reuse: bool = True):
+          max_slabs: int, sources_factory=None, fixed_dt: bool = False, reuse: bool = True,
+          start: tuple[float, float, int] | None = None, fresh_every: int = 0):
     """Generator of accepted slabs from the state in w1 at t = 0 to t_end (s).
 
     Slab length control: the jump at the slab start (max norm of the species variables) is
@@ -264,7 +266,11 @@ def march(prob: ChemoElectric, t_end: float, dt0: float, dt_max: float, tol: flo
     slab Jacobian (modified Newton; a fresh Jacobian when the reused one converges slowly or
     fails, then full Newton). A slab whose jump exceeds 4 tol is redone at half length. A
     failure of full Newton retries the slab at a quarter of the length; below 1e-9 of the first length
-    the run stops with SolverFailure."""
+    the run stops with SolverFailure.
+
+    ``start = (t, dt, n)`` continues a checkpointed run (time, next slab length, slabs done);
+    ``fresh_every = k`` takes a fresh Jacobian after every k-th slab, where checkpoints are
+    written, so that a resumed run repeats the uninterrupted one exactly."""
     sc = prob.scales
     sl = slab(prob.q)
     dt_const = fem.Constant(prob.smesh.mesh, PETSc.ScalarType(dt0 / sc.time))
@@ -273,7 +279,7 @@ def march(prob: ChemoElectric, t_end: float, dt0: float, dt_max: float, tol: flo
     solver = slab_solver(prob, dt_const, sources)
     solver.reuse = reuse
     prob.info["slab_dofs"] = prob.W.dofmap.index_map.size_global * prob.W.dofmap.index_map_bs
-    t, dt, n = 0.0, dt0, 0
+    t, dt, n = start if start is not None else (0.0, dt0, 0)
     dt_floor = dt0 * 1e-9
     last_dt = None
     order = prob.q + 1
@@ -281,6 +287,8 @@ def march(prob: ChemoElectric, t_end: float, dt0: float, dt_max: float, tol: flo
         while t < t_end * (1 - 1e-12) and n < max_slabs:
             step = min(dt, t_end - t)
             retries, lin = 0, 0
+            if fresh_every and n % fresh_every == 0:
+                last_dt = None           # a checkpoint was written here: fresh Jacobian
             while True:
                 if step != last_dt:
                     solver.refresh()
@@ -318,11 +326,11 @@ def march(prob: ChemoElectric, t_end: float, dt0: float, dt_max: float, tol: flo
             take_end(prob)
             t += step
             n += 1
-            yield SlabResult(t, step, res.iterations, lin, retries, min_concentration(prob), n)
             if not fixed_dt:
                 ideal = step * (tol / max(jump, 1e-300)) ** (1.0 / order)
                 ideal = min(ideal, 2.0 * step, dt_max)
                 k = math.floor(math.log2(max(ideal, dt0) / dt0) + 1e-9)
                 dt = min(dt0 * 2.0**k, dt_max)
+            yield SlabResult(t, step, res.iterations, lin, retries, min_concentration(prob), n, dt)
     finally:
         solver.destroy()

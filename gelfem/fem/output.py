@@ -19,7 +19,7 @@ class FieldWriter:
     the moles of a node's gel share over its deformed volume). ``path = None`` computes the
     nodal fields (``update``) without writing."""
 
-    def __init__(self, prob, path: Path | None):
+    def __init__(self, prob, path: Path | None, append: bool = False, pvd_name: str | None = None):
         self.prob = prob
         mesh = prob.smesh.mesh
         cell = compat.cell_name(mesh)
@@ -48,13 +48,17 @@ class FieldWriter:
         self.file = self.pvd = None
         self._pvd_count = 0
         if self.path is not None:
-            self.file = XDMFFile(mesh.comm, str(self.path), "w")
-            self.file.write_mesh(mesh)
+            # append: a resumed run continues the series (mesh already written)
+            append = append and self.path.is_file()
+            self.file = XDMFFile(mesh.comm, str(self.path), "a" if append else "w")
+            if not append:
+                self.file.write_mesh(mesh)
             if prob.nd:
                 # dolfinx's XDMF puts every function in its own grid (a ParaView block), so
                 # "Warp By Vector" there cannot colour by a concentration: the .pvd has all
-                # fields on one grid per time
-                self.pvd = VTKFile(mesh.comm, str(self.path.with_suffix(".pvd")), "w")
+                # fields on one grid per time (a resumed run starts a second .pvd series)
+                self.pvd_path = self.path.with_name(pvd_name or self.path.stem + ".pvd")
+                self.pvd = VTKFile(mesh.comm, str(self.pvd_path), "w")
 
     def _nodal(self, k):
         Vk, dofs = self._sub[k]
@@ -89,9 +93,17 @@ class FieldWriter:
             for f in fields:
                 self.file.write_function(f, t)
             if self.pvd is not None:
-                compat.write_vtk_functions(self.pvd, fields, t, self.path.with_suffix(""),
+                compat.write_vtk_functions(self.pvd, fields, t, self.pvd_path.with_suffix(""),
                                            self._pvd_count)
                 self._pvd_count += 1
+            self.flush()
+
+    def flush(self) -> None:
+        """Close and reopen the XDMF file (append): its HDF5 data and XML are complete on
+        disk after every output step, so a killed run leaves readable fields."""
+        if self.file is not None:
+            self.file.close()
+            self.file = XDMFFile(self.prob.smesh.mesh.comm, str(self.path), "a")
 
     def close(self) -> None:
         for f in (self.file, self.pvd):
@@ -122,7 +134,7 @@ class History:
     """history.csv: one row per slab (rank 0 writes; flushed each row so a stopped run leaves
     a readable file). ``extra``: names of further columns (e.g. the swelling ratio)."""
 
-    def __init__(self, path: Path, names, comm, extra=()):
+    def __init__(self, path: Path, names, comm, extra=(), rows=()):
         self.rank0 = comm.rank == 0
         self.names = list(names)
         self.extra = list(extra)
@@ -134,9 +146,13 @@ class History:
                             + [f"gel_centre_{n} [mol/m^3]" for n in self.names]
                             + ["gel_centre_psi [V]", "min_concentration [mol/m^3]"] + self.extra)
         self.rows = []
+        for row in rows:     # a resumed run: the rows up to its checkpoint
+            self._add(list(row))
 
     def add(self, t, dt, its, mean, centre, psi_c, cmin, extra=()) -> None:
-        row = [t, dt, its, *mean, *centre, psi_c, cmin, *extra]
+        self._add([t, dt, its, *mean, *centre, psi_c, cmin, *extra])
+
+    def _add(self, row) -> None:
         self.rows.append(row)
         if self.rank0:
             self.w.writerow([f"{v:.10g}" if isinstance(v, float) else v for v in row])

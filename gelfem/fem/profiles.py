@@ -49,6 +49,16 @@ class AxisProfile:
             self.w.writerow([f"{t:.10g}"] + [f"{v:.10g}" for v in row])
         self.fh.flush()
 
+    def restore(self, snapshots) -> None:
+        """Snapshots of an earlier part of the run (rank 0 keeps them, as ``add`` does)."""
+        if self.comm.rank != 0:
+            return
+        for t, arr in snapshots:
+            self.snapshots.append((t, arr))
+            for row in arr:
+                self.w.writerow([f"{t:.10g}"] + [f"{v:.10g}" for v in row])
+        self.fh.flush()
+
     def close(self) -> None:
         if self.fh is not None:
             self.fh.close()

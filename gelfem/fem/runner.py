@@ -10,6 +10,8 @@ from pathlib import Path
 import numpy as np
 from mpi4py import MPI
 
+from .. import stop
+from . import checkpoint
 from . import chemo_electric as ce
 from . import probes, swelling
 from .mesh import load_mesh
@@ -53,7 +55,12 @@ def points(scene):
     return centre, face, far
 
 
-def run(scene, out: Path, comm=MPI.COMM_WORLD, hooks=()) -> dict:
+def _plain(v):
+    """A history value as a JSON number (checkpoints)."""
+    return int(v) if isinstance(v, (int, np.integer)) else float(v)
+
+
+def run(scene, out: Path, comm=MPI.COMM_WORLD, hooks=(), resume: bool = False) -> dict:
     t_wall = time.perf_counter()
     out = Path(out)
     if comm.rank == 0:
@@ -90,10 +97,22 @@ def run(scene, out: Path, comm=MPI.COMM_WORLD, hooks=()) -> dict:
 
     names = [sp.name for sp in scene.species]
     mech = swelling.Recorder(prob, out, comm) if prob.nd else None
+    initial_totals = probes.totals(prob, forms)
+    saved, snaps = ({}, [])
+    if resume:   # the state at the last checkpoint replaces the t = 0 start
+        saved, snaps = checkpoint.restore(out, prob, comm)
+        newton_total = saved["newton_total"]
+        say(comm, f"resuming from {out / checkpoint.NAME}: t = {saved['t']:.6g} s after "
+                  f"{saved['steps']} slabs (saved on {saved['ranks']} ranks)")
     writer = None
     if scene.output.xdmf or mech:
-        writer = FieldWriter(prob, out / "fields.xdmf" if scene.output.xdmf else None)
-    history = History(out / "history.csv", names, comm, mech.columns if mech else ())
+        writer = FieldWriter(prob, out / "fields.xdmf" if scene.output.xdmf else None,
+                             append=resume,
+                             pvd_name=f"fields_from_{saved['steps']}.pvd" if resume else None)
+    history = History(out / "history.csv", names, comm, mech.columns if mech else (),
+                      rows=saved.get("rows", ()))
+    if mech and snaps:
+        mech.restore_profiles(writer, snaps)
 
     def record(t, dt, its, cmin):
         vals = p_centre.values(prob.w1, nf)
@@ -106,17 +125,31 @@ def run(scene, out: Path, comm=MPI.COMM_WORLD, hooks=()) -> dict:
         if mech:
             mech.profile(writer, t)
 
-    record(0.0, 0.0, 0, ce.min_concentration(prob))
-    if writer:
-        snapshot(0.0)
-    initial_totals = probes.totals(prob, forms)
-    ce.set_bath(prob, scene.bath.salt)
-    ce.replace_bath(prob, scene.bath.salt_initial, scene.bath.salt)
+    def save_checkpoint(t, dt_next):
+        state = {"t": t, "dt": dt_next, "steps": steps, "newton_total": newton_total,
+                 "linear_solves": lin, "min_concentration": cmin,
+                 "rows": [[_plain(v) for v in row] for row in history.rows]}
+        axis = mech.axis if mech else None
+        checkpoint.save(out, prob, state, axis.snapshots if axis else None, comm)
+
     tm = scene.time
-    steps, lin, cmin, t = 0, 0, np.inf, 0.0
+    ce.set_bath(prob, scene.bath.salt)
+    if resume:
+        steps, lin, cmin, t = (saved["steps"], saved["linear_solves"],
+                               saved["min_concentration"], saved["t"])
+        start = (t, saved["dt"], steps)
+    else:
+        record(0.0, 0.0, 0, ce.min_concentration(prob))
+        if writer:
+            snapshot(0.0)
+        ce.replace_bath(prob, scene.bath.salt_initial, scene.bath.salt)
+        steps, lin, cmin, t = 0, 0, np.inf, 0.0
+        start = None
+    every_ck = scene.output.checkpoint_every
     try:
         for st in ce.march(prob, tm.end, tm.dt_initial, tm.dt_max, tm.tolerance, tm.max_slabs,
-                           fixed_dt=not tm.adaptive, reuse=scene.numerics.reuse_factorisation):
+                           fixed_dt=not tm.adaptive, reuse=scene.numerics.reuse_factorisation,
+                           start=start, fresh_every=every_ck):
             steps, t = st.slab, st.t
             newton_total += st.iterations
             lin += st.linear_solves
@@ -129,6 +162,11 @@ def run(scene, out: Path, comm=MPI.COMM_WORLD, hooks=()) -> dict:
                       f"Newton {st.iterations}  min c = {st.min_concentration:.4g} mM", flush=True)
             for hook in hooks:
                 hook(prob, st)
+            sig = stop.requested(comm)
+            if sig or (every_ck and st.slab % every_ck == 0 and t < tm.end * (1 - 1e-12)):
+                save_checkpoint(t, st.next_dt)
+            if sig:
+                raise stop.Interrupted(sig, t, steps)
     except ce.SolverFailure as e:
         if prob.nd and scene.mechanics.boundary == "clamped" and scene.geometry.dim > 1:
             raise ce.SolverFailure(

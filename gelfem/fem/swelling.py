@@ -44,6 +44,11 @@ class Recorder:
             self.axis = AxisProfile(writer, self.out / "profiles.csv", self.comm)
         self.axis.add(t)
 
+    def restore_profiles(self, writer, snapshots) -> None:
+        """A resumed run: the profiles recorded up to its checkpoint (profiles.csv rewritten)."""
+        self.axis = AxisProfile(writer, self.out / "profiles.csv", self.comm)
+        self.axis.restore(snapshots)
+
     def _displacement(self) -> np.ndarray:
         p = self.prob
         n_own = p.W1.dofmap.index_map.size_local

@@ -86,7 +86,11 @@ def _ratio_for(length: float, h0: float, n: int) -> float:
     lo, hi = 1.0 + 1e-12, 10.0
     for _ in range(200):
         q = 0.5 * (lo + hi)
-        if h0 * (q**n - 1) / (q - 1) > length:
+        try:
+            covered = h0 * (q**n - 1) / (q - 1)
+        except OverflowError:     # q^n beyond floats: far longer than ``length``
+            covered = math.inf
+        if covered > length:
             hi = q
         else:
             lo = q

@@ -60,7 +60,11 @@ def curves(scene, out: Path, n: int = 61) -> Path:
     charges = np.logspace(-2, 1, n) * scene.gel.fixed_charge
     rows_s, rows_c = [], []
     for s in salts:
-        e = equilibrium(scene, salt=float(s))
+        try:
+            e = equilibrium(scene, salt=float(s))
+        except ValueError:   # no equilibrium at this salt (too soft a network)
+            rows_s.append((s, np.nan, np.nan, np.nan, np.nan))
+            continue
         rows_s.append((s, e["swelling_ratio"], e["state"].potential, e["state"].osmotic_pressure,
                        e["fixed_charge"]))
     for c in charges:

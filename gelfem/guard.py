@@ -1,0 +1,245 @@
+"""Checks before any heavy work (``gelfem check`` runs them all; ``run``/``mesh`` the ones
+they need): the size of the mesh and of the solver against the memory available, the mesh
+file, PETSc's view of the scene's options, the existence of a swelling equilibrium.
+
+Every refusal is a :class:`gelfem.scene.SceneError` naming the keys that drive it. No
+dolfinx here; PETSc is imported only inside :func:`check_petsc_options`.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from .scene import SceneError
+
+FE_MODELS = ("chemo-electric", "chemo-electro-mechanical")
+BASE_BYTES = 250e6                 # interpreter, dolfinx, PETSc, JIT: measured 180 MB for a 1D run
+# Measured peak memory per slab unknown with MUMPS LU (dG(1), P1, Debian 12): 2D quarter
+# 82k slab dofs 633 MB, 142k 994 MB (6 kB each above the base); 1D ~1 kB. In 3D the LU fill
+# grows like N^(4/3): scaled from the 2D value at 1e5 unknowns.
+BYTES_PER_SLAB_DOF = {1: 1.0e3, 2: 6.0e3, 3: 6.0e3}
+BYTES_PER_GMSH_CELL = 1.0e3        # Gmsh's own mesh (elements, nodes, physical groups)
+BYTES_PER_PARTICLE = 3.0e3         # DE lattice: positions, beams, sparse stiffness for the critical step
+SIZE_KEYS = "geometry.interface_size, geometry.bulk_size, geometry.growth, geometry.dim"
+
+
+@dataclass(frozen=True)
+class SizeEstimate:
+    cells: int
+    nodes: int
+    dofs: int            # one copy of every field (FE) or particle unknowns (DE)
+    slab_dofs: int       # unknowns of one Newton solve
+    bytes: float         # peak memory of the whole run, rough (a factor ~2)
+    mesh_bytes: float    # peak memory of `gelfem mesh`
+    from_file: bool = False
+
+    def line(self) -> str:
+        return (f"size: {self.cells:,} cells, {self.nodes:,} nodes, {self.dofs:,} dofs "
+                f"({self.slab_dofs:,} per solve); memory ~{_gb(self.bytes)} for a run "
+                f"(available {_gb(available_memory())})")
+
+
+def _gb(b: float) -> str:
+    return f"{b / 1e9:.3g} GB" if b >= 1e8 else f"{b / 1e6:.3g} MB"
+
+
+def available_memory() -> float:
+    """MemAvailable of this machine (bytes); every rank of a run shares it."""
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                return float(line.split()[1]) * 1024.0
+    except OSError:  # pragma: no cover - not Linux
+        pass
+    return math.inf
+
+
+def _fields(scene) -> tuple[int, int]:
+    """(fields per node, temporal copies per slab) of the scene's model."""
+    from .fem.dg_time import scheme_degree     # numpy only
+    nd = scene.geometry.dim if scene.model == "chemo-electro-mechanical" else 0
+    return len(scene.species) + 1 + nd, scheme_degree(scene.time.scheme) + 1
+
+
+def estimate(scene, mesh_cells: int | None = None, mesh_nodes: int | None = None) -> SizeEstimate:
+    """Cells, nodes, unknowns and memory from the scene, before any mesh exists (the
+    structured block counts of ``geometry.box``), or from a mesh file's counts."""
+    from .geometry.box import mesh_spec
+    g = scene.geometry
+    if mesh_cells is None:
+        spec = mesh_spec(scene)
+        per_axis = [sum(s.cells for s in axis) for axis in spec.axes]
+        cells = spec.cells
+        k = scene.numerics.degree
+        nodes = math.prod(k * n + 1 for n in per_axis)
+    else:
+        cells, nodes = mesh_cells, mesh_nodes * (scene.numerics.degree ** g.dim)
+    if scene.model == "discrete-element":
+        dofs = nodes * (3 if g.dim == 2 else 6)
+        run_bytes = BASE_BYTES + BYTES_PER_PARTICLE * nodes + BYTES_PER_GMSH_CELL * cells
+        slab = dofs
+    elif scene.model in FE_MODELS:
+        nf, copies = _fields(scene)
+        dofs = nodes * nf
+        slab = dofs * copies
+        per = BYTES_PER_SLAB_DOF[g.dim]
+        if g.dim == 3:
+            per *= max(1.0, slab / 1e5) ** (1.0 / 3.0)
+        run_bytes = BASE_BYTES + per * slab + BYTES_PER_GMSH_CELL * cells
+    else:   # statistical: no mesh
+        return SizeEstimate(0, 0, 0, 0, BASE_BYTES, BASE_BYTES + BYTES_PER_GMSH_CELL * cells)
+    return SizeEstimate(int(cells), int(nodes), int(dofs), int(slab), float(run_bytes),
+                        BASE_BYTES + BYTES_PER_GMSH_CELL * cells, mesh_cells is not None)
+
+
+def refuse_if_too_big(est: SizeEstimate, command: str) -> None:
+    need = est.mesh_bytes if command == "mesh" else est.bytes
+    have = available_memory()
+    if need > have:
+        keys = "geometry.mesh (the file's cells)" if est.from_file else SIZE_KEYS
+        raise SceneError(f"{keys}: the mesh has {est.cells:,} cells ({est.slab_dofs:,} unknowns "
+                         f"per solve), needing ~{_gb(need)}, more than the {_gb(have)} of memory "
+                         "available; coarsen it (larger interface_size/bulk_size/growth, a "
+                         "symmetry, fewer dimensions)")
+
+
+# ---------------------------------------------------------------- mesh files
+@dataclass(frozen=True)
+class MeshFileInfo:
+    cells: int
+    nodes: int
+    dim: int
+
+
+def check_mesh_file(scene) -> MeshFileInfo:
+    """geometry.mesh: a readable Gmsh file of the scene's dimension with cells tagged gel and
+    bath (physical groups 1 and 2) - read with meshio, as the DE model reads it."""
+    from .geometry.box import GROUPS
+    path = Path(scene.geometry.mesh)
+    key = "geometry.mesh"
+    if not path.exists():
+        raise SceneError(f"{key}: {path} does not exist")
+    if not path.is_file():
+        raise SceneError(f"{key}: {path} is not a file")
+    if path.suffix != ".msh":
+        raise SceneError(f"{key}: {path} must be a Gmsh .msh file")
+    import contextlib
+    import io
+    try:
+        import meshio
+        with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+            m = meshio.read(str(path), file_format="gmsh")
+    except (Exception, SystemExit) as err:   # on garbage meshio raises many kinds, or exits
+        first = ("meshio cannot read it" if isinstance(err, SystemExit) or not str(err)
+                 else str(err).splitlines()[0][:120])
+        raise SceneError(f"{key}: {path} is not a readable Gmsh mesh ({first})") from None
+    dims = {"line": 1, "triangle": 2, "quad": 2, "tetra": 3, "hexahedron": 3}
+    tdim = max((dims.get(b.type, 0) for b in m.cells), default=0)
+    if tdim != scene.geometry.dim:
+        raise SceneError(f"{key}: {path} is a {tdim}D mesh, but geometry.dim = {scene.geometry.dim}")
+    phys = m.cell_data.get("gmsh:physical")
+    tags = set()
+    ncells = 0
+    for block, t in zip(m.cells, phys or []):
+        if dims.get(block.type, 0) == tdim:
+            ncells += len(block.data)
+            tags.update(int(v) for v in set(t.tolist()))
+    if not {GROUPS["gel"], GROUPS["bath"]} <= tags:
+        raise SceneError(f"{key}: {path} needs its cells in physical groups gel ({GROUPS['gel']}) "
+                         f"and bath ({GROUPS['bath']}) as `gelfem mesh` writes them")
+    return MeshFileInfo(ncells, len(m.points), tdim)
+
+
+# ---------------------------------------------------------------- PETSc options
+def check_petsc_options(scene) -> None:
+    """Set the scene's [numerics.petsc] options on a throwaway SNES/KSP and let PETSc judge
+    them; an option PETSc rejects is named (exit 2) before any mesh is built."""
+    opts = dict(scene.numerics.petsc)
+    if not opts or scene.model not in FE_MODELS:
+        return
+    from petsc4py import PETSc
+    db = PETSc.Options()
+    prefix = "gelfem_check_"
+    names = []
+    try:
+        for name, value in opts.items():
+            db[prefix + name] = value
+            names.append(name)
+        for name in names:
+            snes = PETSc.SNES().create(PETSc.COMM_SELF)
+            try:
+                snes.setOptionsPrefix(prefix)
+                try:
+                    snes.setFromOptions()
+                    snes.getKSP().setFromOptions()
+                    snes.getKSP().getPC().setFromOptions()
+                except PETSc.Error as err:
+                    bad = _blame(db, prefix, opts, PETSc)
+                    raise SceneError(f"numerics.petsc.{bad}: PETSc rejects {opts[bad]!r} "
+                                     f"({_petsc_text(err)})") from None
+            finally:
+                snes.destroy()
+            break
+    finally:
+        for name in names:
+            db.delValue(prefix + name)
+
+
+def _petsc_text(err) -> str:
+    text = str(err).strip().splitlines()
+    return text[-1][:100] if text else "error"
+
+
+def _blame(db, prefix, opts, PETSc) -> str:
+    """The option that makes setFromOptions fail, found by setting them one at a time."""
+    for name in opts:
+        for other in opts:
+            db.delValue(prefix + other)
+        db[prefix + name] = opts[name]
+        snes = PETSc.SNES().create(PETSc.COMM_SELF)
+        try:
+            snes.setOptionsPrefix(prefix)
+            snes.setFromOptions()
+            snes.getKSP().setFromOptions()
+            snes.getKSP().getPC().setFromOptions()
+        except PETSc.Error:
+            return name
+        finally:
+            snes.destroy()
+    return next(iter(opts))
+
+
+# ---------------------------------------------------------------- equilibrium
+def check_equilibrium(scene) -> None:
+    """Models that swell need the gel's equilibrium in the initial and final baths (the
+    statistical theory; the reference state of the mechanics and the DE lattice)."""
+    if scene.model == "chemo-electric":
+        return
+    from .theory.statistical import equilibrium
+    try:
+        eq = equilibrium(scene)
+    except (ValueError, ArithmeticError) as err:
+        raise SceneError(f"gel.shear_modulus / gel.chi / gel.fixed_charge / bath.salt: "
+                         f"{str(err).splitlines()[0] if str(err) else type(err).__name__}") from None
+    q = eq["swelling_ratio"]
+    if not (math.isfinite(q) and q > 0):
+        raise SceneError(f"gel.shear_modulus / gel.chi / gel.fixed_charge / bath.salt: the "
+                         f"swelling equilibrium is not a finite volume (Q = {q})")
+
+
+# ---------------------------------------------------------------- all of it
+def preflight(scene, command: str) -> SizeEstimate | None:
+    """Everything that would stop ``command`` ("run", "mesh", "check") at its start."""
+    info = None
+    if scene.geometry.mesh is not None and scene.model != "statistical":
+        info = check_mesh_file(scene)
+    if command in ("run", "check"):
+        check_equilibrium(scene)
+        check_petsc_options(scene)
+    if scene.model == "statistical" and command != "mesh":
+        return None
+    est = estimate(scene, *((info.cells, info.nodes) if info else ()))
+    if command in ("run", "mesh"):
+        refuse_if_too_big(est, command)
+    return est
