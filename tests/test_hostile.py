@@ -1,0 +1,147 @@
+"""Issue 14: every hostile input found by the fuzzing pass ends with exit 2 and one line naming
+the key (found by `gelfem check`, before any mesh is built), never a traceback or a hang."""
+import json
+import math
+
+import pytest
+
+from conftest import ROOT
+from hostile import BASE_1D, BASE_2D, FIBER, STATISTICAL, cli, one_error_line, replace
+
+FIBER_ABS = FIBER.replace('"../meshes/fiber_quarter.msh"', f'"{ROOT / "meshes" / "fiber_quarter.msh"}"')
+
+
+def _fe(old, new):
+    return replace(BASE_1D, old, new)
+
+
+def _with(text, section, line):
+    return text + f"\n[{section}]\n{line}\n"
+
+
+CASES = [
+    # overflow and underflow of physical values
+    ("bath 1e308", _fe("bath = [0.015]", "bath = [1e308]"), "geometry.bath"),
+    ("bulk_size 1e308", _fe("bulk_size = 1.0e-4", "bulk_size = 1e308"), "geometry.bulk_size"),
+    ("fixed_charge 1e308", _fe("fixed_charge = 2.0", "fixed_charge = 1e308"), "gel.fixed_charge"),
+    ("salt 1e308", _fe("salt = 1.0", "salt = 1e308"), "bath.salt"),
+    ("salt 1e-320", _fe("salt = 1.0", "salt = 1e-320"), "bath.salt"),
+    ("z = -2^63", _fe("z = -1", "z = -9223372036854775808"), "species[1].z"),
+    ("D huge int", _fe("D = 1.0e-7", "D = 9223372036854775807"), "species[0].D"),
+    ("permittivity_scaling 1e308", _with(BASE_1D, "physics", "permittivity_scaling = 1e308"),
+     "physics.permittivity_scaling"),
+    ("temperature 1e308", replace(STATISTICAL, "temperature = 293.0", "temperature = 1e308"),
+     "physics.temperature"),
+    ("chi 1e308", replace(STATISTICAL, "chi = 0.5", "chi = 1e308"), "gel.chi"),
+    ("end nan", _fe("end = 3000.0", "end = nan"), "time.end"),
+    ("dt_max inf", _fe("dt_max = 400.0", "dt_max = inf"), "time.dt_max"),
+    # PETSc options, judged by PETSc before the run
+    ("snes_type garbage", _with(BASE_1D, "numerics.petsc", 'snes_type = "garbage"'),
+     "numerics.petsc.snes_type"),
+    ("ksp_rtol text", _with(BASE_1D, "numerics.petsc", 'ksp_rtol = "abc"'), "numerics.petsc.ksp_rtol"),
+    ("petsc nested", _with(BASE_1D, "numerics.petsc", "pc_type = [1, 2]"), "numerics.petsc.pc_type"),
+    ("petsc option name", _with(BASE_1D, "numerics.petsc", '"-snes type" = 1'), "numerics.petsc"),
+    # mesh files
+    ("mesh missing", _fe("[geometry]", '[geometry]\nmesh = "/nonexistent/gel.msh"'), "geometry.mesh"),
+    ("mesh a directory", _fe("[geometry]", f'[geometry]\nmesh = "{ROOT}"'), "geometry.mesh"),
+    # no swelling equilibrium (a network far too soft for the Donnan pressure)
+    ("no equilibrium", replace(STATISTICAL, "shear_modulus = 1.0e4", "shear_modulus = 1.0"),
+     "gel.shear_modulus"),
+    # discrete elements
+    ("DE chem_steps 0", replace(FIBER_ABS, "chem_steps = 40", "chem_steps = 0"), "discrete.chem_steps"),
+    ("DE chem_steps < 0", replace(FIBER_ABS, "chem_steps = 40", "chem_steps = -3"),
+     "discrete.chem_steps"),
+    ("DE damping nan", replace(FIBER_ABS, "damping = 0.9", "damping = nan"), "discrete.damping"),
+    ("DE damping < 0", replace(FIBER_ABS, "damping = 0.9", "damping = -1.0"), "discrete.damping"),
+    ("DE damping 1e308", replace(FIBER_ABS, "damping = 0.9", "damping = 1e308"), "discrete.damping"),
+    ("DE time.end 1e308", replace(FIBER_ABS, "end = 1000.0", "end = 1e308"), "time.end"),
+    ("DE in 1D", 'model = "discrete-element"\n[geometry]\ndim = 1\n', "geometry.dim"),
+    # time budget
+    ("end unreachable", _fe("dt_max = 400.0", "dt_max = 1e-3").replace("end = 3000.0", "end = 1e6"),
+     "time.max_slabs"),
+    ("max_slabs 1e8", _fe("dt_max = 400.0", "dt_max = 1e-3\nmax_slabs = 100000000")
+     .replace("end = 3000.0", "end = 1e6"), "time.max_slabs"),
+    # meshes too large for the machine, refused from the scene's block counts
+    ("2D bulk_size 1e-6", replace(BASE_2D, "bulk_size = 2.5e-4", "bulk_size = 1e-6"),
+     "geometry.bulk_size"),
+    ("1D 7.5e9 cells", _fe("bulk_size = 1.0e-4", "bulk_size = 1e-12"), "geometry.bulk_size"),
+    ("3D from dim only", 'model = "chemo-electric"\n[geometry]\ndim = 3\n', "geometry.dim"),
+    # wrong types and garbage
+    ("model a table", 'model = {a = 1}\n', "model"),
+    ("species name markup", _fe('name = "Na"', 'name = "<Na>"'), "species[0].name"),
+    ("huge integer", _fe("end = 3000.0", "end = " + "9" * 400), "time.end"),
+]
+
+
+@pytest.mark.parametrize("name,text,key", CASES, ids=[c[0] for c in CASES])
+def test_hostile_scene_exit_2_naming_key(name, text, key, tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text(text)
+    rc, _, err = cli("check", f)
+    assert rc == 2, (rc, err)
+    line = one_error_line(err)
+    assert key in line, line
+
+
+@pytest.mark.parametrize("data", [bytes(range(256)) * 4,
+                                  BASE_1D.encode().replace(b"# The", "# Thé".encode("latin-1"))],
+                         ids=["binary", "latin-1"])
+def test_non_utf8_scene_file(data, tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_bytes(data)
+    rc, _, err = cli("check", f)
+    assert rc == 2
+    assert "scene file" in one_error_line(err) and "UTF-8" in err
+
+
+def test_garbage_and_wrong_dimension_mesh_files(tmp_path):
+    bad = tmp_path / "garbage.msh"
+    bad.write_text("garbage\n" * 20)
+    f = tmp_path / "s.toml"
+    f.write_text(_fe("[geometry]", f'[geometry]\nmesh = "{bad}"'))
+    rc, _, err = cli("check", f)
+    assert rc == 2 and "not a readable Gmsh mesh" in one_error_line(err)
+    # a 2D mesh (the DE demo's) for a 1D scene
+    f.write_text(_fe("[geometry]", f'[geometry]\nmesh = "{ROOT / "meshes" / "fiber_quarter.msh"}"'))
+    rc, _, err = cli("check", f)
+    assert rc == 2 and "is a 2D mesh, but geometry.dim = 1" in one_error_line(err)
+
+
+def test_check_prints_size_estimate_that_matches_the_mesh(tmp_path):
+    """The estimate comes from the block counts before meshing; it must equal the cells
+    Gmsh then builds (the 1D demo: 221 cells) and the dofs dolfinx reports."""
+    f = tmp_path / "s.toml"
+    f.write_text(BASE_1D)
+    rc, out, _ = cli("check", f)
+    assert rc == 0
+    assert "size: 221 cells, 222 nodes, 666 dofs (1,332 per solve)" in out
+    rc, out, _ = cli("mesh", f, "--out", tmp_path / "m.msh")
+    assert rc == 0 and "mesh: 221 cells" in out
+
+
+def test_mesh_and_run_refuse_too_large(tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text(replace(BASE_2D, "bulk_size = 2.5e-4", "bulk_size = 1e-6"))
+    for cmd in (("mesh", f, "--out", tmp_path / "m.msh"), ("run", f, "--out", tmp_path / "o")):
+        rc, _, err = cli(*cmd)
+        assert rc == 2 and "geometry.bulk_size" in one_error_line(err)
+    assert not (tmp_path / "m.msh").exists()
+
+
+def test_strict_json_summary(tmp_path):
+    from gelfem.outdir import write_summary
+    write_summary(tmp_path / "summary.json", {"a": math.inf, "b": [1.0, math.nan], "c": {"d": -math.inf}})
+    text = (tmp_path / "summary.json").read_text()
+    s = json.loads(text, parse_constant=lambda c: pytest.fail(f"non-strict JSON {c}"))
+    assert s["a"] is None and s["b"] == [1.0, None] and s["c"]["d"] is None
+    assert set(s["null_reasons"]) == {"a", "b[1]", "c.d"}
+
+
+def test_statistical_run_summary_is_strict_json(tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text(STATISTICAL)
+    rc, _, err = cli("run", f, "--out", tmp_path / "o")
+    assert rc == 0, err
+    s = json.loads((tmp_path / "o" / "summary.json").read_text(),
+                   parse_constant=lambda c: pytest.fail(f"non-strict JSON {c}"))
+    assert s["status"] == "complete" and s["swelling_ratio"] > 1

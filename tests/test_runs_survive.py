@@ -1,0 +1,265 @@
+"""Issue 14: output directories, signals, checkpoints and resume, errors under MPI.
+
+Runs are tiny 1D scenes (~800 equal-ish slabs in ~3 s) so that a signal can arrive mid-run."""
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from conftest import PYTHON, ROOT, mpi_env, run_cli
+from hostile import BASE_1D, STATISTICAL, cli, one_error_line, replace
+
+# 50 s of the 1D demo at dt_max = 0.1 s: ~800 slabs, a checkpoint every 100
+LONG_1D = (replace(replace(replace(BASE_1D, "end = 3000.0", "end = 50.0"), "dt_max = 400.0",
+                           "dt_max = 0.1\nmax_slabs = 1000"), "every = 5",
+                   "every = 200\ncheckpoint_every = 100\npng = false"))
+PHYSICAL = ("final_time", "donnan_potential", "interface_potential", "min_concentration", "steps")
+
+
+def _scene(tmp_path, text=LONG_1D, name="s.toml"):
+    f = tmp_path / name
+    f.write_text(text)
+    return f
+
+
+def _summary(out):
+    return json.loads((out / "summary.json").read_text())
+
+
+def _rows(out):
+    with open(out / "history.csv") as fh:
+        return list(csv.reader(fh))
+
+
+def _start(args):
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    return subprocess.Popen([PYTHON, "-m", "gelfem.cli", *map(str, args)], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _wait_rows(out, n, proc, timeout=120):
+    t0 = time.time()
+    while time.time() - t0 < timeout:
+        if proc.poll() is not None:
+            pytest.fail(f"run ended before {n} rows: {proc.communicate()}")
+        try:
+            if len(_rows(out)) > n:
+                return
+        except (OSError, csv.Error):
+            pass
+        time.sleep(0.02)
+    pytest.fail("no progress")
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """The uninterrupted run."""
+    d = tmp_path_factory.mktemp("ref")
+    f = _scene(d)
+    p = run_cli(["run", f, "--out", d / "out"], timeout=300)
+    assert p.returncode == 0, p.stderr[-2000:]
+    return _summary(d / "out"), _rows(d / "out")
+
+
+def _close(a, b, rel):
+    for k in PHYSICAL:
+        assert b[k] == pytest.approx(a[k], rel=rel, abs=0), k
+    for k in ("gel_center", "gel_mean"):
+        for sp in a[k]:
+            assert b[k][sp] == pytest.approx(a[k][sp], rel=rel, abs=0), (k, sp)
+
+
+# ---------------------------------------------------------------- output directories
+def test_out_must_be_usable_directory(tmp_path):
+    f = _scene(tmp_path, STATISTICAL)
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    cases = [("run", "", "empty string"), ("run", afile, "is not a directory"),
+             ("run", afile / "sub", "is a file"), ("run", "/proc/self", "not writable"),
+             ("run", "/proc/gelfem-out", "cannot be created"),
+             ("curves", afile, "is not a directory")]
+    for cmd, out, text in cases:
+        rc, _, err = cli(cmd, f, "--out", out)
+        assert rc == 2 and text in one_error_line(err), (cmd, out, err)
+    rc, _, err = cli("mesh", _scene(tmp_path, BASE_1D, "m.toml"), "--out", tmp_path)
+    assert rc == 2 and "is a directory" in one_error_line(err)
+    (tmp_path / "o" / "summary.json").mkdir(parents=True)
+    rc, _, err = cli("run", f, "--out", tmp_path / "o")
+    assert rc == 2 and "summary.json" in one_error_line(err)
+
+
+def test_directory_in_use_and_earlier_run_cleared(tmp_path):
+    f = _scene(tmp_path, STATISTICAL)
+    out = tmp_path / "o"
+    out.mkdir()
+    for name in ("fields.h5", "fields.xdmf", "particles.xdmf", "history.csv", "summary.json",
+                 "fields000003.pvtu"):
+        (out / name).write_text("old run")
+    (out / "notes.txt").write_text("the user's")
+    sleeper = subprocess.Popen(["sleep", "60"])
+    try:
+        (out / ".gelfem.lock").write_text(f"{sleeper.pid}\n")
+        rc, _, err = cli("run", f, "--out", out)
+        assert rc == 2 and f"is in use by pid {sleeper.pid}" in one_error_line(err)
+        assert (out / "fields.h5").exists()        # nothing touched
+    finally:
+        sleeper.kill()
+        sleeper.wait()
+    rc, _, err = cli("run", f, "--out", out)      # stale lock (dead pid) is taken over
+    assert rc == 0, err
+    left = sorted(p.name for p in out.iterdir())
+    assert left == ["notes.txt", "summary.json"], left
+    assert _summary(out)["model"] == "statistical"
+
+
+def test_second_run_into_busy_directory(tmp_path):
+    f = _scene(tmp_path)
+    out = tmp_path / "o"
+    first = _start(["run", f, "--out", out])
+    try:
+        _wait_rows(out, 5, first)
+        p = run_cli(["run", f, "--out", out], timeout=120)
+        assert p.returncode == 2
+        assert f"is in use by pid {first.pid}" in one_error_line(p.stderr)
+    finally:
+        first.send_signal(signal.SIGTERM)
+        first.communicate(timeout=120)
+
+
+# ---------------------------------------------------------------- early stops
+def test_max_slabs_reached_is_incomplete_exit_3(tmp_path):
+    text = replace(replace(LONG_1D, "dt_max = 0.1\nmax_slabs = 1000", "dt_max = 10.0\nmax_slabs = 20"),
+                   "end = 50.0", "end = 50.0")
+    f = _scene(tmp_path, text)
+    rc, _, err = cli("check", f)
+    assert rc == 0, err                     # reachable in principle at dt_max
+    p = run_cli(["run", f, "--out", tmp_path / "o"], timeout=300)
+    assert p.returncode == 3, p.stderr[-2000:]
+    assert "Traceback" not in p.stderr
+    s = _summary(tmp_path / "o")
+    assert s["status"] == "incomplete" and "time.max_slabs" in s["reason"]
+    assert s["final_time"] < 50.0 and s["steps"] == 20
+
+
+@pytest.mark.parametrize("sig,code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_signal_stops_cleanly_and_resume_finishes(sig, code, tmp_path, reference):
+    import h5py
+    f = _scene(tmp_path)
+    out = tmp_path / "o"
+    proc = _start(["run", f, "--out", out])
+    _wait_rows(out, 150, proc)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == code, err[-2000:]
+    assert "Traceback" not in err
+    last = [ln for ln in err.splitlines() if ln.startswith("gelfem:")]
+    assert last == [f"gelfem: interrupted at t = {_summary(out)['final_time']:.6g} s; resume with "
+                    f"gelfem run {f} --out {out} --resume"], err[-2000:]
+    s = _summary(out)
+    assert s["status"] == "interrupted" and 0 < s["final_time"] < 50.0
+    rows = _rows(out)
+    assert len(rows) == s["steps"] + 2                    # header, t = 0, one per slab
+    with h5py.File(out / "fields.h5", "r") as h5:        # closed and readable
+        assert len(h5["Function"].keys()) > 0
+    assert (out / "fields.xdmf").stat().st_size > 0
+    assert not (out / ".gelfem.lock").exists()
+    p = run_cli(["run", f, "--out", out, "--resume"], timeout=300)
+    assert p.returncode == 0, p.stderr[-2000:]
+    ref, ref_rows = reference
+    done = _summary(out)
+    assert done["status"] == "complete"
+    # resumed with a fresh Jacobian where the uninterrupted run reused one: the same slabs,
+    # values equal to the Newton tolerance (measured 1e-11 relative)
+    _close(ref, done, 1e-9)
+    rows = _rows(out)
+    assert [r[0] for r in rows] == [r[0] for r in ref_rows]   # no duplicated or missing rows
+
+
+def test_kill_then_resume_equals_uninterrupted_run(tmp_path, reference):
+    """kill -9 after a periodic checkpoint: fields up to the last output step and the
+    checkpoint are readable; --resume ends with the uninterrupted run's summary (1e-10) and
+    history, row for row."""
+    import h5py
+    f = _scene(tmp_path)
+    out = tmp_path / "o"
+    proc = _start(["run", f, "--out", out])
+    _wait_rows(out, 330, proc)      # past the checkpoints at 100, 200, 300 slabs and an output
+    proc.kill()
+    proc.communicate(timeout=60)
+    with h5py.File(out / "fields.h5", "r") as h5:
+        assert len(h5["Function"].keys()) > 0
+    p = run_cli(["run", f, "--out", out, "--resume"], timeout=300)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert "resuming from" in p.stdout
+    ref, ref_rows = reference
+    done = _summary(out)
+    _close(ref, done, 1e-10)
+    for k in ("newton_iterations", "linear_solves"):
+        assert done[k] == ref[k], k
+    rows = _rows(out)
+    assert len(rows) == len(ref_rows)
+    for a, b in zip(rows[1:], ref_rows[1:]):
+        assert [float(v) for v in a] == pytest.approx([float(v) for v in b], rel=1e-9, abs=1e-300)
+
+
+def test_resume_refuses_a_different_scene_or_no_checkpoint(tmp_path):
+    f = _scene(tmp_path)
+    out = tmp_path / "o"
+    proc = _start(["run", f, "--out", out])
+    _wait_rows(out, 120, proc)
+    proc.send_signal(signal.SIGTERM)
+    proc.communicate(timeout=120)
+    g = _scene(tmp_path, replace(LONG_1D, "salt = 1.0", "salt = 0.5"), "g.toml")
+    p = run_cli(["run", g, "--out", out, "--resume"], timeout=300)
+    assert p.returncode == 2
+    assert one_error_line(p.stderr).startswith("gelfem: error: bath.salt: differs from the checkpoint")
+    rc, _, err = cli("run", f, "--out", tmp_path / "empty", "--resume")
+    assert rc == 2 and "no checkpoint" in one_error_line(err)
+
+
+# ---------------------------------------------------------------- MPI
+def _mpirun(args, timeout=180):
+    cmd = ["mpirun", "-n", "2", "--oversubscribe", PYTHON, "-m", "gelfem.cli", *map(str, args)]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=mpi_env())
+
+
+@pytest.mark.mpi
+def test_errors_at_start_end_every_rank(tmp_path):
+    """Errors that used to leave rank 1 at a barrier: one line, exit 2, no hang."""
+    bad = tmp_path / "garbage.msh"
+    bad.write_text("garbage\n")
+    f = _scene(tmp_path, replace(BASE_1D, "[geometry]", f'[geometry]\nmesh = "{bad}"'))
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    for args, text in ((["run", f, "--out", tmp_path / "o"], "geometry.mesh"),
+                       (["run", _scene(tmp_path, BASE_1D, "g.toml"), "--out", afile], "--out")):
+        p = _mpirun(args)
+        assert p.returncode == 2, p.stderr[-3000:]
+        lines = [ln for ln in p.stderr.splitlines() if ln.startswith("gelfem:")]
+        assert len(lines) == 1 and text in lines[0], p.stderr[-3000:]
+        assert "Traceback" not in p.stderr
+
+
+@pytest.mark.mpi
+def test_resume_on_two_ranks(tmp_path, reference):
+    """A serial checkpoint continued on 2 ranks (values matched by node coordinates)."""
+    f = _scene(tmp_path)
+    out = tmp_path / "o"
+    proc = _start(["run", f, "--out", out])
+    _wait_rows(out, 120, proc)
+    proc.send_signal(signal.SIGTERM)
+    proc.communicate(timeout=120)
+    p = _mpirun(["run", f, "--out", out, "--resume"], timeout=300)
+    assert p.returncode == 0, p.stderr[-3000:]
+    assert p.stdout.count("resuming from") == 1
+    _close(reference[0], _summary(out), 1e-7)
+    assert [r[0] for r in _rows(out)][:3] == [r[0] for r in reference[1]][:3]
+
+
+if __name__ == "__main__":   # pragma: no cover
+    sys.exit(pytest.main([__file__, "-q"]))
