@@ -160,13 +160,13 @@ def _has_checkpoint(scene) -> bool:
 
 def _run_model(scene, out: Path, resume: bool) -> dict:
     if scene.model == "statistical":
-        from .theory.statistical import run
-        return _on_rank0(lambda: run(scene, out))
+        from .theory.statistical import run as run_statistical
+        return _on_rank0(lambda: run_statistical(scene, out))
     if scene.model in guard.FE_MODELS:
-        from .fem.runner import run
-        return run(scene, out, resume=resume)
-    from .de.runner import run
-    return _on_rank0(lambda: run(scene, out))
+        from .fem.runner import run as run_fields
+        return run_fields(scene, out, resume=resume)
+    from .de.runner import run as run_particles
+    return _on_rank0(lambda: run_particles(scene, out))
 
 
 def _dolfinx_version():

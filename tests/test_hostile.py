@@ -145,3 +145,18 @@ def test_statistical_run_summary_is_strict_json(tmp_path):
     s = json.loads((tmp_path / "o" / "summary.json").read_text(),
                    parse_constant=lambda c: pytest.fail(f"non-strict JSON {c}"))
     assert s["status"] == "complete" and s["swelling_ratio"] > 1
+
+
+def test_lattice_that_cannot_settle_stops_with_exit_3(tmp_path, monkeypatch):
+    """The relaxation cap used to be hit silently at every chemistry step (damping 1e308 ran
+    for more than 300 s and gave Q = 1); now the first miss ends the run: exit 3, one line,
+    summary.json "incomplete" with the reason."""
+    import gelfem.de.runner as der
+    monkeypatch.setattr(der, "MAX_RELAX_STEPS", 5)
+    f = tmp_path / "s.toml"
+    f.write_text(replace(FIBER_ABS, "chem_steps = 40", "chem_steps = 2") + "\n[output]\npng = false\n")
+    rc, _, err = cli("run", f, "--out", tmp_path / "o")
+    assert rc == 3, err
+    assert "did not settle within 5 steps" in err and "Traceback" not in err
+    s = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert s["status"] == "incomplete" and "discrete.damping" in s["reason"]
