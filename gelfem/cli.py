@@ -136,6 +136,8 @@ def cmd_run(args, comm) -> int:
         code = 3
     finally:
         stop.uninstall()
+        if comm.rank == 0 and summary is not None and summary.get("status") == "complete":
+            (out / "checkpoint.npz").unlink(missing_ok=True)    # nothing left to resume
         if comm.rank == 0 and summary is not None:
             summary["dolfinx_version"] = _dolfinx_version()
             summary["wall_time"] = time.perf_counter() - t0

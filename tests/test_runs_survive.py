@@ -222,6 +222,64 @@ def test_resume_refuses_a_different_scene_or_no_checkpoint(tmp_path):
     assert rc == 2 and "no checkpoint" in one_error_line(err)
 
 
+CEM_1D = """model = "chemo-electro-mechanical"
+[geometry]
+dim = 1
+bath = [0.015]
+gel = [0.005]
+symmetry = "half"
+growth = 1.3
+bulk_size = 2.5e-4
+[time]
+end = 50.0
+tolerance = 1e-2
+dt_max = 0.1
+max_slabs = 1000
+[output]
+png = false
+every = 50
+checkpoint_every = 100
+"""
+
+
+def _numbers(a, b, where=""):
+    """Every number of summary a in summary b (nested), relative differences."""
+    out = []
+    if isinstance(a, dict):
+        for k in a:
+            if k != "wall_time":
+                out += _numbers(a[k], b[k], f"{where}.{k}")
+    elif isinstance(a, (int, float)) and not isinstance(a, bool):
+        out.append((where, abs(a - b) / max(abs(a), 1e-300)))
+    return out
+
+
+def test_swelling_gel_killed_after_an_output_resumes_exactly(tmp_path):
+    """The mechanical model (profiles, .pvd beside the XDMF): killed after an output step
+    that follows its last checkpoint; the resumed run does not write that step again (HDF5
+    refuses a second dataset at one time) and ends with the uninterrupted summary."""
+    import h5py
+    f = _scene(tmp_path, CEM_1D)
+    p = run_cli(["run", f, "--out", tmp_path / "ref"], timeout=600)
+    assert p.returncode == 0, p.stderr[-2000:]
+    out = tmp_path / "o"
+    proc = _start(["run", f, "--out", out])
+    _wait_rows(out, 760, proc)       # checkpoint at 700, fields at 750
+    proc.kill()
+    proc.communicate(timeout=60)
+    p = run_cli(["run", f, "--out", out, "--resume"], timeout=600)
+    assert p.returncode == 0, p.stderr[-2000:]
+    ref, done = _summary(tmp_path / "ref"), _summary(out)
+    worst = max(_numbers(ref, done), key=lambda x: x[1])
+    assert worst[1] < 1e-10, worst
+    with h5py.File(out / "fields.h5", "r") as h5:
+        n_done = len(h5["Function"]["psi [V]"].keys())
+    with h5py.File(tmp_path / "ref" / "fields.h5", "r") as h5:
+        assert n_done == len(h5["Function"]["psi [V]"].keys())
+    assert (out / "profiles.csv").read_text() == (tmp_path / "ref" / "profiles.csv").read_text()
+    assert not (out / "checkpoint.npz").exists()          # complete: nothing to resume
+
+
 # ---------------------------------------------------------------- MPI
 def _mpirun(args, timeout=180):
     cmd = ["mpirun", "-n", "2", "--oversubscribe", PYTHON, "-m", "gelfem.cli", *map(str, args)]

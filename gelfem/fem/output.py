@@ -47,9 +47,14 @@ class FieldWriter:
         self.path = None if path is None else Path(path).resolve()
         self.file = self.pvd = None
         self._pvd_count = 0
+        self.t_done = -np.inf
         if self.path is not None:
-            # append: a resumed run continues the series (mesh already written)
+            # append: a resumed run continues the series (mesh already written); times the
+            # killed run had already written after its checkpoint are not written again
             append = append and self.path.is_file()
+            if append:
+                self.t_done = mesh.comm.bcast(_last_time(self.path) if mesh.comm.rank == 0
+                                              else None, root=0)
             self.file = XDMFFile(mesh.comm, str(self.path), "a" if append else "w")
             if not append:
                 self.file.write_mesh(mesh)
@@ -88,7 +93,7 @@ class FieldWriter:
 
     def write(self, t: float) -> None:
         self.update()
-        if self.file is not None:
+        if self.file is not None and t > self.t_done:
             fields = [*self.funcs, self.psi, self.rho, *self.extra]
             for f in fields:
                 self.file.write_function(f, t)
@@ -109,6 +114,13 @@ class FieldWriter:
         for f in (self.file, self.pvd):
             if f is not None:
                 f.close()
+
+
+def _last_time(path: Path) -> float:
+    """The latest time in an XDMF time series (-inf if none)."""
+    import re
+    times = [float(v) for v in re.findall(r'<Time Value="([^"]+)"', path.read_text())]
+    return max(times, default=-np.inf)
 
 
 def _fixed_charge_forms(prob, V):
