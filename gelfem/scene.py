@@ -119,6 +119,8 @@ class Output:
     png: bool = True
     every: int = 1                    # write fields every n-th slab (0: only first and last)
     checkpoint_every: int = 25        # checkpoint (for --resume) every n-th slab (0: only when stopped)
+    checkpoint_seconds: float = 0.0   # also after this much wall time since the last one (0: off;
+                                      # such a resume repeats the run only to the Newton tolerance)
 
 
 @dataclass(frozen=True)
@@ -342,6 +344,7 @@ BOUNDS = {
     "numerics.newton_stol": (1e-300, 1.0, ""),
     "mechanics.eigen_pressure": (-1e9, 1e9, "Pa"),
     "discrete.damping": (1e-6, 10.0, "(fraction of the critical damping; 1 is critical)"),
+    "output.checkpoint_seconds": (0.0, 1e9, "s"),
 }
 INT_BOUNDS = {
     "species.z": (-8, 8),
@@ -489,4 +492,5 @@ def validate(s: Scene) -> Scene:
                          "(a lattice of particles), got 1")
     _int_within("output.every", s.output.every)
     _int_within("output.checkpoint_every", s.output.checkpoint_every)
+    _within("output.checkpoint_seconds", s.output.checkpoint_seconds)
     return s

@@ -207,6 +207,28 @@ def test_kill_then_resume_equals_uninterrupted_run(tmp_path, reference):
         assert [float(v) for v in a] == pytest.approx([float(v) for v in b], rel=1e-9, abs=1e-300)
 
 
+def test_checkpoint_by_wall_time(tmp_path):
+    """checkpoint_seconds alone (no slab period): a checkpoint appears while the run goes on,
+    and a killed run resumes from it to the uninterrupted values - to the accuracy of the
+    modified Newton only (measured 1e-6 relative in the potentials): the uninterrupted run
+    kept an old Jacobian where the resumed one starts afresh."""
+    text = replace(LONG_1D, "checkpoint_every = 100", "checkpoint_every = 0\ncheckpoint_seconds = 0.2")
+    f = _scene(tmp_path, text)
+    p = run_cli(["run", f, "--out", tmp_path / "ref"], timeout=300)
+    assert p.returncode == 0, p.stderr[-2000:]
+    reference = _summary(tmp_path / "ref"), _rows(tmp_path / "ref")
+    out = tmp_path / "o"
+    proc = _start(["run", f, "--out", out])
+    _wait_rows(out, 300, proc)
+    assert (out / "checkpoint.npz").is_file()
+    proc.kill()
+    proc.communicate(timeout=60)
+    p = run_cli(["run", f, "--out", out, "--resume"], timeout=300)
+    assert p.returncode == 0, p.stderr[-2000:]
+    _close(reference[0], _summary(out), 1e-5)
+    assert len(_rows(out)) == len(reference[1])
+
+
 def test_resume_refuses_a_different_scene_or_no_checkpoint(tmp_path):
     f = _scene(tmp_path)
     out = tmp_path / "o"
@@ -301,6 +323,27 @@ def test_errors_at_start_end_every_rank(tmp_path):
         lines = [ln for ln in p.stderr.splitlines() if ln.startswith("gelfem:")]
         assert len(lines) == 1 and text in lines[0], p.stderr[-3000:]
         assert "Traceback" not in p.stderr
+
+
+@pytest.mark.mpi
+def test_sigterm_under_mpirun_stops_every_rank(tmp_path):
+    """mpirun passes SIGTERM to the ranks; they agree at the next slab boundary (the flag is
+    reduced over the ranks), write one summary and end; mpirun then exits non-zero. (mpirun
+    kills the ranks 1 s after passing the signal on unless odls_base_sigkill_timeout says
+    otherwise: on a loaded machine 1 s is not always enough to reach the slab boundary.)"""
+    f = _scene(tmp_path)
+    out = tmp_path / "o"
+    cmd = ["mpirun", "-n", "2", "--oversubscribe", PYTHON, "-m", "gelfem.cli", "run", f, "--out", out]
+    env = dict(mpi_env(), OMPI_MCA_odls_base_sigkill_timeout="60")
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    _wait_rows(out, 100, proc, timeout=300)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode != 0 and "Traceback" not in err
+    assert sum(ln.startswith("gelfem: interrupted at t = ") for ln in err.splitlines()) == 1, err
+    s = _summary(out)
+    assert s["status"] == "interrupted" and (out / "checkpoint.npz").is_file()
+    assert not (out / ".gelfem.lock").exists()
 
 
 @pytest.mark.mpi

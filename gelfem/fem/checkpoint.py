@@ -21,7 +21,7 @@ from ..scene import SceneError
 
 NAME = "checkpoint.npz"
 VERSION = 1
-IGNORED = ("source", "output.checkpoint_every")   # may change between saving and resuming
+IGNORED = ("source", "output.checkpoint_every", "output.checkpoint_seconds")   # may change between saving and resuming
 
 
 def scene_record(scene) -> dict:

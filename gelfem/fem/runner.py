@@ -145,7 +145,8 @@ def run(scene, out: Path, comm=MPI.COMM_WORLD, hooks=(), resume: bool = False) -
         ce.replace_bath(prob, scene.bath.salt_initial, scene.bath.salt)
         steps, lin, cmin, t = 0, 0, np.inf, 0.0
         start = None
-    every_ck = scene.output.checkpoint_every
+    every_ck, every_s = scene.output.checkpoint_every, scene.output.checkpoint_seconds
+    last_ck = [time.perf_counter()]
     try:
         for st in ce.march(prob, tm.end, tm.dt_initial, tm.dt_max, tm.tolerance, tm.max_slabs,
                            fixed_dt=not tm.adaptive, reuse=scene.numerics.reuse_factorisation,
@@ -163,8 +164,13 @@ def run(scene, out: Path, comm=MPI.COMM_WORLD, hooks=(), resume: bool = False) -
             for hook in hooks:
                 hook(prob, st)
             sig = stop.requested(comm)
-            if sig or (every_ck and st.slab % every_ck == 0 and t < tm.end * (1 - 1e-12)):
+            going_on = t < tm.end * (1 - 1e-12)
+            # by wall time too (rank 0's clock decides; not exactly repeatable on resume:
+            # the uninterrupted run kept its Jacobian there)
+            late = bool(every_s) and comm.bcast(time.perf_counter() - last_ck[0] > every_s, root=0)
+            if sig or (going_on and ((every_ck and st.slab % every_ck == 0) or late)):
                 save_checkpoint(t, st.next_dt)
+                last_ck[0] = time.perf_counter()
             if sig:
                 raise stop.Interrupted(sig, t, steps)
     except ce.SolverFailure as e:
