@@ -134,6 +134,10 @@ def cmd_run(args, comm) -> int:
         summary = {"model": scene.model, "status": "incomplete", "reason": str(err)}
         _print(f"gelfem: run stopped: {err}", file=sys.stderr)
         code = 3
+    except Exception as err:   # a bug: the summary says so, the traceback follows (main)
+        summary = {"model": scene.model, "status": "incomplete",
+                   "reason": f"internal error: {type(err).__name__}: {err}"}
+        raise
     finally:
         stop.uninstall()
         if comm.rank == 0 and summary is not None and summary.get("status") == "complete":

@@ -160,3 +160,21 @@ def test_lattice_that_cannot_settle_stops_with_exit_3(tmp_path, monkeypatch):
     assert "did not settle within 5 steps" in err and "Traceback" not in err
     s = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert s["status"] == "incomplete" and "discrete.damping" in s["reason"]
+
+
+def test_internal_error_still_leaves_an_incomplete_summary(tmp_path, monkeypatch):
+    """A bug (not a scene or solver problem) keeps its traceback, but summary.json says the
+    run is incomplete and why, and the output directory is unlocked."""
+    import gelfem.theory.statistical as stat
+
+    def broken(scene, out):
+        raise ZeroDivisionError("planted")
+
+    monkeypatch.setattr(stat, "run", broken)
+    f = tmp_path / "s.toml"
+    f.write_text(STATISTICAL)
+    with pytest.raises(ZeroDivisionError):
+        cli("run", f, "--out", tmp_path / "o")
+    s = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert s["status"] == "incomplete" and "ZeroDivisionError: planted" in s["reason"]
+    assert not (tmp_path / "o" / ".gelfem.lock").exists()
