@@ -6,9 +6,7 @@ exits with status 3 and a clear message, leaving every file written so far reada
 from __future__ import annotations
 
 import argparse
-import json
 import sys
-import time
 from pathlib import Path
 
 from .scene import SceneError, load
@@ -22,66 +20,21 @@ def _rank() -> int:
         return 0
 
 
-def _on_rank0(compute):
-    """A serial (numpy-only) model under mpirun: rank 0 computes, prints and writes; the
-    other ranks wait for its result (or its error), so files are written once."""
-    try:
-        from mpi4py import MPI
-        comm = MPI.COMM_WORLD
-    except ImportError:  # pragma: no cover
-        return compute()
-    if comm.size == 1:
-        return compute()
-    result = error = None
-    if comm.rank == 0:
-        try:
-            result = compute()
-        except Exception as err:   # re-raised on every rank below
-            error = err
-    result, error = comm.bcast((result, error), root=0)
-    if error is not None:
-        raise error
-    return result
-
-
 def _print(*args, **kw) -> None:
     if _rank() == 0:
         print(*args, **kw, flush=True)
 
 
 def cmd_run(args) -> int:
+    from . import api
     scene = load(args.scene)
     out = Path(args.out)
-    t0 = time.perf_counter()
     _print(f"gelfem: model {scene.model!r} from {args.scene} -> {out.resolve()}")
-    if scene.model == "statistical":
-        from .theory.statistical import run
-        summary = _on_rank0(lambda: run(scene, out))
-    elif scene.model in ("chemo-electric", "chemo-electro-mechanical"):
-        from .fem.runner import run
-        summary = run(scene, out)
-    elif scene.model == "discrete-element":
-        from .de.runner import run
-        summary = _on_rank0(lambda: run(scene, out))
-    else:  # pragma: no cover - validated in scene
-        raise SceneError(f"model: {scene.model!r} not known")
-    summary["dolfinx_version"] = _dolfinx_version()
-    summary["wall_time"] = time.perf_counter() - t0
-    if _rank() == 0:
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
-        _print(f"gelfem: wrote {out.resolve() / 'summary.json'}")
-        for k in ("gel_center", "donnan_potential", "interface_potential", "swelling_ratio"):
-            _print(f"  {k}: {summary.get(k)}")
+    summary = api.run(scene, out)
+    _print(f"gelfem: wrote {out.resolve() / 'summary.json'}")
+    for k in ("gel_center", "donnan_potential", "interface_potential", "swelling_ratio"):
+        _print(f"  {k}: {summary.get(k)}")
     return 0
-
-
-def _dolfinx_version():
-    try:
-        import dolfinx
-        return dolfinx.__version__
-    except ImportError:
-        return None
 
 
 def cmd_mesh(args) -> int:
@@ -109,8 +62,10 @@ def cmd_check(args) -> int:
     return 0
 
 
-def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="gelfem", description=__doc__.splitlines()[0])
+def main(argv: list[str] | None = None) -> int:
+    from . import levels
+    p = argparse.ArgumentParser(prog="gelfem", description=__doc__.splitlines()[0],
+                                epilog=f"models: {', '.join(levels.names())}")
     sub = p.add_subparsers(dest="command", required=True)
     commands = [("run", cmd_run, True, "run a scene, write DIR/summary.json and fields"),
                 ("mesh", cmd_mesh, True, "write the scene's Gmsh gel-in-bath mesh (.msh)"),
@@ -121,8 +76,13 @@ def main(argv=None) -> int:
         c.add_argument("scene")
         if has_out:
             c.add_argument("--out", required=True)
+        c.add_argument("--verbose", action="store_true",
+                       help="also the form compiler's build logs (FFCx/cffi)")
         c.set_defaults(func=func)
     args = p.parse_args(argv)
+    if not args.verbose:
+        from .api import hide_compiler_logs
+        hide_compiler_logs()
     try:
         return args.func(args)
     except SceneError as err:

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 MODELS = ("statistical", "chemo-electric", "chemo-electro-mechanical", "discrete-element")
+# (the built-in levels; ``gelfem.levels`` is the registry that validation reads)
 SYMMETRIES = {1: ("none", "half"), 2: ("none", "half", "quarter"), 3: ("none", "half", "quarter", "eighth")}
 
 
@@ -215,11 +216,13 @@ def _species(table) -> tuple[Species, ...]:
 
 def parse(data: dict, source: str = "<scene>") -> Scene:
     """Build a validated :class:`Scene` from a TOML dictionary."""
+    from . import levels
     if "model" not in data:
-        raise SceneError(f"model: missing; allowed: {', '.join(MODELS)}")
+        raise SceneError(f"model: missing; allowed: {', '.join(levels.names())}")
     model = data["model"]
-    if model not in MODELS:
-        raise SceneError(f"model: {model!r} is not known; allowed: {', '.join(MODELS)}")
+    if not isinstance(model, str):
+        raise SceneError(f"model: must be a string; allowed: {', '.join(levels.names())}")
+    levels.get(model)
     kwargs: dict[str, Any] = {"model": model, "source": source}
     for key, value in data.items():
         if key == "model":
@@ -259,7 +262,55 @@ def load(path: str | Path) -> Scene:
     return scene
 
 
+# ---------------------------------------------------------------- overrides
+def override(scene: Scene, overrides: dict | None) -> Scene:
+    """A copy with dotted keys replaced, checked like the file: ``{"bath.salt": 0.5,
+    "output.png": False, "model": "statistical", "species": [{...}, ...]}``."""
+    if not overrides:
+        return scene
+    top: dict[str, Any] = {}
+    sections: dict[str, dict] = {}
+    for key, value in overrides.items():
+        head, _, rest = str(key).partition(".")
+        if not rest:
+            if head == "model":
+                if not isinstance(value, str):
+                    raise SceneError(f"model: must be a string, got {value!r}")
+                top["model"] = value
+            elif head == "species":
+                top["species"] = _species(value)
+            elif head in _SECTIONS and isinstance(value, dict):
+                sections.setdefault(head, {}).update(value)
+            else:
+                raise SceneError(f"{key}: unknown key; allowed: model, species, "
+                                 f"{', '.join(f'{s}.<key>' for s in _SECTIONS)}")
+        elif head in _SECTIONS:
+            sections.setdefault(head, {})[rest] = value
+        else:
+            raise SceneError(f"{key}: unknown key; allowed: model, species, "
+                             f"{', '.join(f'{s}.<key>' for s in _SECTIONS)}")
+    new = dict(top)
+    if "model" in new:
+        from . import levels
+        levels.get(new["model"])
+    for name, table in sections.items():
+        cls = _SECTIONS[name]
+        checked = _section(name, cls, table)      # names and types, like the file
+        new[name] = replace(getattr(scene, name), **{k: getattr(checked, k) for k in table})
+    return validate(replace(scene, **new))
+
+
 # ---------------------------------------------------------------- validation
+def check_charged_species(s: Scene) -> None:
+    """Charged mobile species with both signs (Donnan, Poisson, electroneutrality)."""
+    for i, sp in enumerate(s.species):
+        if sp.z == 0:
+            raise SceneError(f"species[{i}].z: mobile species must be charged (z != 0)")
+    zs = [sp.z for sp in s.species]
+    if not (any(z > 0 for z in zs) and any(z < 0 for z in zs)):
+        raise SceneError("species.z: need at least one cation (z > 0) and one anion (z < 0)")
+
+
 def _positive(key: str, value: float, allow_zero: bool = False) -> None:
     ok = math.isfinite(value) and (value >= 0 if allow_zero else value > 0)
     if not ok:
@@ -311,11 +362,9 @@ def validate(s: Scene) -> Scene:
         raise SceneError(f"species.name: names must be unique, got {names}")
     for i, sp in enumerate(s.species):
         _positive(f"species[{i}].D", sp.D)
-        if sp.z == 0:
-            raise SceneError(f"species[{i}].z: mobile species must be charged (z != 0)")
-    zs = [sp.z for sp in s.species]
-    if not (any(z > 0 for z in zs) and any(z < 0 for z in zs)):
-        raise SceneError("species.z: need at least one cation (z > 0) and one anion (z < 0)")
+    from . import levels
+    level = levels.get(s.model)
+    level.validate(s)     # the level's checks and its blocks' (e.g. charged species)
 
     p = s.physics
     _positive("physics.temperature", p.temperature)
@@ -336,6 +385,9 @@ def validate(s: Scene) -> Scene:
     _choice("numerics.degree", n.degree, (1, 2))
     _choice("numerics.solver", n.solver, ("lu", "iterative"))
     _choice("numerics.coupling", n.coupling, ("monolithic", "staggered"))
+    if n.coupling not in level.couplings:
+        raise SceneError(f"numerics.coupling: the {s.model} model is {' or '.join(level.couplings)} "
+                         f"only, got {n.coupling!r}")
     _positive("numerics.newton_rtol", n.newton_rtol)
     _positive("numerics.newton_atol", n.newton_atol)
     _positive("numerics.newton_stol", n.newton_stol)
@@ -346,8 +398,6 @@ def validate(s: Scene) -> Scene:
     if s.mechanics.eigen_pressure != 0.0 and s.mechanics.couple_ions:
         raise SceneError("mechanics.eigen_pressure: only used with mechanics.couple_ions = false "
                          f"(got {s.mechanics.eigen_pressure} Pa with the ions coupled)")
-    if s.model == "chemo-electro-mechanical" and s.numerics.coupling != "monolithic":
-        raise SceneError("numerics.coupling: the chemo-electro-mechanical model is monolithic only")
     _choice("discrete.beam", s.discrete.beam, ("euler-bernoulli", "timoshenko"))
     if not (0.0 < s.discrete.dt_factor < 1.0):
         raise SceneError(f"discrete.dt_factor: must be in (0, 1) (fraction of the critical step), "

@@ -22,13 +22,16 @@ def _times(end: float, n: int) -> np.ndarray:
 
 
 def run(scene, out: Path, log=print) -> dict:
+    from .. import summary as summaries
     t_wall = time.perf_counter()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     msh = Path(scene.geometry.mesh) if scene.geometry.mesh else out / "mesh.msh"
     rep = write_msh(scene, msh) if not scene.geometry.mesh else None
     lat = from_msh(msh)
+    t_mesh = time.perf_counter()
     m = dem.build(scene, lat)
+    t_setup = time.perf_counter()
     log(f"lattice: {lat.n} particles, {len(lat.beams)} beams; E = {m.youngs:.4g} Pa, nu = {m.poisson}; "
         f"critical step {m.integrator.dt_crit:.3e} s, step {m.integrator.dt:.3e} s")
     ch = dem.initial_chemistry(m)
@@ -61,35 +64,38 @@ def run(scene, out: Path, log=print) -> dict:
                 snaps[k] = (t, st.x.copy(), ch.c_minus.copy(), ch.c_fixed.copy())
             if k % 10 == 0 or k == len(times) - 1:
                 log(f"  step {k:3d}  t = {t:9.4g} s  V/V0 = {Q:.5f}  c_Cl(centre) = {ch.c_minus[centre]:.5f} mM")
+    t_solve = time.perf_counter()
     _write_fields(out, lat, snaps)
     if scene.output.png:
         from .pictures import de_pictures
         de_pictures(out, scene, lat, snaps, rows)
+    t_out = time.perf_counter()
     T = scene.physics.temperature
     cc, cA = float(ch.c_minus[centre]), float(ch.c_fixed[centre])
     st_c = donnan_state((1, -1), (salt, salt), cA, temperature=T)
     _, y0 = interface_potential((1, -1), (salt, salt), float(ch.c_fixed[face]))
     h_min = float(lat.L0.min())
-    return {
-        "model": scene.model, "final_time": float(times[-1]),
-        "gel_center": {"Na": cc + cA, "Cl": cc},
-        "fixed_charge_center": cA,
-        "donnan_potential": thermal_voltage(T) * math.log(salt / (cc + cA)),
-        "donnan_potential_check": st_c.potential,
-        "interface_potential": y0 * thermal_voltage(T),
-        "swelling_ratio": rows[-1][1],
-        "mesh": {"cells": int(len(lat.cells)), "dofs": (3 if lat.dim == 2 else 6) * lat.n,
-                 "particles": lat.n,
-                 "beams": int(len(lat.beams)), "h_min": h_min,
-                 "h_min_over_debye": h_min / st_c.debye_gel},
-        "steps": len(times) - 1, "newton_iterations": None, "mechanical_steps": mech_steps,
-        "critical_step": m.integrator.dt_crit, "mechanical_step": m.integrator.dt,
-        "youngs_modulus": m.youngs, "poisson_ratio": m.poisson,
-        "fixed_charge_moles_change": abs(float((ch.c_fixed * ch.volume).sum() - m.n_fixed.sum()))
+    timings = {"mesh": t_mesh - t_wall, "setup": t_setup - t_mesh, "solve": t_solve - t_setup,
+               "output": t_out - t_solve}
+    return summaries.build(
+        scene.model, timings, final_time=float(times[-1]),
+        gel_center={"Na": cc + cA, "Cl": cc},
+        fixed_charge_center=cA,
+        donnan_potential=thermal_voltage(T) * math.log(salt / (cc + cA)),
+        donnan_potential_check=st_c.potential,
+        interface_potential=y0 * thermal_voltage(T),
+        swelling_ratio=rows[-1][1],
+        mesh={"cells": int(len(lat.cells)), "dofs": (3 if lat.dim == 2 else 6) * lat.n,
+              "particles": lat.n,
+              "beams": int(len(lat.beams)), "h_min": h_min,
+              "h_min_over_debye": h_min / st_c.debye_gel},
+        steps=len(times) - 1, newton_iterations=None, mechanical_steps=mech_steps,
+        critical_step=m.integrator.dt_crit, mechanical_step=m.integrator.dt,
+        youngs_modulus=m.youngs, poisson_ratio=m.poisson,
+        fixed_charge_moles_change=abs(float((ch.c_fixed * ch.volume).sum() - m.n_fixed.sum()))
         / float(m.n_fixed.sum()),
-        "wall_time": time.perf_counter() - t_wall,
-        "mesh_report": None if rep is None else rep.line(),
-    }
+        wall_time=time.perf_counter() - t_wall,
+        mesh_report=None if rep is None else rep.line())
 
 
 def _write_fields(out: Path, lat, snaps) -> None:

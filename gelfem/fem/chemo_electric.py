@@ -1,8 +1,9 @@
 """Chemo-electric multi-field model: monolithic Nernst-Planck-Poisson on gel + bath with
 space-time dG(q) slabs. Set-up (spaces, boundary conditions, forms) and the slab stepper.
 
-Data flow: Scene -> ChemoElectric (spaces, forms, solver; scene untouched) -> stepper
-generator yielding SlabResult -> hooks (output, progress) in ``fem.runner``.
+Data flow: Scene -> Problem (the level's blocks laid out in one mixed space; scene untouched)
+-> solvers (residual = sum of the blocks' terms) -> stepper generator yielding SlabResult ->
+output hooks in ``fem.runner``. Fields are found by name (``prob.layout``).
 """
 from __future__ import annotations
 
@@ -20,8 +21,9 @@ from ..errors import RunFailure
 from ..geometry.box import GROUPS
 from ..theory.donnan import bath_concentrations, donnan_state
 from ..units import Scales, VACUUM_PERMITTIVITY
-from . import mechanics, npp_forms
+from . import npp_forms
 from .dg_time import scheme_degree, slab
+from .layout import Layout
 from .newton import NewtonSolver
 
 
@@ -47,23 +49,42 @@ class SlabResult:
     slab: int
 
 
-@dataclass
-class ChemoElectric:
+@dataclass(frozen=True)
+class Measures:
+    dx: object          # gradient terms (quadrature degree 2p)
+    dxl: object         # mass and charge terms (vertex quadrature when lumped)
+    scale: float        # L^-d: the nondimensional measure
+
+
+@dataclass(frozen=True)
+class Start:
+    """The flat start of the equilibrium solve, handed to every block's ``initial``."""
+    inside: np.ndarray          # nodes of the mixed space inside the gel
+    c_bath: tuple               # mol/m^3 per species
+    c_gel: tuple                # mol/m^3 per species (Donnan when the level is charged)
+    y: float                    # Donnan potential (RT/F), 0 without a potential
+    stretch: float              # homogeneous stretch of the gel (deforming levels)
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One FE level on one mesh: spaces, functions and the blocks' data. The record itself
+    is never rebound (the Functions hold the state); the scene is never changed."""
     scene: object
+    level: object               # gelfem.levels.Level
     smesh: object
     scales: Scales
     data: npp_forms.NPPData
-    W1: object                  # one copy: [u_1..u_n, phi]
+    layout: Layout              # named fields of one copy
+    W1: object                  # one copy of the layout
     W: object                   # slab: (q+1) copies
     w: object                   # slab unknown
     w1: object                  # steady / slab-start state (one copy)
     fixed: object               # DG0 nondimensional fixed charge
     D_field: object             # DG0 diffusivity multiplier (bath mixing)
-    bc_values: list             # Constants: log/conc value per species on `outer`
     q: int
-    info: dict = field(default_factory=dict)
-    nd: int = 0                 # displacement components (chemo-electro-mechanical model)
-    mech: object = None         # mechanics.MechData when nd > 0
+    closed: bool = False        # no bath values on `outer` (conservation tests)
+    parts: dict = field(default_factory=dict)   # block name -> what its setup returned
 
     @property
     def ns(self) -> int:
@@ -71,7 +92,52 @@ class ChemoElectric:
 
     @property
     def nf(self) -> int:
-        return self.ns + 1 + self.nd
+        return self.layout.size
+
+    @property
+    def nd(self) -> int:
+        return self.layout.components("d") if "d" in self.layout else 0
+
+    @property
+    def bc_values(self) -> list:
+        return self.parts["ions"]
+
+    @property
+    def mech(self):
+        return self.parts.get("mechanics")
+
+    @property
+    def species_columns(self) -> list[int]:
+        from .blocks import ion_fields
+        return self.layout.indices(ion_fields(self.scene))
+
+    @property
+    def slab_dofs(self) -> int:
+        return self.W.dofmap.index_map.size_global * self.W.dofmap.index_map_bs
+
+    def split(self, w, copy: int = 0) -> dict:
+        """Field name -> UFL component(s) of temporal copy ``copy`` of a Function."""
+        return self.layout.split([w[copy * self.nf + k] for k in range(self.nf)])
+
+    def pullback(self, U: dict):
+        """Pull-back of the transport terms (identity without a displacement field)."""
+        if "d" not in U:
+            return npp_forms.FIXED
+        from . import mech_forms
+        F = mech_forms.deformation_gradient(U["d"], self.data.length, self.nd)
+        return mech_forms.pullback(F)
+
+    def outer_dofs(self, sub):
+        fdim = self.smesh.mesh.topology.dim - 1
+        return compat.locate_dofs_topological(sub, fdim, self.smesh.facet_tags.find(GROUPS["outer"]))
+
+    def measures(self) -> Measures:
+        n = self.scene.numerics
+        return Measures(*npp_forms.measures(self.smesh.mesh, self.smesh.cell_tags, self.data,
+                                            n.lumped, n.degree))
+
+
+ChemoElectric = Problem         # the former name
 
 
 def _dg0(mesh, cell_tags, gel_value: float, bath_value: float):
@@ -84,65 +150,44 @@ def _dg0(mesh, cell_tags, gel_value: float, bath_value: float):
     return f
 
 
-def build(scene, smesh, bath_mixing: float = 1.0, closed: bool = False) -> ChemoElectric:
-    """Spaces, fixed charge, boundary conditions for a scene on a loaded mesh."""
+def build(scene, smesh, bath_mixing: float = 1.0, closed: bool = False, level=None) -> Problem:
+    """Spaces, fixed charge and the blocks' data of the scene's level on a loaded mesh."""
+    from .. import levels
+    level = levels.get(scene.model) if level is None else level
     sc = scales_of(scene)
     mesh = smesh.mesh
-    ns = len(scene.species)
     data = npp_forms.NPPData(
         z=tuple(sp.z for sp in scene.species), D=tuple(sp.D / sc.diffusivity for sp in scene.species),
         ell2=sc.ell2, length=sc.length, dim=scene.geometry.dim, variable=scene.numerics.variable)
     q = scheme_degree(scene.time.scheme)
     cell = compat.cell_name(mesh)
     deg = scene.numerics.degree
-    nd = scene.geometry.dim if scene.model == "chemo-electro-mechanical" else 0
-    nf = ns + 1 + nd
+    layout = Layout(tuple(f for b in level.blocks for f in b.fields(scene)))
+    nf = layout.size
     W1 = compat.function_space(mesh, compat.element("Lagrange", cell, deg, (nf,)))
     W = compat.function_space(mesh, compat.element("Lagrange", cell, deg, (nf * (q + 1),)))
     fixed = _dg0(mesh, smesh.cell_tags, scene.gel.fixed_charge / sc.concentration, 0.0)
     D_field = _dg0(mesh, smesh.cell_tags, 1.0, bath_mixing)
-    cb = bath_concentrations(scene.species, scene.bath.salt_initial)
-    bc_values = [fem.Constant(mesh, PETSc.ScalarType(_var(c / sc.concentration, data.variable)))
-                 for c in cb]
-    prob = ChemoElectric(scene, smesh, sc, data, W1, W, fem.Function(W), fem.Function(W1), fixed,
-                         D_field, bc_values, q, nd=nd,
-                         mech=mechanics.setup(scene, mesh, sc) if nd else None)
-    prob.info["closed"] = closed
-    return prob
+    parts = {b.name: b.setup(scene, mesh, sc) for b in level.blocks}
+    return Problem(scene, level, smesh, sc, data, layout, W1, W, fem.Function(W), fem.Function(W1),
+                   fixed, D_field, q, closed, parts)
 
 
 def _var(c: float, variable: str) -> float:
     return math.log(c) if variable == "log" else c
 
 
-def dirichlet(prob: ChemoElectric, space, copies: int):
-    """Bath values (species) and zero potential on `outer`, for every temporal copy; the
-    displacement's conditions from ``mechanics``."""
-    mesh = prob.smesh.mesh
-    fdim = mesh.topology.dim - 1
-    facets = prob.smesh.facet_tags.find(GROUPS["outer"])
-    bcs = mechanics.dirichlet(prob, space, copies) if prob.nd else []
-    for j in range(copies):
-        for k in range(prob.ns + 1):
-            sub = space.sub(j * prob.nf + k)
-            dofs = compat.locate_dofs_topological(sub, fdim, facets)
-            if k < prob.ns:
-                if prob.info["closed"]:
-                    continue
-                bcs.append(fem.dirichletbc(prob.bc_values[k], dofs, sub))
-            else:
-                bcs.append(fem.dirichletbc(PETSc.ScalarType(0.0), dofs, sub))
-    return bcs
+def dirichlet(prob: Problem, space, copies: int):
+    """Every block's Dirichlet conditions, for every temporal copy."""
+    return [bc for b in prob.level.blocks for bc in b.dirichlet(prob, space, copies)]
 
 
-def set_bath(prob: ChemoElectric, salt: float) -> None:
-    for const, c in zip(prob.bc_values, bath_concentrations(prob.scene.species, salt)):
-        const.value = _var(c / prob.scales.concentration, prob.data.variable)
-    if prob.nd:
-        mechanics.set_bath(prob.mech, prob.scene.species, salt, prob.scales.concentration)
+def set_bath(prob: Problem, salt: float) -> None:
+    for b in prob.level.blocks:
+        b.set_bath(prob, salt)
 
 
-def gel_mask(prob: ChemoElectric, space) -> np.ndarray:
+def gel_mask(prob: Problem, space) -> np.ndarray:
     """Dofs (nodes) inside the closed gel box."""
     x = space.tabulate_dof_coordinates()
     half = np.array(prob.scene.geometry.gel) / 2
@@ -150,62 +195,57 @@ def gel_mask(prob: ChemoElectric, space) -> np.ndarray:
     return np.all(np.abs(x[:, :len(half)]) <= half + tol, axis=1)
 
 
-def donnan_guess(prob: ChemoElectric, salt: float, stretch: float = 1.0) -> None:
-    """Piecewise Donnan state into w1: the flat start of the equilibrium solve. On a
-    deforming domain the gel is given the homogeneous ``stretch`` (statistical theory) and
-    the Donnan state of its diluted fixed charge."""
-    sc = prob.scales
+def donnan_guess(prob: Problem, salt: float, stretch: float = 1.0) -> None:
+    """Piecewise start state into w1, written by every block: on a charged level the Donnan
+    state (of the fixed charge diluted by a homogeneous ``stretch`` of the gel on a
+    deforming level), otherwise the bath's concentrations everywhere."""
     cb = bath_concentrations(prob.scene.species, salt)
-    if prob.nd:
-        mechanics.homogeneous_guess(prob, stretch)
-    st = donnan_state(prob.data.z, cb, prob.scene.gel.fixed_charge / stretch**prob.nd,
-                      temperature=prob.scene.physics.temperature)
     inside = gel_mask(prob, prob.W1)
-    arr = prob.w1.x.array.reshape(-1, prob.nf)
-    for a in range(prob.ns):
-        arr[:, a] = np.where(inside, _var(st.c_gel[a] / sc.concentration, prob.data.variable),
-                             _var(cb[a] / sc.concentration, prob.data.variable))
-    arr[:, prob.ns] = np.where(inside, st.y, 0.0)
+    if any(b.sets_potential for b in prob.level.blocks):
+        st = donnan_state(prob.data.z, cb, prob.scene.gel.fixed_charge / stretch**max(prob.nd, 0),
+                          temperature=prob.scene.physics.temperature)
+        start = Start(inside, cb, st.c_gel, st.y, stretch)
+    else:
+        start = Start(inside, cb, cb, 0.0, stretch)
+    for b in prob.level.blocks:
+        b.initial(prob, start)
     prob.w1.x.scatter_forward()
 
 
-def equilibrium_solver(prob: ChemoElectric) -> NewtonSolver:
-    mesh = prob.smesh.mesh
-    dx, dxl, scale = npp_forms.measures(mesh, prob.smesh.cell_tags, prob.data,
-                                        prob.scene.numerics.lumped, prob.scene.numerics.degree)
-    U = [prob.w1[k] for k in range(prob.nf)]
-    V = ufl.TestFunction(prob.W1)
-    Vs = [V[k] for k in range(prob.nf)]
-    r = npp_forms.steady_residual(U, Vs, prob.fixed, prob.data, dx, dxl, scale, prob.D_field,
-                                  pb=mechanics.pullback(U, prob))
-    if prob.nd:
-        r += scale * mechanics.residual(U, Vs, prob, dx)
-    n = prob.scene.numerics
-    return NewtonSolver(r, prob.w1, dirichlet(prob, prob.W1, 1), n.solver, n.newton_rtol,
-                        n.newton_atol, max(n.newton_max_it, 50), dict(n.petsc), stol=n.newton_stol)
+def steady_residual(prob: Problem, sources=None):
+    m = prob.measures()
+    U = prob.split(prob.w1)
+    V = prob.layout.split(list(ufl.TestFunction(prob.W1)))
+    return m.scale * sum(b.steady(prob, U, V, m) for b in prob.level.blocks)
 
 
-def slab_solver(prob: ChemoElectric, dt_const, sources=None) -> NewtonSolver:
-    mesh = prob.smesh.mesh
-    dx, dxl, scale = npp_forms.measures(mesh, prob.smesh.cell_tags, prob.data,
-                                        prob.scene.numerics.lumped, prob.scene.numerics.degree)
-    q, nf, ns = prob.q, prob.nf, prob.ns
-    U = [[prob.w[j * nf + k] for k in range(nf)] for j in range(q + 1)]
-    V = ufl.TestFunction(prob.W)
-    Vs = [[V[j * nf + k] for k in range(nf)] for j in range(q + 1)]
-    c_old = [npp_forms.concentration(prob.w1[a], prob.data.variable) for a in range(ns)]
-    pbs = [mechanics.pullback(U[j], prob) for j in range(q + 1)]
-    r = npp_forms.slab_residual(U, Vs, c_old, prob.fixed, prob.data, slab(q), dt_const, dx, dxl,
-                                scale, sources, prob.D_field, pbs,
-                                mechanics.pullback(prob.w1, prob))
-    if prob.nd:     # quasi-static balance at every temporal node, like Poisson
-        r += scale * sum(mechanics.residual(U[j], Vs[j], prob, dx) for j in range(q + 1))
+def slab_residual(prob: Problem, dt_const, sources=None):
+    m = prob.measures()
+    q = prob.q
+    Us = [prob.split(prob.w, j) for j in range(q + 1)]
+    Vt = list(ufl.TestFunction(prob.W))
+    Vs = [prob.layout.split(Vt[j * prob.nf:(j + 1) * prob.nf]) for j in range(q + 1)]
+    old = prob.split(prob.w1)
+    sl = slab(q)
+    return m.scale * sum(b.slab(prob, Us, Vs, old, sl, dt_const, m, sources)
+                         for b in prob.level.blocks)
+
+
+def equilibrium_solver(prob: Problem) -> NewtonSolver:
     n = prob.scene.numerics
-    return NewtonSolver(r, prob.w, dirichlet(prob, prob.W, q + 1), n.solver, n.newton_rtol,
+    return NewtonSolver(steady_residual(prob), prob.w1, dirichlet(prob, prob.W1, 1), n.solver,
+                        n.newton_rtol, n.newton_atol, max(n.newton_max_it, 50), dict(n.petsc),
+                        stol=n.newton_stol)
+
+
+def slab_solver(prob: Problem, dt_const, sources=None) -> NewtonSolver:
+    n = prob.scene.numerics
+    return NewtonSolver(slab_residual(prob, dt_const, sources), prob.w,
+                        dirichlet(prob, prob.W, prob.q + 1), n.solver, n.newton_rtol,
                         n.newton_atol, n.newton_max_it, dict(n.petsc), stol=n.newton_stol)
 
 
-def spread_start(prob: ChemoElectric) -> None:
+def spread_start(prob: Problem) -> None:
     """Every temporal copy of the slab unknown := slab-start state (Newton's first guess)."""
     start = prob.w1.x.array.reshape(-1, prob.nf)
     arr = prob.w.x.array.reshape(-1, prob.nf * (prob.q + 1))
@@ -214,27 +254,27 @@ def spread_start(prob: ChemoElectric) -> None:
     prob.w.x.scatter_forward()
 
 
-def take_end(prob: ChemoElectric) -> None:
+def take_end(prob: Problem) -> None:
     arr = prob.w.x.array.reshape(-1, prob.nf * (prob.q + 1))
     prob.w1.x.array.reshape(-1, prob.nf)[:] = arr[:, prob.q * prob.nf:(prob.q + 1) * prob.nf]
     prob.w1.x.scatter_forward()
 
 
-def min_concentration(prob: ChemoElectric, arr=None) -> float:
+def min_concentration(prob: Problem, arr=None) -> float:
     arr = prob.w1.x.array.reshape(-1, prob.nf) if arr is None else arr
     n_own = prob.W1.dofmap.index_map.size_local
-    vals = arr[:n_own, :prob.ns]
+    vals = arr[:n_own][:, prob.species_columns]
     c = np.exp(vals) if prob.data.variable == "log" else vals
     local = float(c.min()) if c.size else np.inf
     return prob.smesh.mesh.comm.allreduce(local, op=MPI.MIN) * prob.scales.concentration
 
 
-def replace_bath(prob: ChemoElectric, salt_old: float, salt_new: float) -> None:
+def replace_bath(prob: Problem, salt_old: float, salt_new: float) -> None:
     """t = 0: the bath is exchanged, its ion concentrations scale by salt_new/salt_old."""
     ratio = salt_new / salt_old
     outside = ~gel_mask(prob, prob.W1)
     arr = prob.w1.x.array.reshape(-1, prob.nf)
-    for a in range(prob.ns):
+    for a in prob.species_columns:
         if prob.data.variable == "log":
             arr[outside, a] += math.log(ratio)
         else:
@@ -242,20 +282,22 @@ def replace_bath(prob: ChemoElectric, salt_old: float, salt_new: float) -> None:
     prob.w1.x.scatter_forward()
 
 
-def slab_jump(prob: ChemoElectric, sl) -> float:
+def slab_jump(prob: Problem, sl) -> float:
     """max |U(t_{n-1}^+) - U(t_{n-1}^-)| over owned nodes and species: the jump that dG(q)
     penalises at the slab start, a local error indicator of order dt^(q+1)."""
     nf, q = prob.nf, prob.q
     n_own = prob.W1.dofmap.index_map.size_local
     arr = prob.w.x.array.reshape(-1, nf * (q + 1))[:n_own]
-    start = sum(sl.start_values[j] * arr[:, j * nf:j * nf + prob.ns] for j in range(q + 1))
-    old = prob.w1.x.array.reshape(-1, nf)[:n_own, :prob.ns]
+    cols = np.array(prob.species_columns)
+    start = sum(sl.start_values[j] * arr[:, j * nf + cols] for j in range(q + 1))
+    old = prob.w1.x.array.reshape(-1, nf)[:n_own][:, cols]
     local = float(np.abs(start - old).max()) if n_own else 0.0
     return prob.smesh.mesh.comm.allreduce(local, op=MPI.MAX)
 
 
-def march(prob: ChemoElectric, t_end: float, dt0: float, dt_max: float, tol: float,
-          max_slabs: int, sources_factory=None, fixed_dt: bool = False, reuse: bool = True):
+def march(prob: Problem, t_end: float, dt0: float, dt_max: float, tol: float,
+          max_slabs: int, sources_factory=None, fixed_dt: bool = False, reuse: bool = True,
+          solver=None):
     """Generator of accepted slabs from the state in w1 at t = 0 to t_end (s).
 
     Slab length control: the jump at the slab start (max norm of the species variables) is
@@ -264,15 +306,17 @@ def march(prob: ChemoElectric, t_end: float, dt0: float, dt_max: float, tol: flo
     slab Jacobian (modified Newton; a fresh Jacobian when the reused one converges slowly or
     fails, then full Newton). A slab whose jump exceeds 4 tol is redone at half length. A
     failure of full Newton retries the slab at a quarter of the length; below 1e-9 of the first length
-    the run stops with SolverFailure."""
+    the run stops with SolverFailure. ``solver``: a kept ``(NewtonSolver, dt_const, t_const)``
+    of this problem (``slab_solver_kept``) instead of a fresh one (then not destroyed)."""
     sc = prob.scales
     sl = slab(prob.q)
-    dt_const = fem.Constant(prob.smesh.mesh, PETSc.ScalarType(dt0 / sc.time))
-    t_const = fem.Constant(prob.smesh.mesh, PETSc.ScalarType(0.0))
-    sources = sources_factory(t_const, dt_const) if sources_factory else None
-    solver = slab_solver(prob, dt_const, sources)
+    own = solver is None
+    if own:
+        solver, dt_const, t_const = slab_solver_kept(prob, sources_factory)
+    else:
+        solver, dt_const, t_const = solver
+    dt_const.value = dt0 / sc.time
     solver.reuse = reuse
-    prob.info["slab_dofs"] = prob.W.dofmap.index_map.size_global * prob.W.dofmap.index_map_bs
     t, dt, n = 0.0, dt0, 0
     dt_floor = dt0 * 1e-9
     last_dt = None
@@ -325,4 +369,14 @@ def march(prob: ChemoElectric, t_end: float, dt0: float, dt_max: float, tol: flo
                 k = math.floor(math.log2(max(ideal, dt0) / dt0) + 1e-9)
                 dt = min(dt0 * 2.0**k, dt_max)
     finally:
-        solver.destroy()
+        if own:
+            solver.destroy()
+
+
+def slab_solver_kept(prob: Problem, sources_factory=None):
+    """(slab NewtonSolver, dt Constant, t Constant): what ``march`` needs, to keep and reuse."""
+    mesh = prob.smesh.mesh
+    dt_const = fem.Constant(mesh, PETSc.ScalarType(1.0))
+    t_const = fem.Constant(mesh, PETSc.ScalarType(0.0))
+    sources = sources_factory(t_const, dt_const) if sources_factory else None
+    return slab_solver(prob, dt_const, sources), dt_const, t_const

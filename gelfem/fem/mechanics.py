@@ -20,7 +20,7 @@ from ..geometry.box import GROUPS
 from ..theory.donnan import bath_concentrations
 from ..theory.swelling import Material, prestretch
 from . import mech_forms, probes
-from .npp_forms import FIXED, concentration
+from .npp_forms import concentration
 
 # bath mesh-motion stiffness relative to the gel's shear modulus, for the largest cells;
 # smaller cells are stiffer by (V_max/V)^STIFFENING (Jacobian-based stiffening, Tezduyar), so
@@ -73,27 +73,21 @@ def set_bath(md: MechData, species, salt: float, c_ref: float) -> None:
         const.value = c / c_ref
 
 
-def displacement(U, prob):
-    """Nondimensional displacement (UFL vector) of one copy U = [species..., phi, d...]."""
-    first = prob.ns + 1
-    return ufl.as_vector([U[first + i] for i in range(prob.nd)])
-
-
 def pullback(U, prob):
-    if not prob.nd:
-        return FIXED
-    F = mech_forms.deformation_gradient(displacement(U, prob), prob.data.length, prob.nd)
-    return mech_forms.pullback(F)
+    """Pull-back of one copy: ``U`` split by name (dict) or a Function of the layout."""
+    return prob.pullback(U if isinstance(U, dict) else prob.split(U))
 
 
 def residual(U, V, prob, dx):
-    """Balance of the gel and mesh motion of the bath for one copy (not yet scaled)."""
+    """Balance of the gel and mesh motion of the bath for one copy split by name (not yet
+    scaled)."""
+    from .blocks import ion_fields
     md, L, dim = prob.mech, prob.data.length, prob.nd
-    d, v = displacement(U, prob), displacement(V, prob)
+    d, v = U["d"], V["d"]
     F = mech_forms.deformation_gradient(d, L, dim)
     P_net = mech_forms.network_stress(F, md.material, md.prestretch, md.p_ref, dim)
     if md.couple_ions:
-        cs = [concentration(U[a], prob.data.variable) for a in range(prob.ns)]
+        cs = [concentration(U[f], prob.data.variable) for f in ion_fields(prob.scene)]
         pressure = mech_forms.osmotic_pressure(cs, md.bath)
     else:
         pressure = md.eigen_pressure
@@ -131,7 +125,7 @@ def dirichlet(prob, space, copies: int) -> list:
     for j in range(copies):
         for facets, comps in groups:
             for i in comps:
-                sub = space.sub(j * prob.nf + prob.ns + 1 + i)
+                sub = space.sub(j * prob.nf + prob.layout.offset("d") + i)
                 # on every rank, also with no local facets: locating dofs is collective
                 dofs = compat.locate_dofs_topological(sub, fdim, np.asarray(facets, np.int32))
                 bcs.append(fem.dirichletbc(zero, dofs, sub))
@@ -162,5 +156,5 @@ def homogeneous_guess(prob, stretch: float) -> None:
     for i in range(prob.nd):
         own = (stretch - 1.0) * np.clip(x[:, i], -a[i], a[i])
         others = np.prod(np.delete(fall, i, axis=1), axis=1) if prob.nd > 1 else 1.0
-        arr[:, prob.ns + 1 + i] = own * fall[:, i] * others / prob.data.length
+        arr[:, prob.layout.offset("d") + i] = own * fall[:, i] * others / prob.data.length
     prob.w1.x.scatter_forward()

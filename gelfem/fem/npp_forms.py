@@ -52,7 +52,10 @@ def concentration(u, variable: str):
 
 
 def flux(u, phi, z: int, variable: str, grad):
-    """Minus the nondimensional flux per unit D: c (grad ln c + z grad phi)."""
+    """Minus the nondimensional flux per unit D: c (grad ln c + z grad phi); ``phi = None``:
+    no potential (plain diffusion)."""
+    if phi is None:
+        return ufl.exp(u) * grad(u) if variable == "log" else grad(u)
     if variable == "log":
         return ufl.exp(u) * (grad(u) + z * grad(phi))
     return grad(u) + z * u * grad(phi)
@@ -89,18 +92,34 @@ def poisson(phi, cs, fixed, w, data: NPPData, dx, dxl, source=None, pb: Pullback
     return r
 
 
+def diffusion(u, phi, v, z: int, D, data: NPPData, dx, pb: Pullback = FIXED):
+    """Nernst-Planck flux term of one species: D (K) c (grad ln c + z grad phi) . grad v."""
+    grad = _grad(data)
+    return D * ufl.inner(pb.flux(flux(u, phi, z, data.variable, grad)), grad(v)) * dx
+
+
+def slab_mass(i: int, amounts, amount_old, slab):
+    """dG(q) time derivative of one species at temporal node i, in conservative form:
+    the amounts (J) c at the nodes ``amounts[k]`` and at the slab start ``amount_old``."""
+    q = slab.q
+    mass = -slab.start_values[i] * amount_old
+    if i == q:
+        mass += amounts[q]
+    for k in range(q + 1):
+        mass -= slab.weights[k] * slab.derivative[i, k] * amounts[k]
+    return mass
+
+
 def steady_residual(U, V, fixed, data: NPPData, dx, dxl, scale, D_field=None,
                     pb: Pullback = FIXED):
     """Equilibrium/steady residual (no time derivative) for one copy U = [u_1..u_n, phi]."""
     ns = len(data.z)
-    grad = _grad(data)
     phi = U[ns]
     cs = [concentration(U[a], data.variable) for a in range(ns)]
     r = 0
     for a in range(ns):
         Da = data.D[a] if D_field is None else data.D[a] * D_field
-        r += Da * ufl.inner(pb.flux(flux(U[a], phi, data.z[a], data.variable, grad)),
-                            grad(V[a])) * dx
+        r += diffusion(U[a], phi, V[a], data.z[a], Da, data, dx, pb)
     r += poisson(phi, cs, fixed, V[ns], data, dx, dxl, pb=pb)
     return scale * r
 
@@ -112,26 +131,19 @@ def slab_residual(U, V, c_old, fixed, data: NPPData, slab, dt, dx, dxl, scale,
     sources(j) -> (list of species sources, Poisson source) at node j, for manufactured solutions;
     pbs[j]: pull-back at node j and pb_old at the slab start (deforming domain)."""
     ns = len(data.z)
-    grad = _grad(data)
     q = slab.q
     cs = [[concentration(U[j][a], data.variable) for a in range(ns)] for j in range(q + 1)]
     pbs = pbs or [FIXED] * (q + 1)
-    am = [[pbs[j].amount(cs[j][a]) for a in range(ns)] for j in range(q + 1)]
+    am = [[pbs[j].amount(cs[j][a]) for j in range(q + 1)] for a in range(ns)]
     r = 0
     for i in range(q + 1):
         src = sources(i) if sources is not None else None
         for a in range(ns):
             v = V[i][a]
-            mass = -slab.start_values[i] * pb_old.amount(c_old[a])
-            if i == q:
-                mass += am[q][a]
-            for k in range(q + 1):
-                mass -= slab.weights[k] * slab.derivative[i, k] * am[k][a]
             Da = data.D[a] if D_field is None else data.D[a] * D_field
-            phi = U[i][ns]
-            r += mass * v * dxl
-            r += dt * slab.weights[i] * Da * ufl.inner(
-                pbs[i].flux(flux(U[i][a], phi, data.z[a], data.variable, grad)), grad(v)) * dx
+            r += slab_mass(i, am[a], pb_old.amount(c_old[a]), slab) * v * dxl
+            r += dt * slab.weights[i] * diffusion(U[i][a], U[i][ns], v, data.z[a], Da, data, dx,
+                                                  pbs[i])
             if src is not None:
                 r -= dt * slab.weights[i] * src[0][a] * v * dx
         r += poisson(U[i][ns], cs[i], fixed, V[i][ns], data, dx, dxl,

@@ -1,4 +1,5 @@
-"""Output hooks: XDMF time series (ParaView), history.csv, pictures. Rank 0 writes text."""
+"""Output files: XDMF time series (ParaView) of the nodal fields, history.csv. Rank 0 writes
+text. The hooks that use them are in ``fem.outputs``."""
 from __future__ import annotations
 
 import csv
@@ -24,17 +25,21 @@ class FieldWriter:
         mesh = prob.smesh.mesh
         cell = compat.cell_name(mesh)
         self.V = compat.function_space(mesh, compat.element("Lagrange", cell, 1))
+        from .blocks import ion_fields
+        self.ions = ion_fields(prob.scene)
         self.funcs = []
         for sp in prob.scene.species:
             f = fem.Function(self.V)
             f.name = f"c_{sp.name} [mol/m^3]"
             self.funcs.append(f)
-        self.psi = fem.Function(self.V)
-        self.psi.name = "psi [V]"
+        self.psi = None
+        if "phi" in prob.layout:
+            self.psi = fem.Function(self.V)
+            self.psi.name = "psi [V]"
         self.rho = fem.Function(self.V)
         self.rho.name = "charge density [C/m^3]"
         self.extra = []
-        if prob.nd:
+        if "d" in prob.layout:
             self.u = fem.Function(compat.function_space(
                 mesh, compat.element("Lagrange", cell, 1, (prob.nd,))))
             self.u.name = "displacement [m]"
@@ -50,14 +55,14 @@ class FieldWriter:
         if self.path is not None:
             self.file = XDMFFile(mesh.comm, str(self.path), "w")
             self.file.write_mesh(mesh)
-            if prob.nd:
+            if "d" in prob.layout:
                 # dolfinx's XDMF puts every function in its own grid (a ParaView block), so
                 # "Warp By Vector" there cannot colour by a concentration: the .pvd has all
                 # fields on one grid per time
                 self.pvd = VTKFile(mesh.comm, str(self.path.with_suffix(".pvd")), "w")
 
-    def _nodal(self, k):
-        Vk, dofs = self._sub[k]
+    def _nodal(self, name: str, i: int = 0):
+        Vk, dofs = self._sub[self.prob.layout.offset(name) + i]
         fk = fem.Function(Vk)
         fk.x.array[:] = self.prob.w1.x.array[dofs]
         if Vk.element.space_dimension != self.V.element.space_dimension:
@@ -69,23 +74,25 @@ class FieldWriter:
     def update(self) -> None:
         prob = self.prob
         sc = prob.scales
-        rho = np.zeros_like(self.psi.x.array)
-        for a, f in enumerate(self.funcs):
-            v = self._nodal(a)
+        rho = np.zeros_like(self.rho.x.array)
+        for a, (f, name) in enumerate(zip(self.funcs, self.ions)):
+            v = self._nodal(name)
             f.x.array[:] = (np.exp(v) if prob.data.variable == "log" else v) * sc.concentration
             rho += prob.data.z[a] * f.x.array
-        self.psi.x.array[:] = self._nodal(prob.ns) * sc.potential
+        if self.psi is not None:
+            self.psi.x.array[:] = self._nodal("phi") * sc.potential
         self.rho.x.array[:] = FARADAY * rho
-        if prob.nd:
+        if "d" in prob.layout:
             arr = self.u.x.array.reshape(-1, prob.nd)
             for i in range(prob.nd):
-                arr[:, i] = self._nodal(prob.ns + 1 + i) * prob.data.length
+                arr[:, i] = self._nodal("d", i) * prob.data.length
             self.c_fix.x.array[:] = _nodal_ratio(*self._fix_forms) * sc.concentration
 
     def write(self, t: float) -> None:
         self.update()
         if self.file is not None:
-            fields = [*self.funcs, self.psi, self.rho, *self.extra]
+            fields = [*self.funcs, *([self.psi] if self.psi is not None else []), self.rho,
+                      *self.extra]
             for f in fields:
                 self.file.write_function(f, t)
             if self.pvd is not None:
@@ -118,30 +125,23 @@ def _nodal_ratio(num_form, den_form) -> np.ndarray:
     return np.divide(num, den, out=np.zeros_like(num), where=den > 0)
 
 
-class History:
-    """history.csv: one row per slab (rank 0 writes; flushed each row so a stopped run leaves
-    a readable file). ``extra``: names of further columns (e.g. the swelling ratio)."""
+class HistoryFile:
+    """history.csv: one row per slab, written by rank 0 and flushed each row so that a
+    stopped run leaves a readable file; ``path = None`` writes nothing."""
 
-    def __init__(self, path: Path, names, comm, extra=()):
-        self.rank0 = comm.rank == 0
-        self.names = list(names)
-        self.extra = list(extra)
-        if self.rank0:
+    def __init__(self, path: Path | None, header, comm):
+        self.fh = None
+        if comm.rank == 0 and path is not None:
             self.fh = open(path, "w", newline="")
             self.w = csv.writer(self.fh)
-            self.w.writerow(["t [s]", "dt [s]", "newton_iterations"]
-                            + [f"gel_mean_{n} [mol/m^3]" for n in self.names]
-                            + [f"gel_centre_{n} [mol/m^3]" for n in self.names]
-                            + ["gel_centre_psi [V]", "min_concentration [mol/m^3]"] + self.extra)
-        self.rows = []
+            self.w.writerow(header)
 
-    def add(self, t, dt, its, mean, centre, psi_c, cmin, extra=()) -> None:
-        row = [t, dt, its, *mean, *centre, psi_c, cmin, *extra]
-        self.rows.append(row)
-        if self.rank0:
+    def add(self, row) -> None:
+        if self.fh is not None:
             self.w.writerow([f"{v:.10g}" if isinstance(v, float) else v for v in row])
             self.fh.flush()
 
     def close(self) -> None:
-        if self.rank0:
+        if self.fh is not None:
             self.fh.close()
+            self.fh = None

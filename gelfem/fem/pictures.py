@@ -7,14 +7,19 @@ from .. import compat
 
 
 def _gather_nodes(prob):
-    """Owned node coordinates and [c_1..c_n (mol/m^3), psi (V)] gathered on rank 0."""
+    """Owned node coordinates and [c_1..c_n (mol/m^3), psi (V) if the level has it] gathered
+    on rank 0."""
     comm = prob.smesh.mesh.comm
     n_own = prob.W1.dofmap.index_map.size_local
     x = prob.W1.tabulate_dof_coordinates()[:n_own]
     arr = prob.w1.x.array.reshape(-1, prob.nf)[:n_own].copy()
     sc = prob.scales
-    c = np.exp(arr[:, :prob.ns]) if prob.data.variable == "log" else arr[:, :prob.ns]
-    vals = np.column_stack([c * sc.concentration, arr[:, prob.ns] * sc.potential])
+    c = arr[:, prob.species_columns]
+    c = np.exp(c) if prob.data.variable == "log" else c
+    cols = [c * sc.concentration]
+    if "phi" in prob.layout:
+        cols.append(prob.layout.take(arr, "phi")[:, None] * sc.potential)
+    vals = np.column_stack(cols)
     xs, vs = comm.gather(x, root=0), comm.gather(vals, root=0)
     if comm.rank != 0:
         return None, None
@@ -28,11 +33,14 @@ def final_fields_png(prob, path) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    names = [f"c {sp.name} [mM]" for sp in prob.scene.species] + ["psi [mV]"]
+    potential = "phi" in prob.layout
+    names = [f"c {sp.name} [mM]" for sp in prob.scene.species] + (["psi [mV]"] if potential else [])
     v = v.copy()
-    v[:, -1] *= 1e3
+    if potential:
+        v[:, -1] *= 1e3
     dim = prob.scene.geometry.dim
-    fig, axes = plt.subplots(1, len(names), figsize=(4.2 * len(names), 3.6))
+    fig, axes = plt.subplots(1, len(names), figsize=(4.2 * len(names), 3.6), squeeze=False)
+    axes = axes[0]
     if dim == 1:
         order = np.argsort(x[:, 0])
         g = prob.scene.geometry.gel[0] / 2
@@ -41,13 +49,13 @@ def final_fields_png(prob, path) -> None:
             ax.axvline(g * 1e3, color="0.6", ls="--", lw=0.8)
             ax.set_xlabel("x [mm]")
             ax.set_title(name)
-        # inset of the Debye layer for the potential
-        ins = axes[-1].inset_axes([0.5, 0.12, 0.45, 0.45])
-        s = (x[order, 0] - g) / prob.smesh.debye
-        keep = np.abs(s) < 12
-        ins.plot(s[keep], v[order, -1][keep], lw=1.2)
-        ins.set_xlabel("(x - x_i)/Debye", fontsize=7)
-        ins.tick_params(labelsize=6)
+        if potential:      # inset of the Debye layer for the potential
+            ins = axes[-1].inset_axes([0.5, 0.12, 0.45, 0.45])
+            s = (x[order, 0] - g) / prob.smesh.debye
+            keep = np.abs(s) < 12
+            ins.plot(s[keep], v[order, -1][keep], lw=1.2)
+            ins.set_xlabel("(x - x_i)/Debye", fontsize=7)
+            ins.tick_params(labelsize=6)
     else:
         import matplotlib.tri as mtri
         if dim == 3:   # the plane z = 0 (or the lowest node plane)
@@ -69,17 +77,18 @@ def final_fields_png(prob, path) -> None:
     plt.close(fig)
 
 
-def history_png(rows, names, path) -> None:
+def history_png(run, path) -> None:
+    """Gel-centre and gel-mean concentrations against time (history columns by name)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    rows = np.array([[float(v) for v in r] for r in rows])
-    n = len(names)
-    t = rows[:, 0]
+    t = run.column("t [s]")
     fig, ax = plt.subplots(figsize=(6, 4))
-    for a, name in enumerate(names):
-        ax.plot(np.maximum(t, 1e-4), rows[:, 3 + n + a], "o-", ms=3, label=f"{name} gel centre")
-        ax.plot(np.maximum(t, 1e-4), rows[:, 3 + a], "--", label=f"{name} gel mean")
+    for name in (sp.name for sp in run.scene.species):
+        ax.plot(np.maximum(t, 1e-4), run.column(f"gel_centre_{name} [mol/m^3]"), "o-", ms=3,
+                label=f"{name} gel centre")
+        ax.plot(np.maximum(t, 1e-4), run.column(f"gel_mean_{name} [mol/m^3]"), "--",
+                label=f"{name} gel mean")
     ax.set_xscale("log")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("concentration [mM]")

@@ -41,7 +41,7 @@ def gel_forms(prob):
     dx, dxl, _ = npp_forms.measures(mesh, prob.smesh.cell_tags, prob.data, prob.scene.numerics.lumped,
                                     prob.scene.numerics.degree)
     gel = GROUPS["gel"]
-    cs = [npp_forms.concentration(prob.w1[a], prob.data.variable) for a in range(prob.ns)]
+    cs = [npp_forms.concentration(prob.w1[a], prob.data.variable) for a in prob.species_columns]
     one = fem.Constant(mesh, 1.0)
     return {"gel": [compat.form(c * dxl(gel)) for c in cs],
             "total": [compat.form(c * dxl) for c in cs],

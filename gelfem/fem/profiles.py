@@ -12,7 +12,7 @@ from mpi4py import MPI
 
 
 class AxisProfile:
-    def __init__(self, writer, path: Path, comm):
+    def __init__(self, writer, path: Path | None, comm):
         self.writer = writer
         self.comm = comm
         prob = writer.prob
@@ -27,7 +27,7 @@ class AxisProfile:
         self.names = [sp.name for sp in prob.scene.species]
         self.snapshots = []
         self.fh = None
-        if comm.rank == 0:
+        if comm.rank == 0 and path is not None:
             self.fh = open(path, "w", newline="")
             self.w = csv.writer(self.fh)
             self.w.writerow(["t [s]", "X [m]", "x [m]", "c_A [mol/m^3]"]
@@ -45,6 +45,8 @@ class AxisProfile:
         arr = np.concatenate(parts)
         arr = arr[np.argsort(arr[:, 0])]
         self.snapshots.append((t, arr))
+        if self.fh is None:
+            return
         for row in arr:
             self.w.writerow([f"{t:.10g}"] + [f"{v:.10g}" for v in row])
         self.fh.flush()
@@ -54,15 +56,15 @@ class AxisProfile:
             self.fh.close()
 
 
-def pick_times(snapshots, history_rows, species_index: int, ns: int) -> list[int]:
-    """Indices of the first snapshot, the one nearest the time when the gel-mean
-    concentration of one species has made half its total change, and the last."""
-    times = np.array([t for t, _ in snapshots])
-    rows = np.array(history_rows, dtype=float)
-    mean = rows[:, 3 + species_index]
+def pick_times(snapshots, times, mean) -> list[int]:
+    """Indices of the first snapshot, the one nearest the time when a gel-mean concentration
+    (history column ``mean`` at history ``times``) has made half its total change, and the
+    last."""
+    snap_times = np.array([t for t, _ in snapshots])
+    mean = np.asarray(mean, dtype=float)
     half = 0.5 * (mean[0] + mean[-1])
     k = int(np.argmin(np.abs(mean - half)))
-    mid = int(np.argmin(np.abs(times - rows[k, 0])))
+    mid = int(np.argmin(np.abs(snap_times - times[k])))
     return sorted({0, mid, len(snapshots) - 1})
 
 

@@ -1,19 +1,28 @@
-"""`gelfem run` for model = "chemo-electric" and "chemo-electro-mechanical": equilibrium at
-the initial bath, bath exchange at t = 0, dG(q) slabs to the end time, outputs through hooks,
-summary values."""
+"""`gelfem run` for every finite element level (``gelfem.levels``): equilibrium at the
+initial bath, bath exchange at t = 0, the stepper of ``numerics.coupling`` to the end time,
+outputs through hooks (``fem.outputs``), one summary (``gelfem.summary``).
+
+A ``Workspace`` keeps meshes, problems and their compiled solvers across runs in one process
+(the Python API passes one); without it every run builds afresh.
+"""
 from __future__ import annotations
 
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 from mpi4py import MPI
 
+from .. import summary as summaries
 from . import chemo_electric as ce
-from . import probes, swelling
+from . import probes, staggered
 from .mesh import load_mesh
-from .output import FieldWriter, History
+from .outputs import RunContext, outputs_for
+
+# numerics.coupling -> stepper generator (same arguments as chemo_electric.march)
+STEPPERS = {"monolithic": ce.march, "staggered": staggered.march}
 
 
 def say(comm, *args, file=sys.stdout) -> None:
@@ -43,23 +52,57 @@ def tolerance_warning(scene) -> str | None:
     return None
 
 
-def points(scene):
+def points(scene, domain: str = "gel+bath"):
+    """Probe points: gel centre, gel face (x axis), far field (the bath corner; the gel
+    face on a gel-only domain)."""
     g = scene.geometry
     d = g.dim
     centre = np.zeros(d)
     face = np.zeros(d)
     face[0] = g.gel[0] / 2
-    far = np.array(g.bath) / 2
+    far = np.array(g.bath) / 2 if domain == "gel+bath" else face.copy()
     return centre, face, far
 
 
-def run(scene, out: Path, comm=MPI.COMM_WORLD, hooks=()) -> dict:
-    t_wall = time.perf_counter()
-    out = Path(out)
-    if comm.rank == 0:
-        out.mkdir(parents=True, exist_ok=True)
-    comm.barrier()
-    smesh = load_mesh(scene, comm)
+class Workspace:
+    """What runs in one process can share: meshes by their spec, problems by the scene
+    values their forms depend on (everything but bath.salt, the time stepping besides the
+    scheme, and the outputs), and each problem's compiled solvers and forms."""
+
+    def __init__(self) -> None:
+        self.meshes: dict = {}
+        self.problems: dict = {}
+
+    @staticmethod
+    def _mesh_key(scene, comm):
+        from ..geometry.box import mesh_spec
+        g = scene.geometry
+        return (comm.size, g.mesh if g.mesh is not None else mesh_spec(scene))
+
+    def mesh(self, scene, comm):
+        key = self._mesh_key(scene, comm)
+        if key not in self.meshes:
+            self.meshes[key] = load_mesh(scene, comm)
+        return self.meshes[key]
+
+    @staticmethod
+    def _form_key(scene):
+        from ..scene import Output, Time
+        return replace(scene, bath=replace(scene.bath, salt=scene.bath.salt_initial),
+                       time=Time(scheme=scene.time.scheme), output=Output(), source="")
+
+    def problem(self, scene, smesh):
+        """(problem, memo): memo holds its kept solvers and compiled forms."""
+        key = (id(smesh), self._form_key(scene))
+        if key not in self.problems:
+            self.problems[key] = (ce.build(scene, smesh), {})
+        prob, memo = self.problems[key]
+        if prob.scene is not scene:      # same forms, other salt/time/output: a new record
+            prob = replace(prob, scene=scene)
+        return prob, memo
+
+
+def _warnings(comm, smesh, scene) -> list:
     say(comm, f"mesh: {smesh.cells} cells, h_min = {smesh.h_min:.3e} m, "
               f"h_min/Debye = {smesh.h_min_over_debye:.3g} (Debye length {smesh.debye:.3e} m)")
     if scene.physics.permittivity_scaling != 1.0:
@@ -71,64 +114,78 @@ def run(scene, out: Path, comm=MPI.COMM_WORLD, hooks=()) -> dict:
     tight = tolerance_warning(scene)
     if tight:
         say(comm, tight, file=sys.stderr)
-    prob = ce.build(scene, smesh)
-    nf = prob.nf
-    centre, face, far = points(scene)
-    p_centre, p_face, p_far = (probes.NodeProbe(prob.W1, p) for p in (centre, face, far))
-    forms = probes.gel_forms(prob)
-    sc = prob.scales
+    return [warn] if warn else []
 
-    # t < 0: equilibrium with the initial bath (Poisson-Boltzmann, from the Donnan start)
+
+def _equilibrium(run: RunContext) -> int:
+    """t < 0: equilibrium with the initial bath (Poisson-Boltzmann, from the Donnan start)."""
+    prob, scene = run.prob, run.scene
+    ce.set_bath(prob, scene.bath.salt_initial)
     ce.donnan_guess(prob, scene.bath.salt_initial)
-    eq = ce.equilibrium_solver(prob)
+    t0 = time.perf_counter()
+    eq = run.cached("equilibrium", lambda: ce.equilibrium_solver(prob))
+    run.timings["setup"] += time.perf_counter() - t0
+    t0 = time.perf_counter()
     res = eq.solve()
-    eq.destroy()
+    run.timings["solve"] += time.perf_counter() - t0
+    if run.memo.get("_owned"):
+        eq.destroy()
+        del run.memo["equilibrium"]
     if not res.converged:
         raise ce.SolverFailure(f"initial equilibrium did not converge (SNES reason {res.reason})")
-    newton_total = res.iterations
-    say(comm, f"t < 0: equilibrium with the initial bath in {res.iterations} Newton iterations")
+    run.say(f"t < 0: equilibrium with the initial bath in {res.iterations} Newton iterations")
+    return res.iterations
 
-    names = [sp.name for sp in scene.species]
-    mech = swelling.Recorder(prob, out, comm) if prob.nd else None
-    writer = None
-    if scene.output.xdmf or mech:
-        writer = FieldWriter(prob, out / "fields.xdmf" if scene.output.xdmf else None)
-    history = History(out / "history.csv", names, comm, mech.columns if mech else ())
 
-    def record(t, dt, its, cmin):
-        vals = p_centre.values(prob.w1, nf)
-        conc = np.exp(vals[:prob.ns]) if prob.data.variable == "log" else vals[:prob.ns]
-        history.add(t, dt, its, probes.gel_average(prob, forms), list(conc * sc.concentration),
-                    float(vals[prob.ns] * sc.potential), cmin, mech.values() if mech else ())
+def run(scene, out: Path | None, comm=MPI.COMM_WORLD, workspace: Workspace | None = None) -> dict:
+    """Run an FE level; ``out = None`` writes no files. Returns the summary (without
+    ``dolfinx_version`` and ``wall_time``, which ``gelfem.api`` adds)."""
+    t_wall = time.perf_counter()
+    out = None if out is None else Path(out)
+    if out is not None and comm.rank == 0:
+        out.mkdir(parents=True, exist_ok=True)
+    comm.barrier()
+    t0 = time.perf_counter()
+    smesh = workspace.mesh(scene, comm) if workspace else load_mesh(scene, comm)
+    t_mesh = time.perf_counter() - t0
+    warnings = _warnings(comm, smesh, scene)
+    t0 = time.perf_counter()
+    if workspace:
+        prob, memo = workspace.problem(scene, smesh)
+    else:
+        prob, memo = ce.build(scene, smesh), {"_owned": True}
+    level = prob.level
+    pts = points(scene, level.domain)
+    nodes = memo.get("probes") or dict(zip(("centre", "face", "far"),
+                                           (probes.NodeProbe(prob.W1, p) for p in pts)))
+    memo["probes"] = nodes
+    run_ = RunContext(prob, comm, out, memo, nodes, warnings=warnings)
+    run_.timings["mesh"] = t_mesh
+    run_.timings["setup"] = time.perf_counter() - t0
+    run_.newton = _equilibrium(run_)
 
-    def snapshot(t):
-        writer.write(t)
-        if mech:
-            mech.profile(writer, t)
-
-    record(0.0, 0.0, 0, ce.min_concentration(prob))
-    if writer:
-        snapshot(0.0)
-    initial_totals = probes.totals(prob, forms)
+    run_.hooks = outputs_for(prob, out)
+    run_.call("start")
     ce.set_bath(prob, scene.bath.salt)
     ce.replace_bath(prob, scene.bath.salt_initial, scene.bath.salt)
     tm = scene.time
-    steps, lin, cmin, t = 0, 0, np.inf, 0.0
+    coupling = scene.numerics.coupling
+    kept = None
+    if coupling == "monolithic":
+        t0 = time.perf_counter()
+        kept = run_.cached("slab_solver", lambda: ce.slab_solver_kept(prob))
+        run_.timings["setup"] += time.perf_counter() - t0
+    t_solve = time.perf_counter()
+    out_before = run_.timings["output"]
     try:
-        for st in ce.march(prob, tm.end, tm.dt_initial, tm.dt_max, tm.tolerance, tm.max_slabs,
-                           fixed_dt=not tm.adaptive, reuse=scene.numerics.reuse_factorisation):
-            steps, t = st.slab, st.t
-            newton_total += st.iterations
-            lin += st.linear_solves
-            cmin = min(cmin, st.min_concentration)
-            record(st.t, st.dt, st.iterations, st.min_concentration)
-            if writer and scene.output.every and st.slab % scene.output.every == 0:
-                snapshot(st.t)
-            if comm.rank == 0 and (st.slab % 10 == 0 or st.t >= tm.end):
-                print(f"  slab {st.slab:4d}  t = {st.t:10.4g} s  dt = {st.dt:9.3g} s  "
-                      f"Newton {st.iterations}  min c = {st.min_concentration:.4g} mM", flush=True)
-            for hook in hooks:
-                hook(prob, st)
+        for st in STEPPERS[coupling](prob, tm.end, tm.dt_initial, tm.dt_max, tm.tolerance,
+                                     tm.max_slabs, fixed_dt=not tm.adaptive,
+                                     reuse=scene.numerics.reuse_factorisation, solver=kept):
+            run_.steps, run_.t, run_.last = st.slab, st.t, st
+            run_.newton += st.iterations
+            run_.linear_solves += st.linear_solves
+            run_.min_concentration = min(run_.min_concentration, st.min_concentration)
+            run_.call("slab", st)
     except ce.SolverFailure as e:
         if prob.nd and scene.mechanics.boundary == "clamped" and scene.geometry.dim > 1:
             raise ce.SolverFailure(
@@ -138,55 +195,32 @@ def run(scene, out: Path, comm=MPI.COMM_WORLD, hooks=()) -> dict:
                 "(J <= 0 in the corner cells); use \"walls\" (normal displacement fixed)") from e
         raise
     finally:
-        if writer:
-            if not (scene.output.every and steps % max(scene.output.every, 1) == 0):
-                snapshot(t)
-            writer.close()
-        history.close()
-        if mech:
-            mech.close()
-
-    warnings = [warn] if warn else []
-    if t < tm.end * (1 - 1e-12):
-        w = (f"WARNING: stopped at time.max_slabs = {tm.max_slabs} at t = {t:.4g} s, before "
+        run_.timings["solve"] += (time.perf_counter() - t_solve
+                                  - (run_.timings["output"] - out_before))
+        run_.call("finish")
+        if kept is not None and memo.get("_owned"):
+            kept[0].destroy()
+    if run_.t < tm.end * (1 - 1e-12):
+        w = (f"WARNING: stopped at time.max_slabs = {tm.max_slabs} at t = {run_.t:.4g} s, before "
              f"time.end = {tm.end:g} s; raise time.max_slabs or time.tolerance")
-        say(comm, w, file=sys.stderr)
-        warnings.append(w)
-    vals = p_centre.values(prob.w1, nf)
-    conc = np.exp(vals[:prob.ns]) if prob.data.variable == "log" else vals[:prob.ns]
-    psi = lambda p: float(p.values(prob.w1, nf)[prob.ns] * sc.potential)  # noqa: E731
-    summary = {
-        "model": scene.model,
-        "final_time": t,
-        "gel_center": {n: float(c * sc.concentration) for n, c in zip(names, conc)},
-        "donnan_potential": psi(p_centre) - psi(p_far),
-        "interface_potential": psi(p_face) - psi(p_far),
-        "swelling_ratio": None,
-        "mesh": {"cells": smesh.cells,
-                 "dofs": prob.W1.dofmap.index_map.size_global * prob.W1.dofmap.index_map_bs,
-                 "slab_dofs": prob.info.get("slab_dofs"),
-                 "h_min": smesh.h_min, "h_min_over_debye": smesh.h_min_over_debye,
-                 "debye_length": smesh.debye},
-        "steps": steps,
-        "newton_iterations": newton_total,
-        "linear_solves": lin,
-        "min_concentration": cmin,
-        "scheme": scene.time.scheme,
-        "variable": scene.numerics.variable,
-        "permittivity_scaling": scene.physics.permittivity_scaling,
-        "gel_mean": dict(zip(names, probes.gel_average(prob, forms))),
-        "species_totals_change": [abs(a - b) / max(abs(b), 1e-300) for a, b in
-                                  zip(probes.totals(prob, forms), initial_totals)],
-        "warnings": warnings,
-        "wall_time": time.perf_counter() - t_wall,
-    }
-    if mech:
-        summary.update(mech.summary(history.rows))
-    if scene.output.png:
-        from .pictures import final_fields_png, history_png
-        final_fields_png(prob, out / "fields.png")
-        if comm.rank == 0:
-            history_png(history.rows, names, out / "history.png")
-        if mech:
-            mech.pictures(history.rows)
+        run_.say(w, file=sys.stderr)
+        run_.warnings.append(w)
+    values = {}
+    t0 = time.perf_counter()
+    for h in run_.hooks:
+        values.update(h.summary(run_))
+    run_.timings["output"] += time.perf_counter() - t0
+    summary = summaries.build(
+        scene.model, dict(run_.timings), final_time=run_.t,
+        mesh={"cells": smesh.cells,
+              "dofs": prob.W1.dofmap.index_map.size_global * prob.W1.dofmap.index_map_bs,
+              "slab_dofs": prob.slab_dofs,
+              "h_min": smesh.h_min, "h_min_over_debye": smesh.h_min_over_debye,
+              "debye_length": smesh.debye},
+        steps=run_.steps, newton_iterations=run_.newton, linear_solves=run_.linear_solves,
+        scheme=scene.time.scheme, variable=scene.numerics.variable,
+        coupling=coupling, permittivity_scaling=scene.physics.permittivity_scaling)
+    summary.update(values)
+    summary["warnings"] = run_.warnings
+    summary["wall_time"] = time.perf_counter() - t_wall
     return summary

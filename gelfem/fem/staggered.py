@@ -13,7 +13,7 @@ from petsc4py import PETSc
 from .. import compat
 from ..geometry.box import GROUPS
 from . import npp_forms
-from .chemo_electric import ChemoElectric
+from .chemo_electric import Problem as ChemoElectric
 from .newton import NewtonSolver
 
 
@@ -26,7 +26,8 @@ def max_space_charge(prob: ChemoElectric) -> float:
     """max |sum z c + z_fix c_fix| / c_ref over owned nodes (charge of the nodal state)."""
     arr = prob.w1.x.array.reshape(-1, prob.nf)
     n_own = prob.W1.dofmap.index_map.size_local
-    c = np.exp(arr[:n_own, :prob.ns]) if prob.data.variable == "log" else arr[:n_own, :prob.ns]
+    c = arr[:n_own][:, prob.species_columns]
+    c = np.exp(c) if prob.data.variable == "log" else c
     x = prob.W1.tabulate_dof_coordinates()[:n_own]
     half = np.array(prob.scene.geometry.gel) / 2
     inside = np.all(np.abs(x[:, :len(half)]) < half * (1 - 1e-12), axis=1)
@@ -37,6 +38,28 @@ def max_space_charge(prob: ChemoElectric) -> float:
 
 def staggered_run(prob: ChemoElectric, dt: float, steps: int):
     """Yield (step, max space charge, converged) for ``steps`` staggered steps of length dt (s)."""
+    for k, rho, ok, _ in _steps(prob, dt, steps):
+        yield k, rho, ok
+
+
+def march(prob: ChemoElectric, t_end: float, dt0: float, dt_max: float, tol: float,
+          max_slabs: int, fixed_dt: bool = True, reuse: bool = True, solver=None):
+    """The staggered scheme as a stepper of the FE runner (``numerics.coupling =
+    "staggered"``): equal backward-Euler steps of ``time.dt_initial`` (round(end/dt) of them,
+    at most max_slabs); a failed or non-finite step stops the run with SolverFailure."""
+    from .chemo_electric import SlabResult, SolverFailure, min_concentration
+    steps = max(1, min(max_slabs, int(round(t_end / dt0))))
+    for k, rho, ok, its in _steps(prob, dt0, steps):
+        if not ok:
+            raise SolverFailure(
+                f"staggered step {k} (t = {k * dt0:.6g} s, dt = {dt0:.3g} s) failed or overflowed "
+                f"(space charge {rho:.3g}): the lagged potential is unstable above the "
+                f"charge-relaxation time {charge_relaxation_time(prob):.3g} s; use a smaller "
+                "time.dt_initial or numerics.coupling = \"monolithic\"")
+        yield SlabResult(k * dt0, dt0, its, its, 0, min_concentration(prob), k)
+
+
+def _steps(prob: ChemoElectric, dt: float, steps: int):
     mesh = prob.smesh.mesh
     cell = compat.cell_name(mesh)
     deg = prob.scene.numerics.degree
@@ -67,20 +90,23 @@ def staggered_run(prob: ChemoElectric, dt: float, steps: int):
     n = prob.scene.numerics
     sp = NewtonSolver(r_p, phi, bc_p, n.solver, n.newton_rtol, n.newton_atol, 10)
     sc = NewtonSolver(r_c, c, bc_c, n.solver, n.newton_rtol, n.newton_atol, n.newton_max_it)
+    cols, k_phi = prob.species_columns, prob.layout.offset("phi")
     src = prob.w1.x.array.reshape(-1, prob.nf)
-    c.x.array.reshape(-1, ns)[:] = src[:, :ns]
-    phi.x.array[:] = src[:, ns]
+    c.x.array.reshape(-1, ns)[:] = src[:, cols]
+    phi.x.array[:] = src[:, k_phi]
     try:
         for k in range(1, steps + 1):
             c_old.x.array[:] = c.x.array
-            ok = sp.solve().converged
-            ok = sc.solve().converged and ok
+            rp = sp.solve()
+            rc = sc.solve()
+            ok = rp.converged and rc.converged
+            its = rp.iterations + rc.iterations
             arr = prob.w1.x.array.reshape(-1, prob.nf)
-            arr[:, :ns] = c.x.array.reshape(-1, ns)
-            arr[:, ns] = phi.x.array
+            arr[:, cols] = c.x.array.reshape(-1, ns)
+            arr[:, k_phi] = phi.x.array
             finite = bool(np.all(np.isfinite(arr)))
             rho = max_space_charge(prob) if finite else np.inf
-            yield k, rho, ok and finite
+            yield k, rho, ok and finite, its
             if not (ok and finite):
                 return
     finally:

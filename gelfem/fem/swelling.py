@@ -1,27 +1,30 @@
-"""Outputs of the chemo-electro-mechanical model, as a hook of ``fem.runner``: swelling ratio
+"""Outputs of the network-mechanics block, as an output hook (``fem.outputs``): swelling ratio
 V/V0 and fixed-charge conservation per slab (history columns), x-axis profiles, the figure-7
 PNG, the swelling history PNG, and the summary values compared with the statistical theory."""
 from __future__ import annotations
-
-from pathlib import Path
 
 import numpy as np
 from mpi4py import MPI
 
 from ..theory.donnan import bath_concentrations, donnan_state
 from ..theory.swelling import Material, swelling_ratio
-from . import mechanics, npp_forms, probes
+from . import mechanics, probes
+from .outputs import Output
 from .profiles import AxisProfile, figure7_png, pick_times
 
 
-class Recorder:
-    columns = ["swelling_ratio", "fixed_charge_change"]
+class Recorder(Output):
+    order = 40
+    needs_fields = True          # the x-axis profiles sample the nodal fields
 
-    def __init__(self, prob, out: Path, comm):
-        self.prob, self.out, self.comm = prob, Path(out), comm
-        dx, _, _ = npp_forms.measures(prob.smesh.mesh, prob.smesh.cell_tags, prob.data,
-                                      prob.scene.numerics.lumped, prob.scene.numerics.degree)
-        self.forms = mechanics.gel_forms(prob, dx)
+    def columns(self, run):
+        return ["swelling_ratio", "fixed_charge_change"]
+
+    def start(self, run):
+        prob = run.prob
+        self.prob, self.out, self.comm = prob, run.out, run.comm
+        self.forms = run.cached("gel_forms_mechanics",
+                                lambda: mechanics.gel_forms(prob, prob.measures().dx))
         self.volume0 = self._integral("volume0")
         self.fixed0 = self._integral("fixed_charge0")
         self.axis = None
@@ -36,18 +39,18 @@ class Recorder:
     def fixed_charge_change(self) -> float:
         return abs(self._integral("fixed_charge") - self.fixed0) / abs(self.fixed0)
 
-    def values(self) -> list[float]:
+    def values(self, run) -> list[float]:
         return [self.swelling_ratio(), self.fixed_charge_change()]
 
-    def profile(self, writer, t: float) -> None:
+    def snapshot(self, run, writer, t: float) -> None:
         if self.axis is None:
-            self.axis = AxisProfile(writer, self.out / "profiles.csv", self.comm)
+            self.axis = AxisProfile(writer, run.path("profiles.csv"), self.comm)
         self.axis.add(t)
 
     def _displacement(self) -> np.ndarray:
         p = self.prob
         n_own = p.W1.dofmap.index_map.size_local
-        return p.w1.x.array.reshape(-1, p.nf)[:n_own, p.ns + 1:] * p.data.length
+        return p.layout.take(p.w1.x.array.reshape(-1, p.nf)[:n_own], "d") * p.data.length
 
     def _max_norm(self, d) -> float:
         local = float(np.linalg.norm(d, axis=1).max(initial=0.0))
@@ -70,15 +73,15 @@ class Recorder:
                 "swollen": dict(zip(names, map(float, swollen.c_gel)),
                                 fixed=s.gel.fixed_charge / Q)}
 
-    def summary(self, rows) -> dict:
-        q = [r[-2] for r in rows]
+    def summary(self, run) -> dict:
+        q = run.column("swelling_ratio")
         centre = None
         if self.axis is not None and self.axis.snapshots:
             arr = self.axis.snapshots[-1][1]
             centre = float(arr[np.argmin(np.abs(arr[:, 0])), 2])
         centre = self.comm.bcast(centre, root=0)
         return {"swelling_ratio": float(q[-1]), "swelling_ratio_max": float(max(q)),
-                "fixed_charge_change": float(max(r[-1] for r in rows)),
+                "fixed_charge_change": float(run.column("fixed_charge_change").max()),
                 "max_displacement": self._max_norm(self._displacement()),
                 "initial_max_displacement": self._max_norm(self.d0),
                 "max_displacement_change": self._max_norm(self._displacement() - self.d0),
@@ -88,7 +91,7 @@ class Recorder:
                               "couple_ions": self.prob.scene.mechanics.couple_ions,
                               "prestretch": self.prob.mech.prestretch}}
 
-    def pictures(self, rows) -> None:
+    def pictures(self, run) -> None:
         if self.comm.rank != 0:
             return
         import matplotlib
@@ -98,13 +101,13 @@ class Recorder:
         ref = self.reference()
         if self.axis is not None and self.axis.snapshots:
             names = [sp.name for sp in s.species]
-            cl = len(names) - 1
-            picks = pick_times(self.axis.snapshots, rows, cl, len(names))
+            picks = pick_times(self.axis.snapshots, run.column("t [s]"),
+                               run.column(f"gel_mean_{names[-1]} [mol/m^3]"))
             figure7_png(self.axis.snapshots, picks, names, s.geometry.gel[0] / 2,
                         ref["fixed_domain"], self.out / "profiles.png")
-        arr = np.array(rows, dtype=float)
+        t, q = run.column("t [s]"), run.column("swelling_ratio")
         fig, ax = plt.subplots(figsize=(5.5, 3.6))
-        ax.semilogx(arr[1:, 0], arr[1:, -2], "o-", ms=3, label="field model")
+        ax.semilogx(t[1:], q[1:], "o-", ms=3, label="field model")
         ax.axhline(ref["swelling_ratio"], color="k", ls="--", lw=0.8, label="statistical theory")
         ax.set_xlabel("t [s]")
         ax.set_ylabel("V/V0 of the gel")
@@ -113,6 +116,6 @@ class Recorder:
         fig.savefig(self.out / "swelling.png", dpi=110)
         plt.close(fig)
 
-    def close(self) -> None:
+    def finish(self, run) -> None:
         if self.axis is not None:
             self.axis.close()

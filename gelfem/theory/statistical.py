@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import csv
+import time
 from pathlib import Path
 
 import numpy as np
@@ -32,23 +33,24 @@ def equilibrium(scene, salt: float | None = None, fixed_charge: float | None = N
 
 
 def run(scene, out: Path) -> dict:
+    from .. import summary as summaries
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
     eq = equilibrium(scene)
     st = eq["state"]
     names = [sp.name for sp in scene.species]
-    return {
-        "model": scene.model,
-        "final_time": None,
-        "gel_center": dict(zip(names, st.c_gel)),
-        "donnan_potential": st.potential,
-        "interface_potential": eq["interface_potential"],
-        "swelling_ratio": eq["swelling_ratio"],
-        "fixed_charge": eq["fixed_charge"],
-        "osmotic_pressure": st.osmotic_pressure,
-        "debye_length": {"gel": st.debye_gel, "bath": st.debye_bath},
-        "mesh": None, "steps": None, "newton_iterations": None,
-    }
+    return summaries.build(
+        scene.model, {"solve": time.perf_counter() - t0},
+        final_time=None,
+        gel_center=dict(zip(names, st.c_gel)),
+        donnan_potential=st.potential,
+        interface_potential=eq["interface_potential"],
+        swelling_ratio=eq["swelling_ratio"],
+        fixed_charge=eq["fixed_charge"],
+        osmotic_pressure=st.osmotic_pressure,
+        debye_length={"gel": st.debye_gel, "bath": st.debye_bath},
+        mesh=None, steps=None, newton_iterations=None)
 
 
 def curves(scene, out: Path, n: int = 61) -> Path:

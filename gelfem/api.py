@@ -1,0 +1,106 @@
+"""Python API: ``gelfem.run(path_or_scene, out=None, overrides=None) -> dict``.
+
+    import gelfem
+    for salt in (0.25, 0.5, 1.0):
+        s = gelfem.run("demos/fixed_domain_1d.toml", overrides={"bath.salt": salt})
+        print(salt, s["gel_center"], s["timings"])
+
+``overrides`` maps dotted scene keys to values and is checked like the file (SceneError
+naming the key). ``out = None`` writes no files. Runs in one process share a workspace:
+an unchanged mesh is not rebuilt, and a scene that differs only in ``bath.salt``, the time
+stepping (besides the scheme) or ``[output]`` reuses the compiled forms and solvers.
+"""
+from __future__ import annotations
+
+import json
+import logging
+import tempfile
+from pathlib import Path
+
+from . import levels
+from . import summary as summaries
+from .scene import Scene, load, override
+
+_WORKSPACE = None
+
+
+def _workspace():
+    global _WORKSPACE
+    if _WORKSPACE is None:
+        from .fem.runner import Workspace
+        _WORKSPACE = Workspace()
+    return _WORKSPACE
+
+
+def _comm():
+    try:
+        from mpi4py import MPI
+        return MPI.COMM_WORLD
+    except ImportError:  # pragma: no cover
+        return None
+
+
+def on_rank0(compute):
+    """A serial (numpy-only) model under mpirun: rank 0 computes, prints and writes; the
+    other ranks wait for its result (or its error), so files are written once."""
+    comm = _comm()
+    if comm is None or comm.size == 1:
+        return compute()
+    result = error = None
+    if comm.rank == 0:
+        try:
+            result = compute()
+        except Exception as err:   # re-raised on every rank below
+            error = err
+    result, error = comm.bcast((result, error), root=0)
+    if error is not None:
+        raise error
+    return result
+
+
+def scene_of(path_or_scene: str | Path | Scene, overrides: dict | None = None) -> Scene:
+    scene = path_or_scene if isinstance(path_or_scene, Scene) else load(path_or_scene)
+    return override(scene, overrides)
+
+
+def run(path_or_scene: str | Path | Scene, out: str | Path | None = None,
+        overrides: dict | None = None) -> dict:
+    """Run a scene (a TOML path or a ``Scene``) with ``overrides`` ({"bath.salt": 0.5, ...});
+    write ``out/summary.json`` and the level's files when ``out`` is given. Returns the
+    summary (fixed keys: ``gelfem.summary.FIXED_KEYS``)."""
+    import time
+    t0 = time.perf_counter()
+    scene = scene_of(path_or_scene, overrides)
+    level = levels.get(scene.model)
+    out = None if out is None else Path(out)
+    runner = level.load_runner()
+    if level.finite_element:
+        summary = runner(scene, out, comm=_comm(), workspace=_workspace())
+    else:
+        summary = on_rank0(lambda: _numpy_run(runner, scene, out))
+    summaries.finish(summary, t0)
+    comm = _comm()
+    if out is not None and (comm is None or comm.rank == 0):
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
+    return summary
+
+
+def _numpy_run(runner, scene: Scene, out: Path | None) -> dict:
+    if out is not None:
+        return runner(scene, out)
+    with tempfile.TemporaryDirectory(prefix="gelfem_") as tmp:   # the runner's files, dropped
+        return runner(scene, Path(tmp))
+
+
+class _BelowWarning(logging.Filter):
+    def filter(self, record: logging.LogRecord) -> bool:
+        return record.levelno >= logging.WARNING
+
+
+def hide_compiler_logs() -> None:
+    """Keep FFCx/cffi's build logs (``INFO:root:running build_ext``, gcc command lines,
+    logged to the root logger while forms are compiled) out of the output."""
+    root = logging.getLogger()
+    if not any(isinstance(f, _BelowWarning) for f in root.filters):
+        root.addFilter(_BelowWarning())

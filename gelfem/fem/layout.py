@@ -1,0 +1,66 @@
+"""The layout of the mixed space: named fields in one blocked Lagrange element.
+
+The only place that turns field names into component positions. Everything else asks by
+name: ``layout.split(U)["phi"]`` (UFL), ``layout.take(arr, "d")`` (numpy columns).
+No dolfinx here (ufl is imported when a split is asked for).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Ordered fields (name, number of components) of one temporal copy."""
+
+    fields: tuple[tuple[str, int], ...]
+
+    def __post_init__(self) -> None:
+        names = [n for n, _ in self.fields]
+        if len(set(names)) != len(names):
+            raise ValueError(f"field names must be unique, got {names}")
+
+    @property
+    def size(self) -> int:
+        return sum(k for _, k in self.fields)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(n for n, _ in self.fields)
+
+    def __contains__(self, name: str) -> bool:
+        return name in self.names
+
+    def offset(self, name: str) -> int:
+        pos = 0
+        for n, k in self.fields:
+            if n == name:
+                return pos
+            pos += k
+        raise KeyError(f"no field {name!r} in the layout {self.names}")
+
+    def components(self, name: str) -> int:
+        return dict(self.fields)[name]
+
+    def columns(self, name: str) -> slice:
+        a = self.offset(name)
+        return slice(a, a + self.components(name))
+
+    def indices(self, names) -> list[int]:
+        """Component positions of scalar fields, in the order given."""
+        return [self.offset(n) for n in names]
+
+    def take(self, arr, name: str):
+        """Columns of ``name`` in a (nodes, size) array (a vector field keeps its columns)."""
+        cols = self.columns(name)
+        return arr[..., cols.start] if cols.stop - cols.start == 1 else arr[..., cols]
+
+    def split(self, components) -> dict:
+        """Name -> UFL expression for one copy given its scalar components (sequence)."""
+        import ufl
+        out = {}
+        for name, k in self.fields:
+            a = self.offset(name)
+            out[name] = components[a] if k == 1 else ufl.as_vector([components[a + i]
+                                                                     for i in range(k)])
+        return out
