@@ -34,8 +34,9 @@ class Block:
     name = "block"
     sets_potential = False      # True: the level's start is the Donnan state (charged gel)
 
-    def fields(self, scene) -> tuple[tuple[str, int], ...]:
-        """(field name, components) of this block, in the mixed space's order."""
+    def fields(self, scene) -> tuple:
+        """(field name, 1) for a scalar, (field name, (n,)) for a vector, in the mixed
+        space's order (see ``fem.layout``)."""
         return ()
 
     def validate(self, scene) -> None:
@@ -218,7 +219,7 @@ class NetworkMechanics(Block):
     name = "mechanics"
 
     def fields(self, scene):
-        return (("d", scene.geometry.dim),)
+        return (("d", (scene.geometry.dim,)),)
 
     def setup(self, scene, mesh, scales):
         from . import mechanics

@@ -11,18 +11,26 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class Layout:
-    """Ordered fields (name, number of components) of one temporal copy."""
+    """Ordered fields of one temporal copy: (name, 1) a scalar, (name, (n,)) a vector of n
+    components (a vector stays a vector for n = 1, e.g. the displacement in 1D)."""
 
-    fields: tuple[tuple[str, int], ...]
+    fields: tuple[tuple[str, int | tuple[int]], ...]
 
     def __post_init__(self) -> None:
         names = [n for n, _ in self.fields]
         if len(set(names)) != len(names):
             raise ValueError(f"field names must be unique, got {names}")
 
+    @staticmethod
+    def _n(shape) -> int:
+        return shape[0] if isinstance(shape, tuple) else shape
+
+    def is_vector(self, name: str) -> bool:
+        return isinstance(dict(self.fields)[name], tuple)
+
     @property
     def size(self) -> int:
-        return sum(k for _, k in self.fields)
+        return sum(self._n(k) for _, k in self.fields)
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -36,11 +44,11 @@ class Layout:
         for n, k in self.fields:
             if n == name:
                 return pos
-            pos += k
+            pos += self._n(k)
         raise KeyError(f"no field {name!r} in the layout {self.names}")
 
     def components(self, name: str) -> int:
-        return dict(self.fields)[name]
+        return self._n(dict(self.fields)[name])
 
     def columns(self, name: str) -> slice:
         a = self.offset(name)
@@ -53,7 +61,7 @@ class Layout:
     def take(self, arr, name: str):
         """Columns of ``name`` in a (nodes, size) array (a vector field keeps its columns)."""
         cols = self.columns(name)
-        return arr[..., cols.start] if cols.stop - cols.start == 1 else arr[..., cols]
+        return arr[..., cols] if self.is_vector(name) else arr[..., cols.start]
 
     def split(self, components) -> dict:
         """Name -> UFL expression for one copy given its scalar components (sequence)."""
@@ -61,6 +69,6 @@ class Layout:
         out = {}
         for name, k in self.fields:
             a = self.offset(name)
-            out[name] = components[a] if k == 1 else ufl.as_vector([components[a + i]
-                                                                     for i in range(k)])
+            out[name] = (ufl.as_vector([components[a + i] for i in range(self._n(k))])
+                         if isinstance(k, tuple) else components[a])
         return out
