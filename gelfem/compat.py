@@ -88,6 +88,19 @@ def sub_space_collapse(Vsub):
     return out[0], out[1]
 
 
+def dof_coordinates(space):
+    """Node coordinates of a (blocked) Lagrange space, one row per node. dolfinx 0.5 refuses
+    a blocked element of one component (a level with a single field): there the coordinates
+    come from the collapsed sub-space."""
+    import numpy as np
+    if space.num_sub_spaces == 1:
+        V0, dofs = sub_space_collapse(space.sub(0))
+        x = np.empty((len(dofs), 3))
+        x[np.asarray(dofs)] = V0.tabulate_dof_coordinates()
+        return x
+    return space.tabulate_dof_coordinates()
+
+
 def ghost_update_forward(vec):
     from petsc4py import PETSc
     vec.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)

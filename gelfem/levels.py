@@ -114,6 +114,11 @@ def register(level: Level, replace: bool = False) -> Level:
     return level
 
 
+def unregister(name: str) -> None:
+    """Remove a level (tests that register a toy level clean up with this)."""
+    levels().pop(name, None)
+
+
 def levels() -> dict[str, Level]:
     if not _LEVELS:
         _builtin()

@@ -189,7 +189,7 @@ def set_bath(prob: Problem, salt: float) -> None:
 
 def gel_mask(prob: Problem, space) -> np.ndarray:
     """Dofs (nodes) inside the closed gel box."""
-    x = space.tabulate_dof_coordinates()
+    x = compat.dof_coordinates(space)
     half = np.array(prob.scene.geometry.gel) / 2
     tol = 1e-9 * half.min()
     return np.all(np.abs(x[:, :len(half)]) <= half + tol, axis=1)

@@ -148,7 +148,7 @@ def homogeneous_guess(prob, stretch: float) -> None:
     """Displacement of a homogeneous isotropic stretch of the gel, extended into the bath by
     factors that fall linearly to zero at the outer boundary: the statistical theory's state
     as Newton's start (exact in the gel, zero on `outer`)."""
-    x = prob.W1.tabulate_dof_coordinates()[:, :prob.nd]
+    x = compat.dof_coordinates(prob.W1)[:, :prob.nd]
     a = np.array(prob.scene.geometry.gel) / 2
     b = np.array(prob.scene.geometry.bath) / 2
     fall = np.clip((b - np.abs(x)) / (b - a), 0.0, 1.0)       # 1 over the gel's span

@@ -11,7 +11,7 @@ def _gather_nodes(prob):
     on rank 0."""
     comm = prob.smesh.mesh.comm
     n_own = prob.W1.dofmap.index_map.size_local
-    x = prob.W1.tabulate_dof_coordinates()[:n_own]
+    x = compat.dof_coordinates(prob.W1)[:n_own]
     arr = prob.w1.x.array.reshape(-1, prob.nf)[:n_own].copy()
     sc = prob.scales
     c = arr[:, prob.species_columns]

@@ -14,7 +14,7 @@ class NodeProbe:
 
     def __init__(self, space, point):
         comm = space.mesh.comm
-        x = space.tabulate_dof_coordinates()
+        x = compat.dof_coordinates(space)
         n_own = space.dofmap.index_map.size_local
         p = np.zeros(3)
         p[:len(point)] = point

@@ -28,7 +28,7 @@ def max_space_charge(prob: ChemoElectric) -> float:
     n_own = prob.W1.dofmap.index_map.size_local
     c = arr[:n_own][:, prob.species_columns]
     c = np.exp(c) if prob.data.variable == "log" else c
-    x = prob.W1.tabulate_dof_coordinates()[:n_own]
+    x = compat.dof_coordinates(prob.W1)[:n_own]
     half = np.array(prob.scene.geometry.gel) / 2
     inside = np.all(np.abs(x[:, :len(half)]) < half * (1 - 1e-12), axis=1)
     rho = c @ np.array(prob.data.z, float) - np.where(inside, prob.fixed.x.array.max(), 0.0)

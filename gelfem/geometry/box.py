@@ -17,6 +17,7 @@ from itertools import product
 import numpy as np
 
 from ..theory.donnan import bath_concentrations, donnan_state
+from ..units import debye_length
 
 GROUPS = {"gel": 1, "bath": 2, "interface": 11, "outer": 12, "symmetry": 13}
 
@@ -124,6 +125,12 @@ def smallest_debye(scene) -> float:
     out = []
     for salt in (scene.bath.salt_initial, scene.bath.salt):
         cb = bath_concentrations(scene.species, salt)
+        if not (any(v > 0 for v in z) and any(v < 0 for v in z)):
+            # a level without a potential (one species): the bath's ionic strength sets the
+            # length only as a mesh scale, there is no Donnan state
+            out.append(debye_length(0.5 * sum(v * v * c for v, c in zip(z, cb)), p.temperature,
+                                    eps_r))
+            continue
         st = donnan_state(z, cb, scene.gel.fixed_charge, temperature=p.temperature,
                           relative_permittivity=eps_r)
         out += [st.debye_gel, st.debye_bath]

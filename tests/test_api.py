@@ -1,0 +1,73 @@
+"""Python API: overrides checked like the file, no files without ``out``, reuse of the mesh
+and compiled forms across calls (same numbers), a salt sweep against Donnan, the staggered
+coupling run through the registry."""
+import pytest
+
+import gelfem
+from conftest import ROOT
+from gelfem import api
+from gelfem import scene as scn
+from gelfem.errors import RunFailure
+from gelfem.theory import donnan_state
+
+SCENE = ROOT / "demos" / "fixed_domain_1d.toml"
+COARSE = {"geometry.growth": 1.3, "geometry.bulk_size": 2.5e-4, "output.png": False}
+
+
+def test_overrides_are_checked_like_the_file():
+    s = api.scene_of(SCENE, {"bath.salt": 0.5, "output.png": False, "time.scheme": "dG0"})
+    assert s.bath.salt == 0.5 and not s.output.png and s.time.scheme == "dG0"
+    assert s.bath.salt_initial == 2.0                      # the rest from the file
+    for bad, key in (({"bath.salt": -1.0}, "bath.salt"), ({"bath.salty": 1.0}, "bath.salty"),
+                     ({"time.end": "long"}, "time.end"), ({"nope.x": 1}, "nope.x"),
+                     ({"model": "gel-goo"}, "model")):
+        with pytest.raises(scn.SceneError, match=key):
+            api.scene_of(SCENE, bad)
+
+
+def test_no_files_without_out(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    s = gelfem.run(SCENE, overrides={**COARSE, "time.end": 1.0})
+    assert s["steps"] > 0 and list(tmp_path.iterdir()) == []
+
+
+def test_sweep_reuses_mesh_and_forms_and_reaches_donnan(tmp_path):
+    over = {**COARSE, "time.end": 3000.0, "time.tolerance": 1e-2}
+    first = gelfem.run(SCENE, overrides={**over, "bath.salt": 1.0})
+    ws = api._workspace()
+    n_mesh, n_prob = len(ws.meshes), len(ws.problems)
+    again = gelfem.run(SCENE, overrides={**over, "bath.salt": 1.0})
+    assert len(ws.meshes) == n_mesh and len(ws.problems) == n_prob     # nothing rebuilt
+    for k in ("Na", "Cl"):
+        assert again["gel_center"][k] == pytest.approx(first["gel_center"][k], rel=1e-12)
+    assert again["steps"] == first["steps"]
+    assert again["timings"]["mesh"] < 0.05 * max(first["timings"]["mesh"], 1e-3) + 1e-3
+    for salt in (0.5, 1.5):      # (above salt_initial the Debye length, so the mesh, changes)
+        s = gelfem.run(SCENE, tmp_path / f"s{salt}", overrides={**over, "bath.salt": salt})
+        ref = donnan_state((1, -1), (salt, salt), 2.0).c_gel
+        assert [s["gel_center"]["Na"], s["gel_center"]["Cl"]] == pytest.approx(ref, rel=1e-5)
+        assert (tmp_path / f"s{salt}" / "summary.json").is_file()
+    assert len(ws.problems) == n_prob
+
+
+def _charge_relaxation_time():
+    from gelfem.geometry.box import smallest_debye
+    s = api.scene_of(SCENE, COARSE)
+    return smallest_debye(s) ** 2 / 1e-7
+
+
+@pytest.mark.parametrize("factor,stable", [(0.5, True), (1e3, False)])
+def test_staggered_coupling_runs_through_the_registry(factor, stable):
+    """numerics.coupling = "staggered" is read: equal backward-Euler steps, stable below the
+    charge-relaxation time and stopped (exit 3) far above it."""
+    tau = _charge_relaxation_time()
+    over = {**COARSE, "numerics.coupling": "staggered", "time.dt_initial": factor * tau,
+            "time.end": 12 * factor * tau}
+    if stable:
+        s = gelfem.run(SCENE, overrides=over)
+        assert s["coupling"] == "staggered" and s["steps"] == 12
+        assert s["gel_center"]["Na"] == pytest.approx(donnan_state((1, -1), (2, 2), 2.0).c_gel[0],
+                                                      rel=1e-3)
+    else:
+        with pytest.raises(RunFailure, match="staggered step"):
+            gelfem.run(SCENE, overrides=over)
