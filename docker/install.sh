@@ -31,7 +31,7 @@ if [ ! -x .venv/bin/python ]; then
     say "creating .venv (with Debian's site packages)"
     /usr/bin/python3 -m venv --system-site-packages .venv
 fi
-if ! .venv/bin/python -c "import gelfem, pytest" 2>/dev/null; then
+if ! .venv/bin/python -c "import gelfem, pytest" 2>/dev/null || [ ! -x .venv/bin/ruff ]; then
     say "pip install -e .[test] into .venv"
     .venv/bin/pip install -q --disable-pip-version-check -e ".[test]"
 else

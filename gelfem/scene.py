@@ -105,7 +105,7 @@ class Mechanics:
 @dataclass(frozen=True)
 class Discrete:
     beam: str = "euler-bernoulli"
-    damping: float = 0.9              # fraction of the critical damping of the lowest mode used for relaxation
+    damping: float = 0.9              # fraction of the lowest mode's critical damping (relaxation)
     chem_steps: int = 40
     dt_factor: float = 0.5            # mechanical step as a fraction of the critical step
 

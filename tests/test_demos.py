@@ -1,4 +1,6 @@
-"""The demos, run as a user would (shortened under CI=true where they are long)."""
+"""The demos, run as a user would (shortened under CI=true where they are long, through the
+Python API's overrides). Every demos/*.toml is run: those without a test of their own by
+``test_every_other_demo``."""
 import json
 import os
 from pathlib import Path
@@ -9,19 +11,42 @@ import pytest
 from conftest import ROOT, run_cli, run_mpi
 
 DEMOS = ROOT / "demos"
+# CI=true: shorter runs of the long demos (dotted scene keys, as gelfem.run takes them)
+SHORT = {"fixed_domain.toml": {"time.end": 20.0}, "swelling.toml": {"time.end": 0.05}}
+RUN = ("import json, sys, gelfem; "
+       "gelfem.run(sys.argv[1], sys.argv[2], json.loads(sys.argv[3]))")
 
 
-def _run(scene: Path, out: Path, mpi: bool = False) -> dict:
+def _run(scene: Path, out: Path, mpi: bool = False, overrides: dict | None = None) -> dict:
+    """Without overrides the command line in a fresh process; with them ``gelfem.run`` (in
+    this process, or under mpirun -n 2)."""
     if mpi:
-        run_mpi(["-m", "gelfem.cli", "run", scene, "--out", out])
+        run_mpi(["-c", RUN, scene, out, json.dumps(overrides or {})])
+    elif overrides:
+        import gelfem
+        gelfem.run(scene, out, overrides)
     else:
         p = run_cli(["run", scene, "--out", out])
         assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-3000:]
     return json.loads((out / "summary.json").read_text())
 
 
+def _short(name: str) -> dict:
+    return SHORT.get(name, {}) if os.environ.get("CI") else {}
+
+
 FIXED_KEYS = {"model", "dolfinx_version", "wall_time", "final_time", "gel_center", "donnan_potential",
               "interface_potential", "swelling_ratio", "mesh", "steps", "newton_iterations"}
+OWN_TESTS = {"statistical.toml", "fixed_domain_1d.toml", "fixed_domain.toml", "swelling.toml",
+             "cube_de.toml"}
+
+
+@pytest.mark.parametrize("scene", [p for p in sorted(DEMOS.glob("*.toml"))
+                                   if p.name not in OWN_TESTS], ids=lambda p: p.name)
+def test_every_other_demo(tmp_path, scene):
+    s = _run(scene, tmp_path, overrides=_short(scene.name))
+    assert FIXED_KEYS <= set(s)
+    assert s["gel_center"] and all(v > 0 for v in s["gel_center"].values())
 
 
 def test_statistical_demo(tmp_path):
@@ -72,12 +97,8 @@ def test_fixed_domain_1d_reaches_paper_values(tmp_path):
 def test_fixed_domain_2d_paper_case(tmp_path):
     """The paper's test case 1 in 2D (quarter, Debye-resolved). Full run unless CI shortens it."""
     scene = DEMOS / "fixed_domain.toml"
-    short = bool(os.environ.get("CI"))
-    if short:
-        text = scene.read_text().replace("end = 3000.0", "end = 20.0")
-        scene = tmp_path / "short.toml"
-        scene.write_text(text)
-    s = _run(scene, tmp_path / "out")
+    short = bool(_short(scene.name))
+    s = _run(scene, tmp_path / "out", overrides=_short(scene.name))
     assert s["mesh"]["h_min_over_debye"] <= 0.26
     if short:
         assert s["gel_center"]["Na"] < 3.2361 and s["gel_center"]["Cl"] < 1.2361
@@ -92,16 +113,13 @@ def test_fixed_domain_2d_two_ranks_short(tmp_path):
     # equal slabs: adaptive step decisions are discontinuous in round-off, and a different
     # slab sequence differs by the (small) time-discretisation error, not by round-off
     # (20 slabs of 1 ns: the double layer relaxing after the bath exchange, the stiffest phase)
-    text = (DEMOS / "fixed_domain.toml").read_text().replace("end = 3000.0", "end = 2.0e-8")
-    text = text.replace("dt_initial = 1.0e-3", "dt_initial = 1.0e-9\nadaptive = false")
-    # ns slabs need the tight Newton stops (the default residual stop gave -0.0193 V here)
-    text = text.replace("[output]", "[numerics]\nnewton_atol = 1e-14\nnewton_rtol = 1e-12\n"
-                                    "newton_stol = 1e-12\nnewton_max_it = 40\n\n[output]")
-
-    scene = tmp_path / "short.toml"
-    scene.write_text(text)
-    a = _run(scene, tmp_path / "serial")
-    b = _run(scene, tmp_path / "par", mpi=True)
+    over = {"time.end": 2.0e-8, "time.dt_initial": 1.0e-9, "time.adaptive": False,
+            # ns slabs need the tight Newton stops (the default residual stop gave -0.0193 V here)
+            "numerics.newton_atol": 1e-14, "numerics.newton_rtol": 1e-12,
+            "numerics.newton_stol": 1e-12, "numerics.newton_max_it": 40}
+    scene = DEMOS / "fixed_domain.toml"
+    a = _run(scene, tmp_path / "serial", overrides=over)
+    b = _run(scene, tmp_path / "par", mpi=True, overrides=over)
     for k in ("Na", "Cl"):
         assert a["gel_center"][k] == pytest.approx(b["gel_center"][k], rel=1e-8)
     # The potential in this phase is ill-conditioned (electroneutral bulk, ell^2/h^2 ~ 1e-10):
@@ -116,11 +134,10 @@ def test_fixed_domain_2d_two_ranks_short(tmp_path):
 
 @pytest.mark.mpi
 def test_fixed_domain_2d_two_ranks_adaptive(tmp_path):
-    text = (DEMOS / "fixed_domain.toml").read_text().replace("end = 3000.0", "end = 20.0")
-    scene = tmp_path / "short.toml"
-    scene.write_text(text)
-    a = _run(scene, tmp_path / "serial")
-    b = _run(scene, tmp_path / "par", mpi=True)
+    over = {"time.end": 20.0}
+    scene = DEMOS / "fixed_domain.toml"
+    a = _run(scene, tmp_path / "serial", overrides=over)
+    b = _run(scene, tmp_path / "par", mpi=True, overrides=over)
     assert a["steps"] == b["steps"]
     for k in ("Na", "Cl"):
         assert a["gel_center"][k] == pytest.approx(b["gel_center"][k], rel=1e-8)
@@ -131,11 +148,8 @@ def test_fixed_domain_2d_two_ranks_adaptive(tmp_path):
 def test_swelling_demo(tmp_path):
     """demos/swelling.toml: full run (~2 min) unless CI shortens it to the first 50 ms."""
     scene = DEMOS / "swelling.toml"
-    short = bool(os.environ.get("CI"))
-    if short:
-        scene = tmp_path / "short.toml"
-        scene.write_text((DEMOS / "swelling.toml").read_text().replace("end = 3000.0", "end = 0.05"))
-    s = _run(scene, tmp_path / "out")
+    short = bool(_short(scene.name))
+    s = _run(scene, tmp_path / "out", overrides=_short(scene.name))
     out = tmp_path / "out"
     assert FIXED_KEYS <= set(s) and s["mesh"]["h_min_over_debye"] <= 0.26
     assert s["fixed_charge_change"] < 1e-10

@@ -85,7 +85,8 @@ def test_mesh_loads_the_same_on_two_ranks(tmp_path):
     script = tmp_path / "m.py"
     script.write_text(
         "from mpi4py import MPI\nfrom gelfem import scene\nfrom gelfem.fem.mesh import load_mesh\n"
-        "s = scene.parse({'model': 'chemo-electric', 'geometry': {'dim': 2, 'growth': 1.3, 'bulk_size': 5e-4}})\n"
+        "s = scene.parse({'model': 'chemo-electric', "
+        "'geometry': {'dim': 2, 'growth': 1.3, 'bulk_size': 5e-4}})\n"
         "m = load_mesh(s)\n"
         "if MPI.COMM_WORLD.rank == 0: print('CELLS', m.cells, m.h_min)\n")
     out = run_mpi([script]).stdout

@@ -49,7 +49,8 @@ def _unit_mesh(n):
     cells = np.arange(ncell, dtype=np.int32)
     ct = mesh.meshtags(m, tdim, cells, np.full(ncell, 1, dtype=np.int32))
     facets = mesh.locate_entities_boundary(m, tdim - 1, lambda x: np.isclose(x[0], 0) | np.isclose(x[0], 1))
-    ft = mesh.meshtags(m, tdim - 1, np.sort(facets).astype(np.int32), np.full(len(facets), 12, dtype=np.int32))
+    ft = mesh.meshtags(m, tdim - 1, np.sort(facets).astype(np.int32),
+                       np.full(len(facets), 12, dtype=np.int32))
     return SceneMesh(m, ct, ft, debye=1.0, h_min=1.0 / n, cells=n)
 
 

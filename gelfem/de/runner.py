@@ -63,7 +63,8 @@ def run(scene, out: Path, log=print) -> dict:
             if k in keep:
                 snaps[k] = (t, st.x.copy(), ch.c_minus.copy(), ch.c_fixed.copy())
             if k % 10 == 0 or k == len(times) - 1:
-                log(f"  step {k:3d}  t = {t:9.4g} s  V/V0 = {Q:.5f}  c_Cl(centre) = {ch.c_minus[centre]:.5f} mM")
+                log(f"  step {k:3d}  t = {t:9.4g} s  V/V0 = {Q:.5f}  "
+                    f"c_Cl(centre) = {ch.c_minus[centre]:.5f} mM")
     t_solve = time.perf_counter()
     _write_fields(out, lat, snaps)
     if scene.output.png:

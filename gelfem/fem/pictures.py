@@ -71,7 +71,8 @@ def final_fields_png(prob, path) -> None:
             ax.set_xlabel("x [mm]")
             ax.set_ylabel("y [mm]")
             ax.set_title(name)
-    fig.suptitle(f"{prob.scene.model}: final state ({prob.scene.time.scheme}, {compat.cell_name(prob.smesh.mesh)})")
+    fig.suptitle(f"{prob.scene.model}: final state ({prob.scene.time.scheme}, "
+                 f"{compat.cell_name(prob.smesh.mesh)})")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
