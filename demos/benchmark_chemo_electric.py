@@ -8,6 +8,10 @@
 # * `donnan_err`: gel-centre Cl- at the end against the Donnan value (relative);
 # * `trajectory_err`: the largest gap of the gel-centre Cl- history from a tightly converged
 #   reference on the same mesh (dG(2), tolerance 2e-5), as a fraction of its total change.
+# The sweep rows (`api_sweep_np*.csv`): 10 one-dimensional runs to the steady state (bath.salt
+# from 0.5 to 2 mM, demos/fixed_domain_1d.toml without files) through `gelfem.run` in one
+# process after a first one (mesh and compiled forms reused), against the same 10 as
+# `gelfem run` processes.
 # With --swelling (default when not --quick: the 1D rows always) the same for the
 # chemo-electro-mechanical model (demos/swelling.toml's scene), plus `swelling_err`: the
 # final V/V0 against the statistical theory, relative to its change (Q - 1), and the
@@ -21,6 +25,7 @@
 import argparse
 import csv
 import os
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -53,8 +58,10 @@ def case(dim, growth, bulk, scheme, tol, end=3000.0, model="chemo-electric"):
 
 
 def history(out: Path):
+    with open(out / "history.csv") as fh:
+        header = next(csv.reader(fh))
     rows = np.loadtxt(out / "history.csv", delimiter=",", skiprows=1, ndmin=2)
-    return rows[:, 0], rows[:, 6]     # t, gel-centre Cl-
+    return rows[:, 0], rows[:, header.index("gel_centre_Cl [mol/m^3]")]
 
 
 def steady_time(s, salt=None) -> float:
@@ -115,6 +122,45 @@ def measure(s, tag, out, ref_dir, t_steady, c_start, c_end) -> dict:
     return row
 
 
+SWEEP_SCENE = Path(__file__).resolve().parent / "fixed_domain_1d.toml"
+
+
+def sweep_rows(out: Path) -> list[dict]:
+    """10 steady 1D runs (bath.salt 0.5..2 mM): in one process through gelfem.run after a
+    first run, and as 10 `gelfem run` processes (serial only)."""
+    import gelfem
+    salts = np.linspace(0.5, 2.0, 10)
+    over = {"output.png": False, "output.xdmf": False}
+    gelfem.run(SWEEP_SCENE, overrides={**over, "bath.salt": 1.0})       # the first one
+    COMM.barrier()
+    t0 = time.perf_counter()
+    api = [gelfem.run(SWEEP_SCENE, overrides={**over, "bath.salt": float(c)}) for c in salts]
+    t_api = COMM.allreduce(time.perf_counter() - t0, op=MPI.MAX)
+    rows = [{"case": "1d_sweep_api_in_process", "runs": len(salts), "total_s": round(t_api, 3),
+             "per_run_s": round(t_api / len(salts), 4),
+             "solve_s": round(sum(s["timings"]["solve"] for s in api), 3),
+             "dofs": api[0]["mesh"]["dofs"]}]
+    if COMM.size == 1:
+        out.mkdir(parents=True, exist_ok=True)
+        scenes = []
+        for c in salts:       # the same scenes as files (the command line takes no overrides)
+            f = out / f"sweep_{c:.4f}.toml"
+            text = SWEEP_SCENE.read_text().replace("salt = 1.0", f"salt = {c!r}")
+            f.write_text(text.replace("every = 5", "every = 5\npng = false\nxdmf = false"))
+            scenes.append(f)
+        t0 = time.perf_counter()
+        for f in scenes:
+            subprocess.run([sys.executable, "-m", "gelfem.cli", "run", str(f), "--out",
+                            str(out / f.stem)], check=True, capture_output=True)
+        t_cli = time.perf_counter() - t0
+        rows.append({"case": "1d_sweep_cli_processes", "runs": len(salts),
+                     "total_s": round(t_cli, 3), "per_run_s": round(t_cli / len(salts), 4),
+                     "solve_s": "", "dofs": api[0]["mesh"]["dofs"]})
+    for r in rows:
+        say(" ".join(f"{k}={v}" for k, v in r.items()))
+    return rows
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
@@ -122,6 +168,7 @@ def main():
     ap.add_argument("--fine", action="store_true", help="also the 2D growth-1.15 mesh (slow)")
     ap.add_argument("--only2d", action="store_true", help="only the 2D meshes")
     ap.add_argument("--no-swelling", action="store_true", help="skip the mechanical model")
+    ap.add_argument("--only-sweep", action="store_true", help="only the API/CLI sweep rows")
     args = ap.parse_args()
     quick = args.quick or bool(os.environ.get("CI"))
     out = Path(args.out)
@@ -133,6 +180,15 @@ def main():
     if args.only2d:
         meshes = [m for m in meshes if m[0] == 2]
     schemes = [("dG0", 2e-3), ("dG1", 2e-3), ("dG1", 1e-2)]
+    sweep = sweep_rows(out / "sweep")
+    if COMM.rank == 0:
+        out.mkdir(parents=True, exist_ok=True)
+        with open(out / f"api_sweep_np{COMM.size}.csv", "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=list(sweep[0]))
+            w.writeheader()
+            w.writerows(sweep)
+    if args.only_sweep:
+        return 0
     c_end = donnan_state((1, -1), (1.0, 1.0), 2.0).c_gel[1]
     c_start = donnan_state((1, -1), (2.0, 2.0), 2.0).c_gel[1]
     rows = []

@@ -15,6 +15,7 @@ from __future__ import annotations
 import json
 import logging
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 from . import levels
@@ -40,7 +41,7 @@ def _comm():
         return None
 
 
-def on_rank0(compute):
+def on_rank0(compute: Callable[[], dict]) -> dict:
     """A serial (numpy-only) model under mpirun: rank 0 computes, prints and writes; the
     other ranks wait for its result (or its error), so files are written once."""
     comm = _comm()
@@ -86,7 +87,7 @@ def run(path_or_scene: str | Path | Scene, out: str | Path | None = None,
     return summary
 
 
-def _numpy_run(runner, scene: Scene, out: Path | None) -> dict:
+def _numpy_run(runner: Callable, scene: Scene, out: Path | None) -> dict:
     if out is not None:
         return runner(scene, out)
     with tempfile.TemporaryDirectory(prefix="gelfem_") as tmp:   # the runner's files, dropped

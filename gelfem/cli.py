@@ -25,7 +25,7 @@ def _print(*args, **kw) -> None:
         print(*args, **kw, flush=True)
 
 
-def cmd_run(args) -> int:
+def cmd_run(args: argparse.Namespace) -> int:
     from . import api
     scene = load(args.scene)
     out = Path(args.out)
@@ -37,7 +37,7 @@ def cmd_run(args) -> int:
     return 0
 
 
-def cmd_mesh(args) -> int:
+def cmd_mesh(args: argparse.Namespace) -> int:
     from .geometry.build import write_msh
     scene = load(args.scene)
     if _rank() == 0:
@@ -47,7 +47,7 @@ def cmd_mesh(args) -> int:
     return 0
 
 
-def cmd_curves(args) -> int:
+def cmd_curves(args: argparse.Namespace) -> int:
     from .theory.statistical import curves
     scene = load(args.scene)
     if _rank() == 0:
@@ -56,7 +56,7 @@ def cmd_curves(args) -> int:
     return 0
 
 
-def cmd_check(args) -> int:
+def cmd_check(args: argparse.Namespace) -> int:
     scene = load(args.scene)
     _print(f"{args.scene}: valid {scene.model} scene")
     return 0

@@ -42,7 +42,11 @@ from outside the package).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
+
+if TYPE_CHECKING:
+    from .fem.blocks import Block
+    from .scene import Scene
 
 FE_RUNNER = "gelfem.fem.runner:run"
 
@@ -66,11 +70,11 @@ class Level:
     def finite_element(self) -> bool:
         return self.runner == FE_RUNNER
 
-    def block(self, name: str):
+    def block(self, name: str) -> Block | None:
         """The block called ``name`` (None if the level has none)."""
         return next((b for b in self.blocks if b.name == name), None)
 
-    def validate(self, scene) -> None:
+    def validate(self, scene: Scene) -> None:
         for check in self.checks:
             check(scene)
         for b in self.blocks:

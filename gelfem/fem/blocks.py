@@ -22,6 +22,11 @@ Residual terms are returned unscaled (the problem multiplies the sum by L^-d).
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from ..scene import Scene
+    from .chemo_electric import Problem
 
 
 def _var(c: float, variable: str) -> float:
@@ -34,45 +39,46 @@ class Block:
     name = "block"
     sets_potential = False      # True: the level's start is the Donnan state (charged gel)
 
-    def fields(self, scene) -> tuple:
+    def fields(self, scene: Scene) -> tuple:
         """(field name, 1) for a scalar, (field name, (n,)) for a vector, in the mixed
         space's order (see ``fem.layout``)."""
         return ()
 
-    def validate(self, scene) -> None:
+    def validate(self, scene: Scene) -> None:
         """Raise ``gelfem.scene.SceneError`` for scene values this block cannot take."""
 
-    def setup(self, scene, mesh, scales):
+    def setup(self, scene: Scene, mesh: Any, scales: Any) -> Any:
         """Per-problem data (Constants, ...), stored as ``prob.parts[self.name]``."""
         return None
 
-    def steady(self, prob, U: dict, V: dict, m):
+    def steady(self, prob: Problem, U: dict, V: dict, m: Any) -> Any:
         """Residual terms of the equilibrium/steady problem (UFL form or 0)."""
         return 0
 
-    def slab(self, prob, Us: list, Vs: list, old: dict, sl, dt, m, src):
+    def slab(self, prob: Problem, Us: list, Vs: list, old: dict, sl: Any, dt: Any, m: Any,
+             src: Any) -> Any:
         """Residual terms of one dG(q) slab (UFL form or 0)."""
         return 0
 
-    def dirichlet(self, prob, space, copies: int) -> list:
+    def dirichlet(self, prob: Problem, space: Any, copies: int) -> list:
         """Dirichlet conditions of this block's fields on ``space`` (``copies`` temporal
         copies of the layout; sub-space of field f in copy j: j * nf + layout.offset(f))."""
         return []
 
-    def set_bath(self, prob, salt: float) -> None:
+    def set_bath(self, prob: Problem, salt: float) -> None:
         """Boundary values for the bath salt level ``salt`` (mol/m^3)."""
 
-    def initial(self, prob, start) -> None:
+    def initial(self, prob: Problem, start: Any) -> None:
         """Write this block's fields of the start state into ``prob.w1`` (numpy rows; see
         ``chemo_electric.Start``)."""
 
-    def outputs(self, prob) -> tuple:
+    def outputs(self, prob: Problem) -> tuple:
         """Output hooks (``fem.outputs.Output``) this block contributes: history columns,
         summary values, files."""
         return ()
 
 
-def ion_fields(scene) -> tuple[str, ...]:
+def ion_fields(scene: Scene) -> tuple[str, ...]:
     return tuple(f"ion_{sp.name}" for sp in scene.species)
 
 

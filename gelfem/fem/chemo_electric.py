@@ -8,7 +8,9 @@ output hooks in ``fem.runner``. Fields are found by name (``prob.layout``).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import ufl
@@ -26,12 +28,19 @@ from .dg_time import scheme_degree, slab
 from .layout import Layout
 from .newton import NewtonSolver
 
+if TYPE_CHECKING:
+    from ..levels import Level
+    from ..scene import Scene
+    from .dg_time import Slab
+    from .mechanics import MechData
+    from .mesh import SceneMesh
+
 
 class SolverFailure(RunFailure):
     """The run cannot go on (Newton failed at the smallest allowed step)."""
 
 
-def scales_of(scene) -> Scales:
+def scales_of(scene: Scene) -> Scales:
     p = scene.physics
     return Scales(length=min(scene.geometry.gel) / 2, concentration=scene.bath.salt_initial,
                   diffusivity=max(sp.D for sp in scene.species), temperature=p.temperature,
@@ -103,7 +112,7 @@ class Problem:
         return self.parts["ions"]
 
     @property
-    def mech(self):
+    def mech(self) -> MechData | None:
         return self.parts.get("mechanics")
 
     @property
@@ -115,11 +124,11 @@ class Problem:
     def slab_dofs(self) -> int:
         return self.W.dofmap.index_map.size_global * self.W.dofmap.index_map_bs
 
-    def split(self, w, copy: int = 0) -> dict:
+    def split(self, w: fem.Function, copy: int = 0) -> dict:
         """Field name -> UFL component(s) of temporal copy ``copy`` of a Function."""
         return self.layout.split([w[copy * self.nf + k] for k in range(self.nf)])
 
-    def pullback(self, U: dict):
+    def pullback(self, U: dict) -> npp_forms.Pullback:
         """Pull-back of the transport terms (identity without a displacement field)."""
         if "d" not in U:
             return npp_forms.FIXED
@@ -127,7 +136,7 @@ class Problem:
         F = mech_forms.deformation_gradient(U["d"], self.data.length, self.nd)
         return mech_forms.pullback(F)
 
-    def outer_dofs(self, sub):
+    def outer_dofs(self, sub: fem.FunctionSpace) -> np.ndarray:
         fdim = self.smesh.mesh.topology.dim - 1
         return compat.locate_dofs_topological(sub, fdim, self.smesh.facet_tags.find(GROUPS["outer"]))
 
@@ -150,7 +159,8 @@ def _dg0(mesh, cell_tags, gel_value: float, bath_value: float):
     return f
 
 
-def build(scene, smesh, bath_mixing: float = 1.0, closed: bool = False, level=None) -> Problem:
+def build(scene: Scene, smesh: SceneMesh, bath_mixing: float = 1.0, closed: bool = False,
+          level: Level | None = None) -> Problem:
     """Spaces, fixed charge and the blocks' data of the scene's level on a loaded mesh."""
     from .. import levels
     level = levels.get(scene.model) if level is None else level
@@ -177,7 +187,7 @@ def _var(c: float, variable: str) -> float:
     return math.log(c) if variable == "log" else c
 
 
-def dirichlet(prob: Problem, space, copies: int):
+def dirichlet(prob: Problem, space: fem.FunctionSpace, copies: int) -> list:
     """Every block's Dirichlet conditions, for every temporal copy."""
     return [bc for b in prob.level.blocks for bc in b.dirichlet(prob, space, copies)]
 
@@ -187,7 +197,7 @@ def set_bath(prob: Problem, salt: float) -> None:
         b.set_bath(prob, salt)
 
 
-def gel_mask(prob: Problem, space) -> np.ndarray:
+def gel_mask(prob: Problem, space: fem.FunctionSpace) -> np.ndarray:
     """Dofs (nodes) inside the closed gel box."""
     x = compat.dof_coordinates(space)
     half = np.array(prob.scene.geometry.gel) / 2
@@ -212,14 +222,14 @@ def donnan_guess(prob: Problem, salt: float, stretch: float = 1.0) -> None:
     prob.w1.x.scatter_forward()
 
 
-def steady_residual(prob: Problem, sources=None):
+def steady_residual(prob: Problem) -> ufl.Form:
     m = prob.measures()
     U = prob.split(prob.w1)
     V = prob.layout.split(list(ufl.TestFunction(prob.W1)))
     return m.scale * sum(b.steady(prob, U, V, m) for b in prob.level.blocks)
 
 
-def slab_residual(prob: Problem, dt_const, sources=None):
+def slab_residual(prob: Problem, dt_const: fem.Constant, sources: Callable | None = None) -> ufl.Form:
     m = prob.measures()
     q = prob.q
     Us = [prob.split(prob.w, j) for j in range(q + 1)]
@@ -238,7 +248,8 @@ def equilibrium_solver(prob: Problem) -> NewtonSolver:
                         stol=n.newton_stol)
 
 
-def slab_solver(prob: Problem, dt_const, sources=None) -> NewtonSolver:
+def slab_solver(prob: Problem, dt_const: fem.Constant,
+                sources: Callable | None = None) -> NewtonSolver:
     n = prob.scene.numerics
     return NewtonSolver(slab_residual(prob, dt_const, sources), prob.w,
                         dirichlet(prob, prob.W, prob.q + 1), n.solver, n.newton_rtol,
@@ -260,7 +271,7 @@ def take_end(prob: Problem) -> None:
     prob.w1.x.scatter_forward()
 
 
-def min_concentration(prob: Problem, arr=None) -> float:
+def min_concentration(prob: Problem, arr: np.ndarray | None = None) -> float:
     arr = prob.w1.x.array.reshape(-1, prob.nf) if arr is None else arr
     n_own = prob.W1.dofmap.index_map.size_local
     vals = arr[:n_own][:, prob.species_columns]
@@ -282,7 +293,7 @@ def replace_bath(prob: Problem, salt_old: float, salt_new: float) -> None:
     prob.w1.x.scatter_forward()
 
 
-def slab_jump(prob: Problem, sl) -> float:
+def slab_jump(prob: Problem, sl: Slab) -> float:
     """max |U(t_{n-1}^+) - U(t_{n-1}^-)| over owned nodes and species: the jump that dG(q)
     penalises at the slab start, a local error indicator of order dt^(q+1)."""
     nf, q = prob.nf, prob.q
@@ -296,8 +307,8 @@ def slab_jump(prob: Problem, sl) -> float:
 
 
 def march(prob: Problem, t_end: float, dt0: float, dt_max: float, tol: float,
-          max_slabs: int, sources_factory=None, fixed_dt: bool = False, reuse: bool = True,
-          solver=None):
+          max_slabs: int, sources_factory: Callable | None = None, fixed_dt: bool = False,
+          reuse: bool = True, solver: tuple | None = None) -> Iterator[SlabResult]:
     """Generator of accepted slabs from the state in w1 at t = 0 to t_end (s).
 
     Slab length control: the jump at the slab start (max norm of the species variables) is
@@ -373,7 +384,7 @@ def march(prob: Problem, t_end: float, dt0: float, dt_max: float, tol: float,
             solver.destroy()
 
 
-def slab_solver_kept(prob: Problem, sources_factory=None):
+def slab_solver_kept(prob: Problem, sources_factory: Callable | None = None) -> tuple:
     """(slab NewtonSolver, dt Constant, t Constant): what ``march`` needs, to keep and reuse."""
     mesh = prob.smesh.mesh
     dt_const = fem.Constant(mesh, PETSc.ScalarType(1.0))

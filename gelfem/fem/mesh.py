@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from mpi4py import MPI
@@ -9,6 +10,9 @@ from mpi4py import MPI
 from .. import compat
 from ..geometry.box import mesh_spec, smallest_debye
 from ..geometry.build import gmsh_session
+
+if TYPE_CHECKING:
+    from ..scene import Scene
 
 
 @dataclass
@@ -25,7 +29,7 @@ class SceneMesh:
         return self.h_min / self.debye
 
 
-def load_mesh(scene, comm=MPI.COMM_WORLD) -> SceneMesh:
+def load_mesh(scene: Scene, comm: MPI.Comm = MPI.COMM_WORLD) -> SceneMesh:
     g = scene.geometry
     with gmsh_session() as gmsh:
         if comm.rank == 0:

@@ -17,6 +17,7 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -27,28 +28,28 @@ class Output:
     order = 100
     needs_fields = False      # True: the nodal fields (FieldWriter) must be kept up to date
 
-    def columns(self, run) -> list[str]:
+    def columns(self, run: RunContext) -> list[str]:
         return []
 
-    def values(self, run) -> list:
+    def values(self, run: RunContext) -> list:
         return []
 
-    def start(self, run) -> None:
+    def start(self, run: RunContext) -> None:
         pass
 
-    def slab(self, run, st) -> None:
+    def slab(self, run: RunContext, st: Any) -> None:
         pass
 
-    def snapshot(self, run, writer, t: float) -> None:
+    def snapshot(self, run: RunContext, writer: Any, t: float) -> None:
         pass
 
-    def finish(self, run) -> None:
+    def finish(self, run: RunContext) -> None:
         pass
 
-    def summary(self, run) -> dict:
+    def summary(self, run: RunContext) -> dict:
         return {}
 
-    def pictures(self, run) -> None:
+    def pictures(self, run: RunContext) -> None:
         pass
 
 
@@ -274,7 +275,7 @@ class Pictures(Output):
         return {}
 
 
-def outputs_for(prob, out: Path | None) -> list:
+def outputs_for(prob: Any, out: Path | None) -> list[Output]:
     """The hooks of a run: the blocks' quantities, then those chosen by ``[output]``."""
     o = prob.scene.output
     hooks = [h for b in prob.level.blocks for h in b.outputs(prob)]

@@ -11,6 +11,7 @@ import sys
 import time
 from dataclasses import replace
 from pathlib import Path
+from typing import TYPE_CHECKING, TextIO
 
 import numpy as np
 from mpi4py import MPI
@@ -18,19 +19,22 @@ from mpi4py import MPI
 from .. import summary as summaries
 from . import chemo_electric as ce
 from . import probes, staggered
-from .mesh import load_mesh
+from .mesh import SceneMesh, load_mesh
 from .outputs import RunContext, outputs_for
+
+if TYPE_CHECKING:
+    from ..scene import Scene
 
 # numerics.coupling -> stepper generator (same arguments as chemo_electric.march)
 STEPPERS = {"monolithic": ce.march, "staggered": staggered.march}
 
 
-def say(comm, *args, file=sys.stdout) -> None:
+def say(comm: MPI.Comm, *args: object, file: TextIO = sys.stdout) -> None:
     if comm.rank == 0:
         print(*args, file=file, flush=True)
 
 
-def resolution_warning(smesh, scene) -> str | None:
+def resolution_warning(smesh: SceneMesh, scene: Scene) -> str | None:
     r = smesh.h_min_over_debye
     if r > 1.0:
         return (f"WARNING: the mesh does not resolve the Debye layer: h_min/Debye = {r:.3g} > 1 "
@@ -40,7 +44,7 @@ def resolution_warning(smesh, scene) -> str | None:
     return None
 
 
-def tolerance_warning(scene) -> str | None:
+def tolerance_warning(scene: Scene) -> str | None:
     """Slabs far below 1 ms with the default Newton stops: measured to stop far from the
     solution (1-ns slabs: interface potential -19.3 mV instead of -8.49 mV)."""
     n = scene.numerics
@@ -52,7 +56,7 @@ def tolerance_warning(scene) -> str | None:
     return None
 
 
-def points(scene, domain: str = "gel+bath"):
+def points(scene: Scene, domain: str = "gel+bath") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Probe points: gel centre, gel face (x axis), far field (the bath corner; the gel
     face on a gel-only domain)."""
     g = scene.geometry
@@ -79,7 +83,7 @@ class Workspace:
         g = scene.geometry
         return (comm.size, g.mesh if g.mesh is not None else mesh_spec(scene))
 
-    def mesh(self, scene, comm):
+    def mesh(self, scene: Scene, comm: MPI.Comm) -> SceneMesh:
         key = self._mesh_key(scene, comm)
         if key not in self.meshes:
             self.meshes[key] = load_mesh(scene, comm)
@@ -91,7 +95,7 @@ class Workspace:
         return replace(scene, bath=replace(scene.bath, salt=scene.bath.salt_initial),
                        time=Time(scheme=scene.time.scheme), output=Output(), source="")
 
-    def problem(self, scene, smesh):
+    def problem(self, scene: Scene, smesh: SceneMesh) -> tuple[ce.Problem, dict]:
         """(problem, memo): memo holds its kept solvers and compiled forms."""
         key = (id(smesh), self._form_key(scene))
         if key not in self.problems:
@@ -137,7 +141,8 @@ def _equilibrium(run: RunContext) -> int:
     return res.iterations
 
 
-def run(scene, out: Path | None, comm=MPI.COMM_WORLD, workspace: Workspace | None = None) -> dict:
+def run(scene: Scene, out: Path | None, comm: MPI.Comm = MPI.COMM_WORLD,
+        workspace: Workspace | None = None) -> dict:
     """Run an FE level; ``out = None`` writes no files. Returns the summary (without
     ``dolfinx_version`` and ``wall_time``, which ``gelfem.api`` adds)."""
     t_wall = time.perf_counter()

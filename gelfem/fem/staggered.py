@@ -4,6 +4,8 @@ Nernst-Planck with that potential. Above the charge-relaxation time lambda_D^2/D
 potential over-corrects the space charge and the iteration diverges."""
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import numpy as np
 import ufl
 from dolfinx import fem
@@ -36,14 +38,15 @@ def max_space_charge(prob: ChemoElectric) -> float:
     return prob.smesh.mesh.comm.allreduce(local, op=MPI.MAX)
 
 
-def staggered_run(prob: ChemoElectric, dt: float, steps: int):
+def staggered_run(prob: ChemoElectric, dt: float, steps: int) -> Iterator[tuple]:
     """Yield (step, max space charge, converged) for ``steps`` staggered steps of length dt (s)."""
     for k, rho, ok, _ in _steps(prob, dt, steps):
         yield k, rho, ok
 
 
 def march(prob: ChemoElectric, t_end: float, dt0: float, dt_max: float, tol: float,
-          max_slabs: int, fixed_dt: bool = True, reuse: bool = True, solver=None):
+          max_slabs: int, fixed_dt: bool = True, reuse: bool = True,
+          solver: tuple | None = None) -> Iterator:
     """The staggered scheme as a stepper of the FE runner (``numerics.coupling =
     "staggered"``): equal backward-Euler steps of ``time.dt_initial`` (round(end/dt) of them,
     at most max_slabs); a failed or non-finite step stops the run with SolverFailure."""
