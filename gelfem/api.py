@@ -10,6 +10,7 @@ naming the key). ``out = None`` writes no files. Runs in one process share a wor
 an unchanged mesh is not rebuilt, and a scene that differs only in ``bath.salt``, the time
 stepping (besides the scheme) or ``[output]`` reuses the compiled forms and solvers.
 """
+
 from __future__ import annotations
 
 import json
@@ -29,6 +30,7 @@ def _workspace():
     global _WORKSPACE
     if _WORKSPACE is None:
         from .fem.runner import Workspace
+
         _WORKSPACE = Workspace()
     return _WORKSPACE
 
@@ -36,6 +38,7 @@ def _workspace():
 def _comm():
     try:
         from mpi4py import MPI
+
         return MPI.COMM_WORLD
     except ImportError:  # pragma: no cover
         return None
@@ -51,7 +54,7 @@ def on_rank0(compute: Callable[[], dict]) -> dict:
     if comm.rank == 0:
         try:
             result = compute()
-        except Exception as err:   # re-raised on every rank below
+        except Exception as err:  # re-raised on every rank below
             error = err
     result, error = comm.bcast((result, error), root=0)
     if error is not None:
@@ -64,12 +67,14 @@ def scene_of(path_or_scene: str | Path | Scene, overrides: dict | None = None) -
     return override(scene, overrides)
 
 
-def run(path_or_scene: str | Path | Scene, out: str | Path | None = None,
-        overrides: dict | None = None) -> dict:
+def run(
+    path_or_scene: str | Path | Scene, out: str | Path | None = None, overrides: dict | None = None
+) -> dict:
     """Run a scene (a TOML path or a ``Scene``) with ``overrides`` ({"bath.salt": 0.5, ...});
     write ``out/summary.json`` and the level's files when ``out`` is given. Returns the
     summary (fixed keys: ``gelfem.summary.FIXED_KEYS``)."""
     import time
+
     t0 = time.perf_counter()
     scene = scene_of(path_or_scene, overrides)
     level = levels.get(scene.model)
@@ -90,7 +95,7 @@ def run(path_or_scene: str | Path | Scene, out: str | Path | None = None,
 def _numpy_run(runner: Callable, scene: Scene, out: Path | None) -> dict:
     if out is not None:
         return runner(scene, out)
-    with tempfile.TemporaryDirectory(prefix="gelfem_") as tmp:   # the runner's files, dropped
+    with tempfile.TemporaryDirectory(prefix="gelfem_") as tmp:  # the runner's files, dropped
         return runner(scene, Path(tmp))
 
 

@@ -39,6 +39,7 @@ Adding a level = one file defining its blocks (if new) and one call::
 (built-in levels are listed in ``_builtin`` below; tests/test_toy_level.py registers one
 from outside the package).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -54,12 +55,12 @@ FE_RUNNER = "gelfem.fem.runner:run"
 @dataclass(frozen=True)
 class Level:
     name: str
-    domain: str = "gel+bath"                  # "gel+bath" | "gel"
-    blocks: tuple = ()                        # gelfem.fem.blocks.Block instances, in layout order
-    runner: str = FE_RUNNER                   # "module:function", imported when the level runs
-    serial: bool = False                      # numpy runner: rank 0 computes under mpirun
+    domain: str = "gel+bath"  # "gel+bath" | "gel"
+    blocks: tuple = ()  # gelfem.fem.blocks.Block instances, in layout order
+    runner: str = FE_RUNNER  # "module:function", imported when the level runs
+    serial: bool = False  # numpy runner: rank 0 computes under mpirun
     couplings: tuple[str, ...] = ("monolithic",)
-    checks: tuple[Callable, ...] = ()         # scene -> None, raise SceneError
+    checks: tuple[Callable, ...] = ()  # scene -> None, raise SceneError
     description: str = ""
 
     def __post_init__(self) -> None:
@@ -82,6 +83,7 @@ class Level:
 
     def load_runner(self) -> Callable:
         import importlib
+
         module, func = self.runner.split(":")
         return getattr(importlib.import_module(module), func)
 
@@ -92,19 +94,39 @@ _LEVELS: dict[str, Level] = {}
 def _builtin() -> None:
     from .fem.blocks import IonTransport, NetworkMechanics, Poisson
     from .scene import check_charged_species
+
     for level in (
-        Level("statistical", "gel", (), "gelfem.theory.statistical:run", serial=True,
-              checks=(check_charged_species,),
-              description="Flory-Rehner + Donnan equilibrium swelling (numpy/scipy)"),
-        Level("chemo-electric", "gel+bath", (IonTransport(), Poisson()),
-              couplings=("monolithic", "staggered"),
-              description="Nernst-Planck + Poisson, space-time dG(q)"),
-        Level("chemo-electro-mechanical", "gel+bath",
-              (IonTransport(), Poisson(), NetworkMechanics()),
-              description="the chemo-electric level coupled to the gel's displacement"),
-        Level("discrete-element", "gel", (), "gelfem.de.runner:run", serial=True,
-              checks=(check_charged_species,),
-              description="particles and Hrennikoff beams (numpy/scipy)"),
+        Level(
+            "statistical",
+            "gel",
+            (),
+            "gelfem.theory.statistical:run",
+            serial=True,
+            checks=(check_charged_species,),
+            description="Flory-Rehner + Donnan equilibrium swelling (numpy/scipy)",
+        ),
+        Level(
+            "chemo-electric",
+            "gel+bath",
+            (IonTransport(), Poisson()),
+            couplings=("monolithic", "staggered"),
+            description="Nernst-Planck + Poisson, space-time dG(q)",
+        ),
+        Level(
+            "chemo-electro-mechanical",
+            "gel+bath",
+            (IonTransport(), Poisson(), NetworkMechanics()),
+            description="the chemo-electric level coupled to the gel's displacement",
+        ),
+        Level(
+            "discrete-element",
+            "gel",
+            (),
+            "gelfem.de.runner:run",
+            serial=True,
+            checks=(check_charged_species,),
+            description="particles and Hrennikoff beams (numpy/scipy)",
+        ),
     ):
         _LEVELS.setdefault(level.name, level)
 
@@ -138,5 +160,6 @@ def get(name: str) -> Level:
     lv = levels().get(name)
     if lv is None:
         from .scene import SceneError
+
         raise SceneError(f"model: {name!r} is not known; allowed: {', '.join(names())}")
     return lv

@@ -3,13 +3,25 @@
 No dolfinx here. A runner passes what it knows; keys it does not know stay None (e.g.
 ``mesh`` of the statistical theory, ``donnan_potential`` of a level without a potential).
 """
+
 from __future__ import annotations
 
 import time
 
-FIXED_KEYS = ("model", "dolfinx_version", "wall_time", "timings", "final_time", "gel_center",
-              "donnan_potential", "interface_potential", "swelling_ratio", "mesh", "steps",
-              "newton_iterations")
+FIXED_KEYS = (
+    "model",
+    "dolfinx_version",
+    "wall_time",
+    "timings",
+    "final_time",
+    "gel_center",
+    "donnan_potential",
+    "interface_potential",
+    "swelling_ratio",
+    "mesh",
+    "steps",
+    "newton_iterations",
+)
 TIMING_KEYS = ("mesh", "setup", "solve", "output")
 
 
@@ -35,6 +47,7 @@ def finish(summary: dict, t_start: float) -> dict:
 def dolfinx_version() -> str | None:
     try:
         import dolfinx
+
         return dolfinx.__version__
     except ImportError:
         return None

@@ -1,6 +1,7 @@
 """Python API: overrides checked like the file, no files without ``out``, reuse of the mesh
 and compiled forms across calls (same numbers), a salt sweep against Donnan, the staggered
 coupling run through the registry."""
+
 import pytest
 
 import gelfem
@@ -17,10 +18,14 @@ COARSE = {"geometry.growth": 1.3, "geometry.bulk_size": 2.5e-4, "output.png": Fa
 def test_overrides_are_checked_like_the_file():
     s = api.scene_of(SCENE, {"bath.salt": 0.5, "output.png": False, "time.scheme": "dG0"})
     assert s.bath.salt == 0.5 and not s.output.png and s.time.scheme == "dG0"
-    assert s.bath.salt_initial == 2.0                      # the rest from the file
-    for bad, key in (({"bath.salt": -1.0}, "bath.salt"), ({"bath.salty": 1.0}, "bath.salty"),
-                     ({"time.end": "long"}, "time.end"), ({"nope.x": 1}, "nope.x"),
-                     ({"model": "gel-goo"}, "model")):
+    assert s.bath.salt_initial == 2.0  # the rest from the file
+    for bad, key in (
+        ({"bath.salt": -1.0}, "bath.salt"),
+        ({"bath.salty": 1.0}, "bath.salty"),
+        ({"time.end": "long"}, "time.end"),
+        ({"nope.x": 1}, "nope.x"),
+        ({"model": "gel-goo"}, "model"),
+    ):
         with pytest.raises(scn.SceneError, match=key):
             api.scene_of(SCENE, bad)
 
@@ -37,12 +42,12 @@ def test_sweep_reuses_mesh_and_forms_and_reaches_donnan(tmp_path):
     ws = api._workspace()
     n_mesh, n_prob = len(ws.meshes), len(ws.problems)
     again = gelfem.run(SCENE, overrides={**over, "bath.salt": 1.0})
-    assert len(ws.meshes) == n_mesh and len(ws.problems) == n_prob     # nothing rebuilt
+    assert len(ws.meshes) == n_mesh and len(ws.problems) == n_prob  # nothing rebuilt
     for k in ("Na", "Cl"):
         assert again["gel_center"][k] == pytest.approx(first["gel_center"][k], rel=1e-12)
     assert again["steps"] == first["steps"]
     assert again["timings"]["mesh"] < 0.05 * max(first["timings"]["mesh"], 1e-3) + 1e-3
-    for salt in (0.5, 1.5):      # (above salt_initial the Debye length, so the mesh, changes)
+    for salt in (0.5, 1.5):  # (above salt_initial the Debye length, so the mesh, changes)
         s = gelfem.run(SCENE, tmp_path / f"s{salt}", overrides={**over, "bath.salt": salt})
         ref = donnan_state((1, -1), (salt, salt), 2.0).c_gel
         assert [s["gel_center"]["Na"], s["gel_center"]["Cl"]] == pytest.approx(ref, rel=1e-5)
@@ -52,6 +57,7 @@ def test_sweep_reuses_mesh_and_forms_and_reaches_donnan(tmp_path):
 
 def _charge_relaxation_time():
     from gelfem.geometry.box import smallest_debye
+
     s = api.scene_of(SCENE, COARSE)
     return smallest_debye(s) ** 2 / 1e-7
 
@@ -61,13 +67,16 @@ def test_staggered_coupling_runs_through_the_registry(factor, stable):
     """numerics.coupling = "staggered" is read: equal backward-Euler steps, stable below the
     charge-relaxation time and stopped (exit 3) far above it."""
     tau = _charge_relaxation_time()
-    over = {**COARSE, "numerics.coupling": "staggered", "time.dt_initial": factor * tau,
-            "time.end": 12 * factor * tau}
+    over = {
+        **COARSE,
+        "numerics.coupling": "staggered",
+        "time.dt_initial": factor * tau,
+        "time.end": 12 * factor * tau,
+    }
     if stable:
         s = gelfem.run(SCENE, overrides=over)
         assert s["coupling"] == "staggered" and s["steps"] == 12
-        assert s["gel_center"]["Na"] == pytest.approx(donnan_state((1, -1), (2, 2), 2.0).c_gel[0],
-                                                      rel=1e-3)
+        assert s["gel_center"]["Na"] == pytest.approx(donnan_state((1, -1), (2, 2), 2.0).c_gel[0], rel=1e-3)
     else:
         with pytest.raises(RunFailure, match="staggered step"):
             gelfem.run(SCENE, overrides=over)

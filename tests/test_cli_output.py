@@ -1,5 +1,6 @@
 """The command line's output: the form compiler's build logs (FFCx/cffi on a fresh JIT
 cache: "INFO:root:running build_ext", gcc lines) only with --verbose."""
+
 import os
 import subprocess
 import sys
@@ -26,9 +27,13 @@ def _run(tmp_path, name, *extra):
     f = tmp_path / "s.toml"
     f.write_text(SCENE)
     env = dict(os.environ, PYTHONPATH=str(ROOT), XDG_CACHE_HOME=str(tmp_path / f"cache_{name}"))
-    p = subprocess.run([sys.executable, "-m", "gelfem.cli", "run", str(f), "--out",
-                        str(tmp_path / name), *extra], capture_output=True, text=True, env=env,
-                       timeout=900)
+    p = subprocess.run(
+        [sys.executable, "-m", "gelfem.cli", "run", str(f), "--out", str(tmp_path / name), *extra],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=900,
+    )
     assert p.returncode == 0, p.stderr[-3000:]
     return p.stdout + p.stderr
 
@@ -38,4 +43,4 @@ def test_compiler_logs_only_with_verbose(tmp_path):
     assert "gelfem: wrote" in quiet and "slab" in quiet
     assert "build_ext" not in quiet and "gcc" not in quiet
     loud = _run(tmp_path, "loud", "--verbose")
-    assert "build_ext" in loud                       # the cache was fresh: it did compile
+    assert "build_ext" in loud  # the cache was fresh: it did compile

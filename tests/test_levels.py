@@ -1,5 +1,6 @@
 """The registry and the one summary builder: every registered level, run through
 ``gelfem.run`` on a small scene, gives the fixed keys and the four timings."""
+
 import pytest
 
 import gelfem
@@ -9,14 +10,15 @@ from gelfem import scene as scn
 from gelfem.summary import FIXED_KEYS, TIMING_KEYS
 
 DEMOS = ROOT / "demos"
-ONE_D = {"geometry.growth": 1.3, "geometry.bulk_size": 2.5e-4, "time.end": 1.0,
-         "output.png": False}
+ONE_D = {"geometry.growth": 1.3, "geometry.bulk_size": 2.5e-4, "time.end": 1.0, "output.png": False}
 # a small scene per level (a new level adds its own here)
 SCENES = {
     "statistical": (DEMOS / "statistical.toml", {}),
     "chemo-electric": (DEMOS / "fixed_domain_1d.toml", ONE_D),
-    "chemo-electro-mechanical": (DEMOS / "fixed_domain_1d.toml",
-                                 {**ONE_D, "model": "chemo-electro-mechanical"}),
+    "chemo-electro-mechanical": (
+        DEMOS / "fixed_domain_1d.toml",
+        {**ONE_D, "model": "chemo-electro-mechanical"},
+    ),
     "discrete-element": (DEMOS / "fiber.toml", {"discrete.chem_steps": 4, "output.png": False}),
 }
 
@@ -24,11 +26,18 @@ SCENES = {
 def test_registry_reads_without_dolfinx():
     import subprocess
     import sys
-    code = ("import sys; from gelfem import levels, scene; "
-            "print(','.join(levels.names())); "
-            "scene.load(sys.argv[1]); print('dolfinx' in sys.modules, 'ufl' in sys.modules)")
-    p = subprocess.run([sys.executable, "-c", code, str(DEMOS / "fixed_domain_1d.toml")],
-                       capture_output=True, text=True, cwd=ROOT)
+
+    code = (
+        "import sys; from gelfem import levels, scene; "
+        "print(','.join(levels.names())); "
+        "scene.load(sys.argv[1]); print('dolfinx' in sys.modules, 'ufl' in sys.modules)"
+    )
+    p = subprocess.run(
+        [sys.executable, "-c", code, str(DEMOS / "fixed_domain_1d.toml")],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
     assert p.returncode == 0, p.stderr
     names, loaded = p.stdout.splitlines()
     assert set(SCENES) <= set(names.split(","))

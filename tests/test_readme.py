@@ -1,4 +1,5 @@
 """The README's scene example is a valid scene (what `gelfem check` says of it)."""
+
 import re
 
 from conftest import ROOT, run_cli

@@ -2,6 +2,7 @@
 edited): pure diffusion of one species (no potential, no fixed charge), the IonTransport
 block by itself. Checked against the series solution of diffusion into a slab, exact
 conservation in a closed domain, and the summary's fixed keys through ``gelfem.run``."""
+
 import math
 
 import numpy as np
@@ -13,10 +14,11 @@ from gelfem import scene as scn
 from gelfem.fem.blocks import IonTransport
 from gelfem.summary import FIXED_KEYS
 
-TOY = levels.Level("toy-diffusion", "gel+bath", (IonTransport(),),
-                   description="one species diffusing, no potential")
-D = 1e-7            # m^2/s
-HALF = 0.0025       # m, half the gel
+TOY = levels.Level(
+    "toy-diffusion", "gel+bath", (IonTransport(),), description="one species diffusing, no potential"
+)
+D = 1e-7  # m^2/s
+HALF = 0.0025  # m, half the gel
 
 
 @pytest.fixture(autouse=True)
@@ -27,14 +29,22 @@ def toy_level():
 
 
 def toy_scene(**over):
-    base = {"model": TOY.name,
-            "geometry": {"dim": 1, "bath": [0.015], "gel": [2 * HALF], "symmetry": "half",
-                         "growth": 1.3, "bulk_size": 2.5e-4},
-            "gel": {"fixed_charge": 0.0},
-            "bath": {"salt_initial": 2.0, "salt": 1.0},
-            "species": [{"name": "X", "z": 1, "D": D}],
-            "time": {"end": 400.0, "scheme": "dG1", "tolerance": 1e-3, "dt_max": 10.0},
-            "output": {"xdmf": False, "png": False}}
+    base = {
+        "model": TOY.name,
+        "geometry": {
+            "dim": 1,
+            "bath": [0.015],
+            "gel": [2 * HALF],
+            "symmetry": "half",
+            "growth": 1.3,
+            "bulk_size": 2.5e-4,
+        },
+        "gel": {"fixed_charge": 0.0},
+        "bath": {"salt_initial": 2.0, "salt": 1.0},
+        "species": [{"name": "X", "z": 1, "D": D}],
+        "time": {"end": 400.0, "scheme": "dG1", "tolerance": 1e-3, "dt_max": 10.0},
+        "output": {"xdmf": False, "png": False},
+    }
     for k, v in over.items():
         base.setdefault(k, {}).update(v)
     return scn.parse(base)
@@ -44,13 +54,13 @@ def _series(t, terms=200):
     """Mean of a slab |x| < a with c = 0 on its faces and c = 1 at t = 0."""
     n = np.arange(terms)
     k = (2 * n + 1) * math.pi / (2 * HALF)
-    return float(np.sum(8 / ((2 * n + 1) ** 2 * math.pi**2) * np.exp(-k**2 * D * t)))
+    return float(np.sum(8 / ((2 * n + 1) ** 2 * math.pi**2) * np.exp(-(k**2) * D * t)))
 
 
 def test_toy_level_is_registered_and_validated():
     assert TOY.name in levels.names()
     s = toy_scene()
-    assert s.model == TOY.name and len(s.species) == 1        # no cation/anion rule here
+    assert s.model == TOY.name and len(s.species) == 1  # no cation/anion rule here
     with pytest.raises(scn.SceneError, match="numerics.coupling"):
         toy_scene(numerics={"coupling": "staggered"})
 
@@ -61,12 +71,13 @@ def test_toy_level_diffuses_like_the_slab_series():
     from gelfem.fem import chemo_electric as ce
     from gelfem.fem import probes
     from gelfem.fem.mesh import load_mesh
+
     s = toy_scene()
     p = ce.build(s, load_mesh(s), bath_mixing=1e3)
     assert p.layout.names == ("ion_X",) and "phi" not in p.layout
     forms = probes.gel_forms(p)
     ce.set_bath(p, 2.0)
-    ce.donnan_guess(p, 2.0)          # uncharged level: the bath value everywhere
+    ce.donnan_guess(p, 2.0)  # uncharged level: the bath value everywhere
     ce.set_bath(p, 1.0)
     ce.replace_bath(p, 2.0, 1.0)
     worst, seen = 0.0, 0
@@ -84,6 +95,7 @@ def test_toy_level_conserves_in_a_closed_domain():
     from gelfem.fem import chemo_electric as ce
     from gelfem.fem import probes
     from gelfem.fem.mesh import load_mesh
+
     s = toy_scene()
     p = ce.build(s, load_mesh(s), closed=True)
     ce.donnan_guess(p, 2.0)
@@ -93,12 +105,12 @@ def test_toy_level_conserves_in_a_closed_domain():
     for _ in ce.march(p, 50.0, 1e-3, 10.0, 2e-3, 200):
         pass
     assert probes.totals(p, forms)[0] == pytest.approx(before, rel=1e-10)
-    assert gel_before - probes.gel_average(p, forms)[0] > 0.05      # it did move
+    assert gel_before - probes.gel_average(p, forms)[0] > 0.05  # it did move
 
 
 def test_toy_level_runs_through_the_api():
     s = gelfem.run(toy_scene(), overrides={"time.end": 3000.0, "time.dt_max": 400.0})
     assert set(FIXED_KEYS) <= set(s)
     assert s["model"] == TOY.name and s["donnan_potential"] is None
-    assert s["gel_center"]["X"] == pytest.approx(1.0, rel=1e-4)     # the new bath, steady
+    assert s["gel_center"]["X"] == pytest.approx(1.0, rel=1e-4)  # the new bath, steady
     assert s["steps"] > 5 and s["newton_iterations"] > 0

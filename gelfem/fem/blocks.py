@@ -19,6 +19,7 @@ Arguments the methods receive:
            solutions only)
 Residual terms are returned unscaled (the problem multiplies the sum by L^-d).
 """
+
 from __future__ import annotations
 
 import math
@@ -37,7 +38,7 @@ class Block:
     """Null block: every hook does nothing. A new block overrides what it needs."""
 
     name = "block"
-    sets_potential = False      # True: the level's start is the Donnan state (charged gel)
+    sets_potential = False  # True: the level's start is the Donnan state (charged gel)
 
     def fields(self, scene: Scene) -> tuple:
         """(field name, 1) for a scalar, (field name, (n,)) for a vector, in the mixed
@@ -55,8 +56,7 @@ class Block:
         """Residual terms of the equilibrium/steady problem (UFL form or 0)."""
         return 0
 
-    def slab(self, prob: Problem, Us: list, Vs: list, old: dict, sl: Any, dt: Any, m: Any,
-             src: Any) -> Any:
+    def slab(self, prob: Problem, Us: list, Vs: list, old: dict, sl: Any, dt: Any, m: Any, src: Any) -> Any:
         """Residual terms of one dG(q) slab (UFL form or 0)."""
         return 0
 
@@ -97,39 +97,52 @@ class IonTransport(Block):
         from petsc4py import PETSc
 
         from ..theory.donnan import bath_concentrations
+
         cb = bath_concentrations(scene.species, scene.bath.salt_initial)
         var = scene.numerics.variable
-        return [fem.Constant(mesh, PETSc.ScalarType(_var(c / scales.concentration, var)))
-                for c in cb]
+        return [fem.Constant(mesh, PETSc.ScalarType(_var(c / scales.concentration, var))) for c in cb]
 
     def _D(self, prob, a):
         return prob.data.D[a] * prob.D_field
 
     def steady(self, prob, U, V, m):
         from . import npp_forms
+
         pb = prob.pullback(U)
         r = 0
         for a, f in enumerate(ion_fields(prob.scene)):
-            r += npp_forms.diffusion(U[f], U.get("phi"), V[f], prob.data.z[a], self._D(prob, a),
-                                     prob.data, m.dx, pb)
+            r += npp_forms.diffusion(
+                U[f], U.get("phi"), V[f], prob.data.z[a], self._D(prob, a), prob.data, m.dx, pb
+            )
         return r
 
     def slab(self, prob, Us, Vs, old, sl, dt, m, src):
         from . import npp_forms
+
         var = prob.data.variable
         pbs = [prob.pullback(U) for U in Us]
         pb_old = prob.pullback(old)
         r = 0
         for a, f in enumerate(ion_fields(prob.scene)):
-            amounts = [pbs[j].amount(npp_forms.concentration(Us[j][f], var))
-                       for j in range(sl.q + 1)]
+            amounts = [pbs[j].amount(npp_forms.concentration(Us[j][f], var)) for j in range(sl.q + 1)]
             amount_old = pb_old.amount(npp_forms.concentration(old[f], var))
             for i in range(sl.q + 1):
                 v = Vs[i][f]
                 r += npp_forms.slab_mass(i, amounts, amount_old, sl) * v * m.dxl
-                r += dt * sl.weights[i] * npp_forms.diffusion(
-                    Us[i][f], Us[i].get("phi"), v, prob.data.z[a], self._D(prob, a), prob.data,
-                    m.dx, pbs[i])
+                r += (
+                    dt
+                    * sl.weights[i]
+                    * npp_forms.diffusion(
+                        Us[i][f],
+                        Us[i].get("phi"),
+                        v,
+                        prob.data.z[a],
+                        self._D(prob, a),
+                        prob.data,
+                        m.dx,
+                        pbs[i],
+                    )
+                )
                 if src is not None:
                     r -= dt * sl.weights[i] * src(i)[0][a] * v * m.dx
         return r
@@ -138,6 +151,7 @@ class IonTransport(Block):
         if prob.closed:
             return []
         from dolfinx import fem
+
         bcs = []
         for j in range(copies):
             for f, value in zip(ion_fields(prob.scene), prob.parts[self.name]):
@@ -147,6 +161,7 @@ class IonTransport(Block):
 
     def set_bath(self, prob, salt):
         from ..theory.donnan import bath_concentrations
+
         for const, c in zip(prob.parts[self.name], bath_concentrations(prob.scene.species, salt)):
             const.value = _var(c / prob.scales.concentration, prob.data.variable)
 
@@ -158,11 +173,13 @@ class IonTransport(Block):
 
     def outputs(self, prob):
         from .outputs import IonProbes
+
         return (IonProbes(),)
 
 
 def _var_array(inside, gel: float, bath: float, variable: str):
     import numpy as np
+
     return np.where(inside, _var(gel, variable), _var(bath, variable))
 
 
@@ -178,30 +195,44 @@ class Poisson(Block):
 
     def validate(self, scene) -> None:
         from ..scene import check_charged_species
+
         check_charged_species(scene)
 
     def _charge_args(self, prob, U):
         from . import npp_forms
+
         cs = [npp_forms.concentration(U[f], prob.data.variable) for f in ion_fields(prob.scene)]
         return cs, prob.pullback(U)
 
     def steady(self, prob, U, V, m):
         from . import npp_forms
+
         cs, pb = self._charge_args(prob, U)
         return npp_forms.poisson(U["phi"], cs, prob.fixed, V["phi"], prob.data, m.dx, m.dxl, pb=pb)
 
     def slab(self, prob, Us, Vs, old, sl, dt, m, src):
         from . import npp_forms
+
         r = 0
-        for i in range(sl.q + 1):       # Poisson holds at every temporal node
+        for i in range(sl.q + 1):  # Poisson holds at every temporal node
             cs, pb = self._charge_args(prob, Us[i])
-            r += npp_forms.poisson(Us[i]["phi"], cs, prob.fixed, Vs[i]["phi"], prob.data, m.dx,
-                                   m.dxl, None if src is None else src(i)[1], pb=pb)
+            r += npp_forms.poisson(
+                Us[i]["phi"],
+                cs,
+                prob.fixed,
+                Vs[i]["phi"],
+                prob.data,
+                m.dx,
+                m.dxl,
+                None if src is None else src(i)[1],
+                pb=pb,
+            )
         return r
 
     def dirichlet(self, prob, space, copies):
         from dolfinx import fem
         from petsc4py import PETSc
+
         bcs = []
         for j in range(copies):
             sub = space.sub(j * prob.nf + prob.layout.offset("phi"))
@@ -214,6 +245,7 @@ class Poisson(Block):
 
     def outputs(self, prob):
         from .outputs import PotentialProbes
+
         return (PotentialProbes(),)
 
 
@@ -229,29 +261,36 @@ class NetworkMechanics(Block):
 
     def setup(self, scene, mesh, scales):
         from . import mechanics
+
         return mechanics.setup(scene, mesh, scales)
 
     def steady(self, prob, U, V, m):
         from . import mechanics
+
         return mechanics.residual(U, V, prob, m.dx)
 
     def slab(self, prob, Us, Vs, old, sl, dt, m, src):
         from . import mechanics
+
         # quasi-static balance at every temporal node, like Poisson
         return sum(mechanics.residual(Us[j], Vs[j], prob, m.dx) for j in range(sl.q + 1))
 
     def dirichlet(self, prob, space, copies):
         from . import mechanics
+
         return mechanics.dirichlet(prob, space, copies)
 
     def set_bath(self, prob, salt):
         from . import mechanics
+
         mechanics.set_bath(prob.mech, prob.scene.species, salt, prob.scales.concentration)
 
     def initial(self, prob, start):
         from . import mechanics
+
         mechanics.homogeneous_guess(prob, start.stretch)
 
     def outputs(self, prob):
         from .swelling import Recorder
+
         return (Recorder(),)

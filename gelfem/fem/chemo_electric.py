@@ -5,6 +5,7 @@ Data flow: Scene -> Problem (the level's blocks laid out in one mixed space; sce
 -> solvers (residual = sum of the blocks' terms) -> stepper generator yielding SlabResult ->
 output hooks in ``fem.runner``. Fields are found by name (``prob.layout``).
 """
+
 from __future__ import annotations
 
 import math
@@ -42,15 +43,19 @@ class SolverFailure(RunFailure):
 
 def scales_of(scene: Scene) -> Scales:
     p = scene.physics
-    return Scales(length=min(scene.geometry.gel) / 2, concentration=scene.bath.salt_initial,
-                  diffusivity=max(sp.D for sp in scene.species), temperature=p.temperature,
-                  permittivity=p.relative_permittivity * p.permittivity_scaling * VACUUM_PERMITTIVITY)
+    return Scales(
+        length=min(scene.geometry.gel) / 2,
+        concentration=scene.bath.salt_initial,
+        diffusivity=max(sp.D for sp in scene.species),
+        temperature=p.temperature,
+        permittivity=p.relative_permittivity * p.permittivity_scaling * VACUUM_PERMITTIVITY,
+    )
 
 
 @dataclass
 class SlabResult:
-    t: float                 # s, slab end
-    dt: float                # s
+    t: float  # s, slab end
+    dt: float  # s
     iterations: int
     linear_solves: int
     retries: int
@@ -60,40 +65,42 @@ class SlabResult:
 
 @dataclass(frozen=True)
 class Measures:
-    dx: object          # gradient terms (quadrature degree 2p)
-    dxl: object         # mass and charge terms (vertex quadrature when lumped)
-    scale: float        # L^-d: the nondimensional measure
+    dx: object  # gradient terms (quadrature degree 2p)
+    dxl: object  # mass and charge terms (vertex quadrature when lumped)
+    scale: float  # L^-d: the nondimensional measure
 
 
 @dataclass(frozen=True)
 class Start:
     """The flat start of the equilibrium solve, handed to every block's ``initial``."""
-    inside: np.ndarray          # nodes of the mixed space inside the gel
-    c_bath: tuple               # mol/m^3 per species
-    c_gel: tuple                # mol/m^3 per species (Donnan when the level is charged)
-    y: float                    # Donnan potential (RT/F), 0 without a potential
-    stretch: float              # homogeneous stretch of the gel (deforming levels)
+
+    inside: np.ndarray  # nodes of the mixed space inside the gel
+    c_bath: tuple  # mol/m^3 per species
+    c_gel: tuple  # mol/m^3 per species (Donnan when the level is charged)
+    y: float  # Donnan potential (RT/F), 0 without a potential
+    stretch: float  # homogeneous stretch of the gel (deforming levels)
 
 
 @dataclass(frozen=True)
 class Problem:
     """One FE level on one mesh: spaces, functions and the blocks' data. The record itself
     is never rebound (the Functions hold the state); the scene is never changed."""
+
     scene: object
-    level: object               # gelfem.levels.Level
+    level: object  # gelfem.levels.Level
     smesh: object
     scales: Scales
     data: npp_forms.NPPData
-    layout: Layout              # named fields of one copy
-    W1: object                  # one copy of the layout
-    W: object                   # slab: (q+1) copies
-    w: object                   # slab unknown
-    w1: object                  # steady / slab-start state (one copy)
-    fixed: object               # DG0 nondimensional fixed charge
-    D_field: object             # DG0 diffusivity multiplier (bath mixing)
+    layout: Layout  # named fields of one copy
+    W1: object  # one copy of the layout
+    W: object  # slab: (q+1) copies
+    w: object  # slab unknown
+    w1: object  # steady / slab-start state (one copy)
+    fixed: object  # DG0 nondimensional fixed charge
+    D_field: object  # DG0 diffusivity multiplier (bath mixing)
     q: int
-    closed: bool = False        # no bath values on `outer` (conservation tests)
-    parts: dict = field(default_factory=dict)   # block name -> what its setup returned
+    closed: bool = False  # no bath values on `outer` (conservation tests)
+    parts: dict = field(default_factory=dict)  # block name -> what its setup returned
 
     @property
     def ns(self) -> int:
@@ -118,6 +125,7 @@ class Problem:
     @property
     def species_columns(self) -> list[int]:
         from .blocks import ion_fields
+
         return self.layout.indices(ion_fields(self.scene))
 
     @property
@@ -133,6 +141,7 @@ class Problem:
         if "d" not in U:
             return npp_forms.FIXED
         from . import mech_forms
+
         F = mech_forms.deformation_gradient(U["d"], self.data.length, self.nd)
         return mech_forms.pullback(F)
 
@@ -142,11 +151,12 @@ class Problem:
 
     def measures(self) -> Measures:
         n = self.scene.numerics
-        return Measures(*npp_forms.measures(self.smesh.mesh, self.smesh.cell_tags, self.data,
-                                            n.lumped, n.degree))
+        return Measures(
+            *npp_forms.measures(self.smesh.mesh, self.smesh.cell_tags, self.data, n.lumped, n.degree)
+        )
 
 
-ChemoElectric = Problem         # the former name
+ChemoElectric = Problem  # the former name
 
 
 def _dg0(mesh, cell_tags, gel_value: float, bath_value: float):
@@ -159,16 +169,23 @@ def _dg0(mesh, cell_tags, gel_value: float, bath_value: float):
     return f
 
 
-def build(scene: Scene, smesh: SceneMesh, bath_mixing: float = 1.0, closed: bool = False,
-          level: Level | None = None) -> Problem:
+def build(
+    scene: Scene, smesh: SceneMesh, bath_mixing: float = 1.0, closed: bool = False, level: Level | None = None
+) -> Problem:
     """Spaces, fixed charge and the blocks' data of the scene's level on a loaded mesh."""
     from .. import levels
+
     level = levels.get(scene.model) if level is None else level
     sc = scales_of(scene)
     mesh = smesh.mesh
     data = npp_forms.NPPData(
-        z=tuple(sp.z for sp in scene.species), D=tuple(sp.D / sc.diffusivity for sp in scene.species),
-        ell2=sc.ell2, length=sc.length, dim=scene.geometry.dim, variable=scene.numerics.variable)
+        z=tuple(sp.z for sp in scene.species),
+        D=tuple(sp.D / sc.diffusivity for sp in scene.species),
+        ell2=sc.ell2,
+        length=sc.length,
+        dim=scene.geometry.dim,
+        variable=scene.numerics.variable,
+    )
     q = scheme_degree(scene.time.scheme)
     cell = compat.cell_name(mesh)
     deg = scene.numerics.degree
@@ -179,8 +196,23 @@ def build(scene: Scene, smesh: SceneMesh, bath_mixing: float = 1.0, closed: bool
     fixed = _dg0(mesh, smesh.cell_tags, scene.gel.fixed_charge / sc.concentration, 0.0)
     D_field = _dg0(mesh, smesh.cell_tags, 1.0, bath_mixing)
     parts = {b.name: b.setup(scene, mesh, sc) for b in level.blocks}
-    return Problem(scene, level, smesh, sc, data, layout, W1, W, fem.Function(W), fem.Function(W1),
-                   fixed, D_field, q, closed, parts)
+    return Problem(
+        scene,
+        level,
+        smesh,
+        sc,
+        data,
+        layout,
+        W1,
+        W,
+        fem.Function(W),
+        fem.Function(W1),
+        fixed,
+        D_field,
+        q,
+        closed,
+        parts,
+    )
 
 
 def _var(c: float, variable: str) -> float:
@@ -202,7 +234,7 @@ def gel_mask(prob: Problem, space: fem.FunctionSpace) -> np.ndarray:
     x = compat.dof_coordinates(space)
     half = np.array(prob.scene.geometry.gel) / 2
     tol = 1e-9 * half.min()
-    return np.all(np.abs(x[:, :len(half)]) <= half + tol, axis=1)
+    return np.all(np.abs(x[:, : len(half)]) <= half + tol, axis=1)
 
 
 def donnan_guess(prob: Problem, salt: float, stretch: float = 1.0) -> None:
@@ -212,8 +244,12 @@ def donnan_guess(prob: Problem, salt: float, stretch: float = 1.0) -> None:
     cb = bath_concentrations(prob.scene.species, salt)
     inside = gel_mask(prob, prob.W1)
     if any(b.sets_potential for b in prob.level.blocks):
-        st = donnan_state(prob.data.z, cb, prob.scene.gel.fixed_charge / stretch**max(prob.nd, 0),
-                          temperature=prob.scene.physics.temperature)
+        st = donnan_state(
+            prob.data.z,
+            cb,
+            prob.scene.gel.fixed_charge / stretch ** max(prob.nd, 0),
+            temperature=prob.scene.physics.temperature,
+        )
         start = Start(inside, cb, st.c_gel, st.y, stretch)
     else:
         start = Start(inside, cb, cb, 0.0, stretch)
@@ -234,26 +270,40 @@ def slab_residual(prob: Problem, dt_const: fem.Constant, sources: Callable | Non
     q = prob.q
     Us = [prob.split(prob.w, j) for j in range(q + 1)]
     Vt = list(ufl.TestFunction(prob.W))
-    Vs = [prob.layout.split(Vt[j * prob.nf:(j + 1) * prob.nf]) for j in range(q + 1)]
+    Vs = [prob.layout.split(Vt[j * prob.nf : (j + 1) * prob.nf]) for j in range(q + 1)]
     old = prob.split(prob.w1)
     sl = slab(q)
-    return m.scale * sum(b.slab(prob, Us, Vs, old, sl, dt_const, m, sources)
-                         for b in prob.level.blocks)
+    return m.scale * sum(b.slab(prob, Us, Vs, old, sl, dt_const, m, sources) for b in prob.level.blocks)
 
 
 def equilibrium_solver(prob: Problem) -> NewtonSolver:
     n = prob.scene.numerics
-    return NewtonSolver(steady_residual(prob), prob.w1, dirichlet(prob, prob.W1, 1), n.solver,
-                        n.newton_rtol, n.newton_atol, max(n.newton_max_it, 50), dict(n.petsc),
-                        stol=n.newton_stol)
+    return NewtonSolver(
+        steady_residual(prob),
+        prob.w1,
+        dirichlet(prob, prob.W1, 1),
+        n.solver,
+        n.newton_rtol,
+        n.newton_atol,
+        max(n.newton_max_it, 50),
+        dict(n.petsc),
+        stol=n.newton_stol,
+    )
 
 
-def slab_solver(prob: Problem, dt_const: fem.Constant,
-                sources: Callable | None = None) -> NewtonSolver:
+def slab_solver(prob: Problem, dt_const: fem.Constant, sources: Callable | None = None) -> NewtonSolver:
     n = prob.scene.numerics
-    return NewtonSolver(slab_residual(prob, dt_const, sources), prob.w,
-                        dirichlet(prob, prob.W, prob.q + 1), n.solver, n.newton_rtol,
-                        n.newton_atol, n.newton_max_it, dict(n.petsc), stol=n.newton_stol)
+    return NewtonSolver(
+        slab_residual(prob, dt_const, sources),
+        prob.w,
+        dirichlet(prob, prob.W, prob.q + 1),
+        n.solver,
+        n.newton_rtol,
+        n.newton_atol,
+        n.newton_max_it,
+        dict(n.petsc),
+        stol=n.newton_stol,
+    )
 
 
 def spread_start(prob: Problem) -> None:
@@ -261,13 +311,13 @@ def spread_start(prob: Problem) -> None:
     start = prob.w1.x.array.reshape(-1, prob.nf)
     arr = prob.w.x.array.reshape(-1, prob.nf * (prob.q + 1))
     for j in range(prob.q + 1):
-        arr[:, j * prob.nf:(j + 1) * prob.nf] = start
+        arr[:, j * prob.nf : (j + 1) * prob.nf] = start
     prob.w.x.scatter_forward()
 
 
 def take_end(prob: Problem) -> None:
     arr = prob.w.x.array.reshape(-1, prob.nf * (prob.q + 1))
-    prob.w1.x.array.reshape(-1, prob.nf)[:] = arr[:, prob.q * prob.nf:(prob.q + 1) * prob.nf]
+    prob.w1.x.array.reshape(-1, prob.nf)[:] = arr[:, prob.q * prob.nf : (prob.q + 1) * prob.nf]
     prob.w1.x.scatter_forward()
 
 
@@ -306,9 +356,18 @@ def slab_jump(prob: Problem, sl: Slab) -> float:
     return prob.smesh.mesh.comm.allreduce(local, op=MPI.MAX)
 
 
-def march(prob: Problem, t_end: float, dt0: float, dt_max: float, tol: float,
-          max_slabs: int, sources_factory: Callable | None = None, fixed_dt: bool = False,
-          reuse: bool = True, solver: tuple | None = None) -> Iterator[SlabResult]:
+def march(
+    prob: Problem,
+    t_end: float,
+    dt0: float,
+    dt_max: float,
+    tol: float,
+    max_slabs: int,
+    sources_factory: Callable | None = None,
+    fixed_dt: bool = False,
+    reuse: bool = True,
+    solver: tuple | None = None,
+) -> Iterator[SlabResult]:
     """Generator of accepted slabs from the state in w1 at t = 0 to t_end (s).
 
     Slab length control: the jump at the slab start (max norm of the species variables) is
@@ -345,19 +404,19 @@ def march(prob: Problem, t_end: float, dt0: float, dt_max: float, tol: float,
                 spread_start(prob)
                 res = solver.solve()
                 lin += res.linear_solves
-                fresh = res.linear_solves > 0      # this solve started from a new Jacobian
+                fresh = res.linear_solves > 0  # this solve started from a new Jacobian
                 if res.converged and (fresh or not reuse or res.iterations <= 12):
                     jump = slab_jump(prob, sl)
                     if fixed_dt or jump <= 4 * tol or step <= dt0:
                         break
-                    step *= 0.5          # too large a jump: redo at half length
+                    step *= 0.5  # too large a jump: redo at half length
                     dt = step
                     retries += 1
                     continue
                 if solver.reuse and res.linear_solves == 0:
-                    solver.refresh()      # stale Jacobian: try once more with a fresh one
+                    solver.refresh()  # stale Jacobian: try once more with a fresh one
                     continue
-                if solver.reuse:          # modified Newton failed: full Newton, same slab
+                if solver.reuse:  # modified Newton failed: full Newton, same slab
                     solver.reuse = False
                     solver.refresh()
                     continue
@@ -366,7 +425,8 @@ def march(prob: Problem, t_end: float, dt0: float, dt_max: float, tol: float,
                 if fixed_dt or step * 0.25 < dt_floor:
                     raise SolverFailure(
                         f"Newton failed at t = {t:.6g} s with dt = {step:.3g} s "
-                        f"(SNES reason {res.reason}); cannot go on")
+                        f"(SNES reason {res.reason}); cannot go on"
+                    )
                 step *= 0.25
                 dt = step
             solver.reuse = reuse

@@ -4,6 +4,7 @@ The only place that turns field names into component positions. Everything else 
 name: ``layout.split(U)["phi"]`` (UFL), ``layout.take(arr, "d")`` (numpy columns).
 No dolfinx here (ufl is imported when a split is asked for).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -66,9 +67,13 @@ class Layout:
     def split(self, components) -> dict:
         """Name -> UFL expression for one copy given its scalar components (sequence)."""
         import ufl
+
         out = {}
         for name, k in self.fields:
             a = self.offset(name)
-            out[name] = (ufl.as_vector([components[a + i] for i in range(self._n(k))])
-                         if isinstance(k, tuple) else components[a])
+            out[name] = (
+                ufl.as_vector([components[a + i] for i in range(self._n(k))])
+                if isinstance(k, tuple)
+                else components[a]
+            )
         return out

@@ -11,6 +11,7 @@ row's values, ``order`` places them (blocks' quantities first). ``snapshot(run, 
 is called whenever the fields are written, ``pictures(run)`` when PNGs are asked for.
 History columns are read back by name: ``run.column("swelling_ratio")``.
 """
+
 from __future__ import annotations
 
 import sys
@@ -26,7 +27,7 @@ class Output:
     """Null output: every hook does nothing."""
 
     order = 100
-    needs_fields = False      # True: the nodal fields (FieldWriter) must be kept up to date
+    needs_fields = False  # True: the nodal fields (FieldWriter) must be kept up to date
 
     def columns(self, run: RunContext) -> list[str]:
         return []
@@ -56,24 +57,24 @@ class Output:
 @dataclass
 class RunContext:
     """Mutable state of one run (the problem record and the scene stay untouched)."""
+
     prob: object
     comm: object
     out: Path | None
-    memo: dict                          # compiled forms etc., kept across runs by the API
-    probes: dict                        # "centre", "face", "far" -> probes.NodeProbe
+    memo: dict  # compiled forms etc., kept across runs by the API
+    probes: dict  # "centre", "face", "far" -> probes.NodeProbe
     hooks: list = field(default_factory=list)
     t: float = 0.0
     steps: int = 0
     newton: int = 0
     linear_solves: int = 0
     min_concentration: float = np.inf
-    last: object = None                 # the last SlabResult (None at t = 0)
+    last: object = None  # the last SlabResult (None at t = 0)
     header: list = field(default_factory=list)
     rows: list = field(default_factory=list)
     writer: object = None
     warnings: list = field(default_factory=list)
-    timings: dict = field(default_factory=lambda: {"mesh": 0.0, "setup": 0.0, "solve": 0.0,
-                                                   "output": 0.0})
+    timings: dict = field(default_factory=lambda: {"mesh": 0.0, "setup": 0.0, "solve": 0.0, "output": 0.0})
 
     @property
     def scene(self):
@@ -120,6 +121,7 @@ class IonProbes(Output):
 
     def _forms(self, run):
         from . import probes
+
         return run.cached("gel_forms", lambda: probes.gel_forms(run.prob))
 
     def names(self, run) -> list[str]:
@@ -127,6 +129,7 @@ class IonProbes(Output):
 
     def centre(self, run) -> list[float]:
         from .blocks import ion_fields
+
         at = run.at("centre")
         return [float(_concentrations(run.prob, at[f])) for f in ion_fields(run.scene)]
 
@@ -136,20 +139,27 @@ class IonProbes(Output):
 
     def values(self, run):
         from . import probes
+
         return probes.gel_average(run.prob, self._forms(run)) + self.centre(run)
 
     def start(self, run):
         from . import probes
+
         self.initial_totals = probes.totals(run.prob, self._forms(run))
 
     def summary(self, run):
         from . import probes
+
         forms = self._forms(run)
         n = self.names(run)
-        return {"gel_center": dict(zip(n, self.centre(run))),
-                "gel_mean": dict(zip(n, probes.gel_average(run.prob, forms))),
-                "species_totals_change": [abs(a - b) / max(abs(b), 1e-300) for a, b in
-                                          zip(probes.totals(run.prob, forms), self.initial_totals)]}
+        return {
+            "gel_center": dict(zip(n, self.centre(run))),
+            "gel_mean": dict(zip(n, probes.gel_average(run.prob, forms))),
+            "species_totals_change": [
+                abs(a - b) / max(abs(b), 1e-300)
+                for a, b in zip(probes.totals(run.prob, forms), self.initial_totals)
+            ],
+        }
 
 
 class PotentialProbes(Output):
@@ -169,8 +179,10 @@ class PotentialProbes(Output):
 
     def summary(self, run):
         far = self._psi(run, "far")
-        return {"donnan_potential": self._psi(run, "centre") - far,
-                "interface_potential": self._psi(run, "face") - far}
+        return {
+            "donnan_potential": self._psi(run, "centre") - far,
+            "interface_potential": self._psi(run, "face") - far,
+        }
 
 
 class MinConcentration(Output):
@@ -184,6 +196,7 @@ class MinConcentration(Output):
     def values(self, run):
         if run.last is None:
             from . import chemo_electric as ce
+
             return [ce.min_concentration(run.prob)]
         return [run.last.min_concentration]
 
@@ -197,6 +210,7 @@ class History(Output):
 
     def start(self, run):
         from .output import HistoryFile
+
         self.providers = sorted((h for h in run.hooks if h is not self), key=lambda h: h.order)
         run.header = ["t [s]", "dt [s]", "newton_iterations"]
         for h in self.providers:
@@ -228,6 +242,7 @@ class Fields(Output):
 
     def start(self, run):
         from .output import FieldWriter
+
         path = run.path("fields.xdmf") if self.write else None
         run.writer = FieldWriter(run.prob, path)
         self.last_written = None
@@ -257,8 +272,10 @@ class Progress(Output):
 
     def slab(self, run, st):
         if st.slab % 10 == 0 or st.t >= run.scene.time.end:
-            run.say(f"  slab {st.slab:4d}  t = {st.t:10.4g} s  dt = {st.dt:9.3g} s  "
-                    f"Newton {st.iterations}  min c = {st.min_concentration:.4g} mM")
+            run.say(
+                f"  slab {st.slab:4d}  t = {st.t:10.4g} s  dt = {st.dt:9.3g} s  "
+                f"Newton {st.iterations}  min c = {st.min_concentration:.4g} mM"
+            )
 
 
 class Pictures(Output):
@@ -266,6 +283,7 @@ class Pictures(Output):
 
     def summary(self, run):
         from .pictures import final_fields_png, history_png
+
         final_fields_png(run.prob, run.path("fields.png"))
         if run.comm.rank == 0:
             history_png(run, run.path("history.png"))

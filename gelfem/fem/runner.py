@@ -5,6 +5,7 @@ outputs through hooks (``fem.outputs``), one summary (``gelfem.summary``).
 A ``Workspace`` keeps meshes, problems and their compiled solvers across runs in one process
 (the Python API passes one); without it every run builds afresh.
 """
+
 from __future__ import annotations
 
 import sys
@@ -37,10 +38,12 @@ def say(comm: MPI.Comm, *args: object, file: TextIO = sys.stdout) -> None:
 def resolution_warning(smesh: SceneMesh, scene: Scene) -> str | None:
     r = smesh.h_min_over_debye
     if r > 1.0:
-        return (f"WARNING: the mesh does not resolve the Debye layer: h_min/Debye = {r:.3g} > 1 "
-                f"(Debye length {smesh.debye:.3e} m). The concentration variable gets the Donnan "
-                "jump wrong on such meshes; use numerics.variable = \"log\", refine "
-                "geometry.interface_size, or declare physics.permittivity_scaling.")
+        return (
+            f"WARNING: the mesh does not resolve the Debye layer: h_min/Debye = {r:.3g} > 1 "
+            f"(Debye length {smesh.debye:.3e} m). The concentration variable gets the Donnan "
+            "jump wrong on such meshes; use numerics.variable = \"log\", refine "
+            "geometry.interface_size, or declare physics.permittivity_scaling."
+        )
     return None
 
 
@@ -49,10 +52,12 @@ def tolerance_warning(scene: Scene) -> str | None:
     solution (1-ns slabs: interface potential -19.3 mV instead of -8.49 mV)."""
     n = scene.numerics
     if scene.time.dt_initial < 1e-6 and (n.newton_atol > 1e-13 or n.newton_stol > 1e-11):
-        return ("WARNING: time.dt_initial < 1e-6 s with numerics.newton_atol/newton_stol of "
-                f"{n.newton_atol:g}/{n.newton_stol:g}: the residual stop is loose in the "
-                "Debye-layer rows for such slabs; use newton_atol = 1e-14, newton_rtol = 1e-12, "
-                "newton_stol = 1e-12, newton_max_it = 40")
+        return (
+            "WARNING: time.dt_initial < 1e-6 s with numerics.newton_atol/newton_stol of "
+            f"{n.newton_atol:g}/{n.newton_stol:g}: the residual stop is loose in the "
+            "Debye-layer rows for such slabs; use newton_atol = 1e-14, newton_rtol = 1e-12, "
+            "newton_stol = 1e-12, newton_max_it = 40"
+        )
     return None
 
 
@@ -80,6 +85,7 @@ class Workspace:
     @staticmethod
     def _mesh_key(scene, comm):
         from ..geometry.box import mesh_spec
+
         g = scene.geometry
         return (comm.size, g.mesh if g.mesh is not None else mesh_spec(scene))
 
@@ -92,8 +98,14 @@ class Workspace:
     @staticmethod
     def _form_key(scene):
         from ..scene import Output, Time
-        return replace(scene, bath=replace(scene.bath, salt=scene.bath.salt_initial),
-                       time=Time(scheme=scene.time.scheme), output=Output(), source="")
+
+        return replace(
+            scene,
+            bath=replace(scene.bath, salt=scene.bath.salt_initial),
+            time=Time(scheme=scene.time.scheme),
+            output=Output(),
+            source="",
+        )
 
     def problem(self, scene: Scene, smesh: SceneMesh) -> tuple[ce.Problem, dict]:
         """(problem, memo): memo holds its kept solvers and compiled forms."""
@@ -101,17 +113,23 @@ class Workspace:
         if key not in self.problems:
             self.problems[key] = (ce.build(scene, smesh), {})
         prob, memo = self.problems[key]
-        if prob.scene is not scene:      # same forms, other salt/time/output: a new record
+        if prob.scene is not scene:  # same forms, other salt/time/output: a new record
             prob = replace(prob, scene=scene)
         return prob, memo
 
 
 def _warnings(comm, smesh, scene) -> list:
-    say(comm, f"mesh: {smesh.cells} cells, h_min = {smesh.h_min:.3e} m, "
-              f"h_min/Debye = {smesh.h_min_over_debye:.3g} (Debye length {smesh.debye:.3e} m)")
+    say(
+        comm,
+        f"mesh: {smesh.cells} cells, h_min = {smesh.h_min:.3e} m, "
+        f"h_min/Debye = {smesh.h_min_over_debye:.3g} (Debye length {smesh.debye:.3e} m)",
+    )
     if scene.physics.permittivity_scaling != 1.0:
-        say(comm, f"NOTE: permittivity scaled by {scene.physics.permittivity_scaling:g} "
-                  "(Debye layer widened on purpose)")
+        say(
+            comm,
+            f"NOTE: permittivity scaled by {scene.physics.permittivity_scaling:g} "
+            "(Debye layer widened on purpose)",
+        )
     warn = resolution_warning(smesh, scene)
     if warn:
         say(comm, warn, file=sys.stderr)
@@ -141,8 +159,9 @@ def _equilibrium(run: RunContext) -> int:
     return res.iterations
 
 
-def run(scene: Scene, out: Path | None, comm: MPI.Comm = MPI.COMM_WORLD,
-        workspace: Workspace | None = None) -> dict:
+def run(
+    scene: Scene, out: Path | None, comm: MPI.Comm = MPI.COMM_WORLD, workspace: Workspace | None = None
+) -> dict:
     """Run an FE level; ``out = None`` writes no files. Returns the summary (without
     ``dolfinx_version`` and ``wall_time``, which ``gelfem.api`` adds)."""
     t_wall = time.perf_counter()
@@ -161,8 +180,9 @@ def run(scene: Scene, out: Path | None, comm: MPI.Comm = MPI.COMM_WORLD,
         prob, memo = ce.build(scene, smesh), {"_owned": True}
     level = prob.level
     pts = points(scene, level.domain)
-    nodes = memo.get("probes") or dict(zip(("centre", "face", "far"),
-                                           (probes.NodeProbe(prob.W1, p) for p in pts)))
+    nodes = memo.get("probes") or dict(
+        zip(("centre", "face", "far"), (probes.NodeProbe(prob.W1, p) for p in pts))
+    )
     memo["probes"] = nodes
     run_ = RunContext(prob, comm, out, memo, nodes, warnings=warnings)
     run_.timings["mesh"] = t_mesh
@@ -183,9 +203,17 @@ def run(scene: Scene, out: Path | None, comm: MPI.Comm = MPI.COMM_WORLD,
     t_solve = time.perf_counter()
     out_before = run_.timings["output"]
     try:
-        for st in STEPPERS[coupling](prob, tm.end, tm.dt_initial, tm.dt_max, tm.tolerance,
-                                     tm.max_slabs, fixed_dt=not tm.adaptive,
-                                     reuse=scene.numerics.reuse_factorisation, solver=kept):
+        for st in STEPPERS[coupling](
+            prob,
+            tm.end,
+            tm.dt_initial,
+            tm.dt_max,
+            tm.tolerance,
+            tm.max_slabs,
+            fixed_dt=not tm.adaptive,
+            reuse=scene.numerics.reuse_factorisation,
+            solver=kept,
+        ):
             run_.steps, run_.t, run_.last = st.slab, st.t, st
             run_.newton += st.iterations
             run_.linear_solves += st.linear_solves
@@ -197,17 +225,19 @@ def run(scene: Scene, out: Path | None, comm: MPI.Comm = MPI.COMM_WORLD,
                 f"{e}. mechanics.boundary = \"clamped\" glues the gel's x-faces: where a glued "
                 "face meets a free one the strain is unbounded, and on a mesh graded to the Debye "
                 "length there Newton cannot follow the gel's instant swelling at t = 0+ "
-                "(J <= 0 in the corner cells); use \"walls\" (normal displacement fixed)") from e
+                "(J <= 0 in the corner cells); use \"walls\" (normal displacement fixed)"
+            ) from e
         raise
     finally:
-        run_.timings["solve"] += (time.perf_counter() - t_solve
-                                  - (run_.timings["output"] - out_before))
+        run_.timings["solve"] += time.perf_counter() - t_solve - (run_.timings["output"] - out_before)
         run_.call("finish")
         if kept is not None and memo.get("_owned"):
             kept[0].destroy()
     if run_.t < tm.end * (1 - 1e-12):
-        w = (f"WARNING: stopped at time.max_slabs = {tm.max_slabs} at t = {run_.t:.4g} s, before "
-             f"time.end = {tm.end:g} s; raise time.max_slabs or time.tolerance")
+        w = (
+            f"WARNING: stopped at time.max_slabs = {tm.max_slabs} at t = {run_.t:.4g} s, before "
+            f"time.end = {tm.end:g} s; raise time.max_slabs or time.tolerance"
+        )
         run_.say(w, file=sys.stderr)
         run_.warnings.append(w)
     values = {}
@@ -216,15 +246,25 @@ def run(scene: Scene, out: Path | None, comm: MPI.Comm = MPI.COMM_WORLD,
         values.update(h.summary(run_))
     run_.timings["output"] += time.perf_counter() - t0
     summary = summaries.build(
-        scene.model, dict(run_.timings), final_time=run_.t,
-        mesh={"cells": smesh.cells,
-              "dofs": prob.W1.dofmap.index_map.size_global * prob.W1.dofmap.index_map_bs,
-              "slab_dofs": prob.slab_dofs,
-              "h_min": smesh.h_min, "h_min_over_debye": smesh.h_min_over_debye,
-              "debye_length": smesh.debye},
-        steps=run_.steps, newton_iterations=run_.newton, linear_solves=run_.linear_solves,
-        scheme=scene.time.scheme, variable=scene.numerics.variable,
-        coupling=coupling, permittivity_scaling=scene.physics.permittivity_scaling)
+        scene.model,
+        dict(run_.timings),
+        final_time=run_.t,
+        mesh={
+            "cells": smesh.cells,
+            "dofs": prob.W1.dofmap.index_map.size_global * prob.W1.dofmap.index_map_bs,
+            "slab_dofs": prob.slab_dofs,
+            "h_min": smesh.h_min,
+            "h_min_over_debye": smesh.h_min_over_debye,
+            "debye_length": smesh.debye,
+        },
+        steps=run_.steps,
+        newton_iterations=run_.newton,
+        linear_solves=run_.linear_solves,
+        scheme=scene.time.scheme,
+        variable=scene.numerics.variable,
+        coupling=coupling,
+        permittivity_scaling=scene.physics.permittivity_scaling,
+    )
     summary.update(values)
     summary["warnings"] = run_.warnings
     summary["wall_time"] = time.perf_counter() - t_wall
