@@ -137,13 +137,17 @@ class Problem:
         return self.layout.split([w[copy * self.nf + k] for k in range(self.nf)])
 
     def pullback(self, U: dict) -> npp_forms.Pullback:
-        """Pull-back of the transport terms (identity without a displacement field)."""
+        """Pull-back of the transport terms (identity without a displacement field); made
+        once per split copy (kept in ``U["pullback"]``), so that every block's terms share
+        one J and J C^-1 in the form."""
         if "d" not in U:
             return npp_forms.FIXED
-        from . import mech_forms
+        if "pullback" not in U:
+            from . import mech_forms
 
-        F = mech_forms.deformation_gradient(U["d"], self.data.length, self.nd)
-        return mech_forms.pullback(F)
+            F = mech_forms.deformation_gradient(U["d"], self.data.length, self.nd)
+            U["pullback"] = mech_forms.pullback(F)
+        return U["pullback"]
 
     def outer_dofs(self, sub: fem.FunctionSpace) -> np.ndarray:
         fdim = self.smesh.mesh.topology.dim - 1
