@@ -18,6 +18,7 @@ from pathlib import Path
 from . import guard, outdir, stop
 from .errors import RunFailure, is_run_failure
 from .scene import SceneError, load
+from .summary import dolfinx_version
 
 
 class _Serial:
@@ -43,24 +44,6 @@ def _world():
 
 def _rank() -> int:
     return _world().rank
-
-
-def _on_rank0(compute):
-    """A serial (numpy-only) model under mpirun: rank 0 computes, prints and writes; the
-    other ranks wait for its result (or its error), so files are written once."""
-    comm = _world()
-    if comm.size == 1:
-        return compute()
-    result = error = None
-    if comm.rank == 0:
-        try:
-            result = compute()
-        except Exception as err:   # re-raised on every rank below
-            error = err
-    result, error = comm.bcast((result, error), root=0)
-    if error is not None:
-        raise error
-    return result
 
 
 def _print(*args, **kw) -> None:
@@ -99,10 +82,12 @@ def _on_root(comm, func):
 
 # ---------------------------------------------------------------- run
 def cmd_run(args, comm) -> int:
+    from . import api
     scene, est = _start(args, comm, "run")
-    if args.resume and scene.model == "discrete-element":
-        raise SceneError("--resume: the discrete-element model writes no checkpoints; "
-                         "run it again without --resume")
+    if args.resume and not _has_checkpoint(scene):
+        raise SceneError(f"--resume: the {scene.model} model (numerics.coupling = "
+                         f"{scene.numerics.coupling!r}) writes no checkpoints; run it again "
+                         "without --resume")
     od = _on_root(comm, lambda: outdir.prepare(args.out, resume=args.resume))
     out = Path(args.out)
     t0 = time.perf_counter()
@@ -112,7 +97,7 @@ def cmd_run(args, comm) -> int:
     stop.install()
     code, summary = 0, None
     try:
-        summary = _run_model(scene, out, args.resume)
+        summary = api.compute(scene, out, resume=args.resume)
         summary.setdefault("status", "complete")
         end = scene.time.end
         reached = summary.get("final_time")
@@ -143,8 +128,8 @@ def cmd_run(args, comm) -> int:
         if comm.rank == 0 and summary is not None and summary.get("status") == "complete":
             (out / "checkpoint.npz").unlink(missing_ok=True)    # nothing left to resume
         if comm.rank == 0 and summary is not None:
-            summary["dolfinx_version"] = _dolfinx_version()
-            summary["wall_time"] = time.perf_counter() - t0
+            summary.setdefault("dolfinx_version", dolfinx_version())
+            summary.setdefault("wall_time", time.perf_counter() - t0)
             try:
                 outdir.write_summary(out / "summary.json", summary)
             except OSError as err:   # checked at the start; gone since (disk full, removed)
@@ -161,26 +146,7 @@ def cmd_run(args, comm) -> int:
 
 
 def _has_checkpoint(scene) -> bool:
-    return scene.model in guard.FE_MODELS
-
-
-def _run_model(scene, out: Path, resume: bool) -> dict:
-    if scene.model == "statistical":
-        from .theory.statistical import run as run_statistical
-        return _on_rank0(lambda: run_statistical(scene, out))
-    if scene.model in guard.FE_MODELS:
-        from .fem.runner import run as run_fields
-        return run_fields(scene, out, resume=resume)
-    from .de.runner import run as run_particles
-    return _on_rank0(lambda: run_particles(scene, out))
-
-
-def _dolfinx_version():
-    try:
-        import dolfinx
-        return dolfinx.__version__
-    except ImportError:
-        return None
+    return guard.finite_element(scene) and scene.numerics.coupling == "monolithic"
 
 
 # ---------------------------------------------------------------- mesh, curves, check
@@ -220,8 +186,10 @@ def cmd_check(args, comm) -> int:
     return 0
 
 
-def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="gelfem", description=__doc__.splitlines()[0])
+def main(argv: list[str] | None = None) -> int:
+    from . import levels
+    p = argparse.ArgumentParser(prog="gelfem", description=__doc__.splitlines()[0],
+                                epilog=f"models: {', '.join(levels.names())}")
     sub = p.add_subparsers(dest="command", required=True)
     commands = [("run", cmd_run, True, "run a scene, write DIR/summary.json and fields"),
                 ("mesh", cmd_mesh, True, "write the scene's Gmsh gel-in-bath mesh (.msh)"),
@@ -235,8 +203,13 @@ def main(argv=None) -> int:
         if name == "run":
             c.add_argument("--resume", action="store_true",
                            help="continue from DIR/checkpoint.npz (same scene)")
+        c.add_argument("--verbose", action="store_true",
+                       help="also the form compiler's build logs (FFCx/cffi)")
         c.set_defaults(func=func)
     args = p.parse_args(argv)
+    if not args.verbose:
+        from .api import hide_compiler_logs
+        hide_compiler_logs()
     comm = _world()
     try:
         return args.func(args, comm)

@@ -5,6 +5,7 @@ file, PETSc's view of the scene's options, the existence of a swelling equilibri
 Every refusal is a :class:`gelfem.scene.SceneError` naming the keys that drive it. No
 dolfinx here; PETSc is imported only inside :func:`check_petsc_options`.
 """
+
 from __future__ import annotations
 
 import math
@@ -13,14 +14,13 @@ from pathlib import Path
 
 from .scene import SceneError
 
-FE_MODELS = ("chemo-electric", "chemo-electro-mechanical")
-BASE_BYTES = 250e6                 # interpreter, dolfinx, PETSc, JIT: measured 180 MB for a 1D run
+BASE_BYTES = 250e6  # interpreter, dolfinx, PETSc, JIT: measured 180 MB for a 1D run
 # Measured peak memory per slab unknown with MUMPS LU (dG(1), P1, Debian 12): 2D quarter
 # 82k slab dofs 633 MB, 142k 994 MB (6 kB each above the base); 1D ~1 kB. In 3D the LU fill
 # grows like N^(4/3): scaled from the 2D value at 1e5 unknowns.
 BYTES_PER_SLAB_DOF = {1: 1.0e3, 2: 6.0e3, 3: 6.0e3}
-BYTES_PER_GMSH_CELL = 1.0e3        # Gmsh's own mesh (elements, nodes, physical groups)
-BYTES_PER_PARTICLE = 3.0e3         # DE lattice: positions, beams, sparse stiffness for the critical step
+BYTES_PER_GMSH_CELL = 1.0e3  # Gmsh's own mesh (elements, nodes, physical groups)
+BYTES_PER_PARTICLE = 3.0e3  # DE lattice: positions, beams, sparse stiffness for the critical step
 SIZE_KEYS = "geometry.interface_size, geometry.bulk_size, geometry.growth, geometry.dim"
 
 
@@ -28,16 +28,18 @@ SIZE_KEYS = "geometry.interface_size, geometry.bulk_size, geometry.growth, geome
 class SizeEstimate:
     cells: int
     nodes: int
-    dofs: int            # one copy of every field (FE) or particle unknowns (DE)
-    slab_dofs: int       # unknowns of one Newton solve
-    bytes: float         # peak memory of the whole run, rough (a factor ~2)
-    mesh_bytes: float    # peak memory of `gelfem mesh`
+    dofs: int  # one copy of every field (FE) or particle unknowns (DE)
+    slab_dofs: int  # unknowns of one Newton solve
+    bytes: float  # peak memory of the whole run, rough (a factor ~2)
+    mesh_bytes: float  # peak memory of `gelfem mesh`
     from_file: bool = False
 
     def line(self) -> str:
-        return (f"size: {self.cells:,} cells, {self.nodes:,} nodes, {self.dofs:,} dofs "
-                f"({self.slab_dofs:,} per solve); memory ~{_gb(self.bytes)} for a run "
-                f"(available {_gb(available_memory())})")
+        return (
+            f"size: {self.cells:,} cells, {self.nodes:,} nodes, {self.dofs:,} dofs "
+            f"({self.slab_dofs:,} per solve); memory ~{_gb(self.bytes)} for a run "
+            f"(available {_gb(available_memory())})"
+        )
 
 
 def _gb(b: float) -> str:
@@ -55,17 +57,31 @@ def available_memory() -> float:
     return math.inf
 
 
+def _level(scene):
+    from . import levels
+
+    return levels.get(scene.model)
+
+
+def finite_element(scene) -> bool:
+    return _level(scene).finite_element
+
+
 def _fields(scene) -> tuple[int, int]:
-    """(fields per node, temporal copies per slab) of the scene's model."""
-    from .fem.dg_time import scheme_degree     # numpy only
-    nd = scene.geometry.dim if scene.model == "chemo-electro-mechanical" else 0
-    return len(scene.species) + 1 + nd, scheme_degree(scene.time.scheme) + 1
+    """(field components per node, temporal copies per slab) of the scene's level."""
+    from .fem.dg_time import scheme_degree  # numpy only
+
+    nf = sum(
+        n if isinstance(n, int) else math.prod(n) for b in _level(scene).blocks for _, n in b.fields(scene)
+    )
+    return nf, scheme_degree(scene.time.scheme) + 1
 
 
 def estimate(scene, mesh_cells: int | None = None, mesh_nodes: int | None = None) -> SizeEstimate:
     """Cells, nodes, unknowns and memory from the scene, before any mesh exists (the
     structured block counts of ``geometry.box``), or from a mesh file's counts."""
     from .geometry.box import mesh_spec
+
     g = scene.geometry
     if mesh_cells is None:
         spec = mesh_spec(scene)
@@ -74,12 +90,13 @@ def estimate(scene, mesh_cells: int | None = None, mesh_nodes: int | None = None
         k = scene.numerics.degree
         nodes = math.prod(k * n + 1 for n in per_axis)
     else:
-        cells, nodes = mesh_cells, mesh_nodes * (scene.numerics.degree ** g.dim)
+        cells, nodes = mesh_cells, mesh_nodes * (scene.numerics.degree**g.dim)
+    level = _level(scene)
     if scene.model == "discrete-element":
         dofs = nodes * (3 if g.dim == 2 else 6)
         run_bytes = BASE_BYTES + BYTES_PER_PARTICLE * nodes + BYTES_PER_GMSH_CELL * cells
         slab = dofs
-    elif scene.model in FE_MODELS:
+    elif level.finite_element:
         nf, copies = _fields(scene)
         dofs = nodes * nf
         slab = dofs * copies
@@ -87,10 +104,17 @@ def estimate(scene, mesh_cells: int | None = None, mesh_nodes: int | None = None
         if g.dim == 3:
             per *= max(1.0, slab / 1e5) ** (1.0 / 3.0)
         run_bytes = BASE_BYTES + per * slab + BYTES_PER_GMSH_CELL * cells
-    else:   # statistical: no mesh
+    else:  # statistical: no mesh
         return SizeEstimate(0, 0, 0, 0, BASE_BYTES, BASE_BYTES + BYTES_PER_GMSH_CELL * cells)
-    return SizeEstimate(int(cells), int(nodes), int(dofs), int(slab), float(run_bytes),
-                        BASE_BYTES + BYTES_PER_GMSH_CELL * cells, mesh_cells is not None)
+    return SizeEstimate(
+        int(cells),
+        int(nodes),
+        int(dofs),
+        int(slab),
+        float(run_bytes),
+        BASE_BYTES + BYTES_PER_GMSH_CELL * cells,
+        mesh_cells is not None,
+    )
 
 
 def refuse_if_too_big(est: SizeEstimate, command: str) -> None:
@@ -98,10 +122,12 @@ def refuse_if_too_big(est: SizeEstimate, command: str) -> None:
     have = available_memory()
     if need > have:
         keys = "geometry.mesh (the file's cells)" if est.from_file else SIZE_KEYS
-        raise SceneError(f"{keys}: the mesh has {est.cells:,} cells ({est.slab_dofs:,} unknowns "
-                         f"per solve), needing ~{_gb(need)}, more than the {_gb(have)} of memory "
-                         "available; coarsen it (larger interface_size/bulk_size/growth, a "
-                         "symmetry, fewer dimensions)")
+        raise SceneError(
+            f"{keys}: the mesh has {est.cells:,} cells ({est.slab_dofs:,} unknowns "
+            f"per solve), needing ~{_gb(need)}, more than the {_gb(have)} of memory "
+            "available; coarsen it (larger interface_size/bulk_size/growth, a "
+            "symmetry, fewer dimensions)"
+        )
 
 
 # ---------------------------------------------------------------- mesh files
@@ -116,6 +142,7 @@ def check_mesh_file(scene) -> MeshFileInfo:
     """geometry.mesh: a readable Gmsh file of the scene's dimension with cells tagged gel and
     bath (physical groups 1 and 2) - read with meshio, as the DE model reads it."""
     from .geometry.box import GROUPS
+
     path = Path(scene.geometry.mesh)
     key = "geometry.mesh"
     if not path.exists():
@@ -126,13 +153,18 @@ def check_mesh_file(scene) -> MeshFileInfo:
         raise SceneError(f"{key}: {path} must be a Gmsh .msh file")
     import contextlib
     import io
+
     try:
         import meshio
+
         with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
             m = meshio.read(str(path), file_format="gmsh")
-    except (Exception, SystemExit) as err:   # on garbage meshio raises many kinds, or exits
-        first = ("meshio cannot read it" if isinstance(err, SystemExit) or not str(err)
-                 else str(err).splitlines()[0][:120])
+    except (Exception, SystemExit) as err:  # on garbage meshio raises many kinds, or exits
+        first = (
+            "meshio cannot read it"
+            if isinstance(err, SystemExit) or not str(err)
+            else str(err).splitlines()[0][:120]
+        )
         raise SceneError(f"{key}: {path} is not a readable Gmsh mesh ({first})") from None
     dims = {"line": 1, "triangle": 2, "quad": 2, "tetra": 3, "hexahedron": 3}
     tdim = max((dims.get(b.type, 0) for b in m.cells), default=0)
@@ -146,8 +178,10 @@ def check_mesh_file(scene) -> MeshFileInfo:
             ncells += len(block.data)
             tags.update(int(v) for v in set(t.tolist()))
     if not {GROUPS["gel"], GROUPS["bath"]} <= tags:
-        raise SceneError(f"{key}: {path} needs its cells in physical groups gel ({GROUPS['gel']}) "
-                         f"and bath ({GROUPS['bath']}) as `gelfem mesh` writes them")
+        raise SceneError(
+            f"{key}: {path} needs its cells in physical groups gel ({GROUPS['gel']}) "
+            f"and bath ({GROUPS['bath']}) as `gelfem mesh` writes them"
+        )
     return MeshFileInfo(ncells, len(m.points), tdim)
 
 
@@ -156,9 +190,10 @@ def check_petsc_options(scene) -> None:
     """Set the scene's [numerics.petsc] options on a throwaway SNES/KSP and let PETSc judge
     them; an option PETSc rejects is named (exit 2) before any mesh is built."""
     opts = dict(scene.numerics.petsc)
-    if not opts or scene.model not in FE_MODELS:
+    if not opts or not finite_element(scene):
         return
     from petsc4py import PETSc
+
     db = PETSc.Options()
     prefix = "gelfem_check_"
     names = []
@@ -176,8 +211,9 @@ def check_petsc_options(scene) -> None:
                     snes.getKSP().getPC().setFromOptions()
                 except PETSc.Error as err:
                     bad = _blame(db, prefix, opts, PETSc)
-                    raise SceneError(f"numerics.petsc.{bad}: PETSc rejects {opts[bad]!r} "
-                                     f"({_petsc_text(err)})") from None
+                    raise SceneError(
+                        f"numerics.petsc.{bad}: PETSc rejects {opts[bad]!r} ({_petsc_text(err)})"
+                    ) from None
             finally:
                 snes.destroy()
             break
@@ -214,18 +250,24 @@ def _blame(db, prefix, opts, PETSc) -> str:
 def check_equilibrium(scene) -> None:
     """Models that swell need the gel's equilibrium in the initial and final baths (the
     statistical theory; the reference state of the mechanics and the DE lattice)."""
-    if scene.model == "chemo-electric":
-        return
+    level = _level(scene)
+    if level.finite_element and level.block("mechanics") is None:
+        return  # a fixed domain: no swelling equilibrium needed
     from .theory.statistical import equilibrium
+
     try:
         eq = equilibrium(scene)
     except (ValueError, ArithmeticError) as err:
-        raise SceneError(f"gel.shear_modulus / gel.chi / gel.fixed_charge / bath.salt: "
-                         f"{str(err).splitlines()[0] if str(err) else type(err).__name__}") from None
+        raise SceneError(
+            f"gel.shear_modulus / gel.chi / gel.fixed_charge / bath.salt: "
+            f"{str(err).splitlines()[0] if str(err) else type(err).__name__}"
+        ) from None
     q = eq["swelling_ratio"]
     if not (math.isfinite(q) and q > 0):
-        raise SceneError(f"gel.shear_modulus / gel.chi / gel.fixed_charge / bath.salt: the "
-                         f"swelling equilibrium is not a finite volume (Q = {q})")
+        raise SceneError(
+            f"gel.shear_modulus / gel.chi / gel.fixed_charge / bath.salt: the "
+            f"swelling equilibrium is not a finite volume (Q = {q})"
+        )
 
 
 # ---------------------------------------------------------------- all of it

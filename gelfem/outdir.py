@@ -2,6 +2,7 @@
 run that uses them (``.gelfem.lock`` holding its pid), cleared of an earlier run's files so
 that a directory holds one run; summary.json written as strict JSON, atomically.
 """
+
 from __future__ import annotations
 
 import json
@@ -14,12 +15,30 @@ from .scene import SceneError
 
 LOCK = ".gelfem.lock"
 # what any gelfem command writes into its --out directory (removed before a new run)
-RUN_FILES = ("summary.json", "history.csv", "history.png", "fields.png", "profiles.csv",
-             "profiles.png", "swelling.png", "particles.png", "outline.png", "mesh.msh",
-             "salt_curve.csv", "fixed_charge_curve.csv", "statistical_curves.png",
-             "checkpoint.npz")
-RUN_PATTERNS = ("fields.*", "fields*.vtu", "fields*.pvtu", "particles.*", "checkpoint*.tmp*",
-                "summary.json.tmp*")
+RUN_FILES = (
+    "summary.json",
+    "history.csv",
+    "history.png",
+    "fields.png",
+    "profiles.csv",
+    "profiles.png",
+    "swelling.png",
+    "particles.png",
+    "outline.png",
+    "mesh.msh",
+    "salt_curve.csv",
+    "fixed_charge_curve.csv",
+    "statistical_curves.png",
+    "checkpoint.npz",
+)
+RUN_PATTERNS = (
+    "fields.*",
+    "fields*.vtu",
+    "fields*.pvtu",
+    "particles.*",
+    "checkpoint*.tmp*",
+    "summary.json.tmp*",
+)
 
 
 def _blocking_ancestor(path: Path) -> Path | None:
@@ -86,8 +105,9 @@ def prepare(out: str, resume: bool = False, lock: bool = True) -> OutDir:
         od.lock = _take_lock(path)
     try:
         if (path / "summary.json").is_dir():
-            raise SceneError(f"--out: {path / 'summary.json'} is a directory; summary.json "
-                             "cannot be written there")
+            raise SceneError(
+                f"--out: {path / 'summary.json'} is a directory; summary.json cannot be written there"
+            )
         if resume:
             if not (path / "checkpoint.npz").is_file():
                 raise SceneError(f"--resume: {path} holds no checkpoint.npz to continue from")
@@ -110,10 +130,12 @@ def _take_lock(path: Path) -> Path:
             except (OSError, ValueError):
                 pid = 0
             if pid and pid != os.getpid() and _alive(pid):
-                raise SceneError(f"--out: {path} is in use by pid {pid} (another gelfem run); "
-                                 "wait for it or choose another directory") from None
+                raise SceneError(
+                    f"--out: {path} is in use by pid {pid} (another gelfem run); "
+                    "wait for it or choose another directory"
+                ) from None
             try:
-                lock.unlink()           # stale: its run is gone
+                lock.unlink()  # stale: its run is gone
             except FileNotFoundError:
                 pass
             continue
@@ -137,8 +159,7 @@ def clear_run_files(path: Path) -> list[str]:
                 p.unlink()
                 gone.append(p.name)
             except OSError as err:
-                raise SceneError(f"--out: cannot remove {p} of an earlier run ({err.strerror})") \
-                    from None
+                raise SceneError(f"--out: cannot remove {p} of an earlier run ({err.strerror})") from None
     return gone
 
 
@@ -171,8 +192,7 @@ def strict(value, where: str = "", reasons: dict | None = None):
     ``reasons[where]``; numpy scalars and tuples become plain JSON values."""
     reasons = {} if reasons is None else reasons
     if isinstance(value, dict):
-        return {str(k): strict(v, f"{where}.{k}" if where else str(k), reasons)
-                for k, v in value.items()}
+        return {str(k): strict(v, f"{where}.{k}" if where else str(k), reasons) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
         return [strict(v, f"{where}[{i}]", reasons) for i, v in enumerate(value)]
     if isinstance(value, bool) or value is None or isinstance(value, (str, int)):

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 MODELS = ("statistical", "chemo-electric", "chemo-electro-mechanical", "discrete-element")
+# (the built-in levels; ``gelfem.levels`` is the registry that validation reads)
 SYMMETRIES = {1: ("none", "half"), 2: ("none", "half", "quarter"), 3: ("none", "half", "quarter", "eighth")}
 
 
@@ -108,7 +109,7 @@ class Mechanics:
 @dataclass(frozen=True)
 class Discrete:
     beam: str = "euler-bernoulli"
-    damping: float = 0.9              # fraction of the critical damping of the lowest mode used for relaxation
+    damping: float = 0.9              # fraction of the lowest mode's critical damping (relaxation)
     chem_steps: int = 40
     dt_factor: float = 0.5            # mechanical step as a fraction of the critical step
 
@@ -261,11 +262,13 @@ def _species(table) -> tuple[Species, ...]:
 
 def parse(data: dict, source: str = "<scene>") -> Scene:
     """Build a validated :class:`Scene` from a TOML dictionary."""
+    from . import levels
     if "model" not in data:
-        raise SceneError(f"model: missing; allowed: {', '.join(MODELS)}")
+        raise SceneError(f"model: missing; allowed: {', '.join(levels.names())}")
     model = data["model"]
-    if not isinstance(model, str) or model not in MODELS:
-        raise SceneError(f"model: {_short(model)} is not known; allowed: {', '.join(MODELS)}")
+    if not isinstance(model, str):
+        raise SceneError(f"model: {_short(model)} is not known; allowed: {', '.join(levels.names())}")
+    levels.get(model)
     kwargs: dict[str, Any] = {"model": model, "source": source}
     for key, value in data.items():
         if key == "model":
@@ -318,6 +321,44 @@ def load(path: str | Path) -> Scene:
     return scene
 
 
+# ---------------------------------------------------------------- overrides
+def override(scene: Scene, overrides: dict | None) -> Scene:
+    """A copy with dotted keys replaced, checked like the file: ``{"bath.salt": 0.5,
+    "output.png": False, "model": "statistical", "species": [{...}, ...]}``."""
+    if not overrides:
+        return scene
+    top: dict[str, Any] = {}
+    sections: dict[str, dict] = {}
+    for key, value in overrides.items():
+        head, _, rest = str(key).partition(".")
+        if not rest:
+            if head == "model":
+                if not isinstance(value, str):
+                    raise SceneError(f"model: must be a string, got {value!r}")
+                top["model"] = value
+            elif head == "species":
+                top["species"] = _species(value)
+            elif head in _SECTIONS and isinstance(value, dict):
+                sections.setdefault(head, {}).update(value)
+            else:
+                raise SceneError(f"{key}: unknown key; allowed: model, species, "
+                                 f"{', '.join(f'{s}.<key>' for s in _SECTIONS)}")
+        elif head in _SECTIONS:
+            sections.setdefault(head, {})[rest] = value
+        else:
+            raise SceneError(f"{key}: unknown key; allowed: model, species, "
+                             f"{', '.join(f'{s}.<key>' for s in _SECTIONS)}")
+    new = dict(top)
+    if "model" in new:
+        from . import levels
+        levels.get(new["model"])
+    for name, table in sections.items():
+        cls = _SECTIONS[name]
+        checked = _section(name, cls, table)      # names and types, like the file
+        new[name] = replace(getattr(scene, name), **{k: getattr(checked, k) for k in table})
+    return validate(replace(scene, **new))
+
+
 # ---------------------------------------------------------------- validation
 # Physical bounds: beyond them the numbers overflow (Debye lengths of 0, infinite cells) or
 # describe no gel in water; each message names the key and the allowed range.
@@ -354,6 +395,14 @@ INT_BOUNDS = {
     "output.every": (0, 10**9),
     "output.checkpoint_every": (0, 10**9),
 }
+def check_charged_species(s: Scene) -> None:
+    """Charged mobile species with both signs (Donnan, Poisson, electroneutrality)."""
+    for i, sp in enumerate(s.species):
+        if sp.z == 0:
+            raise SceneError(f"species[{i}].z: mobile species must be charged (z != 0)")
+    zs = [sp.z for sp in s.species]
+    if not (any(z > 0 for z in zs) and any(z < 0 for z in zs)):
+        raise SceneError("species.z: need at least one cation (z > 0) and one anion (z < 0)")
 
 
 def _positive(key: str, value: float, allow_zero: bool = False) -> None:
@@ -382,11 +431,12 @@ def _choice(key: str, value, allowed) -> None:
         raise SceneError(f"{key}: {_short(value)} is not allowed; allowed: {', '.join(map(str, allowed))}")
 
 
-def minimum_slabs(t) -> int:
-    """Fewest slabs that reach time.end: equal slabs of dt_initial, or (adaptive) doubling from
-    dt_initial to dt_max (the controller grows a slab at most twofold) and then dt_max."""
-    if not t.adaptive or t.dt_max <= t.dt_initial:
-        dt = t.dt_initial if not t.adaptive else min(t.dt_initial, t.dt_max)
+def minimum_slabs(t, equal: bool = False) -> int:
+    """Fewest slabs that reach time.end: equal slabs of dt_initial (``equal``: the staggered
+    stepper), or (adaptive) doubling from dt_initial to dt_max (the controller grows a slab
+    at most twofold) and then dt_max."""
+    if equal or not t.adaptive or t.dt_max <= t.dt_initial:
+        dt = t.dt_initial if (equal or not t.adaptive) else min(t.dt_initial, t.dt_max)
         return max(1, math.ceil(t.end / dt * (1 - 1e-12)))
     n_ramp = math.ceil(math.log2(t.dt_max / t.dt_initial) - 1e-12)
     t_ramp = t.dt_initial * (2.0**n_ramp - 1.0)
@@ -438,13 +488,11 @@ def validate(s: Scene) -> Scene:
                              "digits, _, + or -, starting with a letter (e.g. \"Na\")")
         _within(f"species[{i}].D", sp.D, "species.D")
         _int_within(f"species[{i}].z", sp.z, "species.z")
-        if sp.z == 0:
-            raise SceneError(f"species[{i}].z: mobile species must be charged (z != 0)")
     if len(s.species) > 8:
         raise SceneError(f"species: at most 8 mobile species, got {len(s.species)}")
-    zs = [sp.z for sp in s.species]
-    if not (any(z > 0 for z in zs) and any(z < 0 for z in zs)):
-        raise SceneError("species.z: need at least one cation (z > 0) and one anion (z < 0)")
+    from . import levels
+    level = levels.get(s.model)
+    level.validate(s)     # the level's checks and its blocks' (e.g. charged species)
 
     p = s.physics
     for key in ("temperature", "relative_permittivity", "permittivity_scaling"):
@@ -455,31 +503,32 @@ def validate(s: Scene) -> Scene:
         _within(f"time.{key}", getattr(t, key))
     _choice("time.scheme", t.scheme, ("dG0", "dG1", "dG2"))
     _int_within("time.max_slabs", t.max_slabs)
-    if s.model in ("chemo-electric", "chemo-electro-mechanical"):
-        need = minimum_slabs(t)
-        if need > t.max_slabs:
-            step = (f"equal slabs of time.dt_initial = {t.dt_initial:g} s" if not t.adaptive
-                    else f"time.dt_max = {t.dt_max:g} s")
-            raise SceneError(f"time.end / time.max_slabs: reaching time.end = {t.end:g} s takes at "
-                             f"least {need} slabs at {step}, more than time.max_slabs = "
-                             f"{t.max_slabs}; raise time.dt_max or time.max_slabs, or lower time.end")
-
     n = s.numerics
     _choice("numerics.variable", n.variable, ("log", "concentration"))
     _choice("numerics.degree", n.degree, (1, 2))
     _choice("numerics.solver", n.solver, ("lu", "iterative"))
     _choice("numerics.coupling", n.coupling, ("monolithic", "staggered"))
+    if n.coupling not in level.couplings:
+        raise SceneError(f"numerics.coupling: the {s.model} model is {' or '.join(level.couplings)} "
+                         f"only, got {n.coupling!r}")
     for key in ("newton_rtol", "newton_atol", "newton_stol"):
         _within(f"numerics.{key}", getattr(n, key))
     _int_within("numerics.newton_max_it", n.newton_max_it)
+    if level.finite_element:
+        equal = s.numerics.coupling == "staggered"
+        need = minimum_slabs(t, equal)
+        if need > t.max_slabs:
+            step = (f"equal slabs of time.dt_initial = {t.dt_initial:g} s" if equal or not t.adaptive
+                    else f"time.dt_max = {t.dt_max:g} s")
+            raise SceneError(f"time.end / time.max_slabs: reaching time.end = {t.end:g} s takes at "
+                             f"least {need} slabs at {step}, more than time.max_slabs = "
+                             f"{t.max_slabs}; raise time.dt_max or time.max_slabs, or lower time.end")
 
     _choice("mechanics.boundary", s.mechanics.boundary, ("free", "walls", "clamped"))
     _within("mechanics.eigen_pressure", s.mechanics.eigen_pressure)
     if s.mechanics.eigen_pressure != 0.0 and s.mechanics.couple_ions:
         raise SceneError("mechanics.eigen_pressure: only used with mechanics.couple_ions = false "
                          f"(got {s.mechanics.eigen_pressure} Pa with the ions coupled)")
-    if s.model == "chemo-electro-mechanical" and s.numerics.coupling != "monolithic":
-        raise SceneError("numerics.coupling: the chemo-electro-mechanical model is monolithic only")
     d = s.discrete
     _choice("discrete.beam", d.beam, ("euler-bernoulli", "timoshenko"))
     if not (0.0 < d.dt_factor < 1.0):

@@ -1,6 +1,7 @@
 """SIGINT/SIGTERM during a run: a flag that the time loops check at slab (or chemistry-step)
 boundaries, so that a run stops between steps with every file closed and a summary written.
 A second signal stops at once (KeyboardInterrupt, caught by the command line)."""
+
 from __future__ import annotations
 
 import signal
@@ -16,10 +17,9 @@ class Interrupted(RunFailure):
 
     def __init__(self, signum: int, t: float, steps: int):
         self.signum, self.t, self.steps = signum, t, steps
-        super().__init__(f"interrupted by {signal.Signals(signum).name} at t = {t:.6g} s "
-                         f"after {steps} steps")
+        super().__init__(f"interrupted by {signal.Signals(signum).name} at t = {t:.6g} s after {steps} steps")
 
-    def __reduce__(self):     # crosses ranks by pickle (serial models under mpirun)
+    def __reduce__(self):  # crosses ranks by pickle (serial models under mpirun)
         return (Interrupted, (self.signum, self.t, self.steps))
 
     @property
@@ -39,7 +39,7 @@ def install() -> None:
         for s in EXIT:
             signal.signal(s, _handler)
         _STATE["installed"] = True
-    except ValueError:   # not the main thread
+    except ValueError:  # not the main thread
         pass
 
 
@@ -62,6 +62,7 @@ def requested(comm=None) -> int:
 
 def _max_op():
     from mpi4py import MPI
+
     return MPI.MAX
 
 

@@ -1,4 +1,5 @@
 """Shared helpers for the hostile-input tests: the command line in-process, scene texts."""
+
 from __future__ import annotations
 
 import contextlib
@@ -17,11 +18,12 @@ def cli(*argv) -> tuple[int, str, str]:
     """gelfem.cli.main in this process: (exit status, stdout, stderr). Any exception that
     escapes (a traceback for the user) fails the calling test."""
     from gelfem.cli import main
+
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
         try:
             rc = main([str(a) for a in argv])
-        except SystemExit as e:        # argparse
+        except SystemExit as e:  # argparse
             rc = e.code
     return rc, out.getvalue(), err.getvalue()
 

@@ -3,6 +3,7 @@ section, values of the right type, at the edges (0, negative, 1e308, NaN, inf, 2
 and of the wrong type, unknown keys, garbage bytes - goes through `gelfem check` (in-process,
 fast) and ends with exit 0 or 2 (one error line), never a traceback; a sample of tiny 1D
 scenes goes through `gelfem run` and ends with 0, 2 or 3."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -23,12 +24,30 @@ CI = bool(os.environ.get("CI"))
 N_CHECK = int(os.environ.get("GELFEM_FUZZ_EXAMPLES", 400 if CI else 300))
 N_RUN = 12
 
-EDGE_FLOATS = [0.0, -0.0, -1.0, 1e308, -1e308, math.nan, math.inf, -math.inf, 5e-324, 1e-300,
-               1e300, 2.0**63, 1e-12, 0.5]
+EDGE_FLOATS = [
+    0.0,
+    -0.0,
+    -1.0,
+    1e308,
+    -1e308,
+    math.nan,
+    math.inf,
+    -math.inf,
+    5e-324,
+    1e-300,
+    1e300,
+    2.0**63,
+    1e-12,
+    0.5,
+]
 EDGE_INTS = [0, -1, 1, 2, 2**31, 2**63 - 1, -(2**63), 10**6, 3]
-JUNK = st.one_of(st.text(max_size=12), st.booleans(), st.lists(st.integers(-3, 3), max_size=3),
-                 st.dictionaries(st.text("abc", min_size=1, max_size=3), st.integers(), max_size=2),
-                 st.sampled_from(["nan", "1e308", "", "\x00", "../../etc", "quad", "log", "dG1"]))
+JUNK = st.one_of(
+    st.text(max_size=12),
+    st.booleans(),
+    st.lists(st.integers(-3, 3), max_size=3),
+    st.dictionaries(st.text("abc", min_size=1, max_size=3), st.integers(), max_size=2),
+    st.sampled_from(["nan", "1e308", "", "\x00", "../../etc", "quad", "log", "dG1"]),
+)
 
 
 def _mostly(good, *bad, p_bad: float = 0.3):
@@ -43,8 +62,12 @@ def _rarely():
 
 def _number(default: float):
     near = [default * f for f in (0.5, 1.0, 1.0, 2.0, 1.1)] if default else [0.1, 1.0]
-    return _mostly(st.sampled_from(near), st.sampled_from(EDGE_FLOATS), st.floats(allow_nan=True),
-                   st.integers(-(2**70), 2**70))
+    return _mostly(
+        st.sampled_from(near),
+        st.sampled_from(EDGE_FLOATS),
+        st.floats(allow_nan=True),
+        st.integers(-(2**70), 2**70),
+    )
 
 
 def _value(f: dataclasses.Field):
@@ -55,23 +78,64 @@ def _value(f: dataclasses.Field):
         return _mostly(st.just(good), st.lists(_number(0.01), max_size=4), JUNK)
     if "tuple[tuple" in ann:
         opts = st.dictionaries(
-            st.sampled_from(["snes_type", "ksp_type", "pc_type", "snes_linesearch_type", "ksp_rtol",
-                             "snes_max_it", "bogus_option", "pc_factor_mat_solver_type"]),
-            st.one_of(st.sampled_from(["garbage", "newtonls", "gmres", "lu", "bt", "mumps", "1e-8",
-                                       "abc"]), st.integers(-5, 10**10), _number(1e-8),
-                      st.booleans()), max_size=3)
+            st.sampled_from(
+                [
+                    "snes_type",
+                    "ksp_type",
+                    "pc_type",
+                    "snes_linesearch_type",
+                    "ksp_rtol",
+                    "snes_max_it",
+                    "bogus_option",
+                    "pc_factor_mat_solver_type",
+                ]
+            ),
+            st.one_of(
+                st.sampled_from(["garbage", "newtonls", "gmres", "lu", "bt", "mumps", "1e-8", "abc"]),
+                st.integers(-5, 10**10),
+                _number(1e-8),
+                st.booleans(),
+            ),
+            max_size=3,
+        )
         return _mostly(opts, JUNK)
     if ann.startswith("bool"):
         return _mostly(st.booleans(), JUNK)
     if ann.startswith("int"):
         good = default if isinstance(default, int) and not isinstance(default, bool) else 1
-        return _mostly(st.sampled_from([good, good, good + 1, max(good // 2, 1)]),
-                       st.sampled_from(EDGE_INTS), st.integers(-(2**64), 2**64), _number(1.0), JUNK)
+        return _mostly(
+            st.sampled_from([good, good, good + 1, max(good // 2, 1)]),
+            st.sampled_from(EDGE_INTS),
+            st.integers(-(2**64), 2**64),
+            _number(1.0),
+            JUNK,
+        )
     if ann.startswith("str"):
-        return _mostly(st.sampled_from(["quad", "simplex", "hex", "none", "half", "quarter",
-                                        "eighth", "log", "concentration", "dG0", "dG1", "dG2",
-                                        "lu", "iterative", "free", "walls", "timoshenko"]),
-                       st.text(max_size=8), JUNK)
+        return _mostly(
+            st.sampled_from(
+                [
+                    "quad",
+                    "simplex",
+                    "hex",
+                    "none",
+                    "half",
+                    "quarter",
+                    "eighth",
+                    "log",
+                    "concentration",
+                    "dG0",
+                    "dG1",
+                    "dG2",
+                    "lu",
+                    "iterative",
+                    "free",
+                    "walls",
+                    "timoshenko",
+                ]
+            ),
+            st.text(max_size=8),
+            JUNK,
+        )
     return _mostly(_number(default if isinstance(default, float) else 1.0), JUNK)
 
 
@@ -93,9 +157,12 @@ def scene_data(draw):
             data[name] = table
     if draw(st.booleans()):
         sp = st.fixed_dictionaries(
-            {"name": st.one_of(st.sampled_from(["Na", "Cl", "Ca", "K"]), st.text(max_size=5)),
-             "z": st.one_of(st.sampled_from(EDGE_INTS + [1, -1, 2, -2]), JUNK),
-             "D": _number(1e-7)})
+            {
+                "name": st.one_of(st.sampled_from(["Na", "Cl", "Ca", "K"]), st.text(max_size=5)),
+                "z": st.one_of(st.sampled_from(EDGE_INTS + [1, -1, 2, -2]), JUNK),
+                "D": _number(1e-7),
+            }
+        )
         data["species"] = draw(_mostly(st.lists(sp, min_size=1, max_size=4), JUNK, p_bad=0.1))
     if draw(_rarely()):
         data[draw(st.text("abc", min_size=1, max_size=4))] = draw(JUNK)
@@ -111,7 +178,7 @@ def _toml_value(v) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, int):
-        return str(v) if abs(v) < 2**63 else repr(float(v))    # TOML integers are 64-bit
+        return str(v) if abs(v) < 2**63 else repr(float(v))  # TOML integers are 64-bit
     if isinstance(v, float):
         return "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf") if math.isinf(v) else repr(v)
     if isinstance(v, str):
@@ -147,10 +214,17 @@ def _assert_clean(rc, err, allowed):
 
 
 @pytest.mark.timeout(170)
-@settings(max_examples=N_CHECK, deadline=None, derandomize=CI,
-          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
-@given(data=scene_data(), garbage=_mostly(st.none(), st.binary(min_size=1, max_size=40), p_bad=0.1),
-       where=st.sampled_from(["prefix", "suffix", "replace"]))
+@settings(
+    max_examples=N_CHECK,
+    deadline=None,
+    derandomize=CI,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
+@given(
+    data=scene_data(),
+    garbage=_mostly(st.none(), st.binary(min_size=1, max_size=40), p_bad=0.1),
+    where=st.sampled_from(["prefix", "suffix", "replace"]),
+)
 def test_fuzz_check(data, garbage, where, tmp_path):
     text = to_toml(data).encode()
     if garbage is not None:
@@ -163,22 +237,32 @@ def test_fuzz_check(data, garbage, where, tmp_path):
 
 
 # ---------------------------------------------------------------- a sample through `run`
-BASE = {"model": "chemo-electric",
-        "geometry": {"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "half",
-                     "growth": 1.5, "bulk_size": 5e-4},
-        "time": {"end": 1.0, "dt_max": 0.5, "max_slabs": 60},
-        "output": {"xdmf": True, "png": False, "every": 10}}
-RUN_KEYS = {"gel": ["fixed_charge", "shear_modulus", "chi"], "bath": ["salt", "salt_initial"],
-            "physics": ["temperature", "permittivity_scaling"],
-            "time": ["scheme", "tolerance", "dt_initial", "adaptive"],
-            "numerics": ["variable", "degree", "newton_max_it", "petsc", "lumped"]}
+BASE = {
+    "model": "chemo-electric",
+    "geometry": {
+        "dim": 1,
+        "bath": [0.015],
+        "gel": [0.005],
+        "symmetry": "half",
+        "growth": 1.5,
+        "bulk_size": 5e-4,
+    },
+    "time": {"end": 1.0, "dt_max": 0.5, "max_slabs": 60},
+    "output": {"xdmf": True, "png": False, "every": 10},
+}
+RUN_KEYS = {
+    "gel": ["fixed_charge", "shear_modulus", "chi"],
+    "bath": ["salt", "salt_initial"],
+    "physics": ["temperature", "permittivity_scaling"],
+    "time": ["scheme", "tolerance", "dt_initial", "adaptive"],
+    "numerics": ["variable", "degree", "newton_max_it", "petsc", "lumped"],
+}
 
 
 @st.composite
 def run_scene(draw):
     data = json.loads(json.dumps(BASE))
-    data["model"] = draw(st.sampled_from(["chemo-electric", "statistical",
-                                          "chemo-electro-mechanical"]))
+    data["model"] = draw(st.sampled_from(["chemo-electric", "statistical", "chemo-electro-mechanical"]))
     for section, keys in RUN_KEYS.items():
         cls = SECTIONS[section]
         fmap = {f.name: f for f in dataclasses.fields(cls)}
@@ -188,8 +272,12 @@ def run_scene(draw):
 
 
 @pytest.mark.timeout(400)
-@settings(max_examples=N_RUN, deadline=None, derandomize=CI,
-          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=N_RUN,
+    deadline=None,
+    derandomize=CI,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
 @given(data=run_scene())
 def test_fuzz_run_sample(data, tmp_path_factory):
     d = tmp_path_factory.mktemp("run")
@@ -199,13 +287,16 @@ def test_fuzz_run_sample(data, tmp_path_factory):
     hypothesis.event(f"run exit {rc}: {err.split(':')[2].strip() if rc == 2 else data['model']}")
     _assert_clean(rc, err, (0, 2, 3))
     if rc in (0, 3):
-        s = json.loads((d / "out" / "summary.json").read_text(),
-                       parse_constant=lambda c: pytest.fail(f"non-strict JSON {c}"))
+        s = json.loads(
+            (d / "out" / "summary.json").read_text(),
+            parse_constant=lambda c: pytest.fail(f"non-strict JSON {c}"),
+        )
         assert s["status"] == ("complete" if rc == 0 else "incomplete")
 
 
 def test_toml_writer_round_trips():
     import tomllib
+
     d = {"model": "x", "gel": {"chi": math.inf, "a": [1, 2.5]}, "numerics": {"petsc": {"k": "v"}}}
     assert tomllib.loads(to_toml(d))["numerics"]["petsc"] == {"k": "v"}
     assert tomllib.loads(to_toml(d))["gel"]["chi"] == math.inf

@@ -1,5 +1,6 @@
 """Issue 14: every hostile input found by the fuzzing pass ends with exit 2 and one line naming
 the key (found by `gelfem check`, before any mesh is built), never a traceback or a hang."""
+
 import json
 import math
 
@@ -28,16 +29,25 @@ CASES = [
     ("salt 1e-320", _fe("salt = 1.0", "salt = 1e-320"), "bath.salt"),
     ("z = -2^63", _fe("z = -1", "z = -9223372036854775808"), "species[1].z"),
     ("D huge int", _fe("D = 1.0e-7", "D = 9223372036854775807"), "species[0].D"),
-    ("permittivity_scaling 1e308", _with(BASE_1D, "physics", "permittivity_scaling = 1e308"),
-     "physics.permittivity_scaling"),
-    ("temperature 1e308", replace(STATISTICAL, "temperature = 293.0", "temperature = 1e308"),
-     "physics.temperature"),
+    (
+        "permittivity_scaling 1e308",
+        _with(BASE_1D, "physics", "permittivity_scaling = 1e308"),
+        "physics.permittivity_scaling",
+    ),
+    (
+        "temperature 1e308",
+        replace(STATISTICAL, "temperature = 293.0", "temperature = 1e308"),
+        "physics.temperature",
+    ),
     ("chi 1e308", replace(STATISTICAL, "chi = 0.5", "chi = 1e308"), "gel.chi"),
     ("end nan", _fe("end = 3000.0", "end = nan"), "time.end"),
     ("dt_max inf", _fe("dt_max = 400.0", "dt_max = inf"), "time.dt_max"),
     # PETSc options, judged by PETSc before the run
-    ("snes_type garbage", _with(BASE_1D, "numerics.petsc", 'snes_type = "garbage"'),
-     "numerics.petsc.snes_type"),
+    (
+        "snes_type garbage",
+        _with(BASE_1D, "numerics.petsc", 'snes_type = "garbage"'),
+        "numerics.petsc.snes_type",
+    ),
     ("ksp_rtol text", _with(BASE_1D, "numerics.petsc", 'ksp_rtol = "abc"'), "numerics.petsc.ksp_rtol"),
     ("petsc nested", _with(BASE_1D, "numerics.petsc", "pc_type = [1, 2]"), "numerics.petsc.pc_type"),
     ("petsc option name", _with(BASE_1D, "numerics.petsc", '"-snes type" = 1'), "numerics.petsc"),
@@ -45,25 +55,32 @@ CASES = [
     ("mesh missing", _fe("[geometry]", '[geometry]\nmesh = "/nonexistent/gel.msh"'), "geometry.mesh"),
     ("mesh a directory", _fe("[geometry]", f'[geometry]\nmesh = "{ROOT}"'), "geometry.mesh"),
     # no swelling equilibrium (a network far too soft for the Donnan pressure)
-    ("no equilibrium", replace(STATISTICAL, "shear_modulus = 1.0e4", "shear_modulus = 1.0"),
-     "gel.shear_modulus"),
+    (
+        "no equilibrium",
+        replace(STATISTICAL, "shear_modulus = 1.0e4", "shear_modulus = 1.0"),
+        "gel.shear_modulus",
+    ),
     # discrete elements
     ("DE chem_steps 0", replace(FIBER_ABS, "chem_steps = 40", "chem_steps = 0"), "discrete.chem_steps"),
-    ("DE chem_steps < 0", replace(FIBER_ABS, "chem_steps = 40", "chem_steps = -3"),
-     "discrete.chem_steps"),
+    ("DE chem_steps < 0", replace(FIBER_ABS, "chem_steps = 40", "chem_steps = -3"), "discrete.chem_steps"),
     ("DE damping nan", replace(FIBER_ABS, "damping = 0.9", "damping = nan"), "discrete.damping"),
     ("DE damping < 0", replace(FIBER_ABS, "damping = 0.9", "damping = -1.0"), "discrete.damping"),
     ("DE damping 1e308", replace(FIBER_ABS, "damping = 0.9", "damping = 1e308"), "discrete.damping"),
     ("DE time.end 1e308", replace(FIBER_ABS, "end = 1000.0", "end = 1e308"), "time.end"),
     ("DE in 1D", 'model = "discrete-element"\n[geometry]\ndim = 1\n', "geometry.dim"),
     # time budget
-    ("end unreachable", _fe("dt_max = 400.0", "dt_max = 1e-3").replace("end = 3000.0", "end = 1e6"),
-     "time.max_slabs"),
-    ("max_slabs 1e8", _fe("dt_max = 400.0", "dt_max = 1e-3\nmax_slabs = 100000000")
-     .replace("end = 3000.0", "end = 1e6"), "time.max_slabs"),
+    (
+        "end unreachable",
+        _fe("dt_max = 400.0", "dt_max = 1e-3").replace("end = 3000.0", "end = 1e6"),
+        "time.max_slabs",
+    ),
+    (
+        "max_slabs 1e8",
+        _fe("dt_max = 400.0", "dt_max = 1e-3\nmax_slabs = 100000000").replace("end = 3000.0", "end = 1e6"),
+        "time.max_slabs",
+    ),
     # meshes too large for the machine, refused from the scene's block counts
-    ("2D bulk_size 1e-6", replace(BASE_2D, "bulk_size = 2.5e-4", "bulk_size = 1e-6"),
-     "geometry.bulk_size"),
+    ("2D bulk_size 1e-6", replace(BASE_2D, "bulk_size = 2.5e-4", "bulk_size = 1e-6"), "geometry.bulk_size"),
     ("1D 7.5e9 cells", _fe("bulk_size = 1.0e-4", "bulk_size = 1e-12"), "geometry.bulk_size"),
     ("3D from dim only", 'model = "chemo-electric"\n[geometry]\ndim = 3\n', "geometry.dim"),
     # wrong types and garbage
@@ -83,9 +100,11 @@ def test_hostile_scene_exit_2_naming_key(name, text, key, tmp_path):
     assert key in line, line
 
 
-@pytest.mark.parametrize("data", [bytes(range(256)) * 4,
-                                  BASE_1D.encode().replace(b"# The", "# Thé".encode("latin-1"))],
-                         ids=["binary", "latin-1"])
+@pytest.mark.parametrize(
+    "data",
+    [bytes(range(256)) * 4, BASE_1D.encode().replace(b"# The", "# Thé".encode("latin-1"))],
+    ids=["binary", "latin-1"],
+)
 def test_non_utf8_scene_file(data, tmp_path):
     f = tmp_path / "s.toml"
     f.write_bytes(data)
@@ -130,6 +149,7 @@ def test_mesh_and_run_refuse_too_large(tmp_path):
 
 def test_strict_json_summary(tmp_path):
     from gelfem.outdir import write_summary
+
     write_summary(tmp_path / "summary.json", {"a": math.inf, "b": [1.0, math.nan], "c": {"d": -math.inf}})
     text = (tmp_path / "summary.json").read_text()
     s = json.loads(text, parse_constant=lambda c: pytest.fail(f"non-strict JSON {c}"))
@@ -142,8 +162,10 @@ def test_statistical_run_summary_is_strict_json(tmp_path):
     f.write_text(STATISTICAL)
     rc, _, err = cli("run", f, "--out", tmp_path / "o")
     assert rc == 0, err
-    s = json.loads((tmp_path / "o" / "summary.json").read_text(),
-                   parse_constant=lambda c: pytest.fail(f"non-strict JSON {c}"))
+    s = json.loads(
+        (tmp_path / "o" / "summary.json").read_text(),
+        parse_constant=lambda c: pytest.fail(f"non-strict JSON {c}"),
+    )
     assert s["status"] == "complete" and s["swelling_ratio"] > 1
 
 
@@ -152,6 +174,7 @@ def test_lattice_that_cannot_settle_stops_with_exit_3(tmp_path, monkeypatch):
     for more than 300 s and gave Q = 1); now the first miss ends the run: exit 3, one line,
     summary.json "incomplete" with the reason."""
     import gelfem.de.runner as der
+
     monkeypatch.setattr(der, "MAX_RELAX_STEPS", 5)
     f = tmp_path / "s.toml"
     f.write_text(replace(FIBER_ABS, "chem_steps = 40", "chem_steps = 2") + "\n[output]\npng = false\n")

@@ -1,6 +1,7 @@
 """Issue 14: output directories, signals, checkpoints and resume, errors under MPI.
 
 Runs are tiny 1D scenes (~800 equal-ish slabs in ~3 s) so that a signal can arrive mid-run."""
+
 import csv
 import json
 import os
@@ -15,9 +16,13 @@ from conftest import PYTHON, ROOT, mpi_env, run_cli
 from hostile import BASE_1D, STATISTICAL, cli, one_error_line, replace
 
 # 50 s of the 1D demo at dt_max = 0.1 s: ~800 slabs, a checkpoint every 100
-LONG_1D = (replace(replace(replace(BASE_1D, "end = 3000.0", "end = 50.0"), "dt_max = 400.0",
-                           "dt_max = 0.1\nmax_slabs = 1000"), "every = 5",
-                   "every = 200\ncheckpoint_every = 100\npng = false"))
+LONG_1D = replace(
+    replace(
+        replace(BASE_1D, "end = 3000.0", "end = 50.0"), "dt_max = 400.0", "dt_max = 0.1\nmax_slabs = 1000"
+    ),
+    "every = 5",
+    "every = 200\ncheckpoint_every = 100\npng = false",
+)
 PHYSICAL = ("final_time", "donnan_potential", "interface_potential", "min_concentration", "steps")
 
 
@@ -38,8 +43,13 @@ def _rows(out):
 
 def _start(args):
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    return subprocess.Popen([PYTHON, "-m", "gelfem.cli", *map(str, args)], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        [PYTHON, "-m", "gelfem.cli", *map(str, args)],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def _wait_rows(out, n, proc, timeout=120):
@@ -79,10 +89,14 @@ def test_out_must_be_usable_directory(tmp_path):
     f = _scene(tmp_path, STATISTICAL)
     afile = tmp_path / "afile"
     afile.write_text("x")
-    cases = [("run", "", "empty string"), ("run", afile, "is not a directory"),
-             ("run", afile / "sub", "is a file"), ("run", "/proc/self", "not writable"),
-             ("run", "/proc/gelfem-out", "cannot be created"),
-             ("curves", afile, "is not a directory")]
+    cases = [
+        ("run", "", "empty string"),
+        ("run", afile, "is not a directory"),
+        ("run", afile / "sub", "is a file"),
+        ("run", "/proc/self", "not writable"),
+        ("run", "/proc/gelfem-out", "cannot be created"),
+        ("curves", afile, "is not a directory"),
+    ]
     for cmd, out, text in cases:
         rc, _, err = cli(cmd, f, "--out", out)
         assert rc == 2 and text in one_error_line(err), (cmd, out, err)
@@ -97,8 +111,14 @@ def test_directory_in_use_and_earlier_run_cleared(tmp_path):
     f = _scene(tmp_path, STATISTICAL)
     out = tmp_path / "o"
     out.mkdir()
-    for name in ("fields.h5", "fields.xdmf", "particles.xdmf", "history.csv", "summary.json",
-                 "fields000003.pvtu"):
+    for name in (
+        "fields.h5",
+        "fields.xdmf",
+        "particles.xdmf",
+        "history.csv",
+        "summary.json",
+        "fields000003.pvtu",
+    ):
         (out / name).write_text("old run")
     (out / "notes.txt").write_text("the user's")
     sleeper = subprocess.Popen(["sleep", "60"])
@@ -106,11 +126,11 @@ def test_directory_in_use_and_earlier_run_cleared(tmp_path):
         (out / ".gelfem.lock").write_text(f"{sleeper.pid}\n")
         rc, _, err = cli("run", f, "--out", out)
         assert rc == 2 and f"is in use by pid {sleeper.pid}" in one_error_line(err)
-        assert (out / "fields.h5").exists()        # nothing touched
+        assert (out / "fields.h5").exists()  # nothing touched
     finally:
         sleeper.kill()
         sleeper.wait()
-    rc, _, err = cli("run", f, "--out", out)      # stale lock (dead pid) is taken over
+    rc, _, err = cli("run", f, "--out", out)  # stale lock (dead pid) is taken over
     assert rc == 0, err
     left = sorted(p.name for p in out.iterdir())
     assert left == ["notes.txt", "summary.json"], left
@@ -133,11 +153,14 @@ def test_second_run_into_busy_directory(tmp_path):
 
 # ---------------------------------------------------------------- early stops
 def test_max_slabs_reached_is_incomplete_exit_3(tmp_path):
-    text = replace(replace(LONG_1D, "dt_max = 0.1\nmax_slabs = 1000", "dt_max = 10.0\nmax_slabs = 20"),
-                   "end = 50.0", "end = 50.0")
+    text = replace(
+        replace(LONG_1D, "dt_max = 0.1\nmax_slabs = 1000", "dt_max = 10.0\nmax_slabs = 20"),
+        "end = 50.0",
+        "end = 50.0",
+    )
     f = _scene(tmp_path, text)
     rc, _, err = cli("check", f)
-    assert rc == 0, err                     # reachable in principle at dt_max
+    assert rc == 0, err  # reachable in principle at dt_max
     p = run_cli(["run", f, "--out", tmp_path / "o"], timeout=300)
     assert p.returncode == 3, p.stderr[-2000:]
     assert "Traceback" not in p.stderr
@@ -149,6 +172,7 @@ def test_max_slabs_reached_is_incomplete_exit_3(tmp_path):
 @pytest.mark.parametrize("sig,code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_signal_stops_cleanly_and_resume_finishes(sig, code, tmp_path, reference):
     import h5py
+
     f = _scene(tmp_path)
     out = tmp_path / "o"
     proc = _start(["run", f, "--out", out])
@@ -158,13 +182,15 @@ def test_signal_stops_cleanly_and_resume_finishes(sig, code, tmp_path, reference
     assert proc.returncode == code, err[-2000:]
     assert "Traceback" not in err
     last = [ln for ln in err.splitlines() if ln.startswith("gelfem:")]
-    assert last == [f"gelfem: interrupted at t = {_summary(out)['final_time']:.6g} s; resume with "
-                    f"gelfem run {f} --out {out} --resume"], err[-2000:]
+    assert last == [
+        f"gelfem: interrupted at t = {_summary(out)['final_time']:.6g} s; resume with "
+        f"gelfem run {f} --out {out} --resume"
+    ], err[-2000:]
     s = _summary(out)
     assert s["status"] == "interrupted" and 0 < s["final_time"] < 50.0
     rows = _rows(out)
-    assert len(rows) == s["steps"] + 2                    # header, t = 0, one per slab
-    with h5py.File(out / "fields.h5", "r") as h5:        # closed and readable
+    assert len(rows) == s["steps"] + 2  # header, t = 0, one per slab
+    with h5py.File(out / "fields.h5", "r") as h5:  # closed and readable
         assert len(h5["Function"].keys()) > 0
     assert (out / "fields.xdmf").stat().st_size > 0
     assert not (out / ".gelfem.lock").exists()
@@ -177,7 +203,7 @@ def test_signal_stops_cleanly_and_resume_finishes(sig, code, tmp_path, reference
     # values equal to the Newton tolerance (measured 1e-11 relative)
     _close(ref, done, 1e-9)
     rows = _rows(out)
-    assert [r[0] for r in rows] == [r[0] for r in ref_rows]   # no duplicated or missing rows
+    assert [r[0] for r in rows] == [r[0] for r in ref_rows]  # no duplicated or missing rows
 
 
 def test_kill_then_resume_equals_uninterrupted_run(tmp_path, reference):
@@ -185,10 +211,11 @@ def test_kill_then_resume_equals_uninterrupted_run(tmp_path, reference):
     checkpoint are readable; --resume ends with the uninterrupted run's summary (1e-10) and
     history, row for row."""
     import h5py
+
     f = _scene(tmp_path)
     out = tmp_path / "o"
     proc = _start(["run", f, "--out", out])
-    _wait_rows(out, 330, proc)      # past the checkpoints at 100, 200, 300 slabs and an output
+    _wait_rows(out, 330, proc)  # past the checkpoints at 100, 200, 300 slabs and an output
     proc.kill()
     proc.communicate(timeout=60)
     with h5py.File(out / "fields.h5", "r") as h5:
@@ -281,12 +308,13 @@ def test_swelling_gel_killed_after_an_output_resumes_exactly(tmp_path):
     that follows its last checkpoint; the resumed run does not write that step again (HDF5
     refuses a second dataset at one time) and ends with the uninterrupted summary."""
     import h5py
+
     f = _scene(tmp_path, CEM_1D)
     p = run_cli(["run", f, "--out", tmp_path / "ref"], timeout=600)
     assert p.returncode == 0, p.stderr[-2000:]
     out = tmp_path / "o"
     proc = _start(["run", f, "--out", out])
-    _wait_rows(out, 760, proc)       # checkpoint at 700, fields at 750
+    _wait_rows(out, 760, proc)  # checkpoint at 700, fields at 750
     proc.kill()
     proc.communicate(timeout=60)
     p = run_cli(["run", f, "--out", out, "--resume"], timeout=600)
@@ -299,7 +327,7 @@ def test_swelling_gel_killed_after_an_output_resumes_exactly(tmp_path):
     with h5py.File(tmp_path / "ref" / "fields.h5", "r") as h5:
         assert n_done == len(h5["Function"]["psi [V]"].keys())
     assert (out / "profiles.csv").read_text() == (tmp_path / "ref" / "profiles.csv").read_text()
-    assert not (out / "checkpoint.npz").exists()          # complete: nothing to resume
+    assert not (out / "checkpoint.npz").exists()  # complete: nothing to resume
 
 
 # ---------------------------------------------------------------- MPI
@@ -316,8 +344,10 @@ def test_errors_at_start_end_every_rank(tmp_path):
     f = _scene(tmp_path, replace(BASE_1D, "[geometry]", f'[geometry]\nmesh = "{bad}"'))
     afile = tmp_path / "afile"
     afile.write_text("x")
-    for args, text in ((["run", f, "--out", tmp_path / "o"], "geometry.mesh"),
-                       (["run", _scene(tmp_path, BASE_1D, "g.toml"), "--out", afile], "--out")):
+    for args, text in (
+        (["run", f, "--out", tmp_path / "o"], "geometry.mesh"),
+        (["run", _scene(tmp_path, BASE_1D, "g.toml"), "--out", afile], "--out"),
+    ):
         p = _mpirun(args)
         assert p.returncode == 2, p.stderr[-3000:]
         lines = [ln for ln in p.stderr.splitlines() if ln.startswith("gelfem:")]
@@ -362,5 +392,5 @@ def test_resume_on_two_ranks(tmp_path, reference):
     assert [r[0] for r in _rows(out)][:3] == [r[0] for r in reference[1]][:3]
 
 
-if __name__ == "__main__":   # pragma: no cover
+if __name__ == "__main__":  # pragma: no cover
     sys.exit(pytest.main([__file__, "-q"]))
