@@ -89,6 +89,14 @@ def cmd_run(args, comm) -> int:
                          f"{scene.numerics.coupling!r}) writes no checkpoints; run it again "
                          "without --resume")
     od = _on_root(comm, lambda: outdir.prepare(args.out, resume=args.resume))
+    if args.resume:
+        from .fem import checkpoint
+        try:
+            _on_root(comm, lambda: checkpoint.check(Path(args.out), scene))
+        except SceneError:
+            if od is not None:
+                od.release()
+            raise
     out = Path(args.out)
     t0 = time.perf_counter()
     _print(f"gelfem: model {scene.model!r} from {args.scene} -> {out.resolve()}")
@@ -119,6 +127,8 @@ def cmd_run(args, comm) -> int:
         summary = {"model": scene.model, "status": "incomplete", "reason": str(err)}
         _print(f"gelfem: run stopped: {err}", file=sys.stderr)
         code = 3
+    except SceneError:
+        raise
     except Exception as err:   # a bug: the summary says so, the traceback follows (main)
         summary = {"model": scene.model, "status": "incomplete",
                    "reason": f"internal error: {type(err).__name__}: {err}"}

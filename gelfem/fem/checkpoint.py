@@ -134,6 +134,11 @@ class Saved:
     arrays: dict
 
 
+def check(out: Path, scene) -> None:
+    """Before any work (one rank): the checkpoint is readable and of this scene."""
+    read(out, scene, MPI.COMM_SELF)
+
+
 def read(out: Path, scene, comm=MPI.COMM_WORLD) -> Saved:
     """The checkpoint of ``out`` on every rank (rank 0 reads); exit 2 (SceneError) when it is
     unreadable or its scene differs from ``scene`` (naming the key)."""
