@@ -213,21 +213,21 @@ def truss_forces3(I, J, ka, x, rest):
 
 
 @njit(**_JIT)
-def kick(v, F, m, free, half_h, decay):
-    """v <- (v + half_h F / m) * decay on the free components (free: 1, fixed: 0, as
-    Integrator._constrain: a fixed component gets no acceleration). v, F: (n, k)."""
+def kick(v, F, inv_m, free, half_h, decay):
+    """v <- (v + half_h a) decay, a = F / m on the free components (free = 1) and 0 on the
+    fixed ones (free = 0), as Integrator._constrain. v, F, free: (n, k); inv_m = 1/m (n,)."""
     for p in range(v.shape[0]):
+        s = half_h * inv_m[p]
         for k in range(v.shape[1]):
-            a = F[p, k] / m[p] if free[p, k] else 0.0
-            v[p, k] = (v[p, k] + half_h * a) * decay
+            v[p, k] = (v[p, k] + s * (F[p, k] * free[p, k])) * decay
 
 
 @njit(**_JIT)
-def kick_drift(v, F, x, m, free, half_h, decay, h):
-    """The first half of a velocity-Verlet step: kick (damped) then x <- x + h v."""
+def kick_drift(v, F, x, inv_m, free, half_h, decay, h):
+    """The first half of a velocity-Verlet step: the (damped) kick, then x <- x + h v."""
     for p in range(v.shape[0]):
+        s = half_h * inv_m[p]
         for k in range(v.shape[1]):
-            a = F[p, k] / m[p] if free[p, k] else 0.0
-            vk = (v[p, k] + half_h * a) * decay
+            vk = (v[p, k] + s * (F[p, k] * free[p, k])) * decay
             v[p, k] = vk
             x[p, k] += h * vk

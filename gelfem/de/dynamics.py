@@ -167,16 +167,18 @@ class Integrator:
         return st
 
     def _free_masks(self, st: State):
-        """(translational, rotational) masks, True where a component is free (cached)."""
+        """(translational, rotational) masks, 1 where a component is free and 0 where it is
+        fixed, and the inverse masses and inertias (cached)."""
         if self._free is None or self._free[0].shape != st.v.shape:
-            fv = np.ones(st.v.shape, bool)
+            fv = np.ones(st.v.shape)
             for axis, fix in enumerate((self.fix_x, self.fix_y, self.fix_z)):
                 if fix is not None:
-                    fv[fix, axis] = False
-            fw = np.ones((len(st.w), 1) if st.w.ndim == 1 else st.w.shape, bool)
+                    fv[fix, axis] = 0.0
+            fw = np.ones((len(st.w), 1) if st.w.ndim == 1 else st.w.shape)
             if self.fix_theta is not None:
-                fw[self.fix_theta] = False
-            self._free = (fv, fw)
+                fw[self.fix_theta] = 0.0
+            inv_i = 1.0 / self.inertia if self._rot else None
+            self._free = (fv, fw, 1.0 / self.mass, inv_i)
         return self._free
 
     def _step_compiled(self, st: State, rest: np.ndarray) -> State:
@@ -185,15 +187,15 @@ class Integrator:
         mod = kernels.compiled()
         h = self.dt
         decay = float(np.exp(-self.damping * h)) if self.damping else 1.0
-        fv, fw = self._free_masks(st)
+        fv, fw, inv_m, inv_i = self._free_masks(st)
         col = (lambda a: a[:, None] if a.ndim == 1 else a)      # views: updated in place
-        mod.kick_drift(st.v, st.F, st.x, self.mass, fv, 0.5 * h, decay, h)
+        mod.kick_drift(st.v, st.F, st.x, inv_m, fv, 0.5 * h, decay, h)
         if self._rot:
-            mod.kick_drift(col(st.w), col(st.M), col(st.theta), self.inertia, fw, 0.5 * h, decay, h)
+            mod.kick_drift(col(st.w), col(st.M), col(st.theta), inv_i, fw, 0.5 * h, decay, h)
         st.F, st.M, st.energy = _compiled_forces(self.beams, st.x, st.theta, rest)
-        mod.kick(st.v, st.F, self.mass, fv, 0.5 * h, 1.0)
+        mod.kick(st.v, st.F, inv_m, fv, 0.5 * h, 1.0)
         if self._rot:
-            mod.kick(col(st.w), col(st.M), self.inertia, fw, 0.5 * h, 1.0)
+            mod.kick(col(st.w), col(st.M), inv_i, fw, 0.5 * h, 1.0)
         return st
 
     def kinetic(self, st: State) -> float:

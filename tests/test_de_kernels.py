@@ -1,0 +1,181 @@
+"""The compiled (Numba) discrete-element kernels against the numpy ones, the reference: the
+same forces, moments and energy and the same velocity-Verlet step to 1e-12, 2D and 3D, for
+Euler-Bernoulli and Timoshenko beams and for the truss mode; the kernel choice; the truss
+mode against its energy and against LAMMPS's harmonic bonds (an independent code, when
+installed). Speed is in demos/benchmark_de.py, not here."""
+import math
+
+import numpy as np
+import pytest
+
+from gelfem.de import kernels, lammps
+from gelfem.de.calibrate import beam_set, calibrate, regular_block
+from gelfem.de.dynamics import Integrator, State, critical_step, forces
+from gelfem.de.lattice import beam_share
+from gelfem.de.truss import TrussSet, truss_forces, truss_of, truss_stiffness
+from gelfem.scene import SceneError
+
+needs_numba = pytest.mark.skipif(not kernels.numba_available(), reason="Numba is not installed")
+TOL = 1e-12
+
+
+def lattice(dim, n, timoshenko=False):
+    x, cells, beams, diag = regular_block(*([n] * dim))
+    x = x * 1e-4
+    alpha, gamma = calibrate(2.4e4, 0.3, dim, timoshenko)
+    share = beam_share(cells, beams) if dim == 3 else None
+    return x, beam_set(x, beams, diag, 2.4e4, alpha, gamma, 0.3, timoshenko, share)
+
+
+def disturbed(dim, x, b, seed=0, big=False):
+    """Positions, rotations and rest lengths off equilibrium; ``big``: a few chords turned by
+    up to a half turn (the kernel's atan2 branch outside its small-angle cone)."""
+    rng = np.random.default_rng(seed)
+    h = 1e-4
+    x = x + 0.05 * h * rng.standard_normal(x.shape)
+    if big:
+        k = rng.choice(len(x), 5, replace=False)
+        x[k] += h * rng.uniform(-1.5, 1.5, (5, dim))
+    theta = 0.05 * rng.standard_normal((len(x),) if dim == 2 else (len(x), 3))
+    rest = np.linalg.norm(b.d0, axis=1) * (1.0 + 0.02 * rng.random(len(b.i)))
+    return x, theta, rest
+
+
+def close(a, b, tol=TOL):
+    """max |a - b| at most tol times the largest |b| (the scale of the array)."""
+    return float(np.abs(a - b).max()) <= tol * float(np.abs(b).max())
+
+
+@needs_numba
+@pytest.mark.parametrize("dim,timoshenko,big", [(2, False, False), (2, True, True),
+                                                (3, False, False), (3, True, True)])
+def test_compiled_forces_are_the_numpy_forces(dim, timoshenko, big):
+    x0, b = lattice(dim, 6 if dim == 2 else 3, timoshenko)
+    x, theta, rest = disturbed(dim, x0, b, big=big)
+    Fn, Mn, En = forces(b, x, theta, rest, "numpy")
+    Fc, Mc, Ec = forces(b, x, theta, rest, "numba")
+    assert Fc.shape == Fn.shape and Mc.shape == Mn.shape
+    assert close(Fc, Fn) and close(Mc, Mn) and abs(Ec - En) <= TOL * abs(En)
+    t = truss_of(b)
+    Ft, _, Et = forces(t, x, theta, rest, "numba")
+    Fr, Mr, Er = forces(t, x, theta, rest, "numpy")
+    assert Mr is None and close(Ft, Fr) and abs(Et - Er) <= TOL * abs(Er)
+
+
+@needs_numba
+def test_compiled_atan2_is_libm_in_every_quadrant():
+    rng = np.random.default_rng(1)
+    y, x = rng.standard_normal((2, 20000)) * 10.0 ** rng.uniform(-8, 3, (2, 20000))
+    small = rng.uniform(-0.66, 0.66, 20000)        # the polynomial's cone |y| <= 0.66 x
+    y = np.r_[y, small, 0.0, -0.0, 1.0]
+    x = np.r_[x, np.ones(20000), 1.0, -1.0, 0.0]
+    fast = kernels.compiled().atan2
+    got = np.array([fast(a, c) for a, c in zip(y, x)])
+    ref = np.array([math.atan2(a, c) for a, c in zip(y, x)])
+    nz = ref != 0.0
+    assert np.all(got[~nz] == ref[~nz])
+    assert np.max(np.abs(got[nz] - ref[nz]) / np.abs(ref[nz])) <= 1e-15   # 1 ulp reached
+
+
+def _integrator(b, x, kernel, damping, fixes, dtc=None):
+    """Masses varying over the particles; the step (ARPACK's critical step varies in its last
+    digits from call to call) given or computed."""
+    mass = np.linspace(1.0, 2.0, len(x)) * 1e-5
+    inertia = mass * 1e-8 / 6
+    dtc = dtc or critical_step(b, x, mass, inertia)
+    return Integrator(b, mass, inertia, 0.5 * dtc, dtc, damping, *fixes, kernel=kernel)
+
+
+@needs_numba
+@pytest.mark.parametrize("dim,damping,truss", [(2, 0.0, False), (2, 3e4, False), (3, 0.0, False),
+                                               (3, 3e4, False), (2, 3e4, True), (3, 0.0, True)])
+def test_compiled_verlet_step_is_the_numpy_step(dim, damping, truss):
+    x0, b = lattice(dim, 6 if dim == 2 else 3)
+    x, theta, rest = disturbed(dim, x0, b, seed=2)
+    if truss:
+        b = truss_of(b)
+    side = np.flatnonzero(x0[:, 0] == 0.0)
+    fixes = (side, side[::2], side, side[::3] if dim == 3 else None)   # x, y, theta, z
+    rng = np.random.default_rng(4)
+    v = 1e-3 * rng.standard_normal(x.shape)
+    w = 1e1 * rng.standard_normal(theta.shape)
+    states, dtc = {}, None
+    for kernel in ("numpy", "numba"):
+        it = _integrator(b, x0, kernel, damping, fixes, dtc)
+        dtc = it.dt_crit
+        assert it.kernel == kernel
+        st = it.start(State(x.copy(), theta.copy(), v.copy(), w.copy()), rest)
+        states[kernel] = it.step(st, rest)
+    n, c = states["numpy"], states["numba"]
+    assert close(c.x - x, n.x - x) and close(c.v, n.v) and close(c.F, n.F)
+    assert abs(c.energy - n.energy) <= TOL * abs(n.energy)
+    if truss:
+        assert np.array_equal(c.theta, theta) and n.M is None and c.M is None
+    else:
+        assert close(c.theta - theta, n.theta - theta) and close(c.w, n.w) and close(c.M, n.M)
+    # the constraints hold: fixed components keep their velocity's decay only
+    assert np.allclose(c.v[side, 0], v[side, 0] * math.exp(-damping * it.dt), rtol=1e-14, atol=0)
+
+
+def test_kernel_choice_env_and_fallback(monkeypatch):
+    monkeypatch.setenv(kernels.ENV, "numpy")
+    assert kernels.choose() == "numpy"
+    x0, b = lattice(2, 3)
+    assert _integrator(b, x0, None, 0.0, (None,) * 4).kernel == "numpy"
+    monkeypatch.setenv(kernels.ENV, "fortran")
+    with pytest.raises(SceneError, match=kernels.ENV):
+        kernels.choose()
+    monkeypatch.delenv(kernels.ENV)
+    monkeypatch.setattr(kernels, "numba_available", lambda: False)
+    assert kernels.choose() == "numpy" and kernels.choose("auto") == "numpy"
+    with pytest.raises(SceneError, match="numba"):
+        kernels.choose("numba")
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_truss_forces_are_minus_the_energy_gradient(dim):
+    x0, b = lattice(dim, 3)
+    t = truss_of(b)
+    x, _, rest = disturbed(dim, x0, b, seed=5)
+    F, E = truss_forces(t, x, rest)
+    h = 1e-9
+    rng = np.random.default_rng(6)
+    for p, a in zip(rng.choice(len(x), 6, replace=False), rng.integers(0, dim, 6)):
+        xp, xm = x.copy(), x.copy()
+        xp[p, a] += h
+        xm[p, a] -= h
+        # independent energy: sum of k_a/2 (l - L)^2 over springs
+        energy = (lambda y: 0.5 * np.sum(t.ka * (np.linalg.norm(y[t.j] - y[t.i], axis=1) - rest) ** 2))
+        assert abs(E - energy(x)) <= 1e-13 * E
+        dE = (energy(xp) - energy(xm)) / (2 * h)
+        assert abs(F[p, a] + dE) <= 1e-6 * np.abs(F).max()
+    # the truss stiffness is minus the derivative of its forces at the stress-free state
+    rest0 = np.linalg.norm(b.d0, axis=1)
+    K = truss_stiffness(t, x0).toarray()
+    u = 1e-9 * rng.standard_normal(x0.shape)
+    dF = truss_forces(t, x0 + u, rest0)[0] - truss_forces(t, x0 - u, rest0)[0]
+    assert np.allclose(-0.5 * dF.ravel(), K @ u.ravel(), rtol=0, atol=1e-6 * np.abs(K @ u.ravel()).max())
+
+
+@pytest.mark.skipif(lammps.binary() is None, reason="LAMMPS (Debian package lammps) is not installed")
+@pytest.mark.parametrize("dim,n", [(2, 8), (3, 4)])
+def test_truss_mode_is_lammps_harmonic_bonds(dim, n, tmp_path):
+    """Same lattice, same springs (K = k_a/2), same step: LAMMPS's NVE velocity Verlet and
+    gelfem's truss mode (numpy, and compiled where Numba is) give the same motion."""
+    x, b = lattice(dim, n)
+    t = truss_of(b)
+    kind, ka, rest_t = lammps.bond_types(t.ka, np.linalg.norm(b.d0, axis=1) * 1.01)
+    t, rest = TrussSet(t.i, t.j, ka[kind], t.n_particles, dim), rest_t[kind]
+    mass = np.full(len(x), 1e-5)
+    dtc = critical_step(t, x, mass, mass)
+    steps = 300
+    ref = lammps.run(t, x, 1e-5, rest, 0.5 * dtc, steps, tmp_path)
+    for kernel in ("numpy",) + (("numba",) if kernels.numba_available() else ()):
+        it = Integrator(t, mass, mass, 0.5 * dtc, dtc, 0.0, kernel=kernel)
+        st = it.start(State(x.copy(), np.zeros(0), np.zeros_like(x), np.zeros(0)), rest)
+        for _ in range(steps):
+            st = it.step(st, rest)
+        u = np.abs(st.x - x).max()
+        assert u > 1e-3 * 1e-4      # it moved (1 % rest-length mismatch: ~1e-6 m)
+        assert np.abs(st.x - ref["x"]).max() <= 3e-12 * u
+        assert abs(st.energy - ref["pe"]) <= 1e-12 * ref["pe"]
