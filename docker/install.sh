@@ -11,7 +11,8 @@ what="${1:-none}"
 say() { echo "[gelfem setup] $*"; }
 
 APT_PKGS="python3-dolfinx-real python3-petsc4py python3-mpi4py python3-gmsh python3-meshio \
-python3-h5py python3-venv python3-dev python3-scipy python3-matplotlib libopenblas0-pthread openmpi-bin git ca-certificates"
+python3-h5py python3-venv python3-dev python3-scipy python3-matplotlib libopenblas0-pthread openmpi-bin \
+git ca-certificates python3-numba lammps"
 missing=""
 for p in $APT_PKGS; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"

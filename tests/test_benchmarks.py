@@ -25,6 +25,22 @@ def test_de_throughput_demo_writes_csv(tmp_path):
 
 
 @pytest.mark.benchmark
+def test_de_side_by_side_with_lammps_writes_csv(tmp_path):
+    """Short run of the DE benchmark with the LAMMPS comparison (truss mode against harmonic
+    bonds); without LAMMPS its columns are empty. The trajectories must agree: the same
+    springs, the same step."""
+    from gelfem.de import lammps
+    out = _run("benchmark_de.py", tmp_path, "--lammps", "--repeat", "2")
+    rows = list(csv.DictReader(open(tmp_path / "de_lammps.csv")))
+    assert {r["dim"] for r in rows} == {"2", "3"} and all(float(r["gelfem_steps_per_s"]) > 0 for r in rows)
+    if lammps.binary() is None:
+        assert all(r["lammps_steps_per_s"] == "" for r in rows) and "LAMMPS is not installed" in out
+    else:
+        assert all(float(r["ratio_gelfem_over_lammps"]) > 0 for r in rows)
+        assert all(float(r["trajectory_difference"]) < 1e-11 for r in rows)
+
+
+@pytest.mark.benchmark
 def test_chemo_electric_benchmark_writes_csv(tmp_path):
     _run("benchmark_chemo_electric.py", tmp_path)
     rows = list(csv.DictReader(open(tmp_path / "chemo_electric_np1.csv")))

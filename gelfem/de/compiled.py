@@ -11,7 +11,7 @@ import math
 import numpy as np
 from numba import njit
 
-_JIT = dict(nogil=True, cache=True, fastmath=False, error_model="numpy")
+_JIT = {"nogil": True, "cache": True, "fastmath": False, "error_model": "numpy"}
 
 # Cephes' rational approximation of atan on |t| <= 0.66 (relative error 1 ulp against libm,
 # tested): libm's atan2 took 60% of the 2D kernel's time, and the chord rotations of a

@@ -21,7 +21,7 @@ CHOICES = ("auto", "numpy", "numba")
 def numba_available() -> bool:
     try:
         import numba  # noqa: F401
-    except Exception:      # not installed, or built against another numpy
+    except ImportError:    # not installed, or built against another numpy
         return False
     return True
 

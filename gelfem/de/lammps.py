@@ -103,12 +103,12 @@ def run(t: TrussSet, x: np.ndarray, mass: float, rest: np.ndarray, dt: float, st
     env = dict(os.environ, OMP_NUM_THREADS="1", OMPI_ALLOW_RUN_AS_ROOT="1",
                OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1", OMPI_MCA_btl_tcp_if_include="lo")
     p = subprocess.run([exe, "-in", "in.lammps", "-log", "log.lammps", "-screen", "none", "-nocite"],
-                       cwd=work, env=env, capture_output=True, text=True, timeout=timeout)
+                       check=False, cwd=work, env=env, capture_output=True, text=True, timeout=timeout)
     log = (work / "log.lammps").read_text() if (work / "log.lammps").exists() else ""
     if p.returncode != 0:
         raise RuntimeError(f"LAMMPS failed ({p.returncode}): {(log + p.stdout + p.stderr)[-1500:]}")
     loop = re.search(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps", log)
-    thermo = re.findall(rf"^\s*{steps}\s+(\S+)\s+(\S+)\s*$", log, re.M)
+    thermo = re.findall(rf"^\s*{steps}\s+(\S+)\s+(\S+)\s*$", log, re.MULTILINE)
     res = {"loop_time": float(loop.group(1)), "procs": int(loop.group(2)),
            "pe": float(thermo[-1][0]) if thermo else float("nan"), "log": log}
     if dump:
