@@ -20,6 +20,10 @@ def forces(b, x, theta, rest, kernel: str | None = None):
     the numpy or the compiled kernel (``kernel``: see kernels.choose)."""
     if kernels.choose(kernel) == "numba":
         return _compiled_forces(b, x, theta, rest)
+    return _numpy_forces(b, x, theta, rest)
+
+
+def _numpy_forces(b, x, theta, rest):
     if isinstance(b, TrussSet):
         F, energy = truss_forces(b, x, rest)
         return F, None, energy
@@ -157,7 +161,7 @@ class Integrator:
         st.x += h * st.v
         if rot:
             st.theta += h * st.w
-        st.F, st.M, st.energy = forces(self.beams, st.x, st.theta, rest, "numpy")
+        st.F, st.M, st.energy = _numpy_forces(self.beams, st.x, st.theta, rest)
         a = st.F / self.mass[:, None]
         alpha = self._alpha(st.M) if rot else None
         self._constrain(a, alpha)

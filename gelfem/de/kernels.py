@@ -13,6 +13,8 @@ from __future__ import annotations
 import functools
 import os
 
+from ..scene import SceneError
+
 ENV = "GELFEM_DE_KERNEL"
 CHOICES = ("auto", "numpy", "numba")
 
@@ -28,7 +30,6 @@ def numba_available() -> bool:
 
 def choose(kernel: str | None = None) -> str:
     """'numpy' or 'numba' from ``kernel`` (else the environment variable, else 'auto')."""
-    from ..scene import SceneError
     asked = (kernel or os.environ.get(ENV) or "auto").strip().lower()
     if asked not in CHOICES:
         raise SceneError(f"{ENV}: unknown kernel {asked!r}; allowed: " + ", ".join(CHOICES))
