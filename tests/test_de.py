@@ -9,6 +9,7 @@ import pytest
 from conftest import ROOT, run_cli
 from de_checks import diffusion_rate, energy_and_blowup, patch_expansion
 from gelfem import scene as scn
+from gelfem.de import kernels
 from gelfem.de import model as dem
 from gelfem.de.calibrate import block_moduli, calibrate, regular_block
 from gelfem.de.chemistry import conductance
@@ -76,6 +77,7 @@ def test_fiber_demo_swells_to_statistical_ratio(tmp_path):
     assert s["gel_center"]["Cl"] == pytest.approx(
         2 * 1.0 / (math.sqrt(s["fixed_charge_center"]**2 + 4) + s["fixed_charge_center"]), rel=0.05)
     assert s["mechanical_step"] < s["critical_step"]
+    assert s["force_kernel"] == kernels.choose()
     for f in ("particles.xdmf", "particles.h5", "particles.png", "outline.png", "swelling.png",
               "history.csv"):
         assert (tmp_path / f).stat().st_size > 0

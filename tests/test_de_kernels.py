@@ -3,11 +3,13 @@ same forces, moments and energy and the same velocity-Verlet step to 1e-12, 2D a
 Euler-Bernoulli and Timoshenko beams and for the truss mode; the kernel choice; the truss
 mode against its energy and against LAMMPS's harmonic bonds (an independent code, when
 installed). Speed is in demos/benchmark_de.py, not here."""
+import json
 import math
 
 import numpy as np
 import pytest
 
+from conftest import ROOT, run_cli
 from gelfem.de import kernels, lammps
 from gelfem.de.calibrate import beam_set, calibrate, regular_block
 from gelfem.de.dynamics import Integrator, State, critical_step, forces
@@ -179,3 +181,51 @@ def test_truss_mode_is_lammps_harmonic_bonds(dim, n, tmp_path):
         assert u > 1e-3 * 1e-4      # it moved (1 % rest-length mismatch: ~1e-6 m)
         assert np.abs(st.x - ref["x"]).max() <= 3e-12 * u
         assert abs(st.energy - ref["pe"]) <= 1e-12 * ref["pe"]
+
+
+@needs_numba
+def test_fiber_demo_same_with_either_kernel(tmp_path, monkeypatch):
+    """The whole discrete-element run (chemistry, damped relaxation to steady state) gives
+    the same summary with the compiled and with the numpy kernel."""
+    summaries = {}
+    for kernel in ("numpy", "numba"):
+        monkeypatch.setenv(kernels.ENV, kernel)
+        p = run_cli(["run", ROOT / "demos" / "fiber.toml", "--out", tmp_path / kernel])
+        assert p.returncode == 0, p.stderr[-3000:]
+        summaries[kernel] = json.loads((tmp_path / kernel / "summary.json").read_text())
+    n, c = summaries["numpy"], summaries["numba"]
+    assert n["force_kernel"] == "numpy" and c["force_kernel"] == "numba"
+    assert c["mechanical_steps"] == n["mechanical_steps"]
+    assert c["swelling_ratio"] == pytest.approx(n["swelling_ratio"], rel=1e-10, abs=0)
+    assert c["gel_center"]["Cl"] == pytest.approx(n["gel_center"]["Cl"], rel=1e-10, abs=0)
+
+
+def test_unknown_kernel_is_exit_2_naming_the_variable(tmp_path, monkeypatch):
+    monkeypatch.setenv(kernels.ENV, "fortran")
+    p = run_cli(["run", ROOT / "demos" / "fiber.toml", "--out", tmp_path])
+    assert p.returncode == 2
+    last = p.stderr.strip().splitlines()[-1]
+    assert kernels.ENV in last and "allowed" in last
+
+
+def test_without_numba_the_numpy_path_runs():
+    """A machine without Numba (its import fails) runs the numpy kernels, and one step moves."""
+    import subprocess
+    import sys
+    code = (
+        "import sys; sys.modules['numba'] = None\n"
+        "import numpy as np\n"
+        "from gelfem.de import kernels\n"
+        "from gelfem.de.calibrate import beam_set, calibrate, regular_block\n"
+        "from gelfem.de.dynamics import Integrator, State\n"
+        "x, cells, beams, diag = regular_block(3, 3)\n"
+        "b = beam_set(x, beams, diag, 1.0, *calibrate(1.0, 0.3, 2))\n"
+        "it = Integrator(b, np.ones(len(x)), np.ones(len(x)), 0.1, 0.2)\n"
+        "rest = 1.01 * np.linalg.norm(b.d0, axis=1)\n"
+        "st = it.start(State(x.copy(), np.zeros(len(x)), np.zeros_like(x), np.zeros(len(x))), rest)\n"
+        "st = it.step(st, rest)\n"
+        "print(kernels.numba_available(), it.kernel, float(np.abs(st.x - x).max()) > 0)\n")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                       check=False, cwd=ROOT)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert p.stdout.split() == ["False", "numpy", "True"]

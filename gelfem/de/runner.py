@@ -84,6 +84,7 @@ def run(scene, out: Path, log=print) -> dict:
                  "h_min_over_debye": h_min / st_c.debye_gel},
         "steps": len(times) - 1, "newton_iterations": None, "mechanical_steps": mech_steps,
         "critical_step": m.integrator.dt_crit, "mechanical_step": m.integrator.dt,
+        "force_kernel": m.integrator.kernel,
         "youngs_modulus": m.youngs, "poisson_ratio": m.poisson,
         "fixed_charge_moles_change": abs(float((ch.c_fixed * ch.volume).sum() - m.n_fixed.sum()))
         / float(m.n_fixed.sum()),
