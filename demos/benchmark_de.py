@@ -8,7 +8,10 @@
 # by gelfem's truss mode and by LAMMPS (Debian's `lmp`, harmonic bonds, NVE) from the same
 # data: steps/s of both and their ratio, and how far apart the two trajectories end.
 # Every time is the best of --repeat runs (the machine is shared: the best is the least
-# disturbed). Writes de_throughput.csv and de_lammps.csv.
+# disturbed), as wall time and as the process's CPU time (*_cpu_* columns: on a loaded
+# machine the wall time counts the other processes' turns too; LAMMPS's CPU time is its
+# loop time times its "% CPU use"). The LAMMPS ratio is of CPU times (ratio_wall: of wall
+# times). Writes de_throughput.csv and de_lammps.csv.
 #
 #     python demos/benchmark_de.py [--quick] [--out out/benchmark] [--repeat 3]
 #                                  [--kernels numpy,numba] [--lammps | --no-lammps]
@@ -42,11 +45,12 @@ def lattice(n, dim=2):
 
 
 def timed(fn, min_time=0.5, repeat=1):
-    """Seconds per call: the best over ``repeat`` blocks of calls lasting min_time each."""
+    """(wall, CPU) seconds per call: each the best over ``repeat`` blocks of calls lasting
+    min_time each."""
     fn()
-    best = float("inf")
+    best, best_cpu = float("inf"), float("inf")
     for _ in range(repeat):
-        k, t0 = 0, time.perf_counter()
+        k, t0, c0 = 0, time.perf_counter(), time.process_time()
         while True:
             fn()
             k += 1
@@ -54,7 +58,8 @@ def timed(fn, min_time=0.5, repeat=1):
             if dt > min_time:
                 break
         best = min(best, dt / k)
-    return best
+        best_cpu = min(best_cpu, (time.process_time() - c0) / k)
+    return best, best_cpu
 
 
 def throughput(sizes, names, min_time, repeat):
@@ -68,18 +73,21 @@ def throughput(sizes, names, min_time, repeat):
         inertia = mass * 1e-8 / 6
         dtc = critical_step(b, x, mass, inertia) if len(x) < 2e4 else 1e-6
         for name in names:
-            t_force = timed(lambda b=b, x=x, theta=theta, rest=rest, name=name: forces(b, x, theta, rest, name),
-                            min_time, repeat)
+            t_force, c_force = timed(lambda b=b, x=x, theta=theta, rest=rest, name=name:
+                                     forces(b, x, theta, rest, name), min_time, repeat)
             integ = Integrator(b, mass, inertia, 0.5 * dtc, dtc, 100.0, kernel=name)
             st = integ.start(State(x.copy(), theta.copy(), np.zeros_like(x), np.zeros(rot)), rest)
-            t_step = timed(lambda integ=integ, st=st, rest=rest: integ.step(st, rest), min_time, repeat)
+            t_step, c_step = timed(lambda integ=integ, st=st, rest=rest: integ.step(st, rest), min_time,
+                                   repeat)
             nb = len(b.i)
             rows.append({"dim": dim, "beams": nb, "particles": len(x), "kernel": name,
                          "force_eval_s": t_force, "beam_evals_per_s": nb / t_force,
-                         "steps_per_s": 1.0 / t_step})
+                         "steps_per_s": 1.0 / t_step, "force_eval_cpu_s": c_force,
+                         "beam_evals_per_cpu_s": nb / c_force, "steps_per_cpu_s": 1.0 / c_step})
             print(f"{dim}D {nb:8d} beams  {len(x):7d} particles  {name:5s}  force "
                   f"{t_force * 1e3:8.3f} ms  {nb / t_force:10.3e} beam evaluations/s  "
-                  f"{1 / t_step:9.1f} steps/s", flush=True)
+                  f"{1 / t_step:9.1f} steps/s  (CPU time: {nb / c_force:10.3e} beam evaluations/s  "
+                  f"{1 / c_step:9.1f} steps/s)", flush=True)
     return rows
 
 
@@ -92,14 +100,15 @@ def truss_case(n, dim):
 
 
 def gelfem_truss(t, x, rest, mass, dt, steps, name):
-    """(seconds for ``steps`` steps from rest, final positions), gelfem's truss mode."""
+    """(wall and CPU seconds for ``steps`` steps from rest, final positions), gelfem's truss
+    mode."""
     m = np.full(len(x), mass)
     integ = Integrator(t, m, m, dt, dt, 0.0, kernel=name)
     st = integ.start(State(x.copy(), np.zeros(0), np.zeros_like(x), np.zeros(0)), rest)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for _ in range(steps):
         integ.step(st, rest)
-    return time.perf_counter() - t0, st.x
+    return time.perf_counter() - t0, time.process_time() - c0, st.x
 
 
 def side_by_side(sizes, names, steps, repeat, work):
@@ -111,31 +120,32 @@ def side_by_side(sizes, names, steps, repeat, work):
     for dim, n in sizes:
         x, t, rest = truss_case(n, dim)
         dt = 0.9 * _gershgorin_step(t, np.full(len(x), mass))
-        best = {name: float("inf") for name in names}
-        best_l, final, ref = float("inf"), {}, None
+        best = {name: [float("inf")] * 2 for name in names}          # wall, CPU
+        best_l, final, ref = [float("inf")] * 2, {}, None
         for name in names:                                     # compile, warm the caches
             gelfem_truss(t, x, rest, mass, dt, 2, name)
         for _ in range(repeat):
             if exe:
                 ref = lammps.run(t, x, mass, rest, dt, steps, work / f"truss{dim}d_{n}")
-                best_l = min(best_l, ref["loop_time"])
+                best_l = [min(best_l[0], ref["loop_time"]), min(best_l[1], ref["cpu_time"])]
             for name in names:
-                sec, final[name] = gelfem_truss(t, x, rest, mass, dt, steps, name)
-                best[name] = min(best[name], sec)
+                sec, cpu, final[name] = gelfem_truss(t, x, rest, mass, dt, steps, name)
+                best[name] = [min(best[name][0], sec), min(best[name][1], cpu)]
         for name in names:
-            g = steps / best[name]
+            g, gc = steps / best[name][0], steps / best[name][1]
             row = {"dim": dim, "bonds": len(t.i), "particles": len(x), "steps": steps,
-                   "kernel": name, "gelfem_steps_per_s": g, "lammps_steps_per_s": "",
-                   "ratio_gelfem_over_lammps": "", "trajectory_difference": ""}
-            line = f"{dim}D truss {len(t.i):8d} bonds  {name:5s}  gelfem {g:8.1f} steps/s"
+                   "kernel": name, "gelfem_steps_per_s": g, "gelfem_steps_per_cpu_s": gc,
+                   "lammps_steps_per_s": "", "lammps_steps_per_cpu_s": "",
+                   "ratio_gelfem_over_lammps": "", "ratio_wall": "", "trajectory_difference": ""}
+            line = f"{dim}D truss {len(t.i):8d} bonds  {name:5s}  gelfem {gc:8.1f} steps/CPU s"
             if exe:
                 u = float(np.abs(ref["x"] - x).max())
                 diff = float(np.abs(final[name] - ref["x"]).max()) / u
-                lmp_rate = steps / best_l
-                row.update(lammps_steps_per_s=lmp_rate, ratio_gelfem_over_lammps=g / lmp_rate,
-                           trajectory_difference=diff)
-                line += (f"  LAMMPS {lmp_rate:8.1f} steps/s  ratio {g / lmp_rate:5.2f}  "
-                         f"positions apart {diff:.1e} of the displacement")
+                lw, lc = steps / best_l[0], steps / best_l[1]
+                row.update(lammps_steps_per_s=lw, lammps_steps_per_cpu_s=lc,
+                           ratio_gelfem_over_lammps=gc / lc, ratio_wall=g / lw, trajectory_difference=diff)
+                line += (f"  LAMMPS {lc:8.1f} steps/CPU s  ratio {gc / lc:5.2f} (wall: {g:7.1f} / "
+                         f"{lw:7.1f} = {g / lw:5.2f})  positions apart {diff:.1e} of the displacement")
             rows.append(row)
             print(line, flush=True)
     return rows

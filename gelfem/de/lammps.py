@@ -84,7 +84,8 @@ def input_script(dim: int, dt: float, steps: int, skin: float, dump: str | None)
 def run(t: TrussSet, x: np.ndarray, mass: float, rest: np.ndarray, dt: float, steps: int,
         workdir, dump: bool = True, timeout: float = 600.0) -> dict:
     """Run LAMMPS on the springs from positions x at rest (zero velocities) for ``steps``
-    steps of ``dt``; returns loop_time (s, LAMMPS's own timing of the steps), pe (final
+    steps of ``dt``; returns loop_time (s, LAMMPS's own wall time of the steps), cpu_time
+    (the loop's CPU time, from LAMMPS's "% CPU use"), pe (final
     bond energy) and x (final positions, when ``dump``). ``rest`` and t.ka must already be
     one value per bond type (see bond_types)."""
     exe = binary()
@@ -109,7 +110,9 @@ def run(t: TrussSet, x: np.ndarray, mass: float, rest: np.ndarray, dt: float, st
         raise RuntimeError(f"LAMMPS failed ({p.returncode}): {(log + p.stdout + p.stderr)[-1500:]}")
     loop = re.search(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps", log)
     thermo = re.findall(rf"^\s*{steps}\s+(\S+)\s+(\S+)\s*$", log, re.MULTILINE)
+    cpu = re.search(r"([0-9.]+)% CPU use", log)      # CPU time / wall time of the loop
     res = {"loop_time": float(loop.group(1)), "procs": int(loop.group(2)),
+           "cpu_time": float(loop.group(1)) * float(cpu.group(1)) / 100.0 if cpu else float("nan"),
            "pe": float(thermo[-1][0]) if thermo else float("nan"), "log": log}
     if dump:
         rows = np.loadtxt(work / "final.dump", skiprows=9)
