@@ -3,6 +3,7 @@ same forces, moments and energy and the same velocity-Verlet step to 1e-12, 2D a
 Euler-Bernoulli and Timoshenko beams and for the truss mode; the kernel choice; the truss
 mode against its energy and against LAMMPS's harmonic bonds (an independent code, when
 installed). Speed is in demos/benchmark_de.py, not here."""
+
 import json
 import math
 
@@ -49,8 +50,9 @@ def close(a, b, tol=TOL):
 
 
 @needs_numba
-@pytest.mark.parametrize("dim,timoshenko,big", [(2, False, False), (2, True, True),
-                                                (3, False, False), (3, True, True)])
+@pytest.mark.parametrize(
+    "dim,timoshenko,big", [(2, False, False), (2, True, True), (3, False, False), (3, True, True)]
+)
 def test_compiled_forces_are_the_numpy_forces(dim, timoshenko, big):
     x0, b = lattice(dim, 6 if dim == 2 else 3, timoshenko)
     x, theta, rest = disturbed(dim, x0, b, big=big)
@@ -68,7 +70,7 @@ def test_compiled_forces_are_the_numpy_forces(dim, timoshenko, big):
 def test_compiled_atan2_is_libm_in_every_quadrant():
     rng = np.random.default_rng(1)
     y, x = rng.standard_normal((2, 20000)) * 10.0 ** rng.uniform(-8, 3, (2, 20000))
-    small = rng.uniform(-0.66, 0.66, 20000)        # the polynomial's cone |y| <= 0.66 x
+    small = rng.uniform(-0.66, 0.66, 20000)  # the polynomial's cone |y| <= 0.66 x
     y = np.r_[y, small, 0.0, -0.0, 1.0]
     x = np.r_[x, np.ones(20000), 1.0, -1.0, 0.0]
     fast = kernels.compiled().atan2
@@ -76,7 +78,7 @@ def test_compiled_atan2_is_libm_in_every_quadrant():
     ref = np.array([math.atan2(a, c) for a, c in zip(y, x)])
     nz = ref != 0.0
     assert np.all(got[~nz] == ref[~nz])
-    assert np.max(np.abs(got[nz] - ref[nz]) / np.abs(ref[nz])) <= 1e-15   # 1 ulp reached
+    assert np.max(np.abs(got[nz] - ref[nz]) / np.abs(ref[nz])) <= 1e-15  # 1 ulp reached
 
 
 def _integrator(b, x, kernel, damping, fixes, dtc=None):
@@ -89,15 +91,17 @@ def _integrator(b, x, kernel, damping, fixes, dtc=None):
 
 
 @needs_numba
-@pytest.mark.parametrize("dim,damping,truss", [(2, 0.0, False), (2, 3e4, False), (3, 0.0, False),
-                                               (3, 3e4, False), (2, 3e4, True), (3, 0.0, True)])
+@pytest.mark.parametrize(
+    "dim,damping,truss",
+    [(2, 0.0, False), (2, 3e4, False), (3, 0.0, False), (3, 3e4, False), (2, 3e4, True), (3, 0.0, True)],
+)
 def test_compiled_verlet_step_is_the_numpy_step(dim, damping, truss):
     x0, b = lattice(dim, 6 if dim == 2 else 3)
     x, theta, rest = disturbed(dim, x0, b, seed=2)
     if truss:
         b = truss_of(b)
     side = np.flatnonzero(x0[:, 0] == 0.0)
-    fixes = (side, side[::2], side, side[::3] if dim == 3 else None)   # x, y, theta, z
+    fixes = (side, side[::2], side, side[::3] if dim == 3 else None)  # x, y, theta, z
     rng = np.random.default_rng(4)
     v = 1e-3 * rng.standard_normal(x.shape)
     w = 1e1 * rng.standard_normal(theta.shape)
@@ -140,14 +144,17 @@ def test_truss_forces_are_minus_the_energy_gradient(dim):
     t = truss_of(b)
     x, _, rest = disturbed(dim, x0, b, seed=5)
     F, E = truss_forces(t, x, rest)
+
+    def energy(y):
+        """independent energy: sum of k_a/2 (l - L)^2 over the springs"""
+        return 0.5 * np.sum(t.ka * (np.linalg.norm(y[t.j] - y[t.i], axis=1) - rest) ** 2)
+
     h = 1e-9
     rng = np.random.default_rng(6)
     for p, a in zip(rng.choice(len(x), 6, replace=False), rng.integers(0, dim, 6)):
         xp, xm = x.copy(), x.copy()
         xp[p, a] += h
         xm[p, a] -= h
-        # independent energy: sum of k_a/2 (l - L)^2 over springs
-        energy = (lambda y: 0.5 * np.sum(t.ka * (np.linalg.norm(y[t.j] - y[t.i], axis=1) - rest) ** 2))
         assert abs(E - energy(x)) <= 1e-13 * E
         dE = (energy(xp) - energy(xm)) / (2 * h)
         assert abs(F[p, a] + dE) <= 1e-6 * np.abs(F).max()
@@ -178,7 +185,7 @@ def test_truss_mode_is_lammps_harmonic_bonds(dim, n, tmp_path):
         for _ in range(steps):
             st = it.step(st, rest)
         u = np.abs(st.x - x).max()
-        assert u > 1e-3 * 1e-4      # it moved (1 % rest-length mismatch: ~1e-6 m)
+        assert u > 1e-3 * 1e-4  # it moved (1 % rest-length mismatch: ~1e-6 m)
         assert np.abs(st.x - ref["x"]).max() <= 3e-12 * u
         assert abs(st.energy - ref["pe"]) <= 1e-12 * ref["pe"]
 
@@ -212,6 +219,7 @@ def test_without_numba_the_numpy_path_runs():
     """A machine without Numba (its import fails) runs the numpy kernels, and one step moves."""
     import subprocess
     import sys
+
     code = (
         "import sys; sys.modules['numba'] = None\n"
         "import numpy as np\n"
@@ -224,8 +232,10 @@ def test_without_numba_the_numpy_path_runs():
         "rest = 1.01 * np.linalg.norm(b.d0, axis=1)\n"
         "st = it.start(State(x.copy(), np.zeros(len(x)), np.zeros_like(x), np.zeros(len(x))), rest)\n"
         "st = it.step(st, rest)\n"
-        "print(kernels.numba_available(), it.kernel, float(np.abs(st.x - x).max()) > 0)\n")
-    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
-                       check=False, cwd=ROOT)
+        "print(kernels.numba_available(), it.kernel, float(np.abs(st.x - x).max()) > 0)\n"
+    )
+    p = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=False, cwd=ROOT
+    )
     assert p.returncode == 0, p.stderr[-2000:]
     assert p.stdout.split() == ["False", "numpy", "True"]

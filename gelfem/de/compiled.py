@@ -4,6 +4,7 @@ particles, computes the beam and scatters into the particle forces at once (no t
 the numpy kernels are memory-bound on them), plus the fused half-kick/drift of velocity
 Verlet. Imported only through kernels.py (this module imports Numba); the numpy kernels stay
 the reference: tests require the same forces and Verlet step to 1e-12."""
+
 from __future__ import annotations
 
 import math
@@ -16,10 +17,20 @@ _JIT = {"nogil": True, "cache": True, "fastmath": False, "error_model": "numpy"}
 # Cephes' rational approximation of atan on |t| <= 0.66 (relative error 1 ulp against libm,
 # tested): libm's atan2 took 60% of the 2D kernel's time, and the chord rotations of a
 # lattice are small, so nearly every beam takes this branch (atan2 for the others).
-_P = (-8.750608600031904122785e-1, -1.615753718733365076637e1, -7.500855792314704667340e1,
-      -1.228866684490136173410e2, -6.485021904942025371773e1)
-_Q = (2.485846490142306297962e1, 1.650270098316988542046e2, 4.328810604912902668951e2,
-      4.853903996359136964868e2, 1.945506571482613964425e2)
+_P = (
+    -8.750608600031904122785e-1,
+    -1.615753718733365076637e1,
+    -7.500855792314704667340e1,
+    -1.228866684490136173410e2,
+    -6.485021904942025371773e1,
+)
+_Q = (
+    2.485846490142306297962e1,
+    1.650270098316988542046e2,
+    4.328810604912902668951e2,
+    4.853903996359136964868e2,
+    1.945506571482613964425e2,
+)
 ATAN_BRANCH = 0.66
 
 
@@ -146,7 +157,7 @@ def beam_forces3(I, J, n0, ka, kb, kc, kt, x, theta, rest):
         wn = wx * nx + wy * ny + wz * nz
         stretch = l - rest[e]
         N = ka[e] * stretch
-        fx = (wx - wn * nx) * il - N * nx      # force on j; on i its opposite
+        fx = (wx - wn * nx) * il - N * nx  # force on j; on i its opposite
         fy = (wy - wn * ny) * il - N * ny
         fz = (wz - wn * nz) * il - N * nz
         F[j, 0] += fx
@@ -161,9 +172,12 @@ def beam_forces3(I, J, n0, ka, kb, kc, kt, x, theta, rest):
         M[j, 0] -= mjx + tnx
         M[j, 1] -= mjy + tny
         M[j, 2] -= mjz + tnz
-        energy += (0.5 * ka[e] * stretch * stretch
-                   + kb[e] * (aix * aix + aiy * aiy + aiz * aiz + ajx * ajx + ajy * ajy + ajz * ajz)
-                   + kce * (aix * ajx + aiy * ajy + aiz * ajz) + 0.5 * kt[e] * twist * twist)
+        energy += (
+            0.5 * ka[e] * stretch * stretch
+            + kb[e] * (aix * aix + aiy * aiy + aiz * aiz + ajx * ajx + ajy * ajy + ajz * ajz)
+            + kce * (aix * ajx + aiy * ajy + aiz * ajz)
+            + 0.5 * kt[e] * twist * twist
+        )
     return F, M, energy
 
 

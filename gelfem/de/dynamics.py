@@ -65,6 +65,11 @@ def _compiled_forces(b, x, theta, rest):
     return kern(*args, x, theta, rest)
 
 
+def _columns(a):
+    """(n, k) view of a per-particle array: (n,) as (n, 1), updated in place through it."""
+    return a[:, None] if a.ndim == 1 else a
+
+
 class UnstableStep(ValueError):
     """A time step above the explicit critical step."""
 
@@ -192,7 +197,7 @@ class Integrator:
         h = self.dt
         decay = float(np.exp(-self.damping * h)) if self.damping else 1.0
         fv, fw, inv_m, inv_i = self._free_masks(st)
-        col = (lambda a: a[:, None] if a.ndim == 1 else a)      # views: updated in place
+        col = _columns
         mod.kick_drift(st.v, st.F, st.x, inv_m, fv, 0.5 * h, decay, h)
         if self._rot:
             mod.kick_drift(col(st.w), col(st.M), col(st.theta), inv_i, fw, 0.5 * h, decay, h)

@@ -8,6 +8,7 @@ beams). Chosen here only, once per integrator:
 
 Numba comes from Debian (python3-numba, installed by docker/install.sh), matched there to
 Debian's numpy on both supported releases; a machine without it runs the numpy path."""
+
 from __future__ import annotations
 
 import functools
@@ -23,7 +24,7 @@ CHOICES = ("auto", "numpy", "numba")
 def numba_available() -> bool:
     try:
         import numba  # noqa: F401
-    except ImportError:    # not installed, or built against another numpy
+    except ImportError:  # not installed, or built against another numpy
         return False
     return True
 
@@ -38,12 +39,12 @@ def choose(kernel: str | None = None) -> str:
     if numba_available():
         return "numba"
     if asked == "numba":
-        raise SceneError(f"{ENV}=numba: Numba is not installed (Debian: python3-numba); "
-                         "allowed: auto, numpy")
+        raise SceneError(f"{ENV}=numba: Numba is not installed (Debian: python3-numba); allowed: auto, numpy")
     return "numpy"
 
 
 def compiled():
     """The module of compiled kernels (imports Numba; compiles on first call of each)."""
     from . import compiled as mod
+
     return mod

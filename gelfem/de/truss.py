@@ -4,6 +4,7 @@ against which demos/benchmark_de.py measures the integrator.
 
 Spring e joins particles i, j; d = x_j - x_i, l = |d|:
   E = k_a/2 (l - L_rest)^2,   F_i = k_a (l - L_rest) d / l = -F_j."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -15,7 +16,7 @@ import numpy as np
 class TrussSet:
     i: np.ndarray
     j: np.ndarray
-    ka: np.ndarray        # (nb,) axial stiffness, N/m (2D: per unit thickness)
+    ka: np.ndarray  # (nb,) axial stiffness, N/m (2D: per unit thickness)
     n_particles: int
     dim: int
 
@@ -42,6 +43,7 @@ def truss_stiffness(t: TrussSet, x0: np.ndarray):
     """Linearised stiffness (dim n x dim n, sparse) at the stress-free positions x0:
     k_a n n^T blocks."""
     import scipy.sparse as sp
+
     d = x0[t.j] - x0[t.i]
     nvec = d / np.linalg.norm(d, axis=1)[:, None]
     blk = t.ka[:, None, None] * nvec[:, :, None] * nvec[:, None, :]
@@ -54,5 +56,4 @@ def truss_stiffness(t: TrussSet, x0: np.ndarray):
         cols.append(np.tile(b, (1, D)).ravel())
         vals.append(s * blk.ravel())
     n = D * t.n_particles
-    return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                         shape=(n, n))
+    return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
