@@ -187,63 +187,57 @@ def check_mesh_file(scene) -> MeshFileInfo:
 
 # ---------------------------------------------------------------- PETSc options
 def check_petsc_options(scene) -> None:
-    """Set the scene's [numerics.petsc] options on a throwaway SNES/KSP and let PETSc judge
-    them; an option PETSc rejects is named (exit 2) before any mesh is built."""
+    """Set the scene's [numerics.petsc] options, over the solver's defaults, on a throwaway
+    SNES whose KSP is set up on a 2x2 matrix, and let PETSc judge them (types, solver
+    packages, numbers); an option PETSc rejects is named (exit 2) before any mesh is built.
+    (Option names PETSc does not know are ignored by PETSc, and so here.)"""
     opts = dict(scene.numerics.petsc)
     if not opts or not finite_element(scene):
         return
     from petsc4py import PETSc
 
+    from .fem.newton import DEFAULTS_ITERATIVE, DEFAULTS_LU
+
+    defaults = dict(DEFAULTS_LU if scene.numerics.solver == "lu" else DEFAULTS_ITERATIVE)
+    err = _trial(PETSc, {**defaults, **opts})
+    if err is None:
+        return
+    bad = next((k for k in opts if _trial(PETSc, {**defaults, k: opts[k]}) is not None), None)
+    bad = bad or next(iter(opts))
+    raise SceneError(f"numerics.petsc.{bad}: PETSc rejects {opts[bad]!r} ({_petsc_text(err)})")
+
+
+def _trial(PETSc, options: dict):
+    """The PETSc error of a solver set up with ``options`` (None if it sets up)."""
     db = PETSc.Options()
     prefix = "gelfem_check_"
-    names = []
+    for k, v in options.items():
+        db[prefix + k] = v
+    snes = PETSc.SNES().create(PETSc.COMM_SELF)
+    A = PETSc.Mat().createAIJ([2, 2], nnz=1, comm=PETSc.COMM_SELF)
     try:
-        for name, value in opts.items():
-            db[prefix + name] = value
-            names.append(name)
-        for name in names:
-            snes = PETSc.SNES().create(PETSc.COMM_SELF)
-            try:
-                snes.setOptionsPrefix(prefix)
-                try:
-                    snes.setFromOptions()
-                    snes.getKSP().setFromOptions()
-                    snes.getKSP().getPC().setFromOptions()
-                except PETSc.Error as err:
-                    bad = _blame(db, prefix, opts, PETSc)
-                    raise SceneError(
-                        f"numerics.petsc.{bad}: PETSc rejects {opts[bad]!r} ({_petsc_text(err)})"
-                    ) from None
-            finally:
-                snes.destroy()
-            break
+        A.setValue(0, 0, 1.0)
+        A.setValue(1, 1, 1.0)
+        A.assemble()
+        snes.setOptionsPrefix(prefix)
+        snes.setFromOptions()
+        ksp = snes.getKSP()
+        ksp.setOperators(A)
+        ksp.setFromOptions()
+        ksp.setUp()
+        return None
+    except PETSc.Error as err:
+        return err
     finally:
-        for name in names:
-            db.delValue(prefix + name)
+        snes.destroy()
+        A.destroy()
+        for k in options:
+            db.delValue(prefix + k)
 
 
 def _petsc_text(err) -> str:
     text = str(err).strip().splitlines()
     return text[-1][:100] if text else "error"
-
-
-def _blame(db, prefix, opts, PETSc) -> str:
-    """The option that makes setFromOptions fail, found by setting them one at a time."""
-    for name in opts:
-        for other in opts:
-            db.delValue(prefix + other)
-        db[prefix + name] = opts[name]
-        snes = PETSc.SNES().create(PETSc.COMM_SELF)
-        try:
-            snes.setOptionsPrefix(prefix)
-            snes.setFromOptions()
-            snes.getKSP().setFromOptions()
-            snes.getKSP().getPC().setFromOptions()
-        except PETSc.Error:
-            return name
-        finally:
-            snes.destroy()
-    return next(iter(opts))
 
 
 # ---------------------------------------------------------------- equilibrium

@@ -48,7 +48,16 @@ CASES = [
         _with(BASE_1D, "numerics.petsc", 'snes_type = "garbage"'),
         "numerics.petsc.snes_type",
     ),
-    ("ksp_rtol text", _with(BASE_1D, "numerics.petsc", 'ksp_rtol = "abc"'), "numerics.petsc.ksp_rtol"),
+    (
+        "ksp_rtol text",
+        _with(_with(BASE_1D, "numerics", 'solver = "iterative"'), "numerics.petsc", 'ksp_rtol = "abc"'),
+        "numerics.petsc.ksp_rtol",
+    ),
+    (
+        "mat solver garbage",
+        _with(BASE_1D, "numerics.petsc", 'pc_factor_mat_solver_type = "garbage"'),
+        "numerics.petsc.pc_factor_mat_solver_type",
+    ),
     ("petsc nested", _with(BASE_1D, "numerics.petsc", "pc_type = [1, 2]"), "numerics.petsc.pc_type"),
     ("petsc option name", _with(BASE_1D, "numerics.petsc", '"-snes type" = 1'), "numerics.petsc"),
     # mesh files
