@@ -57,6 +57,9 @@ def cmd_run(args) -> int:
     if scene.model == "statistical":
         from .theory.statistical import run
         summary = _on_rank0(lambda: run(scene, out))
+    elif scene.model in ("electroneutral", "porous-media"):
+        from .fem.gel_runner import run
+        summary = run(scene, out)
     elif scene.model in ("chemo-electric", "chemo-electro-mechanical"):
         from .fem.runner import run
         summary = run(scene, out)

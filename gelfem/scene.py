@@ -11,7 +11,9 @@ from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
-MODELS = ("statistical", "chemo-electric", "chemo-electro-mechanical", "discrete-element")
+MODELS = ("statistical", "electroneutral", "porous-media", "chemo-electric", "chemo-electro-mechanical",
+          "discrete-element", "auto")
+ASK_ITEMS = ("equilibrium", "kinetics", "deformation", "double_layer")
 SYMMETRIES = {1: ("none", "half"), 2: ("none", "half", "quarter"), 3: ("none", "half", "quarter", "eighth")}
 
 
@@ -47,6 +49,7 @@ class Gel:
     polymer_fraction: float = 0.02       # polymer volume fraction of the prepared (stress-free) state
     solvent_molar_volume: float = 1.8e-5 # m^3/mol (water)
     poisson_ratio: float = 0.3           # small-strain nu of the drained network (DE lattice, mechanics)
+    permeability: float = 1.0e-14        # m^4/(N s), Darcy k of the solvent (porous-media level)
 
 
 @dataclass(frozen=True)
@@ -110,6 +113,11 @@ class Discrete:
 
 
 @dataclass(frozen=True)
+class Auto:
+    tolerance: float = 1e-2           # relative error that model = "auto" may leave out
+
+
+@dataclass(frozen=True)
 class Output:
     xdmf: bool = True
     png: bool = True
@@ -129,6 +137,8 @@ class Scene:
     mechanics: Mechanics = field(default_factory=Mechanics)
     discrete: Discrete = field(default_factory=Discrete)
     output: Output = field(default_factory=Output)
+    auto: Auto = field(default_factory=Auto)
+    ask: tuple[str, ...] | None = None   # what the user wants answered (model = "auto")
     source: str = "<scene>"
 
     def with_(self, **sections) -> "Scene":
@@ -142,7 +152,8 @@ class Scene:
 
 # ---------------------------------------------------------------- parsing
 _SECTIONS = {"geometry": Geometry, "gel": Gel, "bath": Bath, "physics": Physics, "time": Time,
-             "numerics": Numerics, "mechanics": Mechanics, "discrete": Discrete, "output": Output}
+             "numerics": Numerics, "mechanics": Mechanics, "discrete": Discrete, "output": Output,
+             "auto": Auto}
 
 
 def _type_name(t) -> str:
@@ -226,10 +237,14 @@ def parse(data: dict, source: str = "<scene>") -> Scene:
             continue
         if key == "species":
             kwargs["species"] = _species(value)
+        elif key == "ask":
+            if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+                raise SceneError(f"ask: must be a list of names from {', '.join(ASK_ITEMS)}, got {value!r}")
+            kwargs["ask"] = tuple(value)
         elif key in _SECTIONS:
             kwargs[key] = _section(key, _SECTIONS[key], value)
         else:
-            raise SceneError(f"{key}: unknown key; allowed: model, species, {', '.join(_SECTIONS)}")
+            raise SceneError(f"{key}: unknown key; allowed: model, species, ask, {', '.join(_SECTIONS)}")
     geometry = kwargs.get("geometry")
     if geometry is not None and "dim" in data["geometry"]:
         dim = geometry.dim
@@ -302,6 +317,15 @@ def validate(s: Scene) -> Scene:
         raise SceneError(f"gel.chi: must be finite, got {gel.chi}")
     if not (-1.0 < gel.poisson_ratio < 0.5):
         raise SceneError(f"gel.poisson_ratio: must be in (-1, 0.5), got {gel.poisson_ratio}")
+    _positive("gel.permeability", gel.permeability)
+    if s.ask is not None:
+        for item in s.ask:
+            _choice("ask", item, ASK_ITEMS)
+        if not s.ask and s.model == "auto":
+            raise SceneError(f"ask: model = \"auto\" needs at least one of {', '.join(ASK_ITEMS)}")
+    elif s.model == "auto":
+        raise SceneError(f"ask: missing; model = \"auto\" needs a list from {', '.join(ASK_ITEMS)}")
+    _positive("auto.tolerance", s.auto.tolerance)
 
     _positive("bath.salt_initial", s.bath.salt_initial)
     _positive("bath.salt", s.bath.salt)
@@ -346,6 +370,12 @@ def validate(s: Scene) -> Scene:
     if s.mechanics.eigen_pressure != 0.0 and s.mechanics.couple_ions:
         raise SceneError("mechanics.eigen_pressure: only used with mechanics.couple_ions = false "
                          f"(got {s.mechanics.eigen_pressure} Pa with the ions coupled)")
+    if s.model == "porous-media":
+        full = {1: "half", 2: "quarter", 3: "eighth"}[g.dim]
+        if g.symmetry != full:
+            raise SceneError(f"geometry.symmetry: the porous-media level needs {full!r} for dim = {g.dim} "
+                             f"(symmetry planes hold the gel in place), got {g.symmetry!r}")
+        _choice("mechanics.boundary (porous-media)", s.mechanics.boundary, ("free", "walls"))
     if s.model == "chemo-electro-mechanical" and s.numerics.coupling != "monolithic":
         raise SceneError("numerics.coupling: the chemo-electro-mechanical model is monolithic only")
     _choice("discrete.beam", s.discrete.beam, ("euler-bernoulli", "timoshenko"))

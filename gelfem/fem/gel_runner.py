@@ -1,0 +1,220 @@
+"""`gelfem run` for the gel-only levels, model = "electroneutral" and "porous-media": the
+gel equilibrated in the initial bath (exact Donnan reference), bath exchange at t = 0, dG(q)
+slabs to the end time; history.csv, fields.xdmf and summary.json with the chemo-electric
+level's columns and keys (plus the swelling ratio for the porous medium)."""
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from mpi4py import MPI
+
+from ..theory.donnan import bath_concentrations, donnan_state
+from ..theory.poisson_boltzmann import interface_potential
+from ..theory.swelling import Material, swelling_ratio
+from . import electroneutral as en
+from . import probes
+from .gel_mesh import load_gel_mesh
+from .output import FieldWriter, History
+from .runner import say
+
+INTERFACE_NOTE = ("estimated: Donnan potential of the surface state minus the Poisson-Boltzmann "
+                  "first-integral correction (the double layer is not resolved at this level)")
+
+
+class GelIntegrals:
+    """Gel-mean concentrations (of the current gel volume) and the swelling ratio."""
+
+    def __init__(self, prob):
+        from dolfinx import fem
+        from .. import compat
+        from . import en_forms, porous_media
+        self.prob, self.comm = prob, prob.smesh.mesh.comm
+        dx, dxl, _ = en.measures(prob)
+        if prob.mech is not None:
+            self.forms = porous_media.gel_forms(prob, dxl)
+        else:
+            U = prob.copy(prob.w1)
+            cs = [en_forms.concentration(U[f"mu_{sp.name}"], U["phi"], sp.z) for sp in prob.scene.species]
+            one = fem.Constant(prob.smesh.mesh, 1.0)
+            vol = compat.form(one * dx)
+            self.forms = {"volume": vol, "volume0": vol, "amounts": [compat.form(c * dxl) for c in cs]}
+        self.volume0 = probes.integrate(self.forms["volume0"], self.comm)
+
+    def amounts(self) -> list[float]:
+        return [probes.integrate(f, self.comm) for f in self.forms["amounts"]]
+
+    def volume(self) -> float:
+        return probes.integrate(self.forms["volume"], self.comm)
+
+    def means(self) -> list[float]:
+        v = self.volume()
+        return [a / v * self.prob.scales.concentration for a in self.amounts()]
+
+    def swelling_ratio(self) -> float:
+        return self.volume() / self.volume0
+
+
+def _face_point(scene):
+    face = np.zeros(scene.geometry.dim)
+    face[0] = scene.geometry.gel[0] / 2
+    return face
+
+
+def _nodal_pressure(prob, view) -> np.ndarray:
+    """Pore pressure (Pa) at the nodes: p = p_ref m + RT sum(c - c_bath) (or the eigen-pressure)."""
+    md = prob.mech
+    arr = prob.w1.x.array.reshape(-1, prob.nf)
+    p = arr[:, prob.index["m"]].copy()
+    if md.couple_ions:
+        lnc = en.log_concentrations(prob, arr)
+        p += sum(np.exp(lnc[:, a]) - float(cb.value) for a, cb in enumerate(prob.bath_c))
+    else:
+        p += float(md.eigen_pressure.value)
+    return p * md.p_ref
+
+
+def statistical_reference(scene) -> dict:
+    s = scene
+    dim = s.geometry.dim - (1 if s.mechanics.boundary == "walls" else 0)
+    Q = swelling_ratio(Material.from_scene(s), s.gel.fixed_charge, s.bath.salt_initial, s.bath.salt, dim)
+    cb = bath_concentrations(s.species, s.bath.salt)
+    st = donnan_state([sp.z for sp in s.species], cb, s.gel.fixed_charge / Q,
+                      temperature=s.physics.temperature)
+    return {"swelling_ratio": Q, "swollen": dict(zip([sp.name for sp in s.species], map(float, st.c_gel)),
+                                                  fixed=s.gel.fixed_charge / Q)}
+
+
+def run(scene, out: Path, comm=MPI.COMM_WORLD, hooks=()) -> dict:
+    t_wall = time.perf_counter()
+    out = Path(out)
+    if comm.rank == 0:
+        out.mkdir(parents=True, exist_ok=True)
+    comm.barrier()
+    porous = scene.model == "porous-media"
+    smesh = load_gel_mesh(scene, comm)
+    say(comm, f"mesh (gel only): {smesh.cells} cells, h_min = {smesh.h_min:.3e} m; electroneutral: "
+              f"Debye length {smesh.debye:.3e} m = {smesh.debye / min(scene.geometry.gel):.2e} of the gel")
+    prob = en.build(scene, smesh, porous=porous)
+    en.reference_state(prob)
+    view = en.LogView(prob)
+    integ = GelIntegrals(prob)
+    sc = prob.scales
+    p_centre = probes.NodeProbe(view.W1, np.zeros(scene.geometry.dim))
+    p_face = probes.NodeProbe(view.W1, _face_point(scene))
+    names = [sp.name for sp in scene.species]
+    extra = ["swelling_ratio"] if porous else []
+    history = History(out / "history.csv", names, comm, extra)
+    writer = FieldWriter(view, out / "fields.xdmf") if scene.output.xdmf else None
+    pressure = None
+    if writer and porous and scene.numerics.degree == 1:   # nodal pressure on the P1 grid
+        from dolfinx import fem
+        pressure = fem.Function(writer.V)
+        pressure.name = "pressure [Pa]"
+        writer.extra.append(pressure)
+
+    def record(t, dt, its, cmin):
+        vals = p_centre.values(view.w1, view.nf)
+        history.add(t, dt, its, integ.means(), list(np.exp(vals[:prob.ns]) * sc.concentration),
+                    float(vals[prob.ns] * sc.potential), cmin,
+                    [integ.swelling_ratio()] if porous else ())
+
+    def snapshot(t):
+        view.refresh()
+        if pressure is not None:
+            pressure.x.array[:] = _nodal_pressure(prob, view)
+        writer.write(t)
+
+    record(0.0, 0.0, 0, en.min_concentration(prob))
+    if writer:
+        snapshot(0.0)
+    amounts0 = integ.amounts()
+    en.set_bath(prob, scene.bath.salt)
+    if porous and not scene.mechanics.couple_ions:
+        from . import porous_media
+        porous_media.switch_load(prob)
+    tm = scene.time
+    steps, lin, newton, cmin, t = 0, 0, 0, np.inf, 0.0
+    try:
+        for st in en.march(prob, tm.end, tm.dt_initial, tm.dt_max, tm.tolerance, tm.max_slabs,
+                           fixed_dt=not tm.adaptive, reuse=scene.numerics.reuse_factorisation):
+            steps, t = st.slab, st.t
+            newton += st.iterations
+            lin += st.linear_solves
+            cmin = min(cmin, st.min_concentration)
+            view.refresh()
+            record(st.t, st.dt, st.iterations, st.min_concentration)
+            if writer and scene.output.every and st.slab % scene.output.every == 0:
+                snapshot(st.t)
+            if comm.rank == 0 and (st.slab % 10 == 0 or st.t >= tm.end):
+                print(f"  slab {st.slab:4d}  t = {st.t:10.4g} s  dt = {st.dt:9.3g} s  "
+                      f"Newton {st.iterations}  min c = {st.min_concentration:.4g} mM"
+                      + (f"  V/V0 = {history.rows[-1][-1]:.6f}" if porous else ""), flush=True)
+            for hook in hooks:
+                hook(prob, st)
+    finally:
+        if writer:
+            if not (scene.output.every and steps % max(scene.output.every, 1) == 0):
+                snapshot(t)
+            writer.close()
+        history.close()
+
+    warnings = []
+    if t < tm.end * (1 - 1e-12):
+        w = (f"WARNING: stopped at time.max_slabs = {tm.max_slabs} at t = {t:.4g} s, before "
+             f"time.end = {tm.end:g} s; raise time.max_slabs or time.tolerance")
+        say(comm, w, file=sys.stderr)
+        warnings.append(w)
+    view.refresh()
+    centre, face = p_centre.values(view.w1, view.nf), p_face.values(view.w1, view.nf)
+    c_face = np.exp(face[:prob.ns]) * sc.concentration
+    z = [sp.z for sp in scene.species]
+    local_fixed = float(np.dot(z, c_face))      # electroneutrality at the surface node
+    cb = bath_concentrations(scene.species, scene.bath.salt)
+    _, y0 = interface_potential(z, cb, max(local_fixed, 0.0))
+    summary = {
+        "model": scene.model,
+        "final_time": t,
+        "gel_center": {n: float(c) for n, c in zip(names, np.exp(centre[:prob.ns]) * sc.concentration)},
+        "donnan_potential": float(centre[prob.ns] * sc.potential),
+        "interface_potential": float(y0 * sc.potential),
+        "interface_potential_estimated": True,
+        "interface_potential_note": INTERFACE_NOTE,
+        "surface_donnan_potential": float(face[prob.ns] * sc.potential),
+        "swelling_ratio": integ.swelling_ratio() if porous else None,
+        "mesh": {"cells": smesh.cells,
+                 "dofs": prob.W1.dofmap.index_map.size_global * prob.W1.dofmap.index_map_bs,
+                 "slab_dofs": prob.info.get("slab_dofs"), "h_min": smesh.h_min,
+                 "h_min_over_debye": smesh.h_min_over_debye, "debye_length": smesh.debye},
+        "steps": steps,
+        "newton_iterations": newton,
+        "linear_solves": lin,
+        "min_concentration": cmin,
+        "scheme": scene.time.scheme,
+        "variable": "electrochemical potential",
+        "permittivity_scaling": scene.physics.permittivity_scaling,
+        "gel_mean": dict(zip(names, integ.means())),
+        "species_totals_change": [abs(a - b) / max(abs(b), 1e-300)
+                                  for a, b in zip(integ.amounts(), amounts0)],
+        "warnings": warnings,
+        "wall_time": time.perf_counter() - t_wall,
+    }
+    if porous:
+        q = [r[-1] for r in history.rows]
+        summary.update({
+            "swelling_ratio_max": float(max(q)),
+            "swelling_monotone": bool(np.all(np.diff(q) >= -1e-12 * max(q))),
+            "statistical": statistical_reference(scene),
+            "permeability": scene.gel.permeability,
+            "mechanics": {"boundary": scene.mechanics.boundary, "couple_ions": scene.mechanics.couple_ions,
+                          "eigen_pressure": scene.mechanics.eigen_pressure,
+                          "prestretch": prob.mech.prestretch,
+                          "pore_pressure": "Pa, relative to the bath"}})
+    if scene.output.png:
+        from .pictures import final_fields_png, history_png
+        final_fields_png(view, out / "fields.png")
+        if comm.rank == 0:
+            history_png(history.rows, names, out / "history.png")
+    return summary

@@ -1,0 +1,135 @@
+"""Porous-media level (TPM): the electroneutral gel plus its network and solvent.
+
+Incompressible polymer and solvent: the gel's volume changes only by solvent uptake, Darcy
+flow driven by the solvent's chemical potential (``en_forms``: m = (p - RT sum c)/p_ref +
+sum c~_bath, zero in the bath), the network stress from the statistical theory's free energy
+(``theory.swelling.gel_energy`` through ``mech_forms.network_stress``), the pore pressure
+p~ = m + sum (c~ - c~_bath) in the balance. Reference configuration: the gel equilibrated in
+the initial bath (prestretch lambda_0, the same as the chemo-electro-mechanical level), so
+nothing moves before t = 0.
+
+Surface: mu_a and m of the bath (Donnan values of the local fixed charge c_A0/J, continuity of
+the solvent's chemical potential); traction free (the total stress carries the pore
+pressure). Symmetry planes: normal displacement 0, no flux. ``mechanics.boundary = "walls"``
+also holds the normal displacement of the gel faces x = +-gel/2 (the walls are porous: ions and
+solvent still pass).
+
+``mechanics.couple_ions = false``: the osmotic pressure is ``mechanics.eigen_pressure`` from
+t = 0 on (before: the initial bath's Donnan pressure, which the reference holds), m = p~ - pi~_e:
+a load switched on at t = 0 that the solvent must follow (consolidation).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import ufl
+from dolfinx import fem, mesh as dmesh
+from petsc4py import PETSc
+
+from .. import compat
+from ..geometry.gel_only import GROUPS
+from ..theory.donnan import bath_concentrations, donnan_state
+from ..theory.swelling import Material, prestretch
+from . import en_forms, mech_forms
+
+
+@dataclass
+class PoroData:
+    material: Material
+    prestretch: float
+    p_ref: float                # Pa, R T c_ref
+    couple_ions: bool
+    eigen_pressure: object      # Constant: prescribed osmotic pressure / p_ref
+    initial_pressure: float     # Pa: Donnan pressure of the initial bath (held by the reference)
+    boundary: str
+
+
+def setup(prob) -> PoroData:
+    s = prob.scene
+    mat = Material.from_scene(s)
+    p_ref = prob.scales.pressure
+    cb = bath_concentrations(s.species, s.bath.salt_initial)
+    pi0 = donnan_state(prob.data.z, cb, s.gel.fixed_charge,
+                       temperature=s.physics.temperature).osmotic_pressure
+    eigen = fem.Constant(prob.smesh.mesh, PETSc.ScalarType(pi0 / p_ref))
+    return PoroData(mat, prestretch(mat, s.gel.fixed_charge, s.bath.salt_initial), p_ref,
+                    s.mechanics.couple_ions, eigen, pi0, s.mechanics.boundary)
+
+
+def switch_load(prob) -> None:
+    """t = 0: the prescribed osmotic pressure replaces the initial one (couple_ions = false)."""
+    prob.mech.eigen_pressure.value = prob.scene.mechanics.eigen_pressure / prob.mech.p_ref
+
+
+def displacement(prob, U: dict):
+    return ufl.as_vector([U[f"d{i}"] for i in range(prob.nd)])
+
+
+def kinematics(prob, U: dict):
+    """(J, K = J C^-1, F) of one copy."""
+    F = mech_forms.deformation_gradient(displacement(prob, U), prob.data.length, prob.nd)
+    pb = mech_forms.pullback(F)
+    return pb.J, pb.K, F
+
+
+def pore_pressure(prob, U: dict, cs):
+    md = prob.mech
+    if md.couple_ions:
+        return U["m"] + sum(c - cb for c, cb in zip(cs, prob.bath_c))
+    return U["m"] + md.eigen_pressure
+
+
+def copy_parts(prob, U: dict, V: dict, mus, tests, cs, dx, dxl):
+    md, data = prob.mech, prob.data
+    J, K, F = kinematics(prob, U)
+    conserved = en_forms.ion_transport(mus, U["phi"], tests, data, K=K, J=J, solvent=U["m"])
+    conserved.append(en_forms.solvent_flow(U["m"], V["m"], J, K, data))
+    P_net = mech_forms.network_stress(F, md.material, md.prestretch, md.p_ref, prob.nd)
+    balance = mech_forms.gel_balance(F, P_net, pore_pressure(prob, U, cs), displacement(prob, V),
+                                     data.length, dx)
+    return conserved, en_forms.charge_row(cs, prob.fixed, J, data, V["phi"], dxl) + balance
+
+
+def _facets_at(smesh, group: str, axis: int, value: float):
+    mesh = smesh.mesh
+    fdim = mesh.topology.dim - 1
+    mesh.topology.create_connectivity(fdim, 0)
+    facets = smesh.facet_tags.find(GROUPS[group])
+    if facets.size == 0:
+        return facets
+    mid = dmesh.compute_midpoints(mesh, fdim, facets)
+    scale = max(np.abs(mesh.geometry.x).max(), 1e-300)
+    return facets[np.abs(mid[:, axis] - value) < 1e-9 * scale]
+
+
+def dirichlet(prob, space, copies: int) -> list:
+    """m = 0 on `surface`; d_i = 0 on the symmetry plane normal to i; walls: d_0 = 0 on the
+    gel faces x = +-gel/2."""
+    smesh = prob.smesh
+    fdim = smesh.mesh.topology.dim - 1
+    zero = PETSc.ScalarType(0.0)
+    surface = smesh.facet_tags.find(GROUPS["surface"])
+    groups = [("m", surface)]
+    groups += [(f"d{i}", _facets_at(smesh, "symmetry", i, 0.0)) for i in range(prob.nd)]
+    if prob.mech.boundary == "walls":
+        half = prob.scene.geometry.gel[0] / 2
+        groups.append(("d0", _facets_at(smesh, "surface", 0, half)))
+    ix = prob.index
+    bcs = []
+    for j in range(copies):
+        for name, facets in groups:
+            sub = space.sub(j * prob.nf + ix[name])
+            dofs = compat.locate_dofs_topological(sub, fdim, np.asarray(facets, np.int32))
+            bcs.append(fem.dirichletbc(zero, dofs, sub))
+    return bcs
+
+
+def gel_forms(prob, dx):
+    """Compiled forms of w1: gel volume now and in the reference, amounts J c per species."""
+    U = prob.copy(prob.w1)
+    J = kinematics(prob, U)[0]
+    one = fem.Constant(prob.smesh.mesh, PETSc.ScalarType(1.0))
+    cs = [en_forms.concentration(U[f"mu_{sp.name}"], U["phi"], sp.z) for sp in prob.scene.species]
+    return {"volume": compat.form(J * dx), "volume0": compat.form(one * dx),
+            "amounts": [compat.form(J * c * dx) for c in cs]}
