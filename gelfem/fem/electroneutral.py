@@ -79,7 +79,7 @@ def field_names(scene, porous: bool) -> tuple[str, ...]:
     return names
 
 
-def build(scene, smesh, porous: bool = False) -> GelProblem:
+def build(scene, smesh, porous: bool = False, carry_ions: bool = True) -> GelProblem:
     sc = scales_of(scene)
     mesh = smesh.mesh
     from ..units import GAS_CONSTANT
@@ -89,7 +89,8 @@ def build(scene, smesh, porous: bool = False) -> GelProblem:
         k_nd = scene.gel.permeability * p_ref / sc.diffusivity
     data = en_forms.ENData(z=tuple(sp.z for sp in scene.species),
                            D=tuple(sp.D / sc.diffusivity for sp in scene.species),
-                           length=sc.length, dim=scene.geometry.dim, permeability=k_nd)
+                           length=sc.length, dim=scene.geometry.dim, permeability=k_nd,
+                           carry_ions=carry_ions)
     q = scheme_degree(scene.time.scheme)
     names = field_names(scene, porous)
     nf = len(names)

@@ -36,6 +36,8 @@ class ENData:
     dim: int
     z_fixed: int = -1
     permeability: float = 0.0    # k~ = k p_ref / D_ref (porous-media level)
+    carry_ions: bool = True      # ions carried by the solvent (False only to compare with the
+                                 # quasi-static level, whose ions move with the network)
 
 
 def concentration(mu, phi, z: int):
@@ -86,7 +88,7 @@ def ion_transport(mus, phi, tests, data: ENData, K=None, J=None, solvent=None):
     for a, (mu, v) in enumerate(zip(mus, tests)):
         c = concentration(mu, phi, data.z[a])
         drive = data.D[a] * grad(mu)
-        if solvent is not None:
+        if solvent is not None and data.carry_ions:
             drive = drive + data.permeability * grad(solvent)
         flux = c * (drive if K is None else ufl.dot(K, drive))
         out.append(Conserved(c if J is None else J * c, flux, v))

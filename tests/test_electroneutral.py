@@ -1,0 +1,217 @@
+"""Electroneutral gel-only level against independent results: the slab diffusion series, the
+Donnan state of any valences, the Debye-resolved chemo-electric level on the same scene (1D
+with unequal D, a 2:1 salt, and 2D), the chemo-electric outputs, serial = 2 ranks, bad input."""
+import csv
+import dataclasses
+import json
+import math
+
+import numpy as np
+import pytest
+
+from conftest import run_cli, run_mpi
+from gelfem import scene as scn
+from gelfem.theory import donnan_state
+
+UNEQUAL = [{"name": "Na", "z": 1, "D": 6.65e-8}, {"name": "Cl", "z": -1, "D": 1.015e-7}]
+TWO_ONE = [{"name": "Ca", "z": 2, "D": 7.9e-8}, {"name": "Cl", "z": -1, "D": 1.015e-7}]
+
+
+def geo(dim, bath):
+    if dim == 1:
+        return {"dim": 1, "bath": [bath], "gel": [0.005], "symmetry": "half", "growth": 1.3,
+                "bulk_size": 5e-5}
+    return {"dim": 2, "bath": [bath] * 2, "gel": [0.005] * 2, "symmetry": "quarter", "growth": 1.6,
+            "bulk_size": 2.5e-4}
+
+
+def scene(model, dim=1, species=None, bath=0.015, **over):
+    d = {"model": model, "geometry": geo(dim, bath), "time": {"scheme": "dG1"},
+         "output": {"xdmf": False, "png": False}}
+    if species:
+        d["species"] = species
+    for k, v in over.items():
+        d.setdefault(k, {}).update(v)
+    return scn.parse(d)
+
+
+def electroneutral_history(s, end, tol, dt_max):
+    from gelfem.fem import electroneutral as en
+    from gelfem.fem import probes
+    from gelfem.fem.gel_mesh import load_gel_mesh
+    s = scn.validate(dataclasses.replace(s, model="electroneutral"))
+    p = en.build(s, load_gel_mesh(s))
+    en.reference_state(p)
+    en.set_bath(p, s.bath.salt)
+    view = en.LogView(p)
+    forms = probes.gel_forms(view)
+    centre = probes.NodeProbe(view.W1, np.zeros(s.geometry.dim))
+    rows = []
+    for st in en.march(p, end, 1e-3, dt_max, tol, 2000):
+        view.refresh()
+        rows.append([st.t, *probes.gel_average(view, forms),
+                     *np.exp(centre.values(view.w1, view.nf)[:p.ns]) * p.scales.concentration])
+    return np.array(rows)
+
+
+def chemo_electric_history(s, end, tol, dt_max, mixing):
+    from gelfem.fem import chemo_electric as ce
+    from gelfem.fem import probes
+    from gelfem.fem.mesh import load_mesh
+    p = ce.build(s, load_mesh(s), bath_mixing=mixing)
+    ce.set_bath(p, s.bath.salt_initial)
+    ce.donnan_guess(p, s.bath.salt_initial)
+    sol = ce.equilibrium_solver(p)
+    assert sol.solve().converged
+    sol.destroy()
+    forms = probes.gel_forms(p)
+    centre = probes.NodeProbe(p.W1, np.zeros(s.geometry.dim))
+    ce.set_bath(p, s.bath.salt)
+    ce.replace_bath(p, s.bath.salt_initial, s.bath.salt)
+    rows = []
+    for st in ce.march(p, end, 1e-3, dt_max, tol, 2000):
+        rows.append([st.t, *probes.gel_average(p, forms),
+                     *np.exp(centre.values(p.w1, p.nf)[:p.ns]) * p.scales.concentration])
+    return np.array(rows)
+
+
+def worst_relative(a, b, t_min=0.1):
+    """Largest relative difference of every column of a against b (interpolated in log t)."""
+    m = a[:, 0] >= t_min
+    out = []
+    for k in range(1, a.shape[1]):
+        bk = np.interp(np.log(a[m, 0]), np.log(b[:, 0]), b[:, k])
+        out.append(float(np.max(np.abs(a[m, k] - bk) / np.abs(bk))))
+    return out
+
+
+@pytest.mark.parametrize("dim,species,end,tol,limit", [
+    (1, UNEQUAL, 300.0, 2e-4, 1e-4),        # measured 1.1e-5
+    (1, TWO_ONE, 300.0, 2e-4, 1e-4),        # measured 9.7e-6
+    (2, UNEQUAL, 100.0, 1e-3, 1.5e-4),      # measured 1.5e-5
+])
+def test_histories_match_the_chemo_electric_level(dim, species, end, tol, limit):
+    """Same gel, same time control; the chemo-electric bath is a thin, well-mixed shell
+    (0.3 mm, diffusivity x 1e4) held at the new salt by its outer boundary, i.e. the ideal
+    bath the electroneutral level assumes. Its gel mesh is graded to Debye/4 like the
+    electroneutral one (same segments), so what differs is the double layer only: its charge
+    is ~Debye/gel ~ 4e-6 of the gel's, and the measured differences (1e-5, largest for the
+    minority ion) are of that order, far below the 1e-3 target."""
+    from gelfem.geometry.box import smallest_debye
+    s = scene("chemo-electric", dim, species, bath=0.0056, time={"end": end, "tolerance": tol})
+    s = s.with_(geometry={"interface_size": smallest_debye(s) / 4})
+    a = electroneutral_history(s, end, tol, 50.0)
+    b = chemo_electric_history(s, end, tol, 50.0, mixing=1e4)
+    errs = worst_relative(a, b)
+    assert max(errs) < limit, errs
+    # not trivial: the gel lost a good part of its minority ions
+    assert a[-1, 2] < 0.5 * a[0, 2]
+
+
+def _slab_series(D, a, t, terms=200):
+    n = np.arange(terms)
+    k = (2 * n + 1) * math.pi / (2 * a)
+    return float(np.sum(8 / ((2 * n + 1) ** 2 * math.pi**2) * np.exp(-k**2 * D * t)))
+
+
+def test_gel_mean_follows_the_slab_diffusion_series():
+    """Equal D: with the fixed charge uniform, electroneutrality makes grad psi ~ grad c
+    coupled so that Cl- obeys plain diffusion with the Donnan value on the face."""
+    s = scene("electroneutral", geometry={"bulk_size": 2.5e-5})
+    a = electroneutral_history(s, 400.0, 1e-3, 10.0)
+    c0 = donnan_state((1, -1), (2.0, 2.0), 2.0).c_gel[1]
+    c1 = donnan_state((1, -1), (1.0, 1.0), 2.0).c_gel[1]
+    m = a[:, 0] > 5.0
+    exact = np.array([c1 + (c0 - c1) * _slab_series(1e-7, 0.0025, t) for t in a[m, 0]])
+    assert np.max(np.abs(a[m, 2] - exact)) / (c0 - c1) < 2.5e-4      # measured 2.5e-5
+
+
+def test_steady_state_is_donnan_for_a_two_one_salt_everywhere():
+    from gelfem.fem import electroneutral as en
+    from gelfem.fem.gel_mesh import load_gel_mesh
+    from gelfem.theory.donnan import bath_concentrations
+    s = scene("electroneutral", 2, TWO_ONE, geometry={"bulk_size": 5e-4})
+    p = en.build(s, load_gel_mesh(s))
+    en.reference_state(p)
+    en.set_bath(p, 1.0)
+    for st in en.march(p, 1e5, 1e-3, 2e4, 1e-2, 300):
+        pass
+    cb = bath_concentrations(s.species, 1.0)
+    ref = donnan_state((2, -1), cb, 2.0)
+    c = np.exp(en.log_concentrations(p, p.w1.x.array.reshape(-1, p.nf))) * p.scales.concentration
+    assert np.abs(c / np.array(ref.c_gel) - 1).max() < 1e-9
+    assert st.t == pytest.approx(1e5)
+
+
+def _write(tmp_path, text, name):
+    f = tmp_path / name
+    f.write_text(text)
+    return f
+
+
+EN_1D = """model = "electroneutral"
+[geometry]
+dim = 1
+bath = [0.015]
+gel = [0.005]
+symmetry = "half"
+bulk_size = 1.0e-4
+[time]
+end = {end}
+tolerance = 2e-3
+[output]
+png = false
+"""
+
+
+def test_outputs_match_the_chemo_electric_level(tmp_path):
+    f = _write(tmp_path, EN_1D.format(end=5.0), "en.toml")
+    p = run_cli(["run", f, "--out", tmp_path / "en"])
+    assert p.returncode == 0, p.stderr[-2000:]
+    g = _write(tmp_path, EN_1D.format(end=0.01).replace("electroneutral", "chemo-electric")
+               .replace("bulk_size = 1.0e-4", "bulk_size = 1.0e-3\ngrowth = 2.0"), "ce.toml")
+    q = run_cli(["run", g, "--out", tmp_path / "ce"])
+    assert q.returncode == 0, q.stderr[-2000:]
+    a = json.loads((tmp_path / "en" / "summary.json").read_text())
+    b = json.loads((tmp_path / "ce" / "summary.json").read_text())
+    assert set(b) <= set(a)
+    assert a["model"] == "electroneutral" and a["interface_potential_estimated"] is True
+    heads = [next(csv.reader(open(tmp_path / d / "history.csv"))) for d in ("en", "ce")]
+    assert heads[0] == heads[1]
+    # the estimate: Donnan minus the first-integral correction, for the surface state
+    from gelfem.theory import interface_potential
+    from gelfem.units import thermal_voltage
+    y0 = interface_potential((1, -1), (1.0, 1.0), 2.0)[1] * thermal_voltage(293.0)
+    assert a["interface_potential"] == pytest.approx(y0, rel=1e-9)
+    assert (tmp_path / "en" / "fields.xdmf").is_file()
+
+
+@pytest.mark.mpi
+def test_serial_equals_two_ranks(tmp_path):
+    text = EN_1D.format(end=20.0).replace("dim = 1", "dim = 2").replace("[0.015]", "[0.015, 0.015]") \
+        .replace("[0.005]", "[0.005, 0.005]").replace('"half"', '"quarter"').replace("1.0e-4", "2.5e-4")
+    f = _write(tmp_path, text, "en2.toml")
+    p = run_cli(["run", f, "--out", tmp_path / "ser"])
+    assert p.returncode == 0, p.stderr[-2000:]
+    run_mpi(["-m", "gelfem.cli", "run", f, "--out", tmp_path / "par"])
+    a = json.loads((tmp_path / "ser" / "summary.json").read_text())
+    b = json.loads((tmp_path / "par" / "summary.json").read_text())
+    for k in ("Na", "Cl"):
+        assert a["gel_center"][k] == pytest.approx(b["gel_center"][k], rel=1e-8)
+        assert a["gel_mean"][k] == pytest.approx(b["gel_mean"][k], rel=1e-8)
+    assert a["steps"] == b["steps"]
+    assert a["gel_mean"]["Cl"] < 1.0          # the transient is under way
+
+
+@pytest.mark.parametrize("key,value,match", [
+    ("gel.permeability", "0.0", "gel.permeability"),
+    ("gel.permeability", "-1e-14", "gel.permeability"),
+    ("gel.permeability", "nan", "gel.permeability"),
+    ("gel.permeability", "inf", "gel.permeability"),
+])
+def test_bad_permeability_exits_2(tmp_path, key, value, match):
+    f = _write(tmp_path, EN_1D.format(end=1.0).replace("model = \"electroneutral\"",
+               "model = \"porous-media\"") + f"[gel]\npermeability = {value}\n", "bad.toml")
+    p = run_cli(["check", f])
+    assert p.returncode == 2
+    assert match in p.stderr and len(p.stderr.strip().splitlines()) == 1
