@@ -1,0 +1,232 @@
+"""Porous-media (TPM) level against independent results: the statistical theory's swelling
+(free 1D/2D/3D, walls) with the Donnan ions of the diluted charge, Terzaghi consolidation with
+c_v = k M (M from the energy, written here), monotone swelling of the paper's gel at a
+realistic permeability, the quasi-static chemo-electro-mechanical history at a very large one,
+serial = 2 ranks."""
+import dataclasses
+import json
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from conftest import run_cli, run_mpi
+from gelfem import scene as scn
+from gelfem.theory import donnan_state
+from gelfem.theory.swelling import Material, prestretch, swelling_ratio
+
+GEO = {1: {"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "half", "bulk_size": 1e-4},
+       2: {"dim": 2, "bulk_size": 5e-4},
+       3: {"dim": 3, "bath": [0.015] * 3, "gel": [0.005] * 3, "symmetry": "eighth", "bulk_size": 1e-3}}
+
+
+def scene(dim, **over):
+    d = {"model": "porous-media", "geometry": dict(GEO[dim]), "time": {"scheme": "dG1"},
+         "output": {"xdmf": False, "png": False}}
+    for k, v in over.items():
+        d.setdefault(k, {}).update(v)
+    return scn.parse(d)
+
+
+def build(s, **kw):
+    from gelfem.fem import electroneutral as en
+    from gelfem.fem.gel_mesh import load_gel_mesh
+    p = en.build(s, load_gel_mesh(s), porous=True, **kw)
+    en.reference_state(p)
+    return p
+
+
+def volume_ratio(p):
+    from mpi4py import MPI
+
+    from gelfem.fem import electroneutral as en
+    from gelfem.fem import porous_media as pm
+    from gelfem.fem import probes
+    dx, _, _ = en.measures(p)
+    f = pm.gel_forms(p, dx)
+    return lambda: probes.integrate(f["volume"], MPI.COMM_WORLD) / probes.integrate(f["volume0"],
+                                                                                     MPI.COMM_WORLD)
+
+
+@pytest.mark.parametrize("dim,boundary", [(1, "free"), (2, "free"), (2, "walls"), (3, "free")])
+def test_steady_state_is_the_statistical_swelling(dim, boundary):
+    from gelfem.fem import electroneutral as en
+    from gelfem.fem.probes import NodeProbe
+    s = scene(dim, gel={"permeability": 1e-12}, mechanics={"boundary": boundary},
+              time={"tolerance": 1e-2})
+    p = build(s)
+    en.set_bath(p, 1.0)
+    ratio = volume_ratio(p)
+    for st in en.march(p, 1e7, 1e-3, 1e6, 1e-2, 400):
+        pass
+    assert st.t == pytest.approx(1e7)
+    free = dim - 1 if boundary == "walls" else dim     # walls hold x (and the plane strain z)
+    Q = swelling_ratio(Material.from_scene(s), 2.0, 2.0, 1.0, dim=free)
+    assert Q > 1.04
+    assert ratio() == pytest.approx(Q, rel=1e-10)        # issue target 1e-4; measured <= 6e-13
+    v = NodeProbe(p.W1, np.zeros(dim)).values(p.w1, p.nf)
+    c = np.exp(en.log_concentrations(p, v[None, :])[0]) * p.scales.concentration
+    assert c == pytest.approx(donnan_state((1, -1), (1.0, 1.0), 2.0 / Q).c_gel, rel=1e-9)
+
+
+def energy_1d(lam, mat, l0):
+    """Flory-Rehner + Flory-Huggins energy per reference volume of a uniaxial stretch lam
+    (others held), written here from PHYSICS.md, independently of gelfem's gel_energy."""
+    G, phip, chi = mat.shear_modulus, mat.polymer_fraction, mat.chi
+    rt_v = 8.314462618 * mat.temperature / mat.solvent_molar_volume
+    I1t, Jt = l0**2 * (lam**2 + 2), l0**3 * lam
+    return (0.5 * G * (I1t - 3 - 2 * np.log(Jt))
+            + rt_v * ((Jt - phip) * np.log(1 - phip / Jt) + chi * phip * (1 - phip / Jt))) / l0**3
+
+
+def test_consolidation_follows_terzaghi():
+    """1D layer (thickness H on the symmetry plane: impermeable, fixed), drained top; the
+    osmotic pressure steps by 0.1 % at t = 0 (couple_ions = false). Settlement fraction
+    against U(T) = 1 - sum 8/((2m+1)^2 pi^2) exp(-(2m+1)^2 pi^2 T/4), T = c_v t/H^2,
+    c_v = k M with M = W''(1) of the energy above."""
+    from gelfem.fem import electroneutral as en
+    from gelfem.fem import porous_media as pm
+    from gelfem.fem.probes import NodeProbe
+    H, k = 0.0025, 1e-14
+    pi0 = donnan_state((1, -1), (2.0, 2.0), 2.0).osmotic_pressure
+    pe = pi0 * 1.001
+    s = scene(1, geometry={"bulk_size": H / 100}, gel={"permeability": k}, bath={"salt": 2.0},
+              mechanics={"couple_ions": False, "eigen_pressure": pe})
+    mat = Material.from_scene(s)
+    l0 = prestretch(mat, 2.0, 2.0)
+    h = 1e-30
+
+    def dW(lam):   # complex step: exact to rounding
+        return energy_1d(lam + 1j * h, mat, l0).imag / h
+
+    assert dW(1.0) == pytest.approx(pi0, rel=1e-9)          # the reference holds the initial pressure
+    M = (dW(1 + 1e-4) - dW(1 - 1e-4)) / 2e-4
+    tau = H**2 / (k * M)
+    settlement = (brentq(lambda x: dW(x) - pe, 0.99, 1.01, xtol=1e-16) - 1) * H
+    p = build(s)
+    pm.switch_load(p)
+    top = NodeProbe(p.W1, [H])
+    rows = [(st.t, top.values(p.w1, p.nf)[p.index["d0"]] * p.data.length)
+            for st in en.march(p, 3 * tau, 1e-5 * tau, tau, 1e-3, 2000)]
+    t, d = np.array(rows).T
+    m = np.arange(400)
+    for T in (0.1, 0.5, 1.0, 2.0):
+        U = 1 - np.sum(8 / ((2 * m + 1) ** 2 * np.pi**2) * np.exp(-(2 * m + 1) ** 2 * np.pi**2 * T / 4))
+        got = np.interp(T * tau, t, d) / settlement
+        assert got == pytest.approx(U, rel=4e-3)             # issue target 1%; measured <= 3.8e-4
+
+
+def test_paper_gel_swells_monotonically_at_a_realistic_permeability(tmp_path):
+    """k = 1e-14: the ions settle in ~60 s, the solvent takes ~1e4 s; no jump to 1.34 (the
+    quasi-static level), a monotone rise to the statistical ratio."""
+    text = """model = "porous-media"
+[geometry]
+dim = 2
+bulk_size = 5.0e-4
+[gel]
+permeability = 1e-14
+[time]
+end = 1e6
+dt_max = 2e5
+tolerance = 1e-2
+[output]
+png = false
+xdmf = false
+"""
+    f = tmp_path / "pm.toml"
+    f.write_text(text)
+    p = run_cli(["run", f, "--out", tmp_path / "o"])
+    assert p.returncode == 0, p.stderr[-2000:]
+    summ = json.loads((tmp_path / "o" / "summary.json").read_text())
+    rows = np.loadtxt(tmp_path / "o" / "history.csv", delimiter=",", skiprows=1)
+    q, t = rows[:, -1], rows[:, 0]
+    Q = summ["statistical"]["swelling_ratio"]
+    assert summ["swelling_ratio"] == pytest.approx(Q, rel=1e-8)
+    swell = Q - 1
+    assert np.diff(q).min() > -1e-5 * swell           # measured -3e-7 (4e-6 of the swelling)
+    assert q.max() - Q < 1e-5 * swell
+    assert q[1] < 1 + 0.02 * swell                    # no instant swelling (the first 1 ms)
+    assert np.interp(1 + swell / 2, q, t) > 1e3       # half the swelling after > 1e3 s (measured 5e3)
+
+
+def test_large_permeability_reproduces_the_quasi_static_history():
+    """k = 1e-5 (poroelastic time ~4e-5 s): with the ions moving with the network, as in the
+    chemo-electro-mechanical level, V/V0(t) is that level's (1D, its bath well mixed). With the
+    ions carried by the inflowing solvent (the porous-media level as run) the gel takes up
+    more ions and swells further: measured 3 % more at the peak."""
+    from gelfem.fem import chemo_electric as ce
+    from gelfem.fem import electroneutral as en
+    from gelfem.fem import mechanics, npp_forms, probes
+    from gelfem.fem.mesh import load_mesh
+    from gelfem.geometry.box import smallest_debye
+    from mpi4py import MPI
+    d = {"model": "chemo-electro-mechanical",
+         "geometry": {"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "half", "growth": 1.3,
+                      "bulk_size": 5e-5},
+         "gel": {"permeability": 1e-5}, "time": {"scheme": "dG1"}}
+    s = scn.parse(d)
+    s = s.with_(geometry={"interface_size": smallest_debye(s) / 4})
+    c = ce.build(s, load_mesh(s), bath_mixing=1e4)
+    ce.set_bath(c, 2.0)
+    ce.donnan_guess(c, 2.0)
+    sol = ce.equilibrium_solver(c)
+    assert sol.solve().converged
+    sol.destroy()
+    dx, _, _ = npp_forms.measures(c.smesh.mesh, c.smesh.cell_tags, c.data, True, 1)
+    f = mechanics.gel_forms(c, dx)
+    V0 = probes.integrate(f["volume0"], MPI.COMM_WORLD)
+    ce.set_bath(c, 1.0)
+    ce.replace_bath(c, 2.0, 1.0)
+    a = np.array([(st.t, probes.integrate(f["volume"], MPI.COMM_WORLD) / V0)
+                  for st in ce.march(c, 300.0, 1e-3, 50.0, 2e-4, 2000)])
+    s2 = scn.validate(dataclasses.replace(s, model="porous-media"))
+    histories = {}
+    for carry in (False, True):
+        p = build(s2, carry_ions=carry)
+        en.set_bath(p, 1.0)
+        ratio = volume_ratio(p)
+        histories[carry] = np.array([(st.t, ratio()) for st in en.march(p, 300.0, 1e-3, 50.0, 2e-4, 2000)])
+    assert a[:, 1].max() > 1.15                                  # the quasi-static jump
+    for carry, limit in ((False, 1e-3), (True, None)):
+        b = histories[carry]
+        m = b[:, 0] >= 0.01
+        ai = np.interp(np.log(b[m, 0]), np.log(a[:, 0]), a[:, 1])
+        diff = np.max(np.abs(b[m, 1] - ai) / ai)
+        if limit:
+            assert diff < limit                                  # measured 1.3e-4
+        else:
+            assert diff > 1e-2                                   # measured 3.3e-2: ions carried in
+            assert b[:, 1].max() > a[:, 1].max()
+
+
+@pytest.mark.mpi
+def test_serial_equals_two_ranks_and_field_outputs(tmp_path):
+    text = """model = "porous-media"
+[geometry]
+dim = 2
+bulk_size = 5.0e-4
+[gel]
+permeability = 1e-13
+[time]
+end = 2000.0
+dt_max = 500.0
+tolerance = 1e-2
+[output]
+png = false
+"""
+    f = tmp_path / "pm.toml"
+    f.write_text(text)
+    p = run_cli(["run", f, "--out", tmp_path / "ser"])
+    assert p.returncode == 0, p.stderr[-2000:]
+    run_mpi(["-m", "gelfem.cli", "run", f, "--out", tmp_path / "par"])
+    a = json.loads((tmp_path / "ser" / "summary.json").read_text())
+    b = json.loads((tmp_path / "par" / "summary.json").read_text())
+    assert a["swelling_ratio"] == pytest.approx(b["swelling_ratio"], rel=1e-8)
+    for k in ("Na", "Cl"):
+        assert a["gel_center"][k] == pytest.approx(b["gel_center"][k], rel=1e-8)
+    assert a["steps"] == b["steps"]
+    assert 1.01 < a["swelling_ratio"] < a["statistical"]["swelling_ratio"]   # under way
+    xdmf = (tmp_path / "ser" / "fields.xdmf").read_text()
+    assert "displacement [m]" in xdmf and "pressure [Pa]" in xdmf
+    assert math.isclose(a["permeability"], 1e-13)
