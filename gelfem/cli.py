@@ -50,9 +50,13 @@ def _print(*args, **kw) -> None:
 
 
 def cmd_run(args) -> int:
-    scene = load(args.scene)
+    from .auto import resolve
+    scene, choice = resolve(load(args.scene))
     out = Path(args.out)
     t0 = time.perf_counter()
+    if choice:
+        _print(f"gelfem: auto chose {choice['chosen']!r}: {choice['reason']} "
+               f"(estimated error {choice['estimated_error']:.2g})")
     _print(f"gelfem: model {scene.model!r} from {args.scene} -> {out.resolve()}")
     if scene.model == "statistical":
         from .theory.statistical import run
@@ -68,6 +72,8 @@ def cmd_run(args) -> int:
         summary = _on_rank0(lambda: run(scene, out))
     else:  # pragma: no cover - validated in scene
         raise SceneError(f"model: {scene.model!r} not known")
+    if choice:
+        summary["model_choice"] = choice
     summary["dolfinx_version"] = _dolfinx_version()
     summary["wall_time"] = time.perf_counter() - t0
     if _rank() == 0:
@@ -107,8 +113,9 @@ def cmd_curves(args) -> int:
 
 
 def cmd_check(args) -> int:
-    scene = load(args.scene)
-    _print(f"{args.scene}: valid {scene.model} scene")
+    from .auto import resolve
+    scene, choice = resolve(load(args.scene))
+    _print(f"{args.scene}: valid {scene.model} scene" + (f" (auto: {choice['reason']})" if choice else ""))
     return 0
 
 

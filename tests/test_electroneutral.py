@@ -35,7 +35,7 @@ def scene(model, dim=1, species=None, bath=0.015, **over):
     return scn.parse(d)
 
 
-def electroneutral_history(s, end, tol, dt_max):
+def electroneutral_history(s, end, tol, dt_max, dt0=1e-3):
     from gelfem.fem import electroneutral as en
     from gelfem.fem import probes
     from gelfem.fem.gel_mesh import load_gel_mesh
@@ -47,14 +47,14 @@ def electroneutral_history(s, end, tol, dt_max):
     forms = probes.gel_forms(view)
     centre = probes.NodeProbe(view.W1, np.zeros(s.geometry.dim))
     rows = []
-    for st in en.march(p, end, 1e-3, dt_max, tol, 2000):
+    for st in en.march(p, end, dt0, dt_max, tol, 2000):
         view.refresh()
         rows.append([st.t, *probes.gel_average(view, forms),
                      *np.exp(centre.values(view.w1, view.nf)[:p.ns]) * p.scales.concentration])
     return np.array(rows)
 
 
-def chemo_electric_history(s, end, tol, dt_max, mixing):
+def chemo_electric_history(s, end, tol, dt_max, mixing, dt0=1e-3):
     from gelfem.fem import chemo_electric as ce
     from gelfem.fem import probes
     from gelfem.fem.mesh import load_mesh
@@ -69,7 +69,7 @@ def chemo_electric_history(s, end, tol, dt_max, mixing):
     ce.set_bath(p, s.bath.salt)
     ce.replace_bath(p, s.bath.salt_initial, s.bath.salt)
     rows = []
-    for st in ce.march(p, end, 1e-3, dt_max, tol, 2000):
+    for st in ce.march(p, end, dt0, dt_max, tol, 2000):
         rows.append([st.t, *probes.gel_average(p, forms),
                      *np.exp(centre.values(p.w1, p.nf)[:p.ns]) * p.scales.concentration])
     return np.array(rows)
