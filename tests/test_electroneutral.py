@@ -39,18 +39,17 @@ def electroneutral_history(s, end, tol, dt_max, dt0=1e-3):
     from gelfem.fem import electroneutral as en
     from gelfem.fem import probes
     from gelfem.fem.gel_mesh import load_gel_mesh
+    from gelfem.fem.gel_output import centre_values
+    from gelfem.fem.gel_runner import GelIntegrals
     s = scn.validate(dataclasses.replace(s, model="electroneutral"))
     p = en.build(s, load_gel_mesh(s))
     en.reference_state(p)
     en.set_bath(p, s.bath.salt)
-    view = en.LogView(p)
-    forms = probes.gel_forms(view)
-    centre = probes.NodeProbe(view.W1, np.zeros(s.geometry.dim))
+    integ = GelIntegrals(p)
+    centre = probes.NodeProbe(p.W1, np.zeros(s.geometry.dim))
     rows = []
     for st in en.march(p, end, dt0, dt_max, tol, 2000):
-        view.refresh()
-        rows.append([st.t, *probes.gel_average(view, forms),
-                     *np.exp(centre.values(view.w1, view.nf)[:p.ns]) * p.scales.concentration])
+        rows.append([st.t, *integ.means(), *centre_values(p, centre)[0]])
     return np.array(rows)
 
 

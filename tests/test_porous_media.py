@@ -70,14 +70,19 @@ def test_steady_state_is_the_statistical_swelling(dim, boundary):
     assert c == pytest.approx(donnan_state((1, -1), (1.0, 1.0), 2.0 / Q).c_gel, rel=1e-9)
 
 
-def energy_1d(lam, mat, l0):
-    """Flory-Rehner + Flory-Huggins energy per reference volume of a uniaxial stretch lam
-    (others held), written here from PHYSICS.md, independently of gelfem's gel_energy."""
+def _energy(I1, J, mat, l0):
+    """Flory-Rehner + Flory-Huggins energy per reference volume (invariants of F from the
+    reference, prestretch l0), written here from PHYSICS.md, independently of gel_energy."""
     G, phip, chi = mat.shear_modulus, mat.polymer_fraction, mat.chi
     rt_v = 8.314462618 * mat.temperature / mat.solvent_molar_volume
-    I1t, Jt = l0**2 * (lam**2 + 2), l0**3 * lam
+    I1t, Jt = l0**2 * I1, l0**3 * J
     return (0.5 * G * (I1t - 3 - 2 * np.log(Jt))
             + rt_v * ((Jt - phip) * np.log(1 - phip / Jt) + chi * phip * (1 - phip / Jt))) / l0**3
+
+
+def energy_1d(lam, mat, l0):
+    """The energy of a uniaxial stretch lam (the other directions held)."""
+    return _energy(lam**2 + 2, lam, mat, l0)
 
 
 def test_consolidation_follows_terzaghi():
@@ -230,3 +235,67 @@ png = false
     xdmf = (tmp_path / "ser" / "fields.xdmf").read_text()
     assert "displacement [m]" in xdmf and "pressure [Pa]" in xdmf
     assert math.isclose(a["permeability"], 1e-13)
+
+
+def eighth_ball(path, a, h):
+    """Gmsh eighth of a ball of radius a (tetrahedra of size h) with the gel-only groups."""
+    from gelfem.geometry.build import gmsh_session
+    from gelfem.geometry.gel_only import GROUPS
+    with gmsh_session() as gmsh:
+        gmsh.model.add("ball")
+        occ = gmsh.model.occ
+        out, _ = occ.intersect([(3, occ.addSphere(0, 0, 0, a))], [(3, occ.addBox(0, 0, 0, a, a, a))])
+        occ.synchronize()
+        sym, surf = [], []
+        for _, tag in gmsh.model.getBoundary(out, oriented=False):
+            centre = occ.getCenterOfMass(2, tag)
+            (sym if min(abs(c) for c in centre) < 1e-9 * a else surf).append(tag)
+        gmsh.model.addPhysicalGroup(3, [out[0][1]], GROUPS["gel"])
+        gmsh.model.addPhysicalGroup(2, surf, GROUPS["surface"])
+        gmsh.model.addPhysicalGroup(2, sym, GROUPS["symmetry"])
+        gmsh.option.setNumber("Mesh.MeshSizeMax", h)
+        gmsh.model.mesh.generate(3)
+        gmsh.write(str(path))
+        gmsh.model.remove()
+
+
+def test_sphere_relaxes_at_the_tanaka_fillmore_rate(tmp_path):
+    """Eighth ball (radius a, tetrahedra a/6), osmotic pressure stepped by 0.1 %: the remaining
+    volume change decays at the slowest rate (D/a^2) alpha_1^2, D = k M, with
+    G/M = alpha^2/(4 - 4 alpha cot alpha) (Tanaka-Fillmore with a shear modulus). M and G are
+    the incremental moduli of the prestressed reference, from the energy written above:
+    M = W''(uniaxial), G = d^2 W/d gamma^2 (simple shear; the pore-pressure term drops out)."""
+    from gelfem.fem import electroneutral as en
+    from gelfem.fem import porous_media as pm
+    from gelfem.theory.swelling import free_stress
+    a, k = 0.0025, 1e-14
+    eighth_ball(tmp_path / "ball.msh", a, a / 6)
+    pi0 = donnan_state((1, -1), (2.0, 2.0), 2.0).osmotic_pressure
+    pe = 1.001 * pi0
+    s = scn.parse({"model": "porous-media",
+                   "geometry": {"dim": 3, "bath": [3 * a] * 3, "gel": [2 * a] * 3, "symmetry": "eighth",
+                                "mesh": str(tmp_path / "ball.msh")},
+                   "gel": {"permeability": k}, "bath": {"salt": 2.0},
+                   "mechanics": {"couple_ions": False, "eigen_pressure": pe}, "time": {"scheme": "dG1"}})
+    mat = Material.from_scene(s)
+    l0 = prestretch(mat, 2.0, 2.0)
+    h = 1e-30
+    W = energy_1d                              # uniaxial: I1 = lam^2 + 2, J = lam
+    M = (W(1 + 1e-4 + 1j * h, mat, l0).imag - W(1 - 1e-4 + 1j * h, mat, l0).imag) / h / 2e-4
+    shear = lambda g: _energy(3 + g**2, 1.0 + 0j, mat, l0)       # noqa: E731
+    G = (shear(1e-4 + 1j * h).imag - shear(-1e-4 + 1j * h).imag) / h / 2e-4
+    alpha = brentq(lambda x: x**2 / (4 - 4 * x / math.tan(x)) - G / M, 1e-6, math.pi - 1e-9)
+    rate = alpha**2 * k * M / a**2
+    lam = brentq(lambda x: free_stress(x, 3, mat, l0) - pe, 0.99, 1.01, xtol=1e-16)
+    p = build(s)
+    pm.switch_load(p)
+    ratio = volume_ratio(p)
+    rows = [(st.t, ratio()) for st in en.march(p, 5 / rate, 1e-4 / rate, 0.5 / rate, 1e-3, 1000)]
+    t, q = np.array(rows).T
+    remaining = 1 - (q - 1) / (lam**3 - 1)
+    assert abs(remaining[-1]) < 0.01                           # it reaches the statistical ratio
+    m = (remaining < 0.2) & (remaining > 0.005)
+    fitted = -np.polyfit(t[m], np.log(remaining[m]), 1)[0]
+    assert fitted == pytest.approx(rate, rel=0.04)             # measured 1.9 % (h = a/6)
+    assert G / M > 0.3                                         # far from the G = 0 rate
+

@@ -23,7 +23,7 @@ from .. import compat
 from ..errors import RunFailure
 from ..geometry.gel_only import GROUPS
 from ..theory.donnan import bath_concentrations, donnan_state
-from . import en_forms, npp_forms
+from . import en_forms
 from .chemo_electric import SlabResult, scales_of
 from .dg_time import scheme_degree, slab
 from .newton import NewtonSolver
@@ -299,41 +299,3 @@ def march(prob: GelProblem, t_end: float, dt0: float, dt_max: float, tol: float,
                 dt = min(dt0 * 2.0**k, dt_max)
     finally:
         solver.destroy()
-
-
-# ------------------------------------------------------------------ outputs
-class LogView:
-    """The state in the chemo-electric layout [ln c~..., phi, d...] on its own P-space, so that
-    ``output.FieldWriter`` and ``probes`` read it unchanged; ``refresh()`` after each slab."""
-
-    def __init__(self, prob: GelProblem):
-        self.prob = prob
-        self.scene, self.smesh, self.scales = prob.scene, prob.smesh, prob.scales
-        self.ns, self.nd = prob.ns, prob.nd
-        self.nf = self.ns + 1 + self.nd
-        mesh = prob.smesh.mesh
-        self.W1 = compat.function_space(mesh, compat.element(
-            "Lagrange", compat.cell_name(mesh), prob.scene.numerics.degree, (self.nf,)))
-        self.w1 = fem.Function(self.W1)
-        self.data = npp_forms.NPPData(z=prob.data.z, D=prob.data.D, ell2=0.0,
-                                      length=prob.data.length, dim=prob.data.dim)
-        self.fixed = _fixed_dg0(prob)
-        self.mech = prob.mech
-        self.refresh()
-
-    def refresh(self) -> None:
-        p = self.prob
-        src = p.w1.x.array.reshape(-1, p.nf)
-        dst = self.w1.x.array.reshape(-1, self.nf)
-        dst[:, :self.ns] = log_concentrations(p, src)
-        dst[:, self.ns] = src[:, p.index["phi"]]
-        for i in range(self.nd):
-            dst[:, self.ns + 1 + i] = src[:, p.index[f"d{i}"]]
-        self.w1.x.scatter_forward()
-
-
-def _fixed_dg0(prob: GelProblem):
-    V0 = compat.function_space(prob.smesh.mesh, compat.element("DG", compat.cell_name(prob.smesh.mesh), 0))
-    f = fem.Function(V0)
-    f.x.array[:] = float(prob.fixed.value)
-    return f

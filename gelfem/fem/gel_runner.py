@@ -15,9 +15,8 @@ from ..theory.donnan import bath_concentrations, donnan_state
 from ..theory.poisson_boltzmann import interface_potential
 from ..theory.swelling import Material, swelling_ratio
 from . import electroneutral as en
-from . import probes
+from . import gel_output, probes
 from .gel_mesh import load_gel_mesh
-from .output import FieldWriter, History
 from .runner import say
 
 INTERFACE_NOTE = ("estimated: Donnan potential of the surface state minus the Poisson-Boltzmann "
@@ -63,19 +62,6 @@ def _face_point(scene):
     return face
 
 
-def _nodal_pressure(prob, view) -> np.ndarray:
-    """Pore pressure (Pa) at the nodes: p = p_ref m + RT sum(c - c_bath) (or the eigen-pressure)."""
-    md = prob.mech
-    arr = prob.w1.x.array.reshape(-1, prob.nf)
-    p = arr[:, prob.index["m"]].copy()
-    if md.couple_ions:
-        lnc = en.log_concentrations(prob, arr)
-        p += sum(np.exp(lnc[:, a]) - float(cb.value) for a, cb in enumerate(prob.bath_c))
-    else:
-        p += float(md.eigen_pressure.value)
-    return p * md.p_ref
-
-
 def statistical_reference(scene) -> dict:
     s = scene
     dim = s.geometry.dim - (1 if s.mechanics.boundary == "walls" else 0)
@@ -87,7 +73,7 @@ def statistical_reference(scene) -> dict:
                                                   fixed=s.gel.fixed_charge / Q)}
 
 
-def run(scene, out: Path, comm=MPI.COMM_WORLD, hooks=()) -> dict:
+def run(scene, out: Path, comm=MPI.COMM_WORLD, hooks=(), **_) -> dict:
     t_wall = time.perf_counter()
     out = Path(out)
     if comm.rank == 0:
@@ -99,37 +85,24 @@ def run(scene, out: Path, comm=MPI.COMM_WORLD, hooks=()) -> dict:
               f"Debye length {smesh.debye:.3e} m = {smesh.debye / min(scene.geometry.gel):.2e} of the gel")
     prob = en.build(scene, smesh, porous=porous)
     en.reference_state(prob)
-    view = en.LogView(prob)
     integ = GelIntegrals(prob)
-    sc = prob.scales
-    p_centre = probes.NodeProbe(view.W1, np.zeros(scene.geometry.dim))
-    p_face = probes.NodeProbe(view.W1, _face_point(scene))
+    p_centre = probes.NodeProbe(prob.W1, np.zeros(scene.geometry.dim))
+    p_face = probes.NodeProbe(prob.W1, _face_point(scene))
     names = [sp.name for sp in scene.species]
-    extra = ["swelling_ratio"] if porous else []
-    history = History(out / "history.csv", names, comm, extra)
-    writer = FieldWriter(view, out / "fields.xdmf") if scene.output.xdmf else None
-    pressure = None
-    if writer and porous and scene.numerics.degree == 1:   # nodal pressure on the P1 grid
-        from dolfinx import fem
-        pressure = fem.Function(writer.V)
-        pressure.name = "pressure [Pa]"
-        writer.extra.append(pressure)
+    history = gel_output.History(out / "history.csv", gel_output.history_header(
+        names, ["swelling_ratio"] if porous else []), comm)
+    writer = None
+    if scene.output.xdmf:
+        writer = gel_output.GelFields(prob, out / "fields.xdmf", gel_output.pore_pressure)
 
     def record(t, dt, its, cmin):
-        vals = p_centre.values(view.w1, view.nf)
-        history.add(t, dt, its, integ.means(), list(np.exp(vals[:prob.ns]) * sc.concentration),
-                    float(vals[prob.ns] * sc.potential), cmin,
-                    [integ.swelling_ratio()] if porous else ())
-
-    def snapshot(t):
-        view.refresh()
-        if pressure is not None:
-            pressure.x.array[:] = _nodal_pressure(prob, view)
-        writer.write(t)
+        c, psi = gel_output.centre_values(prob, p_centre)
+        history.add([t, dt, its, *integ.means(), *c, psi, cmin]
+                    + ([integ.swelling_ratio()] if porous else []))
 
     record(0.0, 0.0, 0, en.min_concentration(prob))
     if writer:
-        snapshot(0.0)
+        writer.write(0.0)
     amounts0 = integ.amounts()
     en.set_bath(prob, scene.bath.salt)
     if porous and not scene.mechanics.couple_ions:
@@ -144,10 +117,9 @@ def run(scene, out: Path, comm=MPI.COMM_WORLD, hooks=()) -> dict:
             newton += st.iterations
             lin += st.linear_solves
             cmin = min(cmin, st.min_concentration)
-            view.refresh()
             record(st.t, st.dt, st.iterations, st.min_concentration)
             if writer and scene.output.every and st.slab % scene.output.every == 0:
-                snapshot(st.t)
+                writer.write(st.t)
             if comm.rank == 0 and (st.slab % 10 == 0 or st.t >= tm.end):
                 print(f"  slab {st.slab:4d}  t = {st.t:10.4g} s  dt = {st.dt:9.3g} s  "
                       f"Newton {st.iterations}  min c = {st.min_concentration:.4g} mM"
@@ -157,7 +129,7 @@ def run(scene, out: Path, comm=MPI.COMM_WORLD, hooks=()) -> dict:
     finally:
         if writer:
             if not (scene.output.every and steps % max(scene.output.every, 1) == 0):
-                snapshot(t)
+                writer.write(t)
             writer.close()
         history.close()
 
@@ -167,22 +139,21 @@ def run(scene, out: Path, comm=MPI.COMM_WORLD, hooks=()) -> dict:
              f"time.end = {tm.end:g} s; raise time.max_slabs or time.tolerance")
         say(comm, w, file=sys.stderr)
         warnings.append(w)
-    view.refresh()
-    centre, face = p_centre.values(view.w1, view.nf), p_face.values(view.w1, view.nf)
-    c_face = np.exp(face[:prob.ns]) * sc.concentration
+    c_centre, psi_centre = gel_output.centre_values(prob, p_centre)
+    c_face, psi_face = gel_output.centre_values(prob, p_face)
     z = [sp.z for sp in scene.species]
-    local_fixed = float(np.dot(z, c_face))      # electroneutrality at the surface node
+    local_fixed = float(np.dot(z, c_face))      # electroneutrality at the surface node: c_A0/J
     cb = bath_concentrations(scene.species, scene.bath.salt)
     _, y0 = interface_potential(z, cb, max(local_fixed, 0.0))
     summary = {
         "model": scene.model,
         "final_time": t,
-        "gel_center": {n: float(c) for n, c in zip(names, np.exp(centre[:prob.ns]) * sc.concentration)},
-        "donnan_potential": float(centre[prob.ns] * sc.potential),
-        "interface_potential": float(y0 * sc.potential),
+        "gel_center": {n: float(c) for n, c in zip(names, c_centre)},
+        "donnan_potential": psi_centre,
+        "interface_potential": float(y0 * prob.scales.potential),
         "interface_potential_estimated": True,
         "interface_potential_note": INTERFACE_NOTE,
-        "surface_donnan_potential": float(face[prob.ns] * sc.potential),
+        "surface_donnan_potential": psi_face,
         "swelling_ratio": integ.swelling_ratio() if porous else None,
         "mesh": {"cells": smesh.cells,
                  "dofs": prob.W1.dofmap.index_map.size_global * prob.W1.dofmap.index_map_bs,
@@ -202,19 +173,16 @@ def run(scene, out: Path, comm=MPI.COMM_WORLD, hooks=()) -> dict:
         "wall_time": time.perf_counter() - t_wall,
     }
     if porous:
-        q = [r[-1] for r in history.rows]
+        q = history.column("swelling_ratio")
         summary.update({
-            "swelling_ratio_max": float(max(q)),
-            "swelling_monotone": bool(np.all(np.diff(q) >= -1e-12 * max(q))),
+            "swelling_ratio_max": float(q.max()),
+            "swelling_monotone": bool(np.all(np.diff(q) >= -1e-12 * q.max())),
             "statistical": statistical_reference(scene),
             "permeability": scene.gel.permeability,
             "mechanics": {"boundary": scene.mechanics.boundary, "couple_ions": scene.mechanics.couple_ions,
                           "eigen_pressure": scene.mechanics.eigen_pressure,
                           "prestretch": prob.mech.prestretch,
                           "pore_pressure": "Pa, relative to the bath"}})
-    if scene.output.png:
-        from .pictures import final_fields_png, history_png
-        final_fields_png(view, out / "fields.png")
-        if comm.rank == 0:
-            history_png(history.rows, names, out / "history.png")
+    if scene.output.png and comm.rank == 0:
+        gel_output.history_png(history, names, out / "history.png", porous)
     return summary

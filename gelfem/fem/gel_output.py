@@ -1,0 +1,159 @@
+"""Output of the gel-only levels: nodal fields in XDMF (and one-grid VTK for the deforming gel),
+history.csv with the chemo-electric level's columns, a history picture. Rank 0 writes text."""
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+from dolfinx import fem
+from dolfinx.io import VTKFile, XDMFFile
+
+from .. import compat
+from ..units import FARADAY
+from . import electroneutral as en
+
+
+def history_header(names, extra=()) -> list[str]:
+    return (["t [s]", "dt [s]", "newton_iterations"]
+            + [f"gel_mean_{n} [mol/m^3]" for n in names] + [f"gel_centre_{n} [mol/m^3]" for n in names]
+            + ["gel_centre_psi [V]", "min_concentration [mol/m^3]"] + list(extra))
+
+
+class History:
+    def __init__(self, path: Path, header, comm):
+        self.header, self.rows, self.fh = list(header), [], None
+        if comm.rank == 0:
+            self.fh = open(path, "w", newline="")
+            self.w = csv.writer(self.fh)
+            self.w.writerow(self.header)
+
+    def add(self, row) -> None:
+        self.rows.append(list(row))
+        if self.fh is not None:
+            self.w.writerow([f"{v:.10g}" if isinstance(v, float) else v for v in row])
+            self.fh.flush()
+
+    def column(self, name: str) -> np.ndarray:
+        k = self.header.index(name)
+        return np.array([r[k] for r in self.rows], dtype=float)
+
+    def close(self) -> None:
+        if self.fh is not None:
+            self.fh.close()
+            self.fh = None
+
+
+class GelFields:
+    """c per species (mol/m^3), psi (V), charge density (C/m^3); for the porous medium also
+    the displacement (m, "Warp By Vector"), the pore pressure relative to the bath (Pa) and
+    the fixed charge c_A0/J (mol/m^3), as P1 functions."""
+
+    def __init__(self, prob, path: Path, pressure=None):
+        mesh = prob.smesh.mesh
+        cell = compat.cell_name(mesh)
+        self.prob, self.pressure_of = prob, pressure
+        self.V = compat.function_space(mesh, compat.element("Lagrange", cell, 1))
+        self._sub = [compat.sub_space_collapse(prob.W1.sub(k)) for k in range(prob.nf)]
+        self.c = [self._function(f"c_{sp.name} [mol/m^3]") for sp in prob.scene.species]
+        self.psi = self._function("psi [V]")
+        self.rho = self._function("charge density [C/m^3]")
+        self.fields = [*self.c, self.psi, self.rho]
+        self.u = None
+        if prob.mech is not None:
+            self.u = fem.Function(compat.function_space(mesh, compat.element("Lagrange", cell, 1,
+                                                                             (prob.nd,))))
+            self.u.name = "displacement [m]"
+            self.p = self._function("pressure [Pa]")
+            self.c_fix = self._function("c_A [mol/m^3]")
+            self.fields += [self.u, self.p, self.c_fix]
+        self.path = Path(path).resolve()
+        self.file = XDMFFile(mesh.comm, str(self.path), "w")
+        self.file.write_mesh(mesh)
+        self.pvd = VTKFile(mesh.comm, str(self.path.with_suffix(".pvd")), "w") if self.u else None
+        self._count = 0
+
+    def _function(self, name):
+        f = fem.Function(self.V)
+        f.name = name
+        return f
+
+    def _nodal(self, k) -> np.ndarray:
+        Vk, dofs = self._sub[k]
+        fk = fem.Function(Vk)
+        fk.x.array[:] = self.prob.w1.x.array[dofs]
+        g = fem.Function(self.V)
+        g.interpolate(fk)
+        return g.x.array
+
+    def write(self, t: float) -> None:
+        p, sc = self.prob, self.prob.scales
+        ix = p.index
+        phi = self._nodal(ix["phi"])
+        rho = np.zeros_like(phi)
+        for sp, f in zip(p.scene.species, self.c):
+            f.x.array[:] = np.exp(self._nodal(ix[f"mu_{sp.name}"]) - sp.z * phi) * sc.concentration
+            rho += sp.z * f.x.array
+        self.psi.x.array[:] = phi * sc.potential
+        fixed = p.scene.gel.fixed_charge
+        if self.u is not None:
+            arr = self.u.x.array.reshape(-1, p.nd)
+            for i in range(p.nd):
+                arr[:, i] = self._nodal(ix[f"d{i}"]) * p.data.length
+            # the electroneutrality row holds at the nodes: sum z c there is c_A0/J
+            self.c_fix.x.array[:] = rho
+            fixed = self.c_fix.x.array
+            self.p.x.array[:] = self.pressure_of(self)
+        self.rho.x.array[:] = FARADAY * (rho - fixed)
+        for f in self.fields:
+            self.file.write_function(f, t)
+        if self.pvd is not None:
+            compat.write_vtk_functions(self.pvd, self.fields, t, self.path.with_suffix(""), self._count)
+            self._count += 1
+
+    def close(self) -> None:
+        for f in (self.file, self.pvd):
+            if f is not None:
+                f.close()
+
+
+def pore_pressure(fields: GelFields) -> np.ndarray:
+    """Nodal pore pressure (Pa, relative to the bath): p_ref (m + sum (c~ - c~_bath)), or
+    p_ref m + the prescribed osmotic pressure when the ions are decoupled."""
+    p, md = fields.prob, fields.prob.mech
+    m = fields._nodal(p.index["m"])
+    if md.couple_ions:
+        excess = sum(f.x.array / p.scales.concentration - float(cb.value)
+                     for f, cb in zip(fields.c, p.bath_c))
+        return (m + excess) * md.p_ref
+    return (m + float(md.eigen_pressure.value)) * md.p_ref
+
+
+def history_png(history: History, names, path, swelling: bool) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    t = np.maximum(history.column("t [s]"), 1e-4)
+    fig, axes = plt.subplots(1, 2 if swelling else 1, figsize=(11 if swelling else 6, 4))
+    ax = axes[0] if swelling else axes
+    for n in names:
+        ax.plot(t, history.column(f"gel_centre_{n} [mol/m^3]"), "o-", ms=3, label=f"{n} gel centre")
+        ax.plot(t, history.column(f"gel_mean_{n} [mol/m^3]"), "--", label=f"{n} gel mean")
+    ax.set_xscale("log")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("concentration [mM]")
+    ax.legend(fontsize=8)
+    if swelling:
+        axes[1].semilogx(t, history.column("swelling_ratio"), "o-", ms=3)
+        axes[1].set_xlabel("t [s]")
+        axes[1].set_ylabel("V/V0 of the gel")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def centre_values(prob, probe) -> tuple[np.ndarray, float]:
+    """(c per species in mol/m^3, psi in V) at a NodeProbe of prob.W1."""
+    v = probe.values(prob.w1, prob.nf)
+    c = np.exp(en.log_concentrations(prob, v[None, :])[0]) * prob.scales.concentration
+    return c, float(v[prob.index["phi"]] * prob.scales.potential)
