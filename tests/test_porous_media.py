@@ -150,6 +150,7 @@ xdmf = false
     assert summ["swelling_ratio"] == pytest.approx(Q, rel=1e-8)
     swell = Q - 1
     assert np.diff(q).min() > -1e-5 * swell           # measured -3e-7 (4e-6 of the swelling)
+    assert summ["swelling_monotone"] is True
     assert q.max() - Q < 1e-5 * swell
     assert q[1] < 1 + 0.02 * swell                    # no instant swelling (the first 1 ms)
     assert np.interp(1 + swell / 2, q, t) > 1e3       # half the swelling after > 1e3 s (measured 5e3)

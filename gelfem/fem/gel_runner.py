@@ -176,7 +176,8 @@ def run(scene, out: Path, comm=MPI.COMM_WORLD, hooks=(), **_) -> dict:
         q = history.column("swelling_ratio")
         summary.update({
             "swelling_ratio_max": float(q.max()),
-            "swelling_monotone": bool(np.all(np.diff(q) >= -1e-12 * q.max())),
+            # monotone up to the time error of the slabs (1e-5 of the swelling)
+            "swelling_monotone": bool(np.all(np.diff(q) >= -1e-5 * max(np.abs(q - 1).max(), 1e-300))),
             "statistical": statistical_reference(scene),
             "permeability": scene.gel.permeability,
             "mechanics": {"boundary": scene.mechanics.boundary, "couple_ions": scene.mechanics.couple_ions,
