@@ -95,3 +95,4 @@ def resolve(scene) -> tuple[object, dict | None]:
         return scene, None
     level, info = choose(scene)
     return validate(replace(scene, model=level)), info
+

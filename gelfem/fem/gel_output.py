@@ -21,9 +21,9 @@ def history_header(names, extra=()) -> list[str]:
 
 
 class History:
-    def __init__(self, path: Path, header, comm):
+    def __init__(self, path: Path | None, header, comm):
         self.header, self.rows, self.fh = list(header), [], None
-        if comm.rank == 0:
+        if comm.rank == 0 and path is not None:
             self.fh = open(path, "w", newline="")
             self.w = csv.writer(self.fh)
             self.w.writerow(self.header)

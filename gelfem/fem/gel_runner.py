@@ -73,14 +73,18 @@ def statistical_reference(scene) -> dict:
                                                   fixed=s.gel.fixed_charge / Q)}
 
 
-def run(scene, out: Path, comm=MPI.COMM_WORLD, hooks=(), **_) -> dict:
+def run(scene, out: Path | None, comm=MPI.COMM_WORLD, hooks=(), **_) -> dict:
+    """Run a gel-only level; ``out = None`` writes no files. Returns the summary."""
     t_wall = time.perf_counter()
-    out = Path(out)
-    if comm.rank == 0:
+    timings = {"mesh": 0.0, "setup": 0.0, "solve": 0.0, "output": 0.0}
+    out = None if out is None else Path(out)
+    if out is not None and comm.rank == 0:
         out.mkdir(parents=True, exist_ok=True)
     comm.barrier()
     porous = scene.model == "porous-media"
     smesh = load_gel_mesh(scene, comm)
+    timings["mesh"] = time.perf_counter() - t_wall
+    t0 = time.perf_counter()
     say(comm, f"mesh (gel only): {smesh.cells} cells, h_min = {smesh.h_min:.3e} m; electroneutral: "
               f"Debye length {smesh.debye:.3e} m = {smesh.debye / min(scene.geometry.gel):.2e} of the gel")
     prob = en.build(scene, smesh, porous=porous)
@@ -89,20 +93,28 @@ def run(scene, out: Path, comm=MPI.COMM_WORLD, hooks=(), **_) -> dict:
     p_centre = probes.NodeProbe(prob.W1, np.zeros(scene.geometry.dim))
     p_face = probes.NodeProbe(prob.W1, _face_point(scene))
     names = [sp.name for sp in scene.species]
-    history = gel_output.History(out / "history.csv", gel_output.history_header(
+    history = gel_output.History(None if out is None else out / "history.csv", gel_output.history_header(
         names, ["swelling_ratio"] if porous else []), comm)
     writer = None
-    if scene.output.xdmf:
+    if scene.output.xdmf and out is not None:
         writer = gel_output.GelFields(prob, out / "fields.xdmf", gel_output.pore_pressure)
+    timings["setup"] = time.perf_counter() - t0
 
     def record(t, dt, its, cmin):
+        t1 = time.perf_counter()
         c, psi = gel_output.centre_values(prob, p_centre)
         history.add([t, dt, its, *integ.means(), *c, psi, cmin]
                     + ([integ.swelling_ratio()] if porous else []))
+        timings["output"] += time.perf_counter() - t1
+
+    def write(t):
+        t1 = time.perf_counter()
+        writer.write(t)
+        timings["output"] += time.perf_counter() - t1
 
     record(0.0, 0.0, 0, en.min_concentration(prob))
     if writer:
-        writer.write(0.0)
+        write(0.0)
     amounts0 = integ.amounts()
     en.set_bath(prob, scene.bath.salt)
     if porous and not scene.mechanics.couple_ions:
@@ -110,6 +122,7 @@ def run(scene, out: Path, comm=MPI.COMM_WORLD, hooks=(), **_) -> dict:
         porous_media.switch_load(prob)
     tm = scene.time
     steps, lin, newton, cmin, t = 0, 0, 0, np.inf, 0.0
+    t_solve, out_before = time.perf_counter(), timings["output"]
     try:
         for st in en.march(prob, tm.end, tm.dt_initial, tm.dt_max, tm.tolerance, tm.max_slabs,
                            fixed_dt=not tm.adaptive, reuse=scene.numerics.reuse_factorisation):
@@ -119,7 +132,7 @@ def run(scene, out: Path, comm=MPI.COMM_WORLD, hooks=(), **_) -> dict:
             cmin = min(cmin, st.min_concentration)
             record(st.t, st.dt, st.iterations, st.min_concentration)
             if writer and scene.output.every and st.slab % scene.output.every == 0:
-                writer.write(st.t)
+                write(st.t)
             if comm.rank == 0 and (st.slab % 10 == 0 or st.t >= tm.end):
                 print(f"  slab {st.slab:4d}  t = {st.t:10.4g} s  dt = {st.dt:9.3g} s  "
                       f"Newton {st.iterations}  min c = {st.min_concentration:.4g} mM"
@@ -127,9 +140,10 @@ def run(scene, out: Path, comm=MPI.COMM_WORLD, hooks=(), **_) -> dict:
             for hook in hooks:
                 hook(prob, st)
     finally:
+        timings["solve"] = time.perf_counter() - t_solve - (timings["output"] - out_before)
         if writer:
             if not (scene.output.every and steps % max(scene.output.every, 1) == 0):
-                writer.write(t)
+                write(t)
             writer.close()
         history.close()
 
@@ -147,6 +161,8 @@ def run(scene, out: Path, comm=MPI.COMM_WORLD, hooks=(), **_) -> dict:
     _, y0 = interface_potential(z, cb, max(local_fixed, 0.0))
     summary = {
         "model": scene.model,
+        "dolfinx_version": None,
+        "timings": timings,
         "final_time": t,
         "gel_center": {n: float(c) for n, c in zip(names, c_centre)},
         "donnan_potential": psi_centre,
@@ -184,6 +200,6 @@ def run(scene, out: Path, comm=MPI.COMM_WORLD, hooks=(), **_) -> dict:
                           "eigen_pressure": scene.mechanics.eigen_pressure,
                           "prestretch": prob.mech.prestretch,
                           "pore_pressure": "Pa, relative to the bath"}})
-    if scene.output.png and comm.rank == 0:
+    if scene.output.png and out is not None and comm.rank == 0:
         gel_output.history_png(history, names, out / "history.png", porous)
     return summary
