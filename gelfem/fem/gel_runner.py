@@ -181,6 +181,7 @@ def run(scene, out: Path | None, comm=MPI.COMM_WORLD, hooks=(), **_) -> dict:
         "min_concentration": cmin,
         "scheme": scene.time.scheme,
         "variable": "electrochemical potential",
+        "coupling": "monolithic",
         "permittivity_scaling": scene.physics.permittivity_scaling,
         "gel_mean": dict(zip(names, integ.means())),
         "species_totals_change": [abs(a - b) / max(abs(b), 1e-300)
