@@ -47,7 +47,7 @@ def timed(run, scene, out):
 
 def centre_na(out: Path):
     rows = np.loadtxt(out / "history.csv", delimiter=",", skiprows=1, ndmin=2)
-    return rows[:, 0], rows[:, 5]          # t, gel_centre_<first species>
+    return rows[:, 0], rows[:, 5]  # t, gel_centre_<first species>
 
 
 def chemo_electric_well_mixed(scene, mixing=1e4, shell=3e-4):
@@ -55,6 +55,7 @@ def chemo_electric_well_mixed(scene, mixing=1e4, shell=3e-4):
     from gelfem.fem import chemo_electric as ce
     from gelfem.fem.mesh import load_mesh
     from gelfem.fem.probes import NodeProbe
+
     t0 = time.perf_counter()
     s = scene.with_(geometry={"bath": [g + 2 * shell for g in scene.geometry.gel]})
     sm = load_mesh(s)
@@ -73,8 +74,12 @@ def chemo_electric_well_mixed(scene, mixing=1e4, shell=3e-4):
     for st in ce.march(p, tm.end, tm.dt_initial, tm.dt_max, tm.tolerance, tm.max_slabs):
         hist.append((st.t, float(np.exp(probe.values(p.w1, p.nf)[0]) * p.scales.concentration)))
         newton, lin, n = newton + st.iterations, lin + st.linear_solves, st.slab
-    summary = {"mesh": {"cells": sm.cells, "dofs": p.W1.dofmap.index_map.size_global * p.nf},
-               "steps": n, "newton_iterations": newton, "linear_solves": lin}
+    summary = {
+        "mesh": {"cells": sm.cells, "dofs": p.W1.dofmap.index_map.size_global * p.nf},
+        "steps": n,
+        "newton_iterations": newton,
+        "linear_solves": lin,
+    }
     t, na = np.array(hist).T
     return summary, time.perf_counter() - t0, t, na
 
@@ -86,9 +91,17 @@ def history_gap(t_a, a, t_b, b, t_min=0.1):
 
 def row(case, level, summary, wall, **extra):
     m = summary["mesh"]
-    return {"case": case, "level": level, "cells": m["cells"], "dofs": m["dofs"],
-            "slabs": summary["steps"], "newton": summary["newton_iterations"],
-            "linear_solves": summary["linear_solves"], "wall_s": round(wall, 3), **extra}
+    return {
+        "case": case,
+        "level": level,
+        "cells": m["cells"],
+        "dofs": m["dofs"],
+        "slabs": summary["steps"],
+        "newton": summary["newton_iterations"],
+        "linear_solves": summary["linear_solves"],
+        "wall_s": round(wall, 3),
+        **extra,
+    }
 
 
 # %%
@@ -116,34 +129,68 @@ def main():
     wm_sum, wm_wall, t_wm, na_wm = chemo_electric_well_mixed(paper)
     err_wm = history_gap(t_en, na_en, t_wm, na_wm)
     rows.append(row(case + ", stagnant 5 mm bath", "chemo-electric", ce_sum, ce_wall, speedup=1.0))
-    rows.append(row(case + ", stagnant 5 mm bath", "electroneutral", en_sum, en_wall,
-                    speedup=round(ce_wall / en_wall, 2), centre_Na_err=f"{err:.3g}"))
+    rows.append(
+        row(
+            case + ", stagnant 5 mm bath",
+            "electroneutral",
+            en_sum,
+            en_wall,
+            speedup=round(ce_wall / en_wall, 2),
+            centre_Na_err=f"{err:.3g}",
+        )
+    )
     rows.append(row(case + ", well-mixed bath", "chemo-electric", wm_sum, wm_wall, speedup=1.0))
-    rows.append(row(case + ", well-mixed bath", "electroneutral", en_sum, en_wall,
-                    speedup=round(wm_wall / en_wall, 2), centre_Na_err=f"{err_wm:.3g}"))
-    say(f"{case}: chemo-electric {ce_wall:.2f} s (well-mixed thin bath {wm_wall:.2f} s), "
+    rows.append(
+        row(
+            case + ", well-mixed bath",
+            "electroneutral",
+            en_sum,
+            en_wall,
+            speedup=round(wm_wall / en_wall, 2),
+            centre_Na_err=f"{err_wm:.3g}",
+        )
+    )
+    say(
+        f"{case}: chemo-electric {ce_wall:.2f} s (well-mixed thin bath {wm_wall:.2f} s), "
         f"electroneutral {en_wall:.2f} s ({ce_wall / en_wall:.1f}x / {wm_wall / en_wall:.1f}x); "
         f"gel-centre Na history within {err:.2g} of the stagnant-bath run, {err_wm:.2g} of the "
-        "well-mixed one")
+        "well-mixed one"
+    )
 
     # ---- porous-media swelling to steady state
     dims = (1,) if quick else (2, 3)
     for dim in dims:
-        geo = {1: {"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "half", "bulk_size": 1e-4},
-               2: {"dim": 2, "bulk_size": 2.5e-4},
-               3: {"dim": 3, "bath": [0.015] * 3, "gel": [0.005] * 3, "symmetry": "eighth",
-                   "bulk_size": 5e-4}}[dim]
-        s = scn.parse({"model": "porous-media", "geometry": geo, "gel": {"permeability": 1e-14},
-                       "time": {"end": 1e6, "dt_max": 2e5, "tolerance": 1e-2},
-                       "output": {"xdmf": False, "png": False}})
+        geo = {
+            1: {"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "half", "bulk_size": 1e-4},
+            2: {"dim": 2, "bulk_size": 2.5e-4},
+            3: {"dim": 3, "bath": [0.015] * 3, "gel": [0.005] * 3, "symmetry": "eighth", "bulk_size": 5e-4},
+        }[dim]
+        s = scn.parse(
+            {
+                "model": "porous-media",
+                "geometry": geo,
+                "gel": {"permeability": 1e-14},
+                "time": {"end": 1e6, "dt_max": 2e5, "tolerance": 1e-2},
+                "output": {"xdmf": False, "png": False},
+            }
+        )
         summ, wall = timed(gel_runner.run, s, out / f"pm{dim}")
         Q = summ["statistical"]["swelling_ratio"]
         name = {1: "1D half", 2: "2D quarter", 3: "3D eighth"}[dim]
-        rows.append(row(f"porous-media {name} gel to steady state", "porous-media", summ, wall,
-                        swelling_err=f"{abs(summ['swelling_ratio'] / Q - 1):.3g}",
-                        swelling_monotone=summ["swelling_monotone"]))
-        say(f"porous-media {name}: {wall:.2f} s, V/V0 = {summ['swelling_ratio']:.7f} "
-            f"(statistical {Q:.7f}), {summ['steps']} slabs")
+        rows.append(
+            row(
+                f"porous-media {name} gel to steady state",
+                "porous-media",
+                summ,
+                wall,
+                swelling_err=f"{abs(summ['swelling_ratio'] / Q - 1):.3g}",
+                swelling_monotone=summ["swelling_monotone"],
+            )
+        )
+        say(
+            f"porous-media {name}: {wall:.2f} s, V/V0 = {summ['swelling_ratio']:.7f} "
+            f"(statistical {Q:.7f}), {summ['steps']} slabs"
+        )
 
     if COMM.rank == 0:
         out.mkdir(parents=True, exist_ok=True)

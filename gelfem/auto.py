@@ -9,14 +9,14 @@ Decided before any solve, from two estimates (numpy/scipy only, no dolfinx):
 A level answers an item or not (the double layer needs the gel + bath levels, deformation a
 deforming one); its estimated error is the largest estimate of what it leaves out.
 """
+
 from __future__ import annotations
 
 from dataclasses import replace
 
 from .scene import ASK_ITEMS, SceneError, validate
 
-COST_ORDER = ("statistical", "electroneutral", "porous-media", "chemo-electric",
-              "chemo-electro-mechanical")
+COST_ORDER = ("statistical", "electroneutral", "porous-media", "chemo-electric", "chemo-electro-mechanical")
 ANSWERS = {
     "statistical": {"equilibrium"},
     "electroneutral": {"equilibrium", "kinetics"},
@@ -37,16 +37,22 @@ def estimates(scene) -> dict:
     """{"electroneutrality": Debye S/V of the gel, "rigid_gel": |Q - 1|}."""
     from .geometry.box import smallest_debye
     from .theory.statistical import equilibrium
+
     debye = smallest_debye(scene)
     walls = scene.mechanics.boundary in ("walls", "clamped") and scene.geometry.dim > 1
     try:
-        eq = equilibrium(replace(scene, geometry=replace(
-            scene.geometry, dim=scene.geometry.dim - (1 if walls else 0))))
+        eq = equilibrium(
+            replace(scene, geometry=replace(scene.geometry, dim=scene.geometry.dim - (1 if walls else 0)))
+        )
     except ValueError as err:
-        raise SceneError(f"ask: no level can answer {', '.join(scene.ask)}: the statistical theory "
-                         f"finds no swelling equilibrium for this gel ({err})") from None
-    return {"electroneutrality": 2.0 * debye * sum(1.0 / side for side in scene.geometry.gel),
-            "rigid_gel": abs(eq["swelling_ratio"] - 1.0)}
+        raise SceneError(
+            f"ask: no level can answer {', '.join(scene.ask)}: the statistical theory "
+            f"finds no swelling equilibrium for this gel ({err})"
+        ) from None
+    return {
+        "electroneutrality": 2.0 * debye * sum(1.0 / side for side in scene.geometry.gel),
+        "rigid_gel": abs(eq["swelling_ratio"] - 1.0),
+    }
 
 
 def _applicable(scene, level: str) -> str | None:
@@ -70,23 +76,39 @@ def choose(scene) -> tuple[str, dict]:
         error = max((est[k] for k in LEAVES_OUT[level]), default=0.0)
         why_not = _applicable(scene, level)
         ok = not missing and why_not is None and error <= tol
-        alternatives.append({"level": level, "answers": not missing, "estimated_error": error,
-                             "leaves_out": list(LEAVES_OUT[level]),
-                             **({"not_applicable": why_not} if why_not else {})})
+        alternatives.append(
+            {
+                "level": level,
+                "answers": not missing,
+                "estimated_error": error,
+                "leaves_out": list(LEAVES_OUT[level]),
+                **({"not_applicable": why_not} if why_not else {}),
+            }
+        )
         if ok and chosen is None:
             chosen = (level, error, missing)
     if chosen is None:
         worst = min(alternatives, key=lambda a: (not a["answers"], a["estimated_error"]))
-        raise SceneError(f"ask: {', '.join(asked)} cannot be answered within auto.tolerance = {tol:g} "
-                         f"by any level (best: {worst['level']}, estimated error "
-                         f"{worst['estimated_error']:.2g})")
+        raise SceneError(
+            f"ask: {', '.join(asked)} cannot be answered within auto.tolerance = {tol:g} "
+            f"by any level (best: {worst['level']}, estimated error "
+            f"{worst['estimated_error']:.2g})"
+        )
     level, error, _ = chosen
     left = [k for k in LEAVES_OUT[level]]
-    reason = (f"cheapest level answering {', '.join(asked)}; it leaves out "
-              + (", ".join(f"{k} (estimated {est[k]:.2g})" for k in left) if left else "nothing")
-              + f", within tolerance {tol:g}")
-    return level, {"asked": asked, "chosen": level, "reason": reason, "estimated_error": error,
-                   "estimates": est, "alternatives": alternatives}
+    reason = (
+        f"cheapest level answering {', '.join(asked)}; it leaves out "
+        + (", ".join(f"{k} (estimated {est[k]:.2g})" for k in left) if left else "nothing")
+        + f", within tolerance {tol:g}"
+    )
+    return level, {
+        "asked": asked,
+        "chosen": level,
+        "reason": reason,
+        "estimated_error": error,
+        "estimates": est,
+        "alternatives": alternatives,
+    }
 
 
 def resolve(scene) -> tuple[object, dict | None]:
@@ -95,4 +117,3 @@ def resolve(scene) -> tuple[object, dict | None]:
         return scene, None
     level, info = choose(scene)
     return validate(replace(scene, model=level)), info
-

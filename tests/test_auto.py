@@ -1,6 +1,7 @@
 """model = "auto": the choices follow the estimates, the estimates are what they claim (Debye
 length from its formula, measured level errors below / above them), the run records its
 choice, bad `ask` input exits 2."""
+
 import dataclasses
 import json
 import math
@@ -12,9 +13,8 @@ from gelfem import scene as scn
 from gelfem.auto import choose, estimates
 
 PAPER_1D = {"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "half"}
-NANO_1D = {"dim": 1, "bath": [4e-7], "gel": [2e-7], "symmetry": "half", "growth": 1.3,
-           "bulk_size": 4e-9}
-STIFF = {"shear_modulus": 1e6}      # |Q - 1| = 4e-4: a rigid gel is good to 1e-2
+NANO_1D = {"dim": 1, "bath": [4e-7], "gel": [2e-7], "symmetry": "half", "growth": 1.3, "bulk_size": 4e-9}
+STIFF = {"shear_modulus": 1e6}  # |Q - 1| = 4e-4: a rigid gel is good to 1e-2
 
 
 def auto(ask, geometry=None, **over):
@@ -24,18 +24,21 @@ def auto(ask, geometry=None, **over):
     return scn.parse(d)
 
 
-@pytest.mark.parametrize("ask,geometry,over,level", [
-    (["equilibrium"], None, {}, "statistical"),
-    (["kinetics"], None, {}, "porous-media"),                   # |Q - 1| = 0.079: it swells
-    (["kinetics"], None, {"gel": STIFF}, "electroneutral"),
-    (["deformation"], None, {}, "porous-media"),
-    (["double_layer"], None, {"gel": STIFF}, "chemo-electric"),
-    (["double_layer", "kinetics"], None, {}, "chemo-electro-mechanical"),
-    (["kinetics"], NANO_1D, {"gel": STIFF}, "chemo-electric"),   # Debye S/V = 0.064
-    (["equilibrium"], NANO_1D, {"gel": STIFF}, "chemo-electric"),
-    (["kinetics"], None, {"gel": STIFF, "auto": {"tolerance": 1e-7}}, "chemo-electro-mechanical"),
-    (["kinetics"], None, {"auto": {"tolerance": 0.1}}, "electroneutral"),
-])
+@pytest.mark.parametrize(
+    "ask,geometry,over,level",
+    [
+        (["equilibrium"], None, {}, "statistical"),
+        (["kinetics"], None, {}, "porous-media"),  # |Q - 1| = 0.079: it swells
+        (["kinetics"], None, {"gel": STIFF}, "electroneutral"),
+        (["deformation"], None, {}, "porous-media"),
+        (["double_layer"], None, {"gel": STIFF}, "chemo-electric"),
+        (["double_layer", "kinetics"], None, {}, "chemo-electro-mechanical"),
+        (["kinetics"], NANO_1D, {"gel": STIFF}, "chemo-electric"),  # Debye S/V = 0.064
+        (["equilibrium"], NANO_1D, {"gel": STIFF}, "chemo-electric"),
+        (["kinetics"], None, {"gel": STIFF, "auto": {"tolerance": 1e-7}}, "chemo-electro-mechanical"),
+        (["kinetics"], None, {"auto": {"tolerance": 0.1}}, "electroneutral"),
+    ],
+)
 def test_choice_follows_the_estimates(ask, geometry, over, level):
     s = auto(ask, geometry, **over)
     chosen, info = choose(s)
@@ -53,6 +56,7 @@ def test_estimates_are_the_debye_fraction_and_the_swelling():
     """Debye length from its formula (eps RT / (2 F^2 I)) at the gel's ionic strength in the
     initial bath (the smallest of the scene), the closed 1:1 Donnan form, times S/V."""
     from gelfem.theory.swelling import Material, swelling_ratio
+
     s = auto(["kinetics"], {"dim": 2, "gel": [0.005, 0.004]})
     F, R, T, eps = 96485.33212, 8.314462618, 293.0, 80 * 8.8541878128e-12
     c_minus = (math.sqrt(2.0**2 + 4 * 2.0**2) - 2.0) / 2
@@ -78,6 +82,7 @@ def test_measured_errors_against_the_estimates():
     from gelfem.geometry.box import smallest_debye
     from gelfem.theory.swelling import Material, equilibrium_stretch
     from test_electroneutral import chemo_electric_history, electroneutral_history, worst_relative
+
     s = auto(["equilibrium"], dict(PAPER_1D, growth=1.3, bulk_size=2.5e-4))
     level, info = choose(s)
     assert level == "statistical"
@@ -92,8 +97,8 @@ def test_measured_errors_against_the_estimates():
     dx, _, _ = npp_forms.measures(p.smesh.mesh, p.smesh.cell_tags, p.data, True, 1)
     f = mechanics.gel_forms(p, dx)
     Q = probes.integrate(f["volume"], MPI.COMM_WORLD) / probes.integrate(f["volume0"], MPI.COMM_WORLD)
-    measured = abs(Q / lam - 1)                                  # measured 2.8e-7
-    assert 0 < measured < info["estimated_error"]                # estimate 2.6e-6
+    measured = abs(Q / lam - 1)  # measured 2.8e-7
+    assert 0 < measured < info["estimated_error"]  # estimate 2.6e-6
 
     nano = auto(["kinetics"], NANO_1D, gel=STIFF)
     level, info = choose(nano)
@@ -104,8 +109,8 @@ def test_measured_errors_against_the_estimates():
     b = chemo_electric_history(s, 2e-6, 1e-3, 1e-7, mixing=1e4, dt0=1e-12)
     err_mean_na = worst_relative(a, b, t_min=1e-10)[0]
     en_estimate = next(x for x in info["alternatives"] if x["level"] == "electroneutral")
-    assert err_mean_na > nano.auto.tolerance                     # measured 3.4e-2
-    assert err_mean_na < en_estimate["estimated_error"]          # estimate 6.4e-2
+    assert err_mean_na > nano.auto.tolerance  # measured 3.4e-2
+    assert err_mean_na < en_estimate["estimated_error"]  # estimate 6.4e-2
     assert np.all(np.isfinite(a))
 
 
@@ -124,15 +129,21 @@ def test_run_records_the_choice(tmp_path):
     assert [a["level"] for a in mc["alternatives"]][:2] == ["statistical", "electroneutral"]
 
 
-@pytest.mark.parametrize("text,match", [
-    ('model = "auto"\nask = []\n', "ask"),
-    ('model = "auto"\n', "ask"),
-    ('model = "auto"\nask = ["equilibrium", "colour"]\n', "ask"),
-    ('model = "statistical"\nask = ["colour"]\n', "ask"),
-    ('model = "auto"\nask = "kinetics"\n', "ask"),
-    ('model = "auto"\nask = ["kinetics"]\n[auto]\ntolerance = -1.0\n', "auto.tolerance"),
-    ('model = "auto"\nask = ["equilibrium"]\n[gel]\nshear_modulus = 10.0\nfixed_charge = 1000.0\n', "ask"),
-])
+@pytest.mark.parametrize(
+    "text,match",
+    [
+        ('model = "auto"\nask = []\n', "ask"),
+        ('model = "auto"\n', "ask"),
+        ('model = "auto"\nask = ["equilibrium", "colour"]\n', "ask"),
+        ('model = "statistical"\nask = ["colour"]\n', "ask"),
+        ('model = "auto"\nask = "kinetics"\n', "ask"),
+        ('model = "auto"\nask = ["kinetics"]\n[auto]\ntolerance = -1.0\n', "auto.tolerance"),
+        (
+            'model = "auto"\nask = ["equilibrium"]\n[gel]\nshear_modulus = 10.0\nfixed_charge = 1000.0\n',
+            "ask",
+        ),
+    ],
+)
 def test_bad_ask_exits_2(tmp_path, text, match):
     f = tmp_path / "bad.toml"
     f.write_text(text)

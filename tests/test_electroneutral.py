@@ -1,6 +1,7 @@
 """Electroneutral gel-only level against independent results: the slab diffusion series, the
 Donnan state of any valences, the Debye-resolved chemo-electric level on the same scene (1D
 with unequal D, a 2:1 salt, and 2D), the chemo-electric outputs, serial = 2 ranks, bad input."""
+
 import csv
 import dataclasses
 import json
@@ -19,15 +20,31 @@ TWO_ONE = [{"name": "Ca", "z": 2, "D": 7.9e-8}, {"name": "Cl", "z": -1, "D": 1.0
 
 def geo(dim, bath):
     if dim == 1:
-        return {"dim": 1, "bath": [bath], "gel": [0.005], "symmetry": "half", "growth": 1.3,
-                "bulk_size": 5e-5}
-    return {"dim": 2, "bath": [bath] * 2, "gel": [0.005] * 2, "symmetry": "quarter", "growth": 1.6,
-            "bulk_size": 2.5e-4}
+        return {
+            "dim": 1,
+            "bath": [bath],
+            "gel": [0.005],
+            "symmetry": "half",
+            "growth": 1.3,
+            "bulk_size": 5e-5,
+        }
+    return {
+        "dim": 2,
+        "bath": [bath] * 2,
+        "gel": [0.005] * 2,
+        "symmetry": "quarter",
+        "growth": 1.6,
+        "bulk_size": 2.5e-4,
+    }
 
 
 def scene(model, dim=1, species=None, bath=0.015, **over):
-    d = {"model": model, "geometry": geo(dim, bath), "time": {"scheme": "dG1"},
-         "output": {"xdmf": False, "png": False}}
+    d = {
+        "model": model,
+        "geometry": geo(dim, bath),
+        "time": {"scheme": "dG1"},
+        "output": {"xdmf": False, "png": False},
+    }
     if species:
         d["species"] = species
     for k, v in over.items():
@@ -41,6 +58,7 @@ def electroneutral_history(s, end, tol, dt_max, dt0=1e-3):
     from gelfem.fem.gel_mesh import load_gel_mesh
     from gelfem.fem.gel_output import centre_values
     from gelfem.fem.gel_runner import GelIntegrals
+
     s = scn.validate(dataclasses.replace(s, model="electroneutral"))
     p = en.build(s, load_gel_mesh(s))
     en.reference_state(p)
@@ -57,6 +75,7 @@ def chemo_electric_history(s, end, tol, dt_max, mixing, dt0=1e-3):
     from gelfem.fem import chemo_electric as ce
     from gelfem.fem import probes
     from gelfem.fem.mesh import load_mesh
+
     p = ce.build(s, load_mesh(s), bath_mixing=mixing)
     ce.set_bath(p, s.bath.salt_initial)
     ce.donnan_guess(p, s.bath.salt_initial)
@@ -69,8 +88,13 @@ def chemo_electric_history(s, end, tol, dt_max, mixing, dt0=1e-3):
     ce.replace_bath(p, s.bath.salt_initial, s.bath.salt)
     rows = []
     for st in ce.march(p, end, dt0, dt_max, tol, 2000):
-        rows.append([st.t, *probes.gel_average(p, forms),
-                     *np.exp(centre.values(p.w1, p.nf)[:p.ns]) * p.scales.concentration])
+        rows.append(
+            [
+                st.t,
+                *probes.gel_average(p, forms),
+                *np.exp(centre.values(p.w1, p.nf)[: p.ns]) * p.scales.concentration,
+            ]
+        )
     return np.array(rows)
 
 
@@ -84,11 +108,14 @@ def worst_relative(a, b, t_min=0.1):
     return out
 
 
-@pytest.mark.parametrize("dim,species,end,tol,limit", [
-    (1, UNEQUAL, 300.0, 2e-4, 1e-4),        # measured 1.1e-5
-    (1, TWO_ONE, 300.0, 2e-4, 1e-4),        # measured 9.7e-6
-    (2, UNEQUAL, 100.0, 1e-3, 1.5e-4),      # measured 1.5e-5
-])
+@pytest.mark.parametrize(
+    "dim,species,end,tol,limit",
+    [
+        (1, UNEQUAL, 300.0, 2e-4, 1e-4),  # measured 1.1e-5
+        (1, TWO_ONE, 300.0, 2e-4, 1e-4),  # measured 9.7e-6
+        (2, UNEQUAL, 100.0, 1e-3, 1.5e-4),  # measured 1.5e-5
+    ],
+)
 def test_histories_match_the_chemo_electric_level(dim, species, end, tol, limit):
     """Same gel, same time control; the chemo-electric bath is a thin, well-mixed shell
     (0.3 mm, diffusivity x 1e4) held at the new salt by its outer boundary, i.e. the ideal
@@ -97,6 +124,7 @@ def test_histories_match_the_chemo_electric_level(dim, species, end, tol, limit)
     is ~Debye/gel ~ 4e-6 of the gel's, and the measured differences (1e-5, largest for the
     minority ion) are of that order, far below the 1e-3 target."""
     from gelfem.geometry.box import smallest_debye
+
     s = scene("chemo-electric", dim, species, bath=0.0056, time={"end": end, "tolerance": tol})
     s = s.with_(geometry={"interface_size": smallest_debye(s) / 4})
     a = electroneutral_history(s, end, tol, 50.0)
@@ -110,7 +138,7 @@ def test_histories_match_the_chemo_electric_level(dim, species, end, tol, limit)
 def _slab_series(D, a, t, terms=200):
     n = np.arange(terms)
     k = (2 * n + 1) * math.pi / (2 * a)
-    return float(np.sum(8 / ((2 * n + 1) ** 2 * math.pi**2) * np.exp(-k**2 * D * t)))
+    return float(np.sum(8 / ((2 * n + 1) ** 2 * math.pi**2) * np.exp(-(k**2) * D * t)))
 
 
 def test_gel_mean_follows_the_slab_diffusion_series():
@@ -122,13 +150,14 @@ def test_gel_mean_follows_the_slab_diffusion_series():
     c1 = donnan_state((1, -1), (1.0, 1.0), 2.0).c_gel[1]
     m = a[:, 0] > 5.0
     exact = np.array([c1 + (c0 - c1) * _slab_series(1e-7, 0.0025, t) for t in a[m, 0]])
-    assert np.max(np.abs(a[m, 2] - exact)) / (c0 - c1) < 2.5e-4      # measured 2.5e-5
+    assert np.max(np.abs(a[m, 2] - exact)) / (c0 - c1) < 2.5e-4  # measured 2.5e-5
 
 
 def test_steady_state_is_donnan_for_a_two_one_salt_everywhere():
     from gelfem.fem import electroneutral as en
     from gelfem.fem.gel_mesh import load_gel_mesh
     from gelfem.theory.donnan import bath_concentrations
+
     s = scene("electroneutral", 2, TWO_ONE, geometry={"bulk_size": 5e-4})
     p = en.build(s, load_gel_mesh(s))
     en.reference_state(p)
@@ -167,8 +196,13 @@ def test_outputs_match_the_chemo_electric_level(tmp_path):
     f = _write(tmp_path, EN_1D.format(end=5.0), "en.toml")
     p = run_cli(["run", f, "--out", tmp_path / "en"])
     assert p.returncode == 0, p.stderr[-2000:]
-    g = _write(tmp_path, EN_1D.format(end=0.01).replace("electroneutral", "chemo-electric")
-               .replace("bulk_size = 1.0e-4", "bulk_size = 1.0e-3\ngrowth = 2.0"), "ce.toml")
+    g = _write(
+        tmp_path,
+        EN_1D.format(end=0.01)
+        .replace("electroneutral", "chemo-electric")
+        .replace("bulk_size = 1.0e-4", "bulk_size = 1.0e-3\ngrowth = 2.0"),
+        "ce.toml",
+    )
     q = run_cli(["run", g, "--out", tmp_path / "ce"])
     assert q.returncode == 0, q.stderr[-2000:]
     a = json.loads((tmp_path / "en" / "summary.json").read_text())
@@ -180,6 +214,7 @@ def test_outputs_match_the_chemo_electric_level(tmp_path):
     # the estimate: Donnan minus the first-integral correction, for the surface state
     from gelfem.theory import interface_potential
     from gelfem.units import thermal_voltage
+
     y0 = interface_potential((1, -1), (1.0, 1.0), 2.0)[1] * thermal_voltage(293.0)
     assert a["interface_potential"] == pytest.approx(y0, rel=1e-9)
     assert (tmp_path / "en" / "fields.xdmf").is_file()
@@ -187,8 +222,14 @@ def test_outputs_match_the_chemo_electric_level(tmp_path):
 
 @pytest.mark.mpi
 def test_serial_equals_two_ranks(tmp_path):
-    text = EN_1D.format(end=20.0).replace("dim = 1", "dim = 2").replace("[0.015]", "[0.015, 0.015]") \
-        .replace("[0.005]", "[0.005, 0.005]").replace('"half"', '"quarter"').replace("1.0e-4", "2.5e-4")
+    text = (
+        EN_1D.format(end=20.0)
+        .replace("dim = 1", "dim = 2")
+        .replace("[0.015]", "[0.015, 0.015]")
+        .replace("[0.005]", "[0.005, 0.005]")
+        .replace('"half"', '"quarter"')
+        .replace("1.0e-4", "2.5e-4")
+    )
     f = _write(tmp_path, text, "en2.toml")
     p = run_cli(["run", f, "--out", tmp_path / "ser"])
     assert p.returncode == 0, p.stderr[-2000:]
@@ -199,18 +240,25 @@ def test_serial_equals_two_ranks(tmp_path):
         assert a["gel_center"][k] == pytest.approx(b["gel_center"][k], rel=1e-8)
         assert a["gel_mean"][k] == pytest.approx(b["gel_mean"][k], rel=1e-8)
     assert a["steps"] == b["steps"]
-    assert a["gel_mean"]["Cl"] < 1.0          # the transient is under way
+    assert a["gel_mean"]["Cl"] < 1.0  # the transient is under way
 
 
-@pytest.mark.parametrize("key,value,match", [
-    ("gel.permeability", "0.0", "gel.permeability"),
-    ("gel.permeability", "-1e-14", "gel.permeability"),
-    ("gel.permeability", "nan", "gel.permeability"),
-    ("gel.permeability", "inf", "gel.permeability"),
-])
+@pytest.mark.parametrize(
+    "key,value,match",
+    [
+        ("gel.permeability", "0.0", "gel.permeability"),
+        ("gel.permeability", "-1e-14", "gel.permeability"),
+        ("gel.permeability", "nan", "gel.permeability"),
+        ("gel.permeability", "inf", "gel.permeability"),
+    ],
+)
 def test_bad_permeability_exits_2(tmp_path, key, value, match):
-    f = _write(tmp_path, EN_1D.format(end=1.0).replace("model = \"electroneutral\"",
-               "model = \"porous-media\"") + f"[gel]\npermeability = {value}\n", "bad.toml")
+    f = _write(
+        tmp_path,
+        EN_1D.format(end=1.0).replace("model = \"electroneutral\"", "model = \"porous-media\"")
+        + f"[gel]\npermeability = {value}\n",
+        "bad.toml",
+    )
     p = run_cli(["check", f])
     assert p.returncode == 2
     assert match in p.stderr and len(p.stderr.strip().splitlines()) == 1

@@ -3,6 +3,7 @@
 c_v = k M (M from the energy, written here), monotone swelling of the paper's gel at a
 realistic permeability, the quasi-static chemo-electro-mechanical history at a very large one,
 serial = 2 ranks."""
+
 import dataclasses
 import json
 import math
@@ -16,14 +17,20 @@ from gelfem import scene as scn
 from gelfem.theory import donnan_state
 from gelfem.theory.swelling import Material, prestretch, swelling_ratio
 
-GEO = {1: {"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "half", "bulk_size": 1e-4},
-       2: {"dim": 2, "bulk_size": 5e-4},
-       3: {"dim": 3, "bath": [0.015] * 3, "gel": [0.005] * 3, "symmetry": "eighth", "bulk_size": 1e-3}}
+GEO = {
+    1: {"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "half", "bulk_size": 1e-4},
+    2: {"dim": 2, "bulk_size": 5e-4},
+    3: {"dim": 3, "bath": [0.015] * 3, "gel": [0.005] * 3, "symmetry": "eighth", "bulk_size": 1e-3},
+}
 
 
 def scene(dim, **over):
-    d = {"model": "porous-media", "geometry": dict(GEO[dim]), "time": {"scheme": "dG1"},
-         "output": {"xdmf": False, "png": False}}
+    d = {
+        "model": "porous-media",
+        "geometry": dict(GEO[dim]),
+        "time": {"scheme": "dG1"},
+        "output": {"xdmf": False, "png": False},
+    }
     for k, v in over.items():
         d.setdefault(k, {}).update(v)
     return scn.parse(d)
@@ -32,6 +39,7 @@ def scene(dim, **over):
 def build(s, **kw):
     from gelfem.fem import electroneutral as en
     from gelfem.fem.gel_mesh import load_gel_mesh
+
     p = en.build(s, load_gel_mesh(s), porous=True, **kw)
     en.reference_state(p)
     return p
@@ -43,28 +51,30 @@ def volume_ratio(p):
     from gelfem.fem import electroneutral as en
     from gelfem.fem import porous_media as pm
     from gelfem.fem import probes
+
     dx, _, _ = en.measures(p)
     f = pm.gel_forms(p, dx)
-    return lambda: probes.integrate(f["volume"], MPI.COMM_WORLD) / probes.integrate(f["volume0"],
-                                                                                     MPI.COMM_WORLD)
+    return lambda: (
+        probes.integrate(f["volume"], MPI.COMM_WORLD) / probes.integrate(f["volume0"], MPI.COMM_WORLD)
+    )
 
 
 @pytest.mark.parametrize("dim,boundary", [(1, "free"), (2, "free"), (2, "walls"), (3, "free")])
 def test_steady_state_is_the_statistical_swelling(dim, boundary):
     from gelfem.fem import electroneutral as en
     from gelfem.fem.probes import NodeProbe
-    s = scene(dim, gel={"permeability": 1e-12}, mechanics={"boundary": boundary},
-              time={"tolerance": 1e-2})
+
+    s = scene(dim, gel={"permeability": 1e-12}, mechanics={"boundary": boundary}, time={"tolerance": 1e-2})
     p = build(s)
     en.set_bath(p, 1.0)
     ratio = volume_ratio(p)
     for st in en.march(p, 1e7, 1e-3, 1e6, 1e-2, 400):
         pass
     assert st.t == pytest.approx(1e7)
-    free = dim - 1 if boundary == "walls" else dim     # walls hold x (and the plane strain z)
+    free = dim - 1 if boundary == "walls" else dim  # walls hold x (and the plane strain z)
     Q = swelling_ratio(Material.from_scene(s), 2.0, 2.0, 1.0, dim=free)
     assert Q > 1.04
-    assert ratio() == pytest.approx(Q, rel=1e-10)        # issue target 1e-4; measured <= 6e-13
+    assert ratio() == pytest.approx(Q, rel=1e-10)  # issue target 1e-4; measured <= 6e-13
     v = NodeProbe(p.W1, np.zeros(dim)).values(p.w1, p.nf)
     c = np.exp(en.log_concentrations(p, v[None, :])[0]) * p.scales.concentration
     assert c == pytest.approx(donnan_state((1, -1), (1.0, 1.0), 2.0 / Q).c_gel, rel=1e-9)
@@ -76,8 +86,10 @@ def _energy(I1, J, mat, l0):
     G, phip, chi = mat.shear_modulus, mat.polymer_fraction, mat.chi
     rt_v = 8.314462618 * mat.temperature / mat.solvent_molar_volume
     I1t, Jt = l0**2 * I1, l0**3 * J
-    return (0.5 * G * (I1t - 3 - 2 * np.log(Jt))
-            + rt_v * ((Jt - phip) * np.log(1 - phip / Jt) + chi * phip * (1 - phip / Jt))) / l0**3
+    return (
+        0.5 * G * (I1t - 3 - 2 * np.log(Jt))
+        + rt_v * ((Jt - phip) * np.log(1 - phip / Jt) + chi * phip * (1 - phip / Jt))
+    ) / l0**3
 
 
 def energy_1d(lam, mat, l0):
@@ -93,33 +105,41 @@ def test_consolidation_follows_terzaghi():
     from gelfem.fem import electroneutral as en
     from gelfem.fem import porous_media as pm
     from gelfem.fem.probes import NodeProbe
+
     H, k = 0.0025, 1e-14
     pi0 = donnan_state((1, -1), (2.0, 2.0), 2.0).osmotic_pressure
     pe = pi0 * 1.001
-    s = scene(1, geometry={"bulk_size": H / 100}, gel={"permeability": k}, bath={"salt": 2.0},
-              mechanics={"couple_ions": False, "eigen_pressure": pe})
+    s = scene(
+        1,
+        geometry={"bulk_size": H / 100},
+        gel={"permeability": k},
+        bath={"salt": 2.0},
+        mechanics={"couple_ions": False, "eigen_pressure": pe},
+    )
     mat = Material.from_scene(s)
     l0 = prestretch(mat, 2.0, 2.0)
     h = 1e-30
 
-    def dW(lam):   # complex step: exact to rounding
+    def dW(lam):  # complex step: exact to rounding
         return energy_1d(lam + 1j * h, mat, l0).imag / h
 
-    assert dW(1.0) == pytest.approx(pi0, rel=1e-9)          # the reference holds the initial pressure
+    assert dW(1.0) == pytest.approx(pi0, rel=1e-9)  # the reference holds the initial pressure
     M = (dW(1 + 1e-4) - dW(1 - 1e-4)) / 2e-4
     tau = H**2 / (k * M)
     settlement = (brentq(lambda x: dW(x) - pe, 0.99, 1.01, xtol=1e-16) - 1) * H
     p = build(s)
     pm.switch_load(p)
     top = NodeProbe(p.W1, [H])
-    rows = [(st.t, top.values(p.w1, p.nf)[p.index["d0"]] * p.data.length)
-            for st in en.march(p, 3 * tau, 1e-5 * tau, tau, 1e-3, 2000)]
+    rows = [
+        (st.t, top.values(p.w1, p.nf)[p.index["d0"]] * p.data.length)
+        for st in en.march(p, 3 * tau, 1e-5 * tau, tau, 1e-3, 2000)
+    ]
     t, d = np.array(rows).T
     m = np.arange(400)
     for T in (0.1, 0.5, 1.0, 2.0):
-        U = 1 - np.sum(8 / ((2 * m + 1) ** 2 * np.pi**2) * np.exp(-(2 * m + 1) ** 2 * np.pi**2 * T / 4))
+        U = 1 - np.sum(8 / ((2 * m + 1) ** 2 * np.pi**2) * np.exp(-((2 * m + 1) ** 2) * np.pi**2 * T / 4))
         got = np.interp(T * tau, t, d) / settlement
-        assert got == pytest.approx(U, rel=4e-3)             # issue target 1%; measured <= 3.8e-4
+        assert got == pytest.approx(U, rel=4e-3)  # issue target 1%; measured <= 3.8e-4
 
 
 def test_paper_gel_swells_monotonically_at_a_realistic_permeability(tmp_path):
@@ -149,11 +169,11 @@ xdmf = false
     Q = summ["statistical"]["swelling_ratio"]
     assert summ["swelling_ratio"] == pytest.approx(Q, rel=1e-8)
     swell = Q - 1
-    assert np.diff(q).min() > -1e-5 * swell           # measured -3e-7 (4e-6 of the swelling)
+    assert np.diff(q).min() > -1e-5 * swell  # measured -3e-7 (4e-6 of the swelling)
     assert summ["swelling_monotone"] is True
     assert q.max() - Q < 1e-5 * swell
-    assert q[1] < 1 + 0.02 * swell                    # no instant swelling (the first 1 ms)
-    assert np.interp(1 + swell / 2, q, t) > 1e3       # half the swelling after > 1e3 s (measured 5e3)
+    assert q[1] < 1 + 0.02 * swell  # no instant swelling (the first 1 ms)
+    assert np.interp(1 + swell / 2, q, t) > 1e3  # half the swelling after > 1e3 s (measured 5e3)
 
 
 def test_large_permeability_reproduces_the_quasi_static_history():
@@ -167,10 +187,20 @@ def test_large_permeability_reproduces_the_quasi_static_history():
     from gelfem.fem.mesh import load_mesh
     from gelfem.geometry.box import smallest_debye
     from mpi4py import MPI
-    d = {"model": "chemo-electro-mechanical",
-         "geometry": {"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "half", "growth": 1.3,
-                      "bulk_size": 5e-5},
-         "gel": {"permeability": 1e-5}, "time": {"scheme": "dG1"}}
+
+    d = {
+        "model": "chemo-electro-mechanical",
+        "geometry": {
+            "dim": 1,
+            "bath": [0.015],
+            "gel": [0.005],
+            "symmetry": "half",
+            "growth": 1.3,
+            "bulk_size": 5e-5,
+        },
+        "gel": {"permeability": 1e-5},
+        "time": {"scheme": "dG1"},
+    }
     s = scn.parse(d)
     s = s.with_(geometry={"interface_size": smallest_debye(s) / 4})
     c = ce.build(s, load_mesh(s), bath_mixing=1e4)
@@ -184,8 +214,12 @@ def test_large_permeability_reproduces_the_quasi_static_history():
     V0 = probes.integrate(f["volume0"], MPI.COMM_WORLD)
     ce.set_bath(c, 1.0)
     ce.replace_bath(c, 2.0, 1.0)
-    a = np.array([(st.t, probes.integrate(f["volume"], MPI.COMM_WORLD) / V0)
-                  for st in ce.march(c, 300.0, 1e-3, 50.0, 2e-4, 2000)])
+    a = np.array(
+        [
+            (st.t, probes.integrate(f["volume"], MPI.COMM_WORLD) / V0)
+            for st in ce.march(c, 300.0, 1e-3, 50.0, 2e-4, 2000)
+        ]
+    )
     s2 = scn.validate(dataclasses.replace(s, model="porous-media"))
     histories = {}
     for carry in (False, True):
@@ -193,16 +227,16 @@ def test_large_permeability_reproduces_the_quasi_static_history():
         en.set_bath(p, 1.0)
         ratio = volume_ratio(p)
         histories[carry] = np.array([(st.t, ratio()) for st in en.march(p, 300.0, 1e-3, 50.0, 2e-4, 2000)])
-    assert a[:, 1].max() > 1.15                                  # the quasi-static jump
+    assert a[:, 1].max() > 1.15  # the quasi-static jump
     for carry, limit in ((False, 1e-3), (True, None)):
         b = histories[carry]
         m = b[:, 0] >= 0.01
         ai = np.interp(np.log(b[m, 0]), np.log(a[:, 0]), a[:, 1])
         diff = np.max(np.abs(b[m, 1] - ai) / ai)
         if limit:
-            assert diff < limit                                  # measured 1.3e-4
+            assert diff < limit  # measured 1.3e-4
         else:
-            assert diff > 1e-2                                   # measured 3.3e-2: ions carried in
+            assert diff > 1e-2  # measured 3.3e-2: ions carried in
             assert b[:, 1].max() > a[:, 1].max()
 
 
@@ -232,7 +266,7 @@ png = false
     for k in ("Na", "Cl"):
         assert a["gel_center"][k] == pytest.approx(b["gel_center"][k], rel=1e-8)
     assert a["steps"] == b["steps"]
-    assert 1.01 < a["swelling_ratio"] < a["statistical"]["swelling_ratio"]   # under way
+    assert 1.01 < a["swelling_ratio"] < a["statistical"]["swelling_ratio"]  # under way
     xdmf = (tmp_path / "ser" / "fields.xdmf").read_text()
     assert "displacement [m]" in xdmf and "pressure [Pa]" in xdmf
     assert math.isclose(a["permeability"], 1e-13)
@@ -242,6 +276,7 @@ def eighth_ball(path, a, h):
     """Gmsh eighth of a ball of radius a (tetrahedra of size h) with the gel-only groups."""
     from gelfem.geometry.build import gmsh_session
     from gelfem.geometry.gel_only import GROUPS
+
     with gmsh_session() as gmsh:
         gmsh.model.add("ball")
         occ = gmsh.model.occ
@@ -269,21 +304,33 @@ def test_sphere_relaxes_at_the_tanaka_fillmore_rate(tmp_path):
     from gelfem.fem import electroneutral as en
     from gelfem.fem import porous_media as pm
     from gelfem.theory.swelling import free_stress
+
     a, k = 0.0025, 1e-14
     eighth_ball(tmp_path / "ball.msh", a, a / 6)
     pi0 = donnan_state((1, -1), (2.0, 2.0), 2.0).osmotic_pressure
     pe = 1.001 * pi0
-    s = scn.parse({"model": "porous-media",
-                   "geometry": {"dim": 3, "bath": [3 * a] * 3, "gel": [2 * a] * 3, "symmetry": "eighth",
-                                "mesh": str(tmp_path / "ball.msh")},
-                   "gel": {"permeability": k}, "bath": {"salt": 2.0},
-                   "mechanics": {"couple_ions": False, "eigen_pressure": pe}, "time": {"scheme": "dG1"}})
+    s = scn.parse(
+        {
+            "model": "porous-media",
+            "geometry": {
+                "dim": 3,
+                "bath": [3 * a] * 3,
+                "gel": [2 * a] * 3,
+                "symmetry": "eighth",
+                "mesh": str(tmp_path / "ball.msh"),
+            },
+            "gel": {"permeability": k},
+            "bath": {"salt": 2.0},
+            "mechanics": {"couple_ions": False, "eigen_pressure": pe},
+            "time": {"scheme": "dG1"},
+        }
+    )
     mat = Material.from_scene(s)
     l0 = prestretch(mat, 2.0, 2.0)
     h = 1e-30
-    W = energy_1d                              # uniaxial: I1 = lam^2 + 2, J = lam
+    W = energy_1d  # uniaxial: I1 = lam^2 + 2, J = lam
     M = (W(1 + 1e-4 + 1j * h, mat, l0).imag - W(1 - 1e-4 + 1j * h, mat, l0).imag) / h / 2e-4
-    shear = lambda g: _energy(3 + g**2, 1.0 + 0j, mat, l0)       # noqa: E731
+    shear = lambda g: _energy(3 + g**2, 1.0 + 0j, mat, l0)  # noqa: E731
     G = (shear(1e-4 + 1j * h).imag - shear(-1e-4 + 1j * h).imag) / h / 2e-4
     alpha = brentq(lambda x: x**2 / (4 - 4 * x / math.tan(x)) - G / M, 1e-6, math.pi - 1e-9)
     rate = alpha**2 * k * M / a**2
@@ -294,9 +341,8 @@ def test_sphere_relaxes_at_the_tanaka_fillmore_rate(tmp_path):
     rows = [(st.t, ratio()) for st in en.march(p, 5 / rate, 1e-4 / rate, 0.5 / rate, 1e-3, 1000)]
     t, q = np.array(rows).T
     remaining = 1 - (q - 1) / (lam**3 - 1)
-    assert abs(remaining[-1]) < 0.01                           # it reaches the statistical ratio
+    assert abs(remaining[-1]) < 0.01  # it reaches the statistical ratio
     m = (remaining < 0.2) & (remaining > 0.005)
     fitted = -np.polyfit(t[m], np.log(remaining[m]), 1)[0]
-    assert fitted == pytest.approx(rate, rel=0.04)             # measured 1.9 % (h = a/6)
-    assert G / M > 0.3                                         # far from the G = 0 rate
-
+    assert fitted == pytest.approx(rate, rel=0.04)  # measured 1.9 % (h = a/6)
+    assert G / M > 0.3  # far from the G = 0 rate

@@ -8,6 +8,7 @@ only through the surface values mu_a = ln c~_a,bath (and m = 0): see ``en_forms`
 
 Data flow as in ``chemo_electric``: Scene -> GelProblem -> ``march`` generator of SlabResult.
 """
+
 from __future__ import annotations
 
 import math
@@ -39,16 +40,16 @@ class GelProblem:
     smesh: object
     scales: object
     data: en_forms.ENData
-    names: tuple[str, ...]      # field names of one copy, in layout order
+    names: tuple[str, ...]  # field names of one copy, in layout order
     W1: object
     W: object
     w: object
     w1: object
-    fixed: object               # Constant: nondimensional c_A0 (per reference volume)
-    bath_mu: list               # Constants: ln c~_a,bath per species
-    bath_c: list                # Constants: c~_a,bath per species
+    fixed: object  # Constant: nondimensional c_A0 (per reference volume)
+    bath_mu: list  # Constants: ln c~_a,bath per species
+    bath_c: list  # Constants: c~_a,bath per species
     q: int
-    mech: object = None         # porous_media.PoroData for the porous-media level
+    mech: object = None  # porous_media.PoroData for the porous-media level
     info: dict = field(default_factory=dict)
 
     @property
@@ -83,14 +84,19 @@ def build(scene, smesh, porous: bool = False, carry_ions: bool = True) -> GelPro
     sc = scales_of(scene)
     mesh = smesh.mesh
     from ..units import GAS_CONSTANT
+
     k_nd = 0.0
     if porous:
         p_ref = GAS_CONSTANT * sc.temperature * sc.concentration
         k_nd = scene.gel.permeability * p_ref / sc.diffusivity
-    data = en_forms.ENData(z=tuple(sp.z for sp in scene.species),
-                           D=tuple(sp.D / sc.diffusivity for sp in scene.species),
-                           length=sc.length, dim=scene.geometry.dim, permeability=k_nd,
-                           carry_ions=carry_ions)
+    data = en_forms.ENData(
+        z=tuple(sp.z for sp in scene.species),
+        D=tuple(sp.D / sc.diffusivity for sp in scene.species),
+        length=sc.length,
+        dim=scene.geometry.dim,
+        permeability=k_nd,
+        carry_ions=carry_ions,
+    )
     q = scheme_degree(scene.time.scheme)
     names = field_names(scene, porous)
     nf = len(names)
@@ -102,10 +108,12 @@ def build(scene, smesh, porous: bool = False, carry_ions: bool = True) -> GelPro
     cb = bath_concentrations(scene.species, scene.bath.salt_initial)
     bath_mu = [fem.Constant(mesh, PETSc.ScalarType(math.log(c / sc.concentration))) for c in cb]
     bath_c = [fem.Constant(mesh, PETSc.ScalarType(c / sc.concentration)) for c in cb]
-    prob = GelProblem(scene, smesh, sc, data, names, W1, W, fem.Function(W), fem.Function(W1),
-                      fixed, bath_mu, bath_c, q)
+    prob = GelProblem(
+        scene, smesh, sc, data, names, W1, W, fem.Function(W), fem.Function(W1), fixed, bath_mu, bath_c, q
+    )
     if porous:
         from . import porous_media
+
         prob.mech = porous_media.setup(prob)
     return prob
 
@@ -143,14 +151,18 @@ def dirichlet(prob: GelProblem, space, copies: int) -> list:
             bcs.append(fem.dirichletbc(mu, compat.locate_dofs_topological(sub, fdim, facets), sub))
     if prob.mech is not None:
         from . import porous_media
+
         bcs += porous_media.dirichlet(prob, space, copies)
     return bcs
 
 
 def measures(prob: GelProblem):
     mesh = prob.smesh.mesh
-    md = compat.lumped_metadata(compat.cell_name(mesh)) \
-        if (prob.scene.numerics.lumped and prob.scene.numerics.degree == 1) else {}
+    md = (
+        compat.lumped_metadata(compat.cell_name(mesh))
+        if (prob.scene.numerics.lumped and prob.scene.numerics.degree == 1)
+        else {}
+    )
     dx = ufl.Measure("dx", domain=mesh, metadata={"quadrature_degree": 2 * prob.scene.numerics.degree})
     dxl = ufl.Measure("dx", domain=mesh, metadata=md)
     return dx, dxl, prob.data.length ** (-prob.data.dim)
@@ -167,17 +179,20 @@ def copy_parts(prob: GelProblem, U: dict, V: dict, dx, dxl):
         conserved = en_forms.ion_transport(mus, phi, tests, data)
         return conserved, en_forms.charge_row(cs, prob.fixed, None, data, V["phi"], dxl)
     from . import porous_media
+
     return porous_media.copy_parts(prob, U, V, mus, tests, cs, dx, dxl)
 
 
 def old_amounts(prob: GelProblem):
     U = prob.copy(prob.w1)
     data = prob.data
-    cs = [en_forms.concentration(U[f"mu_{sp.name}"], U["phi"], z)
-          for sp, z in zip(prob.scene.species, data.z)]
+    cs = [
+        en_forms.concentration(U[f"mu_{sp.name}"], U["phi"], z) for sp, z in zip(prob.scene.species, data.z)
+    ]
     if prob.mech is None:
         return cs
     from . import porous_media
+
     J = porous_media.kinematics(prob, U)[0]
     return [J * c for c in cs] + [J]
 
@@ -187,24 +202,41 @@ def slab_solver(prob: GelProblem, dt_const) -> NewtonSolver:
     q = prob.q
     V = ufl.TestFunction(prob.W)
     parts = [copy_parts(prob, prob.copy(prob.w, j), prob.copy(V, j), dx, dxl) for j in range(q + 1)]
-    r = en_forms.slab_residual([p[0] for p in parts], old_amounts(prob), [p[1] for p in parts],
-                               slab(q), dt_const, dx, dxl, en_forms.grad_of(prob.data))
+    r = en_forms.slab_residual(
+        [p[0] for p in parts],
+        old_amounts(prob),
+        [p[1] for p in parts],
+        slab(q),
+        dt_const,
+        dx,
+        dxl,
+        en_forms.grad_of(prob.data),
+    )
     n = prob.scene.numerics
-    return NewtonSolver(scale * r, prob.w, dirichlet(prob, prob.W, q + 1), n.solver, n.newton_rtol,
-                        n.newton_atol, n.newton_max_it, dict(n.petsc), stol=n.newton_stol)
+    return NewtonSolver(
+        scale * r,
+        prob.w,
+        dirichlet(prob, prob.W, q + 1),
+        n.solver,
+        n.newton_rtol,
+        n.newton_atol,
+        n.newton_max_it,
+        dict(n.petsc),
+        stol=n.newton_stol,
+    )
 
 
 def spread_start(prob: GelProblem) -> None:
     start = prob.w1.x.array.reshape(-1, prob.nf)
     arr = prob.w.x.array.reshape(-1, prob.nf * (prob.q + 1))
     for j in range(prob.q + 1):
-        arr[:, j * prob.nf:(j + 1) * prob.nf] = start
+        arr[:, j * prob.nf : (j + 1) * prob.nf] = start
     prob.w.x.scatter_forward()
 
 
 def take_end(prob: GelProblem) -> None:
     arr = prob.w.x.array.reshape(-1, prob.nf * (prob.q + 1))
-    prob.w1.x.array.reshape(-1, prob.nf)[:] = arr[:, prob.q * prob.nf:(prob.q + 1) * prob.nf]
+    prob.w1.x.array.reshape(-1, prob.nf)[:] = arr[:, prob.q * prob.nf : (prob.q + 1) * prob.nf]
     prob.w1.x.scatter_forward()
 
 
@@ -228,7 +260,7 @@ def slab_jump(prob: GelProblem, sl) -> float:
     nf, q = prob.nf, prob.q
     n_own = prob.W1.dofmap.index_map.size_local
     arr = prob.w.x.array.reshape(-1, nf * (q + 1))[:n_own]
-    start = sum(sl.start_values[j] * arr[:, j * nf:(j + 1) * nf] for j in range(q + 1))
+    start = sum(sl.start_values[j] * arr[:, j * nf : (j + 1) * nf] for j in range(q + 1))
     old = prob.w1.x.array.reshape(-1, nf)[:n_own]
     comm = prob.smesh.mesh.comm
     jump = np.abs(log_concentrations(prob, start) - log_concentrations(prob, old))
@@ -241,8 +273,16 @@ def slab_jump(prob: GelProblem, sl) -> float:
     return out
 
 
-def march(prob: GelProblem, t_end: float, dt0: float, dt_max: float, tol: float, max_slabs: int,
-          fixed_dt: bool = False, reuse: bool = True):
+def march(
+    prob: GelProblem,
+    t_end: float,
+    dt0: float,
+    dt_max: float,
+    tol: float,
+    max_slabs: int,
+    fixed_dt: bool = False,
+    reuse: bool = True,
+):
     """Generator of accepted slabs from w1 at t = 0 to t_end (s); slab control as in
     ``chemo_electric.march`` (jump indicator, lengths dt0 2^k so that LU factorisations are
     reused, halving on large jumps, quartering on Newton failure)."""
@@ -284,8 +324,10 @@ def march(prob: GelProblem, t_end: float, dt0: float, dt_max: float, tol: float,
                 solver.reuse = reuse
                 retries += 1
                 if fixed_dt or step * 0.25 < dt0 * 1e-9:
-                    raise SolverFailure(f"Newton failed at t = {t:.6g} s with dt = {step:.3g} s "
-                                        f"(SNES reason {res.reason}); cannot go on")
+                    raise SolverFailure(
+                        f"Newton failed at t = {t:.6g} s with dt = {step:.3g} s "
+                        f"(SNES reason {res.reason}); cannot go on"
+                    )
                 step *= 0.25
                 dt = step
             solver.reuse = reuse

@@ -21,6 +21,7 @@ and the network balances the pore pressure p~ = m + sum (c~ - c~_bath):
 Time: dG(q) slabs (``dg_time``) in the conservative form for every conserved amount; the
 algebraic rows (electroneutrality, balance) at every temporal node, like Poisson elsewhere.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -30,14 +31,14 @@ import ufl
 
 @dataclass(frozen=True)
 class ENData:
-    z: tuple[int, ...]           # valences of the mobile species
-    D: tuple[float, ...]         # D_a / D_ref
-    length: float                # L (m): gradients are L grad
+    z: tuple[int, ...]  # valences of the mobile species
+    D: tuple[float, ...]  # D_a / D_ref
+    length: float  # L (m): gradients are L grad
     dim: int
     z_fixed: int = -1
-    permeability: float = 0.0    # k~ = k p_ref / D_ref (porous-media level)
-    carry_ions: bool = True      # ions carried by the solvent (False only to compare with the
-                                 # quasi-static level, whose ions move with the network)
+    permeability: float = 0.0  # k~ = k p_ref / D_ref (porous-media level)
+    carry_ions: bool = True  # ions carried by the solvent (False only to compare with the
+    # quasi-static level, whose ions move with the network)
 
 
 def concentration(mu, phi, z: int):
@@ -58,6 +59,7 @@ def charge_row(cs, fixed, J, data: ENData, w, dxl):
 class Conserved:
     """One conserved quantity at one temporal node: amount per reference volume, minus its
     flux (so that the weak form is d_t amount v + flux . grad v), its test function."""
+
     amount: object
     flux: object
     test: object

@@ -1,4 +1,5 @@
 """The gel-only mesh in dolfinx (Gmsh on rank 0, distributed), as a ``SceneMesh``."""
+
 from __future__ import annotations
 
 from mpi4py import MPI

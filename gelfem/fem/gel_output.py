@@ -1,5 +1,6 @@
 """Output of the gel-only levels: nodal fields in XDMF (and one-grid VTK for the deforming gel),
 history.csv with the chemo-electric level's columns, a history picture. Rank 0 writes text."""
+
 from __future__ import annotations
 
 import csv
@@ -15,9 +16,13 @@ from . import electroneutral as en
 
 
 def history_header(names, extra=()) -> list[str]:
-    return (["t [s]", "dt [s]", "newton_iterations"]
-            + [f"gel_mean_{n} [mol/m^3]" for n in names] + [f"gel_centre_{n} [mol/m^3]" for n in names]
-            + ["gel_centre_psi [V]", "min_concentration [mol/m^3]"] + list(extra))
+    return (
+        ["t [s]", "dt [s]", "newton_iterations"]
+        + [f"gel_mean_{n} [mol/m^3]" for n in names]
+        + [f"gel_centre_{n} [mol/m^3]" for n in names]
+        + ["gel_centre_psi [V]", "min_concentration [mol/m^3]"]
+        + list(extra)
+    )
 
 
 class History:
@@ -61,8 +66,9 @@ class GelFields:
         self.fields = [*self.c, self.psi, self.rho]
         self.u = None
         if prob.mech is not None:
-            self.u = fem.Function(compat.function_space(mesh, compat.element("Lagrange", cell, 1,
-                                                                             (prob.nd,))))
+            self.u = fem.Function(
+                compat.function_space(mesh, compat.element("Lagrange", cell, 1, (prob.nd,)))
+            )
             self.u.name = "displacement [m]"
             self.p = self._function("pressure [Pa]")
             self.c_fix = self._function("c_A [mol/m^3]")
@@ -123,16 +129,19 @@ def pore_pressure(fields: GelFields) -> np.ndarray:
     p, md = fields.prob, fields.prob.mech
     m = fields._nodal(p.index["m"])
     if md.couple_ions:
-        excess = sum(f.x.array / p.scales.concentration - float(cb.value)
-                     for f, cb in zip(fields.c, p.bath_c))
+        excess = sum(
+            f.x.array / p.scales.concentration - float(cb.value) for f, cb in zip(fields.c, p.bath_c)
+        )
         return (m + excess) * md.p_ref
     return (m + float(md.eigen_pressure.value)) * md.p_ref
 
 
 def history_png(history: History, names, path, swelling: bool) -> None:
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     t = np.maximum(history.column("t [s]"), 1e-4)
     fig, axes = plt.subplots(1, 2 if swelling else 1, figsize=(11 if swelling else 6, 4))
     ax = axes[0] if swelling else axes

@@ -2,6 +2,7 @@
 gel equilibrated in the initial bath (exact Donnan reference), bath exchange at t = 0, dG(q)
 slabs to the end time; history.csv, fields.xdmf and summary.json with the chemo-electric
 level's columns and keys (plus the swelling ratio for the porous medium)."""
+
 from __future__ import annotations
 
 import sys
@@ -19,8 +20,10 @@ from . import gel_output, probes
 from .gel_mesh import load_gel_mesh
 from .runner import say
 
-INTERFACE_NOTE = ("estimated: Donnan potential of the surface state minus the Poisson-Boltzmann "
-                  "first-integral correction (the double layer is not resolved at this level)")
+INTERFACE_NOTE = (
+    "estimated: Donnan potential of the surface state minus the Poisson-Boltzmann "
+    "first-integral correction (the double layer is not resolved at this level)"
+)
 
 
 class GelIntegrals:
@@ -30,6 +33,7 @@ class GelIntegrals:
         from dolfinx import fem
         from .. import compat
         from . import en_forms, porous_media
+
         self.prob, self.comm = prob, prob.smesh.mesh.comm
         dx, dxl, _ = en.measures(prob)
         if prob.mech is not None:
@@ -67,10 +71,15 @@ def statistical_reference(scene) -> dict:
     dim = s.geometry.dim - (1 if s.mechanics.boundary == "walls" else 0)
     Q = swelling_ratio(Material.from_scene(s), s.gel.fixed_charge, s.bath.salt_initial, s.bath.salt, dim)
     cb = bath_concentrations(s.species, s.bath.salt)
-    st = donnan_state([sp.z for sp in s.species], cb, s.gel.fixed_charge / Q,
-                      temperature=s.physics.temperature)
-    return {"swelling_ratio": Q, "swollen": dict(zip([sp.name for sp in s.species], map(float, st.c_gel)),
-                                                  fixed=s.gel.fixed_charge / Q)}
+    st = donnan_state(
+        [sp.z for sp in s.species], cb, s.gel.fixed_charge / Q, temperature=s.physics.temperature
+    )
+    return {
+        "swelling_ratio": Q,
+        "swollen": dict(
+            zip([sp.name for sp in s.species], map(float, st.c_gel)), fixed=s.gel.fixed_charge / Q
+        ),
+    }
 
 
 def run(scene, out: Path | None, comm=MPI.COMM_WORLD, hooks=(), **_) -> dict:
@@ -85,16 +94,22 @@ def run(scene, out: Path | None, comm=MPI.COMM_WORLD, hooks=(), **_) -> dict:
     smesh = load_gel_mesh(scene, comm)
     timings["mesh"] = time.perf_counter() - t_wall
     t0 = time.perf_counter()
-    say(comm, f"mesh (gel only): {smesh.cells} cells, h_min = {smesh.h_min:.3e} m; electroneutral: "
-              f"Debye length {smesh.debye:.3e} m = {smesh.debye / min(scene.geometry.gel):.2e} of the gel")
+    say(
+        comm,
+        f"mesh (gel only): {smesh.cells} cells, h_min = {smesh.h_min:.3e} m; electroneutral: "
+        f"Debye length {smesh.debye:.3e} m = {smesh.debye / min(scene.geometry.gel):.2e} of the gel",
+    )
     prob = en.build(scene, smesh, porous=porous)
     en.reference_state(prob)
     integ = GelIntegrals(prob)
     p_centre = probes.NodeProbe(prob.W1, np.zeros(scene.geometry.dim))
     p_face = probes.NodeProbe(prob.W1, _face_point(scene))
     names = [sp.name for sp in scene.species]
-    history = gel_output.History(None if out is None else out / "history.csv", gel_output.history_header(
-        names, ["swelling_ratio"] if porous else []), comm)
+    history = gel_output.History(
+        None if out is None else out / "history.csv",
+        gel_output.history_header(names, ["swelling_ratio"] if porous else []),
+        comm,
+    )
     writer = None
     if scene.output.xdmf and out is not None:
         writer = gel_output.GelFields(prob, out / "fields.xdmf", gel_output.pore_pressure)
@@ -103,8 +118,9 @@ def run(scene, out: Path | None, comm=MPI.COMM_WORLD, hooks=(), **_) -> dict:
     def record(t, dt, its, cmin):
         t1 = time.perf_counter()
         c, psi = gel_output.centre_values(prob, p_centre)
-        history.add([t, dt, its, *integ.means(), *c, psi, cmin]
-                    + ([integ.swelling_ratio()] if porous else []))
+        history.add(
+            [t, dt, its, *integ.means(), *c, psi, cmin] + ([integ.swelling_ratio()] if porous else [])
+        )
         timings["output"] += time.perf_counter() - t1
 
     def write(t):
@@ -119,13 +135,22 @@ def run(scene, out: Path | None, comm=MPI.COMM_WORLD, hooks=(), **_) -> dict:
     en.set_bath(prob, scene.bath.salt)
     if porous and not scene.mechanics.couple_ions:
         from . import porous_media
+
         porous_media.switch_load(prob)
     tm = scene.time
     steps, lin, newton, cmin, t = 0, 0, 0, np.inf, 0.0
     t_solve, out_before = time.perf_counter(), timings["output"]
     try:
-        for st in en.march(prob, tm.end, tm.dt_initial, tm.dt_max, tm.tolerance, tm.max_slabs,
-                           fixed_dt=not tm.adaptive, reuse=scene.numerics.reuse_factorisation):
+        for st in en.march(
+            prob,
+            tm.end,
+            tm.dt_initial,
+            tm.dt_max,
+            tm.tolerance,
+            tm.max_slabs,
+            fixed_dt=not tm.adaptive,
+            reuse=scene.numerics.reuse_factorisation,
+        ):
             steps, t = st.slab, st.t
             newton += st.iterations
             lin += st.linear_solves
@@ -134,9 +159,12 @@ def run(scene, out: Path | None, comm=MPI.COMM_WORLD, hooks=(), **_) -> dict:
             if writer and scene.output.every and st.slab % scene.output.every == 0:
                 write(st.t)
             if comm.rank == 0 and (st.slab % 10 == 0 or st.t >= tm.end):
-                print(f"  slab {st.slab:4d}  t = {st.t:10.4g} s  dt = {st.dt:9.3g} s  "
-                      f"Newton {st.iterations}  min c = {st.min_concentration:.4g} mM"
-                      + (f"  V/V0 = {history.rows[-1][-1]:.6f}" if porous else ""), flush=True)
+                print(
+                    f"  slab {st.slab:4d}  t = {st.t:10.4g} s  dt = {st.dt:9.3g} s  "
+                    f"Newton {st.iterations}  min c = {st.min_concentration:.4g} mM"
+                    + (f"  V/V0 = {history.rows[-1][-1]:.6f}" if porous else ""),
+                    flush=True,
+                )
             for hook in hooks:
                 hook(prob, st)
     finally:
@@ -149,14 +177,16 @@ def run(scene, out: Path | None, comm=MPI.COMM_WORLD, hooks=(), **_) -> dict:
 
     warnings = []
     if t < tm.end * (1 - 1e-12):
-        w = (f"WARNING: stopped at time.max_slabs = {tm.max_slabs} at t = {t:.4g} s, before "
-             f"time.end = {tm.end:g} s; raise time.max_slabs or time.tolerance")
+        w = (
+            f"WARNING: stopped at time.max_slabs = {tm.max_slabs} at t = {t:.4g} s, before "
+            f"time.end = {tm.end:g} s; raise time.max_slabs or time.tolerance"
+        )
         say(comm, w, file=sys.stderr)
         warnings.append(w)
     c_centre, psi_centre = gel_output.centre_values(prob, p_centre)
     c_face, psi_face = gel_output.centre_values(prob, p_face)
     z = [sp.z for sp in scene.species]
-    local_fixed = float(np.dot(z, c_face))      # electroneutrality at the surface node: c_A0/J
+    local_fixed = float(np.dot(z, c_face))  # electroneutrality at the surface node: c_A0/J
     cb = bath_concentrations(scene.species, scene.bath.salt)
     _, y0 = interface_potential(z, cb, max(local_fixed, 0.0))
     summary = {
@@ -171,10 +201,14 @@ def run(scene, out: Path | None, comm=MPI.COMM_WORLD, hooks=(), **_) -> dict:
         "interface_potential_note": INTERFACE_NOTE,
         "surface_donnan_potential": psi_face,
         "swelling_ratio": integ.swelling_ratio() if porous else None,
-        "mesh": {"cells": smesh.cells,
-                 "dofs": prob.W1.dofmap.index_map.size_global * prob.W1.dofmap.index_map_bs,
-                 "slab_dofs": prob.info.get("slab_dofs"), "h_min": smesh.h_min,
-                 "h_min_over_debye": smesh.h_min_over_debye, "debye_length": smesh.debye},
+        "mesh": {
+            "cells": smesh.cells,
+            "dofs": prob.W1.dofmap.index_map.size_global * prob.W1.dofmap.index_map_bs,
+            "slab_dofs": prob.info.get("slab_dofs"),
+            "h_min": smesh.h_min,
+            "h_min_over_debye": smesh.h_min_over_debye,
+            "debye_length": smesh.debye,
+        },
         "steps": steps,
         "newton_iterations": newton,
         "linear_solves": lin,
@@ -184,23 +218,30 @@ def run(scene, out: Path | None, comm=MPI.COMM_WORLD, hooks=(), **_) -> dict:
         "coupling": "monolithic",
         "permittivity_scaling": scene.physics.permittivity_scaling,
         "gel_mean": dict(zip(names, integ.means())),
-        "species_totals_change": [abs(a - b) / max(abs(b), 1e-300)
-                                  for a, b in zip(integ.amounts(), amounts0)],
+        "species_totals_change": [
+            abs(a - b) / max(abs(b), 1e-300) for a, b in zip(integ.amounts(), amounts0)
+        ],
         "warnings": warnings,
         "wall_time": time.perf_counter() - t_wall,
     }
     if porous:
         q = history.column("swelling_ratio")
-        summary.update({
-            "swelling_ratio_max": float(q.max()),
-            # monotone up to the time error of the slabs (1e-5 of the swelling)
-            "swelling_monotone": bool(np.all(np.diff(q) >= -1e-5 * max(np.abs(q - 1).max(), 1e-300))),
-            "statistical": statistical_reference(scene),
-            "permeability": scene.gel.permeability,
-            "mechanics": {"boundary": scene.mechanics.boundary, "couple_ions": scene.mechanics.couple_ions,
-                          "eigen_pressure": scene.mechanics.eigen_pressure,
-                          "prestretch": prob.mech.prestretch,
-                          "pore_pressure": "Pa, relative to the bath"}})
+        summary.update(
+            {
+                "swelling_ratio_max": float(q.max()),
+                # monotone up to the time error of the slabs (1e-5 of the swelling)
+                "swelling_monotone": bool(np.all(np.diff(q) >= -1e-5 * max(np.abs(q - 1).max(), 1e-300))),
+                "statistical": statistical_reference(scene),
+                "permeability": scene.gel.permeability,
+                "mechanics": {
+                    "boundary": scene.mechanics.boundary,
+                    "couple_ions": scene.mechanics.couple_ions,
+                    "eigen_pressure": scene.mechanics.eigen_pressure,
+                    "prestretch": prob.mech.prestretch,
+                    "pore_pressure": "Pa, relative to the bath",
+                },
+            }
+        )
     if scene.output.png and out is not None and comm.rank == 0:
         gel_output.history_png(history, names, out / "history.png", porous)
     return summary

@@ -18,6 +18,7 @@ solvent still pass).
 t = 0 on (before: the initial bath's Donnan pressure, which the reference holds), m = p~ - pi~_e:
 a load switched on at t = 0 that the solvent must follow (consolidation).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -38,10 +39,10 @@ from . import en_forms, mech_forms
 class PoroData:
     material: Material
     prestretch: float
-    p_ref: float                # Pa, R T c_ref
+    p_ref: float  # Pa, R T c_ref
     couple_ions: bool
-    eigen_pressure: object      # Constant: prescribed osmotic pressure / p_ref
-    initial_pressure: float     # Pa: Donnan pressure of the initial bath (held by the reference)
+    eigen_pressure: object  # Constant: prescribed osmotic pressure / p_ref
+    initial_pressure: float  # Pa: Donnan pressure of the initial bath (held by the reference)
     boundary: str
 
 
@@ -50,11 +51,19 @@ def setup(prob) -> PoroData:
     mat = Material.from_scene(s)
     p_ref = prob.scales.pressure
     cb = bath_concentrations(s.species, s.bath.salt_initial)
-    pi0 = donnan_state(prob.data.z, cb, s.gel.fixed_charge,
-                       temperature=s.physics.temperature).osmotic_pressure
+    pi0 = donnan_state(
+        prob.data.z, cb, s.gel.fixed_charge, temperature=s.physics.temperature
+    ).osmotic_pressure
     eigen = fem.Constant(prob.smesh.mesh, PETSc.ScalarType(pi0 / p_ref))
-    return PoroData(mat, prestretch(mat, s.gel.fixed_charge, s.bath.salt_initial), p_ref,
-                    s.mechanics.couple_ions, eigen, pi0, s.mechanics.boundary)
+    return PoroData(
+        mat,
+        prestretch(mat, s.gel.fixed_charge, s.bath.salt_initial),
+        p_ref,
+        s.mechanics.couple_ions,
+        eigen,
+        pi0,
+        s.mechanics.boundary,
+    )
 
 
 def switch_load(prob) -> None:
@@ -86,8 +95,9 @@ def copy_parts(prob, U: dict, V: dict, mus, tests, cs, dx, dxl):
     conserved = en_forms.ion_transport(mus, U["phi"], tests, data, K=K, J=J, solvent=U["m"])
     conserved.append(en_forms.solvent_flow(U["m"], V["m"], J, K, data))
     P_net = mech_forms.network_stress(F, md.material, md.prestretch, md.p_ref, prob.nd)
-    balance = mech_forms.gel_balance(F, P_net, pore_pressure(prob, U, cs), displacement(prob, V),
-                                     data.length, dx)
+    balance = mech_forms.gel_balance(
+        F, P_net, pore_pressure(prob, U, cs), displacement(prob, V), data.length, dx
+    )
     return conserved, en_forms.charge_row(cs, prob.fixed, J, data, V["phi"], dxl) + balance
 
 
@@ -131,5 +141,8 @@ def gel_forms(prob, dx):
     J = kinematics(prob, U)[0]
     one = fem.Constant(prob.smesh.mesh, PETSc.ScalarType(1.0))
     cs = [en_forms.concentration(U[f"mu_{sp.name}"], U["phi"], sp.z) for sp in prob.scene.species]
-    return {"volume": compat.form(J * dx), "volume0": compat.form(one * dx),
-            "amounts": [compat.form(J * c * dx) for c in cs]}
+    return {
+        "volume": compat.form(J * dx),
+        "volume0": compat.form(one * dx),
+        "amounts": [compat.form(J * c * dx) for c in cs],
+    }

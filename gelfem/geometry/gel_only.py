@@ -10,12 +10,12 @@ Physical groups: ``gel`` (cells), ``surface`` (facets in contact with the bath),
 It reuses ``box.build_gel_in_bath``: with no bath segment the box's outer facets are the gel's
 surface, renamed here.
 """
+
 from __future__ import annotations
 
 from .box import GROUPS as BOX_GROUPS, MeshSpec, Segment, _graded, smallest_debye
 
-GROUPS = {"gel": BOX_GROUPS["gel"], "surface": BOX_GROUPS["outer"],
-          "symmetry": BOX_GROUPS["symmetry"]}
+GROUPS = {"gel": BOX_GROUPS["gel"], "surface": BOX_GROUPS["outer"], "symmetry": BOX_GROUPS["symmetry"]}
 
 
 def gel_axis(half_gel: float, symmetric: bool, h0: float, r: float, hmax: float):
@@ -38,8 +38,7 @@ def gel_mesh_spec(scene) -> MeshSpec:
     hmax = g.bulk_size if g.bulk_size is not None else min(g.gel) / 50
     h0 = g.interface_size if g.interface_size is not None else hmax
     sym_axes = {"none": 0, "half": 1, "quarter": 2, "eighth": 3}[g.symmetry]
-    axes = tuple(gel_axis(gl / 2, i < sym_axes, min(h0, hmax), g.growth, hmax)
-                 for i, gl in enumerate(g.gel))
+    axes = tuple(gel_axis(gl / 2, i < sym_axes, min(h0, hmax), g.growth, hmax) for i, gl in enumerate(g.gel))
     kind = "simplex" if g.cells == "simplex" else "quad"
     return MeshSpec(g.dim, axes, min(h0, hmax), hmax, g.growth, smallest_debye(scene), kind)
 
@@ -47,6 +46,7 @@ def gel_mesh_spec(scene) -> MeshSpec:
 def build_gel_only(spec: MeshSpec, gmsh, name: str = "gel") -> None:
     """Add the structured gel model to an initialised ``gmsh`` and mesh it."""
     from .box import build_gel_in_bath
+
     build_gel_in_bath(spec, gmsh, name)
     fdim = spec.dim - 1
     for dim, tag in gmsh.model.getPhysicalGroups():
