@@ -166,3 +166,44 @@ def centre_values(prob, probe) -> tuple[np.ndarray, float]:
     v = probe.values(prob.w1, prob.nf)
     c = np.exp(en.log_concentrations(prob, v[None, :])[0]) * prob.scales.concentration
     return c, float(v[prob.index["phi"]] * prob.scales.potential)
+
+
+def final_fields_png(prob, path) -> None:
+    """Final concentrations and potential on the nodes (reference configuration): lines in 1D,
+    the z = 0 plane in 2D/3D. Rank 0 draws."""
+    comm = prob.smesh.mesh.comm
+    n_own = prob.W1.dofmap.index_map.size_local
+    x = prob.W1.tabulate_dof_coordinates()[:n_own]
+    arr = prob.w1.x.array.reshape(-1, prob.nf)[:n_own]
+    c = np.exp(en.log_concentrations(prob, arr)) * prob.scales.concentration
+    vals = np.column_stack([c, arr[:, prob.index["phi"]] * prob.scales.potential * 1e3])
+    xs, vs = comm.gather(x, root=0), comm.gather(vals, root=0)
+    if comm.rank != 0:
+        return
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    x, v = np.concatenate(xs), np.concatenate(vs)
+    names = [f"c {sp.name} [mM]" for sp in prob.scene.species] + ["psi [mV]"]
+    fig, axes = plt.subplots(1, len(names), figsize=(4.2 * len(names), 3.6))
+    if prob.scene.geometry.dim == 1:
+        order = np.argsort(x[:, 0])
+        for ax, k, name in zip(axes, range(len(names)), names):
+            ax.plot(x[order, 0] * 1e3, v[order, k], lw=1.5)
+            ax.set_xlabel("x [mm]")
+            ax.set_title(name)
+    else:
+        plane = np.abs(x[:, 2]) < 1e-12 * max(np.abs(x).max(), 1e-300)
+        for ax, k, name in zip(axes, range(len(names)), names):
+            tc = ax.tricontourf(x[plane, 0] * 1e3, x[plane, 1] * 1e3, v[plane, k], 20)
+            fig.colorbar(tc, ax=ax)
+            ax.set_aspect("equal")
+            ax.set_xlabel("x [mm]")
+            ax.set_ylabel("y [mm]")
+            ax.set_title(name)
+    fig.suptitle(f"{prob.scene.model}: final state (gel only, reference configuration)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -242,6 +242,8 @@ def run(scene, out: Path | None, comm=MPI.COMM_WORLD, hooks=(), **_) -> dict:
                 },
             }
         )
-    if scene.output.png and out is not None and comm.rank == 0:
-        gel_output.history_png(history, names, out / "history.png", porous)
+    if scene.output.png and out is not None:
+        gel_output.final_fields_png(prob, out / "fields.png")
+        if comm.rank == 0:
+            gel_output.history_png(history, names, out / "history.png", porous)
     return summary
