@@ -117,3 +117,10 @@ def resolve(scene) -> tuple[object, dict | None]:
         return scene, None
     level, info = choose(scene)
     return validate(replace(scene, model=level)), info
+
+
+def run(scene, out, **kw) -> dict:
+    """The registry's runner for "auto": ``gelfem.api.run`` resolves the level first."""
+    from .api import run as api_run
+
+    return api_run(scene, out)
