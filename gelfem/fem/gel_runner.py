@@ -229,8 +229,11 @@ def run(scene, out: Path | None, comm=MPI.COMM_WORLD, hooks=(), **_) -> dict:
         summary.update(
             {
                 "swelling_ratio_max": float(q.max()),
-                # monotone up to the time error of the slabs (1e-5 of the swelling)
-                "swelling_monotone": bool(np.all(np.diff(q) >= -1e-5 * max(np.abs(q - 1).max(), 1e-300))),
+                # monotone up to the slabs' time error, measured to scale with time.tolerance
+                # (1D: dips of 1.4e-5 of the swelling at tolerance 1e-2, 7e-7 at 1e-3)
+                "swelling_monotone": bool(
+                    np.all(np.diff(q) >= -1e-2 * scene.time.tolerance * max(np.abs(q - 1).max(), 1e-300))
+                ),
                 "statistical": statistical_reference(scene),
                 "permeability": scene.gel.permeability,
                 "mechanics": {
