@@ -57,8 +57,9 @@ def cmd_curves(args: argparse.Namespace) -> int:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
-    scene = load(args.scene)
-    _print(f"{args.scene}: valid {scene.model} scene")
+    from .auto import resolve
+    scene, choice = resolve(load(args.scene))
+    _print(f"{args.scene}: valid {scene.model} scene" + (f" (auto: {choice['reason']})" if choice else ""))
     return 0
 
 

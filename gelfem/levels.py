@@ -93,7 +93,7 @@ _LEVELS: dict[str, Level] = {}
 
 def _builtin() -> None:
     from .fem.blocks import IonTransport, NetworkMechanics, Poisson
-    from .scene import check_charged_species
+    from .scene import check_charged_species, check_porous_media
 
     for level in (
         Level(
@@ -126,6 +126,31 @@ def _builtin() -> None:
             serial=True,
             checks=(check_charged_species,),
             description="particles and Hrennikoff beams (numpy/scipy)",
+        ),
+        Level(
+            "electroneutral",
+            "gel",
+            (),
+            "gelfem.fem.gel_runner:run",
+            checks=(check_charged_species,),
+            description="the gel alone: Nernst-Planck, potential from electroneutrality, Donnan "
+            "surface values (own runner: fem.gel_runner)",
+        ),
+        Level(
+            "porous-media",
+            "gel",
+            (),
+            "gelfem.fem.gel_runner:run",
+            checks=(check_charged_species, check_porous_media),
+            description="electroneutral gel + network + Darcy solvent (TPM), swelling kinetics",
+        ),
+        Level(
+            "auto",
+            "gel",
+            (),
+            "gelfem.auto:run",
+            checks=(check_charged_species,),
+            description="the cheapest level answering the scene's `ask` (gelfem.api resolves it)",
         ),
     ):
         _LEVELS.setdefault(level.name, level)
