@@ -54,6 +54,9 @@ def cmd_run(args) -> int:
     out = Path(args.out)
     t0 = time.perf_counter()
     _print(f"gelfem: model {scene.model!r} from {args.scene} -> {out.resolve()}")
+    from .theory.donnan import bath_line
+    _print(f"gelfem: bath ions before t = 0: {bath_line(scene.species, scene.bath.salt_initial)}; "
+           f"after: {bath_line(scene.species, scene.bath.salt)}")
     if scene.model == "statistical":
         from .theory.statistical import run
         summary = _on_rank0(lambda: run(scene, out))

@@ -24,6 +24,7 @@ class Species:
     name: str
     z: int          # valence
     D: float        # diffusivity, m^2/s
+    stoichiometry: float | None = None  # ions per formula unit of the bath salt (None: binary salt)
 
 
 @dataclass(frozen=True)
@@ -43,6 +44,7 @@ class Geometry:
 class Gel:
     fixed_charge: float = 2.0            # mol/m^3 of bound anions (valence -1) in the initial bath state
     shear_modulus: float = 1.0e4         # Pa, network shear modulus G of the prepared state
+    network: str = "neo-hookean"         # "neo-hookean" G/2 (I1-3-2 ln J) | "flory-rehner" G/2 (I1-3-ln J)
     chi: float = 0.5                     # Flory-Huggins interaction parameter
     polymer_fraction: float = 0.02       # polymer volume fraction of the prepared (stress-free) state
     solvent_molar_volume: float = 1.8e-5 # m^3/mol (water)
@@ -51,8 +53,8 @@ class Gel:
 
 @dataclass(frozen=True)
 class Bath:
-    salt_initial: float = 2.0  # mol/m^3 of a 1:1 salt before t = 0
-    salt: float = 1.0          # after t = 0
+    salt_initial: float = 2.0  # mol/m^3 of the salt's formula unit before t = 0 (1 mM CaCl2 =
+    salt: float = 1.0          # 1 mM Ca2+ + 2 mM Cl-); after t = 0
 
 
 @dataclass(frozen=True)
@@ -201,15 +203,17 @@ def _species(table) -> tuple[Species, ...]:
         if not isinstance(sp, dict):
             raise SceneError(f"species[{i}]: must be a table with name, z, D")
         for key in sp:
-            if key not in ("name", "z", "D"):
-                raise SceneError(f"species[{i}].{key}: unknown key; allowed: name, z, D")
+            if key not in ("name", "z", "D", "stoichiometry"):
+                raise SceneError(f"species[{i}].{key}: unknown key; allowed: name, z, D, stoichiometry")
         for key in ("name", "z", "D"):
             if key not in sp:
                 raise SceneError(f"species[{i}].{key}: missing; each species needs name, z, D")
         name = _coerce(f"species[{i}].name", sp["name"], "", "str")
         z = _coerce(f"species[{i}].z", sp["z"], 0, "int")
         D = _coerce(f"species[{i}].D", sp["D"], 0.0, "float")
-        out.append(Species(name, z, D))
+        n = sp.get("stoichiometry")
+        n = None if n is None else _coerce(f"species[{i}].stoichiometry", n, 0.0, "float")
+        out.append(Species(name, z, D, n))
     return tuple(out)
 
 
@@ -300,6 +304,7 @@ def validate(s: Scene) -> Scene:
         raise SceneError(f"gel.polymer_fraction: must be in (0, 1), got {gel.polymer_fraction}")
     if not math.isfinite(gel.chi):
         raise SceneError(f"gel.chi: must be finite, got {gel.chi}")
+    _choice("gel.network", gel.network, ("neo-hookean", "flory-rehner"))
     if not (-1.0 < gel.poisson_ratio < 0.5):
         raise SceneError(f"gel.poisson_ratio: must be in (-1, 0.5), got {gel.poisson_ratio}")
 
@@ -316,6 +321,7 @@ def validate(s: Scene) -> Scene:
     zs = [sp.z for sp in s.species]
     if not (any(z > 0 for z in zs) and any(z < 0 for z in zs)):
         raise SceneError("species.z: need at least one cation (z > 0) and one anion (z < 0)")
+    _bath_ions(s.species)
 
     p = s.physics
     _positive("physics.temperature", p.temperature)
@@ -354,4 +360,33 @@ def validate(s: Scene) -> Scene:
                          f"got {s.discrete.dt_factor}")
     if s.output.every < 0:
         raise SceneError(f"output.every: must be >= 0, got {s.output.every}")
+    if s.model in SWELLING_MODELS:
+        from .theory.swelling import NoEquilibrium, check_equilibrium
+        try:
+            check_equilibrium(s)
+        except NoEquilibrium as err:
+            raise SceneError(str(err)) from None
     return s
+
+
+# models whose reference state and result come from the swelling theory
+SWELLING_MODELS = ("statistical", "chemo-electro-mechanical", "discrete-element")
+
+
+def _bath_ions(species) -> None:
+    """Ions per formula unit of the bath salt: given for all species or derived for one
+    binary salt; positive; the formula unit electroneutral (sum z n = 0)."""
+    from .theory.donnan import salt_stoichiometry
+    for i, sp in enumerate(species):
+        if sp.stoichiometry is not None:
+            _positive(f"species[{i}].stoichiometry", sp.stoichiometry)
+    try:
+        n = salt_stoichiometry(species)
+    except ValueError as err:
+        raise SceneError(str(err)) from None
+    charge = sum(sp.z * ni for sp, ni in zip(species, n))
+    if abs(charge) > 1e-12 * sum(abs(sp.z) * ni for sp, ni in zip(species, n)):
+        parts = ", ".join(f"{sp.name} {ni:g} x ({sp.z:+d})" for sp, ni in zip(species, n))
+        raise SceneError(f"species.stoichiometry: the bath salt is not electroneutral "
+                         f"(sum z n = {charge:g}: {parts}); change the stoichiometry of "
+                         + ", ".join(sp.name for sp in species))

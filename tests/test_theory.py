@@ -4,13 +4,16 @@ import math
 import numpy as np
 import pytest
 
-from gelfem.scene import parse
+import swelling_reference as ref
+from gelfem.scene import SceneError, Species, parse
 from gelfem.theory import donnan_1to1, donnan_state, interface_potential, pb_profile
-from gelfem.theory.donnan import bath_concentrations
+from gelfem.theory.donnan import bath_concentrations, donnan_y_array
 from gelfem.theory.poisson_boltzmann import space_charge
 from gelfem.theory.statistical import equilibrium
-from gelfem.theory.swelling import (Material, free_stress, neutral_swelling_ratio, prestretch,
-                                    swelling_ratio)
+from gelfem.theory.swelling import (BathIons, Material, free_stress, neutral_swelling_ratio,
+                                    prestretch, swelling_ratio)
+
+NACL = BathIons((1, -1), (2.0, 2.0), (1.0, 1.0))
 
 
 @pytest.mark.parametrize("cs,cp,cm,psi_mV,dpi", [(2.0, 3.236068, 1.236068, -12.15, 1150),
@@ -40,8 +43,10 @@ def test_random_valences_electroneutral_and_donnan_product():
         z = list(rng.choice([-3, -2, -1, 1, 2, 3], size=n))
         if not (any(v > 0 for v in z) and any(v < 0 for v in z)):
             continue
-        sp = [type("S", (), {"z": int(v)}) for v in z]
-        cb = bath_concentrations(sp, float(rng.uniform(0.01, 10)))
+        cb = rng.uniform(0.01, 10, size=n)
+        pos = sum(zi * c for zi, c in zip(z, cb) if zi > 0)
+        neg = -sum(zi * c for zi, c in zip(z, cb) if zi < 0)
+        cb = [c * (1.0 if zi > 0 else pos / neg) for zi, c in zip(z, cb)]   # electroneutral
         cf = float(10 ** rng.uniform(-4, 4))
         zf = int(rng.choice([-1, 1, -2]))
         st = donnan_state(z, cb, cf, z_fixed=zf)
@@ -92,27 +97,94 @@ def test_pb_profile_residual_and_charge_balance(z, cb, ca):
     assert q_g * q_b < 0   # a double layer: opposite charges on the two sides
 
 
-def _mat(G=1e4, chi=0.5):
-    return Material(G, chi, 0.02, 1.8e-5, 293.0)
+def _mat(G=1e4, chi=0.5, network="neo-hookean"):
+    return Material(G, chi, 0.02, 1.8e-5, 293.0, network)
 
 
-def test_reference_state_is_equilibrium():
-    m = _mat()
-    l0 = prestretch(m, 2.0, 2.0)
-    assert l0 > 1.0
-    assert swelling_ratio(m, 2.0, 2.0, 2.0, 3) == pytest.approx(1.0, abs=1e-12)
-    dpi = donnan_state((1, -1), (2.0, 2.0), 2.0).osmotic_pressure
-    assert free_stress(1.0, 3, m, l0) == pytest.approx(dpi, rel=1e-10)
+@pytest.mark.parametrize("z,n", [((1, -1), (1, 1)), ((2, -1), (1, 2)), ((1, -2), (2, 1)),
+                                 ((2, -2), (1, 1)), ((3, -1), (1, 3)), ((3, -2), (2, 3))])
+def test_salt_is_counted_in_formula_units(z, n):
+    """NaCl, CaCl2, Na2SO4, MgSO4, AlCl3, Al2(SO4)3: 1 mM of the salt is n_a mM of each ion."""
+    sp = [Species("A", z[0], 1e-9), Species("B", z[1], 1e-9)]
+    assert bath_concentrations(sp, 1.5) == pytest.approx([1.5 * n[0], 1.5 * n[1]], rel=1e-15)
+
+
+def test_explicit_stoichiometry_and_its_checks():
+    mix = [{"name": "Na", "z": 1, "D": 1e-9, "stoichiometry": 1.0},
+           {"name": "Ca", "z": 2, "D": 1e-9, "stoichiometry": 1.0},
+           {"name": "Cl", "z": -1, "D": 1e-9, "stoichiometry": 3.0}]
+    s = parse({"model": "chemo-electric", "species": mix})
+    assert bath_concentrations(s.species, 2.0) == (2.0, 2.0, 6.0)
+    bad = [dict(d) for d in mix]
+    bad[2]["stoichiometry"] = 2.0
+    with pytest.raises(SceneError, match="not electroneutral.*Na, Ca, Cl"):
+        parse({"model": "chemo-electric", "species": bad})
+    with pytest.raises(SceneError, match="species.stoichiometry: .*missing for Cl"):
+        parse({"model": "chemo-electric", "species": mix[:2] + [{"name": "Cl", "z": -1, "D": 1e-9}]})
+    with pytest.raises(SceneError, match="not one binary salt"):
+        parse({"model": "chemo-electric", "species": [{k: v for k, v in d.items()
+                                                        if k != "stoichiometry"} for d in mix]})
+
+
+def test_vectorised_donnan_is_the_scalar_one():
+    fixed = np.array([0.0, 1e-3, 0.7, 2.0, 50.0, 1e4])
+    for z, cb in (((1, -1), (1.0, 1.0)), ((2, -1), (1.0, 2.0)), ((1, -2), (2.0, 1.0))):
+        y = donnan_y_array(z, cb, fixed)
+        ys = [donnan_state(z, cb, f).y for f in fixed]
+        assert y == pytest.approx(ys, rel=1e-14, abs=1e-15)
+
+
+@pytest.mark.parametrize("salt", ["NaCl", "CaCl2", "Na2SO4"])
+def test_donnan_state_against_the_polynomial_root(salt):
+    for s_, cA in ((2.0, 2.0), (1.0, 2.0), (0.1, 5.0)):
+        c_gel, c_bath = ref.donnan(salt, s_, cA)
+        sc = parse({"model": "chemo-electric", "species": ref.species(salt)})
+        st = donnan_state([sp.z for sp in sc.species], bath_concentrations(sc.species, s_), cA)
+        assert st.c_bath == pytest.approx(c_bath, rel=1e-15)
+        assert st.c_gel == pytest.approx(c_gel, rel=1e-12)      # measured ~1e-15
+
+
+@pytest.mark.parametrize("network", ["neo-hookean", "flory-rehner"])
+@pytest.mark.parametrize("salt", ["NaCl", "CaCl2", "Na2SO4"])
+@pytest.mark.parametrize("dim", [1, 2, 3])
+def test_statistical_swelling_against_the_hand_stress_balance(salt, dim, network):
+    """Q of the statistical level against the stress balance written in the test (measured
+    <= 1.2e-12 for every salt, network and dimension)."""
+    sc = parse({"model": "statistical", "species": ref.species(salt), "gel": {"network": network},
+                "geometry": {"dim": dim}})
+    Q_ref, l0_ref = ref.swelling(salt, 2.0, 1.0, 2.0, dim, network=network)
+    e = equilibrium(sc)
+    assert e["swelling_ratio"] == pytest.approx(Q_ref, rel=1e-11)
+    assert prestretch(Material.from_scene(sc), 2.0, BathIons.from_scene(sc)) == \
+        pytest.approx(l0_ref, rel=1e-11)
+    c_gel, _ = ref.donnan(salt, 1.0, 2.0 / Q_ref)                 # the diluted charge's Donnan
+    assert e["state"].c_gel == pytest.approx(c_gel, rel=1e-10)
+    assert Q_ref > 1.009                                           # the test is not trivial
+
+
+def test_no_salt_change_no_swelling_any_salt():
+    for salt in ("NaCl", "CaCl2", "Na2SO4"):
+        sc = parse({"model": "statistical", "species": ref.species(salt),
+                    "bath": {"salt_initial": 2.0, "salt": 2.0}})
+        assert equilibrium(sc)["swelling_ratio"] == pytest.approx(1.0, abs=1e-12)   # measured 1e-13
+
+
+def test_no_equilibrium_is_a_scene_error_naming_the_keys():
+    with pytest.raises(SceneError, match=r"^gel.shear_modulus, gel.fixed_charge, bath.salt: "):
+        parse({"model": "statistical", "gel": {"fixed_charge": 5.0},
+               "bath": {"salt_initial": 0.5, "salt": 0.5}})
+    parse({"model": "chemo-electric", "gel": {"fixed_charge": 5.0},   # no swelling: no check
+           "bath": {"salt_initial": 0.5, "salt": 0.5}})
 
 
 def test_swelling_moderate_and_monotone_in_salt():
     m = _mat()
-    Q = swelling_ratio(m, 2.0, 2.0, 1.0, 3)
+    Q = swelling_ratio(m, 2.0, NACL, 3)
     assert 1.02 < Q < 1.4   # a few to a few tens of percent
     salts = np.logspace(-3, 3, 25)
-    Qs = [swelling_ratio(m, 2.0, 2.0, s, 3) for s in salts]
+    Qs = [swelling_ratio(m, 2.0, BathIons((1, -1), (2.0, 2.0), (s, s)), 3) for s in salts]
     assert np.all(np.diff(Qs) < 0)     # swelling falls as salt rises (Ricka & Tanaka)
-    neutral = neutral_swelling_ratio(m, 2.0, 2.0, 3)  # the same network without ions
+    neutral = neutral_swelling_ratio(m, 2.0, NACL, 3)  # the same network without ions
     assert Qs[-1] == pytest.approx(neutral, rel=2e-3)
     assert Qs[0] > 1.5 * neutral
 
@@ -120,12 +192,13 @@ def test_swelling_moderate_and_monotone_in_salt():
 def test_swelling_energy_consistency_complex_step():
     """free_stress is dW/dlambda of the one energy: compare with central differences."""
     from gelfem.theory.swelling import gel_energy
-    m = _mat()
-    l0 = 1.1
-    lam, h = 1.07, 1e-6
-    W = lambda l: gel_energy(3 * l**2, l**3, m, l0)  # noqa: E731
-    fd = (W(lam + h) - W(lam - h)) / (2 * h)
-    assert free_stress(lam, 3, m, l0) == pytest.approx(lam * fd / (3 * lam**3), rel=1e-7)
+    for network in ("neo-hookean", "flory-rehner"):
+        m = _mat(network=network)
+        l0 = 1.1
+        lam, h = 1.07, 1e-6
+        W = lambda l: gel_energy(3 * l**2, l**3, m, l0)  # noqa: E731
+        fd = (W(lam + h) - W(lam - h)) / (2 * h)
+        assert free_stress(lam, 3, m, l0) == pytest.approx(lam * fd / (3 * lam**3), rel=1e-7)
 
 
 def test_statistical_run_paper_values_held_and_diluted():

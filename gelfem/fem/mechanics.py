@@ -18,7 +18,7 @@ from petsc4py import PETSc
 from .. import compat
 from ..geometry.box import GROUPS
 from ..theory.donnan import bath_concentrations
-from ..theory.swelling import Material, prestretch
+from ..theory.swelling import BathIons, Material, prestretch
 from . import mech_forms, probes
 from .npp_forms import FIXED, concentration
 
@@ -46,7 +46,7 @@ class MechData:
 
 def setup(scene, mesh, scales) -> MechData:
     mat = Material.from_scene(scene)
-    l0 = prestretch(mat, scene.gel.fixed_charge, scene.bath.salt_initial)
+    l0 = prestretch(mat, scene.gel.fixed_charge, BathIons.from_scene(scene))
     p_ref = scales.pressure
     cb = bath_concentrations(scene.species, scene.bath.salt_initial)
     bath = [fem.Constant(mesh, PETSc.ScalarType(c / scales.concentration)) for c in cb]

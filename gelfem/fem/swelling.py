@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 from mpi4py import MPI
 
-from ..theory.donnan import bath_concentrations, donnan_state
-from ..theory.swelling import Material, swelling_ratio
+from ..theory.donnan import donnan_state
+from ..theory.swelling import BathIons, Material, swelling_ratio
 from . import mechanics, npp_forms, probes
 from .profiles import AxisProfile, figure7_png, pick_times
 
@@ -57,10 +57,9 @@ class Recorder:
         """Statistical theory and the fixed-domain Donnan state for the same bath change."""
         s = self.prob.scene
         mat = Material.from_scene(s)
-        Q = swelling_ratio(mat, s.gel.fixed_charge, s.bath.salt_initial, s.bath.salt,
-                           dim=s.geometry.dim)
-        cb = bath_concentrations(s.species, s.bath.salt)
-        z = tuple(sp.z for sp in s.species)
+        ions = BathIons.from_scene(s)
+        Q = swelling_ratio(mat, s.gel.fixed_charge, ions, dim=s.geometry.dim)
+        z, cb = ions.z, ions.final
         T = s.physics.temperature
         fixed = donnan_state(z, cb, s.gel.fixed_charge, temperature=T)
         swollen = donnan_state(z, cb, s.gel.fixed_charge / Q, temperature=T)

@@ -89,11 +89,67 @@ def osmotic_pressure(c_gel, c_bath, temperature: float) -> float:
     return GAS_CONSTANT * temperature * float(np.sum(np.asarray(c_gel) - np.asarray(c_bath)))
 
 
-def bath_concentrations(species, salt: float) -> tuple[float, ...]:
-    """Bath concentrations (mol/m^3) of the scene's species for a salt level ``salt``.
+def salt_stoichiometry(species) -> tuple[float, ...]:
+    """Ions per formula unit of the bath salt, one per species.
 
-    Each sign of charge carries ``salt`` equivalents, split equally over the species of that
-    sign: c_a = salt / (|z_a| n_sign). A 1:1 salt gives c = salt for both ions."""
-    n_pos = sum(1 for sp in species if sp.z > 0)
-    n_neg = sum(1 for sp in species if sp.z < 0)
-    return tuple(salt / (abs(sp.z) * (n_pos if sp.z > 0 else n_neg)) for sp in species)
+    A species' own ``stoichiometry`` (scene key ``species[i].stoichiometry``) is used when
+    given (then every species needs one); otherwise the scene must hold one binary salt, one
+    cation of valence z+ and one anion of valence z-, whose formula unit carries
+    |z-|/g cations and z+/g anions, g = gcd(z+, |z-|): CaCl2 = 1 Ca2+ + 2 Cl-, Na2SO4 =
+    2 Na+ + 1 SO4 2-, MgSO4 = 1 + 1. Raises ValueError naming the species otherwise."""
+    given = [getattr(sp, "stoichiometry", None) for sp in species]
+    if any(n is not None for n in given):
+        missing = [sp.name for sp, n in zip(species, given) if n is None]
+        if missing:
+            raise ValueError(f"species.stoichiometry: give it for every species or none "
+                             f"(missing for {', '.join(missing)})")
+        return tuple(float(n) for n in given)
+    cations = [sp for sp in species if sp.z > 0]
+    anions = [sp for sp in species if sp.z < 0]
+    if len(cations) != 1 or len(anions) != 1:
+        names = ", ".join(getattr(sp, "name", str(sp.z)) for sp in species)
+        raise ValueError(f"species.stoichiometry: the bath of {names} is not one binary salt; "
+                         "give every species its ions per formula unit (stoichiometry)")
+    zp, zm = cations[0].z, -anions[0].z
+    g = math.gcd(zp, zm)
+    return tuple(float(zm // g if sp.z > 0 else zp // g) for sp in species)
+
+
+def bath_concentrations(species, salt: float) -> tuple[float, ...]:
+    """Bath concentrations (mol/m^3) of the scene's species for ``salt`` mol/m^3 of the
+    salt's formula unit: c_a = n_a salt with n_a from :func:`salt_stoichiometry`
+    (1 mM CaCl2 is 1 mM Ca2+ and 2 mM Cl-; a 1:1 salt gives c = salt for both ions)."""
+    return tuple(n * salt for n in salt_stoichiometry(species))
+
+
+def bath_line(species, salt: float) -> str:
+    """'Ca 1 mM, Cl 2 mM': the bath ions derived from a salt level, for the run log."""
+    return ", ".join(f"{sp.name} {c:.6g} mM" for sp, c in zip(species, bath_concentrations(species, salt)))
+
+
+def donnan_y_array(z, c_bath, fixed: np.ndarray, z_fixed: int = -1) -> np.ndarray:
+    """Vectorised :func:`donnan_potential_y` for many fixed charges (same bath): bisection on
+    the monotone electroneutrality residual to full double precision (numpy only)."""
+    z = np.asarray(z, float)[:, None]
+    cb = np.asarray(c_bath, float)[:, None]
+    rho = z_fixed * np.atleast_1d(np.asarray(fixed, float))[None, :]
+    scale = float(np.sum(np.abs(z) * cb))
+
+    def f(y):
+        return (np.sum(z * cb * np.exp(-z * y), axis=0) + rho[0]) / scale
+
+    lo = np.full(rho.shape[1], -1.0)
+    hi = np.full(rho.shape[1], 1.0)
+    for _ in range(80):                      # expand: f(lo) > 0 > f(hi)
+        bad_lo, bad_hi = f(lo) <= 0, f(hi) >= 0
+        if not (bad_lo.any() or bad_hi.any()):
+            break
+        lo = np.where(bad_lo, 2 * lo, lo)
+        hi = np.where(bad_hi, 2 * hi, hi)
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        pos = f(mid) > 0
+        lo, hi = np.where(pos, mid, lo), np.where(pos, hi, mid)
+        if np.all(hi - lo <= 4e-16 * np.maximum(np.abs(mid), 1e-300)):
+            break
+    return 0.5 * (lo + hi)

@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 
 from ..units import thermal_voltage
-from .donnan import bath_concentrations, donnan_state
+from .donnan import donnan_state
 from .poisson_boltzmann import interface_potential
-from .swelling import Material, swelling_ratio
+from .swelling import BathIons, Material, swelling_ratio
 
 
 def equilibrium(scene, salt: float | None = None, fixed_charge: float | None = None) -> dict:
@@ -19,10 +19,10 @@ def equilibrium(scene, salt: float | None = None, fixed_charge: float | None = N
     mat = Material.from_scene(scene)
     dim = scene.geometry.dim
     dilute = scene.physics.swell_fixed_charge
-    Q = swelling_ratio(mat, ca0, scene.bath.salt_initial, salt, dim, dilute)
+    ions = BathIons.from_scene(scene, salt)
+    Q = swelling_ratio(mat, ca0, ions, dim, dilute)
     ca = ca0 / Q if dilute else ca0
-    z = [sp.z for sp in scene.species]
-    cb = bath_concentrations(scene.species, salt)
+    z, cb = ions.z, ions.final
     T = scene.physics.temperature
     st = donnan_state(z, cb, ca, temperature=T,
                       relative_permittivity=scene.physics.relative_permittivity)
@@ -66,7 +66,7 @@ def curves(scene, out: Path, n: int = 61) -> Path:
     for c in charges:
         try:
             e = equilibrium(scene.with_(gel={"fixed_charge": float(c)}), salt=scene.bath.salt)
-        except ValueError:   # no equilibrium: the Gaussian network cannot hold that pressure
+        except ValueError:   # no equilibrium (SceneError / NoEquilibrium): the Gaussian network cannot hold that pressure
             rows_c.append((c, np.nan, np.nan, np.nan, np.nan))
             continue
         rows_c.append((c, e["swelling_ratio"], e["state"].potential, e["state"].osmotic_pressure,

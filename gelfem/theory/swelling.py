@@ -8,10 +8,20 @@ state as their reference configuration, so nothing moves before the bath changes
 Energy per unit reference (equilibrated) volume, with F the deformation from the reference
 (3x3; plane problems pad with 1), I1 = tr(F^T F), J = det F, and totals from the prepared state
 I1_t = lambda_0^2 I1, J_t = lambda_0^3 J, phi = phi_p / J_t:
-    W = lambda_0^-3 [ G/2 (I1_t - 3 - 2 ln J_t)
+    W = lambda_0^-3 [ W_network(I1_t, J_t)
                       + RT/v1 ((J_t - phi_p) ln(1 - phi_p/J_t) + chi phi_p (1 - phi_p/J_t)) ]
-Ions add the osmotic pressure pi = RT sum(c - c_bath) (Donnan here, local fields in the FE
-model). ``gel_energy`` is written once for numpy and UFL alike (pass ``log``).
+with the network (``gel.network``):
+    "neo-hookean"   W_network = G/2 (I1_t - 3 - 2 ln J_t)   compressible neo-Hookean (Hong, Suo et
+                    al.): the prepared state is stress free without the solvent;
+    "flory-rehner"  W_network = G/2 (I1_t - 3 - ln J_t)     Flory's affine network (Flory 1953,
+                    ch. XIII: Delta F_el = kT nu/2 (ax^2 + ay^2 + az^2 - 3 - ln(ax ay az))),
+                    whose entropy of cross-link positions gives ln J the coefficient 1 (not 2):
+                    the dry network alone pulls with G/2 at J_t = 1.
+The Cauchy stress of a principal stretch lambda_i (total) is (1/J_t) lambda_i dW/dlambda_i:
+    G (lambda_i^2 - 1) / J_t  or  G (lambda_i^2 - 1/2) / J_t,  + RT/v1 (ln(1 - phi) + phi + chi phi^2).
+Ions add the osmotic pressure pi = RT sum(c - c_bath) (the general-valence Donnan state here,
+local fields in the FE model). ``gel_energy`` is written once for numpy and UFL alike (pass
+``log``).
 """
 from __future__ import annotations
 
@@ -22,7 +32,14 @@ import numpy as np
 from scipy.optimize import brentq
 
 from ..units import GAS_CONSTANT
-from .donnan import donnan_state
+from .donnan import bath_concentrations, donnan_state
+
+# coefficient of ln J_t in the bracket of the network energy G/2 (I1_t - 3 - k ln J_t)
+NETWORKS = {"neo-hookean": 2.0, "flory-rehner": 1.0}
+
+
+class NoEquilibrium(ValueError):
+    """No swelling equilibrium: the network cannot hold the osmotic pressure."""
 
 
 @dataclass(frozen=True)
@@ -32,12 +49,31 @@ class Material:
     polymer_fraction: float       # phi_p of the prepared state
     solvent_molar_volume: float   # m^3/mol
     temperature: float
+    network: str = "neo-hookean"  # key of NETWORKS
 
     @classmethod
     def from_scene(cls, scene) -> "Material":
         g = scene.gel
         return cls(g.shear_modulus, g.chi, g.polymer_fraction, g.solvent_molar_volume,
-                   scene.physics.temperature)
+                   scene.physics.temperature, getattr(g, "network", "neo-hookean"))
+
+
+@dataclass(frozen=True)
+class BathIons:
+    """Mobile ions of the bath: valences and concentrations (mol/m^3) before t = 0 (the
+    reference state's bath) and after."""
+    z: tuple[int, ...]
+    initial: tuple[float, ...]
+    final: tuple[float, ...]
+
+    @classmethod
+    def from_scene(cls, scene, salt: float | None = None) -> "BathIons":
+        """The scene's species in its initial bath and in ``salt`` (default bath.salt) mol/m^3
+        of the salt's formula unit."""
+        salt = scene.bath.salt if salt is None else salt
+        return cls(tuple(sp.z for sp in scene.species),
+                   bath_concentrations(scene.species, scene.bath.salt_initial),
+                   bath_concentrations(scene.species, salt))
 
 
 def gel_energy(I1, J, mat: Material, prestretch: float, log=np.log):
@@ -45,7 +81,7 @@ def gel_energy(I1, J, mat: Material, prestretch: float, log=np.log):
     l0 = prestretch
     I1t, Jt = l0**2 * I1, l0**3 * J
     phip = mat.polymer_fraction
-    network = 0.5 * mat.shear_modulus * (I1t - 3.0 - 2.0 * log(Jt))
+    network = 0.5 * mat.shear_modulus * (I1t - 3.0 - NETWORKS[mat.network] * log(Jt))
     rt_v = GAS_CONSTANT * mat.temperature / mat.solvent_molar_volume
     mixing = rt_v * ((Jt - phip) * log(1.0 - phip / Jt) + mat.chi * phip * (1.0 - phip / Jt))
     return (network + mixing) / l0**3
@@ -72,51 +108,70 @@ def _solve_stretch(residual, what: str) -> float:
     while residual(b) * f0 > 0:
         a, b = b, 2 * b
         if abs(b) > 8:
-            raise ValueError(f"{what}: no swelling equilibrium (network too soft for the osmotic "
-                             "pressure; raise gel.shear_modulus or lower gel.chi)")
+            raise NoEquilibrium(f"{what}: no swelling equilibrium (the network cannot hold the "
+                                "osmotic pressure)")
     lo, hi = sorted((a, b))
     return math.exp(brentq(residual, lo, hi, xtol=1e-15, rtol=1e-15, maxiter=300))
 
 
-def ionic_pressure(salt: float, fixed_charge: float, temperature: float) -> float:
-    """Donnan osmotic pressure difference (Pa) of a 1:1 salt bath."""
-    return donnan_state((1, -1), (salt, salt), fixed_charge, temperature=temperature).osmotic_pressure
+def ionic_pressure(z, c_bath, fixed_charge: float, temperature: float) -> float:
+    """Donnan osmotic pressure difference (Pa) of a gel with fixed anions ``fixed_charge`` in a
+    bath of mobile ions of any valences ``z`` at ``c_bath`` (mol/m^3)."""
+    return donnan_state(z, c_bath, fixed_charge, temperature=temperature).osmotic_pressure
 
 
-def prestretch(mat: Material, fixed_charge: float, salt_initial: float) -> float:
+def prestretch(mat: Material, fixed_charge: float, ions: BathIons) -> float:
     """lambda_0: isotropic stretch from the prepared state to equilibrium in the initial bath."""
-    target = ionic_pressure(salt_initial, fixed_charge, mat.temperature)
+    target = ionic_pressure(ions.z, ions.initial, fixed_charge, mat.temperature)
 
     def residual(s):
         return free_stress(math.exp(s), 3, mat, 1.0) - target
 
-    # the network has a maximum restoring stress; search from lambda = 1 upward only
-    return _solve_stretch(residual, "gel prestretch")
+    return _solve_stretch(residual, "gel prestretch (initial bath)")
 
 
-def equilibrium_stretch(mat: Material, fixed_charge: float, salt_initial: float, salt: float,
-                        dim: int = 3, dilute: bool = True) -> float:
+def equilibrium_stretch(mat: Material, fixed_charge: float, ions: BathIons, dim: int = 3,
+                        dilute: bool = True) -> float:
     """Stretch lambda (relative to the equilibrated reference) of each of ``dim`` free
-    directions at equilibrium with bath ``salt``; the fixed charge dilutes as c_A0/lam^dim."""
-    l0 = prestretch(mat, fixed_charge, salt_initial)
+    directions at equilibrium with the final bath; the fixed charge dilutes as c_A0/lam^dim."""
+    l0 = prestretch(mat, fixed_charge, ions)
 
     def residual(s):
         lam = math.exp(s)
         ca = fixed_charge / lam**dim if dilute else fixed_charge
-        return free_stress(lam, dim, mat, l0) - ionic_pressure(salt, ca, mat.temperature)
+        return free_stress(lam, dim, mat, l0) - ionic_pressure(ions.z, ions.final, ca,
+                                                               mat.temperature)
 
-    return _solve_stretch(residual, "equilibrium swelling")
+    return _solve_stretch(residual, "equilibrium swelling (final bath)")
 
 
-def swelling_ratio(mat: Material, fixed_charge: float, salt_initial: float, salt: float,
-                   dim: int = 3, dilute: bool = True) -> float:
+def swelling_ratio(mat: Material, fixed_charge: float, ions: BathIons, dim: int = 3,
+                   dilute: bool = True) -> float:
     """Q = V/V0 relative to the gel equilibrated in the initial bath."""
-    return equilibrium_stretch(mat, fixed_charge, salt_initial, salt, dim, dilute) ** dim
+    return equilibrium_stretch(mat, fixed_charge, ions, dim, dilute) ** dim
 
 
-def neutral_swelling_ratio(mat: Material, fixed_charge: float, salt_initial: float,
+def neutral_swelling_ratio(mat: Material, fixed_charge: float, ions: BathIons,
                            dim: int = 3) -> float:
     """The high-salt limit: the same network with no ionic pressure (V/V0 of the reference)."""
-    l0 = prestretch(mat, fixed_charge, salt_initial)
+    l0 = prestretch(mat, fixed_charge, ions)
     lam = _solve_stretch(lambda s: free_stress(math.exp(s), dim, mat, l0), "neutral swelling")
     return lam**dim
+
+
+def check_equilibrium(scene) -> None:
+    """Raise NoEquilibrium with one line naming the keys that would change it, when the
+    scene's gel has no swelling equilibrium in its initial or final bath (free swelling in
+    the scene's dimension; the statistical model's dilution setting)."""
+    mat = Material.from_scene(scene)
+    ions = BathIons.from_scene(scene)
+    dilute = scene.physics.swell_fixed_charge if scene.model == "statistical" else True
+    try:
+        equilibrium_stretch(mat, scene.gel.fixed_charge, ions, scene.geometry.dim, dilute)
+    except NoEquilibrium as err:
+        raise NoEquilibrium(
+            f"gel.shear_modulus, gel.fixed_charge, bath.salt: {err} with G = "
+            f"{mat.shear_modulus:g} Pa ({mat.network}), c_A0 = {scene.gel.fixed_charge:g} mol/m^3, "
+            f"salt {scene.bath.salt_initial:g} -> {scene.bath.salt:g} mol/m^3; raise "
+            "gel.shear_modulus, lower gel.fixed_charge or raise bath.salt / bath.salt_initial"
+        ) from None
