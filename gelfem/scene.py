@@ -108,6 +108,9 @@ class Discrete:
     beam: str = "euler-bernoulli"
     damping: float = 0.9              # fraction of the critical damping of the lowest mode used for relaxation
     chem_steps: int = 40
+    coupling_tolerance: float = 1e-9  # relative volume change that ends the chemo-mechanical passes
+    coupling_passes: int = 1          # most passes per chemical step (1: staggered, the geometry lags
+                                      # a step; more passes converge the coupling, ~0.2 s each)
     dt_factor: float = 0.5            # mechanical step as a fraction of the critical step
 
 
@@ -358,6 +361,9 @@ def validate(s: Scene) -> Scene:
     if not (0.0 < s.discrete.dt_factor < 1.0):
         raise SceneError(f"discrete.dt_factor: must be in (0, 1) (fraction of the critical step), "
                          f"got {s.discrete.dt_factor}")
+    _positive("discrete.coupling_tolerance", s.discrete.coupling_tolerance)
+    if s.discrete.coupling_passes < 1:
+        raise SceneError(f"discrete.coupling_passes: must be >= 1, got {s.discrete.coupling_passes}")
     if s.output.every < 0:
         raise SceneError(f"output.every: must be >= 0, got {s.output.every}")
     if s.model in SWELLING_MODELS:

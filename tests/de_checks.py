@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from gelfem.de import model as dem
-from gelfem.de.chemistry import conductance, diffuse
+from gelfem.de.chemistry import conductance, nernst_planck_step
 from gelfem.de.dynamics import Integrator, UnstableStep
 from gelfem.de.lattice import dual_volumes
 
@@ -17,23 +17,43 @@ def slab_series(x, t, terms=400):
     return np.sum(4 * (-1) ** k / ((2 * k + 1) * math.pi) * np.cos(lam * x) * np.exp(-lam**2 * t), axis=0)
 
 
-def diffusion_rate(block, sizes) -> float:
-    """Fitted rate of the max error of the lattice diffusion against ``slab_series`` for the
-    unit bars ``block(n)`` -> (x, cells), dt ~ h^2."""
-    errs, hs = [], []
+def ambipolar(z, D) -> float:
+    """Electroneutral diffusivity of one binary salt (no fixed charge), derived by hand:
+    zero current and z+ c+ = -z- c- give D+ D- (z+ - z-) / (z+ D+ - z- D-)."""
+    (zp, zm), (Dp, Dm) = z, D
+    return Dp * Dm * (zp - zm) / (zp * Dp - zm * Dm)
+
+
+def diffusion_errors(block, sizes, z=(1, -1), D=(1.0, 1.0)):
+    """Max errors of the lattice Nernst-Planck step for a binary salt (formula units c = 1 at
+    t = 0, 0 on x = 1) against ``slab_series`` at the ambipolar diffusivity, on the unit bars
+    ``block(n)`` -> (x, cells), dt ~ h^2. Returns (h, errors, worst electroneutrality)."""
+    stoich = (-z[1], z[0])
+    Da = ambipolar(z, D)
+    errs, hs, charge = [], [], 0.0
     for n in sizes:
         x, cells = block(n)
         x = x / n
         G = conductance(x, cells, 1.0)
         V = dual_volumes(x, cells, len(x))
         bnd = np.where(np.isclose(x[:, 0], 1.0))[0]
-        c = np.ones(len(x))
-        c[bnd] = 0.0
-        T, steps = 0.1, int(round(0.1 / (0.2 / n**2)))
+        c = np.outer(stoich, np.ones(len(x)))
+        c[:, bnd] = 0.0
+        zero = np.zeros(len(x))
+        T = 0.1
+        steps = int(round(T / (0.2 / n**2) * Da))
         for _ in range(steps):
-            c = diffuse(c * V, V, G, T / steps, bnd, np.zeros(len(bnd)))
-        errs.append(np.abs(c - slab_series(x[:, 0], T)).max())
+            c, _ = nernst_planck_step(c * V, c, V, zero, G, z, D, T / steps, bnd,
+                                      np.zeros((2, len(bnd))), np.zeros(len(bnd)))
+        charge = max(charge, float(np.abs(np.asarray(z) @ c).max()))
+        errs.append(np.abs(c[0] / stoich[0] - slab_series(x[:, 0], Da * T)).max())
         hs.append(1 / n)
+    return np.array(hs), np.array(errs), charge
+
+
+def diffusion_rate(block, sizes, z=(1, -1), D=(1.0, 1.0)) -> float:
+    """Fitted rate of ``diffusion_errors``."""
+    hs, errs, _ = diffusion_errors(block, sizes, z, D)
     return float(np.polyfit(np.log(hs), np.log(errs), 1)[0])
 
 

@@ -6,15 +6,15 @@ import math
 import numpy as np
 import pytest
 
+import swelling_reference as ref
 from conftest import ROOT, run_cli
-from de_checks import diffusion_rate, energy_and_blowup, patch_expansion
+from de_checks import diffusion_errors, diffusion_rate, energy_and_blowup, patch_expansion
 from gelfem import scene as scn
 from gelfem.de import model as dem
 from gelfem.de.calibrate import block_moduli, calibrate, regular_block
 from gelfem.de.chemistry import conductance
 from gelfem.de.lattice import from_msh
 from gelfem.geometry.build import write_msh
-from gelfem.theory.swelling import Material, swelling_ratio
 
 FIBER = ROOT / "demos" / "fiber.toml"
 
@@ -55,7 +55,19 @@ def test_energy_conserved_without_damping_and_blowup_above_critical(fiber):
 def test_lattice_diffusion_converges_at_second_order():
     """Slab 0 < x < 1 against the Fourier series on refined bars of squares."""
     rate = diffusion_rate(lambda n: regular_block(n, 1)[:2], (8, 16, 32, 64))
-    assert rate == pytest.approx(2.0, abs=0.25)
+    assert rate == pytest.approx(2.0, abs=0.1)                  # measured 1.97
+
+
+@pytest.mark.parametrize("z,D", [((1, -1), (1.33, 2.03)), ((2, -1), (0.79, 2.03)),
+                                 ((1, -2), (1.33, 1.07))])
+def test_salt_diffuses_with_the_ambipolar_coefficient(z, D):
+    """Both ions move (Nernst-Planck with the electroneutral diffusion potential): a salt of
+    unequal diffusivities follows the slab series at D+ D- (z+ - z-)/(z+ D+ - z- D-), at
+    second order, and every particle stays electroneutral."""
+    hs, errs, charge = diffusion_errors(lambda n: regular_block(n, 1)[:2], (8, 16, 32), z, D)
+    assert np.polyfit(np.log(hs), np.log(errs), 1)[0] == pytest.approx(2.0, abs=0.1)
+    assert errs[-1] < 6e-4                                        # measured 4.0e-4 .. 4.8e-4
+    assert charge < 1e-12
 
 
 def test_conductance_conserves():
@@ -68,13 +80,14 @@ def test_conductance_conserves():
 def test_fiber_demo_swells_to_statistical_ratio(tmp_path):
     p = run_cli(["run", FIBER, "--out", tmp_path])
     assert p.returncode == 0, p.stderr[-3000:]
+    assert "bath ions before t = 0: Na 2 mM, Cl 2 mM; after: Na 1 mM, Cl 1 mM" in p.stdout
     s = json.loads((tmp_path / "summary.json").read_text())
-    scene = scn.load(FIBER)
-    Q = swelling_ratio(Material.from_scene(scene), 2.0, 2.0, 1.0, dim=2)
-    assert s["swelling_ratio"] == pytest.approx(Q, rel=0.02)
+    Q, _ = ref.swelling("NaCl", 2.0, 1.0, 2.0, dim=2)
+    assert s["swelling_ratio"] == pytest.approx(Q, rel=1e-5)      # measured 7e-7
     assert s["fixed_charge_moles_change"] < 1e-12
-    assert s["gel_center"]["Cl"] == pytest.approx(
-        2 * 1.0 / (math.sqrt(s["fixed_charge_center"]**2 + 4) + s["fixed_charge_center"]), rel=0.05)
+    assert s["electroneutrality"] < 1e-12
+    c_gel, _ = ref.donnan("NaCl", 1.0, s["fixed_charge_center"])
+    assert [s["gel_center"]["Na"], s["gel_center"]["Cl"]] == pytest.approx(c_gel, rel=1e-5)
     assert s["mechanical_step"] < s["critical_step"]
     for f in ("particles.xdmf", "particles.h5", "particles.png", "outline.png", "swelling.png",
               "history.csv"):
@@ -86,6 +99,48 @@ def test_fiber_demo_swells_to_statistical_ratio(tmp_path):
         _, pd, _ = r.read_data(2)
         assert pd["displacement [m]"].shape == (len(pts), 3)
         assert np.abs(pd["displacement [m]"]).max() > 1e-5
+
+
+def _fiber_scene(salt, **over):
+    d = {"model": "discrete-element",
+         "geometry": {"dim": 2, "mesh": str(ROOT / "meshes" / "fiber_quarter.msh"),
+                      "symmetry": "quarter"},
+         "species": ref.species(salt), "time": {"end": 1000.0}, "discrete": {"chem_steps": 40},
+         "output": {"png": False}}
+    for k, v in over.items():
+        d.setdefault(k, {}).update(v)
+    return scn.parse(d)
+
+
+@pytest.mark.parametrize("salt,network", [("CaCl2", "neo-hookean"), ("Na2SO4", "neo-hookean"),
+                                          ("CaCl2", "flory-rehner")])
+def test_free_swelling_any_salt_against_the_hand_balance(tmp_path, salt, network):
+    """2D DE free swelling in CaCl2 / Na2SO4 against the stress balance written in the test
+    (measured 9.3e-6, 5.7e-6 and 6e-6: the staggered coupling's lag, gone with more
+    discrete.coupling_passes), outputs named by species."""
+    from gelfem.de.runner import run
+    r = run(_fiber_scene(salt, gel={"network": network}), tmp_path, log=lambda *a: None)
+    Q, _ = ref.swelling(salt, 2.0, 1.0, 2.0, dim=2, network=network)
+    assert r["swelling_ratio"] == pytest.approx(Q, rel=1e-4)
+    names = [n for n, _ in ref.SALTS[salt][0]]
+    c_gel, _ = ref.donnan(salt, 1.0, r["fixed_charge_center"])
+    assert [r["gel_center"][n] for n in names] == pytest.approx(c_gel, rel=1e-4)
+    assert r["electroneutrality"] < 1e-12
+    head = (tmp_path / "history.csv").read_text().splitlines()[0]
+    assert all(f"gel_centre_{n} [mol/m^3]" in head for n in names)
+    import meshio
+    with meshio.xdmf.TimeSeriesReader(str(tmp_path / "particles.xdmf")) as rd:
+        rd.read_points_cells()
+        _, pd, _ = rd.read_data(0)
+        assert {f"c_{n} [mol/m^3]" for n in names} <= set(pd)
+
+
+@pytest.mark.parametrize("salt", ["CaCl2", "Na2SO4"])
+def test_nothing_moves_without_a_salt_change(tmp_path, salt):
+    from gelfem.de.runner import run
+    r = run(_fiber_scene(salt, bath={"salt": 2.0}, discrete={"chem_steps": 10}), tmp_path,
+            log=lambda *a: None)
+    assert r["swelling_ratio"] == pytest.approx(1.0, abs=1e-11)   # measured 3.4e-13
 
 
 def test_particles_are_the_fe_gel_vertices(fiber):

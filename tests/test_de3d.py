@@ -6,6 +6,7 @@ import json
 import numpy as np
 import pytest
 
+import swelling_reference as ref
 from conftest import run_cli
 from de_checks import diffusion_rate, energy_and_blowup, patch_expansion
 from gelfem import scene as scn
@@ -16,7 +17,6 @@ from gelfem.de.calibrate import bending_pair, block_moduli, calibrate, regular_b
 from gelfem.de.chemistry import conductance
 from gelfem.de.lattice import from_msh
 from gelfem.geometry.build import write_msh
-from gelfem.theory.swelling import Material, swelling_ratio
 
 CUBE = {"model": "discrete-element",
         "geometry": {"dim": 3, "bath": [0.015] * 3, "gel": [0.005] * 3, "symmetry": "eighth",
@@ -88,23 +88,30 @@ def test_3d_lattice_diffusion_conserves_and_converges_at_second_order():
     G = conductance(x, cells, 2.0)
     assert np.allclose(np.asarray(G.sum(axis=0)).ravel(), 0.0, atol=1e-12)
     rate = diffusion_rate(lambda n: regular_block(n, 1, 1)[:2], (8, 16, 32))
-    assert rate == pytest.approx(2.0, abs=0.25)
+    assert rate == pytest.approx(2.0, abs=0.1)
 
 
-@pytest.mark.parametrize("beam", ["euler-bernoulli", "timoshenko"])
-def test_3d_free_swelling_is_the_statistical_ratio(tmp_path, cube, beam):
+@pytest.mark.parametrize("beam,salt", [("euler-bernoulli", "CaCl2"), ("timoshenko", "NaCl"),
+                                       ("euler-bernoulli", "Na2SO4")])
+def test_3d_free_swelling_is_the_statistical_ratio(tmp_path, cube, beam, salt):
+    """Against the stress balance written in the test: measured 4.5e-6 (CaCl2), 2.2e-5 (NaCl),
+    (Na2SO4) with 40 chemical steps (the staggered coupling's lag)."""
     s, f, _, _ = cube
+    sp = [f'[[species]]\nname = "{d["name"]}"\nz = {d["z"]}\nD = 1e-7' for d in ref.species(salt)]
     text = "\n".join([
         'model = "discrete-element"',
         "[geometry]", "dim = 3", f'mesh = "{f}"', 'symmetry = "eighth"',
         "bath = [0.015, 0.015, 0.015]", "gel = [0.005, 0.005, 0.005]",
-        "[time]", "end = 1000.0", "[discrete]", "chem_steps = 20", f'beam = "{beam}"'])
+        "[time]", "end = 1000.0", "[discrete]", "chem_steps = 40", f'beam = "{beam}"'] + sp)
     (tmp_path / "s.toml").write_text(text + "\n")
     p = run_cli(["run", tmp_path / "s.toml", "--out", tmp_path / "out"])
     assert p.returncode == 0, p.stderr[-3000:]
     r = json.loads((tmp_path / "out" / "summary.json").read_text())
-    Q = swelling_ratio(Material.from_scene(s), 2.0, 2.0, 1.0, dim=3)
-    assert r["swelling_ratio"] == pytest.approx(Q, rel=0.02)      # measured 7e-6
+    Q, _ = ref.swelling(salt, 2.0, 1.0, 2.0, dim=3)
+    assert r["swelling_ratio"] == pytest.approx(Q, rel=2e-4)
+    names = [n for n, _ in ref.SALTS[salt][0]]
+    c_gel, _ = ref.donnan(salt, 1.0, r["fixed_charge_center"])
+    assert [r["gel_center"][n] for n in names] == pytest.approx(c_gel, rel=2e-4)
     assert r["fixed_charge_moles_change"] < 1e-12
     assert r["mesh"]["particles"] == 216
     import meshio

@@ -1,6 +1,15 @@
-"""Ions on the particle graph: conservative finite-volume diffusion of the mobile anion
-between neighbouring particles, cations from electroneutrality, Donnan values on the
-interface particles, fixed charge diluted by each particle's current volume.
+"""Ions on the particle graph: every mobile species diffuses between neighbouring particles
+(conservative finite volumes, Nernst-Planck with the electroneutral diffusion potential),
+Donnan values on the interface particles, fixed charge diluted by each particle's volume.
+
+Between particles i and j (conductance w_ij of the current configuration) species a moves by
+    J_a,ij = w_ij D_a [ (c_a,i - c_a,j) + z_a cbar_a,ij (phi_i - phi_j) ],
+    cbar_a,ij = (c_a,i + c_a,j)/2 of the previous step (the one linearisation),
+and the potential phi (units RT/F) is what keeps every particle electroneutral,
+    sum_a z_a c_a,i = c_A,i      (fixed anions, valence -1, c_A = n_A / V),
+so the net current into each particle vanishes: this is the diffusion potential, and it
+carries the gradient of c_A (a salt's ions at uniform c_A diffuse together with the ambipolar
+coefficient D+ D- (z+ - z-) / (z+ D+ - z- D-)). Backward Euler in the amounts n = c V.
 
 The conductances are the P1 finite-element stiffness weights of the gel's cells (for
 right angles and rectangles: the two-point flux through the dual face), so that the scheme
@@ -58,18 +67,42 @@ def conductance(x: np.ndarray, cells: np.ndarray, D: float) -> sp.csr_matrix:
     return G.tocsr()
 
 
-def donnan_anion(salt: float, fixed: np.ndarray) -> np.ndarray:
-    """Co-ion (Cl-) concentration in the gel for a 1:1 bath salt and fixed anions (vectorised)."""
-    return 2 * salt**2 / (np.sqrt(fixed**2 + 4 * salt**2) + fixed)
+def _weighted(G: sp.csr_matrix, c: np.ndarray) -> sp.csr_matrix:
+    """The graph Laplacian G with each edge weight times the edge mean of c."""
+    off = sp.triu(G, k=1).tocoo()
+    vals = off.data * 0.5 * (c[off.row] + c[off.col])
+    n = G.shape[0]
+    M = sp.coo_matrix((vals, (off.row, off.col)), shape=(n, n))
+    M = (M + M.T).tocsr()
+    return (M - sp.diags(np.asarray(M.sum(axis=1)).ravel())).tocsr()
 
 
-def diffuse(n_minus: np.ndarray, volume: np.ndarray, G: sp.csr_matrix, dt: float,
-            boundary: np.ndarray, c_boundary: np.ndarray) -> np.ndarray:
-    """Backward Euler for dn/dt = G c, c = n / V, with Dirichlet c on ``boundary``.
-    Returns the new anion concentrations (mol/m^3)."""
-    A = (sp.diags(volume) - dt * G).tolil()
-    rhs = n_minus.copy()
-    A[boundary, :] = 0.0
-    A[boundary, boundary] = 1.0
-    rhs[boundary] = c_boundary
-    return spla.spsolve(A.tocsr(), rhs)
+def nernst_planck_step(n: np.ndarray, c_lag: np.ndarray, volume: np.ndarray, c_fixed: np.ndarray,
+                       G: sp.csr_matrix, z, D, dt: float, boundary: np.ndarray,
+                       c_boundary: np.ndarray, y_boundary: np.ndarray):
+    """One backward-Euler step of the electroneutral Nernst-Planck system on the particle graph.
+
+    n, c_lag: (species, particles) amounts (mol) and the concentrations for the edge means;
+    volume, c_fixed: the particles' current volumes and fixed anions (mol/m^3); G: unit
+    conductance Laplacian (``conductance(x, cells, 1.0)``) of the current configuration;
+    boundary particles take c_boundary (species, nb) and the potential y_boundary (RT/F).
+    Returns (c, phi): new concentrations (species, particles) and potential (particles)."""
+    ns, npart = n.shape
+    z = np.asarray(z, float)
+    Vd = sp.diags(volume)
+    blocks = [[None] * (ns + 1) for _ in range(ns + 1)]
+    for a in range(ns):
+        blocks[a][a] = Vd - dt * D[a] * G
+        blocks[a][ns] = -dt * z[a] * D[a] * _weighted(G, c_lag[a])
+        blocks[ns][a] = sp.diags(np.full(npart, z[a]))
+    blocks[ns][ns] = sp.csr_matrix((npart, npart))
+    A = sp.bmat(blocks, format="csr")
+    rhs = np.concatenate([n[a] for a in range(ns)] + [c_fixed])
+    fixed_rows = np.concatenate([boundary + a * npart for a in range(ns + 1)])
+    keep = np.ones(A.shape[0])
+    keep[fixed_rows] = 0.0
+    one = 1.0 - keep
+    A = (sp.diags(keep) @ A + sp.diags(one)).tocsc()
+    rhs[fixed_rows] = np.concatenate([c_boundary[a] for a in range(ns)] + [y_boundary])
+    sol = spla.spsolve(A, rhs)
+    return sol[:ns * npart].reshape(ns, npart), sol[ns * npart:]

@@ -1,6 +1,6 @@
 """The coupled DE model: lattice + calibrated beams + particle chemistry + osmotic eigenstretch.
 
-Osmotic load: every particle's ions give Delta pi = RT (c+ + c- - 2 c_s); the stress-free
+Osmotic load: every particle's ions give Delta pi = RT sum_a (c_a - c_a,bath); the stress-free
 stretch lambda* of the gel's network + mixing energy under that pressure (the same
 ``free_stress`` as the statistical theory, plane strain) sets the beams' rest lengths
 L_rest = L0 (lambda*_i + lambda*_j)/2. A uniform lambda* expands a free lattice uniformly
@@ -13,11 +13,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..scene import SceneError
-from ..theory.swelling import Material, free_stress, prestretch
+from ..theory.donnan import donnan_y_array
+from ..theory.swelling import BathIons, Material, free_stress, prestretch
 from ..units import GAS_CONSTANT
 from .beams import BeamSet
 from .calibrate import calibrate
-from .chemistry import conductance, diffuse, donnan_anion
+from .chemistry import conductance, nernst_planck_step
 from .dynamics import Integrator, State, critical_step
 from .lattice import Lattice, dual_volumes
 
@@ -30,24 +31,28 @@ class DEModel:
     lattice: Lattice
     beams: BeamSet
     integrator: Integrator
-    G: object               # conductance matrix
     n_fixed: np.ndarray     # fixed-charge moles per particle (per unit thickness)
-    stretch_table: tuple    # (pressure, stretch) for the inverse of free_stress
+    stretch_table: tuple    # (pressure, stretch) of free_stress up to its maximum (the bracket)
     youngs: float
     poisson: float
+    ions: BathIons          # valences, bath concentrations before and after t = 0
+    diffusivity: np.ndarray  # per species, m^2/s
+    names: tuple            # species names (outputs)
+    material: Material
+    prestretch: float
 
 
 def elastic_constants(scene) -> tuple[float, float]:
     """Small-strain E and nu of the swollen network (neo-Hookean shear modulus G / lambda_0)."""
     mat = Material.from_scene(scene)
-    l0 = prestretch(mat, scene.gel.fixed_charge, scene.bath.salt_initial)
+    l0 = prestretch(mat, scene.gel.fixed_charge, BathIons.from_scene(scene))
     nu = scene.gel.poisson_ratio
     return 2.0 * (mat.shear_modulus / l0) * (1.0 + nu), nu
 
 
 def stretch_table(scene, n: int = 4001):
     mat = Material.from_scene(scene)
-    l0 = prestretch(mat, scene.gel.fixed_charge, scene.bath.salt_initial)
+    l0 = prestretch(mat, scene.gel.fixed_charge, BathIons.from_scene(scene))
     lam = np.linspace(0.5, 4.0, n)
     p = np.array([free_stress(v, scene.geometry.dim, mat, l0) for v in lam])
     # keep the stable (rising) branch
@@ -55,34 +60,41 @@ def stretch_table(scene, n: int = 4001):
     return p[:top + 1], lam[:top + 1]
 
 
-def eigen_stretch(model: DEModel, ch: "ChemState", salt: float) -> np.ndarray:
+def boundary_values(ions_z, c_bath, c_fixed: np.ndarray):
+    """Donnan state of each interface particle's own fixed charge: (c (species, nb), y (nb))."""
+    y = donnan_y_array(ions_z, c_bath, c_fixed)
+    z = np.asarray(ions_z, float)[:, None]
+    return np.asarray(c_bath, float)[:, None] * np.exp(-z * y[None, :]), y
+
+
+def eigen_stretch(model: DEModel, ch: "ChemState", c_bath) -> np.ndarray:
     """Per particle, the stretch lambda* at which the network holds the osmotic pressure of its
     own ions *diluted by that stretch* (moles fixed, c = n / (V0 lambda^dim); interface particles
     keep the Donnan value for their diluted fixed charge):
-        free_stress(lambda) = RT (c+ + c- - 2 c_s)(lambda).
+        free_stress(lambda) = RT sum_a (c_a - c_a,bath)(lambda).
     The left side rises and the right side falls with lambda: one root, found by vectorised
     bisection. Taking the dilution into the local balance is what keeps the chemo-mechanical
     coupling from oscillating between swelling and shrinking (a lagged pressure does)."""
     p_tab, lam_tab = model.stretch_table
     V0 = model.lattice.volume0
     RT = GAS_CONSTANT * model.scene.physics.temperature
-    bnd = np.zeros(model.lattice.n, bool)
-    bnd[model.lattice.interface] = True
-    n_minus = ch.c_minus * ch.volume
-
+    bnd = model.lattice.interface
+    amounts = ch.c * ch.volume
+    total_bath = float(np.sum(c_bath))
     dim = model.lattice.dim
 
     def residual(lam):
         V = V0 * lam**dim
-        cA = model.n_fixed / V
-        cm = np.where(bnd, donnan_anion(salt, cA), n_minus / V)
-        return np.interp(lam, lam_tab, p_tab) - RT * (2 * cm + cA - 2 * salt)
+        c = amounts / V
+        c[:, bnd] = boundary_values(model.ions.z, c_bath, model.n_fixed[bnd] / V[bnd])[0]
+        restoring = free_stress(lam, dim, model.material, model.prestretch)   # exact, vectorised
+        return restoring - RT * (c.sum(axis=0) - total_bath)
 
     lo = np.full(model.lattice.n, lam_tab[0])
     hi = np.full(model.lattice.n, lam_tab[-1])
     if np.any(residual(hi) < 0):
-        raise SceneError("gel.shear_modulus: the osmotic pressure exceeds what the network can "
-                         "hold (no swelling equilibrium); raise gel.shear_modulus")
+        raise SceneError("gel.shear_modulus, gel.fixed_charge, bath.salt: the osmotic pressure "
+                         "exceeds what the network can hold (no swelling equilibrium)")
     for _ in range(60):
         mid = 0.5 * (lo + hi)
         pos = residual(mid) > 0
@@ -120,24 +132,28 @@ def build(scene, lattice: Lattice) -> DEModel:
     omega_min = math.pi * math.sqrt(E / DENSITY) / (2.0 * half)
     integ = Integrator(beams, mass, inertia, scene.discrete.dt_factor * dt_crit, dt_crit,
                        2.0 * scene.discrete.damping * omega_min, fix[0], fix[1], fix_t, fix[2])
-    D = next(sp.D for sp in scene.species if sp.z < 0)
-    return DEModel(scene, lattice, beams, integ, conductance(lattice.x0, lattice.cells, D),
-                   scene.gel.fixed_charge * lattice.volume0, stretch_table(scene), E, nu)
+    return DEModel(scene, lattice, beams, integ, scene.gel.fixed_charge * lattice.volume0,
+                   stretch_table(scene), E, nu, BathIons.from_scene(scene),
+                   np.array([sp.D for sp in scene.species]),
+                   tuple(sp.name for sp in scene.species), Material.from_scene(scene),
+                   prestretch(Material.from_scene(scene), scene.gel.fixed_charge,
+                              BathIons.from_scene(scene)))
 
 
 @dataclass
 class ChemState:
-    n_minus: np.ndarray   # anion moles per particle
-    c_minus: np.ndarray
+    c: np.ndarray         # (species, particles) mobile ion concentrations, mol/m^3
+    phi: np.ndarray       # diffusion (Donnan on the interface) potential, units RT/F
     c_fixed: np.ndarray
     volume: np.ndarray
 
 
 def initial_chemistry(model: DEModel) -> ChemState:
+    """Every particle in the Donnan state of the initial bath (the reference state)."""
     V = model.lattice.volume0.copy()
     cA = model.n_fixed / V
-    cm = donnan_anion(model.scene.bath.salt_initial, cA)
-    return ChemState(cm * V, cm, cA, V)
+    c, y = boundary_values(model.ions.z, model.ions.initial, cA)
+    return ChemState(c, y, cA, V)
 
 
 def rest_lengths(model: DEModel, lam: np.ndarray) -> np.ndarray:
@@ -145,13 +161,17 @@ def rest_lengths(model: DEModel, lam: np.ndarray) -> np.ndarray:
     return model.lattice.L0 * 0.5 * (lam[b.i] + lam[b.j])
 
 
-def chem_step(model: DEModel, ch: ChemState, x: np.ndarray, salt: float, dt: float) -> ChemState:
-    """Volumes from the current positions, Donnan values on the interface, implicit diffusion."""
-    V = dual_volumes(x, model.lattice.cells, model.lattice.n)
+def chem_step(model: DEModel, ch: ChemState, x: np.ndarray, c_bath, dt: float) -> ChemState:
+    """Volumes and conductances from the current positions, Donnan values of each interface
+    particle's own diluted charge, one implicit electroneutral Nernst-Planck step."""
+    cells, n = model.lattice.cells, model.lattice.n
+    V = dual_volumes(x, cells, n)
     cA = model.n_fixed / V
     bnd = model.lattice.interface
-    cm = diffuse(ch.n_minus, V, model.G, dt, bnd, donnan_anion(salt, cA[bnd]))
-    return ChemState(cm * V, cm, cA, V)
+    c_b, y_b = boundary_values(model.ions.z, c_bath, cA[bnd])
+    c, phi = nernst_planck_step(ch.c * ch.volume, ch.c, V, cA, conductance(x, cells, 1.0),
+                                model.ions.z, model.diffusivity, dt, bnd, c_b, y_b)
+    return ChemState(c, phi, cA, V)
 
 
 def start_state(model: DEModel) -> State:

@@ -20,7 +20,8 @@ def _outline(lat):
     return u[cnt == 1]
 
 
-def de_pictures(out, scene, lat, snaps, rows) -> None:
+def de_pictures(out, scene, lat, snaps, rows, co_name: str, co: int) -> None:
+    """``co``: index of the species shown beside the fixed charge (the co-ion ``co_name``)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -30,9 +31,10 @@ def de_pictures(out, scene, lat, snaps, rows) -> None:
         np.abs(lat.x0[:, 2]) < 1e-12 * np.abs(lat.x0).max()       # 3D: the particles at z = 0
     fig, ax = plt.subplots(2, len(keys), figsize=(4.3 * len(keys), 7.5))
     for col, k in enumerate(keys):
-        t, x, cm, cA = snaps[k]
-        x, cm, cA = x[cut], cm[cut], cA[cut]
-        for row, (val, name) in enumerate(((cA, "fixed charge c_A [mM]"), (cm, "mobile anions c_Cl [mM]"))):
+        t, x, c, cA = snaps[k]
+        x, cm, cA = x[cut], c[co][cut], cA[cut]
+        for row, (val, name) in enumerate(((cA, "fixed charge c_A [mM]"),
+                                           (cm, f"mobile co-ions c_{co_name} [mM]"))):
             a = ax[row, col]
             sc = a.scatter(x[:, 0] * 1e3, x[:, 1] * 1e3, c=val, s=6, cmap="viridis")
             fig.colorbar(sc, ax=a, shrink=0.8)

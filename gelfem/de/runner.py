@@ -33,10 +33,12 @@ def run(scene, out: Path, log=print) -> dict:
         f"critical step {m.integrator.dt_crit:.3e} s, step {m.integrator.dt:.3e} s")
     ch = dem.initial_chemistry(m)
     st = m.integrator.start(dem.start_state(m), lat.L0.copy())
-    salt = scene.bath.salt
+    c_bath = m.ions.final
+    names = m.names
+    co = int(np.argmin([sp.z for sp in scene.species]))     # the most negative: a co-ion shown
     times = _times(scene.time.end, scene.discrete.chem_steps)
     f_scale = float(np.abs(m.beams.ka).max() * lat.L0.min() * 1e-7)
-    rows, snaps, mech_steps = [], {}, 0
+    rows, snaps, mech_steps, coupling_its = [], {}, 0, 0
     keep = {0, len(times) // 2, len(times) - 1}
     V0 = lat.volume0.sum()
     centre = int(np.argmin(np.linalg.norm(lat.x0, axis=1)))
@@ -45,36 +47,39 @@ def run(scene, out: Path, log=print) -> dict:
     face = int(np.argmin(np.linalg.norm(lat.x0 - face_pt, axis=1)))
     with open(out / "history.csv", "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["t [s]", "swelling_ratio", "gel_centre_Cl [mol/m^3]", "gel_centre_fixed [mol/m^3]",
-                    "mechanical_steps"])
+        w.writerow(["t [s]", "swelling_ratio"] + [f"gel_centre_{a} [mol/m^3]" for a in names]
+                   + ["gel_centre_fixed [mol/m^3]", "mechanical_steps"])
         for k, t in enumerate(times):
             if k > 0:
-                ch = dem.chem_step(m, ch, st.x, salt, t - times[k - 1])
-                lam = dem.eigen_stretch(m, ch, salt)
-                st, n = m.integrator.relax(st, dem.rest_lengths(m, lam), f_scale, 200000)
+                ch, st, n, it = _coupled_step(m, ch, st, c_bath, t - times[k - 1], f_scale)
                 mech_steps += n
+                coupling_its += it
             Q = float(dem.dual_volumes(st.x, lat.cells, lat.n).sum() / V0)
-            rows.append((t, Q, ch.c_minus[centre], ch.c_fixed[centre], mech_steps))
+            rows.append((t, Q, *ch.c[:, centre], ch.c_fixed[centre], mech_steps))
             w.writerow([f"{v:.10g}" for v in rows[-1]])
             fh.flush()
             if k in keep:
-                snaps[k] = (t, st.x.copy(), ch.c_minus.copy(), ch.c_fixed.copy())
+                snaps[k] = (t, st.x.copy(), ch.c.copy(), ch.c_fixed.copy())
             if k % 10 == 0 or k == len(times) - 1:
-                log(f"  step {k:3d}  t = {t:9.4g} s  V/V0 = {Q:.5f}  c_Cl(centre) = {ch.c_minus[centre]:.5f} mM")
-    _write_fields(out, lat, snaps)
+                log(f"  step {k:3d}  t = {t:9.4g} s  V/V0 = {Q:.5f}  c_{names[co]}(centre) = "
+                    f"{ch.c[co, centre]:.5f} mM")
+    _write_fields(out, lat, snaps, names)
     if scene.output.png:
         from .pictures import de_pictures
-        de_pictures(out, scene, lat, snaps, rows)
+        de_pictures(out, scene, lat, snaps, rows, names[co], co)
     T = scene.physics.temperature
-    cc, cA = float(ch.c_minus[centre]), float(ch.c_fixed[centre])
-    st_c = donnan_state((1, -1), (salt, salt), cA, temperature=T)
-    _, y0 = interface_potential((1, -1), (salt, salt), float(ch.c_fixed[face]))
+    cc, cA = ch.c[:, centre], float(ch.c_fixed[centre])
+    z = m.ions.z
+    st_c = donnan_state(z, c_bath, cA, temperature=T)
+    _, y0 = interface_potential(z, c_bath, float(ch.c_fixed[face]))
     h_min = float(lat.L0.min())
     return {
         "model": scene.model, "final_time": float(times[-1]),
-        "gel_center": {"Na": cc + cA, "Cl": cc},
+        "gel_center": dict(zip(names, map(float, cc))),
         "fixed_charge_center": cA,
-        "donnan_potential": thermal_voltage(T) * math.log(salt / (cc + cA)),
+        # from the centre's counter-ion: c = c_bath exp(-z y)
+        "donnan_potential": thermal_voltage(T) * math.log(c_bath[0] / cc[0]) / z[0],
+        "diffusion_potential_center": thermal_voltage(T) * float(ch.phi[centre]),
         "donnan_potential_check": st_c.potential,
         "interface_potential": y0 * thermal_voltage(T),
         "swelling_ratio": rows[-1][1],
@@ -83,16 +88,40 @@ def run(scene, out: Path, log=print) -> dict:
                  "beams": int(len(lat.beams)), "h_min": h_min,
                  "h_min_over_debye": h_min / st_c.debye_gel},
         "steps": len(times) - 1, "newton_iterations": None, "mechanical_steps": mech_steps,
+        "coupling_iterations": coupling_its,
         "critical_step": m.integrator.dt_crit, "mechanical_step": m.integrator.dt,
         "youngs_modulus": m.youngs, "poisson_ratio": m.poisson,
         "fixed_charge_moles_change": abs(float((ch.c_fixed * ch.volume).sum() - m.n_fixed.sum()))
         / float(m.n_fixed.sum()),
+        "electroneutrality": float(np.abs(np.asarray(z, float) @ ch.c - ch.c_fixed).max()
+                                   / ch.c_fixed.max()),
         "wall_time": time.perf_counter() - t_wall,
         "mesh_report": None if rep is None else rep.line(),
     }
 
 
-def _write_fields(out: Path, lat, snaps) -> None:
+def _coupled_step(m, ch, st, c_bath, dt: float, f_scale: float):
+    """One chemical step coupled to the lattice: diffusion on the current geometry, the
+    eigenstretch, relaxation; repeated from the same old amounts on the new geometry until the
+    volume changes by less than discrete.coupling_tolerance (a staggered fixed point that
+    contracts by ~0.4 per pass; one pass lags the geometry by a step).
+    Returns (chemistry, lattice state, mechanical steps, passes)."""
+    lat = m.lattice
+    tol, most = m.scene.discrete.coupling_tolerance, m.scene.discrete.coupling_passes
+    q_prev, steps = float(dem.dual_volumes(st.x, lat.cells, lat.n).sum()), 0
+    for it in range(1, most + 1):
+        new = dem.chem_step(m, ch, st.x, c_bath, dt)
+        lam = dem.eigen_stretch(m, new, c_bath)
+        st, n = m.integrator.relax(st, dem.rest_lengths(m, lam), f_scale, 200000)
+        steps += n
+        q = float(dem.dual_volumes(st.x, lat.cells, lat.n).sum())
+        if abs(q - q_prev) <= tol * q:
+            break
+        q_prev = q
+    return new, st, steps, it
+
+
+def _write_fields(out: Path, lat, snaps, names) -> None:
     """Particle fields at t <= 0, an intermediate time and the end, as an XDMF time series
     (meshio) with the displacement for ParaView's Warp By Vector."""
     import os
@@ -103,20 +132,20 @@ def _write_fields(out: Path, lat, snaps) -> None:
     here = os.getcwd()
     os.chdir(out)   # meshio writes the .h5 beside the working directory, not the .xdmf
     try:
-        _write_series(lat, snaps, pts, cells)
+        _write_series(lat, snaps, pts, cells, names)
     finally:
         os.chdir(here)
 
 
-def _write_series(lat, snaps, pts, cells) -> None:
+def _write_series(lat, snaps, pts, cells, names) -> None:
     import meshio
     with meshio.xdmf.TimeSeriesWriter("particles.xdmf") as w:
         w.write_points_cells(pts, cells)
         for k in sorted(snaps):
-            t, x, cm, cA = snaps[k]
-            u = _pad3(x - lat.x0)
-            w.write_data(t, point_data={"c_Cl [mol/m^3]": cm, "c_Na [mol/m^3]": cm + cA,
-                                        "c_fixed [mol/m^3]": cA, "displacement [m]": u})
+            t, x, c, cA = snaps[k]
+            data = {f"c_{a} [mol/m^3]": c[i] for i, a in enumerate(names)}
+            data.update({"c_fixed [mol/m^3]": cA, "displacement [m]": _pad3(x - lat.x0)})
+            w.write_data(t, point_data=data)
 
 
 def _pad3(a: np.ndarray) -> np.ndarray:
