@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
+import swelling_reference as ref
 from conftest import run_cli, run_mpi
 from gelfem import scene as scn
-from gelfem.theory import donnan_state
-from gelfem.theory.swelling import Material, free_stress, prestretch, swelling_ratio
+from gelfem.theory.swelling import BathIons, Material, prestretch
 
 GEO = {1: {"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "half",
            "growth": 1.3, "bulk_size": 2.5e-4},
@@ -57,28 +57,53 @@ def centre(p):
     return np.exp(v[:p.ns]) * p.scales.concentration
 
 
-@pytest.mark.parametrize("dim", [1, 2])
-def test_free_swelling_is_the_statistical_equilibrium(dim):
-    s = scene(dim)
-    p = equilibrium(s, 1.0)
+# (dim, salt, network, tolerance on Q): each tolerance ~10x the measured agreement
+FREE = [(1, "NaCl", "neo-hookean", 3e-6),       # measured 2.8e-7
+        (1, "CaCl2", "neo-hookean", 6e-7),      # 5.5e-8
+        (1, "Na2SO4", "neo-hookean", 1e-6),     # 1.0e-7
+        (1, "CaCl2", "flory-rehner", 4e-7),     # 3.6e-8
+        (2, "CaCl2", "neo-hookean", 3e-6),      # 2.4e-7
+        (2, "Na2SO4", "neo-hookean", 4e-6)]     # 4.3e-7
+
+
+@pytest.mark.parametrize("dim,salt,network,tol", FREE)
+def test_free_swelling_against_the_hand_stress_balance(dim, salt, network, tol):
+    """The FE gel's equilibrium in the final bath against the stress balance and Donnan roots
+    written in the test (swelling_reference), not gelfem's free_stress or donnan_state."""
+    s = scene(dim, species=ref.species(salt), gel={"network": network})
+    Q_ref, _ = ref.swelling(salt, 2.0, 1.0, 2.0, dim, network=network)
+    p = equilibrium(s, 1.0, Q_ref ** (1 / dim))
     g = gel_integrals(p)
     Q = g["volume"] / g["volume0"]
-    Q_stat = swelling_ratio(Material.from_scene(s), 2.0, 2.0, 1.0, dim=dim)
-    assert Q_stat > 1.04
-    assert Q == pytest.approx(Q_stat, rel=1e-4)           # the issue asks 1%; measured 2e-6
-    st = donnan_state((1, -1), (1.0, 1.0), 2.0 / Q)        # Donnan of the diluted fixed charge
-    assert centre(p) == pytest.approx(st.c_gel, rel=1e-5)
+    assert Q_ref > 1.009
+    assert Q == pytest.approx(Q_ref, rel=tol)
+    c_gel, _ = ref.donnan(salt, 1.0, 2.0 / Q_ref)               # Donnan of the diluted charge
+    assert centre(p) == pytest.approx(c_gel, rel=5e-7)           # measured <= 5e-8
     assert g["fixed_charge"] == pytest.approx(g["fixed_charge0"], rel=1e-12)
+
+
+def test_reference_state_holds_for_any_salt_but_the_double_layer():
+    """No salt change: the gel stays in its reference state (the prestretch of the general
+    Donnan pressure) up to the Debye layer's own strain, which is O(Debye length / gel size):
+    |V/V0 - 1| = 2.3e-8 in CaCl2 and it doubles when the Debye length doubles (permittivity
+    x 4), so it is the double layer, not the reference state (0.9736 before issue 11)."""
+    dev = []
+    for k in (1.0, 4.0):
+        s = scene(1, species=ref.species("CaCl2"), physics={"permittivity_scaling": k})
+        g = gel_integrals(equilibrium(s, 2.0))
+        dev.append(g["volume"] / g["volume0"] - 1.0)
+    assert abs(dev[0]) < 5e-8                                     # measured 2.34e-8
+    assert dev[1] / dev[0] == pytest.approx(2.0, rel=2e-3)       # measured 2.0000
 
 
 def test_eigen_pressure_gives_the_homogeneous_expansion():
     """Ions decoupled, a prescribed pressure: the gel expands homogeneously by the stretch that
-    the free energy's stress balances (solved here independently by Brent)."""
+    the hand-written stress balance gives (plane strain, NaCl reference state)."""
     p_e = 3000.0
     s = scene(2, mechanics={"couple_ions": False, "eigen_pressure": p_e})
-    mat = Material.from_scene(s)
-    l0 = prestretch(mat, 2.0, 2.0)
-    lam = brentq(lambda x: free_stress(x, 2, mat, l0) - p_e, 0.5, 2.0, xtol=1e-14)
+    _, l0 = ref.swelling("NaCl", 2.0, 2.0, 2.0, 3)
+    lam = brentq(lambda x: ref.stress(l0 * x, l0**3 * x**2, 1e4, 0.5, 0.02, 1.8e-5, 293.0, 2.0)
+                 - p_e, 0.5, 2.0, xtol=1e-14)
     p = equilibrium(s, 2.0)
     g = gel_integrals(p)
     assert g["volume"] / g["volume0"] == pytest.approx(lam**2, rel=1e-5)
@@ -106,7 +131,7 @@ def test_mechanics_block_converges_at_rate_two():
     from gelfem.fem import mech_forms
     from gelfem.fem.newton import NewtonSolver
     mat = Material(1e4, 0.5, 0.02, 1.8e-5, 293.0)
-    l0 = prestretch(mat, 2.0, 2.0)
+    l0 = prestretch(mat, 2.0, BathIons((1, -1), (2.0, 2.0), (2.0, 2.0)))
     p_ref = 8.314462618 * 293.0 * 2.0
     errors, hs = [], []
     for n in (8, 16, 32, 64):
@@ -143,10 +168,13 @@ def test_mechanics_block_converges_at_rate_two():
 
 
 def _toml(d: dict) -> str:
-    """The small TOML subset of scenes: top-level strings, tables of scalars and lists."""
-    top = [f"{k} = {json.dumps(v)}" for k, v in d.items() if not isinstance(v, dict)]
-    tables = [f"[{k}]\n" + "\n".join(f"{kk} = {json.dumps(vv)}" for kk, vv in v.items())
-              for k, v in d.items() if isinstance(v, dict)]
+    """The small TOML subset of scenes: top-level strings, tables of scalars and lists, and
+    arrays of tables ([[species]])."""
+    def table(head, v):
+        return f"{head}\n" + "\n".join(f"{kk} = {json.dumps(vv)}" for kk, vv in v.items())
+    top = [f"{k} = {json.dumps(v)}" for k, v in d.items() if not isinstance(v, (dict, list))]
+    tables = [table(f"[{k}]", v) for k, v in d.items() if isinstance(v, dict)]
+    tables += [table(f"[[{k}]]", t) for k, v in d.items() if isinstance(v, list) for t in v]
     return "\n".join(top) + "\n\n" + "\n\n".join(tables) + "\n"
 
 
@@ -162,7 +190,7 @@ def _scene_dict(dim, **over):
             "time": {"end": 3000.0, "scheme": "dG1", "tolerance": 1e-2, "dt_max": 400.0},
             "output": {"xdmf": False, "png": False}}
     for k, v in over.items():
-        base.setdefault(k, {}).update(v)
+        base.setdefault(k, {}).update(v) if isinstance(v, dict) else base.__setitem__(k, v)
     return base
 
 
@@ -173,22 +201,29 @@ def _run(tmp_path, d, name):
     return json.loads((tmp_path / name / "summary.json").read_text())
 
 
-def test_transient_1d_swells_to_equilibrium_and_conserves_fixed_charge(tmp_path):
-    s = _run(tmp_path, _scene_dict(1), "free")
-    Q_stat = s["statistical"]["swelling_ratio"]
-    assert s["swelling_ratio"] == pytest.approx(Q_stat, rel=1e-4)
-    assert s["swelling_ratio_max"] > s["swelling_ratio"] + 0.1   # trapped ions at t = 0+
+@pytest.mark.parametrize("salt", ["NaCl", "CaCl2"])
+def test_transient_1d_swells_to_equilibrium_and_conserves_fixed_charge(tmp_path, salt):
+    s = _run(tmp_path, _scene_dict(1, species=ref.species(salt)), "free")
+    Q_ref, _ = ref.swelling(salt, 2.0, 1.0, 2.0, 1)
+    assert s["statistical"]["swelling_ratio"] == pytest.approx(Q_ref, rel=1e-11)
+    assert s["swelling_ratio"] == pytest.approx(Q_ref, rel=TRANSIENT_TOL[salt])
+    assert s["swelling_ratio_max"] > s["swelling_ratio"] + 0.1    # trapped ions at t = 0+
     assert s["fixed_charge_change"] < 1e-10
-    st = donnan_state((1, -1), (1.0, 1.0), 2.0 / s["swelling_ratio"])
-    assert [s["gel_center"]["Na"], s["gel_center"]["Cl"]] == pytest.approx(st.c_gel, rel=1e-5)
-    assert s["gel_center"]["Na"] < s["statistical"]["fixed_domain"]["Na"]
+    names = [n for n, _ in ref.SALTS[salt][0]]
+    c_gel, _ = ref.donnan(salt, 1.0, 2.0 / s["swelling_ratio"])
+    assert [s["gel_center"][n] for n in names] == pytest.approx(c_gel, rel=3e-5)  # <= 2.8e-6
+    assert s["gel_center"][names[0]] < s["statistical"]["fixed_domain"][names[0]]
     assert s["species_totals_change"] != [0.0, 0.0]               # open bath: ions leave
 
 
+TRANSIENT_TOL = {"NaCl": 3e-6, "CaCl2": 6e-6}     # measured 2.6e-7 and 6.4e-7 (dG1, tol 1e-2)
+
+
 def test_zero_salt_change_nothing_moves(tmp_path):
-    s = _run(tmp_path, _scene_dict(1, bath={"salt": 2.0}, time={"end": 100.0}), "still")
+    s = _run(tmp_path, _scene_dict(1, bath={"salt": 2.0}, time={"end": 100.0},
+                                   species=ref.species("CaCl2")), "still")
     assert s["max_displacement_change"] < 1e-12 * 0.0025
-    assert s["swelling_ratio"] == pytest.approx(1.0, abs=1e-6)    # double-layer stress only
+    assert s["swelling_ratio"] == pytest.approx(1.0, abs=5e-8)    # double layer only: 2.3e-8
 
 
 @pytest.mark.parametrize("boundary", ["walls", "clamped"])
@@ -203,7 +238,7 @@ def test_gel_between_walls_swells_uniaxially():
     s = scene(2, mechanics={"boundary": "walls"})
     p = equilibrium(s, 1.0)
     g = gel_integrals(p)
-    Q_uni = swelling_ratio(Material.from_scene(s), 2.0, 2.0, 1.0, dim=1)
+    Q_uni, _ = ref.swelling("NaCl", 2.0, 1.0, 2.0, dim=1)
     assert g["volume"] / g["volume0"] == pytest.approx(Q_uni, rel=1e-4)
     x = p.W1.tabulate_dof_coordinates()[:, :2]
     d = p.w1.x.array.reshape(-1, p.nf)[:, p.ns + 1:]
@@ -219,9 +254,9 @@ def test_bad_mechanics_input_is_named():
 
 
 @pytest.mark.mpi
-@pytest.mark.parametrize("dim,end", [(1, 3000.0), (2, 0.02)])
-def test_serial_equals_two_ranks(tmp_path, dim, end):
-    d = _scene_dict(dim, time={"end": end})
+@pytest.mark.parametrize("dim,end,salt", [(1, 3000.0, "CaCl2"), (2, 0.02, "NaCl")])
+def test_serial_equals_two_ranks(tmp_path, dim, end, salt):
+    d = _scene_dict(dim, time={"end": end}, species=ref.species(salt))
     ser = _run(tmp_path, d, "ser")
     f = _write(tmp_path, d, "par.toml")
     run_mpi(["-m", "gelfem.cli", "run", f, "--out", tmp_path / "par"])
@@ -230,5 +265,5 @@ def test_serial_equals_two_ranks(tmp_path, dim, end):
     for key in ("swelling_ratio", "swelling_ratio_max", "max_displacement",
                 "gel_center_fixed_charge"):
         assert par[key] == pytest.approx(ser[key], rel=1e-8), key
-    for n in ("Na", "Cl"):
+    for n, _ in ref.SALTS[salt][0]:
         assert par["gel_center"][n] == pytest.approx(ser["gel_center"][n], rel=1e-8)
