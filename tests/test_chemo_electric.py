@@ -68,9 +68,24 @@ def test_interface_potential_matches_poisson_boltzmann(dim):
     face[0] = 0.0025
     _, y0 = node_values(p, face)
     _, y0_exact = interface_potential((1, -1), (1.0, 1.0), 2.0)
-    assert y0 == pytest.approx(y0_exact, rel=0.01)
+    assert y0 == pytest.approx(y0_exact, rel=1.5e-3)      # measured 1.6e-4 (1D and 2D)
     # and the resolution is what the mesh reports
     assert p.smesh.h_min_over_debye == pytest.approx(0.25, rel=0.02)
+
+
+@pytest.mark.parametrize("salt", ["CaCl2", "Na2SO4"])
+def test_multivalent_salt_in_formula_units_is_donnan(salt):
+    """[bath] salt counts formula units: 1 mM CaCl2 is 1 mM Ca2+ + 2 mM Cl- on the outer
+    boundary, and the gel plateau is the positive root of the salt's electroneutrality
+    polynomial (swelling_reference, independent of gelfem's Donnan solver)."""
+    import swelling_reference as ref
+    s = scene_1d(species=ref.species(salt))
+    p = equilibrium(s, 1.0)
+    c_gel, c_bath = ref.donnan(salt, 1.0, 2.0)
+    c, _ = node_values(p, [0.0])
+    assert c == pytest.approx(c_gel, rel=1e-6)
+    c_far, y_far = node_values(p, [0.0075])
+    assert c_far == pytest.approx(c_bath, rel=1e-12) and y_far == 0.0
 
 
 def test_steady_state_after_dilution_unequal_diffusivities():
@@ -174,7 +189,7 @@ def test_three_dimensional_equilibrium_donnan_and_interface():
     c, _ = node_values(p, [0.0, 0.0, 0.0])
     assert c == pytest.approx(donnan_state((1, -1), (2.0, 2.0), 2.0).c_gel, rel=1e-6)
     _, y0 = node_values(p, [0.0025, 0.0, 0.0])
-    assert y0 == pytest.approx(interface_potential((1, -1), (2.0, 2.0), 2.0)[1], rel=0.01)
+    assert y0 == pytest.approx(interface_potential((1, -1), (2.0, 2.0), 2.0)[1], rel=1.3e-3)  # 1.3e-4
     assert p.smesh.h_min_over_debye == pytest.approx(0.25, rel=0.05)
 
 

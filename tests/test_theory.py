@@ -211,3 +211,27 @@ def test_statistical_run_paper_values_held_and_diluted():
     assert e2["fixed_charge"] == pytest.approx(2.0 / e2["swelling_ratio"], rel=1e-12)
     assert e2["state"].c_gel[0] < 2.414214   # diluted fixed charge holds fewer counter-ions
     assert e2["swelling_ratio"] < e["swelling_ratio"]  # dilution is a restoring effect
+
+
+@pytest.mark.parametrize("model", ["statistical", "chemo-electro-mechanical", "discrete-element"])
+def test_no_equilibrium_exits_2_in_one_line_before_running(tmp_path, model):
+    from conftest import run_cli
+    f = tmp_path / "s.toml"
+    f.write_text(f'model = "{model}"\n[gel]\nfixed_charge = 5.0\nshear_modulus = 1e4\n'
+                 "[bath]\nsalt_initial = 0.5\nsalt = 0.5\n")
+    p = run_cli(["run", f, "--out", tmp_path / "out"])
+    assert p.returncode == 2
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and "gel.shear_modulus, gel.fixed_charge, bath.salt" in lines[0]
+    assert not (tmp_path / "out").exists()                      # nothing ran
+
+
+def test_run_prints_the_bath_ions_it_derived(tmp_path):
+    from conftest import run_cli
+    f = tmp_path / "s.toml"
+    sp = "".join(f'[[species]]\nname = "{d["name"]}"\nz = {d["z"]}\nD = 1e-9\n'
+                 for d in ref.species("CaCl2"))
+    f.write_text('model = "statistical"\n[bath]\nsalt_initial = 2.0\nsalt = 1.0\n' + sp)
+    p = run_cli(["run", f, "--out", tmp_path / "out"])
+    assert p.returncode == 0, p.stderr
+    assert "bath ions before t = 0: Ca 2 mM, Cl 4 mM; after: Ca 1 mM, Cl 2 mM" in p.stdout
