@@ -83,7 +83,7 @@ def test_multivalent_salt_in_formula_units_is_donnan(salt):
     p = equilibrium(s, 1.0)
     c_gel, c_bath = ref.donnan(salt, 1.0, 2.0)
     c, _ = node_values(p, [0.0])
-    assert c == pytest.approx(c_gel, rel=1e-6)
+    assert c == pytest.approx(c_gel, rel=1e-13)            # measured 9e-16 (log variable)
     c_far, y_far = node_values(p, [0.0075])
     assert c_far == pytest.approx(c_bath, rel=1e-12) and y_far == 0.0
 

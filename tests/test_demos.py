@@ -108,8 +108,15 @@ def test_fixed_domain_2d_two_ranks_short(tmp_path):
     # serial MUMPS, serial PETSc LU and 2-rank MUMPS agree to ~5e-6, not 1e-8 (measured).
     assert b["interface_potential"] == pytest.approx(a["interface_potential"], rel=2e-5)
     assert b["donnan_potential"] == pytest.approx(a["donnan_potential"], rel=2e-5)
-    # and it is the converged value
-    assert a["interface_potential"] == pytest.approx(-0.008491, rel=1e-3)
+    # and it is the Newton-converged value: the same slabs with stops at the round-off floor
+    # (1e-16 / 1e-14 / 1e-14) move it by less than the serial-parallel difference
+    tight = text.replace("newton_atol = 1e-14\nnewton_rtol = 1e-12\nnewton_stol = 1e-12",
+                         "newton_atol = 1e-16\nnewton_rtol = 1e-14\nnewton_stol = 1e-14")
+    assert tight != text
+    (tmp_path / "tight.toml").write_text(tight)
+    c = _run(tmp_path / "tight.toml", tmp_path / "tight")
+    for k in ("interface_potential", "donnan_potential"):
+        assert a[k] == pytest.approx(c[k], rel=2e-5), k
     assert a["steps"] == b["steps"] == 20
     _check_outputs(tmp_path / "par", 2)
 
@@ -164,13 +171,15 @@ def test_swelling_demo(tmp_path):
     assert first[gel, 3] == pytest.approx(2.0, rel=1e-5)
 
 
+CUBE_TOL = 1e-3
+
+
 def test_cube_de_demo(tmp_path):
     """demos/cube_de.toml: the 3D discrete-element gel cube reaches the 3D statistical ratio."""
-    from gelfem import scene as scn
-    from gelfem.theory.swelling import Material, swelling_ratio
+    import swelling_reference as ref
     s = _run(DEMOS / "cube_de.toml", tmp_path)
-    Q = swelling_ratio(Material.from_scene(scn.load(DEMOS / "cube_de.toml")), 2.0, 2.0, 1.0, dim=3)
-    assert s["swelling_ratio"] == pytest.approx(Q, rel=1e-3)
+    Q, _ = ref.swelling("NaCl", 2.0, 1.0, 2.0, dim=3)            # the hand-written balance
+    assert s["swelling_ratio"] == pytest.approx(Q, rel=CUBE_TOL)
     assert s["mesh"]["particles"] == 11**3
     for f in ("particles.xdmf", "particles.png", "outline.png", "swelling.png"):
         assert (tmp_path / f).stat().st_size > 1000

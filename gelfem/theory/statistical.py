@@ -66,7 +66,7 @@ def curves(scene, out: Path, n: int = 61) -> Path:
     for c in charges:
         try:
             e = equilibrium(scene.with_(gel={"fixed_charge": float(c)}), salt=scene.bath.salt)
-        except ValueError:   # no equilibrium (SceneError / NoEquilibrium): the Gaussian network cannot hold that pressure
+        except ValueError:   # SceneError: no equilibrium, the network cannot hold that pressure
             rows_c.append((c, np.nan, np.nan, np.nan, np.nan))
             continue
         rows_c.append((c, e["swelling_ratio"], e["state"].potential, e["state"].osmotic_pressure,
