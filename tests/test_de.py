@@ -157,3 +157,41 @@ def test_particles_are_the_fe_gel_vertices(fiber):
     nodes = np.unique(dofs[gel_cells])
     assert len(nodes) == lat.n
     assert np.allclose(np.sort(mesh.geometry.x[nodes, 0]), np.sort(lat.x0[:, 0]))
+
+
+@pytest.mark.parametrize("salt", ["NaCl", "CaCl2"])
+def test_steady_state_with_a_fixed_charge_gradient_is_the_local_donnan_state(salt):
+    """c_A(x) = 2 + 1.5 cos(pi x) on a bar, Donnan values at x = 1, unequal D: the steady state
+    of the lattice Nernst-Planck step is each particle's own Donnan state (the polynomial root
+    of swelling_reference), so the diffusion potential carries the gradient of c_A. For a 1:1
+    salt the edge flux vanishes exactly on Donnan states (round-off, measured 2e-12); for 2:1
+    at second order (measured 3.4e-4, 8.5e-5, 2.1e-5)."""
+    from gelfem.de.chemistry import nernst_planck_step
+    from gelfem.de.lattice import dual_volumes
+    from gelfem.de.model import boundary_values
+    ions, stoich, _ = ref.SALTS[salt]
+    z = [v for _, v in ions]
+    errs = []
+    for n in (8, 16, 32):
+        x, cells, _, _ = regular_block(n, 1)
+        x = x / n
+        G, V = conductance(x, cells, 1.0), dual_volumes(x, cells, len(x))
+        cA = 2.0 + 1.5 * np.cos(np.pi * x[:, 0])
+        bnd = np.where(np.isclose(x[:, 0], 1.0))[0]
+        c, _ = boundary_values(z, stoich, np.full(len(x), 2.0))
+        c[0] = (cA - z[1] * c[1]) / z[0]                       # electroneutral start
+        c_b, y_b = boundary_values(z, stoich, cA[bnd])
+        for _ in range(200):
+            new, _ = nernst_planck_step(c * V, c, V, cA, G, z, (1.33, 2.03), 1e3, bnd, c_b, y_b)
+            done = np.abs(new - c).max() < 1e-14
+            c = new
+            if done:
+                break
+        exact = np.array([ref.donnan(salt, 1.0, a)[0] for a in cA]).T
+        errs.append(np.abs(c - exact).max())
+    if salt == "NaCl":
+        assert max(errs) < 2e-11
+    else:
+        assert np.polyfit(np.log([1 / 8, 1 / 16, 1 / 32]), np.log(errs), 1)[0] == \
+            pytest.approx(2.0, abs=0.1)
+        assert errs[-1] < 4e-5
