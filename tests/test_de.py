@@ -83,7 +83,7 @@ def test_fiber_demo_swells_to_statistical_ratio(tmp_path):
     assert "bath ions before t = 0: Na 2 mM, Cl 2 mM; after: Na 1 mM, Cl 1 mM" in p.stdout
     s = json.loads((tmp_path / "summary.json").read_text())
     Q, _ = ref.swelling("NaCl", 2.0, 1.0, 2.0, dim=2)
-    assert s["swelling_ratio"] == pytest.approx(Q, rel=1e-5)      # measured 7e-7
+    assert s["swelling_ratio"] == pytest.approx(Q, rel=7e-6)      # measured 7.1e-7
     assert s["fixed_charge_moles_change"] < 1e-12
     assert s["electroneutrality"] < 1e-12
     c_gel, _ = ref.donnan("NaCl", 1.0, s["fixed_charge_center"])
@@ -112,19 +112,23 @@ def _fiber_scene(salt, **over):
     return scn.parse(d)
 
 
-@pytest.mark.parametrize("salt,network", [("CaCl2", "neo-hookean"), ("Na2SO4", "neo-hookean"),
-                                          ("CaCl2", "flory-rehner")])
-def test_free_swelling_any_salt_against_the_hand_balance(tmp_path, salt, network):
-    """2D DE free swelling in CaCl2 / Na2SO4 against the stress balance written in the test
-    (measured 9.3e-6, 5.7e-6 and 6e-6: the staggered coupling's lag, gone with more
-    discrete.coupling_passes), outputs named by species."""
+# salt, network, tolerance on Q, on the centre's ions (measured: Q 9.3e-6, 5.7e-6, 7.2e-7;
+# ions 1.2e-5, 2.0e-5, 9e-7: the staggered coupling's lag, gone with discrete.coupling_passes)
+FREE_2D = [("CaCl2", "neo-hookean", 9e-5, 1.2e-4), ("Na2SO4", "neo-hookean", 5e-5, 2e-4),
+           ("CaCl2", "flory-rehner", 7e-6, 9e-6)]
+
+
+@pytest.mark.parametrize("salt,network,tol_q,tol_c", FREE_2D)
+def test_free_swelling_any_salt_against_the_hand_balance(tmp_path, salt, network, tol_q, tol_c):
+    """2D DE free swelling in CaCl2 / Na2SO4 against the stress balance written in the test,
+    outputs named by species."""
     from gelfem.de.runner import run
     r = run(_fiber_scene(salt, gel={"network": network}), tmp_path, log=lambda *a: None)
     Q, _ = ref.swelling(salt, 2.0, 1.0, 2.0, dim=2, network=network)
-    assert r["swelling_ratio"] == pytest.approx(Q, rel=1e-4)
+    assert r["swelling_ratio"] == pytest.approx(Q, rel=tol_q)
     names = [n for n, _ in ref.SALTS[salt][0]]
-    c_gel, _ = ref.donnan(salt, 1.0, r["fixed_charge_center"])
-    assert [r["gel_center"][n] for n in names] == pytest.approx(c_gel, rel=1e-4)
+    c_gel, _ = ref.donnan(salt, 1.0, 2.0 / Q)                     # the statistical state
+    assert [r["gel_center"][n] for n in names] == pytest.approx(c_gel, rel=tol_c)
     assert r["electroneutrality"] < 1e-12
     head = (tmp_path / "history.csv").read_text().splitlines()[0]
     assert all(f"gel_centre_{n} [mol/m^3]" in head for n in names)

@@ -91,11 +91,15 @@ def test_3d_lattice_diffusion_conserves_and_converges_at_second_order():
     assert rate == pytest.approx(2.0, abs=0.1)
 
 
-@pytest.mark.parametrize("beam,salt", [("euler-bernoulli", "CaCl2"), ("timoshenko", "NaCl"),
-                                       ("euler-bernoulli", "Na2SO4")])
-def test_3d_free_swelling_is_the_statistical_ratio(tmp_path, cube, beam, salt):
-    """Against the stress balance written in the test: measured 4.5e-6 (CaCl2), 2.2e-5 (NaCl),
-    (Na2SO4) with 40 chemical steps (the staggered coupling's lag)."""
+# beam, salt, tolerances on Q and on the centre's ions; measured with 40 chemical steps
+# (the staggered coupling's lag): Q 3.6e-6, 5.1e-8, 1.9e-6; ions 5.7e-6, 3.2e-7, 7.5e-6
+FREE_3D = [("euler-bernoulli", "CaCl2", 3.6e-5, 5.7e-5), ("timoshenko", "NaCl", 5e-7, 3.2e-6),
+           ("euler-bernoulli", "Na2SO4", 1.9e-5, 7.5e-5)]
+
+
+@pytest.mark.parametrize("beam,salt,tol_q,tol_c", FREE_3D)
+def test_3d_free_swelling_is_the_statistical_ratio(tmp_path, cube, beam, salt, tol_q, tol_c):
+    """Against the stress balance written in the test (swelling_reference)."""
     s, f, _, _ = cube
     sp = [f'[[species]]\nname = "{d["name"]}"\nz = {d["z"]}\nD = 1e-7' for d in ref.species(salt)]
     text = "\n".join([
@@ -108,10 +112,10 @@ def test_3d_free_swelling_is_the_statistical_ratio(tmp_path, cube, beam, salt):
     assert p.returncode == 0, p.stderr[-3000:]
     r = json.loads((tmp_path / "out" / "summary.json").read_text())
     Q, _ = ref.swelling(salt, 2.0, 1.0, 2.0, dim=3)
-    assert r["swelling_ratio"] == pytest.approx(Q, rel=2e-4)
+    assert r["swelling_ratio"] == pytest.approx(Q, rel=tol_q)
     names = [n for n, _ in ref.SALTS[salt][0]]
-    c_gel, _ = ref.donnan(salt, 1.0, r["fixed_charge_center"])
-    assert [r["gel_center"][n] for n in names] == pytest.approx(c_gel, rel=2e-4)
+    c_gel, _ = ref.donnan(salt, 1.0, 2.0 / Q)                     # the statistical state
+    assert [r["gel_center"][n] for n in names] == pytest.approx(c_gel, rel=tol_c)
     assert r["fixed_charge_moles_change"] < 1e-12
     assert r["mesh"]["particles"] == 216
     import meshio

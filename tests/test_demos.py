@@ -171,7 +171,7 @@ def test_swelling_demo(tmp_path):
     assert first[gel, 3] == pytest.approx(2.0, rel=1e-5)
 
 
-CUBE_TOL = 1e-3
+CUBE_TOL = 1.8e-5    # measured 1.79e-6 (30 chemical steps)
 
 
 def test_cube_de_demo(tmp_path):
