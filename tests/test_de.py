@@ -1,7 +1,6 @@
 """Discrete element model: calibration, patch test, energy, critical step, lattice diffusion,
 fixed charge, free swelling against the statistical theory, same mesh as the FE model."""
 import json
-import math
 
 import numpy as np
 import pytest

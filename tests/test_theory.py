@@ -196,7 +196,7 @@ def test_swelling_energy_consistency_complex_step():
         m = _mat(network=network)
         l0 = 1.1
         lam, h = 1.07, 1e-6
-        W = lambda l: gel_energy(3 * l**2, l**3, m, l0)  # noqa: E731
+        W = lambda s: gel_energy(3 * s**2, s**3, m, l0)  # noqa: E731
         fd = (W(lam + h) - W(lam - h)) / (2 * h)
         assert free_stress(lam, 3, m, l0) == pytest.approx(lam * fd / (3 * lam**3), rel=1e-7)
 
