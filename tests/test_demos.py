@@ -111,8 +111,9 @@ def test_fixed_domain_2d_two_ranks_short(tmp_path):
     # and it is near the Newton-converged value, computed here: the same slabs with full
     # Newton (a fresh Jacobian each iteration, quadratic) and stops at 1e-15 / 1e-13 / 1e-13.
     # The modified Newton of the run above stops 5.9e-4 (interface) and 3.0e-4 (Donnan) short
-    # of it (measured; its updates shrink only linearly); tighter stops than these change the
-    # full-Newton value by less than 1e-7.
+    # of it (measured). The reference itself is good to ~6e-5, the conditioning limit of this
+    # phase: full Newton with the run's stops (1e-12) differs from it by 5.8e-5 / 4.0e-5, and
+    # stops of 1e-14 are below the round-off floor (Newton cannot reach them in 40 iterations).
     tight = text.replace("newton_atol = 1e-14\nnewton_rtol = 1e-12\nnewton_stol = 1e-12",
                          "newton_atol = 1e-15\nnewton_rtol = 1e-13\nnewton_stol = 1e-13\n"
                          "reuse_factorisation = false")
