@@ -22,12 +22,13 @@ The prestretch lambda_0 solves it in 3D in the initial bath (fixed charge c_A0);
 equilibrium stretch lambda (relative to that reference) solves it with lambda_t = lambda_0
 lambda in the final bath, the fixed charge diluted to c_A0 / lambda^dim. Q = lambda^dim.
 """
+
 import math
 
 import numpy as np
 from scipy.optimize import brentq
 
-R = 8.314462618       # J/(mol K), CODATA 2018
+R = 8.314462618  # J/(mol K), CODATA 2018
 
 # per salt: species (name, z), ions per formula unit, and the electroneutrality polynomial
 # in x (numpy.roots coefficients, highest power first) for salt s and fixed charge cA
@@ -62,20 +63,38 @@ def stress(lam_t: float, J_t: float, G, chi, phi_p, v1, T, k: float) -> float:
     return G * (lam_t**2 - k / 2) / J_t + R * T / v1 * (math.log(1 - phi) + phi + chi * phi**2)
 
 
-def swelling(salt: str, s0: float, s1: float, cA0: float, dim: int, G=1e4, chi=0.5,
-             phi_p=0.02, v1=1.8e-5, T=293.0, network="neo-hookean", dilute=True):
+def swelling(
+    salt: str,
+    s0: float,
+    s1: float,
+    cA0: float,
+    dim: int,
+    G=1e4,
+    chi=0.5,
+    phi_p=0.02,
+    v1=1.8e-5,
+    T=293.0,
+    network="neo-hookean",
+    dilute=True,
+):
     """(Q, lambda_0): equilibrium swelling ratio relative to the gel in the initial bath s0,
     after the bath changes to s1 (mol/m^3 of the salt's formula unit)."""
     k = {"neo-hookean": 2.0, "flory-rehner": 1.0}[network]
     p0 = pressure(salt, s0, cA0, T)
-    l0 = math.exp(brentq(lambda a: stress(math.exp(a), math.exp(3 * a), G, chi, phi_p, v1, T, k)
-                         - p0, -1.0, 1.5, xtol=1e-15, rtol=1e-15))
+    l0 = math.exp(
+        brentq(
+            lambda a: stress(math.exp(a), math.exp(3 * a), G, chi, phi_p, v1, T, k) - p0,
+            -1.0,
+            1.5,
+            xtol=1e-15,
+            rtol=1e-15,
+        )
+    )
 
     def balance(a):
         lam = math.exp(a)
         cA = cA0 / lam**dim if dilute else cA0
-        return (stress(l0 * lam, l0**3 * lam**dim, G, chi, phi_p, v1, T, k)
-                - pressure(salt, s1, cA, T))
+        return stress(l0 * lam, l0**3 * lam**dim, G, chi, phi_p, v1, T, k) - pressure(salt, s1, cA, T)
 
     lam = math.exp(brentq(balance, -0.5, 0.5, xtol=1e-15, rtol=1e-15))
     return lam**dim, l0

@@ -132,12 +132,9 @@ def test_fixed_domain_2d_two_ranks_short(tmp_path):
     # of it (measured). The reference itself is good to ~6e-5, the conditioning limit of this
     # phase: full Newton with the run's stops (1e-12) differs from it by 5.8e-5 / 4.0e-5, and
     # stops of 1e-14 are below the round-off floor (Newton cannot reach them in 40 iterations).
-    tight = text.replace("newton_atol = 1e-14\nnewton_rtol = 1e-12\nnewton_stol = 1e-12",
-                         "newton_atol = 1e-15\nnewton_rtol = 1e-13\nnewton_stol = 1e-13\n"
-                         "reuse_factorisation = false")
-    assert tight != text
-    (tmp_path / "tight.toml").write_text(tight)
-    c = _run(tmp_path / "tight.toml", tmp_path / "tight")
+    tight = dict(over, **{"numerics.newton_atol": 1e-15, "numerics.newton_rtol": 1e-13,
+                          "numerics.newton_stol": 1e-13, "numerics.reuse_factorisation": False})
+    c = _run(scene, tmp_path / "tight", overrides=tight)
     assert a["interface_potential"] == pytest.approx(c["interface_potential"], rel=1.5e-3)
     assert a["donnan_potential"] == pytest.approx(c["donnan_potential"], rel=1e-3)
     assert a["steps"] == b["steps"] == 20
