@@ -104,6 +104,8 @@ def salt_stoichiometry(species) -> tuple[float, ...]:
             raise ValueError(f"species.stoichiometry: give it for every species or none "
                              f"(missing for {', '.join(missing)})")
         return tuple(float(n) for n in given)
+    if len(species) == 1:          # one species alone (a test level): salt is its concentration
+        return (1.0,)
     cations = [sp for sp in species if sp.z > 0]
     anions = [sp for sp in species if sp.z < 0]
     if len(cations) != 1 or len(anions) != 1:
