@@ -9,6 +9,7 @@ import swelling_reference as ref
 from conftest import ROOT, run_cli
 from de_checks import diffusion_errors, diffusion_rate, energy_and_blowup, patch_expansion
 from gelfem import scene as scn
+from gelfem.de import kernels
 from gelfem.de import model as dem
 from gelfem.de.calibrate import block_moduli, calibrate, regular_block
 from gelfem.de.chemistry import conductance
@@ -88,6 +89,7 @@ def test_fiber_demo_swells_to_statistical_ratio(tmp_path):
     c_gel, _ = ref.donnan("NaCl", 1.0, s["fixed_charge_center"])
     assert [s["gel_center"]["Na"], s["gel_center"]["Cl"]] == pytest.approx(c_gel, rel=1e-5)
     assert s["mechanical_step"] < s["critical_step"]
+    assert s["force_kernel"] == kernels.choose()
     for f in ("particles.xdmf", "particles.h5", "particles.png", "outline.png", "swelling.png",
               "history.csv"):
         assert (tmp_path / f).stat().st_size > 0
