@@ -30,6 +30,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     scene = load(args.scene)
     out = Path(args.out)
     _print(f"gelfem: model {scene.model!r} from {args.scene} -> {out.resolve()}")
+    from .theory.donnan import bath_line
+
+    _print(f"gelfem: bath ions before t = 0: {bath_line(scene.species, scene.bath.salt_initial)}; "
+           f"after: {bath_line(scene.species, scene.bath.salt)}")
     summary = api.run(scene, out)
     _print(f"gelfem: wrote {out.resolve() / 'summary.json'}")
     for k in ("gel_center", "donnan_potential", "interface_potential", "swelling_ratio"):

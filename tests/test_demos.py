@@ -126,8 +126,17 @@ def test_fixed_domain_2d_two_ranks_short(tmp_path):
     # serial MUMPS, serial PETSc LU and 2-rank MUMPS agree to ~5e-6, not 1e-8 (measured).
     assert b["interface_potential"] == pytest.approx(a["interface_potential"], rel=2e-5)
     assert b["donnan_potential"] == pytest.approx(a["donnan_potential"], rel=2e-5)
-    # and it is the converged value
-    assert a["interface_potential"] == pytest.approx(-0.008491, rel=1e-3)
+    # and it is near the Newton-converged value, computed here: the same slabs with full
+    # Newton (a fresh Jacobian each iteration, quadratic) and stops at 1e-15 / 1e-13 / 1e-13.
+    # The modified Newton of the run above stops 5.9e-4 (interface) and 3.0e-4 (Donnan) short
+    # of it (measured). The reference itself is good to ~6e-5, the conditioning limit of this
+    # phase: full Newton with the run's stops (1e-12) differs from it by 5.8e-5 / 4.0e-5, and
+    # stops of 1e-14 are below the round-off floor (Newton cannot reach them in 40 iterations).
+    tight = dict(over, **{"numerics.newton_atol": 1e-15, "numerics.newton_rtol": 1e-13,
+                          "numerics.newton_stol": 1e-13, "numerics.reuse_factorisation": False})
+    c = _run(scene, tmp_path / "tight", overrides=tight)
+    assert a["interface_potential"] == pytest.approx(c["interface_potential"], rel=1.5e-3)
+    assert a["donnan_potential"] == pytest.approx(c["donnan_potential"], rel=1e-3)
     assert a["steps"] == b["steps"] == 20
     _check_outputs(tmp_path / "par", 2)
 
@@ -178,13 +187,15 @@ def test_swelling_demo(tmp_path):
     assert first[gel, 3] == pytest.approx(2.0, rel=1e-5)
 
 
+CUBE_TOL = 1.8e-5    # measured 1.79e-6 (30 chemical steps)
+
+
 def test_cube_de_demo(tmp_path):
     """demos/cube_de.toml: the 3D discrete-element gel cube reaches the 3D statistical ratio."""
-    from gelfem import scene as scn
-    from gelfem.theory.swelling import Material, swelling_ratio
+    import swelling_reference as ref
     s = _run(DEMOS / "cube_de.toml", tmp_path)
-    Q = swelling_ratio(Material.from_scene(scn.load(DEMOS / "cube_de.toml")), 2.0, 2.0, 1.0, dim=3)
-    assert s["swelling_ratio"] == pytest.approx(Q, rel=1e-3)
+    Q, _ = ref.swelling("NaCl", 2.0, 1.0, 2.0, dim=3)            # the hand-written balance
+    assert s["swelling_ratio"] == pytest.approx(Q, rel=CUBE_TOL)
     assert s["mesh"]["particles"] == 11**3
     for f in ("particles.xdmf", "particles.png", "outline.png", "swelling.png"):
         assert (tmp_path / f).stat().st_size > 1000
