@@ -11,6 +11,9 @@ import pytest
 from conftest import run_cli
 from gelfem import scene as scn
 from gelfem.auto import choose, estimates
+from gelfem.theory.swelling import BathIons
+
+NACL = BathIons((1, -1), (2.0, 2.0), (1.0, 1.0))
 
 PAPER_1D = {"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "half"}
 NANO_1D = {"dim": 1, "bath": [4e-7], "gel": [2e-7], "symmetry": "half", "growth": 1.3, "bulk_size": 4e-9}
@@ -64,7 +67,7 @@ def test_estimates_are_the_debye_fraction_and_the_swelling():
     debye = math.sqrt(eps * R * T / (2 * F**2 * strength))
     est = estimates(s)
     assert est["electroneutrality"] == pytest.approx(2 * debye * (1 / 0.005 + 1 / 0.004), rel=1e-9)
-    Q = swelling_ratio(Material.from_scene(s), 2.0, 2.0, 1.0, dim=2)
+    Q = swelling_ratio(Material.from_scene(s), 2.0, NACL, dim=2)
     assert est["rigid_gel"] == pytest.approx(Q - 1, rel=1e-12)
 
 
@@ -87,7 +90,7 @@ def test_measured_errors_against_the_estimates():
     level, info = choose(s)
     assert level == "statistical"
     full = scn.validate(dataclasses.replace(s, model="chemo-electro-mechanical"))
-    lam = equilibrium_stretch(Material.from_scene(s), 2.0, 2.0, 1.0, 1)
+    lam = equilibrium_stretch(Material.from_scene(s), 2.0, NACL, 1)
     p = ce.build(full, load_mesh(full))
     ce.set_bath(p, 1.0)
     ce.donnan_guess(p, 1.0, lam)

@@ -12,10 +12,13 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
+import swelling_reference as ref
 from conftest import run_cli, run_mpi
 from gelfem import scene as scn
 from gelfem.theory import donnan_state
-from gelfem.theory.swelling import Material, prestretch, swelling_ratio
+from gelfem.theory.swelling import BathIons, Material, prestretch
+
+NACL = BathIons((1, -1), (2.0, 2.0), (1.0, 1.0))
 
 GEO = {
     1: {"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "half", "bulk_size": 1e-4},
@@ -72,9 +75,9 @@ def test_steady_state_is_the_statistical_swelling(dim, boundary):
         pass
     assert st.t == pytest.approx(1e7)
     free = dim - 1 if boundary == "walls" else dim  # walls hold x (and the plane strain z)
-    Q = swelling_ratio(Material.from_scene(s), 2.0, 2.0, 1.0, dim=free)
+    Q, _ = ref.swelling("NaCl", 2.0, 1.0, 2.0, dim=free)  # hand-written balance, not gelfem's
     assert Q > 1.04
-    assert ratio() == pytest.approx(Q, rel=1e-10)  # issue target 1e-4; measured <= 6e-13
+    assert ratio() == pytest.approx(Q, rel=1e-11)  # issue target 1e-4; measured <= 6e-13
     v = NodeProbe(p.W1, np.zeros(dim)).values(p.w1, p.nf)
     c = np.exp(en.log_concentrations(p, v[None, :])[0]) * p.scales.concentration
     assert c == pytest.approx(donnan_state((1, -1), (1.0, 1.0), 2.0 / Q).c_gel, rel=1e-9)
@@ -117,7 +120,7 @@ def test_consolidation_follows_terzaghi():
         mechanics={"couple_ions": False, "eigen_pressure": pe},
     )
     mat = Material.from_scene(s)
-    l0 = prestretch(mat, 2.0, 2.0)
+    l0 = prestretch(mat, 2.0, NACL)
     h = 1e-30
 
     def dW(lam):  # complex step: exact to rounding
@@ -326,7 +329,7 @@ def test_sphere_relaxes_at_the_tanaka_fillmore_rate(tmp_path):
         }
     )
     mat = Material.from_scene(s)
-    l0 = prestretch(mat, 2.0, 2.0)
+    l0 = prestretch(mat, 2.0, NACL)
     h = 1e-30
     W = energy_1d  # uniaxial: I1 = lam^2 + 2, J = lam
     M = (W(1 + 1e-4 + 1j * h, mat, l0).imag - W(1 - 1e-4 + 1j * h, mat, l0).imag) / h / 2e-4

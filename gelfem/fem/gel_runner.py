@@ -14,7 +14,7 @@ from mpi4py import MPI
 
 from ..theory.donnan import bath_concentrations, donnan_state
 from ..theory.poisson_boltzmann import interface_potential
-from ..theory.swelling import Material, swelling_ratio
+from ..theory.swelling import BathIons, Material, swelling_ratio
 from . import electroneutral as en
 from . import gel_output, probes
 from .gel_mesh import load_gel_mesh
@@ -69,7 +69,7 @@ def _face_point(scene):
 def statistical_reference(scene) -> dict:
     s = scene
     dim = s.geometry.dim - (1 if s.mechanics.boundary == "walls" else 0)
-    Q = swelling_ratio(Material.from_scene(s), s.gel.fixed_charge, s.bath.salt_initial, s.bath.salt, dim)
+    Q = swelling_ratio(Material.from_scene(s), s.gel.fixed_charge, BathIons.from_scene(s), dim)
     cb = bath_concentrations(s.species, s.bath.salt)
     st = donnan_state(
         [sp.z for sp in s.species], cb, s.gel.fixed_charge / Q, temperature=s.physics.temperature

@@ -31,7 +31,7 @@ from petsc4py import PETSc
 from .. import compat
 from ..geometry.gel_only import GROUPS
 from ..theory.donnan import bath_concentrations, donnan_state
-from ..theory.swelling import Material, prestretch
+from ..theory.swelling import BathIons, Material, prestretch
 from . import en_forms, mech_forms
 
 
@@ -57,7 +57,7 @@ def setup(prob) -> PoroData:
     eigen = fem.Constant(prob.smesh.mesh, PETSc.ScalarType(pi0 / p_ref))
     return PoroData(
         mat,
-        prestretch(mat, s.gel.fixed_charge, s.bath.salt_initial),
+        prestretch(mat, s.gel.fixed_charge, BathIons.from_scene(s)),
         p_ref,
         s.mechanics.couple_ions,
         eigen,
