@@ -109,18 +109,46 @@ def cmd_check(args) -> int:
     return 0
 
 
+def cmd_bench(args) -> int:
+    from .bench import bench
+    scene = load(args.scene)
+    for path in bench(scene, Path(args.out), quick=args.quick, stability=args.stability,
+                      log=_print).values():
+        _print(f"gelfem: wrote {Path(path).resolve()}")
+    return 0
+
+
+def cmd_view(args) -> int:
+    from .view import render
+    png = render(Path(args.scene), Path(args.out), field=args.field, time=args.time)
+    _print(f"gelfem: wrote {png.resolve()}")
+    return 0
+
+
+EXTRA_ARGS = {
+    "bench": [("--quick", {"action": "store_true", "help": "few settings (1D: ~1 minute)"}),
+              ("--stability", {"action": "store_true", "help": "also the stability map"})],
+    "view": [("--field", {"default": None, "help": "point field (default: the cation)"}),
+             ("--time", {"type": float, "default": None, "help": "time (default: the last)"})],
+}
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="gelfem", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
     commands = [("run", cmd_run, True, "run a scene, write DIR/summary.json and fields"),
                 ("mesh", cmd_mesh, True, "write the scene's Gmsh gel-in-bath mesh (.msh)"),
                 ("curves", cmd_curves, True, "statistical theory: swelling/Donnan curves (CSV + PNG)"),
-                ("check", cmd_check, False, "validate a scene file")]
+                ("check", cmd_check, False, "validate a scene file"),
+                ("bench", cmd_bench, True, "work-precision chart (and --stability map) of a scene"),
+                ("view", cmd_view, True, "render a run directory off-screen (pyvista) to a PNG")]
     for name, func, has_out, text in commands:
         c = sub.add_parser(name, help=text)
         c.add_argument("scene")
         if has_out:
             c.add_argument("--out", required=True)
+        for flag, kw in EXTRA_ARGS.get(name, ()):
+            c.add_argument(flag, **kw)
         c.set_defaults(func=func)
     args = p.parse_args(argv)
     try:
