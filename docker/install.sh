@@ -1,7 +1,7 @@
 #!/bin/bash
 # Set up gelfem on a fresh Debian 12/13 machine (as root) and run the demo or the tests.
 #   bash docker/install.sh demo    # install, then run the main demo into out/
-#   bash docker/install.sh test    # install, then run the whole test suite
+#   bash docker/install.sh test    # install (with ParaView, pvpython and xvfb), then run the whole test suite
 #   bash docker/install.sh none    # install only
 #   bash docker/install.sh apt     # only the Debian packages (container layer)
 # Idempotent: a second run skips what is already there.
@@ -11,7 +11,12 @@ what="${1:-none}"
 say() { echo "[gelfem setup] $*"; }
 
 APT_PKGS="python3-dolfinx-real python3-petsc4py python3-mpi4py python3-gmsh python3-meshio \
-python3-h5py python3-venv python3-dev python3-scipy python3-matplotlib libopenblas0-pthread openmpi-bin git ca-certificates"
+python3-h5py python3-venv python3-dev python3-scipy python3-matplotlib libopenblas0-pthread openmpi-bin git ca-certificates \
+libegl1 libegl-mesa0 libosmesa6"
+# the GL libraries: pip's vtk (gelfem view) renders off-screen through EGL or OSMesa (no X)
+# the tests also drive ParaView (pvpython under xvfb), the users' post-processor (~1 GB);
+# xauth (for xvfb-run) and the Mesa drivers are only recommended, so named here
+if [ "$what" = "test" ]; then APT_PKGS="$APT_PKGS paraview python3-paraview xvfb xauth libgl1-mesa-dri"; fi
 missing=""
 for p in $APT_PKGS; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"
@@ -31,7 +36,7 @@ if [ ! -x .venv/bin/python ]; then
     say "creating .venv (with Debian's site packages)"
     /usr/bin/python3 -m venv --system-site-packages .venv
 fi
-if ! .venv/bin/python -c "import gelfem, pytest" 2>/dev/null; then
+if ! .venv/bin/python -c "import gelfem, pytest, pyvista" 2>/dev/null; then
     say "pip install -e .[test] into .venv"
     .venv/bin/pip install -q --disable-pip-version-check -e ".[test]"
 else

@@ -20,14 +20,17 @@ def _write_csv(path: Path, columns, rows: list[dict]) -> None:
                             f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
 
 
-def bench(scene, out: Path, quick: bool = False, stability: bool = False, log=print) -> dict:
-    """Run the work-precision chart (and the stability map); return the paths written."""
+def bench(scene, out: Path, quick: bool = False, stability: bool = False, log=print,
+          only=None, grid=None) -> dict:
+    """Run the work-precision chart (and the stability map); return the paths written.
+    ``only``: names of the methods to run; ``grid``: a ``stability.Grid`` instead of the
+    default one."""
     from . import plots
     from .work_precision import COLUMNS, work_precision
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    rows = work_precision(scene, quick, log)
+    rows = work_precision(scene, quick, log, only)
     written = {"work_precision_csv": out / "work_precision.csv"}
     _write_csv(written["work_precision_csv"], COLUMNS, [r.as_dict() for r in rows])
     written["work_precision_png"] = plots.work_precision_png(rows, out / "work_precision.png")
@@ -35,7 +38,7 @@ def bench(scene, out: Path, quick: bool = False, stability: bool = False, log=pr
     if stability:
         from .stability import COLUMNS as SCOLS, stability as stability_map
         t1 = time.perf_counter()
-        srows = stability_map(scene, quick, log)
+        srows = stability_map(scene, quick, log, grid)
         written["stability_csv"] = out / "stability.csv"
         _write_csv(written["stability_csv"], SCOLS, srows)
         written["stability_png"] = plots.stability_png(srows, out / "stability.png")

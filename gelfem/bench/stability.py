@@ -150,8 +150,8 @@ def de_map(scene, g: Grid, log=print) -> list[dict]:
     return rows
 
 
-def stability(scene, quick: bool, log=print) -> list[dict]:
-    g = grid(quick)
+def stability(scene, quick: bool, log=print, g: Grid | None = None) -> list[dict]:
+    g = g or grid(quick)
     rows = []
     if scene.model == "chemo-electric":
         rows += field_map(scene, g, log)

@@ -93,10 +93,13 @@ class Runner:
         return ref.name, self._ref_hist[key]
 
 
-def work_precision(scene, quick: bool, log=print) -> list[Row]:
+def work_precision(scene, quick: bool, log=print, only=None) -> list[Row]:
+    """Every method's points (``only``: the names of the methods to run)."""
     r = Runner(scene, mt.plan(quick), log)
     rows = []
     for m in mt.methods(r.scene, r.plan):
+        if only is not None and m.name not in only:
+            continue
         reason = mt.skip_reason(m, r.scene)
         if reason:
             log(f"{m.name}: skipped ({reason})")
