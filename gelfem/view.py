@@ -164,8 +164,12 @@ def _draw(run: Path, png: Path, field: str | None, time: float | None,
     dim = 3 if np.ptp(grid.points[:, 2]) > 0 else 2 if np.ptp(grid.points[:, 1]) > 0 else 1
     pl = pv.Plotter(off_screen=True, window_size=list(size))
     bar = {"title": field, "vertical": False, "position_x": 0.2, "position_y": 0.03, "width": 0.6}
-    if dim == 1:
-        pl.add_mesh(shown, scalars=field, line_width=8, scalar_bar_args=bar)
+    if dim == 1:    # a profile: the field drawn as the height of the line, coloured by it
+        v = np.asarray(shown.point_data[field], float)
+        span = float(np.ptp(v)) or 1.0
+        shown = shown.copy()
+        shown.points[:, 1] = (v - v.min()) / span * 0.4 * float(np.ptp(shown.points[:, 0]))
+        pl.add_mesh(shown, scalars=field, line_width=5, scalar_bar_args=bar)
     else:
         pl.add_mesh(shown, scalars=field, show_edges=particles, edge_color="grey",
                     scalar_bar_args=bar, opacity=0.6 if particles else 1.0)

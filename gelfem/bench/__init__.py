@@ -26,7 +26,7 @@ def bench(scene, out: Path, quick: bool = False, stability: bool = False, log=pr
     ``only``: names of the methods to run; ``grid``: a ``stability.Grid`` instead of the
     default one."""
     from . import plots
-    from .work_precision import COLUMNS, work_precision
+    from .work_precision import COLUMNS, time_to, work_precision
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -35,6 +35,12 @@ def bench(scene, out: Path, quick: bool = False, stability: bool = False, log=pr
     _write_csv(written["work_precision_csv"], COLUMNS, [r.as_dict() for r in rows])
     written["work_precision_png"] = plots.work_precision_png(rows, out / "work_precision.png")
     log(f"work-precision: {len(rows)} rows in {time.perf_counter() - t0:.1f} s")
+    for kind in ("cation_trajectory", "swelling_ratio_final"):
+        reach = {m: time_to(rows, m, kind, 1e-3) for m in dict.fromkeys(r.method for r in rows)}
+        reach = {m: t for m, t in reach.items() if math.isfinite(t)}
+        if reach:
+            log(f"  {kind} error 1e-3 first reached: "
+                + ", ".join(f"{m} {t:.3g} s" for m, t in sorted(reach.items(), key=lambda kv: kv[1])))
     if stability:
         from .stability import COLUMNS as SCOLS, stability as stability_map
         t1 = time.perf_counter()

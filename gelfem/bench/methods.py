@@ -113,7 +113,8 @@ def methods(scene, p: Plan) -> list[Method]:
                                        for t in p.tolerances["dG1"]),
                           f"{level} reference", model=level, note="level, tolerance"))
     out.append(Method("discrete elements",
-                      tuple(Setting(f"{n} cells/half side", lattice_overrides(n, scene)) for n in p.lattice_cells),
+                      tuple(Setting(f"{n} cells/half side", lattice_overrides(n, scene))
+                            for n in p.lattice_cells),
                       "statistical", model="discrete-element", lift_2d=True,
                       note="lattice size"))
     return out

@@ -140,11 +140,3 @@ def time_to(rows: list[Row], method: str, kind: str, target: float) -> float:
             f = (math.log(target) - math.log(e0)) / (math.log(e) - math.log(e0))
             return math.exp(math.log(w0) + f * (math.log(w) - math.log(w0)))
     return math.inf
-
-
-def slope(rows: list[Row], method: str, kind: str, x: str = "tolerance") -> float:
-    """Fitted exponent of error against the setting's number (tolerance, h/Debye, ...)."""
-    pts = [(float(r.setting.split()[-1]), r.error) for r in rows
-           if r.method == method and r.error_kind == kind and r.error]
-    xs, ys = np.log([p[0] for p in pts]), np.log([p[1] for p in pts])
-    return float(np.polyfit(xs, ys, 1)[0])

@@ -1,0 +1,102 @@
+"""gelfem view: off-screen pyvista pictures of runs (FE swelling gel from fields.pvd, a 1D run
+from fields.xdmf, DE particles from particles.xdmf): not one flat colour, and the drawn gel
+has the extent its swelling ratio says."""
+import json
+import math
+
+import numpy as np
+import pytest
+
+from conftest import ROOT, run_cli
+
+pytest.importorskip("pyvista")
+
+DE_SCENE = """model = "discrete-element"
+[geometry]
+dim = 2
+bath = [0.015, 0.015]
+gel = [0.005, 0.005]
+symmetry = "quarter"
+interface_size = 5.0e-4
+bulk_size = 5.0e-4
+cells = "quad"
+[time]
+end = 3000.0
+[discrete]
+chem_steps = 10
+"""
+
+
+def _run(tmp_path, text, name):
+    scene = tmp_path / f"{name}.toml"
+    scene.write_text(text)
+    out = tmp_path / name
+    p = run_cli(["run", scene, "--out", out])
+    assert p.returncode == 0, p.stderr[-3000:]
+    return out, json.loads((out / "summary.json").read_text())
+
+
+def _view(run, png, *extra):
+    p = run_cli(["view", run, "--out", png, *extra])
+    assert p.returncode == 0, p.stderr[-3000:]
+    return json.loads(png.with_suffix(".json").read_text())
+
+
+def _not_flat(png):
+    import matplotlib.image as mpimg
+    img = mpimg.imread(str(png))[..., :3]
+    grey = img.mean(axis=2)
+    assert grey.var() > 1e-3                               # not one flat colour
+    assert len(np.unique(img.reshape(-1, 3), axis=0)) > 50  # a colour map, not a few blocks
+
+
+DE_3D = {"dim = 2": "dim = 3", "[0.015, 0.015]": "[0.015, 0.015, 0.015]",
+         "[0.005, 0.005]": "[0.005, 0.005, 0.005]", '"quarter"': '"eighth"'}
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_de_particles_swollen_extent(tmp_path, dim):
+    text = DE_SCENE
+    if dim == 3:
+        for a, b in DE_3D.items():
+            text = text.replace(a, b)
+    out, summary = _run(tmp_path, text, "de")
+    end = _view(out, tmp_path / "end.png", "--field", "c_Na [mol/m^3]")
+    start = _view(out, tmp_path / "start.png", "--time", "0")
+    for v in (start, end):
+        _not_flat(tmp_path / f"{'end' if v is end else 'start'}.png")
+        assert v["source"] == "particles.xdmf" and v["warped"] and v["dim"] == dim
+    assert start["time"] == 0.0 and end["time"] == pytest.approx(3000.0)
+    # free swelling of the quarter/eighth lattice: every side stretched by Q^(1/dim)
+    # (measured to 4e-5 in 2D, 1e-5 in 3D)
+    side = 0.0025
+    assert start["gel_bounds"][1] == pytest.approx(side, rel=1e-12)
+    stretch = summary["swelling_ratio"] ** (1.0 / dim)
+    for axis in range(dim):
+        assert end["gel_bounds"][2 * axis + 1] == pytest.approx(side * stretch, rel=1e-3)
+
+
+def test_fe_swelling_gel_warped_extent(tmp_path):
+    text = (ROOT / "demos" / "swelling.toml").read_text()
+    text = text.replace("growth = 1.3", "growth = 1.6").replace("bulk_size = 2.5e-4", "bulk_size = 5e-4")
+    out, summary = _run(tmp_path, text.replace("end = 3000.0", "end = 0.01"), "swell")
+    v = _view(out, tmp_path / "swell.png")
+    _not_flat(tmp_path / "swell.png")
+    assert v["source"] == "fields.pvd" and v["warped"] and v["field"] == "c_Na [mol/m^3]"
+    # measured 1.336 at t = 0.01 s (trapped ions swell the gel at once), uniformly
+    Q = summary["swelling_ratio"]
+    assert Q > 1.3
+    assert v["gel_bounds"][1] == pytest.approx(0.0025 * math.sqrt(Q), rel=2e-3)   # measured 4e-4
+    assert v["gel_bounds"][3] == pytest.approx(0.0025 * math.sqrt(Q), rel=2e-3)
+    assert 0.8 < v["range"][0] < 1.0 and 2.3 < v["range"][1] < 2.6    # bath .. gel Na+
+
+
+def test_1d_run_from_xdmf_and_bad_field(tmp_path):
+    text = (ROOT / "demos" / "fixed_domain_1d.toml").read_text().replace("end = 3000.0", "end = 1.0")
+    out, _ = _run(tmp_path, text, "fd1")
+    v = _view(out, tmp_path / "fd1.png", "--field", "psi [V]")
+    _not_flat(tmp_path / "fd1.png")
+    assert v["source"] == "fields.xdmf" and v["dim"] == 1 and not v["warped"]
+    assert v["range"][0] < -0.01 < v["range"][1] < 1e-6    # Donnan potential in the gel; bath 0
+    p = run_cli(["view", out, "--out", tmp_path / "x.png", "--field", "nonsense"])
+    assert p.returncode == 2 and "--field" in p.stderr and "Traceback" not in p.stderr
