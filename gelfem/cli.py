@@ -112,6 +112,13 @@ def cmd_check(args) -> int:
 def cmd_bench(args) -> int:
     from .bench import bench
     scene = load(args.scene)
+    try:
+        from mpi4py import MPI
+        if MPI.COMM_WORLD.size > 1:
+            raise SceneError("gelfem bench: runs serially (wall times of one process); "
+                             "allowed: without mpirun")
+    except ImportError:  # pragma: no cover
+        pass
     for path in bench(scene, Path(args.out), quick=args.quick, stability=args.stability,
                       log=_print).values():
         _print(f"gelfem: wrote {Path(path).resolve()}")
@@ -120,7 +127,7 @@ def cmd_bench(args) -> int:
 
 def cmd_view(args) -> int:
     from .view import render
-    png = render(Path(args.scene), Path(args.out), field=args.field, time=args.time)
+    png = _on_rank0(lambda: render(Path(args.scene), Path(args.out), field=args.field, time=args.time))
     _print(f"gelfem: wrote {png.resolve()}")
     return 0
 

@@ -96,8 +96,9 @@ def test_dg1_reaches_1e3_faster_than_dg0(wp, kind):
 
 def test_dg2_error_falls_faster_than_dg1(wp):
     """Work-precision slopes against the work (slabs) as the tolerance tightens: fitted
-    exponents of the trajectory error, measured -2.75 (dG1) and -3.75 (dG2); against the
-    tolerance itself dG2's error falls more slowly (it is 20x smaller at the loosest)."""
+    exponents of the trajectory error, measured -2.78 (dG1) and -3.70 (dG2); against the
+    tolerance itself dG2's error falls more slowly (exponents 1.01 and 0.71: it is 20x smaller
+    at the loosest)."""
     slopes = {}
     for m in ("dG1", "dG2"):
         pts = _points(wp, m, "cation_trajectory")
