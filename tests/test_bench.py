@@ -174,3 +174,11 @@ def test_levels_enter_when_the_scene_accepts_them():
         assert (reason is None) == (m.model in scn.MODELS)
         if reason:
             assert m.model in reason and "not accepted" in reason
+
+
+def test_cli_bench_bad_input(tmp_path):
+    from conftest import run_cli
+    p = run_cli(["bench", tmp_path / "missing.toml", "--out", tmp_path / "o", "--quick"])
+    assert p.returncode == 2 and "scene file" in p.stderr and "Traceback" not in p.stderr
+    p = run_cli(["bench", "--help"])
+    assert p.returncode == 0 and "--stability" in p.stdout and "--quick" in p.stdout

@@ -158,7 +158,7 @@ def skip_reason(method: Method, scene) -> str | None:
     if model not in scn.MODELS:
         return f"model {model!r} is not accepted by gelfem.scene (allowed: {', '.join(scn.MODELS)})"
     if method.kind == "window" and scene.model != "chemo-electric":
-        return "the staggered coupling exists for the chemo-electric model only"
+        return "the first-steps window (staggered against monolithic) is for the chemo-electric model only"
     if method.model is None and scene.model not in FE_MODELS:
         return f"needs a field model (chemo-electric or chemo-electro-mechanical), scene is {scene.model!r}"
     return None
