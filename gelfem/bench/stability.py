@@ -24,7 +24,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import tempfile
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -97,8 +99,6 @@ def de_relaxation(scene, dt_factor: float, damping: float, guarded: bool) -> tup
     from ..de.lattice import from_msh
     from ..geometry.build import write_msh
     from ..theory.statistical import equilibrium
-    import tempfile
-    from pathlib import Path
     with tempfile.TemporaryDirectory(prefix="gelfem-bench-") as tmp:
         write_msh(scene, Path(tmp) / "gel.msh")
         lat = from_msh(Path(tmp) / "gel.msh")
@@ -126,7 +126,8 @@ def de_relaxation(scene, dt_factor: float, damping: float, guarded: bool) -> tup
     Q = float(dem.dual_volumes(st.x, lat.cells, lat.n).sum() / lat.volume0.sum())
     if not math.isfinite(Q):
         return "diverged", math.nan
-    err = abs(Q - equilibrium(scene)["swelling_ratio"]) / equilibrium(scene)["swelling_ratio"]
+    Q_stat = equilibrium(scene)["swelling_ratio"]
+    err = abs(Q - Q_stat) / Q_stat
     return outcome(True, err), err
 
 
