@@ -129,12 +129,15 @@ def _field(stab, prefix):
 
 
 def test_staggered_diverges_above_charge_relaxation_time(stab):
+    """From 10 tau on the staggered scheme never gives a right answer; with the log variable
+    it diverges on every mesh (with the concentration variable the space charge sometimes
+    stays bounded within the 10 steps: "wrong", measured on the full grid at h/Debye >= 0.5)."""
     rows = _field(stab, "staggered")
     assert rows
     for r in rows:
         if r["dt_over_tau"] >= 10:
             assert r["outcome"] != "converged", r
-            if r["h_over_debye"] <= 1:
+            if r["method"].endswith("log"):
                 assert r["outcome"] == "diverged", r
         if r["dt_over_tau"] <= 0.5:
             assert r["outcome"] != "diverged", r
@@ -157,7 +160,8 @@ def test_de_refused_above_critical_step(stab):
         assert (r["outcome"] == "refused") == (r["dt_over_tau"] > 1), r
         if r["dt_over_tau"] <= 1:
             assert r["outcome"] == "converged" and r["error"] < 1e-4, r
-    # what the refusal prevents: velocity Verlet blows up at twice the critical step
+    # what the refusal prevents: velocity Verlet blows up at twice the critical step (at this
+    # damping; twice the critical damping of the lowest mode survives it, full grid)
     assert all(r["outcome"] == "diverged" for r in free if r["dt_over_tau"] >= 2)
 
 
