@@ -8,6 +8,7 @@ PLATFORM.md). ``pyvista_module`` is the one place that imports pyvista; when dol
 already in the process, ``render`` draws in a fresh interpreter instead. No X display is
 needed: the pip vtk wheel falls back to EGL or OSMesa (Debian libegl1 libegl-mesa0
 libosmesa6)."""
+
 from __future__ import annotations
 
 import json
@@ -28,12 +29,12 @@ DISPLACEMENT = "displacement [m]"
 
 @dataclass
 class Snapshot:
-    points: np.ndarray          # (n, 3) reference positions, m
-    cells: np.ndarray           # (nc, k) point indices
-    cell_type: str              # a key of VTK_CELLS
-    fields: dict                # name -> (n,) or (n, 3)
+    points: np.ndarray  # (n, 3) reference positions, m
+    cells: np.ndarray  # (nc, k) point indices
+    cell_type: str  # a key of VTK_CELLS
+    fields: dict  # name -> (n,) or (n, 3)
     time: float
-    times: tuple                # every time in the file
+    times: tuple  # every time in the file
     source: str
     particles: bool = False
 
@@ -44,8 +45,9 @@ def pyvista_module():
     try:
         import pyvista
     except ImportError:  # pragma: no cover - install.sh installs it
-        raise SceneError("gelfem view: needs pyvista (pip install pyvista, or "
-                         "pip install -e .[view])") from None
+        raise SceneError(
+            "gelfem view: needs pyvista (pip install pyvista, or pip install -e .[view])"
+        ) from None
     pyvista.OFF_SCREEN = True
     return pyvista
 
@@ -53,6 +55,7 @@ def pyvista_module():
 def _no_x_display() -> None:
     """Without X, ask VTK for EGL first (it would try X, warn, then fall back)."""
     import os
+
     if not os.environ.get("DISPLAY"):
         os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
 
@@ -60,6 +63,7 @@ def _no_x_display() -> None:
 # ------------------------------------------------------------------ reading
 def _h5(run: Path, item, cache) -> np.ndarray:
     import h5py
+
     fname, path = item.text.strip().split(":", 1)
     if fname not in cache:
         cache[fname] = h5py.File(run / fname, "r")
@@ -103,8 +107,16 @@ def read_xdmf(path: Path, time: float | None) -> Snapshot:
     finally:
         for f in cache.values():
             f.close()
-    return Snapshot(points, cells.reshape(len(cells), -1), kind, fields, t, tuple(times), str(path),
-                    particles=path.name.startswith("particles"))
+    return Snapshot(
+        points,
+        cells.reshape(len(cells), -1),
+        kind,
+        fields,
+        t,
+        tuple(times),
+        str(path),
+        particles=path.name.startswith("particles"),
+    )
 
 
 def read_pvd(path: Path, time: float | None, pv) -> tuple[object, float, tuple]:
@@ -121,8 +133,10 @@ def find_output(run: Path) -> Path:
     for name in ("fields.pvd", "fields.xdmf", "particles.xdmf"):
         if (run / name).is_file():
             return run / name
-    raise SceneError(f"RUN_DIR: {run} holds none of fields.pvd, fields.xdmf, particles.xdmf "
-                     "(a run with output.xdmf = true writes them)")
+    raise SceneError(
+        f"RUN_DIR: {run} holds none of fields.pvd, fields.xdmf, particles.xdmf "
+        "(a run with output.xdmf = true writes them)"
+    )
 
 
 def _grid(snap: Snapshot, pv):
@@ -144,8 +158,9 @@ def default_field(names) -> str:
 
 
 # ------------------------------------------------------------------ drawing
-def _draw(run: Path, png: Path, field: str | None, time: float | None,
-          camera_bounds=None, size=(900, 700)) -> dict:
+def _draw(
+    run: Path, png: Path, field: str | None, time: float | None, camera_bounds=None, size=(900, 700)
+) -> dict:
     pv = pyvista_module()
     src = find_output(run)
     if src.suffix == ".pvd":
@@ -164,22 +179,34 @@ def _draw(run: Path, png: Path, field: str | None, time: float | None,
     dim = 3 if np.ptp(grid.points[:, 2]) > 0 else 2 if np.ptp(grid.points[:, 1]) > 0 else 1
     pl = pv.Plotter(off_screen=True, window_size=list(size))
     bar = {"title": field, "vertical": False, "position_x": 0.2, "position_y": 0.03, "width": 0.6}
-    if dim == 1:    # a profile: the field drawn as the height of the line, coloured by it
+    if dim == 1:  # a profile: the field drawn as the height of the line, coloured by it
         v = np.asarray(shown.point_data[field], float)
         span = float(np.ptp(v)) or 1.0
         shown = shown.copy()
         shown.points[:, 1] = (v - v.min()) / span * 0.4 * float(np.ptp(shown.points[:, 0]))
         pl.add_mesh(shown, scalars=field, line_width=5, scalar_bar_args=bar)
     else:
-        pl.add_mesh(shown, scalars=field, show_edges=particles, edge_color="grey",
-                    scalar_bar_args=bar, opacity=0.6 if particles else 1.0)
+        pl.add_mesh(
+            shown,
+            scalars=field,
+            show_edges=particles,
+            edge_color="grey",
+            scalar_bar_args=bar,
+            opacity=0.6 if particles else 1.0,
+        )
     if particles:
         cloud = pv.PolyData(np.asarray(shown.points))
         cloud.point_data[field] = np.asarray(shown.point_data[field])
-        pl.add_mesh(cloud, scalars=field, render_points_as_spheres=True,
-                    point_size=int(np.clip(300 / np.sqrt(cloud.n_points), 4, 16)), show_scalar_bar=False)
-    pl.add_text(f"{run.name}: {field}, t = {t:.4g} s" + (" (warped by displacement)" if warped else ""),
-                font_size=9)
+        pl.add_mesh(
+            cloud,
+            scalars=field,
+            render_points_as_spheres=True,
+            point_size=int(np.clip(300 / np.sqrt(cloud.n_points), 4, 16)),
+            show_scalar_bar=False,
+        )
+    pl.add_text(
+        f"{run.name}: {field}, t = {t:.4g} s" + (" (warped by displacement)" if warped else ""), font_size=9
+    )
     if dim == 3:
         pl.view_isometric()
     else:
@@ -190,11 +217,19 @@ def _draw(run: Path, png: Path, field: str | None, time: float | None,
     pl.screenshot(str(png))
     pl.close()
     gel = _gel_bounds(shown)
-    return {"png": str(png), "source": src.name, "field": field, "time": t, "times": list(times),
-            "warped": warped, "dim": dim, "points": int(shown.n_points),
-            "bounds": [float(b) for b in shown.bounds],
-            "gel_bounds": None if gel is None else [float(b) for b in gel],
-            "range": [float(np.nanmin(shown.point_data[field])), float(np.nanmax(shown.point_data[field]))]}
+    return {
+        "png": str(png),
+        "source": src.name,
+        "field": field,
+        "time": t,
+        "times": list(times),
+        "warped": warped,
+        "dim": dim,
+        "points": int(shown.n_points),
+        "bounds": [float(b) for b in shown.bounds],
+        "gel_bounds": None if gel is None else [float(b) for b in gel],
+        "range": [float(np.nanmin(shown.point_data[field])), float(np.nanmax(shown.point_data[field]))],
+    }
 
 
 def _gel_bounds(grid):
@@ -208,15 +243,17 @@ def _gel_bounds(grid):
     return np.column_stack([pts.min(axis=0), pts.max(axis=0)]).ravel()
 
 
-def render(run: Path, png: Path, field: str | None = None, time: float | None = None,
-           camera_bounds=None) -> Path:
+def render(
+    run: Path, png: Path, field: str | None = None, time: float | None = None, camera_bounds=None
+) -> Path:
     """Draw RUN_DIR's fields into ``png``; returns the path (details in ``png``.json)."""
     run, png = Path(run), Path(png)
     if not run.is_dir():
         raise SceneError(f"RUN_DIR: {run} is not a directory")
     if "dolfinx" in sys.modules and "vtkmodules" not in sys.modules:
-        args = json.dumps({"run": str(run), "png": str(png), "field": field, "time": time,
-                           "camera_bounds": camera_bounds})
+        args = json.dumps(
+            {"run": str(run), "png": str(png), "field": field, "time": time, "camera_bounds": camera_bounds}
+        )
         p = subprocess.run([sys.executable, "-m", "gelfem.view", args], capture_output=True, text=True)
         if p.returncode == 2:
             raise SceneError(p.stderr.strip().splitlines()[-1])
@@ -228,7 +265,7 @@ def render(run: Path, png: Path, field: str | None = None, time: float | None = 
     return png
 
 
-def _main(argv) -> int:   # the fresh interpreter of ``render``
+def _main(argv) -> int:  # the fresh interpreter of ``render``
     a = json.loads(argv[0])
     try:
         render(Path(a["run"]), Path(a["png"]), a["field"], a["time"], a["camera_bounds"])

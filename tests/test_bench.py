@@ -1,5 +1,6 @@
 """gelfem bench (issue 13): the claims about the methods, asserted from the CSV files the bench
 writes for the quick 1D scene (demos/bench_1d.toml), not typed in."""
+
 import csv
 import math
 
@@ -16,11 +17,23 @@ def bench_out(tmp_path_factory):
     from gelfem.bench import bench
     from gelfem.bench.stability import Grid
     from gelfem.scene import load
+
     out = tmp_path_factory.mktemp("bench")
-    grid = Grid(dt_over_tau=(0.1, 0.5, 10.0, 1e3, 1e6), h_over_debye=(0.25, 4.0),
-                de_dt_over_critical=(0.5, 0.9, 1.1, 2.0), de_damping=(0.9,))
-    bench(load(ROOT / "demos" / "bench_1d.toml"), out, quick=True, stability=True,
-          log=lambda *a: None, only=METHODS, grid=grid)
+    grid = Grid(
+        dt_over_tau=(0.1, 0.5, 10.0, 1e3, 1e6),
+        h_over_debye=(0.25, 4.0),
+        de_dt_over_critical=(0.5, 0.9, 1.1, 2.0),
+        de_damping=(0.9,),
+    )
+    bench(
+        load(ROOT / "demos" / "bench_1d.toml"),
+        out,
+        quick=True,
+        stability=True,
+        log=lambda *a: None,
+        only=METHODS,
+        grid=grid,
+    )
     return out
 
 
@@ -89,7 +102,7 @@ def test_dg1_reaches_1e3_faster_than_dg0(wp, kind):
     """Measured (unloaded machine): dG1 at 0.15 s (its loosest tolerance), dG0 ~0.25 s."""
     t1, t0 = _time_to(wp, "dG1", kind, 1e-3), _time_to(wp, "dG0", kind, 1e-3)
     assert t1 < math.inf
-    if t0 == math.inf:   # dG0 never got there: it must have spent longer trying
+    if t0 == math.inf:  # dG0 never got there: it must have spent longer trying
         t0 = max(r["wall_time"] for r in _points(wp, "dG0", kind))
     assert t1 < t0, (t1, t0)
 
@@ -121,7 +134,7 @@ def test_concentration_variable_wrong_on_coarse_meshes_log_not(wp):
     for s in coarse:
         assert conc[s] > 2e-3 and conc[s] > 100 * log[s], (s, conc[s], log[s])
     rate = np.polyfit(np.log([h[s] for s in conc]), np.log([conc[s] for s in conc]), 1)[0]
-    assert rate > 0.8, rate          # measured 1.25: grows with the cell size
+    assert rate > 0.8, rate  # measured 1.25: grows with the cell size
 
 
 def _field(stab, prefix):
@@ -148,8 +161,9 @@ def test_monolithic_converges_on_the_whole_grid(stab):
     assert len(rows) == 2 * 2 * 5
     assert all(r["outcome"] != "diverged" for r in rows)
     # past the double layer's relaxation the log variable is right on every mesh
-    assert all(r["outcome"] == "converged" for r in rows
-               if r["method"].endswith("log") and r["dt_over_tau"] >= 10)
+    assert all(
+        r["outcome"] == "converged" for r in rows if r["method"].endswith("log") and r["dt_over_tau"] >= 10
+    )
 
 
 def test_de_refused_above_critical_step(stab):
@@ -170,6 +184,7 @@ def test_levels_enter_when_the_scene_accepts_them():
     model, and are skipped with a reason otherwise."""
     from gelfem import scene as scn
     from gelfem.bench import methods as mt
+
     s = scn.load(ROOT / "demos" / "bench_1d.toml")
     levels = [m for m in mt.methods(s, mt.plan(True)) if m.name in ("electroneutral", "porous-media")]
     assert len(levels) == 2
@@ -182,6 +197,7 @@ def test_levels_enter_when_the_scene_accepts_them():
 
 def test_cli_bench_bad_input(tmp_path):
     from conftest import run_cli
+
     p = run_cli(["bench", tmp_path / "missing.toml", "--out", tmp_path / "o", "--quick"])
     assert p.returncode == 2 and "scene file" in p.stderr and "Traceback" not in p.stderr
     p = run_cli(["bench", "--help"])

@@ -1,6 +1,7 @@
 """gelfem view: off-screen pyvista pictures of runs (FE swelling gel from fields.pvd, a 1D run
 from fields.xdmf, DE particles from particles.xdmf): not one flat colour, and the drawn gel
 has the extent its swelling ratio says."""
+
 import json
 import math
 
@@ -44,14 +45,19 @@ def _view(run, png, *extra):
 
 def _not_flat(png):
     import matplotlib.image as mpimg
+
     img = mpimg.imread(str(png))[..., :3]
     grey = img.mean(axis=2)
-    assert grey.var() > 1e-3                               # not one flat colour
+    assert grey.var() > 1e-3  # not one flat colour
     assert len(np.unique(img.reshape(-1, 3), axis=0)) > 50  # a colour map, not a few blocks
 
 
-DE_3D = {"dim = 2": "dim = 3", "[0.015, 0.015]": "[0.015, 0.015, 0.015]",
-         "[0.005, 0.005]": "[0.005, 0.005, 0.005]", '"quarter"': '"eighth"'}
+DE_3D = {
+    "dim = 2": "dim = 3",
+    "[0.015, 0.015]": "[0.015, 0.015, 0.015]",
+    "[0.005, 0.005]": "[0.005, 0.005, 0.005]",
+    '"quarter"': '"eighth"',
+}
 
 
 @pytest.mark.parametrize("dim", [2, 3])
@@ -86,9 +92,9 @@ def test_fe_swelling_gel_warped_extent(tmp_path):
     # measured 1.336 at t = 0.01 s (trapped ions swell the gel at once), uniformly
     Q = summary["swelling_ratio"]
     assert Q > 1.3
-    assert v["gel_bounds"][1] == pytest.approx(0.0025 * math.sqrt(Q), rel=2e-3)   # measured 4e-4
+    assert v["gel_bounds"][1] == pytest.approx(0.0025 * math.sqrt(Q), rel=2e-3)  # measured 4e-4
     assert v["gel_bounds"][3] == pytest.approx(0.0025 * math.sqrt(Q), rel=2e-3)
-    assert 0.8 < v["range"][0] < 1.0 and 2.3 < v["range"][1] < 2.6    # bath .. gel Na+
+    assert 0.8 < v["range"][0] < 1.0 and 2.3 < v["range"][1] < 2.6  # bath .. gel Na+
 
 
 def test_1d_run_from_xdmf_and_bad_field(tmp_path):
@@ -97,6 +103,6 @@ def test_1d_run_from_xdmf_and_bad_field(tmp_path):
     v = _view(out, tmp_path / "fd1.png", "--field", "psi [V]")
     _not_flat(tmp_path / "fd1.png")
     assert v["source"] == "fields.xdmf" and v["dim"] == 1 and not v["warped"]
-    assert v["range"][0] < -0.01 < v["range"][1] < 1e-6    # Donnan potential in the gel; bath 0
+    assert v["range"][0] < -0.01 < v["range"][1] < 1e-6  # Donnan potential in the gel; bath 0
     p = run_cli(["view", out, "--out", tmp_path / "x.png", "--field", "nonsense"])
     assert p.returncode == 2 and "--field" in p.stderr and "Traceback" not in p.stderr

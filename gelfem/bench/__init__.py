@@ -3,6 +3,7 @@ time, one curve per method, one point per setting) and the stability map of the 
 
 Writes DIR/work_precision.csv + .png and, with ``stability``, DIR/stability.csv + .png.
 Every run is in this process (dolfinx imported and forms compiled once), serial."""
+
 from __future__ import annotations
 
 import csv
@@ -16,17 +17,29 @@ def _write_csv(path: Path, columns, rows: list[dict]) -> None:
         w = csv.DictWriter(fh, fieldnames=list(columns), extrasaction="ignore")
         w.writeheader()
         for r in rows:
-            w.writerow({k: ("" if v is None or (isinstance(v, float) and math.isnan(v)) else
-                            f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
+            w.writerow(
+                {
+                    k: (
+                        ""
+                        if v is None or (isinstance(v, float) and math.isnan(v))
+                        else f"{v:.6g}"
+                        if isinstance(v, float)
+                        else v
+                    )
+                    for k, v in r.items()
+                }
+            )
 
 
-def bench(scene, out: Path, quick: bool = False, stability: bool = False, log=print,
-          only=None, grid=None) -> dict:
+def bench(
+    scene, out: Path, quick: bool = False, stability: bool = False, log=print, only=None, grid=None
+) -> dict:
     """Run the work-precision chart (and the stability map); return the paths written.
     ``only``: names of the methods to run; ``grid``: a ``stability.Grid`` instead of the
     default one."""
     from . import plots
     from .work_precision import COLUMNS, time_to, work_precision
+
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -39,10 +52,13 @@ def bench(scene, out: Path, quick: bool = False, stability: bool = False, log=pr
         reach = {m: time_to(rows, m, kind, 1e-3) for m in dict.fromkeys(r.method for r in rows)}
         reach = {m: t for m, t in reach.items() if math.isfinite(t)}
         if reach:
-            log(f"  {kind} error 1e-3 first reached: "
-                + ", ".join(f"{m} {t:.3g} s" for m, t in sorted(reach.items(), key=lambda kv: kv[1])))
+            log(
+                f"  {kind} error 1e-3 first reached: "
+                + ", ".join(f"{m} {t:.3g} s" for m, t in sorted(reach.items(), key=lambda kv: kv[1]))
+            )
     if stability:
         from .stability import COLUMNS as SCOLS, stability as stability_map
+
         t1 = time.perf_counter()
         srows = stability_map(scene, quick, log, grid)
         written["stability_csv"] = out / "stability.csv"

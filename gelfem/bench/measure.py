@@ -4,6 +4,7 @@ the errors of a history against a reference history.
 
 FE runs call the runner functions in this process (dolfinx and the forms are imported and
 compiled once); DE and statistical runs are numpy only."""
+
 from __future__ import annotations
 
 import contextlib
@@ -19,14 +20,15 @@ from pathlib import Path
 import numpy as np
 
 FIELD_MODELS = ("chemo-electric", "chemo-electro-mechanical")
-SHORT_RUN = 2.0     # s: runs shorter than this are timed as the best of 3
+SHORT_RUN = 2.0  # s: runs shorter than this are timed as the best of 3
 
 
 @dataclass(frozen=True)
 class History:
     """What a run saved, by name: times (s) and per-quantity series."""
+
     t: np.ndarray
-    series: dict            # quantity name -> array over t
+    series: dict  # quantity name -> array over t
     summary: dict
 
 
@@ -55,15 +57,19 @@ def runner(model: str):
     """The run function of a model: the package's ``gelfem.run`` when it exists (one entry
     for every level), else the model's own runner."""
     import gelfem
+
     if hasattr(gelfem, "run"):
         return lambda scene, out: gelfem.run(scene, out)
     if model in FIELD_MODELS:
         from ..fem.runner import run
+
         return run
     if model == "discrete-element":
         from ..de.runner import run as de_run
+
         return lambda scene, out: de_run(scene, out, log=lambda *a: None)
     from ..theory.statistical import run as stat_run
+
     return stat_run
 
 
@@ -105,7 +111,7 @@ def read_history(path: Path, scene, summary: dict) -> History:
     cat = cation(scene)
     if f"gel_centre_{cat} [mol/m^3]" in col:
         series["cation"] = col[f"gel_centre_{cat} [mol/m^3]"]
-    elif "gel_centre_fixed [mol/m^3]" in col:    # DE: c+ = c- + c_A (electroneutral)
+    elif "gel_centre_fixed [mol/m^3]" in col:  # DE: c+ = c- + c_A (electroneutral)
         anion = next(k for k in col if k.startswith("gel_centre_") and "fixed" not in k)
         series["cation"] = col[anion] + col["gel_centre_fixed [mol/m^3]"]
     if "gel_centre_psi [V]" in col:
@@ -125,6 +131,7 @@ def errors(hist: History, ref: History) -> dict:
     reference between its own saved times (monotone cubic in log t, so that the measure is
     not the reference's linear-interpolation error)."""
     from scipy.interpolate import PchipInterpolator
+
     out = {}
     for name, values in hist.series.items():
         if name not in ref.series:

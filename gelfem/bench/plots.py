@@ -1,5 +1,6 @@
 """Pictures of the benchmark data (matplotlib, Agg): the work-precision chart (one panel per
 error kind, one curve per method, log-log) and the stability map (one heat map per method)."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -12,8 +13,10 @@ COLOURS = ("#2ca02c", "#ff7f0e", "#d62728", "#7f7f7f")
 
 def _plt():
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     return plt
 
 
@@ -26,8 +29,11 @@ def work_precision_png(rows, path: Path) -> Path:
     fig, axes = plt.subplots(nrow, cols, figsize=(5.2 * cols, 4.2 * nrow), squeeze=False)
     for ax, kind in zip(axes.flat, kinds):
         for method in dict.fromkeys(r.method for r in rows if r.error_kind == kind):
-            pts = sorted((r.wall_time, r.error) for r in rows
-                         if r.method == method and r.error_kind == kind and r.error and r.error > 0)
+            pts = sorted(
+                (r.wall_time, r.error)
+                for r in rows
+                if r.method == method and r.error_kind == kind and r.error and r.error > 0
+            )
             if pts:
                 w, e = zip(*pts)
                 ax.loglog(w, e, "o-", label=method, ms=4)
@@ -36,7 +42,7 @@ def work_precision_png(rows, path: Path) -> Path:
         ax.set_title(kind.replace("_", " "), fontsize=10)
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7)
-    for ax in list(axes.flat)[len(kinds):]:
+    for ax in list(axes.flat)[len(kinds) :]:
         ax.axis("off")
     skipped = [f"{r.method}: {r.note}" for r in rows if r.error_kind == "skipped"]
     if skipped:
@@ -52,6 +58,7 @@ def stability_png(rows, path: Path) -> Path:
     plt = _plt()
     from matplotlib.colors import ListedColormap
     from matplotlib.patches import Patch
+
     methods = list(dict.fromkeys(r["method"] for r in rows))
     cols = min(len(methods), 4)
     nrow = -(-len(methods) // cols)
@@ -71,10 +78,14 @@ def stability_png(rows, path: Path) -> Path:
         ax.set_xlabel(xl, fontsize=8)
         ax.set_ylabel(yl, fontsize=8)
         ax.set_title(method, fontsize=9)
-    for ax in list(axes.flat)[len(methods):]:
+    for ax in list(axes.flat)[len(methods) :]:
         ax.axis("off")
-    fig.legend(handles=[Patch(color=c, label=o) for o, c in zip(OUTCOMES, COLOURS)],
-               loc="lower center", ncol=len(OUTCOMES), fontsize=8)
+    fig.legend(
+        handles=[Patch(color=c, label=o) for o, c in zip(OUTCOMES, COLOURS)],
+        loc="lower center",
+        ncol=len(OUTCOMES),
+        fontsize=8,
+    )
     fig.suptitle("stability map")
     fig.tight_layout(rect=(0, 0.06, 1, 0.96))
     fig.savefig(path, dpi=110)

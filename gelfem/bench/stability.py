@@ -20,6 +20,7 @@ the damping (fraction of critical for the lowest mode). "gelfem" is the integrat
 runs use it, which refuses a step above the critical one (outcome "refused"); "unguarded"
 is the same velocity Verlet with the guard lifted, to show what the refusal prevents.
 Error: the final swelling ratio against the statistical theory."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -48,11 +49,15 @@ class Grid:
 
 def grid(quick: bool) -> Grid:
     if quick:
-        return Grid((1e-2, 1e-1, 0.5, 1.0, 10.0, 1e2, 1e4, 1e6), (0.1, 1.0, 10.0),
-                    (0.5, 0.9, 1.1, 2.0), (0.3, 0.9))
-    return Grid((1e-2, 1e-1, 0.5, 1.0, 2.0, 10.0, 1e2, 1e3, 1e4, 1e5, 1e6),
-                (0.1, 0.25, 0.5, 1.0, 2.0, 4.0, 10.0), (0.25, 0.5, 0.9, 1.1, 1.5, 2.0),
-                (0.1, 0.3, 0.9, 2.0))
+        return Grid(
+            (1e-2, 1e-1, 0.5, 1.0, 10.0, 1e2, 1e4, 1e6), (0.1, 1.0, 10.0), (0.5, 0.9, 1.1, 2.0), (0.3, 0.9)
+        )
+    return Grid(
+        (1e-2, 1e-1, 0.5, 1.0, 2.0, 10.0, 1e2, 1e3, 1e4, 1e5, 1e6),
+        (0.1, 0.25, 0.5, 1.0, 2.0, 4.0, 10.0),
+        (0.25, 0.5, 0.9, 1.1, 1.5, 2.0),
+        (0.1, 0.3, 0.9, 2.0),
+    )
 
 
 def outcome(ok: bool, error: float) -> str:
@@ -64,6 +69,7 @@ def outcome(ok: bool, error: float) -> str:
 def field_map(scene, g: Grid, log=print) -> list[dict]:
     from ..geometry.box import smallest_debye
     from . import stepping
+
     s0 = mt.base(scene).with_(time={"scheme": "dG0"})
     debye = smallest_debye(s0)
     rows = []
@@ -80,15 +86,30 @@ def field_map(scene, g: Grid, log=print) -> list[dict]:
                 for f in g.dt_over_tau:
                     with measure.quiet():
                         w = stepping.window(d, coupling, f * d.tau, STEPS)
-                    err = max(float(measure.relative(w.values[k], refs[f][k]))
-                              for k in ("cation", "donnan_potential")) if w.outcome_ok else math.nan
+                    err = (
+                        max(
+                            float(measure.relative(w.values[k], refs[f][k]))
+                            for k in ("cation", "donnan_potential")
+                        )
+                        if w.outcome_ok
+                        else math.nan
+                    )
                     res = outcome(w.outcome_ok, err)
-                    rows.append({"method": f"{coupling}, {var}", "dt_over_tau": f,
-                                 "h_over_debye": float(f"{d.h_over_debye:.3g}"), "outcome": res,
-                                 "error": err, "axes": "dt/tau, h_min/Debye"})
+                    rows.append(
+                        {
+                            "method": f"{coupling}, {var}",
+                            "dt_over_tau": f,
+                            "h_over_debye": float(f"{d.h_over_debye:.3g}"),
+                            "outcome": res,
+                            "error": err,
+                            "axes": "dt/tau, h_min/Debye",
+                        }
+                    )
                     line.append(res[0])
-                log(f"  {coupling:>10s} {var:>13s} h/Debye {r:5g}: {''.join(line)}  "
-                    f"(dt/tau {', '.join(f'{f:g}' for f in g.dt_over_tau)})")
+                log(
+                    f"  {coupling:>10s} {var:>13s} h/Debye {r:5g}: {''.join(line)}  "
+                    f"(dt/tau {', '.join(f'{f:g}' for f in g.dt_over_tau)})"
+                )
     return rows
 
 
@@ -99,21 +120,22 @@ def de_relaxation(scene, dt_factor: float, damping: float, guarded: bool) -> tup
     from ..de.lattice import from_msh
     from ..geometry.build import write_msh
     from ..theory.statistical import equilibrium
+
     with tempfile.TemporaryDirectory(prefix="gelfem-bench-") as tmp:
         write_msh(scene, Path(tmp) / "gel.msh")
         lat = from_msh(Path(tmp) / "gel.msh")
     m = dem.build(scene.with_(discrete={"damping": damping}), lat)
     crit = m.integrator.dt_crit
     try:
-        integ = dataclasses.replace(m.integrator, dt=dt_factor * crit,
-                                    dt_crit=crit if guarded else math.inf)
+        integ = dataclasses.replace(m.integrator, dt=dt_factor * crit, dt_crit=crit if guarded else math.inf)
     except UnstableStep:
         return "refused", math.nan
     m = dataclasses.replace(m, integrator=integ)
     ch = dem.initial_chemistry(m)
     st = integ.start(dem.start_state(m), lat.L0.copy())
-    times = np.concatenate([[0.0], np.geomspace(scene.time.end * 1e-4, scene.time.end,
-                                                scene.discrete.chem_steps)])
+    times = np.concatenate(
+        [[0.0], np.geomspace(scene.time.end * 1e-4, scene.time.end, scene.discrete.chem_steps)]
+    )
     f_tol = float(np.abs(m.beams.ka).max() * lat.L0.min() * 1e-7)
     salt = scene.bath.salt
     try:
@@ -142,12 +164,21 @@ def de_map(scene, g: Grid, log=print) -> list[dict]:
             line = []
             for f in g.de_dt_over_critical:
                 res, err = de_relaxation(s, f, damp, guarded)
-                rows.append({"method": name, "dt_over_tau": f, "h_over_debye": damp,
-                             "outcome": res, "error": err,
-                             "axes": "dt/critical step, damping (fraction of critical)"})
+                rows.append(
+                    {
+                        "method": name,
+                        "dt_over_tau": f,
+                        "h_over_debye": damp,
+                        "outcome": res,
+                        "error": err,
+                        "axes": "dt/critical step, damping (fraction of critical)",
+                    }
+                )
                 line.append(res[0])
-            log(f"  {name:>24s} damping {damp:4g}: {''.join(line)}  "
-                f"(dt/critical {', '.join(f'{f:g}' for f in g.de_dt_over_critical)})")
+            log(
+                f"  {name:>24s} damping {damp:4g}: {''.join(line)}  "
+                f"(dt/critical {', '.join(f'{f:g}' for f in g.de_dt_over_critical)})"
+            )
     return rows
 
 
@@ -157,7 +188,9 @@ def stability(scene, quick: bool, log=print, g: Grid | None = None) -> list[dict
     if scene.model == "chemo-electric":
         rows += field_map(scene, g, log)
     else:
-        log(f"stability: field map skipped (the staggered coupling exists for the chemo-electric "
-            f"model only; scene is {scene.model!r})")
+        log(
+            f"stability: field map skipped (the staggered coupling exists for the chemo-electric "
+            f"model only; scene is {scene.model!r})"
+        )
     rows += de_map(scene, g, log)
     return rows

@@ -5,6 +5,7 @@ stability map and by the staggered/monolithic work-precision window.
 The chemo-electric problem is built and equilibrated once per scene (``Disturbed``); every
 window restarts from that equilibrium. Newton stops are the tight ones the runner asks for
 below 1 us steps."""
+
 from __future__ import annotations
 
 import time
@@ -12,17 +13,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-TIGHT_NEWTON = {"newton_atol": 1e-14, "newton_rtol": 1e-12, "newton_stol": 1e-12,
-                "newton_max_it": 40}
-BLOW_UP = 20.0      # staggered: the space charge grew this much above its start: diverged
+TIGHT_NEWTON = {"newton_atol": 1e-14, "newton_rtol": 1e-12, "newton_stol": 1e-12, "newton_max_it": 40}
+BLOW_UP = 20.0  # staggered: the space charge grew this much above its start: diverged
 
 
 @dataclass
 class Disturbed:
     prob: object
-    start: np.ndarray       # w1 in equilibrium with the initial bath
-    tau: float              # charge-relaxation time, s
-    probes: tuple           # NodeProbes: gel centre, gel face (x-axis), far bath boundary
+    start: np.ndarray  # w1 in equilibrium with the initial bath
+    tau: float  # charge-relaxation time, s
+    probes: tuple  # NodeProbes: gel centre, gel face (x-axis), far bath boundary
 
     @property
     def h_over_debye(self) -> float:
@@ -31,9 +31,9 @@ class Disturbed:
 
 @dataclass(frozen=True)
 class Window:
-    outcome_ok: bool        # every step converged and finite (staggered: no blow-up)
-    wall: float             # s, the steps only
-    values: dict            # cation (mol/m^3), donnan_potential, interface_potential (V)
+    outcome_ok: bool  # every step converged and finite (staggered: no blow-up)
+    wall: float  # s, the steps only
+    values: dict  # cation (mol/m^3), donnan_potential, interface_potential (V)
     steps: int
 
 
@@ -44,6 +44,7 @@ def disturbed(scene) -> Disturbed:
     from ..fem.probes import NodeProbe
     from ..fem.runner import points
     from ..fem.staggered import charge_relaxation_time
+
     scene = scene.with_(numerics=TIGHT_NEWTON)
     prob = ce.build(scene, load_mesh(scene))
     ce.donnan_guess(prob, scene.bath.salt_initial)
@@ -58,6 +59,7 @@ def disturbed(scene) -> Disturbed:
 
 def _restart(d: Disturbed) -> None:
     from ..fem import chemo_electric as ce
+
     s = d.prob.scene
     d.prob.w1.x.array[:] = d.start
     ce.set_bath(d.prob, s.bath.salt)
@@ -67,19 +69,23 @@ def _restart(d: Disturbed) -> None:
 def values(d: Disturbed) -> dict:
     p = d.prob
     centre, face, far = (pr.values(p.w1, p.nf) for pr in d.probes)
-    c = centre[:p.ns]
-    c = np.exp(c) if p.data.variable == "log" else c
-    k = next(a for a, z in enumerate(p.data.z) if z > 0)
+    k = next(a for a, z in enumerate(p.data.z) if z > 0)  # the first cation
+    u = centre[p.species_columns[k]]
+    c = np.exp(u) if p.data.variable == "log" else u
+    phi = p.layout.offset("phi")
     psi = p.scales.potential
-    return {"cation": float(c[k] * p.scales.concentration),
-            "donnan_potential": float((centre[p.ns] - far[p.ns]) * psi),
-            "interface_potential": float((face[p.ns] - far[p.ns]) * psi)}
+    return {
+        "cation": float(c * p.scales.concentration),
+        "donnan_potential": float((centre[phi] - far[phi]) * psi),
+        "interface_potential": float((face[phi] - far[phi]) * psi),
+    }
 
 
 def window(d: Disturbed, coupling: str, dt: float, steps: int) -> Window:
     """``steps`` steps of ``dt`` seconds from the bath exchange."""
     from ..fem import chemo_electric as ce
     from ..fem.staggered import max_space_charge, staggered_run
+
     _restart(d)
     ok, n = True, 0
     t0 = time.perf_counter()
@@ -105,6 +111,7 @@ def reference(d: Disturbed, t_end: float, tol: float = 1e-7) -> dict:
     """The state at t_end from adaptive monolithic slabs starting at tau/100 (the problem's
     own scheme; use dG2 for a reference)."""
     from ..fem import chemo_electric as ce
+
     _restart(d)
     dt0 = min(d.tau / 100, t_end / 100)
     for _ in ce.march(d.prob, t_end, dt0, t_end, tol, 10**5):

@@ -5,6 +5,7 @@ times) and, where the model deforms, the swelling ratio.
 
 Timing: one untimed warm-up run per method (JIT, caches), then every setting timed as the
 best of 3 where a run takes under 2 s."""
+
 from __future__ import annotations
 
 import math
@@ -26,7 +27,7 @@ class Row:
     error: float | None
     error_kind: str
     reference: str
-    steps: int | None = None        # slabs / steps / chemical steps of the run
+    steps: int | None = None  # slabs / steps / chemical steps of the run
     note: str = ""
 
     def as_dict(self) -> dict:
@@ -35,14 +36,19 @@ class Row:
 
 def _statistical(scene) -> measure.History:
     from ..theory.statistical import equilibrium
+
     eq = equilibrium(scene)
-    return measure.History(np.array([scene.time.end]), {"swelling_ratio": np.array([eq["swelling_ratio"]])},
-                           {"swelling_ratio": eq["swelling_ratio"]})
+    return measure.History(
+        np.array([scene.time.end]),
+        {"swelling_ratio": np.array([eq["swelling_ratio"]])},
+        {"swelling_ratio": eq["swelling_ratio"]},
+    )
 
 
 def _window_history(scene, setting: mt.Setting, cache: dict, window: float):
     """(wall, History with one time: the window end) of a window run."""
     from . import stepping
+
     key = (scene.time.scheme, scene.numerics.variable, scene.geometry.interface_size)
     if key not in cache:
         cache[key] = stepping.disturbed(scene)
@@ -55,8 +61,7 @@ def _window_history(scene, setting: mt.Setting, cache: dict, window: float):
         runs += [stepping.window(d, coupling, dt, steps) for _ in range(2)]
     w = runs[0]
     series = {k: np.array([v]) for k, v in w.values.items()} if w.outcome_ok else {}
-    return min(r.wall for r in runs), measure.History(np.array([steps * dt]), series,
-                                                      {"steps": w.steps})
+    return min(r.wall for r in runs), measure.History(np.array([steps * dt]), series, {"steps": w.steps})
 
 
 class Runner:
@@ -107,8 +112,8 @@ def work_precision(scene, quick: bool, log=print, only=None) -> list[Row]:
             continue
         try:
             ref_name, ref = r.reference(m.reference)
-            r.history(m.settings[0], m.model, m.lift_2d, m.kind, timed=False)   # warm-up
-        except Exception as err:   # a level that exists but cannot run this scene
+            r.history(m.settings[0], m.model, m.lift_2d, m.kind, timed=False)  # warm-up
+        except Exception as err:  # a level that exists but cannot run this scene
             log(f"{m.name}: skipped ({err})")
             rows.append(Row(m.name, "", None, None, "skipped", "", note=f"{type(err).__name__}: {err}"))
             continue
@@ -128,8 +133,11 @@ def work_precision(scene, quick: bool, log=print, only=None) -> list[Row]:
 def time_to(rows: list[Row], method: str, kind: str, target: float) -> float:
     """Wall time at which a method's error first reaches ``target`` (log-log interpolation
     along its points ordered by wall time); inf when none of its points reaches it."""
-    pts = sorted((r.wall_time, r.error) for r in rows
-                 if r.method == method and r.error_kind == kind and r.error is not None)
+    pts = sorted(
+        (r.wall_time, r.error)
+        for r in rows
+        if r.method == method and r.error_kind == kind and r.error is not None
+    )
     if not pts:
         return math.inf
     for k, (w, e) in enumerate(pts):
