@@ -265,6 +265,16 @@ def render(
     return png
 
 
+def picture_3d(run: Path, name: str = "view3d.png") -> Path | None:
+    """The 3D picture a run adds to its matplotlib ones (cuts and lines): the whole body,
+    warped, from a corner. None where pyvista is not installed."""
+    import importlib.util
+
+    if importlib.util.find_spec("pyvista") is None:
+        return None
+    return render(Path(run), Path(run) / name)
+
+
 def _main(argv) -> int:  # the fresh interpreter of ``render``
     a = json.loads(argv[0])
     try:

@@ -80,6 +80,9 @@ def test_de_particles_swollen_extent(tmp_path, dim):
     stretch = summary["swelling_ratio"] ** (1.0 / dim)
     for axis in range(dim):
         assert end["gel_bounds"][2 * axis + 1] == pytest.approx(side * stretch, rel=1e-3)
+    if dim == 3:  # the run's own 3D picture
+        _not_flat(out / "particles3d.png")
+        assert json.loads((out / "particles3d.json").read_text())["warped"]
 
 
 def test_fe_swelling_gel_warped_extent(tmp_path):

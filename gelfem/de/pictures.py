@@ -69,3 +69,6 @@ def de_pictures(out, scene, lat, snaps, rows) -> None:
     fig.tight_layout()
     fig.savefig(out / "swelling.png", dpi=110)
     plt.close(fig)
+    if lat.dim == 3:   # the whole lattice, warped, particles coloured (pyvista)
+        from ..view import picture_3d
+        picture_3d(out, "particles3d.png")
