@@ -11,8 +11,8 @@ what="${1:-none}"
 say() { echo "[gelfem setup] $*"; }
 
 APT_PKGS="python3-dolfinx-real python3-petsc4py python3-mpi4py python3-gmsh python3-meshio \
-python3-h5py python3-venv python3-dev python3-scipy python3-matplotlib libopenblas0-pthread openmpi-bin git ca-certificates \
-libegl1 libegl-mesa0 libosmesa6"
+python3-h5py python3-venv python3-dev python3-scipy python3-matplotlib libopenblas0-pthread openmpi-bin \
+git ca-certificates python3-numba lammps libegl1 libegl-mesa0 libosmesa6"
 # the GL libraries: pip's vtk (gelfem view) renders off-screen through EGL or OSMesa (no X)
 # the tests also drive ParaView (pvpython under xvfb), the users' post-processor (~1 GB);
 # xauth (for xvfb-run) and the Mesa drivers are only recommended, so named here
