@@ -93,15 +93,27 @@ def compute(
     import time
 
     t0 = time.perf_counter()
-    scene = scene_of(path_or_scene, overrides)
+    from .auto import resolve
+
+    scene, choice = resolve(scene_of(path_or_scene, overrides))
+    if choice and (_comm() is None or _comm().rank == 0):
+        print(
+            f"gelfem: auto chose {choice['chosen']!r}: {choice['reason']} "
+            f"(estimated error {choice['estimated_error']:.2g})",
+            flush=True,
+        )
     level = levels.get(scene.model)
     out = None if out is None else Path(out)
     runner = level.load_runner()
     if level.finite_element:
         kw = {"resume": True} if resume else {}
         summary = runner(scene, out, comm=_comm(), workspace=_workspace(), **kw)
+    elif not level.serial:  # a parallel runner of its own (the gel-only levels)
+        summary = runner(scene, out, comm=_comm())
     else:
         summary = on_rank0(lambda: _numpy_run(runner, scene, out))
+    if choice:
+        summary["model_choice"] = choice
     summaries.finish(summary, t0)
     return summary
 

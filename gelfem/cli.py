@@ -68,11 +68,17 @@ def agree(comm, func):
 
 
 def _start(args, comm, command: str):
-    """Scene, size estimate and pre-run checks on every rank (collective)."""
+    """Scene (model = "auto" resolved), size estimate and pre-run checks on every rank
+    (collective). ``args.original`` keeps the scene as written (the API resolves "auto"
+    again and records its choice), ``args.choice`` the choice."""
+    from .auto import resolve
+
     def local():
-        scene = load(args.scene)
-        return scene, guard.preflight(scene, command)
-    return agree(comm, local)
+        original = load(args.scene)
+        scene, choice = resolve(original)
+        return original, scene, choice, guard.preflight(scene, command)
+    args.original, scene, args.choice, est = agree(comm, local)
+    return scene, est
 
 
 def _on_root(comm, func):
@@ -84,6 +90,7 @@ def _on_root(comm, func):
 def cmd_run(args, comm) -> int:
     from . import api
     scene, est = _start(args, comm, "run")
+    original = args.original
     if args.resume and not _has_checkpoint(scene):
         raise SceneError(f"--resume: the {scene.model} model (numerics.coupling = "
                          f"{scene.numerics.coupling!r}) writes no checkpoints; run it again "
@@ -102,10 +109,14 @@ def cmd_run(args, comm) -> int:
     _print(f"gelfem: model {scene.model!r} from {args.scene} -> {out.resolve()}")
     if est is not None:
         _print(est.line())
+    from .theory.donnan import bath_line
+
+    _print(f"gelfem: bath ions before t = 0: {bath_line(scene.species, scene.bath.salt_initial)}; "
+           f"after: {bath_line(scene.species, scene.bath.salt)}")
     stop.install()
     code, summary = 0, None
     try:
-        summary = api.compute(scene, out, resume=args.resume)
+        summary = api.compute(original, out, resume=args.resume)
         summary.setdefault("status", "complete")
         end = scene.time.end
         reached = summary.get("final_time")
@@ -192,8 +203,37 @@ def cmd_check(args, comm) -> int:
     if est is not None:
         _print(est.line())
         guard.refuse_if_too_big(est, "run")
-    _print(f"{args.scene}: valid {scene.model} scene")
+    choice = getattr(args, "choice", None)
+    _print(f"{args.scene}: valid {scene.model} scene" + (f" (auto: {choice['reason']})" if choice else ""))
     return 0
+
+
+def cmd_bench(args, comm) -> int:
+    from .bench import bench
+    scene = load(args.scene)
+    if comm.size > 1:
+        raise SceneError("gelfem bench: runs serially (wall times of one process); "
+                         "allowed: without mpirun")
+    for path in bench(scene, Path(args.out), quick=args.quick, stability=args.stability,
+                      log=_print).values():
+        _print(f"gelfem: wrote {Path(path).resolve()}")
+    return 0
+
+
+def cmd_view(args, comm) -> int:
+    from .api import on_rank0
+    from .view import render
+    png = on_rank0(lambda: render(Path(args.scene), Path(args.out), field=args.field, time=args.time))
+    _print(f"gelfem: wrote {png.resolve()}")
+    return 0
+
+
+EXTRA_ARGS = {
+    "bench": [("--quick", {"action": "store_true", "help": "few settings (1D: ~1 minute)"}),
+              ("--stability", {"action": "store_true", "help": "also the stability map"})],
+    "view": [("--field", {"default": None, "help": "point field (default: the cation)"}),
+             ("--time", {"type": float, "default": None, "help": "time (default: the last)"})],
+}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -204,7 +244,9 @@ def main(argv: list[str] | None = None) -> int:
     commands = [("run", cmd_run, True, "run a scene, write DIR/summary.json and fields"),
                 ("mesh", cmd_mesh, True, "write the scene's Gmsh gel-in-bath mesh (.msh)"),
                 ("curves", cmd_curves, True, "statistical theory: swelling/Donnan curves (CSV + PNG)"),
-                ("check", cmd_check, False, "validate a scene file (and estimate its size)")]
+                ("check", cmd_check, False, "validate a scene file (and estimate its size)"),
+                ("bench", cmd_bench, True, "work-precision chart (and --stability map) of a scene"),
+                ("view", cmd_view, True, "render a run directory off-screen (pyvista) to a PNG")]
     for name, func, has_out, text in commands:
         c = sub.add_parser(name, help=text)
         c.add_argument("scene")
@@ -213,6 +255,8 @@ def main(argv: list[str] | None = None) -> int:
         if name == "run":
             c.add_argument("--resume", action="store_true",
                            help="continue from DIR/checkpoint.npz (same scene)")
+        for flag, kw in EXTRA_ARGS.get(name, ()):
+            c.add_argument(flag, **kw)
         c.add_argument("--verbose", action="store_true",
                        help="also the form compiler's build logs (FFCx/cffi)")
         c.set_defaults(func=func)

@@ -104,8 +104,8 @@ def estimate(scene, mesh_cells: int | None = None, mesh_nodes: int | None = None
         if g.dim == 3:
             per *= max(1.0, slab / 1e5) ** (1.0 / 3.0)
         run_bytes = BASE_BYTES + per * slab + BYTES_PER_GMSH_CELL * cells
-    else:  # statistical: no mesh
-        return SizeEstimate(0, 0, 0, 0, BASE_BYTES, BASE_BYTES + BYTES_PER_GMSH_CELL * cells)
+    else:  # no mesh (statistical) or a level meshing the gel alone: not estimated here
+        return None
     return SizeEstimate(
         int(cells),
         int(nodes),
@@ -244,8 +244,9 @@ def _petsc_text(err) -> str:
 def check_equilibrium(scene) -> None:
     """Models that swell need the gel's equilibrium in the initial and final baths (the
     statistical theory; the reference state of the mechanics and the DE lattice)."""
-    level = _level(scene)
-    if level.finite_element and level.block("mechanics") is None:
+    from .scene import SWELLING_MODELS
+
+    if scene.model not in SWELLING_MODELS:
         return  # a fixed domain: no swelling equilibrium needed
     from .theory.statistical import equilibrium
 
@@ -273,9 +274,12 @@ def preflight(scene, command: str) -> SizeEstimate | None:
     if command in ("run", "check"):
         check_equilibrium(scene)
         check_petsc_options(scene)
-    if scene.model == "statistical" and command != "mesh":
-        return None
     est = estimate(scene, *((info.cells, info.nodes) if info else ()))
-    if command in ("run", "mesh"):
+    if est is None and command == "mesh":  # `gelfem mesh` builds the gel-in-bath blocks
+        from .geometry.box import mesh_spec
+
+        cells = mesh_spec(scene).cells
+        est = SizeEstimate(cells, 0, 0, 0, BASE_BYTES, BASE_BYTES + BYTES_PER_GMSH_CELL * cells)
+    if est is not None and command in ("run", "mesh"):
         refuse_if_too_big(est, command)
     return est

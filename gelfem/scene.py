@@ -12,8 +12,10 @@ from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
-MODELS = ("statistical", "chemo-electric", "chemo-electro-mechanical", "discrete-element")
+MODELS = ("statistical", "electroneutral", "porous-media", "chemo-electric", "chemo-electro-mechanical",
+          "discrete-element", "auto")
 # (the built-in levels; ``gelfem.levels`` is the registry that validation reads)
+ASK_ITEMS = ("equilibrium", "kinetics", "deformation", "double_layer")
 SYMMETRIES = {1: ("none", "half"), 2: ("none", "half", "quarter"), 3: ("none", "half", "quarter", "eighth")}
 
 
@@ -29,6 +31,7 @@ class Species:
     name: str
     z: int          # valence
     D: float        # diffusivity, m^2/s
+    stoichiometry: float | None = None  # ions per formula unit of the bath salt (None: binary salt)
 
 
 @dataclass(frozen=True)
@@ -48,16 +51,18 @@ class Geometry:
 class Gel:
     fixed_charge: float = 2.0            # mol/m^3 of bound anions (valence -1) in the initial bath state
     shear_modulus: float = 1.0e4         # Pa, network shear modulus G of the prepared state
+    network: str = "neo-hookean"         # "neo-hookean" G/2 (I1-3-2 ln J) | "flory-rehner" G/2 (I1-3-ln J)
     chi: float = 0.5                     # Flory-Huggins interaction parameter
     polymer_fraction: float = 0.02       # polymer volume fraction of the prepared (stress-free) state
     solvent_molar_volume: float = 1.8e-5 # m^3/mol (water)
     poisson_ratio: float = 0.3           # small-strain nu of the drained network (DE lattice, mechanics)
+    permeability: float = 1.0e-14        # m^4/(N s), Darcy k of the solvent (porous-media level)
 
 
 @dataclass(frozen=True)
 class Bath:
-    salt_initial: float = 2.0  # mol/m^3 of a 1:1 salt before t = 0
-    salt: float = 1.0          # after t = 0
+    salt_initial: float = 2.0  # mol/m^3 of the salt's formula unit before t = 0 (1 mM CaCl2 =
+    salt: float = 1.0          # 1 mM Ca2+ + 2 mM Cl-); after t = 0
 
 
 @dataclass(frozen=True)
@@ -111,7 +116,15 @@ class Discrete:
     beam: str = "euler-bernoulli"
     damping: float = 0.9              # fraction of the lowest mode's critical damping (relaxation)
     chem_steps: int = 40
+    coupling_tolerance: float = 1e-9  # relative volume change that ends the chemo-mechanical passes
+    coupling_passes: int = 1          # most passes per chemical step (1: staggered, the geometry lags
+                                      # a step; more passes converge the coupling, ~0.2 s each)
     dt_factor: float = 0.5            # mechanical step as a fraction of the critical step
+
+
+@dataclass(frozen=True)
+class Auto:
+    tolerance: float = 1e-2           # relative error that model = "auto" may leave out
 
 
 @dataclass(frozen=True)
@@ -137,6 +150,8 @@ class Scene:
     mechanics: Mechanics = field(default_factory=Mechanics)
     discrete: Discrete = field(default_factory=Discrete)
     output: Output = field(default_factory=Output)
+    auto: Auto = field(default_factory=Auto)
+    ask: tuple[str, ...] | None = None   # what the user wants answered (model = "auto")
     source: str = "<scene>"
 
     def with_(self, **sections) -> "Scene":
@@ -150,7 +165,8 @@ class Scene:
 
 # ---------------------------------------------------------------- parsing
 _SECTIONS = {"geometry": Geometry, "gel": Gel, "bath": Bath, "physics": Physics, "time": Time,
-             "numerics": Numerics, "mechanics": Mechanics, "discrete": Discrete, "output": Output}
+             "numerics": Numerics, "mechanics": Mechanics, "discrete": Discrete, "output": Output,
+             "auto": Auto}
 
 
 def _type_name(t) -> str:
@@ -248,15 +264,18 @@ def _species(table) -> tuple[Species, ...]:
         if not isinstance(sp, dict):
             raise SceneError(f"species[{i}]: must be a table with name, z, D")
         for key in sp:
-            if key not in ("name", "z", "D"):
-                raise SceneError(f"species[{i}].{_name(key)}: unknown key; allowed: name, z, D")
+            if key not in ("name", "z", "D", "stoichiometry"):
+                raise SceneError(f"species[{i}].{_name(key)}: unknown key; allowed: name, z, D, "
+                                 "stoichiometry")
         for key in ("name", "z", "D"):
             if key not in sp:
                 raise SceneError(f"species[{i}].{key}: missing; each species needs name, z, D")
         name = _coerce(f"species[{i}].name", sp["name"], "", "str")
         z = _coerce(f"species[{i}].z", sp["z"], 0, "int")
         D = _coerce(f"species[{i}].D", sp["D"], 0.0, "float")
-        out.append(Species(name, z, D))
+        n = sp.get("stoichiometry")
+        n = None if n is None else _coerce(f"species[{i}].stoichiometry", n, 0.0, "float")
+        out.append(Species(name, z, D, n))
     return tuple(out)
 
 
@@ -275,10 +294,14 @@ def parse(data: dict, source: str = "<scene>") -> Scene:
             continue
         if key == "species":
             kwargs["species"] = _species(value)
+        elif key == "ask":
+            if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+                raise SceneError(f"ask: must be a list of names from {', '.join(ASK_ITEMS)}, got {value!r}")
+            kwargs["ask"] = tuple(value)
         elif key in _SECTIONS:
             kwargs[key] = _section(key, _SECTIONS[key], value)
         else:
-            raise SceneError(f"{_name(key)}: unknown key; allowed: model, species, "
+            raise SceneError(f"{_name(key)}: unknown key; allowed: model, species, ask, "
                              f"{', '.join(_SECTIONS)}")
     geometry = kwargs.get("geometry")
     if geometry is not None and "dim" in data["geometry"]:
@@ -403,6 +426,17 @@ def check_charged_species(s: Scene) -> None:
     zs = [sp.z for sp in s.species]
     if not (any(z > 0 for z in zs) and any(z < 0 for z in zs)):
         raise SceneError("species.z: need at least one cation (z > 0) and one anion (z < 0)")
+    _bath_ions(s.species)
+
+
+def check_porous_media(s: Scene) -> None:
+    """The porous-media level: symmetry planes hold the gel in place; free or walls."""
+    g = s.geometry
+    full = {1: "half", 2: "quarter", 3: "eighth"}[g.dim]
+    if g.symmetry != full:
+        raise SceneError(f"geometry.symmetry: the porous-media level needs {full!r} for dim = {g.dim} "
+                         f"(symmetry planes hold the gel in place), got {g.symmetry!r}")
+    _choice("mechanics.boundary (porous-media)", s.mechanics.boundary, ("free", "walls"))
 
 
 def _positive(key: str, value: float, allow_zero: bool = False) -> None:
@@ -473,8 +507,18 @@ def validate(s: Scene) -> Scene:
         _within(f"gel.{key}", getattr(gel, key))
     if not (0.0 < gel.polymer_fraction < 1.0):
         raise SceneError(f"gel.polymer_fraction: must be in (0, 1), got {gel.polymer_fraction}")
+    _choice("gel.network", gel.network, ("neo-hookean", "flory-rehner"))
     if not (-1.0 < gel.poisson_ratio < 0.5):
         raise SceneError(f"gel.poisson_ratio: must be in (-1, 0.5), got {gel.poisson_ratio}")
+    _positive("gel.permeability", gel.permeability)
+    if s.ask is not None:
+        for item in s.ask:
+            _choice("ask", item, ASK_ITEMS)
+        if not s.ask and s.model == "auto":
+            raise SceneError(f"ask: model = \"auto\" needs at least one of {', '.join(ASK_ITEMS)}")
+    elif s.model == "auto":
+        raise SceneError(f"ask: missing; model = \"auto\" needs a list from {', '.join(ASK_ITEMS)}")
+    _positive("auto.tolerance", s.auto.tolerance)
 
     _within("bath.salt_initial", s.bath.salt_initial)
     _within("bath.salt", s.bath.salt)
@@ -536,10 +580,43 @@ def validate(s: Scene) -> Scene:
                          f"got {d.dt_factor}")
     _within("discrete.damping", d.damping)
     _int_within("discrete.chem_steps", d.chem_steps)
+    _positive("discrete.coupling_tolerance", d.coupling_tolerance)
+    if not 1 <= d.coupling_passes <= 1000:
+        raise SceneError(f"discrete.coupling_passes: must be an integer from 1 to 1000, "
+                         f"got {d.coupling_passes}")
     if s.model == "discrete-element" and g.dim == 1:
         raise SceneError("geometry.dim: the discrete-element model needs dim = 2 or 3 "
                          "(a lattice of particles), got 1")
     _int_within("output.every", s.output.every)
     _int_within("output.checkpoint_every", s.output.checkpoint_every)
     _within("output.checkpoint_seconds", s.output.checkpoint_seconds)
+    if s.model in SWELLING_MODELS:
+        from .theory.swelling import NoEquilibrium, check_equilibrium
+        try:
+            check_equilibrium(s)
+        except NoEquilibrium as err:
+            raise SceneError(str(err)) from None
     return s
+
+
+# models whose reference state and result come from the swelling theory
+SWELLING_MODELS = ("statistical", "chemo-electro-mechanical", "discrete-element")
+
+
+def _bath_ions(species) -> None:
+    """Ions per formula unit of the bath salt: given for all species or derived for one
+    binary salt; positive; the formula unit electroneutral (sum z n = 0)."""
+    from .theory.donnan import salt_stoichiometry
+    for i, sp in enumerate(species):
+        if sp.stoichiometry is not None:
+            _positive(f"species[{i}].stoichiometry", sp.stoichiometry)
+    try:
+        n = salt_stoichiometry(species)
+    except ValueError as err:
+        raise SceneError(str(err)) from None
+    charge = sum(sp.z * ni for sp, ni in zip(species, n))
+    if abs(charge) > 1e-12 * sum(abs(sp.z) * ni for sp, ni in zip(species, n)):
+        parts = ", ".join(f"{sp.name} {ni:g} x ({sp.z:+d})" for sp, ni in zip(species, n))
+        raise SceneError(f"species.stoichiometry: the bath salt is not electroneutral "
+                         f"(sum z n = {charge:g}: {parts}); change the stoichiometry of "
+                         + ", ".join(sp.name for sp in species))

@@ -6,6 +6,7 @@ import json
 import numpy as np
 import pytest
 
+import swelling_reference as ref
 from conftest import run_cli
 from de_checks import diffusion_rate, energy_and_blowup, patch_expansion
 from gelfem import scene as scn
@@ -16,7 +17,6 @@ from gelfem.de.calibrate import bending_pair, block_moduli, calibrate, regular_b
 from gelfem.de.chemistry import conductance
 from gelfem.de.lattice import from_msh
 from gelfem.geometry.build import write_msh
-from gelfem.theory.swelling import Material, swelling_ratio
 
 CUBE = {"model": "discrete-element",
         "geometry": {"dim": 3, "bath": [0.015] * 3, "gel": [0.005] * 3, "symmetry": "eighth",
@@ -88,23 +88,34 @@ def test_3d_lattice_diffusion_conserves_and_converges_at_second_order():
     G = conductance(x, cells, 2.0)
     assert np.allclose(np.asarray(G.sum(axis=0)).ravel(), 0.0, atol=1e-12)
     rate = diffusion_rate(lambda n: regular_block(n, 1, 1)[:2], (8, 16, 32))
-    assert rate == pytest.approx(2.0, abs=0.25)
+    assert rate == pytest.approx(2.0, abs=0.1)
 
 
-@pytest.mark.parametrize("beam", ["euler-bernoulli", "timoshenko"])
-def test_3d_free_swelling_is_the_statistical_ratio(tmp_path, cube, beam):
+# beam, salt, tolerances on Q and on the centre's ions; measured with 40 chemical steps
+# (the staggered coupling's lag): Q 3.6e-6, 5.1e-8, 1.9e-6; ions 5.7e-6, 3.2e-7, 7.5e-6
+FREE_3D = [("euler-bernoulli", "CaCl2", 3.6e-5, 5.7e-5), ("timoshenko", "NaCl", 5e-7, 3.2e-6),
+           ("euler-bernoulli", "Na2SO4", 1.9e-5, 7.5e-5)]
+
+
+@pytest.mark.parametrize("beam,salt,tol_q,tol_c", FREE_3D)
+def test_3d_free_swelling_is_the_statistical_ratio(tmp_path, cube, beam, salt, tol_q, tol_c):
+    """Against the stress balance written in the test (swelling_reference)."""
     s, f, _, _ = cube
+    sp = [f'[[species]]\nname = "{d["name"]}"\nz = {d["z"]}\nD = 1e-7' for d in ref.species(salt)]
     text = "\n".join([
         'model = "discrete-element"',
         "[geometry]", "dim = 3", f'mesh = "{f}"', 'symmetry = "eighth"',
         "bath = [0.015, 0.015, 0.015]", "gel = [0.005, 0.005, 0.005]",
-        "[time]", "end = 1000.0", "[discrete]", "chem_steps = 20", f'beam = "{beam}"'])
+        "[time]", "end = 1000.0", "[discrete]", "chem_steps = 40", f'beam = "{beam}"'] + sp)
     (tmp_path / "s.toml").write_text(text + "\n")
     p = run_cli(["run", tmp_path / "s.toml", "--out", tmp_path / "out"])
     assert p.returncode == 0, p.stderr[-3000:]
     r = json.loads((tmp_path / "out" / "summary.json").read_text())
-    Q = swelling_ratio(Material.from_scene(s), 2.0, 2.0, 1.0, dim=3)
-    assert r["swelling_ratio"] == pytest.approx(Q, rel=0.02)      # measured 7e-6
+    Q, _ = ref.swelling(salt, 2.0, 1.0, 2.0, dim=3)
+    assert r["swelling_ratio"] == pytest.approx(Q, rel=tol_q)
+    names = [n for n, _ in ref.SALTS[salt][0]]
+    c_gel, _ = ref.donnan(salt, 1.0, 2.0 / Q)                     # the statistical state
+    assert [r["gel_center"][n] for n in names] == pytest.approx(c_gel, rel=tol_c)
     assert r["fixed_charge_moles_change"] < 1e-12
     assert r["mesh"]["particles"] == 216
     import meshio

@@ -20,6 +20,9 @@ SCENES = {
         {**ONE_D, "model": "chemo-electro-mechanical"},
     ),
     "discrete-element": (DEMOS / "fiber.toml", {"discrete.chem_steps": 4, "output.png": False}),
+    "electroneutral": (DEMOS / "fixed_domain_1d.toml", {**ONE_D, "model": "electroneutral"}),
+    "porous-media": (DEMOS / "fixed_domain_1d.toml", {**ONE_D, "model": "porous-media"}),
+    "auto": (DEMOS / "auto.toml", {}),
 }
 
 
@@ -50,7 +53,7 @@ def test_every_level_gives_the_fixed_keys(name):
     path, over = SCENES[name]
     s = gelfem.run(path, overrides=over)
     assert set(FIXED_KEYS) <= set(s), set(FIXED_KEYS) - set(s)
-    assert s["model"] == name
+    assert s["model"] == name or s["model_choice"]["chosen"] == s["model"]
     assert set(s["timings"]) == set(TIMING_KEYS)
     assert all(v >= 0.0 for v in s["timings"].values())
     assert sum(s["timings"].values()) <= s["wall_time"] * 1.01
