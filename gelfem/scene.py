@@ -396,6 +396,7 @@ BOUNDS = {
     "bath.salt_initial": (1e-6, 1e5, "mol/m^3"),
     "bath.salt": (1e-6, 1e5, "mol/m^3"),
     "species.D": (1e-30, 1.0, "m^2/s"),
+    "species.stoichiometry": (1e-6, 100.0, "(ions per formula unit of the bath salt)"),
     "physics.temperature": (1.0, 1e4, "K"),
     "physics.relative_permittivity": (1.0, 1e4, ""),
     "physics.permittivity_scaling": (1e-6, 1e20, "(Debye length widened by its square root)"),
@@ -609,7 +610,7 @@ def _bath_ions(species) -> None:
     from .theory.donnan import salt_stoichiometry
     for i, sp in enumerate(species):
         if sp.stoichiometry is not None:
-            _positive(f"species[{i}].stoichiometry", sp.stoichiometry)
+            _within(f"species[{i}].stoichiometry", sp.stoichiometry, "species.stoichiometry")
     try:
         n = salt_stoichiometry(species)
     except ValueError as err:

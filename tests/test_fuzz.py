@@ -161,7 +161,8 @@ def scene_data(draw):
                 "name": st.one_of(st.sampled_from(["Na", "Cl", "Ca", "K"]), st.text(max_size=5)),
                 "z": st.one_of(st.sampled_from(EDGE_INTS + [1, -1, 2, -2]), JUNK),
                 "D": _number(1e-7),
-            }
+            },
+            optional={"stoichiometry": _number(1.0)},
         )
         data["species"] = draw(_mostly(st.lists(sp, min_size=1, max_size=4), JUNK, p_bad=0.1))
     if draw(_rarely()):

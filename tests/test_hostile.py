@@ -28,6 +28,13 @@ CASES = [
     ("salt 1e308", _fe("salt = 1.0", "salt = 1e308"), "bath.salt"),
     ("salt 1e-320", _fe("salt = 1.0", "salt = 1e-320"), "bath.salt"),
     ("z = -2^63", _fe("z = -1", "z = -9223372036854775808"), "species[1].z"),
+    (
+        "stoichiometry 1e308",
+        _fe('z = -1', 'z = -1\nstoichiometry = 1e308').replace(
+            'z = 1\n', 'z = 1\nstoichiometry = 1e308\n', 1
+        ),
+        "stoichiometry",
+    ),
     ("D huge int", _fe("D = 1.0e-7", "D = 9223372036854775807"), "species[0].D"),
     (
         "permittivity_scaling 1e308",
