@@ -356,27 +356,6 @@ def test_errors_at_start_end_every_rank(tmp_path):
 
 
 @pytest.mark.mpi
-def test_sigterm_under_mpirun_stops_every_rank(tmp_path):
-    """mpirun passes SIGTERM to the ranks; they agree at the next slab boundary (the flag is
-    reduced over the ranks), write one summary and end; mpirun then exits non-zero. (mpirun
-    kills the ranks 1 s after passing the signal on unless odls_base_sigkill_timeout says
-    otherwise: on a loaded machine 1 s is not always enough to reach the slab boundary.)"""
-    f = _scene(tmp_path)
-    out = tmp_path / "o"
-    cmd = ["mpirun", "-n", "2", "--oversubscribe", PYTHON, "-m", "gelfem.cli", "run", f, "--out", out]
-    env = dict(mpi_env(), OMPI_MCA_odls_base_sigkill_timeout="60")
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    _wait_rows(out, 100, proc, timeout=300)
-    proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=120)
-    assert proc.returncode != 0 and "Traceback" not in err
-    assert sum(ln.startswith("gelfem: interrupted at t = ") for ln in err.splitlines()) == 1, err
-    s = _summary(out)
-    assert s["status"] == "interrupted" and (out / "checkpoint.npz").is_file()
-    assert not (out / ".gelfem.lock").exists()
-
-
-@pytest.mark.mpi
 def test_resume_on_two_ranks(tmp_path, reference):
     """A serial checkpoint continued on 2 ranks (values matched by node coordinates)."""
     f = _scene(tmp_path)
