@@ -63,6 +63,18 @@ def cmd_check(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_compare(args: argparse.Namespace) -> int:
+    from .compare import compare, parse_levels
+    names = parse_levels(args.levels)
+    compare(load(args.scene), Path(args.out), names, quick=args.quick, log=_print)
+    return 0
+
+
+def _compare_options(c: argparse.ArgumentParser) -> None:
+    c.add_argument("--levels", default=None, help="comma-separated levels (default: every one that applies)")
+    c.add_argument("--quick", action="store_true", help="coarse cells and slabs (demo, tests)")
+
+
 def main(argv: list[str] | None = None) -> int:
     from . import levels
     p = argparse.ArgumentParser(prog="gelfem", description=__doc__.splitlines()[0],
@@ -71,9 +83,13 @@ def main(argv: list[str] | None = None) -> int:
     commands = [("run", cmd_run, True, "run a scene, write DIR/summary.json and fields"),
                 ("mesh", cmd_mesh, True, "write the scene's Gmsh gel-in-bath mesh (.msh)"),
                 ("curves", cmd_curves, True, "statistical theory: swelling/Donnan curves (CSV + PNG)"),
-                ("check", cmd_check, False, "validate a scene file")]
-    for name, func, has_out, text in commands:
+                ("check", cmd_check, False, "validate a scene file"),
+                ("compare", cmd_compare, True, "every level on one geometry: compare.csv, figure7.png",
+                 _compare_options)]
+    for name, func, has_out, text, *extra in commands:
         c = sub.add_parser(name, help=text)
+        for add_options in extra:
+            add_options(c)
         c.add_argument("scene")
         if has_out:
             c.add_argument("--out", required=True)

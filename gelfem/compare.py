@@ -1,0 +1,249 @@
+"""``gelfem compare SCENE --out DIR [--levels a,b] [--quick]``: every level that applies to a
+scene, on one geometry, side by side.
+
+The scene's geometry is shared: the FE levels of the gel in its bath run on the scene's Gmsh
+mesh (Debye-graded), the gel-only levels (electroneutral, porous-media) and the discrete
+elements on its gel part. The discrete elements take the gel's cells of ``bulk_size``
+without the Debye grading (``interface_size = bulk_size``): particles nm apart would need
+a critical step of 1e-10 s. The gel-only levels likewise need no Debye grading.
+
+Each level runs through ``gelfem.run`` into ``DIR/<level>/``; a level that does not apply
+(``SceneError`` from its checks or its runner, e.g. discrete elements in 1D) becomes a row
+with the reason. FE levels run on every rank, the numpy levels on rank 0 (as ``gelfem.run``
+does); rank 0 writes:
+
+* ``compare.csv``: one row per level; ``reference`` names the level each row is compared
+  with (deforming levels: the statistical theory; fixed-domain levels: the chemo-electric
+  level, else the electroneutral one), ``diff_*`` are relative differences to it;
+* ``figure7.png`` / ``figure7.csv``, ``swelling.png``, ``compare.pvd`` (``compare_figures``).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from . import levels
+from .scene import Scene, SceneError, override
+
+LEVELS = (
+    "statistical",
+    "electroneutral",
+    "porous-media",
+    "chemo-electric",
+    "chemo-electro-mechanical",
+    "discrete-element",
+)
+DEFORMING = ("porous-media", "chemo-electro-mechanical", "discrete-element")
+FIXED_REFERENCES = ("chemo-electric", "electroneutral")
+SOLVENT_TIMES = 50.0  # porous-media runs to 50 poroelastic times L^2/(k M)
+
+
+@dataclass
+class LevelRun:
+    level: str
+    scene: Scene | None = None
+    out: Path | None = None
+    summary: dict | None = None
+    reason: str = ""
+    profiles: dict = field(default_factory=dict)  # state -> {"x": ..., "c_A": ..., species}
+
+
+def parse_levels(text: str | None) -> tuple[str, ...]:
+    """The ``--levels`` list (default: all); SceneError naming ``--levels`` for unknown names."""
+    if not text:
+        return LEVELS
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    bad = [n for n in names if n not in LEVELS]
+    if bad or not names:
+        raise SceneError(f"--levels: {', '.join(bad) or text!r} not known; allowed: {', '.join(LEVELS)}")
+    return tuple(n for n in LEVELS if n in names)
+
+
+def quick_overrides(scene: Scene) -> dict:
+    """Coarser cells and slabs for ``--quick``: at most 10 bulk cells per gel half-side,
+    growth 1.6 from the Debye layer, slab tolerance 5e-2, fields only at the first and last
+    slab, no per-level pictures."""
+    g = scene.geometry
+    coarse = min(g.gel) / 20
+    return {
+        "geometry.bulk_size": max(g.bulk_size or 0.0, coarse),
+        "geometry.growth": max(g.growth, 1.6),
+        "time.tolerance": max(scene.time.tolerance, 5e-2),
+        "output.every": 0,
+        "output.png": False,
+    }
+
+
+def level_overrides(scene: Scene, name: str) -> dict:
+    """What a level changes in the shared scene (see the module docstring)."""
+    ov: dict = {"model": name}
+    g = scene.geometry
+    if name == "discrete-element":
+        bulk = g.bulk_size if g.bulk_size is not None else min(g.gel) / 25
+        ov.update({"geometry.interface_size": bulk, "geometry.bulk_size": bulk, "geometry.cells": "quad"})
+    if name == "porous-media":
+        half = min(g.gel) / 2
+        M = 2 * scene.gel.shear_modulus * (1 - scene.gel.poisson_ratio) / (1 - 2 * scene.gel.poisson_ratio)
+        end = max(scene.time.end, SOLVENT_TIMES * half**2 / (scene.gel.permeability * M))
+        ov.update({"time.end": end, "time.dt_max": max(scene.time.dt_max, end / 5)})
+    return ov
+
+
+def check_applies(scene: Scene, name: str) -> None:
+    """Conditions of a level that its runner finds only late (SceneError: not applicable)."""
+    if name == "discrete-element" and scene.geometry.dim not in (2, 3):
+        raise SceneError(f"geometry.dim: discrete elements need a 2D or 3D gel (scene: {scene.geometry.dim}D)")
+
+
+def _scene_for(scene: Scene, name: str, quick: bool) -> Scene:
+    ov = quick_overrides(scene) if quick else {}
+    ov.update(level_overrides(scene, name))
+    lv_scene = override(scene, ov)
+    levels.get(name).validate(lv_scene)
+    check_applies(lv_scene, name)
+    return lv_scene
+
+
+def run_levels(scene: Scene, out: Path, names, quick: bool = False, log=print) -> list[LevelRun]:
+    from . import api
+
+    runs = []
+    for name in names:
+        r = LevelRun(name, out=out / name)
+        try:
+            r.scene = _scene_for(scene, name, quick)
+            log(f"gelfem compare: {name} -> {r.out}")
+            r.summary = api.run(r.scene, r.out)
+        except SceneError as err:
+            r.reason = f"does not apply: {err}"
+            log(f"gelfem compare: {name} skipped ({err})")
+        except Exception as err:
+            from .errors import is_run_failure
+
+            if not is_run_failure(err):
+                raise
+            r.reason = f"run stopped: {err}"
+            log(f"gelfem compare: {name} stopped ({err})")
+        runs.append(r)
+    return runs
+
+
+def _reference(run: LevelRun, by_name: dict) -> LevelRun | None:
+    if run.level == "statistical":
+        return None
+    names = ("statistical",) if run.level in DEFORMING else FIXED_REFERENCES
+    for n in names:
+        ref = by_name.get(n)
+        if ref is not None and ref.summary is not None and ref is not run:
+            return ref
+    return None
+
+
+def _rel(a, b) -> float:
+    if a is None or b is None:
+        return math.nan
+    return abs(a - b) / max(abs(b), 1e-300)
+
+
+def fixed_charge(run: LevelRun) -> float | None:
+    """c_A at the gel centre: the summary's value, else the steady profile's at x = 0."""
+    s = run.summary
+    for key in ("fixed_charge_center", "fixed_charge"):
+        if isinstance(s.get(key), (int, float)):
+            return float(s[key])
+    prof = run.profiles.get("steady")
+    if prof is not None and len(prof["x"]):
+        return float(prof["c_A"][0])
+    return None
+
+
+def rows(runs: list[LevelRun], species: tuple[str, ...]) -> list[dict]:
+    by_name = {r.level: r for r in runs}
+    out = []
+    for r in runs:
+        row = {"level": r.level, "status": "ran" if r.summary is not None else "skipped", "reason": r.reason}
+        if r.summary is not None:
+            s = r.summary
+            mesh = s.get("mesh") or {}
+            row.update(
+                wall_time=s.get("wall_time"),
+                solve_time=(s.get("timings") or {}).get("solve"),
+                dofs=mesh.get("dofs"),
+                particles=mesh.get("particles"),
+                swelling_ratio=s.get("swelling_ratio"),
+                fixed_charge=fixed_charge(r),
+                interface_potential=s.get("interface_potential"),
+            )
+            for sp in species:
+                row[f"gel_center_{sp}"] = (s.get("gel_center") or {}).get(sp)
+            ref = _reference(r, by_name)
+            if ref is not None:
+                rs = ref.summary
+                row["reference"] = ref.level
+                row["diff_gel_center"] = max(
+                    _rel(row[f"gel_center_{sp}"], (rs.get("gel_center") or {}).get(sp)) for sp in species
+                )
+                row["diff_fixed_charge"] = _rel(row["fixed_charge"], fixed_charge(ref))
+                if r.level in DEFORMING:
+                    row["diff_swelling_ratio"] = _rel(row["swelling_ratio"], rs.get("swelling_ratio"))
+        out.append(row)
+    return out
+
+
+def columns(species: tuple[str, ...]) -> list[str]:
+    return (
+        ["level", "status", "wall_time", "solve_time", "dofs", "particles", "swelling_ratio"]
+        + [f"gel_center_{sp}" for sp in species]
+        + ["fixed_charge", "interface_potential", "reference", "diff_gel_center", "diff_fixed_charge"]
+        + ["diff_swelling_ratio", "reason"]
+    )
+
+
+def write_csv(path: Path, table: list[dict], species: tuple[str, ...]) -> None:
+    cols = columns(species)
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(cols)
+        for row in table:
+            w.writerow([_cell(row.get(c)) for c in cols])
+
+
+def _cell(v) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, float):
+        return "" if math.isnan(v) else f"{v:.10g}"
+    return str(v)
+
+
+def compare(path_or_scene, out, names=None, quick: bool = False, log=print) -> list[dict]:
+    """Run the levels ``names`` (default: all that apply) of a scene into ``out``; write the
+    CSV, figures and the .pvd on rank 0; return the CSV rows."""
+    from . import api
+    from . import compare_figures as figures
+
+    scene = api.scene_of(path_or_scene)
+    out = Path(out)
+    comm = api._comm()
+    rank0 = comm is None or comm.rank == 0
+    say = log if rank0 else (lambda *a, **k: None)
+    runs = run_levels(scene, out, names or LEVELS, quick, say)
+    species = tuple(sp.name for sp in scene.species)
+    if comm is not None:
+        comm.barrier()
+    table = None
+    if rank0:
+        out.mkdir(parents=True, exist_ok=True)
+        for r in runs:
+            if r.summary is not None:
+                r.profiles = figures.axis_profiles(r)
+        table = rows(runs, species)
+        write_csv(out / "compare.csv", table, species)
+        figures.write_all(runs, scene, out)
+        say(f"gelfem compare: wrote {(out / 'compare.csv').resolve()}, figure7.png, swelling.png, compare.pvd")
+    if comm is not None and comm.size > 1:
+        table = comm.bcast(table, root=0)
+    return table

@@ -1,0 +1,274 @@
+"""What ``gelfem compare`` draws from the levels' own files (rank 0, no dolfinx):
+
+* profiles along the gel's x-axis (all other coordinates 0) at the first and the last saved
+  time: FE levels from ``fields.h5`` (P1 values at the mesh nodes), the discrete elements
+  from ``particles.xdmf`` (meshio); x is the deformed position X + u_x;
+* ``figure7.png`` (the paper's figure 7: initial / steady without deformation / steady with
+  deformation, FE lines and DE markers on the same axes) and ``figure7.csv`` (its numbers);
+* ``swelling.png``: V/V0 of every deforming level against time, the statistical Q dashed;
+* ``compare.pvd``: the final state of every level side by side (one block per level, each
+  shifted along x by 1.25 x the largest extent), fields in SI units as the runs write them.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+STATES = ("initial", "steady")
+FIXED_DOMAIN = ("electroneutral", "chemo-electric")
+CELL_TYPES = {(1, 2): "line", (2, 3): "triangle", (2, 4): "quad", (3, 4): "tetra", (3, 8): "hexahedron"}
+PALETTE = ("C3", "C0", "C2", "C4", "C5", "C6")
+STYLES = {
+    "electroneutral": ":",
+    "chemo-electric": "-",
+    "porous-media": "-.",
+    "chemo-electro-mechanical": "--",
+}
+
+
+def _time_of(key: str) -> float:
+    return float(key.replace("_", "."))
+
+
+def _functions(h) -> dict:
+    """{function name: [(t, values), ...] sorted by t}; names hold "/" (units), which HDF5
+    reads as nested groups: the dataset's path without its last part is the name."""
+    import h5py
+
+    found: dict = {}
+
+    def visit(path, obj):
+        if isinstance(obj, h5py.Dataset):
+            name, key = path.rsplit("/", 1)
+            found.setdefault(name, []).append((_time_of(key), obj[:]))
+
+    h["Function"].visititems(visit)
+    return {name: sorted(s, key=lambda item: item[0]) for name, s in found.items()}
+
+
+def fe_states(path: Path) -> dict:
+    """{state: (points (N, 3), topology, {field name: values (N, k)}, t)} from a dolfinx
+    XDMF/HDF5 pair (first and last time of every function)."""
+    import h5py
+
+    with h5py.File(path, "r") as h:
+        X = np.asarray(h["Mesh/mesh/geometry"][:], dtype=float)
+        topo = np.asarray(h["Mesh/mesh/topology"][:], dtype=np.int64)
+        fields = _functions(h)
+    X = np.column_stack([X, np.zeros((len(X), 3 - X.shape[1]))])
+    out = {}
+    for state, k in zip(STATES, (0, -1)):
+        vals = {name: np.asarray(s[k][1]).reshape(len(X), -1) for name, s in fields.items()}
+        t = next(iter(fields.values()))[k][0]
+        out[state] = (X, topo, vals, t)
+    return out
+
+
+def de_states(path: Path) -> dict:
+    """The same from the discrete elements' ``particles.xdmf`` (meshio time series)."""
+    import meshio
+
+    with meshio.xdmf.TimeSeriesReader(str(path)) as r:
+        points, cells = r.read_points_cells()
+        steps = [r.read_data(k) for k in range(r.num_steps)]
+    topo = cells[0].data
+    out = {}
+    for state, k in zip(STATES, (0, -1)):
+        t, pdata, _ = steps[k]
+        vals = {name: np.asarray(v).reshape(len(points), -1) for name, v in pdata.items()}
+        out[state] = (np.asarray(points, float), topo, vals, t)
+    return out
+
+
+def level_states(run) -> dict:
+    if run.out is None:
+        return {}
+    if (run.out / "fields.h5").exists():
+        return fe_states(run.out / "fields.h5")
+    if (run.out / "particles.xdmf").exists():
+        return de_states(run.out / "particles.xdmf")
+    return {}
+
+
+def _field(vals: dict, name: str):
+    for key, v in vals.items():
+        if key.split(" [")[0] == name:
+            return v
+    return None
+
+
+def axis_profiles(run) -> dict:
+    """{state: {"X", "x", "c_A", <species>...}} along the x-axis, sorted by X."""
+    states = level_states(run)
+    if not states:
+        return {}
+    sc = run.scene
+    dim = sc.geometry.dim
+    half_gel = sc.geometry.gel[0] / 2
+    species = [sp.name for sp in sc.species]
+    out = {}
+    for state, (X, _, vals, t) in states.items():
+        scale = np.abs(X).max()
+        on = np.all(np.abs(X[:, 1:dim]) <= 1e-9 * scale, axis=1) & (X[:, 0] >= -1e-12 * scale)
+        idx = np.flatnonzero(on)
+        idx = idx[np.argsort(X[idx, 0])]
+        Xa = X[idx, 0]
+        u = _field(vals, "displacement")
+        cA = _field(vals, "c_A")
+        if cA is None:
+            cA = _field(vals, "c_fixed")
+        if cA is None:  # fixed domain: the bound charge of the initial state, in the gel only
+            fixed = np.where(Xa <= half_gel * (1 + 1e-9), sc.gel.fixed_charge, 0.0)
+        else:
+            fixed = cA[idx, 0]
+        prof = {"t": t, "X": Xa, "x": Xa + (u[idx, 0] if u is not None else 0.0), "c_A": fixed}
+        for n in species:
+            prof[n] = _field(vals, f"c_{n}")[idx, 0]
+        out[state] = prof
+    return out
+
+
+def write_all(runs, scene, out: Path) -> None:
+    species = [sp.name for sp in scene.species]
+    ran = [r for r in runs if r.summary is not None]
+    write_profiles_csv(ran, species, out / "figure7.csv")
+    stat = next((r.summary for r in ran if r.level == "statistical"), None)
+    figure7_png(ran, species, stat, out / "figure7.png")
+    swelling_png(ran, stat, out / "swelling.png")
+    write_pvd(ran, out)
+
+
+def write_profiles_csv(runs, species, path: Path) -> None:
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["level", "state", "t [s]", "X [m]", "x [m]", "c_A [mol/m^3]"] + [f"c_{n} [mol/m^3]" for n in species])
+        for r in runs:
+            for state, p in r.profiles.items():
+                for k in range(len(p["X"])):
+                    vals = [p["X"][k], p["x"][k], p["c_A"][k]] + [p[n][k] for n in species]
+                    w.writerow([r.level, state, f"{p['t']:.10g}"] + [f"{v:.10g}" for v in vals])
+
+
+def _panels(run) -> list:
+    """(panel index, state) pairs where a level's profiles go: 0 initial, 1 steady on a fixed
+    domain, 2 steady with deformation."""
+    steady = 1 if run.level in FIXED_DOMAIN else 2
+    return [(0, "initial"), (steady, "steady")]
+
+
+def figure7_png(runs, species, stat: dict | None, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
+
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.2), sharey=True)
+    titles = ("initial (t = 0)", "steady, fixed domain", "steady, with deformation")
+    quantities = ["c_A"] + species
+    colour = {q: ("k" if q == "c_A" else PALETTE[i % len(PALETTE)]) for i, q in enumerate(quantities)}
+    used = []
+    for r in runs:
+        if not r.profiles:
+            continue
+        used.append(r.level)
+        de = r.level == "discrete-element"
+        for panel, state in _panels(r):
+            p = r.profiles[state]
+            x = p["x"] * 1e3
+            for q in quantities:
+                y = p[q]
+                keep = y > 0 if q == "c_A" else np.ones(len(y), bool)
+                if de:
+                    axes[panel].plot(x[keep], y[keep], "o", ms=3.5, mfc="none", color=colour[q])
+                else:
+                    axes[panel].plot(x[keep], y[keep], STYLES.get(r.level, ":"), lw=1.3, color=colour[q])
+    if stat is not None:
+        ref = dict(stat["gel_center"], c_A=stat.get("fixed_charge"))
+        for q in quantities:
+            if ref.get(q) is not None:
+                axes[2].axhline(ref[q], color=colour[q], ls=(0, (1, 3)), lw=0.8)
+    for ax, title in zip(axes, titles):
+        ax.set_title(title, fontsize=10)
+        ax.set_xlabel("x along the gel's axis (deformed) [mm]")
+    axes[0].set_ylabel("concentration [mM]")
+    handles = [Line2D([], [], color=colour[q], lw=2, label=q if q == "c_A" else f"c {q}") for q in quantities]
+    handles += [
+        Line2D([], [], color="0.3", ls="none" if lv == "discrete-element" else STYLES.get(lv, ":"),
+               marker="o" if lv == "discrete-element" else None, mfc="none", label=lv)
+        for lv in used
+    ]
+    if stat is not None:
+        handles.append(Line2D([], [], color="0.3", ls=(0, (1, 3)), lw=0.8, label="statistical (gel)"))
+    axes[2].legend(handles=handles, fontsize=7, loc="center right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def _history(path: Path):
+    with open(path, newline="") as fh:
+        rd = csv.DictReader(fh)
+        rows = [(float(row["t [s]"]), float(row["swelling_ratio"])) for row in rd if row.get("swelling_ratio")]
+    return np.array(rows).reshape(-1, 2)
+
+
+def swelling_png(runs, stat: dict | None, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    for r in runs:
+        hist = r.out / "history.csv" if r.out is not None else None
+        if r.summary.get("swelling_ratio") is None or hist is None or not hist.exists():
+            continue
+        h = _history(hist)
+        h = h[h[:, 0] > 0]
+        if len(h):
+            de = r.level == "discrete-element"
+            ax.semilogx(h[:, 0], h[:, 1], "o-" if de else "-", ms=3, mfc="none", label=r.level)
+    if stat is not None:
+        ax.axhline(stat["swelling_ratio"], color="k", ls="--", lw=0.8, label=f"statistical Q = {stat['swelling_ratio']:.4f}")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("V/V0")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def write_pvd(runs, out: Path) -> Path:
+    """``compare.pvd``: one block per level (``compare_pvd/<level>.vtu``, the final state,
+    deformed, shifted along x)."""
+    import meshio
+
+    blocks = []
+    for r in runs:
+        states = level_states(r)
+        if states:
+            blocks.append((r.level, r.scene.geometry.dim, states["steady"]))
+    if not blocks:
+        return out / "compare.pvd"
+    extent = max(float(np.ptp(X[:, 0])) for _, _, (X, *_rest) in blocks)
+    folder = out / "compare_pvd"
+    folder.mkdir(exist_ok=True)
+    lines = ['<?xml version="1.0"?>', '<VTKFile type="Collection" version="0.1">', "  <Collection>"]
+    for part, (level, dim, (X, topo, vals, t)) in enumerate(blocks):
+        pts = X.copy()
+        u = _field(vals, "displacement")
+        if u is not None:
+            pts[:, : u.shape[1]] += u
+        pts[:, 0] += 1.25 * extent * part
+        kind = CELL_TYPES[(dim, topo.shape[1])]
+        data = {name: (v[:, 0] if v.shape[1] == 1 else v) for name, v in vals.items()}
+        meshio.write(str(folder / f"{level}.vtu"), meshio.Mesh(pts, [(kind, topo)], point_data=data))
+        lines.append(f'    <DataSet timestep="{t:.10g}" part="{part}" name="{level}" file="compare_pvd/{level}.vtu"/>')
+    lines += ["  </Collection>", "</VTKFile>"]
+    path = out / "compare.pvd"
+    path.write_text("\n".join(lines) + "\n")
+    return path
