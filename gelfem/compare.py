@@ -64,13 +64,13 @@ def parse_levels(text: str | None) -> tuple[str, ...]:
 
 def quick_overrides(scene: Scene) -> dict:
     """Coarser cells and slabs for ``--quick``: at most 10 bulk cells per gel half-side,
-    growth 1.6 from the Debye layer, slab tolerance 5e-2, fields only at the first and last
+    growth 2 from the Debye layer, slab tolerance 5e-2, fields only at the first and last
     slab, no per-level pictures."""
     g = scene.geometry
     coarse = min(g.gel) / 20
     return {
         "geometry.bulk_size": max(g.bulk_size or 0.0, coarse),
-        "geometry.growth": max(g.growth, 1.6),
+        "geometry.growth": max(g.growth, 2.0),
         "time.tolerance": max(scene.time.tolerance, 5e-2),
         "output.every": 0,
         "output.png": False,
@@ -95,7 +95,9 @@ def level_overrides(scene: Scene, name: str) -> dict:
 def check_applies(scene: Scene, name: str) -> None:
     """Conditions of a level that its runner finds only late (SceneError: not applicable)."""
     if name == "discrete-element" and scene.geometry.dim not in (2, 3):
-        raise SceneError(f"geometry.dim: discrete elements need a 2D or 3D gel (scene: {scene.geometry.dim}D)")
+        raise SceneError(
+            f"geometry.dim: discrete elements need a 2D or 3D gel (scene: {scene.geometry.dim}D)"
+        )
 
 
 def _scene_for(scene: Scene, name: str, quick: bool) -> Scene:
@@ -243,7 +245,9 @@ def compare(path_or_scene, out, names=None, quick: bool = False, log=print) -> l
         table = rows(runs, species)
         write_csv(out / "compare.csv", table, species)
         figures.write_all(runs, scene, out)
-        say(f"gelfem compare: wrote {(out / 'compare.csv').resolve()}, figure7.png, swelling.png, compare.pvd")
+        say(
+            f"gelfem compare: wrote {(out / 'compare.csv').resolve()}, figure7.png, swelling.png, compare.pvd"
+        )
     if comm is not None and comm.size > 1:
         table = comm.bcast(table, root=0)
     return table

@@ -144,7 +144,10 @@ def write_all(runs, scene, out: Path) -> None:
 def write_profiles_csv(runs, species, path: Path) -> None:
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["level", "state", "t [s]", "X [m]", "x [m]", "c_A [mol/m^3]"] + [f"c_{n} [mol/m^3]" for n in species])
+        w.writerow(
+            ["level", "state", "t [s]", "X [m]", "x [m]", "c_A [mol/m^3]"]
+            + [f"c_{n} [mol/m^3]" for n in species]
+        )
         for r in runs:
             for state, p in r.profiles.items():
                 for k in range(len(p["X"])):
@@ -197,8 +200,15 @@ def figure7_png(runs, species, stat: dict | None, path: Path) -> None:
     axes[0].set_ylabel("concentration [mM]")
     handles = [Line2D([], [], color=colour[q], lw=2, label=q if q == "c_A" else f"c {q}") for q in quantities]
     handles += [
-        Line2D([], [], color="0.3", ls="none" if lv == "discrete-element" else STYLES.get(lv, ":"),
-               marker="o" if lv == "discrete-element" else None, mfc="none", label=lv)
+        Line2D(
+            [],
+            [],
+            color="0.3",
+            ls="none" if lv == "discrete-element" else STYLES.get(lv, ":"),
+            marker="o" if lv == "discrete-element" else None,
+            mfc="none",
+            label=lv,
+        )
         for lv in used
     ]
     if stat is not None:
@@ -212,7 +222,9 @@ def figure7_png(runs, species, stat: dict | None, path: Path) -> None:
 def _history(path: Path):
     with open(path, newline="") as fh:
         rd = csv.DictReader(fh)
-        rows = [(float(row["t [s]"]), float(row["swelling_ratio"])) for row in rd if row.get("swelling_ratio")]
+        rows = [
+            (float(row["t [s]"]), float(row["swelling_ratio"])) for row in rd if row.get("swelling_ratio")
+        ]
     return np.array(rows).reshape(-1, 2)
 
 
@@ -233,7 +245,13 @@ def swelling_png(runs, stat: dict | None, path: Path) -> None:
             de = r.level == "discrete-element"
             ax.semilogx(h[:, 0], h[:, 1], "o-" if de else "-", ms=3, mfc="none", label=r.level)
     if stat is not None:
-        ax.axhline(stat["swelling_ratio"], color="k", ls="--", lw=0.8, label=f"statistical Q = {stat['swelling_ratio']:.4f}")
+        ax.axhline(
+            stat["swelling_ratio"],
+            color="k",
+            ls="--",
+            lw=0.8,
+            label=f"statistical Q = {stat['swelling_ratio']:.4f}",
+        )
     ax.set_xlabel("t [s]")
     ax.set_ylabel("V/V0")
     ax.legend(fontsize=8)
@@ -267,7 +285,9 @@ def write_pvd(runs, out: Path) -> Path:
         kind = CELL_TYPES[(dim, topo.shape[1])]
         data = {name: (v[:, 0] if v.shape[1] == 1 else v) for name, v in vals.items()}
         meshio.write(str(folder / f"{level}.vtu"), meshio.Mesh(pts, [(kind, topo)], point_data=data))
-        lines.append(f'    <DataSet timestep="{t:.10g}" part="{part}" name="{level}" file="compare_pvd/{level}.vtu"/>')
+        lines.append(
+            f'    <DataSet timestep="{t:.10g}" part="{part}" name="{level}" file="compare_pvd/{level}.vtu"/>'
+        )
     lines += ["  </Collection>", "</VTKFile>"]
     path = out / "compare.pvd"
     path.write_text("\n".join(lines) + "\n")

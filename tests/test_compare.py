@@ -1,0 +1,201 @@
+"""`gelfem compare`: every level on one geometry. Values against references written here: the
+Donnan state of a 1:1 salt (closed form), the dilution c_A = c_A0 / Q, the deformed gel's
+length, FE against DE profiles, serial against `mpirun -n 2`."""
+
+from __future__ import annotations
+
+import csv
+import math
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+from conftest import ROOT, run_cli, run_mpi
+
+DEMOS = ROOT / "demos"
+GEL_HALF = 0.0025  # m, the paper's 5 mm gel
+C_A0, SALT0, SALT = 2.0, 2.0, 1.0  # mM
+
+
+def donnan_1to1(c_fixed: float, salt: float) -> tuple[float, float]:
+    """(c+, c-) in a gel with bound anions c_fixed against a 1:1 bath of salt: c+ c- = salt^2,
+    c+ = c- + c_fixed."""
+    c_minus = (math.sqrt(c_fixed**2 + 4 * salt**2) - c_fixed) / 2
+    return c_minus + c_fixed, c_minus
+
+
+def _rows(path) -> dict:
+    with open(path, newline="") as fh:
+        return {r["level"]: r for r in csv.DictReader(fh)}
+
+
+def _profiles(path) -> dict:
+    """{(level, state): {column: array}} from figure7.csv."""
+    out: dict = {}
+    with open(path, newline="") as fh:
+        for r in csv.DictReader(fh):
+            d = out.setdefault((r["level"], r["state"]), {})
+            for k, v in r.items():
+                if k not in ("level", "state"):
+                    d.setdefault(k, []).append(float(v))
+    return {k: {c: np.array(v) for c, v in d.items()} for k, d in out.items()}
+
+
+@pytest.fixture(scope="module")
+def paper_1d(tmp_path_factory):
+    """The paper's scene cut to 1D, every level, --quick (a few seconds per level)."""
+    out = tmp_path_factory.mktemp("compare_1d")
+    p = run_cli(["compare", DEMOS / "fixed_domain_1d.toml", "--out", out, "--quick"])
+    assert p.returncode == 0, p.stderr[-3000:]
+    return out
+
+
+def test_fixed_domain_steady_state_is_donnan(paper_1d):
+    """Figure 7, middle: Na 2.4142, Cl 0.4142, c_A 2.0 mM in the gel on a fixed domain; the
+    initial state is the Donnan state of the 2 mM bath."""
+    na, cl = donnan_1to1(C_A0, SALT)
+    assert abs(na - 2.414214) < 1e-6 and abs(cl - 0.414214) < 1e-6
+    rows = _rows(paper_1d / "compare.csv")
+    prof = _profiles(paper_1d / "figure7.csv")
+    for level in ("chemo-electric", "electroneutral"):
+        row = rows[level]
+        assert row["status"] == "ran"
+        assert float(row["gel_center_Na"]) == pytest.approx(na, rel=1e-6)
+        assert float(row["gel_center_Cl"]) == pytest.approx(cl, rel=1e-6)
+        assert float(row["fixed_charge"]) == pytest.approx(C_A0, rel=1e-12)
+        p = prof[(level, "steady")]
+        gel = p["X [m]"] < GEL_HALF * 0.95  # clear of the Debye layer
+        assert gel.sum() >= 5
+        assert np.abs(p["c_Na [mol/m^3]"][gel] - na).max() < 2e-7 * na  # reached: 2.1e-8
+        assert np.abs(p["c_Cl [mol/m^3]"][gel] - cl).max() < 2e-7 * na
+        assert np.abs(p["c_A [mol/m^3]"][gel] - C_A0).max() < 1e-12
+        na0, cl0 = donnan_1to1(C_A0, SALT0)
+        p0 = prof[(level, "initial")]
+        gel0 = p0["X [m]"] < GEL_HALF * 0.95
+        assert np.abs(p0["c_Na [mol/m^3]"][gel0] - na0).max() < 2e-9 * na0  # reached: 1.5e-10
+        assert np.abs(p0["c_Cl [mol/m^3]"][gel0] - cl0).max() < 2e-9 * na0
+    # the bath far from the gel is the diluted salt
+    p = prof[("chemo-electric", "steady")]
+    far = p["X [m]"] > 2 * GEL_HALF
+    assert np.abs(p["c_Na [mol/m^3]"][far] - SALT).max() < 3e-7  # reached: 3.4e-8
+
+
+def test_deformed_steady_state_is_diluted_donnan(paper_1d):
+    """Figure 7, right: c_A = 2/Q in the swollen gel, the ions the Donnan state of that charge,
+    Q the statistical theory's, and the gel (1D) longer by the factor Q."""
+    rows = _rows(paper_1d / "compare.csv")
+    prof = _profiles(paper_1d / "figure7.csv")
+    q_stat = float(rows["statistical"]["swelling_ratio"])
+    assert 1.01 < q_stat < 1.2
+    for level in ("chemo-electro-mechanical", "porous-media"):
+        row = rows[level]
+        q = float(row["swelling_ratio"])
+        assert q == pytest.approx(q_stat, rel=2e-6)  # reached: 2.7e-7 (quasi-static level)
+        assert row["reference"] == "statistical" and float(row["diff_swelling_ratio"]) < 2e-6
+        c_fixed = C_A0 / q
+        na, cl = donnan_1to1(c_fixed, SALT)
+        assert float(row["fixed_charge"]) == pytest.approx(c_fixed, rel=3e-6)  # reached: 2.8e-7
+        assert float(row["gel_center_Na"]) == pytest.approx(na, rel=3e-6)
+        assert float(row["gel_center_Cl"]) == pytest.approx(cl, rel=3e-6)  # reached: 4.1e-7
+        p = prof[(level, "steady")]
+        gel = p["X [m]"] < GEL_HALF * 0.95
+        assert np.abs(p["c_A [mol/m^3]"][gel] - c_fixed).max() < 3e-6 * c_fixed
+        assert np.abs(p["c_Na [mol/m^3]"][gel] - na).max() < 2e-6 * na  # reached: 1.6e-7
+        edge = np.argmin(np.abs(p["X [m]"] - GEL_HALF))
+        assert p["x [m]"][edge] == pytest.approx(q * GEL_HALF, rel=2e-9)  # reached: 1.9e-10
+
+
+def test_not_applicable_level_is_a_row_with_reason(paper_1d):
+    rows = _rows(paper_1d / "compare.csv")
+    de = rows["discrete-element"]
+    assert de["status"] == "skipped" and "geometry.dim" in de["reason"] and "\n" not in de["reason"]
+    assert {
+        "statistical",
+        "electroneutral",
+        "porous-media",
+        "chemo-electric",
+        "chemo-electro-mechanical",
+    } <= {k for k, r in rows.items() if r["status"] == "ran"}
+    for png in ("figure7.png", "swelling.png"):
+        assert (paper_1d / png).stat().st_size > 10_000
+
+
+def test_pvd_holds_every_level_side_by_side(paper_1d):
+    import meshio
+
+    root = ET.parse(paper_1d / "compare.pvd").getroot()
+    sets = root.findall("./Collection/DataSet")
+    names = [d.get("name") for d in sets]
+    assert names == ["electroneutral", "porous-media", "chemo-electric", "chemo-electro-mechanical"]
+    spans = []
+    for d in sets:
+        m = meshio.read(paper_1d / d.get("file"))
+        spans.append((m.points[:, 0].min(), m.points[:, 0].max()))
+        if d.get("name") == "chemo-electric":
+            na, _ = donnan_1to1(C_A0, SALT)
+            x0 = m.points[:, 0] - m.points[:, 0].min()
+            gel = x0 < GEL_HALF * 0.95
+            assert np.abs(m.point_data["c_Na [mol/m^3]"][gel] - na).max() < 1e-5
+    for (a0, a1), (b0, b1) in zip(spans, spans[1:]):
+        assert a1 < b0  # blocks do not overlap
+
+
+def test_unknown_level_exits_2(tmp_path):
+    p = run_cli(
+        ["compare", DEMOS / "fixed_domain_1d.toml", "--out", tmp_path, "--levels", "statistical,fem9"]
+    )
+    assert p.returncode == 2
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and "--levels" in lines[0] and "fem9" in lines[0] and "porous-media" in lines[0]
+
+
+def test_fe_and_de_steady_profiles_agree(tmp_path):
+    """The paper's 2D scene: the porous-media (FE) and discrete-element steady profiles along
+    the gel's axis (deformed x, c_A, Na, Cl) agree within 1e-6 (the issue asks 1e-3), both at
+    the statistical Q."""
+    p = run_cli(
+        [
+            "compare",
+            DEMOS / "swelling.toml",
+            "--out",
+            tmp_path,
+            "--quick",
+            "--levels",
+            "statistical,porous-media,discrete-element",
+        ]
+    )
+    assert p.returncode == 0, p.stderr[-3000:]
+    rows = _rows(tmp_path / "compare.csv")
+    prof = _profiles(tmp_path / "figure7.csv")
+    fe, de = prof[("porous-media", "steady")], prof[("discrete-element", "steady")]
+    assert len(fe["X [m]"]) == len(de["X [m]"]) >= 6
+    np.testing.assert_allclose(fe["X [m]"], de["X [m]"], atol=1e-12)
+    for col in ("x [m]", "c_A [mol/m^3]", "c_Na [mol/m^3]", "c_Cl [mol/m^3]"):
+        scale = np.abs(fe[col]).max()
+        assert np.abs(fe[col] - de[col]).max() < 1e-6 * scale, col  # reached: 1.5e-7 (c_A)
+    q_stat = float(rows["statistical"]["swelling_ratio"])
+    for level in ("porous-media", "discrete-element"):
+        q = float(rows[level]["swelling_ratio"])
+        assert q == pytest.approx(q_stat, rel=1e-6)  # reached: 1.5e-7 (DE)
+        na, _ = donnan_1to1(C_A0 / q, SALT)
+        assert float(rows[level]["gel_center_Na"]) == pytest.approx(na, rel=1e-7)  # 2.9e-9
+    assert int(rows["discrete-element"]["particles"]) == len(de["X [m]"]) ** 2
+
+
+@pytest.mark.mpi
+def test_compare_under_mpirun_gives_the_serial_csv(paper_1d, tmp_path):
+    run_mpi(["-m", "gelfem.cli", "compare", DEMOS / "fixed_domain_1d.toml", "--out", tmp_path, "--quick"])
+    ser, par = _rows(paper_1d / "compare.csv"), _rows(tmp_path / "compare.csv")
+    assert list(ser) == list(par)
+    timed = {"wall_time", "solve_time"}
+    for level, a in ser.items():
+        b = par[level]
+        for col, va in a.items():
+            if col in timed:
+                continue
+            try:
+                x, y = float(va), float(b[col])
+            except ValueError:
+                assert va == b[col], (level, col)
+                continue
+            assert abs(x - y) <= 1e-7 * max(abs(x), 1e-3), (level, col, x, y)
