@@ -43,10 +43,9 @@ fi
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_btl_tcp_if_include=lo
 case "$what" in
     demo)
-        say "running the main demo: gelfem run demos/fixed_domain_1d.toml --out out/fixed_domain_1d"
-        .venv/bin/gelfem run demos/fixed_domain_1d.toml --out out/fixed_domain_1d
-        say "running the statistical demo: gelfem run demos/statistical.toml --out out/statistical"
-        .venv/bin/gelfem run demos/statistical.toml --out out/statistical
+        say "running the main demo: gelfem compare demos/swelling.toml --out out/compare --quick"
+        say "(every level on the paper's scene, ~2 min on 2 cores: out/compare/compare.csv, figure7.png)"
+        .venv/bin/gelfem compare demos/swelling.toml --out out/compare --quick
         ;;
     test)
         # CI (CI=true) also runs the slow tests: the suite inside the other Debian release
