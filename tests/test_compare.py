@@ -24,6 +24,30 @@ def donnan_1to1(c_fixed: float, salt: float) -> tuple[float, float]:
     return c_minus + c_fixed, c_minus
 
 
+def swelling_ratio_by_hand(dim: int, G=1.0e4, chi=0.5, phi_p=0.02, v1=1.8e-5, T=293.0) -> float:
+    """V/V0 of a free gel (``dim`` free directions, plane strain / uniaxial otherwise) after the
+    bath change, from the stress balance written out here: Flory-Rehner network + Flory-Huggins
+    mixing from the stress-free prepared state, Cauchy stress in a free direction of principal
+    stretch L (J the volume ratio to the prepared state)
+        sigma = G (L^2 - 1)/J + RT/v1 (ln(1 - phi_p/J) + phi_p/J + chi phi_p^2/J^2),
+    equal to the Donnan osmotic pressure RT (sqrt(c_A^2 + 4 c_s^2) - 2 c_s); the reference is
+    the gel equilibrated in the 2 mM bath (isotropic prestretch l0), c_A = c_A0 / Q."""
+    from scipy.optimize import brentq
+
+    RT = 8.314462618 * T
+
+    def sigma(L, J):
+        return G * (L**2 - 1) / J + RT / v1 * (math.log(1 - phi_p / J) + phi_p / J + chi * phi_p**2 / J**2)
+
+    def dpi(c_fixed, salt):
+        return RT * (math.sqrt(c_fixed**2 + 4 * salt**2) - 2 * salt)
+
+    # the stable branch: below the network's largest restoring stress (L = sqrt(3) for chi -> 0)
+    l0 = brentq(lambda l: sigma(l, l**3) - dpi(C_A0, SALT0), 1.0, math.sqrt(3), xtol=1e-15)
+    lam = brentq(lambda x: sigma(l0 * x, l0**3 * x**dim) - dpi(C_A0 / x**dim, SALT), 1.0, 1.5, xtol=1e-15)
+    return lam**dim
+
+
 def _rows(path) -> dict:
     with open(path, newline="") as fh:
         return {r["level"]: r for r in csv.DictReader(fh)}
@@ -82,11 +106,12 @@ def test_fixed_domain_steady_state_is_donnan(paper_1d):
 
 def test_deformed_steady_state_is_diluted_donnan(paper_1d):
     """Figure 7, right: c_A = 2/Q in the swollen gel, the ions the Donnan state of that charge,
-    Q the statistical theory's, and the gel (1D) longer by the factor Q."""
+    Q the stress balance's (by hand here; the statistical level's too), and the gel (1D)
+    longer by the factor Q."""
     rows = _rows(paper_1d / "compare.csv")
     prof = _profiles(paper_1d / "figure7.csv")
     q_stat = float(rows["statistical"]["swelling_ratio"])
-    assert 1.01 < q_stat < 1.2
+    assert q_stat == pytest.approx(swelling_ratio_by_hand(dim=1), rel=2e-9)
     for level in ("chemo-electro-mechanical", "porous-media"):
         row = rows[level]
         q = float(row["swelling_ratio"])
@@ -174,6 +199,7 @@ def test_fe_and_de_steady_profiles_agree(tmp_path):
         scale = np.abs(fe[col]).max()
         assert np.abs(fe[col] - de[col]).max() < 1e-6 * scale, col  # reached: 1.5e-7 (c_A)
     q_stat = float(rows["statistical"]["swelling_ratio"])
+    assert q_stat == pytest.approx(swelling_ratio_by_hand(dim=2), rel=2e-9)
     for level in ("porous-media", "discrete-element"):
         q = float(rows[level]["swelling_ratio"])
         assert q == pytest.approx(q_stat, rel=1e-6)  # reached: 1.5e-7 (DE)
