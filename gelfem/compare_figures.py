@@ -262,7 +262,8 @@ def swelling_png(runs, stat: dict | None, path: Path) -> None:
 
 def write_pvd(runs, out: Path) -> Path:
     """``compare.pvd``: one block per level (``compare_pvd/<level>.vtu``, the final state,
-    deformed, shifted along x)."""
+    deformed, shifted along x). Every block has timestep 0: ParaView shows only the blocks of
+    the current time, and the levels end at different times."""
     import meshio
 
     blocks = []
@@ -276,7 +277,7 @@ def write_pvd(runs, out: Path) -> Path:
     folder = out / "compare_pvd"
     folder.mkdir(exist_ok=True)
     lines = ['<?xml version="1.0"?>', '<VTKFile type="Collection" version="0.1">', "  <Collection>"]
-    for part, (level, dim, (X, topo, vals, t)) in enumerate(blocks):
+    for part, (level, dim, (X, topo, vals, _t)) in enumerate(blocks):
         pts = X.copy()
         u = _field(vals, "displacement")
         if u is not None:
@@ -286,7 +287,7 @@ def write_pvd(runs, out: Path) -> Path:
         data = {name: (v[:, 0] if v.shape[1] == 1 else v) for name, v in vals.items()}
         meshio.write(str(folder / f"{level}.vtu"), meshio.Mesh(pts, [(kind, topo)], point_data=data))
         lines.append(
-            f'    <DataSet timestep="{t:.10g}" part="{part}" name="{level}" file="compare_pvd/{level}.vtu"/>'
+            f'    <DataSet timestep="0" part="{part}" name="{level}" file="compare_pvd/{level}.vtu"/>'
         )
     lines += ["  </Collection>", "</VTKFile>"]
     path = out / "compare.pvd"

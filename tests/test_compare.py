@@ -5,7 +5,10 @@ length, FE against DE profiles, serial against `mpirun -n 2`."""
 from __future__ import annotations
 
 import csv
+import json
 import math
+import shutil
+import subprocess
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -163,6 +166,53 @@ def test_pvd_holds_every_level_side_by_side(paper_1d):
             assert np.abs(m.point_data["c_Na [mol/m^3]"][gel] - na).max() < 1e-5
     for (a0, a1), (b0, b1) in zip(spans, spans[1:]):
         assert a1 < b0  # blocks do not overlap
+
+
+PVD_BLOCKS = """
+import json, sys
+from paraview.simple import PVDReader, UpdatePipeline, servermanager
+reader = PVDReader(FileName=sys.argv[1])
+UpdatePipeline()
+it = servermanager.Fetch(reader).NewIterator()
+it.InitTraversal()
+blocks = []
+while not it.IsDoneWithTraversal():
+    d = it.GetCurrentDataObject()
+    b = d.GetBounds()
+    na = d.GetPointData().GetArray("c_Na [mol/m^3]")
+    blocks.append({"points": d.GetNumberOfPoints(), "x": [b[0], b[1]], "c_Na": list(na.GetRange())})
+    it.GoToNextItem()
+print(json.dumps(blocks))
+"""
+
+
+@pytest.mark.skipif(
+    not (shutil.which("pvpython") and shutil.which("xvfb-run")), reason="ParaView (pvpython) not installed"
+)
+def test_paraview_opens_every_level_of_the_pvd(paper_1d, tmp_path):
+    import meshio
+
+    script = tmp_path / "blocks.py"
+    script.write_text(PVD_BLOCKS)
+    pvd = (paper_1d / "compare.pvd").resolve()
+    p = subprocess.run(
+        ["xvfb-run", "-a", "-s", "-screen 0 1024x768x24", "pvpython", str(script), str(pvd)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    lines = [ln for ln in p.stdout.splitlines() if ln.startswith("[")]
+    assert p.returncode == 0 and lines, p.stdout[-2000:] + p.stderr[-2000:]
+    blocks = json.loads(lines[-1])
+    sets = ET.parse(pvd).getroot().findall("./Collection/DataSet")
+    assert len(blocks) == len(sets) == 4
+    rows = _rows(paper_1d / "compare.csv")
+    for b, d in zip(blocks, sets):
+        assert b["points"] == len(meshio.read(paper_1d / d.get("file")).points)
+        q = float(rows[d.get("name")]["swelling_ratio"] or 1.0)
+        na, _ = donnan_1to1(C_A0 / q, SALT)  # the gel's plateau: the largest Na
+        assert b["c_Na"][1] == pytest.approx(na, rel=1e-5)  # reached: 4.3e-6 (swollen, 1D)
+    assert [b["x"][0] < b["x"][1] < c["x"][0] for b, c in zip(blocks, blocks[1:])] == [True] * 3
 
 
 def test_unknown_level_exits_2(tmp_path):
