@@ -79,7 +79,7 @@ def quick_overrides(scene: Scene) -> dict:
 
 def level_overrides(scene: Scene, name: str) -> dict:
     """What a level changes in the shared scene (see the module docstring)."""
-    ov: dict = {"model": name}
+    ov: dict = {"model": name, "output.xdmf": True}  # the profiles and the .pvd read the fields
     g = scene.geometry
     if name == "discrete-element":
         bulk = g.bulk_size if g.bulk_size is not None else min(g.gel) / 25
