@@ -30,6 +30,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     scene = load(args.scene)
     out = Path(args.out)
     _print(f"gelfem: model {scene.model!r} from {args.scene} -> {out.resolve()}")
+    from .theory.donnan import bath_line
+
+    _print(f"gelfem: bath ions before t = 0: {bath_line(scene.species, scene.bath.salt_initial)}; "
+           f"after: {bath_line(scene.species, scene.bath.salt)}")
     summary = api.run(scene, out)
     _print(f"gelfem: wrote {out.resolve() / 'summary.json'}")
     for k in ("gel_center", "donnan_potential", "interface_potential", "swelling_ratio"):
@@ -63,6 +67,30 @@ def cmd_check(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench(args: argparse.Namespace) -> int:
+    from .bench import bench
+    scene = load(args.scene)
+    try:
+        from mpi4py import MPI
+        if MPI.COMM_WORLD.size > 1:
+            raise SceneError("gelfem bench: runs serially (wall times of one process); "
+                             "allowed: without mpirun")
+    except ImportError:  # pragma: no cover
+        pass
+    for path in bench(scene, Path(args.out), quick=args.quick, stability=args.stability,
+                      log=_print).values():
+        _print(f"gelfem: wrote {Path(path).resolve()}")
+    return 0
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    from .api import on_rank0
+    from .view import render
+    png = on_rank0(lambda: render(Path(args.scene), Path(args.out), field=args.field, time=args.time))
+    _print(f"gelfem: wrote {png.resolve()}")
+    return 0
+
+
 def cmd_compare(args: argparse.Namespace) -> int:
     from .compare import compare, parse_levels
     names = parse_levels(args.levels)
@@ -70,9 +98,14 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
-def _compare_options(c: argparse.ArgumentParser) -> None:
-    c.add_argument("--levels", default=None, help="comma-separated levels (default: every one that applies)")
-    c.add_argument("--quick", action="store_true", help="coarse cells and slabs (demo, tests)")
+EXTRA_ARGS = {
+    "compare": [("--levels", {"default": None, "help": "comma-separated levels (default: all that apply)"}),
+                ("--quick", {"action": "store_true", "help": "coarse cells and slabs (demo, tests)"})],
+    "bench": [("--quick", {"action": "store_true", "help": "few settings (1D: ~1 minute)"}),
+              ("--stability", {"action": "store_true", "help": "also the stability map"})],
+    "view": [("--field", {"default": None, "help": "point field (default: the cation)"}),
+             ("--time", {"type": float, "default": None, "help": "time (default: the last)"})],
+}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -84,15 +117,16 @@ def main(argv: list[str] | None = None) -> int:
                 ("mesh", cmd_mesh, True, "write the scene's Gmsh gel-in-bath mesh (.msh)"),
                 ("curves", cmd_curves, True, "statistical theory: swelling/Donnan curves (CSV + PNG)"),
                 ("check", cmd_check, False, "validate a scene file"),
-                ("compare", cmd_compare, True, "every level on one geometry: compare.csv, figure7.png",
-                 _compare_options)]
-    for name, func, has_out, text, *extra in commands:
+                ("bench", cmd_bench, True, "work-precision chart (and --stability map) of a scene"),
+                ("view", cmd_view, True, "render a run directory off-screen (pyvista) to a PNG"),
+                ("compare", cmd_compare, True, "every level on one geometry: compare.csv, figure7.png")]
+    for name, func, has_out, text in commands:
         c = sub.add_parser(name, help=text)
-        for add_options in extra:
-            add_options(c)
         c.add_argument("scene")
         if has_out:
             c.add_argument("--out", required=True)
+        for flag, kw in EXTRA_ARGS.get(name, ()):
+            c.add_argument(flag, **kw)
         c.add_argument("--verbose", action="store_true",
                        help="also the form compiler's build logs (FFCx/cffi)")
         c.set_defaults(func=func)
