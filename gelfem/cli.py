@@ -228,7 +228,16 @@ def cmd_view(args, comm) -> int:
     return 0
 
 
+def cmd_compare(args: argparse.Namespace, comm=None) -> int:
+    from .compare import compare, parse_levels
+    names = parse_levels(args.levels)
+    compare(load(args.scene), Path(args.out), names, quick=args.quick, log=_print)
+    return 0
+
+
 EXTRA_ARGS = {
+    "compare": [("--levels", {"default": None, "help": "comma-separated levels (default: all that apply)"}),
+                ("--quick", {"action": "store_true", "help": "coarse cells and slabs (demo, tests)"})],
     "bench": [("--quick", {"action": "store_true", "help": "few settings (1D: ~1 minute)"}),
               ("--stability", {"action": "store_true", "help": "also the stability map"})],
     "view": [("--field", {"default": None, "help": "point field (default: the cation)"}),
@@ -246,7 +255,8 @@ def main(argv: list[str] | None = None) -> int:
                 ("curves", cmd_curves, True, "statistical theory: swelling/Donnan curves (CSV + PNG)"),
                 ("check", cmd_check, False, "validate a scene file (and estimate its size)"),
                 ("bench", cmd_bench, True, "work-precision chart (and --stability map) of a scene"),
-                ("view", cmd_view, True, "render a run directory off-screen (pyvista) to a PNG")]
+                ("view", cmd_view, True, "render a run directory off-screen (pyvista) to a PNG"),
+                ("compare", cmd_compare, True, "every level on one geometry: compare.csv, figure7.png")]
     for name, func, has_out, text in commands:
         c = sub.add_parser(name, help=text)
         c.add_argument("scene")
