@@ -137,11 +137,11 @@ def de_relaxation(scene, dt_factor: float, damping: float, guarded: bool) -> tup
         [[0.0], np.geomspace(scene.time.end * 1e-4, scene.time.end, scene.discrete.chem_steps)]
     )
     f_tol = float(np.abs(m.beams.ka).max() * lat.L0.min() * 1e-7)
-    salt = scene.bath.salt
+    c_bath = m.ions.final  # every species of the bath after t = 0 (mol/m^3)
     try:
         for k in range(1, len(times)):
-            ch = dem.chem_step(m, ch, st.x, salt, times[k] - times[k - 1])
-            lam = dem.eigen_stretch(m, ch, salt)
+            ch = dem.chem_step(m, ch, st.x, c_bath, times[k] - times[k - 1])
+            lam = dem.eigen_stretch(m, ch, c_bath)
             st, _ = integ.relax(st, dem.rest_lengths(m, lam), f_tol, 20000)
     except UnstableStep:
         return "diverged", math.nan
