@@ -39,8 +39,14 @@ def _run(tmp_path, name, *extra):
 
 
 def test_compiler_logs_only_with_verbose(tmp_path):
+    import dolfinx
+
     quiet = _run(tmp_path, "quiet")
     assert "gelfem: wrote" in quiet and "slab" in quiet
     assert "build_ext" not in quiet and "gcc" not in quiet
+    # the cache was fresh: the forms were compiled, so there were build logs to hide
+    assert any(f.suffix in (".so", ".c") for f in (tmp_path / "cache_quiet").rglob("*"))
     loud = _run(tmp_path, "loud", "--verbose")
-    assert "build_ext" in loud  # the cache was fresh: it did compile
+    if dolfinx.__version__.startswith("0.5"):
+        # dolfinx 0.5's JIT logs each build at INFO (0.9's logs nothing there by default)
+        assert "build_ext" in loud
