@@ -49,12 +49,20 @@ def say(*a):
 
 
 def case(dim, growth, bulk, scheme, tol, end=3000.0, model="chemo-electric"):
-    geo = ({"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "half"} if dim == 1 else
-           {"dim": 2, "bath": [0.015, 0.015], "gel": [0.005, 0.005], "symmetry": "quarter"})
+    geo = (
+        {"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "half"}
+        if dim == 1
+        else {"dim": 2, "bath": [0.015, 0.015], "gel": [0.005, 0.005], "symmetry": "quarter"}
+    )
     geo.update(growth=growth, bulk_size=bulk)
-    return scn.parse({"model": model, "geometry": geo,
-                      "time": {"end": end, "scheme": scheme, "tolerance": tol, "dt_max": 400.0},
-                      "output": {"xdmf": False, "png": False}})
+    return scn.parse(
+        {
+            "model": model,
+            "geometry": geo,
+            "time": {"end": end, "scheme": scheme, "tolerance": tol, "dt_max": 400.0},
+            "output": {"xdmf": False, "png": False},
+        }
+    )
 
 
 def history(out: Path):
@@ -82,7 +90,7 @@ def steady_time(s, salt=None) -> float:
 
 
 def timed_run(s, out: Path):
-    run(s.with_(time={"end": 1e-3}), out)        # warm-up: JIT compilation, caches
+    run(s.with_(time={"end": 1e-3}), out)  # warm-up: JIT compilation, caches
     COMM.barrier()
     t0 = time.perf_counter()
     summary = run(s, out)
@@ -95,16 +103,25 @@ def measure(s, tag, out, ref_dir, t_steady, c_start, c_end) -> dict:
     summ, wall = timed_run(s, d)
     if c_end is None:
         c_end = donnan_state((1, -1), (1.0, 1.0), 2.0 / summ["swelling_ratio"]).c_gel[1]
-    row = {"case": tag, "model": s.model, "dim": s.geometry.dim, "ranks": COMM.size,
-           "scheme": s.time.scheme, "tolerance": s.time.tolerance,
-           "cells": summ["mesh"]["cells"], "dofs": summ["mesh"]["dofs"],
-           "slab_dofs": summ["mesh"]["slab_dofs"],
-           "h_min_over_debye": round(summ["mesh"]["h_min_over_debye"], 4),
-           "steady_s": round(t_steady, 3), "transient_s": round(wall, 3),
-           "slabs": summ["steps"], "newton_iterations": summ["newton_iterations"],
-           "lu_factorisations": summ["linear_solves"],
-           "donnan_err": abs(summ["gel_center"]["Cl"] - c_end) / c_end,
-           "trajectory_err": ""}
+    row = {
+        "case": tag,
+        "model": s.model,
+        "dim": s.geometry.dim,
+        "ranks": COMM.size,
+        "scheme": s.time.scheme,
+        "tolerance": s.time.tolerance,
+        "cells": summ["mesh"]["cells"],
+        "dofs": summ["mesh"]["dofs"],
+        "slab_dofs": summ["mesh"]["slab_dofs"],
+        "h_min_over_debye": round(summ["mesh"]["h_min_over_debye"], 4),
+        "steady_s": round(t_steady, 3),
+        "transient_s": round(wall, 3),
+        "slabs": summ["steps"],
+        "newton_iterations": summ["newton_iterations"],
+        "lu_factorisations": summ["linear_solves"],
+        "donnan_err": abs(summ["gel_center"]["Cl"] - c_end) / c_end,
+        "trajectory_err": "",
+    }
     if ref_dir is not None:
         t_ref, c_ref = history(ref_dir)
         t, c = history(d)
@@ -112,8 +129,7 @@ def measure(s, tag, out, ref_dir, t_steady, c_start, c_end) -> dict:
         # measure is not the reference's own linear-interpolation error
         ref = PchipInterpolator(np.log(t_ref[1:]), c_ref[1:])
         late = t > t_ref[1]
-        row["trajectory_err"] = float(np.abs(c[late] - ref(np.log(t[late]))).max()) \
-            / (c_start - c_end)
+        row["trajectory_err"] = float(np.abs(c[late] - ref(np.log(t[late]))).max()) / (c_start - c_end)
     if s.model == "chemo-electro-mechanical":
         q, q_stat = summ["swelling_ratio"], summ["statistical"]["swelling_ratio"]
         row["swelling_err"] = abs(q - q_stat) / (q_stat - 1)
@@ -129,33 +145,50 @@ def sweep_rows(out: Path) -> list[dict]:
     """10 steady 1D runs (bath.salt 0.5..2 mM): in one process through gelfem.run after a
     first run, and as 10 `gelfem run` processes (serial only)."""
     import gelfem
+
     salts = np.linspace(0.5, 2.0, 10)
     over = {"output.png": False, "output.xdmf": False}
-    gelfem.run(SWEEP_SCENE, overrides={**over, "bath.salt": 1.0})       # the first one
+    gelfem.run(SWEEP_SCENE, overrides={**over, "bath.salt": 1.0})  # the first one
     COMM.barrier()
     t0 = time.perf_counter()
     api = [gelfem.run(SWEEP_SCENE, overrides={**over, "bath.salt": float(c)}) for c in salts]
     t_api = COMM.allreduce(time.perf_counter() - t0, op=MPI.MAX)
-    rows = [{"case": "1d_sweep_api_in_process", "runs": len(salts), "total_s": round(t_api, 3),
-             "per_run_s": round(t_api / len(salts), 4),
-             "solve_s": round(sum(s["timings"]["solve"] for s in api), 3),
-             "dofs": api[0]["mesh"]["dofs"]}]
+    rows = [
+        {
+            "case": "1d_sweep_api_in_process",
+            "runs": len(salts),
+            "total_s": round(t_api, 3),
+            "per_run_s": round(t_api / len(salts), 4),
+            "solve_s": round(sum(s["timings"]["solve"] for s in api), 3),
+            "dofs": api[0]["mesh"]["dofs"],
+        }
+    ]
     if COMM.size == 1:
         out.mkdir(parents=True, exist_ok=True)
         scenes = []
-        for c in salts:       # the same scenes as files (the command line takes no overrides)
+        for c in salts:  # the same scenes as files (the command line takes no overrides)
             f = out / f"sweep_{c:.4f}.toml"
             text = SWEEP_SCENE.read_text().replace("salt = 1.0", f"salt = {c!r}")
             f.write_text(text.replace("every = 5", "every = 5\npng = false\nxdmf = false"))
             scenes.append(f)
         t0 = time.perf_counter()
         for f in scenes:
-            subprocess.run([sys.executable, "-m", "gelfem.cli", "run", str(f), "--out",
-                            str(out / f.stem)], check=True, capture_output=True)
+            subprocess.run(
+                [sys.executable, "-m", "gelfem.cli", "run", str(f), "--out", str(out / f.stem)],
+                check=True,
+                capture_output=True,
+            )
         t_cli = time.perf_counter() - t0
-        rows.append({"case": "1d_sweep_cli_processes", "runs": len(salts),
-                     "total_s": round(t_cli, 3), "per_run_s": round(t_cli / len(salts), 4),
-                     "solve_s": "", "dofs": api[0]["mesh"]["dofs"]})
+        rows.append(
+            {
+                "case": "1d_sweep_cli_processes",
+                "runs": len(salts),
+                "total_s": round(t_cli, 3),
+                "per_run_s": round(t_cli / len(salts), 4),
+                "solve_s": "",
+                "dofs": api[0]["mesh"]["dofs"],
+            }
+        )
     for r in rows:
         say(" ".join(f"{k}={v}" for k, v in r.items()))
     return rows
@@ -210,15 +243,14 @@ def main():
                 run(case(dim, growth, bulk, "dG2", 2e-5, model=model), ref_dir)
             # the swollen steady state straight from the equilibrium solver
             t_steady = steady_time(case(dim, growth, bulk, "dG1", 1e-2, model=model), 1.0)
-            for scheme, tol in (schemes if dim == 1 else [("dG1", 1e-2)]):
+            for scheme, tol in schemes if dim == 1 else [("dG1", 1e-2)]:
                 s = case(dim, growth, bulk, scheme, tol, model=model)
                 rows.append(measure(s, tag, out, ref_dir, t_steady, c_start, None))
     if COMM.rank == 0:
         out.mkdir(parents=True, exist_ok=True)
         f = out / f"chemo_electric_np{COMM.size}.csv"
         with open(f, "w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=list(dict.fromkeys(k for r in rows for k in r)),
-                               restval="")
+            w = csv.DictWriter(fh, fieldnames=list(dict.fromkeys(k for r in rows for k in r)), restval="")
             w.writeheader()
             w.writerows(rows)
         say(f"wrote {f.resolve()}")

@@ -73,21 +73,38 @@ def throughput(sizes, names, min_time, repeat):
         inertia = mass * 1e-8 / 6
         dtc = critical_step(b, x, mass, inertia) if len(x) < 2e4 else 1e-6
         for name in names:
-            t_force, c_force = timed(lambda b=b, x=x, theta=theta, rest=rest, name=name:
-                                     forces(b, x, theta, rest, name), min_time, repeat)
+            t_force, c_force = timed(
+                lambda b=b, x=x, theta=theta, rest=rest, name=name: forces(b, x, theta, rest, name),
+                min_time,
+                repeat,
+            )
             integ = Integrator(b, mass, inertia, 0.5 * dtc, dtc, 100.0, kernel=name)
             st = integ.start(State(x.copy(), theta.copy(), np.zeros_like(x), np.zeros(rot)), rest)
-            t_step, c_step = timed(lambda integ=integ, st=st, rest=rest: integ.step(st, rest), min_time,
-                                   repeat)
+            t_step, c_step = timed(
+                lambda integ=integ, st=st, rest=rest: integ.step(st, rest), min_time, repeat
+            )
             nb = len(b.i)
-            rows.append({"dim": dim, "beams": nb, "particles": len(x), "kernel": name,
-                         "force_eval_s": t_force, "beam_evals_per_s": nb / t_force,
-                         "steps_per_s": 1.0 / t_step, "force_eval_cpu_s": c_force,
-                         "beam_evals_per_cpu_s": nb / c_force, "steps_per_cpu_s": 1.0 / c_step})
-            print(f"{dim}D {nb:8d} beams  {len(x):7d} particles  {name:5s}  force "
-                  f"{t_force * 1e3:8.3f} ms  {nb / t_force:10.3e} beam evaluations/s  "
-                  f"{1 / t_step:9.1f} steps/s  (CPU time: {nb / c_force:10.3e} beam evaluations/s  "
-                  f"{1 / c_step:9.1f} steps/s)", flush=True)
+            rows.append(
+                {
+                    "dim": dim,
+                    "beams": nb,
+                    "particles": len(x),
+                    "kernel": name,
+                    "force_eval_s": t_force,
+                    "beam_evals_per_s": nb / t_force,
+                    "steps_per_s": 1.0 / t_step,
+                    "force_eval_cpu_s": c_force,
+                    "beam_evals_per_cpu_s": nb / c_force,
+                    "steps_per_cpu_s": 1.0 / c_step,
+                }
+            )
+            print(
+                f"{dim}D {nb:8d} beams  {len(x):7d} particles  {name:5s}  force "
+                f"{t_force * 1e3:8.3f} ms  {nb / t_force:10.3e} beam evaluations/s  "
+                f"{1 / t_step:9.1f} steps/s  (CPU time: {nb / c_force:10.3e} beam evaluations/s  "
+                f"{1 / c_step:9.1f} steps/s)",
+                flush=True,
+            )
     return rows
 
 
@@ -120,9 +137,9 @@ def side_by_side(sizes, names, steps, repeat, work):
     for dim, n in sizes:
         x, t, rest = truss_case(n, dim)
         dt = 0.9 * _gershgorin_step(t, np.full(len(x), mass))
-        best = {name: [float("inf")] * 2 for name in names}          # wall, CPU
+        best = {name: [float("inf")] * 2 for name in names}  # wall, CPU
         best_l, final, ref = [float("inf")] * 2, {}, None
-        for name in names:                                     # compile, warm the caches
+        for name in names:  # compile, warm the caches
             gelfem_truss(t, x, rest, mass, dt, 2, name)
         for _ in range(repeat):
             if exe:
@@ -133,19 +150,36 @@ def side_by_side(sizes, names, steps, repeat, work):
                 best[name] = [min(best[name][0], sec), min(best[name][1], cpu)]
         for name in names:
             g, gc = steps / best[name][0], steps / best[name][1]
-            row = {"dim": dim, "bonds": len(t.i), "particles": len(x), "steps": steps,
-                   "kernel": name, "gelfem_steps_per_s": g, "gelfem_steps_per_cpu_s": gc,
-                   "lammps_steps_per_s": "", "lammps_steps_per_cpu_s": "",
-                   "ratio_gelfem_over_lammps": "", "ratio_wall": "", "trajectory_difference": ""}
+            row = {
+                "dim": dim,
+                "bonds": len(t.i),
+                "particles": len(x),
+                "steps": steps,
+                "kernel": name,
+                "gelfem_steps_per_s": g,
+                "gelfem_steps_per_cpu_s": gc,
+                "lammps_steps_per_s": "",
+                "lammps_steps_per_cpu_s": "",
+                "ratio_gelfem_over_lammps": "",
+                "ratio_wall": "",
+                "trajectory_difference": "",
+            }
             line = f"{dim}D truss {len(t.i):8d} bonds  {name:5s}  gelfem {gc:8.1f} steps/CPU s"
             if exe:
                 u = float(np.abs(ref["x"] - x).max())
                 diff = float(np.abs(final[name] - ref["x"]).max()) / u
                 lw, lc = steps / best_l[0], steps / best_l[1]
-                row.update(lammps_steps_per_s=lw, lammps_steps_per_cpu_s=lc,
-                           ratio_gelfem_over_lammps=gc / lc, ratio_wall=g / lw, trajectory_difference=diff)
-                line += (f"  LAMMPS {lc:8.1f} steps/CPU s  ratio {gc / lc:5.2f} (wall: {g:7.1f} / "
-                         f"{lw:7.1f} = {g / lw:5.2f})  positions apart {diff:.1e} of the displacement")
+                row.update(
+                    lammps_steps_per_s=lw,
+                    lammps_steps_per_cpu_s=lc,
+                    ratio_gelfem_over_lammps=gc / lc,
+                    ratio_wall=g / lw,
+                    trajectory_difference=diff,
+                )
+                line += (
+                    f"  LAMMPS {lc:8.1f} steps/CPU s  ratio {gc / lc:5.2f} (wall: {g:7.1f} / "
+                    f"{lw:7.1f} = {g / lw:5.2f})  positions apart {diff:.1e} of the displacement"
+                )
             rows.append(row)
             print(line, flush=True)
     return rows
@@ -171,15 +205,21 @@ def main():
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--out", default="out/benchmark")
     ap.add_argument("--repeat", type=int, default=None, help="best of this many runs (3; quick 1)")
-    ap.add_argument("--kernels", default=None, help="comma-separated: numpy, numba (default: both "
-                    "where Numba is installed)")
+    ap.add_argument(
+        "--kernels",
+        default=None,
+        help="comma-separated: numpy, numba (default: both where Numba is installed)",
+    )
     ap.add_argument("--lammps", action="store_true", help="the LAMMPS comparison in --quick too")
     ap.add_argument("--no-lammps", action="store_true")
     args = ap.parse_args()
     quick = args.quick or bool(os.environ.get("CI"))
     repeat = args.repeat or (1 if quick else 3)
-    names = args.kernels.split(",") if args.kernels else \
-        ["numpy"] + (["numba"] if kernels.numba_available() else [])
+    names = (
+        args.kernels.split(",")
+        if args.kernels
+        else ["numpy"] + (["numba"] if kernels.numba_available() else [])
+    )
     for name in names:
         if kernels.choose(name) != name:
             raise SystemExit(f"--kernels: {name} is not available here")

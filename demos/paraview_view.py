@@ -26,13 +26,12 @@ def main(path, field, png):
     source = reader
     merged = pv.MergeBlocks(Input=reader)
     merged.UpdatePipeline(last)
-    raw = pv.servermanager.Fetch(merged)          # the arrays as VTK sees them at the last time
+    raw = pv.servermanager.Fetch(merged)  # the arrays as VTK sees them at the last time
     pd = raw.GetPointData()
     point_arrays = sorted(pd.GetArrayName(k) for k in range(pd.GetNumberOfArrays()))
     warped = "displacement [m]" in point_arrays
     if warped:
-        source = pv.WarpByVector(Input=reader, Vectors=["POINTS", "displacement [m]"],
-                                 ScaleFactor=1.0)
+        source = pv.WarpByVector(Input=reader, Vectors=["POINTS", "displacement [m]"], ScaleFactor=1.0)
     source.UpdatePipeline(last)
     view = pv.CreateRenderView()
     view.ViewSize = [900, 700]
@@ -42,7 +41,7 @@ def main(path, field, png):
     display.RescaleTransferFunctionToDataRange(True)
     display.SetScalarBarVisibility(view, True)
     zmin, zmax = raw.GetBounds()[4:6]
-    if zmax > zmin:                      # 3D: look at the cube from a corner
+    if zmax > zmin:  # 3D: look at the cube from a corner
         view.CameraPosition = [1.0, 0.8, 1.2]
         view.CameraViewUp = [0.0, 0.0, 1.0]
     else:
@@ -55,10 +54,21 @@ def main(path, field, png):
         raise SystemExit(f"{path}: no point array {field!r}; it has {point_arrays}")
     rng = array.GetRange()
     bounds = data.GetBounds()
-    print(json.dumps({"file": path, "times": len(times), "last_time": last,
-                      "point_arrays": point_arrays, "warped": warped, "field": field,
-                      "range": list(rng), "bounds": list(bounds),
-                      "points": data.GetNumberOfPoints()}))
+    print(
+        json.dumps(
+            {
+                "file": path,
+                "times": len(times),
+                "last_time": last,
+                "point_arrays": point_arrays,
+                "warped": warped,
+                "field": field,
+                "range": list(rng),
+                "bounds": list(bounds),
+                "points": data.GetNumberOfPoints(),
+            }
+        )
+    )
 
 
 if __name__ == "__main__":

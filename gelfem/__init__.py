@@ -13,4 +13,5 @@ __version__ = "0.1.0"
 def run(path_or_scene, out=None, overrides=None) -> dict:
     """Run a scene (TOML path or ``gelfem.scene.Scene``); see ``gelfem.api.run``."""
     from .api import run as _run
+
     return _run(path_or_scene, out, overrides)

@@ -7,6 +7,7 @@ readable and a summary.json with ``"status": "incomplete"``. SIGINT/SIGTERM stop
 slab boundary (``"status": "interrupted"``, exit 130/143). Under mpirun the checks at the
 start are collective: an error on any rank ends every rank with the same line.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -30,13 +31,14 @@ class _Serial:
     def bcast(self, value, root=0):
         return value
 
-    def Abort(self, code):   # pragma: no cover
+    def Abort(self, code):  # pragma: no cover
         raise SystemExit(code)
 
 
 def _world():
     try:
         from mpi4py import MPI
+
         return MPI.COMM_WORLD
     except ImportError:  # pragma: no cover
         return _Serial()
@@ -77,6 +79,7 @@ def _start(args, comm, command: str):
         original = load(args.scene)
         scene, choice = resolve(original)
         return original, scene, choice, guard.preflight(scene, command)
+
     args.original, scene, args.choice, est = agree(comm, local)
     return scene, est
 
@@ -89,15 +92,19 @@ def _on_root(comm, func):
 # ---------------------------------------------------------------- run
 def cmd_run(args, comm) -> int:
     from . import api
+
     scene, est = _start(args, comm, "run")
     original = args.original
     if args.resume and not _has_checkpoint(scene):
-        raise SceneError(f"--resume: the {scene.model} model (numerics.coupling = "
-                         f"{scene.numerics.coupling!r}) writes no checkpoints; run it again "
-                         "without --resume")
+        raise SceneError(
+            f"--resume: the {scene.model} model (numerics.coupling = "
+            f"{scene.numerics.coupling!r}) writes no checkpoints; run it again "
+            "without --resume"
+        )
     od = _on_root(comm, lambda: outdir.prepare(args.out, resume=args.resume))
     if args.resume:
         from .fem import checkpoint
+
         try:
             _on_root(comm, lambda: checkpoint.check(Path(args.out), scene))
         except SceneError:
@@ -111,8 +118,10 @@ def cmd_run(args, comm) -> int:
         _print(est.line())
     from .theory.donnan import bath_line
 
-    _print(f"gelfem: bath ions before t = 0: {bath_line(scene.species, scene.bath.salt_initial)}; "
-           f"after: {bath_line(scene.species, scene.bath.salt)}")
+    _print(
+        f"gelfem: bath ions before t = 0: {bath_line(scene.species, scene.bath.salt_initial)}; "
+        f"after: {bath_line(scene.species, scene.bath.salt)}"
+    )
     stop.install()
     code, summary = 0, None
     try:
@@ -122,16 +131,26 @@ def cmd_run(args, comm) -> int:
         reached = summary.get("final_time")
         if reached is not None and reached < end * (1 - 1e-12):
             summary["status"] = "incomplete"
-            summary["reason"] = next((w for w in summary.get("warnings", ()) if "stopped" in w),
-                                     f"stopped at t = {reached:g} s before time.end = {end:g} s")
+            summary["reason"] = next(
+                (w for w in summary.get("warnings", ()) if "stopped" in w),
+                f"stopped at t = {reached:g} s before time.end = {end:g} s",
+            )
             _print(f"gelfem: run stopped: {summary['reason']}", file=sys.stderr)
             code = 3
     except stop.Interrupted as err:
-        summary = {"model": scene.model, "status": "interrupted", "final_time": err.t,
-                   "steps": err.steps, "reason": str(err),
-                   "checkpoint": str(out / "checkpoint.npz") if _has_checkpoint(scene) else None}
-        how = (f"resume with gelfem run {args.scene} --out {args.out} --resume"
-               if _has_checkpoint(scene) else "run it again to redo it")
+        summary = {
+            "model": scene.model,
+            "status": "interrupted",
+            "final_time": err.t,
+            "steps": err.steps,
+            "reason": str(err),
+            "checkpoint": str(out / "checkpoint.npz") if _has_checkpoint(scene) else None,
+        }
+        how = (
+            f"resume with gelfem run {args.scene} --out {args.out} --resume"
+            if _has_checkpoint(scene)
+            else "run it again to redo it"
+        )
         _print(f"gelfem: interrupted at t = {err.t:.6g} s; {how}", file=sys.stderr)
         code = err.exit_code
     except RunFailure as err:
@@ -140,22 +159,28 @@ def cmd_run(args, comm) -> int:
         code = 3
     except SceneError:
         raise
-    except Exception as err:   # a bug: the summary says so, the traceback follows (main)
-        summary = {"model": scene.model, "status": "incomplete",
-                   "reason": f"internal error: {type(err).__name__}: {err}"}
+    except Exception as err:  # a bug: the summary says so, the traceback follows (main)
+        summary = {
+            "model": scene.model,
+            "status": "incomplete",
+            "reason": f"internal error: {type(err).__name__}: {err}",
+        }
         raise
     finally:
         stop.uninstall()
         if comm.rank == 0 and summary is not None and summary.get("status") == "complete":
-            (out / "checkpoint.npz").unlink(missing_ok=True)    # nothing left to resume
+            (out / "checkpoint.npz").unlink(missing_ok=True)  # nothing left to resume
         if comm.rank == 0 and summary is not None:
             summary.setdefault("dolfinx_version", dolfinx_version())
             summary.setdefault("wall_time", time.perf_counter() - t0)
             try:
                 outdir.write_summary(out / "summary.json", summary)
-            except OSError as err:   # checked at the start; gone since (disk full, removed)
-                print(f"gelfem: run stopped: cannot write {out / 'summary.json'} "
-                      f"({err.strerror})", file=sys.stderr, flush=True)
+            except OSError as err:  # checked at the start; gone since (disk full, removed)
+                print(
+                    f"gelfem: run stopped: cannot write {out / 'summary.json'} ({err.strerror})",
+                    file=sys.stderr,
+                    flush=True,
+                )
                 code = code or 3
         if od is not None:
             od.release()
@@ -173,6 +198,7 @@ def _has_checkpoint(scene) -> bool:
 # ---------------------------------------------------------------- mesh, curves, check
 def cmd_mesh(args, comm) -> int:
     from .geometry.build import write_msh
+
     scene, est = _start(args, comm, "mesh")
     path = _on_root(comm, lambda: outdir.check_file_target(args.out, ".msh"))
     if est is not None:
@@ -186,6 +212,7 @@ def cmd_mesh(args, comm) -> int:
 
 def cmd_curves(args, comm) -> int:
     from .theory.statistical import curves
+
     scene, _ = _start(args, comm, "curves")
     od = _on_root(comm, lambda: outdir.prepare(args.out))
     try:
@@ -210,12 +237,11 @@ def cmd_check(args, comm) -> int:
 
 def cmd_bench(args, comm) -> int:
     from .bench import bench
+
     scene = load(args.scene)
     if comm.size > 1:
-        raise SceneError("gelfem bench: runs serially (wall times of one process); "
-                         "allowed: without mpirun")
-    for path in bench(scene, Path(args.out), quick=args.quick, stability=args.stability,
-                      log=_print).values():
+        raise SceneError("gelfem bench: runs serially (wall times of one process); allowed: without mpirun")
+    for path in bench(scene, Path(args.out), quick=args.quick, stability=args.stability, log=_print).values():
         _print(f"gelfem: wrote {Path(path).resolve()}")
     return 0
 
@@ -223,6 +249,7 @@ def cmd_bench(args, comm) -> int:
 def cmd_view(args, comm) -> int:
     from .api import on_rank0
     from .view import render
+
     png = on_rank0(lambda: render(Path(args.scene), Path(args.out), field=args.field, time=args.time))
     _print(f"gelfem: wrote {png.resolve()}")
     return 0
@@ -230,49 +257,63 @@ def cmd_view(args, comm) -> int:
 
 def cmd_compare(args: argparse.Namespace, comm=None) -> int:
     from .compare import compare, parse_levels
+
     names = parse_levels(args.levels)
     compare(load(args.scene), Path(args.out), names, quick=args.quick, log=_print)
     return 0
 
 
 EXTRA_ARGS = {
-    "compare": [("--levels", {"default": None, "help": "comma-separated levels (default: all that apply)"}),
-                ("--quick", {"action": "store_true", "help": "coarse cells and slabs (demo, tests)"})],
-    "bench": [("--quick", {"action": "store_true", "help": "few settings (1D: ~1 minute)"}),
-              ("--stability", {"action": "store_true", "help": "also the stability map"})],
-    "view": [("--field", {"default": None, "help": "point field (default: the cation)"}),
-             ("--time", {"type": float, "default": None, "help": "time (default: the last)"})],
+    "compare": [
+        ("--levels", {"default": None, "help": "comma-separated levels (default: all that apply)"}),
+        ("--quick", {"action": "store_true", "help": "coarse cells and slabs (demo, tests)"}),
+    ],
+    "bench": [
+        ("--quick", {"action": "store_true", "help": "few settings (1D: ~1 minute)"}),
+        ("--stability", {"action": "store_true", "help": "also the stability map"}),
+    ],
+    "view": [
+        ("--field", {"default": None, "help": "point field (default: the cation)"}),
+        ("--time", {"type": float, "default": None, "help": "time (default: the last)"}),
+    ],
 }
 
 
 def main(argv: list[str] | None = None) -> int:
     from . import levels
-    p = argparse.ArgumentParser(prog="gelfem", description=__doc__.splitlines()[0],
-                                epilog=f"models: {', '.join(levels.names())}")
+
+    p = argparse.ArgumentParser(
+        prog="gelfem", description=__doc__.splitlines()[0], epilog=f"models: {', '.join(levels.names())}"
+    )
     sub = p.add_subparsers(dest="command", required=True)
-    commands = [("run", cmd_run, True, "run a scene, write DIR/summary.json and fields"),
-                ("mesh", cmd_mesh, True, "write the scene's Gmsh gel-in-bath mesh (.msh)"),
-                ("curves", cmd_curves, True, "statistical theory: swelling/Donnan curves (CSV + PNG)"),
-                ("check", cmd_check, False, "validate a scene file (and estimate its size)"),
-                ("bench", cmd_bench, True, "work-precision chart (and --stability map) of a scene"),
-                ("view", cmd_view, True, "render a run directory off-screen (pyvista) to a PNG"),
-                ("compare", cmd_compare, True, "every level on one geometry: compare.csv, figure7.png")]
+    commands = [
+        ("run", cmd_run, True, "run a scene, write DIR/summary.json and fields"),
+        ("mesh", cmd_mesh, True, "write the scene's Gmsh gel-in-bath mesh (.msh)"),
+        ("curves", cmd_curves, True, "statistical theory: swelling/Donnan curves (CSV + PNG)"),
+        ("check", cmd_check, False, "validate a scene file (and estimate its size)"),
+        ("bench", cmd_bench, True, "work-precision chart (and --stability map) of a scene"),
+        ("view", cmd_view, True, "render a run directory off-screen (pyvista) to a PNG"),
+        ("compare", cmd_compare, True, "every level on one geometry: compare.csv, figure7.png"),
+    ]
     for name, func, has_out, text in commands:
         c = sub.add_parser(name, help=text)
         c.add_argument("scene")
         if has_out:
             c.add_argument("--out", required=True)
         if name == "run":
-            c.add_argument("--resume", action="store_true",
-                           help="continue from DIR/checkpoint.npz (same scene)")
+            c.add_argument(
+                "--resume", action="store_true", help="continue from DIR/checkpoint.npz (same scene)"
+            )
         for flag, kw in EXTRA_ARGS.get(name, ()):
             c.add_argument(flag, **kw)
-        c.add_argument("--verbose", action="store_true",
-                       help="also the form compiler's build logs (FFCx/cffi)")
+        c.add_argument(
+            "--verbose", action="store_true", help="also the form compiler's build logs (FFCx/cffi)"
+        )
         c.set_defaults(func=func)
     args = p.parse_args(argv)
     if not args.verbose:
         from .api import hide_compiler_logs
+
         hide_compiler_logs()
     comm = _world()
     try:
@@ -282,8 +323,11 @@ def main(argv: list[str] | None = None) -> int:
             print(f"gelfem: error: {err}", file=sys.stderr, flush=True)
         return 2
     except KeyboardInterrupt:
-        print("gelfem: interrupted (second signal: stopped at once, files may be incomplete)",
-              file=sys.stderr, flush=True)
+        print(
+            "gelfem: interrupted (second signal: stopped at once, files may be incomplete)",
+            file=sys.stderr,
+            flush=True,
+        )
         return 130
     except Exception as err:  # solver failures: clear message, files so far stay readable
         if is_run_failure(err):
@@ -292,8 +336,11 @@ def main(argv: list[str] | None = None) -> int:
             return 3
         if comm.size > 1:
             # a fault on one rank only: end every rank rather than leave them at a barrier
-            print(f"gelfem: internal error on rank {comm.rank}: {type(err).__name__}: {err}",
-                  file=sys.stderr, flush=True)
+            print(
+                f"gelfem: internal error on rank {comm.rank}: {type(err).__name__}: {err}",
+                file=sys.stderr,
+                flush=True,
+            )
             traceback.print_exc()
             comm.Abort(1)
         raise

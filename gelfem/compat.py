@@ -2,6 +2,7 @@
 
 Imported only by ``gelfem.fem``; importing it imports dolfinx.
 """
+
 from __future__ import annotations
 
 import dolfinx
@@ -19,6 +20,7 @@ def element(family: str, cell: str, degree: int, shape: tuple[int, ...] = ()):
             return ufl.VectorElement(family, cell, degree, dim=shape[0])
         return ufl.FiniteElement(family, cell, degree)
     import basix.ufl
+
     return basix.ufl.element(family, cell, degree, shape=shape or None)
 
 
@@ -48,6 +50,7 @@ def form(f, options: dict | None = None):
 
 def model_to_mesh(gmsh_model, comm, rank: int, gdim: int):
     from dolfinx.io import gmshio
+
     out = gmshio.model_to_mesh(gmsh_model, comm, rank, gdim=gdim)
     return out[0], out[1], out[2]
 
@@ -69,6 +72,7 @@ def write_vtk_functions(vtkfile, functions, t: float, base, count: int) -> None:
     comm = functions[0].function_space.mesh.comm
     if LEGACY and comm.rank == 0:
         from pathlib import Path
+
         pvtu = Path(f"{base}{count:06d}.pvtu")
         lines = pvtu.read_text().splitlines(keepends=True)
         seen, kept = set(), []
@@ -93,6 +97,7 @@ def dof_coordinates(space):
     a blocked element of one component (a level with a single field): there the coordinates
     come from the collapsed sub-space."""
     import numpy as np
+
     if space.num_sub_spaces == 1:
         V0, dofs = sub_space_collapse(space.sub(0))
         x = np.empty((len(dofs), 3))
@@ -103,17 +108,20 @@ def dof_coordinates(space):
 
 def ghost_update_forward(vec):
     from petsc4py import PETSc
+
     vec.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
 
 
 def ghost_update_reverse_add(vec):
     from petsc4py import PETSc
+
     vec.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
 
 
 def cell_geometry_dofs(mesh):
     """(num_local_cells, nodes per cell) array of geometry node indices."""
     import numpy as np
+
     dm = mesh.geometry.dofmap
     ncells = mesh.topology.index_map(mesh.topology.dim).size_local
     if LEGACY:

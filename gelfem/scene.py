@@ -3,6 +3,7 @@
 No dolfinx here. Every bad value raises :class:`SceneError` with one line naming the key
 and what is allowed; the command line turns it into exit status 2.
 """
+
 from __future__ import annotations
 
 import math
@@ -12,8 +13,15 @@ from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
-MODELS = ("statistical", "electroneutral", "porous-media", "chemo-electric", "chemo-electro-mechanical",
-          "discrete-element", "auto")
+MODELS = (
+    "statistical",
+    "electroneutral",
+    "porous-media",
+    "chemo-electric",
+    "chemo-electro-mechanical",
+    "discrete-element",
+    "auto",
+)
 # (the built-in levels; ``gelfem.levels`` is the registry that validation reads)
 ASK_ITEMS = ("equilibrium", "kinetics", "deformation", "double_layer")
 SYMMETRIES = {1: ("none", "half"), 2: ("none", "half", "quarter"), 3: ("none", "half", "quarter", "eighth")}
@@ -29,40 +37,40 @@ class SceneError(ValueError):
 @dataclass(frozen=True)
 class Species:
     name: str
-    z: int          # valence
-    D: float        # diffusivity, m^2/s
+    z: int  # valence
+    D: float  # diffusivity, m^2/s
     stoichiometry: float | None = None  # ions per formula unit of the bath salt (None: binary salt)
 
 
 @dataclass(frozen=True)
 class Geometry:
     dim: int = 2
-    bath: tuple[float, ...] = (0.015, 0.015)   # side lengths, m
-    gel: tuple[float, ...] = (0.005, 0.005)    # side lengths, m, centred in the bath
+    bath: tuple[float, ...] = (0.015, 0.015)  # side lengths, m
+    gel: tuple[float, ...] = (0.005, 0.005)  # side lengths, m, centred in the bath
     symmetry: str = "quarter"
-    interface_size: float | None = None        # first cell at the interface, m (None: Debye/4)
-    bulk_size: float | None = None             # largest cell, m (None: smallest gel side / 25)
-    growth: float = 1.15                       # geometric growth of cells away from the interface
-    cells: str = "quad"                        # "quad" (hex in 3D; tensor product) or "simplex"
-    mesh: str | None = None                    # an existing .msh file instead of building one
+    interface_size: float | None = None  # first cell at the interface, m (None: Debye/4)
+    bulk_size: float | None = None  # largest cell, m (None: smallest gel side / 25)
+    growth: float = 1.15  # geometric growth of cells away from the interface
+    cells: str = "quad"  # "quad" (hex in 3D; tensor product) or "simplex"
+    mesh: str | None = None  # an existing .msh file instead of building one
 
 
 @dataclass(frozen=True)
 class Gel:
-    fixed_charge: float = 2.0            # mol/m^3 of bound anions (valence -1) in the initial bath state
-    shear_modulus: float = 1.0e4         # Pa, network shear modulus G of the prepared state
-    network: str = "neo-hookean"         # "neo-hookean" G/2 (I1-3-2 ln J) | "flory-rehner" G/2 (I1-3-ln J)
-    chi: float = 0.5                     # Flory-Huggins interaction parameter
-    polymer_fraction: float = 0.02       # polymer volume fraction of the prepared (stress-free) state
-    solvent_molar_volume: float = 1.8e-5 # m^3/mol (water)
-    poisson_ratio: float = 0.3           # small-strain nu of the drained network (DE lattice, mechanics)
-    permeability: float = 1.0e-14        # m^4/(N s), Darcy k of the solvent (porous-media level)
+    fixed_charge: float = 2.0  # mol/m^3 of bound anions (valence -1) in the initial bath state
+    shear_modulus: float = 1.0e4  # Pa, network shear modulus G of the prepared state
+    network: str = "neo-hookean"  # "neo-hookean" G/2 (I1-3-2 ln J) | "flory-rehner" G/2 (I1-3-ln J)
+    chi: float = 0.5  # Flory-Huggins interaction parameter
+    polymer_fraction: float = 0.02  # polymer volume fraction of the prepared (stress-free) state
+    solvent_molar_volume: float = 1.8e-5  # m^3/mol (water)
+    poisson_ratio: float = 0.3  # small-strain nu of the drained network (DE lattice, mechanics)
+    permeability: float = 1.0e-14  # m^4/(N s), Darcy k of the solvent (porous-media level)
 
 
 @dataclass(frozen=True)
 class Bath:
     salt_initial: float = 2.0  # mol/m^3 of the salt's formula unit before t = 0 (1 mM CaCl2 =
-    salt: float = 1.0          # 1 mM Ca2+ + 2 mM Cl-); after t = 0
+    salt: float = 1.0  # 1 mM Ca2+ + 2 mM Cl-); after t = 0
 
 
 @dataclass(frozen=True)
@@ -70,7 +78,7 @@ class Physics:
     temperature: float = 293.0
     relative_permittivity: float = 80.0
     permittivity_scaling: float = 1.0  # >1 widens the Debye layer by sqrt(scaling): reported, never silent
-    swell_fixed_charge: bool = True    # statistical model: dilute c_A by swelling (False: hold c_A0)
+    swell_fixed_charge: bool = True  # statistical model: dilute c_A by swelling (False: hold c_A0)
 
 
 @dataclass(frozen=True)
@@ -79,18 +87,18 @@ class Time:
     scheme: str = "dG1"
     dt_initial: float = 1e-3
     dt_max: float = 100.0
-    tolerance: float = 2e-3           # target jump of log c (or c~) at a slab start (local error)
+    tolerance: float = 2e-3  # target jump of log c (or c~) at a slab start (local error)
     max_slabs: int = 400
-    adaptive: bool = True             # false: equal slabs of dt_initial (reproducible sequences)
+    adaptive: bool = True  # false: equal slabs of dt_initial (reproducible sequences)
 
 
 @dataclass(frozen=True)
 class Numerics:
-    variable: str = "log"             # "log" (positivity) or "concentration"
+    variable: str = "log"  # "log" (positivity) or "concentration"
     degree: int = 1
-    solver: str = "lu"                # "lu" (MUMPS) or "iterative" (GMRES + ASM/ILU)
-    coupling: str = "monolithic"      # "staggered" only as a demonstration of failure
-    lumped: bool = True               # vertex quadrature for mass and charge terms
+    solver: str = "lu"  # "lu" (MUMPS) or "iterative" (GMRES + ASM/ILU)
+    coupling: str = "monolithic"  # "staggered" only as a demonstration of failure
+    lumped: bool = True  # vertex quadrature for mass and charge terms
     reuse_factorisation: bool = True  # modified Newton: keep the slab LU across iterations/slabs
     # Newton stops (PETSc SNES: any one suffices). The residual norm is not uniform across the
     # Debye-layer rows (tiny cells): for slabs far below 1 ms (the double layer relaxing right
@@ -98,43 +106,43 @@ class Numerics:
     # there (the runner warns). Adaptive runs from 1 ms on are converged with the defaults.
     newton_rtol: float = 1e-10
     newton_atol: float = 1e-11
-    newton_stol: float = 1e-9         # relative size of the last Newton update
+    newton_stol: float = 1e-9  # relative size of the last Newton update
     newton_max_it: int = 25
-    petsc: tuple[tuple[str, Any], ...] = ()   # extra PETSc options, applied after the defaults
+    petsc: tuple[tuple[str, Any], ...] = ()  # extra PETSc options, applied after the defaults
 
 
 @dataclass(frozen=True)
 class Mechanics:
-    boundary: str = "free"            # "free" (symmetry planes only), "walls" (gel faces x = +-gel/2 on
-                                      # frictionless walls) or "clamped" (those faces glued)
+    boundary: str = "free"  # "free" (symmetry planes only), "walls" (gel faces x = +-gel/2 on
+    # frictionless walls) or "clamped" (those faces glued)
     couple_ions: bool = True
-    eigen_pressure: float = 0.0       # Pa, prescribed pressure (for verification with couple_ions = false)
+    eigen_pressure: float = 0.0  # Pa, prescribed pressure (for verification with couple_ions = false)
 
 
 @dataclass(frozen=True)
 class Discrete:
     beam: str = "euler-bernoulli"
-    damping: float = 0.9              # fraction of the lowest mode's critical damping (relaxation)
+    damping: float = 0.9  # fraction of the lowest mode's critical damping (relaxation)
     chem_steps: int = 40
     coupling_tolerance: float = 1e-9  # relative volume change that ends the chemo-mechanical passes
-    coupling_passes: int = 1          # most passes per chemical step (1: staggered, the geometry lags
-                                      # a step; more passes converge the coupling, ~0.2 s each)
-    dt_factor: float = 0.5            # mechanical step as a fraction of the critical step
+    coupling_passes: int = 1  # most passes per chemical step (1: staggered, the geometry lags
+    # a step; more passes converge the coupling, ~0.2 s each)
+    dt_factor: float = 0.5  # mechanical step as a fraction of the critical step
 
 
 @dataclass(frozen=True)
 class Auto:
-    tolerance: float = 1e-2           # relative error that model = "auto" may leave out
+    tolerance: float = 1e-2  # relative error that model = "auto" may leave out
 
 
 @dataclass(frozen=True)
 class Output:
     xdmf: bool = True
     png: bool = True
-    every: int = 1                    # write fields every n-th slab (0: only first and last)
-    checkpoint_every: int = 25        # checkpoint (for --resume) every n-th slab (0: only when stopped)
-    checkpoint_seconds: float = 0.0   # also after this much wall time since the last one (0: off;
-                                      # such a resume repeats the run only to the Newton tolerance)
+    every: int = 1  # write fields every n-th slab (0: only first and last)
+    checkpoint_every: int = 25  # checkpoint (for --resume) every n-th slab (0: only when stopped)
+    checkpoint_seconds: float = 0.0  # also after this much wall time since the last one (0: off;
+    # such a resume repeats the run only to the Newton tolerance)
 
 
 @dataclass(frozen=True)
@@ -151,7 +159,7 @@ class Scene:
     discrete: Discrete = field(default_factory=Discrete)
     output: Output = field(default_factory=Output)
     auto: Auto = field(default_factory=Auto)
-    ask: tuple[str, ...] | None = None   # what the user wants answered (model = "auto")
+    ask: tuple[str, ...] | None = None  # what the user wants answered (model = "auto")
     source: str = "<scene>"
 
     def with_(self, **sections) -> "Scene":
@@ -164,9 +172,18 @@ class Scene:
 
 
 # ---------------------------------------------------------------- parsing
-_SECTIONS = {"geometry": Geometry, "gel": Gel, "bath": Bath, "physics": Physics, "time": Time,
-             "numerics": Numerics, "mechanics": Mechanics, "discrete": Discrete, "output": Output,
-             "auto": Auto}
+_SECTIONS = {
+    "geometry": Geometry,
+    "gel": Gel,
+    "bath": Bath,
+    "physics": Physics,
+    "time": Time,
+    "numerics": Numerics,
+    "mechanics": Mechanics,
+    "discrete": Discrete,
+    "output": Output,
+    "auto": Auto,
+}
 
 
 def _type_name(t) -> str:
@@ -176,8 +193,9 @@ def _type_name(t) -> str:
 def _coerce(key: str, value, default, annotation: str):
     """Check one value against the type of its default / annotation."""
     if "tuple[float" in annotation:
-        if not isinstance(value, list) or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
-                                                   for v in value):
+        if not isinstance(value, list) or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
+        ):
             raise SceneError(f"{key}: must be a list of numbers (m), got {_short(value)}")
         return tuple(_float(key, v) for v in value)
     if "tuple[tuple" in annotation:
@@ -229,13 +247,17 @@ def _petsc_options(key: str, value) -> tuple[tuple[str, Any], ...]:
     out = []
     for name, v in value.items():
         if not _PETSC_KEY.fullmatch(name):
-            raise SceneError(f"{key}.{_name(name)}: not a PETSc option name (lower case letters, "
-                             "digits and _, e.g. snes_linesearch_type)")
+            raise SceneError(
+                f"{key}.{_name(name)}: not a PETSc option name (lower case letters, "
+                "digits and _, e.g. snes_linesearch_type)"
+            )
         if isinstance(v, float) and not math.isfinite(v):
             raise SceneError(f"{key}.{name}: must be finite, got {v!r}")
         if not isinstance(v, (str, int, float, bool)) or (isinstance(v, int) and abs(v) > 2**31 - 1):
-            raise SceneError(f"{key}.{name}: must be a string, a number (32-bit for integers) "
-                             f"or true/false, got {_short(v)}")
+            raise SceneError(
+                f"{key}.{name}: must be a string, a number (32-bit for integers) "
+                f"or true/false, got {_short(v)}"
+            )
         if isinstance(v, str) and not re.fullmatch(r"[A-Za-z0-9_.+-]{1,80}", v):
             raise SceneError(f"{key}.{name}: {_short(v)} is not a PETSc option value")
         out.append((name, v))
@@ -265,8 +287,9 @@ def _species(table) -> tuple[Species, ...]:
             raise SceneError(f"species[{i}]: must be a table with name, z, D")
         for key in sp:
             if key not in ("name", "z", "D", "stoichiometry"):
-                raise SceneError(f"species[{i}].{_name(key)}: unknown key; allowed: name, z, D, "
-                                 "stoichiometry")
+                raise SceneError(
+                    f"species[{i}].{_name(key)}: unknown key; allowed: name, z, D, stoichiometry"
+                )
         for key in ("name", "z", "D"):
             if key not in sp:
                 raise SceneError(f"species[{i}].{key}: missing; each species needs name, z, D")
@@ -282,6 +305,7 @@ def _species(table) -> tuple[Species, ...]:
 def parse(data: dict, source: str = "<scene>") -> Scene:
     """Build a validated :class:`Scene` from a TOML dictionary."""
     from . import levels
+
     if "model" not in data:
         raise SceneError(f"model: missing; allowed: {', '.join(levels.names())}")
     model = data["model"]
@@ -301,8 +325,9 @@ def parse(data: dict, source: str = "<scene>") -> Scene:
         elif key in _SECTIONS:
             kwargs[key] = _section(key, _SECTIONS[key], value)
         else:
-            raise SceneError(f"{_name(key)}: unknown key; allowed: model, species, ask, "
-                             f"{', '.join(_SECTIONS)}")
+            raise SceneError(
+                f"{_name(key)}: unknown key; allowed: model, species, ask, {', '.join(_SECTIONS)}"
+            )
     geometry = kwargs.get("geometry")
     if geometry is not None and "dim" in data["geometry"]:
         dim = geometry.dim
@@ -312,7 +337,8 @@ def parse(data: dict, source: str = "<scene>") -> Scene:
             geometry,
             bath=geometry.bath if "bath" in g else Geometry.bath[:1] * dim if dim != 2 else Geometry.bath,
             gel=geometry.gel if "gel" in g else Geometry.gel[:1] * dim if dim != 2 else Geometry.gel,
-            symmetry=geometry.symmetry if "symmetry" in g else ("half" if dim == 1 else "quarter"))
+            symmetry=geometry.symmetry if "symmetry" in g else ("half" if dim == 1 else "quarter"),
+        )
     return validate(Scene(**kwargs))
 
 
@@ -323,12 +349,12 @@ def load(path: str | Path) -> Scene:
         raise SceneError(f"scene file: {path} does not exist or is not a file")
     try:
         if path.stat().st_size > MAX_SCENE_BYTES:
-            raise SceneError(f"scene file: {path} is larger than {MAX_SCENE_BYTES // 1024} kB; "
-                             "not a scene")
+            raise SceneError(f"scene file: {path} is larger than {MAX_SCENE_BYTES // 1024} kB; not a scene")
         text = path.read_bytes().decode("utf-8")
     except UnicodeDecodeError as err:
-        raise SceneError(f"scene file: {path} is not UTF-8 text (byte {err.start}); scene files "
-                         "are TOML in UTF-8") from None
+        raise SceneError(
+            f"scene file: {path} is not UTF-8 text (byte {err.start}); scene files are TOML in UTF-8"
+        ) from None
     except OSError as err:
         raise SceneError(f"scene file: {path} cannot be read ({err.strerror})") from None
     try:
@@ -364,20 +390,24 @@ def override(scene: Scene, overrides: dict | None) -> Scene:
             elif head in _SECTIONS and isinstance(value, dict):
                 sections.setdefault(head, {}).update(value)
             else:
-                raise SceneError(f"{key}: unknown key; allowed: model, species, "
-                                 f"{', '.join(f'{s}.<key>' for s in _SECTIONS)}")
+                raise SceneError(
+                    f"{key}: unknown key; allowed: model, species, "
+                    f"{', '.join(f'{s}.<key>' for s in _SECTIONS)}"
+                )
         elif head in _SECTIONS:
             sections.setdefault(head, {})[rest] = value
         else:
-            raise SceneError(f"{key}: unknown key; allowed: model, species, "
-                             f"{', '.join(f'{s}.<key>' for s in _SECTIONS)}")
+            raise SceneError(
+                f"{key}: unknown key; allowed: model, species, {', '.join(f'{s}.<key>' for s in _SECTIONS)}"
+            )
     new = dict(top)
     if "model" in new:
         from . import levels
+
         levels.get(new["model"])
     for name, table in sections.items():
         cls = _SECTIONS[name]
-        checked = _section(name, cls, table)      # names and types, like the file
+        checked = _section(name, cls, table)  # names and types, like the file
         new[name] = replace(getattr(scene, name), **{k: getattr(checked, k) for k in table})
     return validate(replace(scene, **new))
 
@@ -419,6 +449,8 @@ INT_BOUNDS = {
     "output.every": (0, 10**9),
     "output.checkpoint_every": (0, 10**9),
 }
+
+
 def check_charged_species(s: Scene) -> None:
     """Charged mobile species with both signs (Donnan, Poisson, electroneutrality)."""
     for i, sp in enumerate(s.species):
@@ -435,8 +467,10 @@ def check_porous_media(s: Scene) -> None:
     g = s.geometry
     full = {1: "half", 2: "quarter", 3: "eighth"}[g.dim]
     if g.symmetry != full:
-        raise SceneError(f"geometry.symmetry: the porous-media level needs {full!r} for dim = {g.dim} "
-                         f"(symmetry planes hold the gel in place), got {g.symmetry!r}")
+        raise SceneError(
+            f"geometry.symmetry: the porous-media level needs {full!r} for dim = {g.dim} "
+            f"(symmetry planes hold the gel in place), got {g.symmetry!r}"
+        )
     _choice("mechanics.boundary (porous-media)", s.mechanics.boundary, ("free", "walls"))
 
 
@@ -451,8 +485,9 @@ def _within(key: str, value: float, bound: str | None = None) -> None:
     lo, hi, unit = BOUNDS[bound or key]
     if not (math.isfinite(value) and lo <= value <= hi):
         low = "0 <=" if lo == 0 else f"{lo:g} <="
-        raise SceneError(f"{key}: must be finite and {low} {key.split('.')[-1]} <= {hi:g} {unit}, "
-                         f"got {value!r}".rstrip())
+        raise SceneError(
+            f"{key}: must be finite and {low} {key.split('.')[-1]} <= {hi:g} {unit}, got {value!r}".rstrip()
+        )
 
 
 def _int_within(key: str, value: int, bound: str | None = None) -> None:
@@ -490,8 +525,10 @@ def validate(s: Scene) -> Scene:
             _within(key, v, "geometry.bath")
     for i, (b, gl) in enumerate(zip(g.bath, g.gel)):
         if not gl < b:
-            raise SceneError(f"geometry.gel: side {i} ({gl} m) must be smaller than the bath side ({b} m), "
-                             "the gel sits inside the bath")
+            raise SceneError(
+                f"geometry.gel: side {i} ({gl} m) must be smaller than the bath side ({b} m), "
+                "the gel sits inside the bath"
+            )
     _choice("geometry.symmetry", g.symmetry, SYMMETRIES[g.dim])
     _choice("geometry.cells", g.cells, ("simplex", "quad", "hex"))
     if g.interface_size is not None:
@@ -529,15 +566,18 @@ def validate(s: Scene) -> Scene:
         raise SceneError(f"species.name: names must be unique, got {names}")
     for i, sp in enumerate(s.species):
         if not re.fullmatch(r"[A-Za-z][A-Za-z0-9_+-]{0,15}", sp.name):
-            raise SceneError(f"species[{i}].name: {_short(sp.name)} is not allowed; 1-16 letters, "
-                             "digits, _, + or -, starting with a letter (e.g. \"Na\")")
+            raise SceneError(
+                f"species[{i}].name: {_short(sp.name)} is not allowed; 1-16 letters, "
+                "digits, _, + or -, starting with a letter (e.g. \"Na\")"
+            )
         _within(f"species[{i}].D", sp.D, "species.D")
         _int_within(f"species[{i}].z", sp.z, "species.z")
     if len(s.species) > 8:
         raise SceneError(f"species: at most 8 mobile species, got {len(s.species)}")
     from . import levels
+
     level = levels.get(s.model)
-    level.validate(s)     # the level's checks and its blocks' (e.g. charged species)
+    level.validate(s)  # the level's checks and its blocks' (e.g. charged species)
 
     p = s.physics
     for key in ("temperature", "relative_permittivity", "permittivity_scaling"):
@@ -554,8 +594,10 @@ def validate(s: Scene) -> Scene:
     _choice("numerics.solver", n.solver, ("lu", "iterative"))
     _choice("numerics.coupling", n.coupling, ("monolithic", "staggered"))
     if n.coupling not in level.couplings:
-        raise SceneError(f"numerics.coupling: the {s.model} model is {' or '.join(level.couplings)} "
-                         f"only, got {n.coupling!r}")
+        raise SceneError(
+            f"numerics.coupling: the {s.model} model is {' or '.join(level.couplings)} "
+            f"only, got {n.coupling!r}"
+        )
     for key in ("newton_rtol", "newton_atol", "newton_stol"):
         _within(f"numerics.{key}", getattr(n, key))
     _int_within("numerics.newton_max_it", n.newton_max_it)
@@ -563,36 +605,47 @@ def validate(s: Scene) -> Scene:
         equal = s.numerics.coupling == "staggered"
         need = minimum_slabs(t, equal)
         if need > t.max_slabs:
-            step = (f"equal slabs of time.dt_initial = {t.dt_initial:g} s" if equal or not t.adaptive
-                    else f"time.dt_max = {t.dt_max:g} s")
-            raise SceneError(f"time.end / time.max_slabs: reaching time.end = {t.end:g} s takes at "
-                             f"least {need} slabs at {step}, more than time.max_slabs = "
-                             f"{t.max_slabs}; raise time.dt_max or time.max_slabs, or lower time.end")
+            step = (
+                f"equal slabs of time.dt_initial = {t.dt_initial:g} s"
+                if equal or not t.adaptive
+                else f"time.dt_max = {t.dt_max:g} s"
+            )
+            raise SceneError(
+                f"time.end / time.max_slabs: reaching time.end = {t.end:g} s takes at "
+                f"least {need} slabs at {step}, more than time.max_slabs = "
+                f"{t.max_slabs}; raise time.dt_max or time.max_slabs, or lower time.end"
+            )
 
     _choice("mechanics.boundary", s.mechanics.boundary, ("free", "walls", "clamped"))
     _within("mechanics.eigen_pressure", s.mechanics.eigen_pressure)
     if s.mechanics.eigen_pressure != 0.0 and s.mechanics.couple_ions:
-        raise SceneError("mechanics.eigen_pressure: only used with mechanics.couple_ions = false "
-                         f"(got {s.mechanics.eigen_pressure} Pa with the ions coupled)")
+        raise SceneError(
+            "mechanics.eigen_pressure: only used with mechanics.couple_ions = false "
+            f"(got {s.mechanics.eigen_pressure} Pa with the ions coupled)"
+        )
     d = s.discrete
     _choice("discrete.beam", d.beam, ("euler-bernoulli", "timoshenko"))
     if not (0.0 < d.dt_factor < 1.0):
-        raise SceneError(f"discrete.dt_factor: must be in (0, 1) (fraction of the critical step), "
-                         f"got {d.dt_factor}")
+        raise SceneError(
+            f"discrete.dt_factor: must be in (0, 1) (fraction of the critical step), got {d.dt_factor}"
+        )
     _within("discrete.damping", d.damping)
     _int_within("discrete.chem_steps", d.chem_steps)
     _positive("discrete.coupling_tolerance", d.coupling_tolerance)
     if not 1 <= d.coupling_passes <= 1000:
-        raise SceneError(f"discrete.coupling_passes: must be an integer from 1 to 1000, "
-                         f"got {d.coupling_passes}")
+        raise SceneError(
+            f"discrete.coupling_passes: must be an integer from 1 to 1000, got {d.coupling_passes}"
+        )
     if s.model == "discrete-element" and g.dim == 1:
-        raise SceneError("geometry.dim: the discrete-element model needs dim = 2 or 3 "
-                         "(a lattice of particles), got 1")
+        raise SceneError(
+            "geometry.dim: the discrete-element model needs dim = 2 or 3 (a lattice of particles), got 1"
+        )
     _int_within("output.every", s.output.every)
     _int_within("output.checkpoint_every", s.output.checkpoint_every)
     _within("output.checkpoint_seconds", s.output.checkpoint_seconds)
     if s.model in SWELLING_MODELS:
         from .theory.swelling import NoEquilibrium, check_equilibrium
+
         try:
             check_equilibrium(s)
         except NoEquilibrium as err:
@@ -608,6 +661,7 @@ def _bath_ions(species) -> None:
     """Ions per formula unit of the bath salt: given for all species or derived for one
     binary salt; positive; the formula unit electroneutral (sum z n = 0)."""
     from .theory.donnan import salt_stoichiometry
+
     for i, sp in enumerate(species):
         if sp.stoichiometry is not None:
             _within(f"species[{i}].stoichiometry", sp.stoichiometry, "species.stoichiometry")
@@ -618,6 +672,8 @@ def _bath_ions(species) -> None:
     charge = sum(sp.z * ni for sp, ni in zip(species, n))
     if abs(charge) > 1e-12 * sum(abs(sp.z) * ni for sp, ni in zip(species, n)):
         parts = ", ".join(f"{sp.name} {ni:g} x ({sp.z:+d})" for sp, ni in zip(species, n))
-        raise SceneError(f"species.stoichiometry: the bath salt is not electroneutral "
-                         f"(sum z n = {charge:g}: {parts}); change the stoichiometry of "
-                         + ", ".join(sp.name for sp in species))
+        raise SceneError(
+            f"species.stoichiometry: the bath salt is not electroneutral "
+            f"(sum z n = {charge:g}: {parts}); change the stoichiometry of "
+            + ", ".join(sp.name for sp in species)
+        )

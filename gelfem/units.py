@@ -2,6 +2,7 @@
 
 x = L x~, t = (L^2/D_ref) t~, c = c_ref c~, psi = (RT/F) phi, sigma = RT c_ref sigma~.
 """
+
 from __future__ import annotations
 
 import math
@@ -48,5 +49,9 @@ class Scales:
     @property
     def ell2(self) -> float:
         """Squared nondimensional Debye parameter eps RT / (F^2 c_ref L^2)."""
-        return (self.permittivity * GAS_CONSTANT * self.temperature
-                / (FARADAY**2 * self.concentration * self.length**2))
+        return (
+            self.permittivity
+            * GAS_CONSTANT
+            * self.temperature
+            / (FARADAY**2 * self.concentration * self.length**2)
+        )

@@ -1,4 +1,5 @@
 """Shared test fixtures: markers, MPI helper, cleanup after each test (as dolfinx's suite)."""
+
 from __future__ import annotations
 
 import gc
@@ -20,8 +21,11 @@ def pytest_addoption(parser):
 
 def pytest_collection_modifyitems(config, items):
     for item in items:
-        if "slow" in item.keywords and not config.getoption("--runslow") \
-                and not os.environ.get("GELFEM_RUNSLOW"):
+        if (
+            "slow" in item.keywords
+            and not config.getoption("--runslow")
+            and not os.environ.get("GELFEM_RUNSLOW")
+        ):
             item.add_marker(pytest.mark.skip(reason="slow: use --runslow"))
         if "benchmark" in item.keywords and not config.getoption("--benchmark"):
             item.add_marker(pytest.mark.skip(reason="benchmark: use --benchmark"))
@@ -33,6 +37,7 @@ def _collect():
     gc.collect()
     try:
         from mpi4py import MPI
+
         MPI.COMM_WORLD.barrier()
     except ImportError:
         pass
@@ -40,9 +45,13 @@ def _collect():
 
 def mpi_env() -> dict:
     env = dict(os.environ)
-    env.update(OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
-               OMPI_MCA_btl_tcp_if_include="lo", OMPI_MCA_rmaps_base_oversubscribe="1",
-               PYTHONPATH=str(ROOT))
+    env.update(
+        OMPI_ALLOW_RUN_AS_ROOT="1",
+        OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
+        OMPI_MCA_btl_tcp_if_include="lo",
+        OMPI_MCA_rmaps_base_oversubscribe="1",
+        PYTHONPATH=str(ROOT),
+    )
     return env
 
 
@@ -58,8 +67,14 @@ def run_mpi(args, n: int = 2, timeout: int = 900, cwd=None) -> subprocess.Comple
 def run_cli(args, timeout: int = 900, cwd=None) -> subprocess.CompletedProcess:
     """Run the gelfem command line in a fresh interpreter (serial)."""
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    return subprocess.run([PYTHON, "-m", "gelfem.cli", *map(str, args)], capture_output=True,
-                          text=True, timeout=timeout, env=env, cwd=cwd)
+    return subprocess.run(
+        [PYTHON, "-m", "gelfem.cli", *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=env,
+        cwd=cwd,
+    )
 
 
 @pytest.fixture

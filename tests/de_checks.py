@@ -1,4 +1,5 @@
 """Checks shared by the 2D and 3D discrete-element tests (not collected by pytest)."""
+
 import math
 
 import numpy as np
@@ -14,7 +15,7 @@ def slab_series(x, t, terms=400):
     """Slab 0 < x < 1, c = 1 at t = 0, c = 0 at x = 1, no flux at x = 0 (Fourier series)."""
     k = np.arange(terms)[:, None]
     lam = (2 * k + 1) * math.pi / 2
-    return np.sum(4 * (-1) ** k / ((2 * k + 1) * math.pi) * np.cos(lam * x) * np.exp(-lam**2 * t), axis=0)
+    return np.sum(4 * (-1) ** k / ((2 * k + 1) * math.pi) * np.cos(lam * x) * np.exp(-(lam**2) * t), axis=0)
 
 
 def ambipolar(z, D) -> float:
@@ -43,8 +44,9 @@ def diffusion_errors(block, sizes, z=(1, -1), D=(1.0, 1.0)):
         T = 0.1
         steps = int(round(T / (0.2 / n**2) * Da))
         for _ in range(steps):
-            c, _ = nernst_planck_step(c * V, c, V, zero, G, z, D, T / steps, bnd,
-                                      np.zeros((2, len(bnd))), np.zeros(len(bnd)))
+            c, _ = nernst_planck_step(
+                c * V, c, V, zero, G, z, D, T / steps, bnd, np.zeros((2, len(bnd))), np.zeros(len(bnd))
+            )
         charge = max(charge, float(np.abs(np.asarray(z) @ c).max()))
         errs.append(np.abs(c[0] / stoich[0] - slab_series(x[:, 0], Da * T)).max())
         hs.append(1 / n)

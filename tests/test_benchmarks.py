@@ -1,6 +1,7 @@
 """Benchmarks (demos/benchmark_*.py): they print their figures and write CSV files. The DE
 throughput script is quick and runs always (as a demo); the chemo-electric one is behind the
 ``benchmark`` marker (pytest --benchmark). No timing is asserted here."""
+
 import csv
 import subprocess
 import sys
@@ -11,8 +12,14 @@ from conftest import ROOT, mpi_env
 
 
 def _run(script, out, *extra, timeout=3000):
-    p = subprocess.run([sys.executable, str(ROOT / "demos" / script), "--quick", "--out", str(out), *extra],
-                       capture_output=True, text=True, timeout=timeout, env=mpi_env(), cwd=ROOT)
+    p = subprocess.run(
+        [sys.executable, str(ROOT / "demos" / script), "--quick", "--out", str(out), *extra],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=mpi_env(),
+        cwd=ROOT,
+    )
     assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-3000:]
     return p.stdout
 
@@ -30,6 +37,7 @@ def test_de_side_by_side_with_lammps_writes_csv(tmp_path):
     bonds); without LAMMPS its columns are empty. The trajectories must agree: the same
     springs, the same step."""
     from gelfem.de import lammps
+
     out = _run("benchmark_de.py", tmp_path, "--lammps", "--repeat", "2")
     rows = list(csv.DictReader(open(tmp_path / "de_lammps.csv")))
     assert {r["dim"] for r in rows} == {"2", "3"} and all(float(r["gelfem_steps_per_s"]) > 0 for r in rows)

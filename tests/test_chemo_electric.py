@@ -1,5 +1,6 @@
 """Chemo-electric model against exact results: Donnan, Poisson-Boltzmann, conservation,
 the electroneutral diffusion series, serial = parallel."""
+
 import json
 import math
 
@@ -12,11 +13,19 @@ from gelfem.theory import donnan_state, interface_potential
 
 
 def scene_1d(**over):
-    base = {"model": "chemo-electric",
-            "geometry": {"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "half",
-                         "growth": 1.3, "bulk_size": 2.5e-4},
-            "time": {"end": 3000.0, "scheme": "dG1"},
-            "output": {"xdmf": False, "png": False}}
+    base = {
+        "model": "chemo-electric",
+        "geometry": {
+            "dim": 1,
+            "bath": [0.015],
+            "gel": [0.005],
+            "symmetry": "half",
+            "growth": 1.3,
+            "bulk_size": 2.5e-4,
+        },
+        "time": {"end": 3000.0, "scheme": "dG1"},
+        "output": {"xdmf": False, "png": False},
+    }
     for k, v in over.items():
         if isinstance(v, dict):
             base.setdefault(k, {}).update(v)
@@ -28,6 +37,7 @@ def scene_1d(**over):
 def equilibrium(scene, salt):
     from gelfem.fem import chemo_electric as ce
     from gelfem.fem.mesh import load_mesh
+
     sm = load_mesh(scene)
     p = ce.build(scene, sm)
     ce.set_bath(p, salt)
@@ -41,10 +51,11 @@ def equilibrium(scene, salt):
 
 def node_values(p, point):
     from gelfem.fem.probes import NodeProbe
+
     pr = NodeProbe(p.W1, point)
     assert pr.distance < 1e-15
     v = pr.values(p.w1, p.nf)
-    c = np.exp(v[:p.ns]) if p.data.variable == "log" else v[:p.ns]
+    c = np.exp(v[: p.ns]) if p.data.variable == "log" else v[: p.ns]
     return c * p.scales.concentration, v[p.ns]
 
 
@@ -60,15 +71,25 @@ def test_equilibrium_is_donnan(D):
 
 @pytest.mark.parametrize("dim", [1, 2])
 def test_interface_potential_matches_poisson_boltzmann(dim):
-    geo = ({"dim": 2, "bath": [0.015, 0.015], "gel": [0.005, 0.005], "symmetry": "quarter",
-            "growth": 1.3, "bulk_size": 5e-4} if dim == 2 else {})
+    geo = (
+        {
+            "dim": 2,
+            "bath": [0.015, 0.015],
+            "gel": [0.005, 0.005],
+            "symmetry": "quarter",
+            "growth": 1.3,
+            "bulk_size": 5e-4,
+        }
+        if dim == 2
+        else {}
+    )
     s = scene_1d(geometry=geo) if dim == 2 else scene_1d()
     p = equilibrium(s, 1.0)
     face = np.zeros(dim)
     face[0] = 0.0025
     _, y0 = node_values(p, face)
     _, y0_exact = interface_potential((1, -1), (1.0, 1.0), 2.0)
-    assert y0 == pytest.approx(y0_exact, rel=1.5e-3)      # measured 1.6e-4 (1D and 2D)
+    assert y0 == pytest.approx(y0_exact, rel=1.5e-3)  # measured 1.6e-4 (1D and 2D)
     # and the resolution is what the mesh reports
     assert p.smesh.h_min_over_debye == pytest.approx(0.25, rel=0.02)
 
@@ -79,11 +100,12 @@ def test_multivalent_salt_in_formula_units_is_donnan(salt):
     boundary, and the gel plateau is the positive root of the salt's electroneutrality
     polynomial (swelling_reference, independent of gelfem's Donnan solver)."""
     import swelling_reference as ref
+
     s = scene_1d(species=ref.species(salt))
     p = equilibrium(s, 1.0)
     c_gel, c_bath = ref.donnan(salt, 1.0, 2.0)
     c, _ = node_values(p, [0.0])
-    assert c == pytest.approx(c_gel, rel=1e-13)            # measured 9e-16 (log variable)
+    assert c == pytest.approx(c_gel, rel=1e-13)  # measured 9e-16 (log variable)
     c_far, y_far = node_values(p, [0.0075])
     assert c_far == pytest.approx(c_bath, rel=1e-12) and y_far == 0.0
 
@@ -91,6 +113,7 @@ def test_multivalent_salt_in_formula_units_is_donnan(salt):
 def test_steady_state_after_dilution_unequal_diffusivities():
     """Transient with D_Na != D_Cl ends in the Donnan state of the new bath."""
     from gelfem.fem import chemo_electric as ce
+
     s = scene_1d(species=[{"name": "Na", "z": 1, "D": 1.33e-9}, {"name": "Cl", "z": -1, "D": 2.03e-9}])
     p = equilibrium(s, 2.0)
     ce.set_bath(p, 1.0)
@@ -108,11 +131,12 @@ def test_closed_domain_conserves_ions_and_charge():
     from gelfem.fem import chemo_electric as ce
     from gelfem.fem import probes
     from gelfem.fem.mesh import load_mesh
+
     s = scene_1d()
     sm = load_mesh(s)
     p = ce.build(s, sm, closed=True)
     ce.donnan_guess(p, 2.0)
-    ce.replace_bath(p, 2.0, 1.0)     # far from equilibrium: ions must move
+    ce.replace_bath(p, 2.0, 1.0)  # far from equilibrium: ions must move
     forms = probes.gel_forms(p)
     before = probes.totals(p, forms)
     gel_before = probes.gel_average(p, forms)
@@ -125,13 +149,13 @@ def test_closed_domain_conserves_ions_and_charge():
     fixed = probes.integrate(forms["fixed_total"], sm.mesh.comm)
     charge = lambda tot: tot[0] - tot[1] - fixed  # noqa: E731
     assert abs(charge(after) - charge(before)) <= 1e-9 * before[0]
-    assert abs(gel_after[1] - gel_before[1]) > 0.05   # the test is not trivial: ions moved
+    assert abs(gel_after[1] - gel_before[1]) > 0.05  # the test is not trivial: ions moved
 
 
 def _slab_series(D, a, t, terms=200):
     n = np.arange(terms)
     k = (2 * n + 1) * math.pi / (2 * a)
-    return float(np.sum(8 / ((2 * n + 1) ** 2 * math.pi**2) * np.exp(-k**2 * D * t)))
+    return float(np.sum(8 / ((2 * n + 1) ** 2 * math.pi**2) * np.exp(-(k**2) * D * t)))
 
 
 def test_electroneutral_transient_matches_series():
@@ -140,6 +164,7 @@ def test_electroneutral_transient_matches_series():
     from gelfem.fem import chemo_electric as ce
     from gelfem.fem import probes
     from gelfem.fem.mesh import load_mesh
+
     s = scene_1d()
     sm = load_mesh(s)
     p = ce.build(s, sm, bath_mixing=1e3)
@@ -183,8 +208,16 @@ def test_serial_and_two_ranks_agree(tmp_path):
 
 def test_three_dimensional_equilibrium_donnan_and_interface():
     """3D (eighth symmetry, hexahedra, coarse growth): Donnan at the centre, PB at the face."""
-    s = scene_1d(geometry={"dim": 3, "bath": [0.015] * 3, "gel": [0.005] * 3, "symmetry": "eighth",
-                           "growth": 3.0, "bulk_size": 2.5e-3})
+    s = scene_1d(
+        geometry={
+            "dim": 3,
+            "bath": [0.015] * 3,
+            "gel": [0.005] * 3,
+            "symmetry": "eighth",
+            "growth": 3.0,
+            "bulk_size": 2.5e-3,
+        }
+    )
     p = equilibrium(s, 2.0)
     c, _ = node_values(p, [0.0, 0.0, 0.0])
     assert c == pytest.approx(donnan_state((1, -1), (2.0, 2.0), 2.0).c_gel, rel=1e-6)

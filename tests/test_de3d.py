@@ -1,6 +1,7 @@
 """Discrete elements in 3D (hexahedral Hrennikoff lattice, 3D corotational beams) and the
 Timoshenko option: calibration, exact beam theory, patch test, energy, critical step, lattice
 diffusion, free swelling against the statistical theory, same mesh as the FE model."""
+
 import json
 
 import numpy as np
@@ -18,11 +19,21 @@ from gelfem.de.chemistry import conductance
 from gelfem.de.lattice import from_msh
 from gelfem.geometry.build import write_msh
 
-CUBE = {"model": "discrete-element",
-        "geometry": {"dim": 3, "bath": [0.015] * 3, "gel": [0.005] * 3, "symmetry": "eighth",
-                     "interface_size": 5e-4, "bulk_size": 5e-4, "cells": "quad"},
-        "time": {"end": 1000.0}, "discrete": {"chem_steps": 20},
-        "output": {"png": False}}
+CUBE = {
+    "model": "discrete-element",
+    "geometry": {
+        "dim": 3,
+        "bath": [0.015] * 3,
+        "gel": [0.005] * 3,
+        "symmetry": "eighth",
+        "interface_size": 5e-4,
+        "bulk_size": 5e-4,
+        "cells": "quad",
+    },
+    "time": {"end": 1000.0},
+    "discrete": {"chem_steps": 20},
+    "output": {"png": False},
+}
 
 
 @pytest.fixture(scope="module")
@@ -39,7 +50,7 @@ def test_calibrated_3d_lattice_has_target_E_and_nu(timoshenko):
     E, nu = 2.4e4, 0.3
     alpha, gamma = calibrate(E, nu, 3, timoshenko)
     E_l, nu_l = block_moduli(alpha * E, gamma, n=8, dim=3, nu=nu, timoshenko=timoshenko)
-    assert E_l == pytest.approx(E, rel=0.05)          # a larger block than calibrated on
+    assert E_l == pytest.approx(E, rel=0.05)  # a larger block than calibrated on
     assert nu_l == pytest.approx(nu, rel=0.05)
 
 
@@ -55,7 +66,7 @@ def test_timoshenko_cantilever_is_the_exact_beam_theory():
         K = stiffness_matrix(b, x).toarray()[3:, 3:]
         tips[timo] = np.linalg.solve(K, [0.0, 1.0, 0.0])[1]
     EI = kb * L / 2
-    GA = ka * L / (2 * (1 + nu))                     # EA = k_a L, G = E / (2 (1 + nu))
+    GA = ka * L / (2 * (1 + nu))  # EA = k_a L, G = E / (2 (1 + nu))
     Phi = 12 * EI / ((5 / 6) * GA * L**2)
     assert tips[False] == pytest.approx(L**3 / (3 * EI), rel=1e-12)
     assert tips[True] / tips[False] == pytest.approx(1 + Phi / 4, rel=1e-12)
@@ -93,8 +104,11 @@ def test_3d_lattice_diffusion_conserves_and_converges_at_second_order():
 
 # beam, salt, tolerances on Q and on the centre's ions; measured with 40 chemical steps
 # (the staggered coupling's lag): Q 3.6e-6, 5.1e-8, 1.9e-6; ions 5.7e-6, 3.2e-7, 7.5e-6
-FREE_3D = [("euler-bernoulli", "CaCl2", 3.6e-5, 5.7e-5), ("timoshenko", "NaCl", 5e-7, 3.2e-6),
-           ("euler-bernoulli", "Na2SO4", 1.9e-5, 7.5e-5)]
+FREE_3D = [
+    ("euler-bernoulli", "CaCl2", 3.6e-5, 5.7e-5),
+    ("timoshenko", "NaCl", 5e-7, 3.2e-6),
+    ("euler-bernoulli", "Na2SO4", 1.9e-5, 7.5e-5),
+]
 
 
 @pytest.mark.parametrize("beam,salt,tol_q,tol_c", FREE_3D)
@@ -102,11 +116,23 @@ def test_3d_free_swelling_is_the_statistical_ratio(tmp_path, cube, beam, salt, t
     """Against the stress balance written in the test (swelling_reference)."""
     s, f, _, _ = cube
     sp = [f'[[species]]\nname = "{d["name"]}"\nz = {d["z"]}\nD = 1e-7' for d in ref.species(salt)]
-    text = "\n".join([
-        'model = "discrete-element"',
-        "[geometry]", "dim = 3", f'mesh = "{f}"', 'symmetry = "eighth"',
-        "bath = [0.015, 0.015, 0.015]", "gel = [0.005, 0.005, 0.005]",
-        "[time]", "end = 1000.0", "[discrete]", "chem_steps = 40", f'beam = "{beam}"'] + sp)
+    text = "\n".join(
+        [
+            'model = "discrete-element"',
+            "[geometry]",
+            "dim = 3",
+            f'mesh = "{f}"',
+            'symmetry = "eighth"',
+            "bath = [0.015, 0.015, 0.015]",
+            "gel = [0.005, 0.005, 0.005]",
+            "[time]",
+            "end = 1000.0",
+            "[discrete]",
+            "chem_steps = 40",
+            f'beam = "{beam}"',
+        ]
+        + sp
+    )
     (tmp_path / "s.toml").write_text(text + "\n")
     p = run_cli(["run", tmp_path / "s.toml", "--out", tmp_path / "out"])
     assert p.returncode == 0, p.stderr[-3000:]
@@ -114,11 +140,12 @@ def test_3d_free_swelling_is_the_statistical_ratio(tmp_path, cube, beam, salt, t
     Q, _ = ref.swelling(salt, 2.0, 1.0, 2.0, dim=3)
     assert r["swelling_ratio"] == pytest.approx(Q, rel=tol_q)
     names = [n for n, _ in ref.SALTS[salt][0]]
-    c_gel, _ = ref.donnan(salt, 1.0, 2.0 / Q)                     # the statistical state
+    c_gel, _ = ref.donnan(salt, 1.0, 2.0 / Q)  # the statistical state
     assert [r["gel_center"][n] for n in names] == pytest.approx(c_gel, rel=tol_c)
     assert r["fixed_charge_moles_change"] < 1e-12
     assert r["mesh"]["particles"] == 216
     import meshio
+
     with meshio.xdmf.TimeSeriesReader(str(tmp_path / "out" / "particles.xdmf")) as rd:
         pts, cells = rd.read_points_cells()
         assert cells[0].type == "hexahedron"
@@ -132,6 +159,7 @@ def test_3d_particles_are_the_fe_gel_vertices(cube):
     from gelfem import compat
     from gelfem.fem.mesh import load_mesh
     from gelfem.geometry.box import GROUPS
+
     s, f, lat, _ = cube
     sm = load_mesh(s.with_(model="chemo-electric", geometry={"mesh": str(f)}), MPI.COMM_WORLD)
     gel_cells = sm.cell_tags.find(GROUPS["gel"])

@@ -1,6 +1,7 @@
 """The demos, run as a user would (shortened under CI=true where they are long, through the
 Python API's overrides). Every demos/*.toml is run: those without a test of their own by
 ``test_every_other_demo``."""
+
 import json
 import os
 from pathlib import Path
@@ -13,8 +14,7 @@ from conftest import ROOT, run_cli, run_mpi
 DEMOS = ROOT / "demos"
 # CI=true: shorter runs of the long demos (dotted scene keys, as gelfem.run takes them)
 SHORT = {"fixed_domain.toml": {"time.end": 20.0}, "swelling.toml": {"time.end": 0.05}}
-RUN = ("import json, sys, gelfem; "
-       "gelfem.run(sys.argv[1], sys.argv[2], json.loads(sys.argv[3]))")
+RUN = "import json, sys, gelfem; gelfem.run(sys.argv[1], sys.argv[2], json.loads(sys.argv[3]))"
 
 
 def _run(scene: Path, out: Path, mpi: bool = False, overrides: dict | None = None) -> dict:
@@ -24,6 +24,7 @@ def _run(scene: Path, out: Path, mpi: bool = False, overrides: dict | None = Non
         run_mpi(["-c", RUN, scene, out, json.dumps(overrides or {})])
     elif overrides:
         import gelfem
+
         gelfem.run(scene, out, overrides)
     else:
         p = run_cli(["run", scene, "--out", out])
@@ -35,14 +36,25 @@ def _short(name: str) -> dict:
     return SHORT.get(name, {}) if os.environ.get("CI") else {}
 
 
-FIXED_KEYS = {"model", "dolfinx_version", "wall_time", "final_time", "gel_center", "donnan_potential",
-              "interface_potential", "swelling_ratio", "mesh", "steps", "newton_iterations"}
-OWN_TESTS = {"statistical.toml", "fixed_domain_1d.toml", "fixed_domain.toml", "swelling.toml",
-             "cube_de.toml"}
+FIXED_KEYS = {
+    "model",
+    "dolfinx_version",
+    "wall_time",
+    "final_time",
+    "gel_center",
+    "donnan_potential",
+    "interface_potential",
+    "swelling_ratio",
+    "mesh",
+    "steps",
+    "newton_iterations",
+}
+OWN_TESTS = {"statistical.toml", "fixed_domain_1d.toml", "fixed_domain.toml", "swelling.toml", "cube_de.toml"}
 
 
-@pytest.mark.parametrize("scene", [p for p in sorted(DEMOS.glob("*.toml"))
-                                   if p.name not in OWN_TESTS], ids=lambda p: p.name)
+@pytest.mark.parametrize(
+    "scene", [p for p in sorted(DEMOS.glob("*.toml")) if p.name not in OWN_TESTS], ids=lambda p: p.name
+)
 def test_every_other_demo(tmp_path, scene):
     s = _run(scene, tmp_path, overrides=_short(scene.name))
     assert FIXED_KEYS <= set(s)
@@ -66,6 +78,7 @@ def _check_outputs(out: Path, dim: int):
     import xml.etree.ElementTree as ET
 
     import h5py
+
     assert (out / "fields.png").stat().st_size > 10000
     assert (out / "history.png").stat().st_size > 10000
     rows = (out / "history.csv").read_text().splitlines()
@@ -113,10 +126,16 @@ def test_fixed_domain_2d_two_ranks_short(tmp_path):
     # equal slabs: adaptive step decisions are discontinuous in round-off, and a different
     # slab sequence differs by the (small) time-discretisation error, not by round-off
     # (20 slabs of 1 ns: the double layer relaxing after the bath exchange, the stiffest phase)
-    over = {"time.end": 2.0e-8, "time.dt_initial": 1.0e-9, "time.adaptive": False,
-            # ns slabs need the tight Newton stops (the default residual stop gave -0.0193 V here)
-            "numerics.newton_atol": 1e-14, "numerics.newton_rtol": 1e-12,
-            "numerics.newton_stol": 1e-12, "numerics.newton_max_it": 40}
+    over = {
+        "time.end": 2.0e-8,
+        "time.dt_initial": 1.0e-9,
+        "time.adaptive": False,
+        # ns slabs need the tight Newton stops (the default residual stop gave -0.0193 V here)
+        "numerics.newton_atol": 1e-14,
+        "numerics.newton_rtol": 1e-12,
+        "numerics.newton_stol": 1e-12,
+        "numerics.newton_max_it": 40,
+    }
     scene = DEMOS / "fixed_domain.toml"
     a = _run(scene, tmp_path / "serial", overrides=over)
     b = _run(scene, tmp_path / "par", mpi=True, overrides=over)
@@ -132,8 +151,15 @@ def test_fixed_domain_2d_two_ranks_short(tmp_path):
     # of it (measured). The reference itself is good to ~6e-5, the conditioning limit of this
     # phase: full Newton with the run's stops (1e-12) differs from it by 5.8e-5 / 4.0e-5, and
     # stops of 1e-14 are below the round-off floor (Newton cannot reach them in 40 iterations).
-    tight = dict(over, **{"numerics.newton_atol": 1e-15, "numerics.newton_rtol": 1e-13,
-                          "numerics.newton_stol": 1e-13, "numerics.reuse_factorisation": False})
+    tight = dict(
+        over,
+        **{
+            "numerics.newton_atol": 1e-15,
+            "numerics.newton_rtol": 1e-13,
+            "numerics.newton_stol": 1e-13,
+            "numerics.reuse_factorisation": False,
+        },
+    )
     c = _run(scene, tmp_path / "tight", overrides=tight)
     assert a["interface_potential"] == pytest.approx(c["interface_potential"], rel=1.5e-3)
     assert a["donnan_potential"] == pytest.approx(c["donnan_potential"], rel=1e-3)
@@ -162,17 +188,18 @@ def test_swelling_demo(tmp_path):
     out = tmp_path / "out"
     assert FIXED_KEYS <= set(s) and s["mesh"]["h_min_over_debye"] <= 0.26
     assert s["fixed_charge_change"] < 1e-10
-    assert s["swelling_ratio_max"] > 1.3                      # trapped ions at t = 0+
+    assert s["swelling_ratio_max"] > 1.3  # trapped ions at t = 0+
     if short:
         assert s["swelling_ratio"] > s["statistical"]["swelling_ratio"]
     else:
         assert s["swelling_ratio"] == pytest.approx(s["statistical"]["swelling_ratio"], rel=1e-4)
-        assert s["gel_center"]["Na"] < 2.414214                # below the fixed domain (fig. 7)
+        assert s["gel_center"]["Na"] < 2.414214  # below the fixed domain (fig. 7)
         assert s["gel_center_fixed_charge"] == pytest.approx(2.0 / s["swelling_ratio"], rel=1e-4)
     _check_outputs(out, 2)
     for png in ("profiles.png", "swelling.png"):
         assert (out / png).stat().st_size > 10000
     import xml.etree.ElementTree as ET
+
     names = {a.get("Name"): a for a in ET.parse(out / "fields.xdmf").findall(".//Attribute")}
     assert {"displacement [m]", "c_A [mol/m^3]"} <= set(names)
     assert names["displacement [m]"].get("AttributeType") == "Vector"
@@ -187,14 +214,15 @@ def test_swelling_demo(tmp_path):
     assert first[gel, 3] == pytest.approx(2.0, rel=1e-5)
 
 
-CUBE_TOL = 1.8e-5    # measured 1.79e-6 (30 chemical steps)
+CUBE_TOL = 1.8e-5  # measured 1.79e-6 (30 chemical steps)
 
 
 def test_cube_de_demo(tmp_path):
     """demos/cube_de.toml: the 3D discrete-element gel cube reaches the 3D statistical ratio."""
     import swelling_reference as ref
+
     s = _run(DEMOS / "cube_de.toml", tmp_path)
-    Q, _ = ref.swelling("NaCl", 2.0, 1.0, 2.0, dim=3)            # the hand-written balance
+    Q, _ = ref.swelling("NaCl", 2.0, 1.0, 2.0, dim=3)  # the hand-written balance
     assert s["swelling_ratio"] == pytest.approx(Q, rel=CUBE_TOL)
     assert s["mesh"]["particles"] == 11**3
     for f in ("particles.xdmf", "particles.png", "outline.png", "swelling.png"):
@@ -212,4 +240,4 @@ def test_numpy_models_under_mpirun_run_once_and_match_serial(tmp_path):
         assert b["swelling_ratio"] == pytest.approx(a["swelling_ratio"], rel=1e-12)
         for k in a["gel_center"]:
             assert b["gel_center"][k] == pytest.approx(a["gel_center"][k], rel=1e-12)
-        assert p.stdout.count("gel_center") == 1            # one rank prints
+        assert p.stdout.count("gel_center") == 1  # one rank prints

@@ -1,4 +1,5 @@
 """Where methods fail, and that the failure is detected and reported, not silent."""
+
 import numpy as np
 import pytest
 
@@ -8,9 +9,10 @@ from gelfem.theory import donnan_state
 
 def _disturbed(**over):
     from gelfem.fem import chemo_electric as ce
+
     p = equilibrium(scene_1d(**over), 2.0)
     ce.set_bath(p, 1.0)
-    ce.replace_bath(p, 2.0, 1.0)   # the double layer is out of balance: charge must relax
+    ce.replace_bath(p, 2.0, 1.0)  # the double layer is out of balance: charge must relax
     return p
 
 
@@ -21,6 +23,7 @@ def test_staggered_diverges_above_charge_relaxation_time(factor, diverges, varia
     solve within 2 steps at 1e3 tau; concentration: space charge oscillating 40-400x)."""
     from gelfem.fem import chemo_electric as ce
     from gelfem.fem.staggered import charge_relaxation_time, max_space_charge, staggered_run
+
     p = _disturbed(numerics={"variable": variable})
     tau = charge_relaxation_time(p)
     rho0 = max_space_charge(p)
@@ -39,8 +42,15 @@ def test_coarse_mesh_concentration_variable_wrong_log_exact():
     the Donnan plateau (measured 1.4e-4 relative), the log variable is exact at equilibrium
     (the Boltzmann factors are nodal), and both runs are warned about."""
     from gelfem.fem.runner import resolution_warning
-    coarse = {"dim": 2, "bath": [0.015, 0.015], "gel": [0.005, 0.005], "symmetry": "quarter",
-              "interface_size": 1e-4, "bulk_size": 2.5e-4}
+
+    coarse = {
+        "dim": 2,
+        "bath": [0.015, 0.015],
+        "gel": [0.005, 0.005],
+        "symmetry": "quarter",
+        "interface_size": 1e-4,
+        "bulk_size": 2.5e-4,
+    }
     ref = donnan_state((1, -1), (2.0, 2.0), 2.0)
     errs = {}
     for var in ("log", "concentration"):
@@ -62,7 +72,7 @@ def test_consistent_mass_gets_the_interface_jump_wrong():
     lumped = _interface_jump(scene_1d(geometry=coarse))
     consistent = _interface_jump(scene_1d(geometry=coarse, numerics={"lumped": False}))
     assert lumped == pytest.approx(exact, rel=1e-8)
-    assert abs(consistent - exact) > 0.02 * exact   # measured 5%
+    assert abs(consistent - exact) > 0.02 * exact  # measured 5%
 
 
 def _interface_jump(scene):
@@ -80,6 +90,7 @@ def test_run_that_cannot_go_on_stops_cleanly(tmp_path):
     """Newton cannot converge (1 iteration allowed): exit status 3, one clear line,
     history.csv and the XDMF written so far stay readable."""
     from conftest import ROOT, run_cli
+
     text = (ROOT / "demos" / "fixed_domain_1d.toml").read_text()
     text += "\n[numerics]\nnewton_max_it = 1\n"
     f = tmp_path / "s.toml"
@@ -91,5 +102,6 @@ def test_run_that_cannot_go_on_stops_cleanly(tmp_path):
     rows = (out / "history.csv").read_text().splitlines()
     assert rows[0].startswith("t [s]") and len(rows) >= 2
     import h5py
+
     with h5py.File(out / "fields.h5", "r") as h5:
         assert len(h5.keys()) > 0

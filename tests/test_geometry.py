@@ -1,4 +1,5 @@
 """Gmsh gel-in-bath meshes: physical groups, sizes, and the same mesh through gmshio and meshio."""
+
 import numpy as np
 import pytest
 
@@ -12,8 +13,18 @@ CASES = [
     ({"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "none"}, ()),
     ({"dim": 2, "symmetry": "quarter", "growth": 1.3, "bulk_size": 5e-4}, ("symmetry",)),
     ({"dim": 2, "symmetry": "half", "growth": 1.3, "bulk_size": 5e-4, "cells": "simplex"}, ("symmetry",)),
-    ({"dim": 3, "bath": [0.015, 0.015, 0.015], "gel": [0.005, 0.005, 0.005], "symmetry": "eighth",
-      "interface_size": 2e-5, "growth": 1.5, "bulk_size": 1e-3}, ("symmetry",)),
+    (
+        {
+            "dim": 3,
+            "bath": [0.015, 0.015, 0.015],
+            "gel": [0.005, 0.005, 0.005],
+            "symmetry": "eighth",
+            "interface_size": 2e-5,
+            "growth": 1.5,
+            "bulk_size": 1e-3,
+        },
+        ("symmetry",),
+    ),
 ]
 
 
@@ -25,6 +36,7 @@ def _scene(geo):
 def test_groups_sizes_and_readers_agree(geo, extra, tmp_path):
     from mpi4py import MPI
     from gelfem.fem.mesh import load_mesh
+
     s = _scene(geo)
     f = tmp_path / "m.msh"
     rep = write_msh(s, f)
@@ -69,10 +81,12 @@ def test_debye_resolved_quarter_mesh_cli(tmp_path):
 
 
 def test_grading_is_geometric_and_capped():
-    s = _scene({"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "half", "growth": 1.2,
-                "bulk_size": 1e-4})
+    s = _scene(
+        {"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "half", "growth": 1.2, "bulk_size": 1e-4}
+    )
     spec = mesh_spec(s)
     from gelfem.geometry.box import _sizes
+
     sizes = np.concatenate([_sizes(seg) for seg in spec.axes[0]])
     assert sizes.max() <= 1e-4 * 1.2 + 1e-12
     ratios = sizes[1:] / sizes[:-1]
@@ -88,7 +102,8 @@ def test_mesh_loads_the_same_on_two_ranks(tmp_path):
         "s = scene.parse({'model': 'chemo-electric', "
         "'geometry': {'dim': 2, 'growth': 1.3, 'bulk_size': 5e-4}})\n"
         "m = load_mesh(s)\n"
-        "if MPI.COMM_WORLD.rank == 0: print('CELLS', m.cells, m.h_min)\n")
+        "if MPI.COMM_WORLD.rank == 0: print('CELLS', m.cells, m.h_min)\n"
+    )
     out = run_mpi([script]).stdout
     s = _scene({"dim": 2, "growth": 1.3, "bulk_size": 5e-4})
     spec = mesh_spec(s)

@@ -3,6 +3,7 @@
 One exact solution, written once for numpy and UFL (pass the maths module), nondimensional
 on X = x/L in [0, 2] with ell^2 ~ 0.1 (declared permittivity scaling), so that every term of
 Nernst-Planck-Poisson matters."""
+
 import math
 
 import numpy as np
@@ -11,11 +12,11 @@ import ufl
 
 from gelfem import scene as scn
 
-A = (0.3, -0.2)       # amplitudes of ln c for Na, Cl
-B = 0.5               # amplitude of phi
+A = (0.3, -0.2)  # amplitudes of ln c for Na, Cl
+B = 0.5  # amplitude of phi
 Z = (1, -1)
-DIFF = (1.0, 0.5)     # m^2/s: D_Na, D_Cl (D_ref = 1)
-FIXED = 0.5           # nondimensional fixed charge
+DIFF = (1.0, 0.5)  # m^2/s: D_Na, D_Cl (D_ref = 1)
+FIXED = 0.5  # nondimensional fixed charge
 
 
 def g_time(t, m, steady):
@@ -29,19 +30,25 @@ def exact(X, t, m, steady=False):
 
 
 def _scene(degree, scheme):
-    return scn.parse({
-        "model": "chemo-electric",
-        "geometry": {"dim": 1, "bath": [2.0], "gel": [1.0], "symmetry": "half"},
-        "gel": {"fixed_charge": FIXED}, "bath": {"salt_initial": 1.0, "salt": 1.0},
-        "species": [{"name": "Na", "z": 1, "D": DIFF[0]}, {"name": "Cl", "z": -1, "D": DIFF[1]}],
-        "physics": {"permittivity_scaling": 1.35e14},
-        "time": {"scheme": scheme}, "numerics": {"degree": degree, "newton_rtol": 1e-12}})
+    return scn.parse(
+        {
+            "model": "chemo-electric",
+            "geometry": {"dim": 1, "bath": [2.0], "gel": [1.0], "symmetry": "half"},
+            "gel": {"fixed_charge": FIXED},
+            "bath": {"salt_initial": 1.0, "salt": 1.0},
+            "species": [{"name": "Na", "z": 1, "D": DIFF[0]}, {"name": "Cl", "z": -1, "D": DIFF[1]}],
+            "physics": {"permittivity_scaling": 1.35e14},
+            "time": {"scheme": scheme},
+            "numerics": {"degree": degree, "newton_rtol": 1e-12},
+        }
+    )
 
 
 def _unit_mesh(n):
     from dolfinx import mesh
     from mpi4py import MPI
     from gelfem.fem.mesh import SceneMesh
+
     m = mesh.create_interval(MPI.COMM_WORLD, n, [0.0, 1.0])
     tdim = m.topology.dim
     m.topology.create_connectivity(tdim - 1, tdim)
@@ -49,13 +56,15 @@ def _unit_mesh(n):
     cells = np.arange(ncell, dtype=np.int32)
     ct = mesh.meshtags(m, tdim, cells, np.full(ncell, 1, dtype=np.int32))
     facets = mesh.locate_entities_boundary(m, tdim - 1, lambda x: np.isclose(x[0], 0) | np.isclose(x[0], 1))
-    ft = mesh.meshtags(m, tdim - 1, np.sort(facets).astype(np.int32),
-                       np.full(len(facets), 12, dtype=np.int32))
+    ft = mesh.meshtags(
+        m, tdim - 1, np.sort(facets).astype(np.int32), np.full(len(facets), 12, dtype=np.int32)
+    )
     return SceneMesh(m, ct, ft, debye=1.0, h_min=1.0 / n, cells=n)
 
 
 def _sources_factory(prob, steady):
     from gelfem.fem.dg_time import slab
+
     L = prob.scales.length
     ell2 = prob.data.ell2
     x = ufl.SpatialCoordinate(prob.smesh.mesh)
@@ -70,13 +79,16 @@ def _sources_factory(prob, steady):
             us = (u1, u2)
             cs = [ufl.exp(u) for u in us]
             gradn = lambda f: L * ufl.grad(f)  # noqa: E731
-            divn = lambda F: L * ufl.div(F)    # noqa: E731
-            f = [ufl.diff(cs[a], T) - divn(D[a] * cs[a] * (gradn(us[a]) + Z[a] * gradn(phi)))
-                 for a in range(2)]
+            divn = lambda F: L * ufl.div(F)  # noqa: E731
+            f = [
+                ufl.diff(cs[a], T) - divn(D[a] * cs[a] * (gradn(us[a]) + Z[a] * gradn(phi))) for a in range(2)
+            ]
             rho = Z[0] * cs[0] + Z[1] * cs[1] - FIXED
             gp = -ell2 * divn(gradn(phi)) - rho
             return f, gp
+
         return sources
+
     return factory
 
 
@@ -90,12 +102,22 @@ def _set_exact(prob, t, steady):
 
 def _solve(n, degree, scheme, steps, T, steady):
     from gelfem.fem import chemo_electric as ce
+
     s = _scene(degree, scheme)
     prob = ce.build(s, _unit_mesh(n))
     _set_exact(prob, 0.0, steady)
     dt = T / steps * prob.scales.time
-    for st in ce.march(prob, T * prob.scales.time, dt, dt, 1.0, steps + 1,
-                       sources_factory=_sources_factory(prob, steady), fixed_dt=True, reuse=False):
+    for st in ce.march(
+        prob,
+        T * prob.scales.time,
+        dt,
+        dt,
+        1.0,
+        steps + 1,
+        sources_factory=_sources_factory(prob, steady),
+        fixed_dt=True,
+        reuse=False,
+    ):
         pass
     return prob
 
@@ -103,6 +125,7 @@ def _solve(n, degree, scheme, steps, T, steady):
 def _l2_error(prob, T, steady):
     from dolfinx import fem
     from mpi4py import MPI
+
     x = ufl.SpatialCoordinate(prob.smesh.mesh)
     ex = exact(x[0] / prob.scales.length, T, ufl, steady)
     err = sum((prob.w1[k] - ex[k]) ** 2 for k in range(3)) * ufl.dx(metadata={"quadrature_degree": 8})

@@ -1,4 +1,5 @@
 """Scene validation: every bad value exits with status 2 and one line naming the key."""
+
 import pytest
 
 from conftest import run_cli

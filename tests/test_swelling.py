@@ -2,6 +2,7 @@
 Donnan values of the diluted charge, fixed-charge conservation, an eigen-pressure's
 homogeneous expansion, the mechanics block's convergence rate, nothing moves without a salt
 change, clamping, serial = parallel."""
+
 import json
 import math
 
@@ -14,16 +15,26 @@ from conftest import run_cli, run_mpi
 from gelfem import scene as scn
 from gelfem.theory.swelling import BathIons, Material, prestretch
 
-GEO = {1: {"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "half",
-           "growth": 1.3, "bulk_size": 2.5e-4},
-       2: {"dim": 2, "bath": [0.015, 0.015], "gel": [0.005, 0.005], "symmetry": "quarter",
-           "growth": 1.6, "bulk_size": 5e-4}}
+GEO = {
+    1: {"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "half", "growth": 1.3, "bulk_size": 2.5e-4},
+    2: {
+        "dim": 2,
+        "bath": [0.015, 0.015],
+        "gel": [0.005, 0.005],
+        "symmetry": "quarter",
+        "growth": 1.6,
+        "bulk_size": 5e-4,
+    },
+}
 
 
 def scene(dim, **over):
-    base = {"model": "chemo-electro-mechanical", "geometry": dict(GEO[dim]),
-            "time": {"end": 3000.0, "scheme": "dG1", "tolerance": 1e-2},
-            "output": {"xdmf": False, "png": False}}
+    base = {
+        "model": "chemo-electro-mechanical",
+        "geometry": dict(GEO[dim]),
+        "time": {"end": 3000.0, "scheme": "dG1", "tolerance": 1e-2},
+        "output": {"xdmf": False, "png": False},
+    }
     for k, v in over.items():
         base.setdefault(k, {}).update(v) if isinstance(v, dict) else base.__setitem__(k, v)
     return scn.parse(base)
@@ -32,6 +43,7 @@ def scene(dim, **over):
 def equilibrium(s, salt, stretch=1.0):
     from gelfem.fem import chemo_electric as ce
     from gelfem.fem.mesh import load_mesh
+
     p = ce.build(s, load_mesh(s))
     ce.set_bath(p, salt)
     ce.donnan_guess(p, salt, stretch)
@@ -46,6 +58,7 @@ def gel_integrals(p):
     from mpi4py import MPI
 
     from gelfem.fem import mechanics, npp_forms, probes
+
     dx, _, _ = npp_forms.measures(p.smesh.mesh, p.smesh.cell_tags, p.data, True, 1)
     f = mechanics.gel_forms(p, dx)
     return {k: probes.integrate(v, MPI.COMM_WORLD) for k, v in f.items()}
@@ -53,17 +66,20 @@ def gel_integrals(p):
 
 def centre(p):
     from gelfem.fem.probes import NodeProbe
+
     v = NodeProbe(p.W1, np.zeros(p.nd)).values(p.w1, p.nf)
-    return np.exp(v[:p.ns]) * p.scales.concentration
+    return np.exp(v[: p.ns]) * p.scales.concentration
 
 
 # (dim, salt, network, tolerance on Q): each tolerance ~10x the measured agreement
-FREE = [(1, "NaCl", "neo-hookean", 3e-6),       # measured 2.8e-7
-        (1, "CaCl2", "neo-hookean", 6e-7),      # 5.5e-8
-        (1, "Na2SO4", "neo-hookean", 1e-6),     # 1.0e-7
-        (1, "CaCl2", "flory-rehner", 4e-7),     # 3.6e-8
-        (2, "CaCl2", "neo-hookean", 3e-6),      # 2.4e-7
-        (2, "Na2SO4", "neo-hookean", 4e-6)]     # 4.3e-7
+FREE = [
+    (1, "NaCl", "neo-hookean", 3e-6),  # measured 2.8e-7
+    (1, "CaCl2", "neo-hookean", 6e-7),  # 5.5e-8
+    (1, "Na2SO4", "neo-hookean", 1e-6),  # 1.0e-7
+    (1, "CaCl2", "flory-rehner", 4e-7),  # 3.6e-8
+    (2, "CaCl2", "neo-hookean", 3e-6),  # 2.4e-7
+    (2, "Na2SO4", "neo-hookean", 4e-6),
+]  # 4.3e-7
 
 
 @pytest.mark.parametrize("dim,salt,network,tol", FREE)
@@ -77,8 +93,8 @@ def test_free_swelling_against_the_hand_stress_balance(dim, salt, network, tol):
     Q = g["volume"] / g["volume0"]
     assert Q_ref > 1.009
     assert Q == pytest.approx(Q_ref, rel=tol)
-    c_gel, _ = ref.donnan(salt, 1.0, 2.0 / Q_ref)               # Donnan of the diluted charge
-    assert centre(p) == pytest.approx(c_gel, rel=5e-7)           # measured <= 5e-8
+    c_gel, _ = ref.donnan(salt, 1.0, 2.0 / Q_ref)  # Donnan of the diluted charge
+    assert centre(p) == pytest.approx(c_gel, rel=5e-7)  # measured <= 5e-8
     assert g["fixed_charge"] == pytest.approx(g["fixed_charge0"], rel=1e-12)
 
 
@@ -92,8 +108,8 @@ def test_reference_state_holds_for_any_salt_but_the_double_layer():
         s = scene(1, species=ref.species("CaCl2"), physics={"permittivity_scaling": k})
         g = gel_integrals(equilibrium(s, 2.0))
         dev.append(g["volume"] / g["volume0"] - 1.0)
-    assert abs(dev[0]) < 5e-8                                     # measured 2.34e-8
-    assert dev[1] / dev[0] == pytest.approx(2.0, rel=2e-3)       # measured 2.0000
+    assert abs(dev[0]) < 5e-8  # measured 2.34e-8
+    assert dev[1] / dev[0] == pytest.approx(2.0, rel=2e-3)  # measured 2.0000
 
 
 def test_eigen_pressure_gives_the_homogeneous_expansion():
@@ -102,17 +118,21 @@ def test_eigen_pressure_gives_the_homogeneous_expansion():
     p_e = 3000.0
     s = scene(2, mechanics={"couple_ions": False, "eigen_pressure": p_e})
     _, l0 = ref.swelling("NaCl", 2.0, 2.0, 2.0, 3)
-    lam = brentq(lambda x: ref.stress(l0 * x, l0**3 * x**2, 1e4, 0.5, 0.02, 1.8e-5, 293.0, 2.0)
-                 - p_e, 0.5, 2.0, xtol=1e-14)
+    lam = brentq(
+        lambda x: ref.stress(l0 * x, l0**3 * x**2, 1e4, 0.5, 0.02, 1.8e-5, 293.0, 2.0) - p_e,
+        0.5,
+        2.0,
+        xtol=1e-14,
+    )
     p = equilibrium(s, 2.0)
     g = gel_integrals(p)
     assert g["volume"] / g["volume0"] == pytest.approx(lam**2, rel=1e-5)
     # homogeneous: every gel node is displaced by (lam - 1) X
     x = p.W1.tabulate_dof_coordinates()[:, :2]
-    d = p.w1.x.array.reshape(-1, p.nf)[:, p.ns + 1:] * p.data.length
+    d = p.w1.x.array.reshape(-1, p.nf)[:, p.ns + 1 :] * p.data.length
     inside = np.all(np.abs(x) <= 0.0025 * (1 + 1e-12), axis=1)
     err = np.abs(d[inside] - (lam - 1) * x[inside]).max()
-    assert err < 1e-4 * (lam - 1) * 0.0025                # measured 1.6e-5
+    assert err < 1e-4 * (lam - 1) * 0.0025  # measured 1.6e-5
 
 
 def exact_displacement(x, y, sin):
@@ -130,6 +150,7 @@ def test_mechanics_block_converges_at_rate_two():
     from gelfem import compat
     from gelfem.fem import mech_forms
     from gelfem.fem.newton import NewtonSolver
+
     mat = Material(1e4, 0.5, 0.02, 1.8e-5, 293.0)
     l0 = prestretch(mat, 2.0, BathIons((1, -1), (2.0, 2.0), (2.0, 2.0)))
     p_ref = 8.314462618 * 293.0 * 2.0
@@ -144,13 +165,17 @@ def test_mechanics_block_converges_at_rate_two():
 
         def P(u):
             F = mech_forms.deformation_gradient(u, 1.0, 2)
-            return mech_forms.network_stress(F, mat, l0, p_ref, 2) \
-                - pressure * ufl.det(F) * ufl.inv(F).T
+            return mech_forms.network_stress(F, mat, l0, p_ref, 2) - pressure * ufl.det(F) * ufl.inv(F).T
+
         body = -ufl.div(P(d_ex))
         dx = ufl.dx(metadata={"quadrature_degree": 4})
         F_d = mech_forms.deformation_gradient(d, 1.0, 2)
-        r = (mech_forms.gel_balance(F_d, mech_forms.network_stress(F_d, mat, l0, p_ref, 2),
-                                    pressure, v, 1.0, dx) - ufl.inner(body, v) * dx)
+        r = (
+            mech_forms.gel_balance(
+                F_d, mech_forms.network_stress(F_d, mat, l0, p_ref, 2), pressure, v, 1.0, dx
+            )
+            - ufl.inner(body, v) * dx
+        )
         g = fem.Function(V)
         g.interpolate(lambda x: np.vstack(exact_displacement(x[0], x[1], np.sin)))
         m.topology.create_connectivity(1, 2)
@@ -170,8 +195,10 @@ def test_mechanics_block_converges_at_rate_two():
 def _toml(d: dict) -> str:
     """The small TOML subset of scenes: top-level strings, tables of scalars and lists, and
     arrays of tables ([[species]])."""
+
     def table(head, v):
         return f"{head}\n" + "\n".join(f"{kk} = {json.dumps(vv)}" for kk, vv in v.items())
+
     top = [f"{k} = {json.dumps(v)}" for k, v in d.items() if not isinstance(v, (dict, list))]
     tables = [table(f"[{k}]", v) for k, v in d.items() if isinstance(v, dict)]
     tables += [table(f"[[{k}]]", t) for k, v in d.items() if isinstance(v, list) for t in v]
@@ -185,10 +212,13 @@ def _write(tmp_path, s_dict, name="s.toml"):
 
 
 def _scene_dict(dim, **over):
-    base = {"model": "chemo-electro-mechanical", "geometry": dict(GEO[dim]),
-            "bath": {"salt_initial": 2.0, "salt": 1.0},
-            "time": {"end": 3000.0, "scheme": "dG1", "tolerance": 1e-2, "dt_max": 400.0},
-            "output": {"xdmf": False, "png": False}}
+    base = {
+        "model": "chemo-electro-mechanical",
+        "geometry": dict(GEO[dim]),
+        "bath": {"salt_initial": 2.0, "salt": 1.0},
+        "time": {"end": 3000.0, "scheme": "dG1", "tolerance": 1e-2, "dt_max": 400.0},
+        "output": {"xdmf": False, "png": False},
+    }
     for k, v in over.items():
         base.setdefault(k, {}).update(v) if isinstance(v, dict) else base.__setitem__(k, v)
     return base
@@ -207,23 +237,26 @@ def test_transient_1d_swells_to_equilibrium_and_conserves_fixed_charge(tmp_path,
     Q_ref, _ = ref.swelling(salt, 2.0, 1.0, 2.0, 1)
     assert s["statistical"]["swelling_ratio"] == pytest.approx(Q_ref, rel=1e-11)
     assert s["swelling_ratio"] == pytest.approx(Q_ref, rel=TRANSIENT_TOL[salt])
-    assert s["swelling_ratio_max"] > s["swelling_ratio"] + 0.1    # trapped ions at t = 0+
+    assert s["swelling_ratio_max"] > s["swelling_ratio"] + 0.1  # trapped ions at t = 0+
     assert s["fixed_charge_change"] < 1e-10
     names = [n for n, _ in ref.SALTS[salt][0]]
     c_gel, _ = ref.donnan(salt, 1.0, 2.0 / s["swelling_ratio"])
     assert [s["gel_center"][n] for n in names] == pytest.approx(c_gel, rel=3e-5)  # <= 2.8e-6
     assert s["gel_center"][names[0]] < s["statistical"]["fixed_domain"][names[0]]
-    assert s["species_totals_change"] != [0.0, 0.0]               # open bath: ions leave
+    assert s["species_totals_change"] != [0.0, 0.0]  # open bath: ions leave
 
 
-TRANSIENT_TOL = {"NaCl": 3e-6, "CaCl2": 6e-6}     # measured 2.6e-7 and 6.4e-7 (dG1, tol 1e-2)
+TRANSIENT_TOL = {"NaCl": 3e-6, "CaCl2": 6e-6}  # measured 2.6e-7 and 6.4e-7 (dG1, tol 1e-2)
 
 
 def test_zero_salt_change_nothing_moves(tmp_path):
-    s = _run(tmp_path, _scene_dict(1, bath={"salt": 2.0}, time={"end": 100.0},
-                                   species=ref.species("CaCl2")), "still")
+    s = _run(
+        tmp_path,
+        _scene_dict(1, bath={"salt": 2.0}, time={"end": 100.0}, species=ref.species("CaCl2")),
+        "still",
+    )
     assert s["max_displacement_change"] < 1e-12 * 0.0025
-    assert s["swelling_ratio"] == pytest.approx(1.0, abs=5e-8)    # double layer only: 2.3e-8
+    assert s["swelling_ratio"] == pytest.approx(1.0, abs=5e-8)  # double layer only: 2.3e-8
 
 
 @pytest.mark.parametrize("boundary", ["walls", "clamped"])
@@ -241,7 +274,7 @@ def test_gel_between_walls_swells_uniaxially():
     Q_uni, _ = ref.swelling("NaCl", 2.0, 1.0, 2.0, dim=1)
     assert g["volume"] / g["volume0"] == pytest.approx(Q_uni, rel=1e-4)
     x = p.W1.tabulate_dof_coordinates()[:, :2]
-    d = p.w1.x.array.reshape(-1, p.nf)[:, p.ns + 1:]
+    d = p.w1.x.array.reshape(-1, p.nf)[:, p.ns + 1 :]
     face = np.isclose(x[:, 0], 0.0025, rtol=0, atol=1e-12) & (x[:, 1] <= 0.0025)
     assert face.sum() > 3 and np.abs(d[face, 0]).max() == 0.0 and np.abs(d[face, 1]).max() > 0
 
@@ -262,8 +295,7 @@ def test_serial_equals_two_ranks(tmp_path, dim, end, salt):
     run_mpi(["-m", "gelfem.cli", "run", f, "--out", tmp_path / "par"])
     par = json.loads((tmp_path / "par" / "summary.json").read_text())
     assert par["steps"] == ser["steps"]
-    for key in ("swelling_ratio", "swelling_ratio_max", "max_displacement",
-                "gel_center_fixed_charge"):
+    for key in ("swelling_ratio", "swelling_ratio_max", "max_displacement", "gel_center_fixed_charge"):
         assert par[key] == pytest.approx(ser[key], rel=1e-8), key
     for n, _ in ref.SALTS[salt][0]:
         assert par["gel_center"][n] == pytest.approx(ser["gel_center"][n], rel=1e-8)

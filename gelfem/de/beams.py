@@ -9,6 +9,7 @@ chord rotation beta from the reference vector d0, and end rotations phi = theta 
 Forces are minus the energy gradient: F_i = N n - (M_i + M_j) t / l, F_j = -F_i,
 moments on the particles -M_i, -M_j. One arctan2 per beam, no other transcendental.
 k_a = alpha E and k_b = beta E L0^2 per unit thickness (see calibrate.py)."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -20,12 +21,12 @@ import numpy as np
 class BeamSet:
     i: np.ndarray
     j: np.ndarray
-    d0: np.ndarray        # (nb, 2) reference vectors
-    ka: np.ndarray        # (nb,) axial stiffness, N/m per unit thickness
-    kb: np.ndarray        # (nb,) bending stiffness k1 (Euler-Bernoulli: 2EI/L0), N per unit thickness
+    d0: np.ndarray  # (nb, 2) reference vectors
+    ka: np.ndarray  # (nb,) axial stiffness, N/m per unit thickness
+    kb: np.ndarray  # (nb,) bending stiffness k1 (Euler-Bernoulli: 2EI/L0), N per unit thickness
     n_particles: int
-    kc: np.ndarray = None     # (nb,) coupling k2 (Euler-Bernoulli: = kb; Timoshenko: less)
-    _d0x: np.ndarray = None   # contiguous components of d0 (filled on first use)
+    kc: np.ndarray = None  # (nb,) coupling k2 (Euler-Bernoulli: = kb; Timoshenko: less)
+    _d0x: np.ndarray = None  # contiguous components of d0 (filled on first use)
     _d0y: np.ndarray = None
 
     def __post_init__(self):
@@ -61,7 +62,7 @@ def beam_forces(b: BeamSet, x: np.ndarray, theta: np.ndarray, rest: np.ndarray):
     inv_l = 1.0 / l
     S = Mi + Mj
     S *= inv_l
-    S *= inv_l          # (M_i + M_j) / l, times the 1/l of t = (-d_y, d_x) / l
+    S *= inv_l  # (M_i + M_j) / l, times the 1/l of t = (-d_y, d_x) / l
     N *= inv_l
     # F_i = N n - S t with n = d/l, t = (-n_y, n_x)
     fx = N * dx
@@ -73,14 +74,18 @@ def beam_forces(b: BeamSet, x: np.ndarray, theta: np.ndarray, rest: np.ndarray):
     F[:, 0] = np.bincount(b.i, fx, n) - np.bincount(b.j, fx, n)
     F[:, 1] = np.bincount(b.i, fy, n) - np.bincount(b.j, fy, n)
     M = -(np.bincount(b.i, Mi, n) + np.bincount(b.j, Mj, n))
-    energy = 0.5 * float(np.dot(b.ka, stretch * stretch)) + \
-        float(np.dot(b.kb, phi_i * phi_i + phi_j * phi_j)) + float(np.dot(b.kc, phi_i * phi_j))
+    energy = (
+        0.5 * float(np.dot(b.ka, stretch * stretch))
+        + float(np.dot(b.kb, phi_i * phi_i + phi_j * phi_j))
+        + float(np.dot(b.kc, phi_i * phi_j))
+    )
     return F, M, energy
 
 
 def stiffness_matrix(b: BeamSet, x0: np.ndarray):
     """Linearised (reference) stiffness, sparse (3n x 3n), dofs (u_x, u_y, theta) per particle."""
     import scipy.sparse as sp
+
     d = x0[b.j] - x0[b.i]
     L = np.linalg.norm(d, axis=1)
     c, s = d[:, 0] / L, d[:, 1] / L
@@ -88,8 +93,8 @@ def stiffness_matrix(b: BeamSet, x0: np.ndarray):
     # local frame: axial along n, transverse along t; 6 dofs [ui_n, ui_t, th_i, uj_n, uj_t, th_j]
     ka, kb = b.ka, b.kb
     kc = b.kc
-    kt = (4.0 * kb + 2.0 * kc) / L**2   # 12 EI / L^3 for Euler-Bernoulli (kb = kc = 2 EI / L)
-    km = (2.0 * kb + kc) / L            # 6 EI / L^2
+    kt = (4.0 * kb + 2.0 * kc) / L**2  # 12 EI / L^3 for Euler-Bernoulli (kb = kc = 2 EI / L)
+    km = (2.0 * kb + kc) / L  # 6 EI / L^2
     Kl = np.zeros((nb, 6, 6))
     Kl[:, 0, 0] = Kl[:, 3, 3] = ka
     Kl[:, 0, 3] = Kl[:, 3, 0] = -ka

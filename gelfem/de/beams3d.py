@@ -16,6 +16,7 @@ moments -M_i + T on i and -M_j - T on j, with T = k_t ((theta_j - theta_i).n0) n
 No transcendental function per beam but one square root. Rotations enter linearly, so in
 the (rare) large-rotation regime the frame is approximate; forces stay the exact gradient.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -27,10 +28,10 @@ import numpy as np
 class BeamSet3:
     i: np.ndarray
     j: np.ndarray
-    d0: np.ndarray        # (nb, 3) reference vectors
-    ka: np.ndarray        # (nb,) axial stiffness, N/m
-    kb: np.ndarray        # (nb,) bending stiffness 2EI/L0, N m
-    kt: np.ndarray        # (nb,) torsional stiffness GJ/L0, N m
+    d0: np.ndarray  # (nb, 3) reference vectors
+    ka: np.ndarray  # (nb,) axial stiffness, N/m
+    kb: np.ndarray  # (nb,) bending stiffness 2EI/L0, N m
+    kt: np.ndarray  # (nb,) torsional stiffness GJ/L0, N m
     n_particles: int
     kc: np.ndarray = None  # (nb,) bending coupling (Euler-Bernoulli: = kb)
 
@@ -45,6 +46,7 @@ def _scatter(b: BeamSet3):
     three components (4-5x faster than a bincount per component)."""
     if getattr(b, "_A", None) is None:
         import scipy.sparse as sp
+
         nb, n = len(b.i), b.n_particles
         e = np.arange(nb)
         Ai = sp.csr_matrix((np.ones(nb), (b.i, e)), shape=(n, nb))
@@ -81,7 +83,7 @@ def beam_forces3(b: BeamSet3, x: np.ndarray, theta: np.ndarray, rest: np.ndarray
     Mj = np.column_stack([kc * aix + kb2 * ajx, kc * aiy + kb2 * ajy, kc * aiz + kb2 * ajz])
     twist = (tjx - tix) * n0x + (tjy - tiy) * n0y + (tjz - tiz) * n0z
     tw = b.kt * twist
-    Tn = np.column_stack([tw * n0x, tw * n0y, tw * n0z])   # dE_t/dtheta_j = -dE_t/dtheta_i
+    Tn = np.column_stack([tw * n0x, tw * n0y, tw * n0z])  # dE_t/dtheta_j = -dE_t/dtheta_i
     S = Mi + Mj
     wx = S[:, 1] * n0z - S[:, 2] * n0y
     wy = S[:, 2] * n0x - S[:, 0] * n0z
@@ -89,15 +91,17 @@ def beam_forces3(b: BeamSet3, x: np.ndarray, theta: np.ndarray, rest: np.ndarray
     wn = wx * nx + wy * ny + wz * nz
     stretch = l - rest
     N = b.ka * stretch
-    Fj = np.column_stack([(wx - wn * nx) * il - N * nx, (wy - wn * ny) * il - N * ny,
-                          (wz - wn * nz) * il - N * nz])
+    Fj = np.column_stack(
+        [(wx - wn * nx) * il - N * nx, (wy - wn * ny) * il - N * ny, (wz - wn * nz) * il - N * nz]
+    )
     F = D @ Fj
     Mom = Ai @ (Tn - Mi) - Aj @ (Mj + Tn)
-    energy = (0.5 * float(np.dot(b.ka, stretch * stretch))
-              + float(np.dot(b.kb, aix * aix + aiy * aiy + aiz * aiz + ajx * ajx + ajy * ajy
-                             + ajz * ajz))
-              + float(np.dot(kc, aix * ajx + aiy * ajy + aiz * ajz))
-              + 0.5 * float(np.dot(b.kt, twist * twist)))
+    energy = (
+        0.5 * float(np.dot(b.ka, stretch * stretch))
+        + float(np.dot(b.kb, aix * aix + aiy * aiy + aiz * aiz + ajx * ajx + ajy * ajy + ajz * ajz))
+        + float(np.dot(kc, aix * ajx + aiy * ajy + aiz * ajz))
+        + 0.5 * float(np.dot(b.kt, twist * twist))
+    )
     return F, Mom, energy
 
 
@@ -107,6 +111,7 @@ def stiffness_fd(b: BeamSet3, x0: np.ndarray, h: float | None = None):
     in groups of particles that share no beam (greedy colouring), so the cost is a few dozen
     force evaluations whatever the lattice size."""
     import scipy.sparse as sp
+
     nP = b.n_particles
     rest = np.linalg.norm(b.d0, axis=1)
     h = h or 1e-7 * float(rest.min())
@@ -127,25 +132,27 @@ def stiffness_fd(b: BeamSet3, x0: np.ndarray, h: float | None = None):
             minus[group, dof % 3] -= step
             Fp, Mp, _ = beam_forces3(b, xp, tp, rest)
             Fm, Mm, _ = beam_forces3(b, xm, tm, rest)
-            col = -np.hstack([Fp - Fm, Mp - Mm]) / (2 * step)      # K = -dF/du
+            col = -np.hstack([Fp - Fm, Mp - Mm]) / (2 * step)  # K = -dF/du
             block = col[touched]
             nz = block != 0.0
             rows.append((6 * touched[:, None] + np.arange(6))[nz])
             cols.append(np.broadcast_to((6 * owner[touched] + dof)[:, None], block.shape)[nz])
             vals.append(block[nz])
-    return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                         shape=(6 * nP, 6 * nP))
+    return sp.csr_matrix(
+        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(6 * nP, 6 * nP)
+    )
 
 
 def _colouring(i, j, n):
     """Distance-2 greedy colouring: particles of one colour share no neighbour."""
     import scipy.sparse as sp
+
     A = sp.csr_matrix((np.ones(2 * len(i)), (np.r_[i, j], np.r_[j, i])), shape=(n, n))
     A = (A + sp.identity(n)).tocsr()
     A2 = (A @ A).tocsr()
     colour = -np.ones(n, dtype=np.int64)
     for p in range(n):
-        nb = A2.indices[A2.indptr[p]:A2.indptr[p + 1]]
+        nb = A2.indices[A2.indptr[p] : A2.indptr[p + 1]]
         used = set(colour[nb][colour[nb] >= 0].tolist())
         c = 0
         while c in used:

@@ -22,6 +22,7 @@ Limits: nu in about (-0.05, 0.99) in 2D; a cubic lattice: E along the diagonals 
 along the axes (the calibration holds along the mesh axes); graded meshes see locally varying
 moduli. Triangle meshes (right triangles) reach nu of at most ~0.03: use quadrilaterals.
 """
+
 from __future__ import annotations
 
 import functools
@@ -41,21 +42,41 @@ def regular_block(nx: int, ny: int, nz: int = 0):
     """Positions, cells, beams and diagonal flags of a regular unit-spaced block of squares
     (nz = 0) or cubes (Gmsh hexahedron numbering)."""
     from .lattice import lattice_beams
+
     if nz == 0:
         ix, iy = np.meshgrid(np.arange(nx + 1), np.arange(ny + 1), indexing="ij")
         x = np.column_stack([ix.ravel(), iy.ravel()]).astype(float)
         idx = lambda i, j: i * (ny + 1) + j  # noqa: E731
-        cells = np.array([[idx(i, j), idx(i + 1, j), idx(i + 1, j + 1), idx(i, j + 1)]
-                          for i in range(nx) for j in range(ny)])
+        cells = np.array(
+            [
+                [idx(i, j), idx(i + 1, j), idx(i + 1, j + 1), idx(i, j + 1)]
+                for i in range(nx)
+                for j in range(ny)
+            ]
+        )
     else:
-        g = np.stack(np.meshgrid(np.arange(nx + 1), np.arange(ny + 1), np.arange(nz + 1),
-                                 indexing="ij"), axis=-1)
+        g = np.stack(
+            np.meshgrid(np.arange(nx + 1), np.arange(ny + 1), np.arange(nz + 1), indexing="ij"), axis=-1
+        )
         x = g.reshape(-1, 3).astype(float)
         idx = lambda i, j, k: (i * (ny + 1) + j) * (nz + 1) + k  # noqa: E731
-        cells = np.array([[idx(i, j, k), idx(i + 1, j, k), idx(i + 1, j + 1, k), idx(i, j + 1, k),
-                           idx(i, j, k + 1), idx(i + 1, j, k + 1), idx(i + 1, j + 1, k + 1),
-                           idx(i, j + 1, k + 1)]
-                          for i in range(nx) for j in range(ny) for k in range(nz)])
+        cells = np.array(
+            [
+                [
+                    idx(i, j, k),
+                    idx(i + 1, j, k),
+                    idx(i + 1, j + 1, k),
+                    idx(i, j + 1, k),
+                    idx(i, j, k + 1),
+                    idx(i + 1, j, k + 1),
+                    idx(i + 1, j + 1, k + 1),
+                    idx(i, j + 1, k + 1),
+                ]
+                for i in range(nx)
+                for j in range(ny)
+                for k in range(nz)
+            ]
+        )
     beams, diagonal = lattice_beams(cells)
     return x, cells, beams, diagonal
 
@@ -70,8 +91,17 @@ def bending_pair(kb, ka, L, nu: float, timoshenko: bool):
     return (4.0 + Phi) * EI_L / (2.0 * (1.0 + Phi)), (2.0 - Phi) * EI_L / (1.0 + Phi)
 
 
-def beam_set(x, beams, diagonal, E: float, alpha: float, gamma: float, nu: float = 0.3,
-             timoshenko: bool = False, share=None):
+def beam_set(
+    x,
+    beams,
+    diagonal,
+    E: float,
+    alpha: float,
+    gamma: float,
+    nu: float = 0.3,
+    timoshenko: bool = False,
+    share=None,
+):
     i, j = beams[:, 0], beams[:, 1]
     d0 = x[j] - x[i]
     L = np.linalg.norm(d0, axis=1)
@@ -82,6 +112,7 @@ def beam_set(x, beams, diagonal, E: float, alpha: float, gamma: float, nu: float
         k1, k2 = bending_pair(kb, ka, L, nu, timoshenko)
         return BeamSet(i, j, d0, ka, k1, len(x), kc=k2)
     from .beams3d import BeamSet3
+
     h = np.where(diagonal, L / math.sqrt(2.0), L)
     share = np.ones(len(L)) if share is None else share
     ka = alpha * E * h * g * share
@@ -90,8 +121,9 @@ def beam_set(x, beams, diagonal, E: float, alpha: float, gamma: float, nu: float
     return BeamSet3(i, j, d0, ka, k1, 0.5 * kb, len(x), kc=k2)
 
 
-def block_moduli(alpha: float, gamma: float, n: int | None = None, dim: int = 2,
-                 nu: float = 0.3, timoshenko: bool = False):
+def block_moduli(
+    alpha: float, gamma: float, n: int | None = None, dim: int = 2, nu: float = 0.3, timoshenko: bool = False
+):
     """(E, nu) of a regular block (n cells a side; 12 in 2D, 4 in 3D) under uniaxial stress
     along x (E = 1 units). ``nu`` only enters the Timoshenko shear parameter."""
     if dim == 3:
@@ -128,6 +160,7 @@ def _solve_fixed(K, fixed, values):
 def _block_moduli3(alpha: float, gamma: float, n: int, nu: float, timoshenko: bool):
     from .beams3d import stiffness_fd
     from .lattice import beam_share
+
     x, cells, beams, diagonal = regular_block(n, n, n)
     b = beam_set(x, beams, diagonal, 1.0, alpha, gamma, nu, timoshenko, beam_share(cells, beams))
     K = stiffness_fd(b, x)
@@ -153,12 +186,17 @@ def _block_moduli3(alpha: float, gamma: float, n: int, nu: float, timoshenko: bo
 def calibrate(E: float, nu: float, dim: int = 2, timoshenko: bool = False) -> tuple[float, float]:
     """(alpha, gamma), dimensionless: side beams k_a = alpha E (3D: alpha E h), diagonals
     gamma times that, giving the lattice Young's modulus E and Poisson ratio nu."""
+
     def moduli(a, g):
         return block_moduli(a, g, dim=dim, nu=nu, timoshenko=timoshenko)
+
     lo, hi = moduli(1.0, 1e-6)[1], moduli(1.0, 1e3)[1]
     if not (lo < nu < hi):
-        raise ValueError(f"gel.poisson_ratio: {nu} cannot be represented by the beam lattice; "
-                         f"allowed: {lo:.3f} < nu < {hi:.3f}")
-    g = math.exp(brentq(lambda s: moduli(1.0, math.exp(s))[1] - nu,
-                        math.log(1e-6), math.log(1e3), xtol=1e-10))
+        raise ValueError(
+            f"gel.poisson_ratio: {nu} cannot be represented by the beam lattice; "
+            f"allowed: {lo:.3f} < nu < {hi:.3f}"
+        )
+    g = math.exp(
+        brentq(lambda s: moduli(1.0, math.exp(s))[1] - nu, math.log(1e-6), math.log(1e3), xtol=1e-10)
+    )
     return 1.0 / moduli(1.0, g)[0], g

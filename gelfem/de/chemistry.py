@@ -14,6 +14,7 @@ coefficient D+ D- (z+ - z-) / (z+ D+ - z- D-)). Backward Euler in the amounts n 
 The conductances are the P1 finite-element stiffness weights of the gel's cells (for
 right angles and rectangles: the two-point flux through the dual face), so that the scheme
 is the lumped-mass finite element / finite volume method on the particle dual mesh."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -24,9 +25,11 @@ import scipy.sparse.linalg as spla
 # Gmsh hexahedron: neighbours of each vertex along the local axes 0, 1, 2
 _HEX_NB = [(1, 3, 4), (0, 2, 5), (3, 1, 6), (2, 0, 7), (5, 7, 0), (4, 6, 1), (7, 5, 2), (6, 4, 3)]
 # (start, end, the start's neighbours along the two other axes) for the 12 edges
-_HEX_EDGE_FRAMES = [(a, _HEX_NB[a][d], tuple(_HEX_NB[a][e] for e in range(3) if e != d))
-                    for d, starts in enumerate(((0, 3, 4, 7), (0, 1, 4, 5), (0, 1, 2, 3)))
-                    for a in starts]
+_HEX_EDGE_FRAMES = [
+    (a, _HEX_NB[a][d], tuple(_HEX_NB[a][e] for e in range(3) if e != d))
+    for d, starts in enumerate(((0, 3, 4, 7), (0, 1, 4, 5), (0, 1, 2, 3)))
+    for a in starts
+]
 
 
 def conductance(x: np.ndarray, cells: np.ndarray, D: float) -> sp.csr_matrix:
@@ -39,7 +42,7 @@ def conductance(x: np.ndarray, cells: np.ndarray, D: float) -> sp.csr_matrix:
             i, j, o = cells[:, a], cells[:, (a + 1) % 3], cells[:, (a + 2) % 3]
             e1, e2 = x[i] - x[o], x[j] - x[o]
             cross = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
-            w = 0.5 * np.sum(e1 * e2, axis=1) / cross        # cot(angle at o) / 2
+            w = 0.5 * np.sum(e1 * e2, axis=1) / cross  # cot(angle at o) / 2
             rows += [i, j]
             cols += [j, i]
             vals += [D * w, D * w]
@@ -57,7 +60,7 @@ def conductance(x: np.ndarray, cells: np.ndarray, D: float) -> sp.csr_matrix:
             i, j = cells[:, a], cells[:, (a + 1) % 4]
             o = cells[:, (a + 2) % 4]
             L = np.linalg.norm(x[j] - x[i], axis=1)
-            Hs = np.linalg.norm(x[o] - x[j], axis=1)   # the cell's other side
+            Hs = np.linalg.norm(x[o] - x[j], axis=1)  # the cell's other side
             w = 0.5 * Hs / L
             rows += [i, j]
             cols += [j, i]
@@ -77,9 +80,19 @@ def _weighted(G: sp.csr_matrix, c: np.ndarray) -> sp.csr_matrix:
     return (M - sp.diags(np.asarray(M.sum(axis=1)).ravel())).tocsr()
 
 
-def nernst_planck_step(n: np.ndarray, c_lag: np.ndarray, volume: np.ndarray, c_fixed: np.ndarray,
-                       G: sp.csr_matrix, z, D, dt: float, boundary: np.ndarray,
-                       c_boundary: np.ndarray, y_boundary: np.ndarray):
+def nernst_planck_step(
+    n: np.ndarray,
+    c_lag: np.ndarray,
+    volume: np.ndarray,
+    c_fixed: np.ndarray,
+    G: sp.csr_matrix,
+    z,
+    D,
+    dt: float,
+    boundary: np.ndarray,
+    c_boundary: np.ndarray,
+    y_boundary: np.ndarray,
+):
     """One backward-Euler step of the electroneutral Nernst-Planck system on the particle graph.
 
     n, c_lag: (species, particles) amounts (mol) and the concentrations for the edge means;
@@ -105,4 +118,4 @@ def nernst_planck_step(n: np.ndarray, c_lag: np.ndarray, volume: np.ndarray, c_f
     A = (sp.diags(keep) @ A + sp.diags(one)).tocsc()
     rhs[fixed_rows] = np.concatenate([c_boundary[a] for a in range(ns)] + [y_boundary])
     sol = spla.spsolve(A, rhs)
-    return sol[:ns * npart].reshape(ns, npart), sol[ns * npart:]
+    return sol[: ns * npart].reshape(ns, npart), sol[ns * npart :]

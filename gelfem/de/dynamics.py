@@ -3,6 +3,7 @@ force evaluation), mass-proportional damping for quasi-static relaxation, the cr
 of the stiffest mode and a guard that refuses steps above it. The force kernel and the
 Verlet updates run compiled (Numba) or in numpy, as kernels.choose decides; a truss set
 (truss.py: axial springs only) has no rotations."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -46,8 +47,9 @@ def _compiled_args(b):
     cached = getattr(b, "_compiled", None)
     if cached is None or any(a is not c for a, c in zip(src, cached[0])):
         nb = len(b.i)
-        args = tuple(np.ascontiguousarray(a, dtype=np.int64) for a in src[:2]) + \
-            tuple(_float(a, nb) for a in src[2:])
+        args = tuple(np.ascontiguousarray(a, dtype=np.int64) for a in src[:2]) + tuple(
+            _float(a, nb) for a in src[2:]
+        )
         b._compiled = cached = (src, args)
     return cached[1]
 
@@ -85,11 +87,13 @@ class State:
     energy: float = 0.0
 
 
-def critical_step(b: BeamSet, x0: np.ndarray, mass: np.ndarray, inertia: np.ndarray,
-                  fixed: np.ndarray | None = None) -> float:
+def critical_step(
+    b: BeamSet, x0: np.ndarray, mass: np.ndarray, inertia: np.ndarray, fixed: np.ndarray | None = None
+) -> float:
     """2 / omega_max of the linearised lattice (Lanczos on M^-1/2 K M^-1/2)."""
     import scipy.sparse as sp
     import scipy.sparse.linalg as spla
+
     if isinstance(b, TrussSet):
         K = truss_stiffness(b, x0)
         m = np.repeat(mass, b.dim)
@@ -104,7 +108,7 @@ def critical_step(b: BeamSet, x0: np.ndarray, mass: np.ndarray, inertia: np.ndar
     A = s @ K @ s
     try:
         lam = float(spla.eigsh(A, k=1, which="LA", return_eigenvectors=False, tol=1e-6)[0])
-    except Exception:   # Gershgorin: a safe upper bound
+    except Exception:  # Gershgorin: a safe upper bound
         lam = float(np.abs(A).sum(axis=1).max())
     return 2.0 / np.sqrt(lam)
 
@@ -116,20 +120,22 @@ class Integrator:
     inertia: np.ndarray
     dt: float
     dt_crit: float
-    damping: float = 0.0            # gamma, 1/s (velocity decays as exp(-gamma t))
-    fix_x: np.ndarray = None        # particles with u_x = 0
+    damping: float = 0.0  # gamma, 1/s (velocity decays as exp(-gamma t))
+    fix_x: np.ndarray = None  # particles with u_x = 0
     fix_y: np.ndarray = None
     fix_theta: np.ndarray = None
     fix_z: np.ndarray = None
-    kernel: str | None = None       # "auto", "numpy" or "numba" (kernels.choose), resolved here
+    kernel: str | None = None  # "auto", "numpy" or "numba" (kernels.choose), resolved here
 
     def __post_init__(self):
         if not (0 < self.dt <= self.dt_crit):
-            raise UnstableStep(f"discrete.dt_factor: the mechanical step {self.dt:.3e} s is above the "
-                               f"critical step {self.dt_crit:.3e} s of the stiffest beam mode; allowed: "
-                               "0 < dt_factor < 1")
+            raise UnstableStep(
+                f"discrete.dt_factor: the mechanical step {self.dt:.3e} s is above the "
+                f"critical step {self.dt_crit:.3e} s of the stiffest beam mode; allowed: "
+                "0 < dt_factor < 1"
+            )
         self.kernel = kernels.choose(self.kernel)
-        self._rot = not isinstance(self.beams, TrussSet)     # a truss has no rotations
+        self._rot = not isinstance(self.beams, TrussSet)  # a truss has no rotations
         self._free = None
 
     def _constrain(self, a, alpha):
@@ -225,6 +231,7 @@ class Integrator:
                 if np.abs(F).max() < force_tol:
                     return st, k
             if not np.all(np.isfinite(st.x)):
-                raise UnstableStep("discrete element: positions became non-finite (step above "
-                                   "the critical step?)")
+                raise UnstableStep(
+                    "discrete element: positions became non-finite (step above the critical step?)"
+                )
         return st, max_steps

@@ -5,6 +5,7 @@ in 2D) is the barycentric dual: every cell gives each of its vertices an equal s
 Beams run along the unique edges of the gel cells and, in quadrilaterals, along both
 diagonals (Hrennikoff's framework); in hexahedra along the 12 edges and both diagonals of
 each of the 6 faces (the 3D framework: without face diagonals a cubic lattice has nu = 0)."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -16,15 +17,15 @@ from ..geometry.build import read_meshio
 
 @dataclass(frozen=True)
 class Lattice:
-    x0: np.ndarray          # (n, dim) reference positions, m
-    cells: np.ndarray       # (nc, k) particle indices of the gel cells
-    beams: np.ndarray       # (nb, 2) particle index pairs
-    L0: np.ndarray          # (nb,) reference beam lengths
-    d0: np.ndarray          # (nb, dim) reference beam vectors
-    volume0: np.ndarray     # (n,) dual volumes, m^3 (2D: areas, m^2 per unit thickness)
-    diagonal: np.ndarray    # (nb,) True for the cross bars of quadrilaterals / hex faces
-    interface: np.ndarray   # particle indices on the gel/bath interface
-    symmetry: dict          # axis -> particle indices on the symmetry plane x_axis = 0
+    x0: np.ndarray  # (n, dim) reference positions, m
+    cells: np.ndarray  # (nc, k) particle indices of the gel cells
+    beams: np.ndarray  # (nb, 2) particle index pairs
+    L0: np.ndarray  # (nb,) reference beam lengths
+    d0: np.ndarray  # (nb, dim) reference beam vectors
+    volume0: np.ndarray  # (n,) dual volumes, m^3 (2D: areas, m^2 per unit thickness)
+    diagonal: np.ndarray  # (nb,) True for the cross bars of quadrilaterals / hex faces
+    interface: np.ndarray  # particle indices on the gel/bath interface
+    symmetry: dict  # axis -> particle indices on the symmetry plane x_axis = 0
     share: np.ndarray = None  # (nb,) fraction of a bulk beam's cells that hold it (3D)
 
     @property
@@ -37,10 +38,9 @@ class Lattice:
 
 
 # Gmsh hexahedron: 0-3 bottom face, 4-7 top; edges and faces in that numbering
-HEX_EDGES = [(0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4),
-             (0, 4), (1, 5), (2, 6), (3, 7)]
+HEX_EDGES = [(0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4), (0, 4), (1, 5), (2, 6), (3, 7)]
 HEX_FACES = [(0, 1, 2, 3), (4, 5, 6, 7), (0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6), (3, 0, 4, 7)]
-_HEX_RING = [1, 2, 3, 7, 4, 5]      # vertices around the diagonal 0-6: six tetrahedra
+_HEX_RING = [1, 2, 3, 7, 4, 5]  # vertices around the diagonal 0-6: six tetrahedra
 
 
 def cell_areas(x: np.ndarray, cells: np.ndarray) -> np.ndarray:
@@ -86,9 +86,18 @@ def from_msh(path) -> Lattice:
         on = on[on >= 0]
         for axis in range(pts.shape[1]):
             symmetry[axis] = on[np.abs(x0[on, axis]) < 1e-12 * np.abs(x0).max()]
-    return Lattice(x0, gel, beams, np.linalg.norm(d0, axis=1), d0,
-                   dual_volumes(x0, gel, len(x0)), diagonal, interface, symmetry,
-                   beam_share(gel, beams))
+    return Lattice(
+        x0,
+        gel,
+        beams,
+        np.linalg.norm(d0, axis=1),
+        d0,
+        dual_volumes(x0, gel, len(x0)),
+        diagonal,
+        interface,
+        symmetry,
+        beam_share(gel, beams),
+    )
 
 
 def lattice_beams(cells: np.ndarray):
@@ -121,7 +130,7 @@ def beam_share(cells: np.ndarray, beams: np.ndarray) -> np.ndarray:
     per_diag = [cells[:, [f[0], f[2]]] for f in HEX_FACES] + [cells[:, [f[1], f[3]]] for f in HEX_FACES]
     share = np.zeros(len(beams))
     n = int(beams.max()) + 1
-    key = beams[:, 0] * n + beams[:, 1]          # beams are sorted pairs, each once
+    key = beams[:, 0] * n + beams[:, 1]  # beams are sorted pairs, each once
     order = np.argsort(key)
     for group, bulk in ((per_cell, 4.0), (per_diag, 2.0)):
         u, cnt = np.unique(np.sort(np.concatenate(group), axis=1), axis=0, return_counts=True)

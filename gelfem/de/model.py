@@ -5,6 +5,7 @@ stretch lambda* of the gel's network + mixing energy under that pressure (the sa
 ``free_stress`` as the statistical theory, plane strain) sets the beams' rest lengths
 L_rest = L0 (lambda*_i + lambda*_j)/2. A uniform lambda* expands a free lattice uniformly
 without stress, so the free-swelling equilibrium is the statistical one by construction."""
+
 from __future__ import annotations
 
 import math
@@ -31,13 +32,13 @@ class DEModel:
     lattice: Lattice
     beams: BeamSet
     integrator: Integrator
-    n_fixed: np.ndarray     # fixed-charge moles per particle (per unit thickness)
-    stretch_table: tuple    # (pressure, stretch) of free_stress up to its maximum (the bracket)
+    n_fixed: np.ndarray  # fixed-charge moles per particle (per unit thickness)
+    stretch_table: tuple  # (pressure, stretch) of free_stress up to its maximum (the bracket)
     youngs: float
     poisson: float
-    ions: BathIons          # valences, bath concentrations before and after t = 0
+    ions: BathIons  # valences, bath concentrations before and after t = 0
     diffusivity: np.ndarray  # per species, m^2/s
-    names: tuple            # species names (outputs)
+    names: tuple  # species names (outputs)
     material: Material
     prestretch: float
 
@@ -57,7 +58,7 @@ def stretch_table(scene, n: int = 4001):
     p = np.array([free_stress(v, scene.geometry.dim, mat, l0) for v in lam])
     # keep the stable (rising) branch
     top = int(np.argmax(p))
-    return p[:top + 1], lam[:top + 1]
+    return p[: top + 1], lam[: top + 1]
 
 
 def boundary_values(ions_z, c_bath, c_fixed: np.ndarray):
@@ -87,14 +88,16 @@ def eigen_stretch(model: DEModel, ch: "ChemState", c_bath) -> np.ndarray:
         V = V0 * lam**dim
         c = amounts / V
         c[:, bnd] = boundary_values(model.ions.z, c_bath, model.n_fixed[bnd] / V[bnd])[0]
-        restoring = free_stress(lam, dim, model.material, model.prestretch)   # exact, vectorised
+        restoring = free_stress(lam, dim, model.material, model.prestretch)  # exact, vectorised
         return restoring - RT * (c.sum(axis=0) - total_bath)
 
     lo = np.full(model.lattice.n, lam_tab[0])
     hi = np.full(model.lattice.n, lam_tab[-1])
     if np.any(residual(hi) < 0):
-        raise SceneError("gel.shear_modulus, gel.fixed_charge, bath.salt: the osmotic pressure "
-                         "exceeds what the network can hold (no swelling equilibrium)")
+        raise SceneError(
+            "gel.shear_modulus, gel.fixed_charge, bath.salt: the osmotic pressure "
+            "exceeds what the network can hold (no swelling equilibrium)"
+        )
     for _ in range(60):
         mid = 0.5 * (lo + hi)
         pos = residual(mid) > 0
@@ -106,11 +109,15 @@ def eigen_stretch(model: DEModel, ch: "ChemState", c_bath) -> np.ndarray:
 def build(scene, lattice: Lattice) -> DEModel:
     dim = scene.geometry.dim
     if dim not in (2, 3) or lattice.dim != dim:
-        raise SceneError(f"geometry.dim: the discrete-element model needs a 2D or 3D mesh of "
-                         f"that dimension; allowed: 2, 3 (scene {dim}, mesh {lattice.dim})")
+        raise SceneError(
+            f"geometry.dim: the discrete-element model needs a 2D or 3D mesh of "
+            f"that dimension; allowed: 2, 3 (scene {dim}, mesh {lattice.dim})"
+        )
     if lattice.cells.shape[1] != 2**dim:
-        raise SceneError("geometry.cells: the discrete-element lattice needs quadrilaterals or "
-                         "hexahedra (Hrennikoff cells); allowed: \"quad\"")
+        raise SceneError(
+            "geometry.cells: the discrete-element lattice needs quadrilaterals or "
+            "hexahedra (Hrennikoff cells); allowed: \"quad\""
+        )
     E, nu = elastic_constants(scene)
     timoshenko = scene.discrete.beam == "timoshenko"
     try:
@@ -118,10 +125,12 @@ def build(scene, lattice: Lattice) -> DEModel:
     except ValueError as err:
         raise SceneError(str(err)) from None
     from .calibrate import beam_set
-    beams = beam_set(lattice.x0, lattice.beams, lattice.diagonal, E, alpha, gamma, nu, timoshenko,
-                     lattice.share)
+
+    beams = beam_set(
+        lattice.x0, lattice.beams, lattice.diagonal, E, alpha, gamma, nu, timoshenko, lattice.share
+    )
     mass = DENSITY * lattice.volume0
-    inertia = mass * lattice.volume0 ** (2.0 / dim) / 6.0      # a square / cube of that size
+    inertia = mass * lattice.volume0 ** (2.0 / dim) / 6.0  # a square / cube of that size
     fix = [lattice.symmetry.get(a) for a in range(dim)] + [None] * (3 - dim)
     # mirror planes: no particle rotation there (in 3D also about the plane's normal, a small
     # over-constraint: swelling rotates nothing)
@@ -130,20 +139,39 @@ def build(scene, lattice: Lattice) -> DEModel:
     # damping: a fraction of critical for the lowest mode, omega ~ pi c / (2 L)
     half = float(np.ptp(lattice.x0, axis=0).max())
     omega_min = math.pi * math.sqrt(E / DENSITY) / (2.0 * half)
-    integ = Integrator(beams, mass, inertia, scene.discrete.dt_factor * dt_crit, dt_crit,
-                       2.0 * scene.discrete.damping * omega_min, fix[0], fix[1], fix_t, fix[2])
-    return DEModel(scene, lattice, beams, integ, scene.gel.fixed_charge * lattice.volume0,
-                   stretch_table(scene), E, nu, BathIons.from_scene(scene),
-                   np.array([sp.D for sp in scene.species]),
-                   tuple(sp.name for sp in scene.species), Material.from_scene(scene),
-                   prestretch(Material.from_scene(scene), scene.gel.fixed_charge,
-                              BathIons.from_scene(scene)))
+    integ = Integrator(
+        beams,
+        mass,
+        inertia,
+        scene.discrete.dt_factor * dt_crit,
+        dt_crit,
+        2.0 * scene.discrete.damping * omega_min,
+        fix[0],
+        fix[1],
+        fix_t,
+        fix[2],
+    )
+    return DEModel(
+        scene,
+        lattice,
+        beams,
+        integ,
+        scene.gel.fixed_charge * lattice.volume0,
+        stretch_table(scene),
+        E,
+        nu,
+        BathIons.from_scene(scene),
+        np.array([sp.D for sp in scene.species]),
+        tuple(sp.name for sp in scene.species),
+        Material.from_scene(scene),
+        prestretch(Material.from_scene(scene), scene.gel.fixed_charge, BathIons.from_scene(scene)),
+    )
 
 
 @dataclass
 class ChemState:
-    c: np.ndarray         # (species, particles) mobile ion concentrations, mol/m^3
-    phi: np.ndarray       # diffusion (Donnan on the interface) potential, units RT/F
+    c: np.ndarray  # (species, particles) mobile ion concentrations, mol/m^3
+    phi: np.ndarray  # diffusion (Donnan on the interface) potential, units RT/F
     c_fixed: np.ndarray
     volume: np.ndarray
 
@@ -169,8 +197,19 @@ def chem_step(model: DEModel, ch: ChemState, x: np.ndarray, c_bath, dt: float) -
     cA = model.n_fixed / V
     bnd = model.lattice.interface
     c_b, y_b = boundary_values(model.ions.z, c_bath, cA[bnd])
-    c, phi = nernst_planck_step(ch.c * ch.volume, ch.c, V, cA, conductance(x, cells, 1.0),
-                                model.ions.z, model.diffusivity, dt, bnd, c_b, y_b)
+    c, phi = nernst_planck_step(
+        ch.c * ch.volume,
+        ch.c,
+        V,
+        cA,
+        conductance(x, cells, 1.0),
+        model.ions.z,
+        model.diffusivity,
+        dt,
+        bnd,
+        c_b,
+        y_b,
+    )
     return ChemState(c, phi, cA, V)
 
 

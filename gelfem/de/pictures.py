@@ -1,5 +1,6 @@
 """PNG pictures of the DE run: particle fields at three times (paper figure 5), the outline
 before and after (figure 6), and the swelling ratio over time."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -11,6 +12,7 @@ def _outline(lat):
     cells = lat.cells
     if lat.dim == 3:
         from .lattice import HEX_FACES
+
         on = np.abs(lat.x0[:, 2]) < 1e-12 * np.abs(lat.x0).max()
         faces = np.concatenate([cells[:, list(f)] for f in HEX_FACES])
         cells = faces[np.all(on[faces], axis=1)]
@@ -23,18 +25,22 @@ def _outline(lat):
 def de_pictures(out, scene, lat, snaps, rows, co_name: str, co: int) -> None:
     """``co``: index of the species shown beside the fixed charge (the co-ion ``co_name``)."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.collections import LineCollection
+
     keys = sorted(snaps)
-    cut = np.ones(lat.n, bool) if lat.dim == 2 else \
-        np.abs(lat.x0[:, 2]) < 1e-12 * np.abs(lat.x0).max()       # 3D: the particles at z = 0
+    cut = (
+        np.ones(lat.n, bool) if lat.dim == 2 else np.abs(lat.x0[:, 2]) < 1e-12 * np.abs(lat.x0).max()
+    )  # 3D: the particles at z = 0
     fig, ax = plt.subplots(2, len(keys), figsize=(4.3 * len(keys), 7.5))
     for col, k in enumerate(keys):
         t, x, c, cA = snaps[k]
         x, cm, cA = x[cut], c[co][cut], cA[cut]
-        for row, (val, name) in enumerate(((cA, "fixed charge c_A [mM]"),
-                                           (cm, f"mobile co-ions c_{co_name} [mM]"))):
+        for row, (val, name) in enumerate(
+            ((cA, "fixed charge c_A [mM]"), (cm, f"mobile co-ions c_{co_name} [mM]"))
+        ):
             a = ax[row, col]
             sc = a.scatter(x[:, 0] * 1e3, x[:, 1] * 1e3, c=val, s=6, cmap="viridis")
             fig.colorbar(sc, ax=a, shrink=0.8)
@@ -71,6 +77,7 @@ def de_pictures(out, scene, lat, snaps, rows, co_name: str, co: int) -> None:
     fig.tight_layout()
     fig.savefig(out / "swelling.png", dpi=110)
     plt.close(fig)
-    if lat.dim == 3:   # the whole lattice, warped, particles coloured (pyvista)
+    if lat.dim == 3:  # the whole lattice, warped, particles coloured (pyvista)
         from ..view import picture_3d
+
         picture_3d(out, "particles3d.png")

@@ -1,5 +1,6 @@
 """`gelfem run` for model = "discrete-element": mesh -> lattice -> chemical steps, each
 followed by damped relaxation of the lattice; particle fields through meshio for ParaView."""
+
 from __future__ import annotations
 
 import csv
@@ -28,6 +29,7 @@ MAX_RELAX_STEPS = 200000
 
 def run(scene, out: Path, log=print) -> dict:
     from .. import summary as summaries
+
     t_wall = time.perf_counter()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -37,13 +39,15 @@ def run(scene, out: Path, log=print) -> dict:
     t_mesh = time.perf_counter()
     m = dem.build(scene, lat)
     t_setup = time.perf_counter()
-    log(f"lattice: {lat.n} particles, {len(lat.beams)} beams; E = {m.youngs:.4g} Pa, nu = {m.poisson}; "
-        f"critical step {m.integrator.dt_crit:.3e} s, step {m.integrator.dt:.3e} s")
+    log(
+        f"lattice: {lat.n} particles, {len(lat.beams)} beams; E = {m.youngs:.4g} Pa, nu = {m.poisson}; "
+        f"critical step {m.integrator.dt_crit:.3e} s, step {m.integrator.dt:.3e} s"
+    )
     ch = dem.initial_chemistry(m)
     st = m.integrator.start(dem.start_state(m), lat.L0.copy())
     c_bath = m.ions.final
     names = m.names
-    co = int(np.argmin([sp.z for sp in scene.species]))     # the most negative: a co-ion shown
+    co = int(np.argmin([sp.z for sp in scene.species]))  # the most negative: a co-ion shown
     times = _times(scene.time.end, scene.discrete.chem_steps)
     f_scale = float(np.abs(m.beams.ka).max() * lat.L0.min() * 1e-7)
     rows, snaps, mech_steps, coupling_its = [], {}, 0, 0
@@ -55,8 +59,11 @@ def run(scene, out: Path, log=print) -> dict:
     face = int(np.argmin(np.linalg.norm(lat.x0 - face_pt, axis=1)))
     with open(out / "history.csv", "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["t [s]", "swelling_ratio"] + [f"gel_centre_{a} [mol/m^3]" for a in names]
-                   + ["gel_centre_fixed [mol/m^3]", "mechanical_steps"])
+        w.writerow(
+            ["t [s]", "swelling_ratio"]
+            + [f"gel_centre_{a} [mol/m^3]" for a in names]
+            + ["gel_centre_fixed [mol/m^3]", "mechanical_steps"]
+        )
         for k, t in enumerate(times):
             if k > 0:
                 stop.check(None, float(times[k - 1]), k - 1)
@@ -70,12 +77,15 @@ def run(scene, out: Path, log=print) -> dict:
             if k in keep:
                 snaps[k] = (t, st.x.copy(), ch.c.copy(), ch.c_fixed.copy())
             if k % 10 == 0 or k == len(times) - 1:
-                log(f"  step {k:3d}  t = {t:9.4g} s  V/V0 = {Q:.5f}  c_{names[co]}(centre) = "
-                    f"{ch.c[co, centre]:.5f} mM")
+                log(
+                    f"  step {k:3d}  t = {t:9.4g} s  V/V0 = {Q:.5f}  c_{names[co]}(centre) = "
+                    f"{ch.c[co, centre]:.5f} mM"
+                )
     t_solve = time.perf_counter()
     _write_fields(out, lat, snaps, names)
     if scene.output.png:
         from .pictures import de_pictures
+
         de_pictures(out, scene, lat, snaps, rows, names[co], co)
     t_out = time.perf_counter()
     T = scene.physics.temperature
@@ -84,10 +94,16 @@ def run(scene, out: Path, log=print) -> dict:
     st_c = donnan_state(z, c_bath, cA, temperature=T)
     _, y0 = interface_potential(z, c_bath, float(ch.c_fixed[face]))
     h_min = float(lat.L0.min())
-    timings = {"mesh": t_mesh - t_wall, "setup": t_setup - t_mesh, "solve": t_solve - t_setup,
-               "output": t_out - t_solve}
+    timings = {
+        "mesh": t_mesh - t_wall,
+        "setup": t_setup - t_mesh,
+        "solve": t_solve - t_setup,
+        "output": t_out - t_solve,
+    }
     return summaries.build(
-        scene.model, timings, final_time=float(times[-1]),
+        scene.model,
+        timings,
+        final_time=float(times[-1]),
         gel_center=dict(zip(names, map(float, cc))),
         fixed_charge_center=cA,
         # from the centre's counter-ion: c = c_bath exp(-z y)
@@ -96,21 +112,29 @@ def run(scene, out: Path, log=print) -> dict:
         donnan_potential_check=st_c.potential,
         interface_potential=y0 * thermal_voltage(T),
         swelling_ratio=rows[-1][1],
-        mesh={"cells": int(len(lat.cells)), "dofs": (3 if lat.dim == 2 else 6) * lat.n,
-              "particles": lat.n,
-              "beams": int(len(lat.beams)), "h_min": h_min,
-              "h_min_over_debye": h_min / st_c.debye_gel},
-        steps=len(times) - 1, newton_iterations=None, mechanical_steps=mech_steps,
+        mesh={
+            "cells": int(len(lat.cells)),
+            "dofs": (3 if lat.dim == 2 else 6) * lat.n,
+            "particles": lat.n,
+            "beams": int(len(lat.beams)),
+            "h_min": h_min,
+            "h_min_over_debye": h_min / st_c.debye_gel,
+        },
+        steps=len(times) - 1,
+        newton_iterations=None,
+        mechanical_steps=mech_steps,
         coupling_iterations=coupling_its,
-        critical_step=m.integrator.dt_crit, mechanical_step=m.integrator.dt,
+        critical_step=m.integrator.dt_crit,
+        mechanical_step=m.integrator.dt,
         force_kernel=m.integrator.kernel,
-        youngs_modulus=m.youngs, poisson_ratio=m.poisson,
+        youngs_modulus=m.youngs,
+        poisson_ratio=m.poisson,
         fixed_charge_moles_change=abs(float((ch.c_fixed * ch.volume).sum() - m.n_fixed.sum()))
         / float(m.n_fixed.sum()),
-        electroneutrality=float(np.abs(np.asarray(z, float) @ ch.c - ch.c_fixed).max()
-                                / ch.c_fixed.max()),
+        electroneutrality=float(np.abs(np.asarray(z, float) @ ch.c - ch.c_fixed).max() / ch.c_fixed.max()),
         wall_time=time.perf_counter() - t_wall,
-        mesh_report=None if rep is None else rep.line())
+        mesh_report=None if rep is None else rep.line(),
+    )
 
 
 def _coupled_step(m, ch, st, c_bath, dt: float, f_scale: float):
@@ -131,7 +155,8 @@ def _coupled_step(m, ch, st, c_bath, dt: float, f_scale: float):
             raise RunFailure(
                 f"the lattice did not settle within {MAX_RELAX_STEPS} steps (coupling pass {it}); "
                 f"discrete.damping = {m.scene.discrete.damping:g} is too far from critical (1), "
-                "or discrete.dt_factor too small")
+                "or discrete.dt_factor too small"
+            )
         q = float(dem.dual_volumes(st.x, lat.cells, lat.n).sum())
         if abs(q - q_prev) <= tol * q:
             break
@@ -148,7 +173,7 @@ def _write_fields(out: Path, lat, snaps, names) -> None:
     kind = {3: "triangle", 4: "quad", 8: "hexahedron"}[lat.cells.shape[1]]
     cells = [(kind, lat.cells)]
     here = os.getcwd()
-    os.chdir(out)   # meshio writes the .h5 beside the working directory, not the .xdmf
+    os.chdir(out)  # meshio writes the .h5 beside the working directory, not the .xdmf
     try:
         _write_series(lat, snaps, pts, cells, names)
     finally:
@@ -157,6 +182,7 @@ def _write_fields(out: Path, lat, snaps, names) -> None:
 
 def _write_series(lat, snaps, pts, cells, names) -> None:
     import meshio
+
     with meshio.xdmf.TimeSeriesWriter("particles.xdmf") as w:
         w.write_points_cells(pts, cells)
         for k in sorted(snaps):

@@ -9,6 +9,7 @@ at slab ends. The conservative form of the time derivative (integrated by parts 
       = c(U_q) v_q - c_old v(0) - sum_k w_k c(U_k) d_tau l_i(tau_k),
 keeps the total amount of every ion exact for any nonlinear c(U) (log variables included).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -18,18 +19,20 @@ import numpy as np
 _RADAU = {
     0: (np.array([1.0]), np.array([1.0])),
     1: (np.array([1.0 / 3.0, 1.0]), np.array([0.75, 0.25])),
-    2: (np.array([(4 - np.sqrt(6)) / 10, (4 + np.sqrt(6)) / 10, 1.0]),
-        np.array([(16 - np.sqrt(6)) / 36, (16 + np.sqrt(6)) / 36, 1.0 / 9.0])),
+    2: (
+        np.array([(4 - np.sqrt(6)) / 10, (4 + np.sqrt(6)) / 10, 1.0]),
+        np.array([(16 - np.sqrt(6)) / 36, (16 + np.sqrt(6)) / 36, 1.0 / 9.0]),
+    ),
 }
 
 
 @dataclass(frozen=True)
 class Slab:
     q: int
-    nodes: np.ndarray          # tau_j, j = 0..q
-    weights: np.ndarray        # Radau weights w_j (sum 1)
-    start_values: np.ndarray   # l_i(0)
-    derivative: np.ndarray     # derivative[i, k] = l_i'(tau_k)
+    nodes: np.ndarray  # tau_j, j = 0..q
+    weights: np.ndarray  # Radau weights w_j (sum 1)
+    start_values: np.ndarray  # l_i(0)
+    derivative: np.ndarray  # derivative[i, k] = l_i'(tau_k)
 
     @property
     def copies(self) -> int:
@@ -45,8 +48,7 @@ def slab(q: int) -> Slab:
     deriv = np.empty((n, n))
     for i in range(n):
         others = [tau[m] for m in range(n) if m != i]
-        li = np.poly1d(others, r=True) / np.prod([tau[i] - t for t in others]) if others \
-            else np.poly1d([1.0])
+        li = np.poly1d(others, r=True) / np.prod([tau[i] - t for t in others]) if others else np.poly1d([1.0])
         start[i] = li(0.0)
         deriv[i] = np.polyder(li)(tau) if others else 0.0
     return Slab(q, tau, w, start, deriv)

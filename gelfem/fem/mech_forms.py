@@ -11,6 +11,7 @@ strain (F_zz = 1), 1D is uniaxial. In the bath the displacement is only a mesh m
 harmonic extension with a stiffness ``kappa`` far below the gel's, so it carries (almost) no
 stress into the gel.
 """
+
 from __future__ import annotations
 
 import ufl

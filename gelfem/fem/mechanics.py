@@ -5,6 +5,7 @@ Transport is Lagrangian: ions move with the mesh (the network in the gel; in the
 mesh motion is a smooth extension, and ions carried by it are conserved too), so the
 pulled-back Nernst-Planck equations have no convective term and every amount J c is exact.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -36,11 +37,11 @@ STIFFENING = 0.5
 class MechData:
     material: Material
     prestretch: float
-    p_ref: float                  # Pa, R T c_ref
-    kappa: object                 # DG0: nondimensional bath extension stiffness per cell
-    bath: list                    # Constants: nondimensional bath concentration per species
+    p_ref: float  # Pa, R T c_ref
+    kappa: object  # DG0: nondimensional bath extension stiffness per cell
+    bath: list  # Constants: nondimensional bath concentration per species
     couple_ions: bool
-    eigen_pressure: object        # Constant: prescribed pi / p_ref (couple_ions = false)
+    eigen_pressure: object  # Constant: prescribed pi / p_ref (couple_ions = false)
     boundary: str
 
 
@@ -54,8 +55,7 @@ def setup(scene, mesh, scales) -> MechData:
     eigen = fem.Constant(mesh, PETSc.ScalarType(m.eigen_pressure / p_ref))
     kappa = cell_volumes(mesh)
     largest = mesh.comm.allreduce(float(kappa.x.array.max(initial=0.0)), op=MPI.MAX)
-    kappa.x.array[:] = (KAPPA_RELATIVE * mat.shear_modulus / p_ref
-                        * (largest / kappa.x.array) ** STIFFENING)
+    kappa.x.array[:] = KAPPA_RELATIVE * mat.shear_modulus / p_ref * (largest / kappa.x.array) ** STIFFENING
     kappa.x.scatter_forward()
     return MechData(mat, l0, p_ref, kappa, bath, m.couple_ions, eigen, m.boundary)
 
@@ -82,6 +82,7 @@ def residual(U, V, prob, dx):
     """Balance of the gel and mesh motion of the bath for one copy split by name (not yet
     scaled)."""
     from .blocks import ion_fields
+
     md, L, dim = prob.mech, prob.data.length, prob.nd
     d, v = U["d"], V["d"]
     F = mech_forms.deformation_gradient(d, L, dim)
@@ -91,8 +92,9 @@ def residual(U, V, prob, dx):
         pressure = mech_forms.osmotic_pressure(cs, md.bath)
     else:
         pressure = md.eigen_pressure
-    return (mech_forms.gel_balance(F, P_net, pressure, v, L, dx(GROUPS["gel"]))
-            + mech_forms.mesh_motion(d, v, md.kappa, L, dx(GROUPS["bath"])))
+    return mech_forms.gel_balance(F, P_net, pressure, v, L, dx(GROUPS["gel"])) + mech_forms.mesh_motion(
+        d, v, md.kappa, L, dx(GROUPS["bath"])
+    )
 
 
 def _facets_where(smesh, group: str, axis: int, value: float):
@@ -139,19 +141,22 @@ def gel_forms(prob, dx):
     J = pullback(prob.w1, prob).J
     one = fem.Constant(prob.smesh.mesh, PETSc.ScalarType(1.0))
     c_fix = prob.fixed / J
-    return {"volume": compat.form(J * gel), "volume0": compat.form(one * gel),
-            "fixed_charge": compat.form(c_fix * J * gel),
-            "fixed_charge0": compat.form(prob.fixed * gel)}
+    return {
+        "volume": compat.form(J * gel),
+        "volume0": compat.form(one * gel),
+        "fixed_charge": compat.form(c_fix * J * gel),
+        "fixed_charge0": compat.form(prob.fixed * gel),
+    }
 
 
 def homogeneous_guess(prob, stretch: float) -> None:
     """Displacement of a homogeneous isotropic stretch of the gel, extended into the bath by
     factors that fall linearly to zero at the outer boundary: the statistical theory's state
     as Newton's start (exact in the gel, zero on `outer`)."""
-    x = compat.dof_coordinates(prob.W1)[:, :prob.nd]
+    x = compat.dof_coordinates(prob.W1)[:, : prob.nd]
     a = np.array(prob.scene.geometry.gel) / 2
     b = np.array(prob.scene.geometry.bath) / 2
-    fall = np.clip((b - np.abs(x)) / (b - a), 0.0, 1.0)       # 1 over the gel's span
+    fall = np.clip((b - np.abs(x)) / (b - a), 0.0, 1.0)  # 1 over the gel's span
     arr = prob.w1.x.array.reshape(-1, prob.nf)
     for i in range(prob.nd):
         own = (stretch - 1.0) * np.clip(x[:, i], -a[i], a[i])

@@ -1,4 +1,5 @@
 """Scene meshes in dolfinx: built by Gmsh on rank 0 (or read from .msh) and distributed."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -37,12 +38,12 @@ def load_mesh(scene: Scene, comm: MPI.Comm = MPI.COMM_WORLD) -> SceneMesh:
                 gmsh.open(g.mesh)
             else:
                 from ..geometry.box import build_gel_in_bath
+
                 build_gel_in_bath(mesh_spec(scene), gmsh)
         mesh, ct, ft = compat.model_to_mesh(gmsh.model, comm, 0, g.dim)
         if comm.rank == 0:
             gmsh.model.remove()
-    return SceneMesh(mesh, ct, ft, smallest_debye(scene), global_h_min(mesh),
-                     compat.num_cells_global(mesh))
+    return SceneMesh(mesh, ct, ft, smallest_debye(scene), global_h_min(mesh), compat.num_cells_global(mesh))
 
 
 def global_h_min(mesh) -> float:

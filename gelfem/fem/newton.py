@@ -5,6 +5,7 @@ Direct LU by MUMPS by default; ``iterative`` uses GMRES with an additive-Schwarz
 preconditioner for meshes too large to factorise. A failed solve is reported, not raised,
 so the caller can retry with a smaller step.
 """
+
 from __future__ import annotations
 
 import itertools
@@ -19,11 +20,24 @@ from .. import compat
 
 _COUNTER = itertools.count()
 
-DEFAULTS_LU = {"snes_type": "newtonls", "snes_linesearch_type": "basic", "ksp_type": "preonly",
-               "pc_type": "lu", "pc_factor_mat_solver_type": "mumps"}
-DEFAULTS_ITERATIVE = {"snes_type": "newtonls", "snes_linesearch_type": "basic", "ksp_type": "gmres",
-                      "ksp_rtol": 1e-10, "ksp_gmres_restart": 200, "pc_type": "asm",
-                      "sub_pc_type": "ilu", "sub_pc_factor_levels": 2, "ksp_max_it": 2000}
+DEFAULTS_LU = {
+    "snes_type": "newtonls",
+    "snes_linesearch_type": "basic",
+    "ksp_type": "preonly",
+    "pc_type": "lu",
+    "pc_factor_mat_solver_type": "mumps",
+}
+DEFAULTS_ITERATIVE = {
+    "snes_type": "newtonls",
+    "snes_linesearch_type": "basic",
+    "ksp_type": "gmres",
+    "ksp_rtol": 1e-10,
+    "ksp_gmres_restart": 200,
+    "pc_type": "asm",
+    "sub_pc_type": "ilu",
+    "sub_pc_factor_levels": 2,
+    "ksp_max_it": 2000,
+}
 
 
 @dataclass
@@ -39,9 +53,19 @@ class NewtonSolver:
     factorisation are kept across iterations and solves (modified Newton); ``refresh()`` asks
     for a new one at the next iteration."""
 
-    def __init__(self, residual, w, bcs, solver: str = "lu", rtol: float = 1e-10, atol: float = 1e-11,
-                 max_it: int = 25, options: dict | None = None, jit: dict | None = None,
-                 stol: float = 1e-9):
+    def __init__(
+        self,
+        residual,
+        w,
+        bcs,
+        solver: str = "lu",
+        rtol: float = 1e-10,
+        atol: float = 1e-11,
+        max_it: int = 25,
+        options: dict | None = None,
+        jit: dict | None = None,
+        stol: float = 1e-9,
+    ):
         self.w = w
         self.bcs = list(bcs)
         du = ufl.TrialFunction(w.function_space)
@@ -67,8 +91,8 @@ class NewtonSolver:
         self.snes.getKSP().getPC().setFromOptions()
         for k in opts:
             del db[self.prefix + k]
-        self.linear_solves = 0       # Jacobian assemblies = LU factorisations with "lu"
-        self.reuse = False           # True: keep the last Jacobian (and its factorisation)
+        self.linear_solves = 0  # Jacobian assemblies = LU factorisations with "lu"
+        self.reuse = False  # True: keep the last Jacobian (and its factorisation)
         self._have_jacobian = False
 
     def _sync(self, x):
@@ -113,8 +137,7 @@ class NewtonSolver:
             return NewtonResult(False, self.snes.getIterationNumber(), -100, self.linear_solves - before)
         compat.ghost_update_forward(self.x)
         reason = self.snes.getConvergedReason()
-        return NewtonResult(reason > 0, self.snes.getIterationNumber(), reason,
-                            self.linear_solves - before)
+        return NewtonResult(reason > 0, self.snes.getIterationNumber(), reason, self.linear_solves - before)
 
     def destroy(self) -> None:
         self.snes.destroy()

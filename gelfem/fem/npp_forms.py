@@ -14,6 +14,7 @@ reference configuration: with J = det F and K = J C^-1 (C = F^T F), fluxes becom
 amounts J c, and the fixed charge J c_A = c_A0 stays the reference value. ``Pullback(None,
 None)`` (the default) is the fixed domain.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -23,10 +24,10 @@ import ufl
 
 @dataclass(frozen=True)
 class NPPData:
-    z: tuple[int, ...]           # valences of the mobile species
-    D: tuple[float, ...]         # nondimensional diffusivities D_a / D_ref
-    ell2: float                  # eps RT / (F^2 c_ref L^2)
-    length: float                # L (m), for the gradient scaling
+    z: tuple[int, ...]  # valences of the mobile species
+    D: tuple[float, ...]  # nondimensional diffusivities D_a / D_ref
+    ell2: float  # eps RT / (F^2 c_ref L^2)
+    length: float  # L (m), for the gradient scaling
     dim: int
     variable: str = "log"
     z_fixed: int = -1
@@ -34,8 +35,8 @@ class NPPData:
 
 @dataclass(frozen=True)
 class Pullback:
-    J: object = None             # det F (UFL), None on a fixed domain
-    K: object = None             # J C^-1 (UFL), None on a fixed domain
+    J: object = None  # det F (UFL), None on a fixed domain
+    K: object = None  # J C^-1 (UFL), None on a fixed domain
 
     def amount(self, c):
         return c if self.J is None else self.J * c
@@ -69,10 +70,10 @@ def _grad(data: NPPData):
 def measures(mesh, cell_tags, data: NPPData, lumped: bool, degree: int):
     """(dx, dx for mass/charge terms), both scaled by L^-d, with gel cells tagged 1."""
     from .. import compat
+
     md = compat.lumped_metadata(compat.cell_name(mesh)) if (lumped and degree == 1) else {}
     # P1/P2 with smooth exp(u) coefficients: 2p is plenty (UFL's estimate for exp is far higher)
-    dx = ufl.Measure("dx", domain=mesh, subdomain_data=cell_tags,
-                     metadata={"quadrature_degree": 2 * degree})
+    dx = ufl.Measure("dx", domain=mesh, subdomain_data=cell_tags, metadata={"quadrature_degree": 2 * degree})
     dxl = ufl.Measure("dx", domain=mesh, subdomain_data=cell_tags, metadata=md)
     return dx, dxl, data.length ** (-data.dim)
 
@@ -85,8 +86,7 @@ def charge(cs, fixed, data: NPPData, pb: Pullback = FIXED):
 
 def poisson(phi, cs, fixed, w, data: NPPData, dx, dxl, source=None, pb: Pullback = FIXED):
     grad = _grad(data)
-    r = (data.ell2 * ufl.inner(pb.flux(grad(phi)), grad(w)) * dx
-         - charge(cs, fixed, data, pb) * w * dxl)
+    r = data.ell2 * ufl.inner(pb.flux(grad(phi)), grad(w)) * dx - charge(cs, fixed, data, pb) * w * dxl
     if source is not None:
         r -= source * w * dx
     return r
@@ -110,8 +110,7 @@ def slab_mass(i: int, amounts, amount_old, slab):
     return mass
 
 
-def steady_residual(U, V, fixed, data: NPPData, dx, dxl, scale, D_field=None,
-                    pb: Pullback = FIXED):
+def steady_residual(U, V, fixed, data: NPPData, dx, dxl, scale, D_field=None, pb: Pullback = FIXED):
     """Equilibrium/steady residual (no time derivative) for one copy U = [u_1..u_n, phi]."""
     ns = len(data.z)
     phi = U[ns]
@@ -124,8 +123,22 @@ def steady_residual(U, V, fixed, data: NPPData, dx, dxl, scale, D_field=None,
     return scale * r
 
 
-def slab_residual(U, V, c_old, fixed, data: NPPData, slab, dt, dx, dxl, scale,
-                  sources=None, D_field=None, pbs=None, pb_old: Pullback = FIXED):
+def slab_residual(
+    U,
+    V,
+    c_old,
+    fixed,
+    data: NPPData,
+    slab,
+    dt,
+    dx,
+    dxl,
+    scale,
+    sources=None,
+    D_field=None,
+    pbs=None,
+    pb_old: Pullback = FIXED,
+):
     """dG(q) slab residual. U[j][k], V[j][k]: copy j (temporal node), field k (species..., phi).
     c_old: slab-start concentrations (UFL); dt: nondimensional slab length (Constant);
     sources(j) -> (list of species sources, Poisson source) at node j, for manufactured solutions;
@@ -142,10 +155,10 @@ def slab_residual(U, V, c_old, fixed, data: NPPData, slab, dt, dx, dxl, scale,
             v = V[i][a]
             Da = data.D[a] if D_field is None else data.D[a] * D_field
             r += slab_mass(i, am[a], pb_old.amount(c_old[a]), slab) * v * dxl
-            r += dt * slab.weights[i] * diffusion(U[i][a], U[i][ns], v, data.z[a], Da, data, dx,
-                                                  pbs[i])
+            r += dt * slab.weights[i] * diffusion(U[i][a], U[i][ns], v, data.z[a], Da, data, dx, pbs[i])
             if src is not None:
                 r -= dt * slab.weights[i] * src[0][a] * v * dx
-        r += poisson(U[i][ns], cs[i], fixed, V[i][ns], data, dx, dxl,
-                     None if src is None else src[1], pb=pbs[i])
+        r += poisson(
+            U[i][ns], cs[i], fixed, V[i][ns], data, dx, dxl, None if src is None else src[1], pb=pbs[i]
+        )
     return scale * r

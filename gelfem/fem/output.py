@@ -1,5 +1,6 @@
 """Output files: XDMF time series (ParaView) of the nodal fields, history.csv. Rank 0 writes
 text. The hooks that use them are in ``fem.outputs``."""
+
 from __future__ import annotations
 
 import csv
@@ -26,6 +27,7 @@ class FieldWriter:
         cell = compat.cell_name(mesh)
         self.V = compat.function_space(mesh, compat.element("Lagrange", cell, 1))
         from .blocks import ion_fields
+
         self.ions = ion_fields(prob.scene)
         self.funcs = []
         for sp in prob.scene.species:
@@ -40,8 +42,9 @@ class FieldWriter:
         self.rho.name = "charge density [C/m^3]"
         self.extra = []
         if "d" in prob.layout:
-            self.u = fem.Function(compat.function_space(
-                mesh, compat.element("Lagrange", cell, 1, (prob.nd,))))
+            self.u = fem.Function(
+                compat.function_space(mesh, compat.element("Lagrange", cell, 1, (prob.nd,)))
+            )
             self.u.name = "displacement [m]"
             self.c_fix = fem.Function(self.V)
             self.c_fix.name = "c_A [mol/m^3]"
@@ -58,8 +61,7 @@ class FieldWriter:
             # killed run had already written after its checkpoint are not written again
             append = append and self.path.is_file()
             if append:
-                self.t_done = mesh.comm.bcast(_last_time(self.path) if mesh.comm.rank == 0
-                                              else None, root=0)
+                self.t_done = mesh.comm.bcast(_last_time(self.path) if mesh.comm.rank == 0 else None, root=0)
             self.file = XDMFFile(mesh.comm, str(self.path), "a" if append else "w")
             if not append:
                 self.file.write_mesh(mesh)
@@ -100,13 +102,13 @@ class FieldWriter:
     def write(self, t: float) -> None:
         self.update()
         if self.file is not None and t > self.t_done:
-            fields = [*self.funcs, *([self.psi] if self.psi is not None else []), self.rho,
-                      *self.extra]
+            fields = [*self.funcs, *([self.psi] if self.psi is not None else []), self.rho, *self.extra]
             for f in fields:
                 self.file.write_function(f, t)
             if self.pvd is not None:
-                compat.write_vtk_functions(self.pvd, fields, t, self.pvd_path.with_suffix(""),
-                                           self._pvd_count)
+                compat.write_vtk_functions(
+                    self.pvd, fields, t, self.pvd_path.with_suffix(""), self._pvd_count
+                )
                 self._pvd_count += 1
             self.flush()
 
@@ -126,6 +128,7 @@ class FieldWriter:
 def _last_time(path: Path) -> float:
     """The latest time in an XDMF time series (-inf if none)."""
     import re
+
     times = [float(v) for v in re.findall(r'<Time Value="([^"]+)"', path.read_text())]
     return max(times, default=-np.inf)
 
@@ -135,6 +138,7 @@ def _fixed_charge_forms(prob, V):
 
     from ..geometry.box import GROUPS
     from . import mechanics, npp_forms
+
     _, dxl, _ = npp_forms.measures(prob.smesh.mesh, prob.smesh.cell_tags, prob.data, True, 1)
     v = ufl.TestFunction(V)
     J = mechanics.pullback(prob.w1, prob).J
@@ -145,6 +149,7 @@ def _fixed_charge_forms(prob, V):
 def _nodal_ratio(num_form, den_form) -> np.ndarray:
     """Nodal num/den of two lumped vectors (0 where den vanishes: bath nodes)."""
     from .probes import assembled_array
+
     num, den = assembled_array(num_form), assembled_array(den_form)
     return np.divide(num, den, out=np.zeros_like(num), where=den > 0)
 

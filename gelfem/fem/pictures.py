@@ -1,4 +1,5 @@
 """Small matplotlib pictures of the final fields and the time history (rank 0 draws)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -31,8 +32,10 @@ def final_fields_png(prob, path) -> None:
     if x is None:
         return
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     potential = "phi" in prob.layout
     names = [f"c {sp.name} [mM]" for sp in prob.scene.species] + (["psi [mV]"] if potential else [])
     v = v.copy()
@@ -49,7 +52,7 @@ def final_fields_png(prob, path) -> None:
             ax.axvline(g * 1e3, color="0.6", ls="--", lw=0.8)
             ax.set_xlabel("x [mm]")
             ax.set_title(name)
-        if potential:      # inset of the Debye layer for the potential
+        if potential:  # inset of the Debye layer for the potential
             ins = axes[-1].inset_axes([0.5, 0.12, 0.45, 0.45])
             s = (x[order, 0] - g) / prob.smesh.debye
             keep = np.abs(s) < 12
@@ -58,7 +61,8 @@ def final_fields_png(prob, path) -> None:
             ins.tick_params(labelsize=6)
     else:
         import matplotlib.tri as mtri
-        if dim == 3:   # the plane z = 0 (or the lowest node plane)
+
+        if dim == 3:  # the plane z = 0 (or the lowest node plane)
             zmin = x[:, 2].min()
             keep = np.isclose(x[:, 2], zmin)
             x, v = x[keep], v[keep]
@@ -71,8 +75,9 @@ def final_fields_png(prob, path) -> None:
             ax.set_xlabel("x [mm]")
             ax.set_ylabel("y [mm]")
             ax.set_title(name)
-    fig.suptitle(f"{prob.scene.model}: final state ({prob.scene.time.scheme}, "
-                 f"{compat.cell_name(prob.smesh.mesh)})")
+    fig.suptitle(
+        f"{prob.scene.model}: final state ({prob.scene.time.scheme}, {compat.cell_name(prob.smesh.mesh)})"
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -81,15 +86,21 @@ def final_fields_png(prob, path) -> None:
 def history_png(run, path) -> None:
     """Gel-centre and gel-mean concentrations against time (history columns by name)."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     t = run.column("t [s]")
     fig, ax = plt.subplots(figsize=(6, 4))
     for name in (sp.name for sp in run.scene.species):
-        ax.plot(np.maximum(t, 1e-4), run.column(f"gel_centre_{name} [mol/m^3]"), "o-", ms=3,
-                label=f"{name} gel centre")
-        ax.plot(np.maximum(t, 1e-4), run.column(f"gel_mean_{name} [mol/m^3]"), "--",
-                label=f"{name} gel mean")
+        ax.plot(
+            np.maximum(t, 1e-4),
+            run.column(f"gel_centre_{name} [mol/m^3]"),
+            "o-",
+            ms=3,
+            label=f"{name} gel centre",
+        )
+        ax.plot(np.maximum(t, 1e-4), run.column(f"gel_mean_{name} [mol/m^3]"), "--", label=f"{name} gel mean")
     ax.set_xscale("log")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("concentration [mM]")

@@ -1,4 +1,5 @@
 """Point values and gel integrals of the chemo-electric state (parallel-safe)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -17,7 +18,7 @@ class NodeProbe:
         x = compat.dof_coordinates(space)
         n_own = space.dofmap.index_map.size_local
         p = np.zeros(3)
-        p[:len(point)] = point
+        p[: len(point)] = point
         d = np.linalg.norm(x[:n_own] - p, axis=1) if n_own else np.array([np.inf])
         i = int(np.argmin(d))
         best = comm.allreduce((float(d[i]), comm.rank), op=MPI.MINLOC)
@@ -38,20 +39,25 @@ def gel_forms(prob):
     """Compiled forms: per-species integral over the gel and over the whole domain, gel volume."""
     mesh = prob.smesh.mesh
     from . import npp_forms
-    dx, dxl, _ = npp_forms.measures(mesh, prob.smesh.cell_tags, prob.data, prob.scene.numerics.lumped,
-                                    prob.scene.numerics.degree)
+
+    dx, dxl, _ = npp_forms.measures(
+        mesh, prob.smesh.cell_tags, prob.data, prob.scene.numerics.lumped, prob.scene.numerics.degree
+    )
     gel = GROUPS["gel"]
     cs = [npp_forms.concentration(prob.w1[a], prob.data.variable) for a in prob.species_columns]
     one = fem.Constant(mesh, 1.0)
-    return {"gel": [compat.form(c * dxl(gel)) for c in cs],
-            "total": [compat.form(c * dxl) for c in cs],
-            "fixed_total": compat.form(prob.fixed * dx),
-            "gel_volume": compat.form(one * dx(gel))}
+    return {
+        "gel": [compat.form(c * dxl(gel)) for c in cs],
+        "total": [compat.form(c * dxl) for c in cs],
+        "fixed_total": compat.form(prob.fixed * dx),
+        "gel_volume": compat.form(one * dx(gel)),
+    }
 
 
 def assembled_array(form) -> np.ndarray:
     """A linear form assembled, ghosts summed and updated: the local array (owned + ghosts)."""
     from dolfinx.fem import petsc as fpetsc
+
     vec = fpetsc.assemble_vector(form)
     compat.ghost_update_reverse_add(vec)
     compat.ghost_update_forward(vec)

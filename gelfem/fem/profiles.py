@@ -2,6 +2,7 @@
 configuration: c_A, the mobile ions, x = X + u_x. ``profiles.csv`` gets one block of rows per
 recorded time (flushed, readable after a stop); ``figure7_png`` draws three of them like the
 paper's figure 7, with the fixed-domain (undiluted) Donnan values for comparison."""
+
 from __future__ import annotations
 
 import csv
@@ -30,8 +31,9 @@ class AxisProfile:
         if comm.rank == 0 and path is not None:
             self.fh = open(path, "w", newline="")
             self.w = csv.writer(self.fh)
-            self.w.writerow(["t [s]", "X [m]", "x [m]", "c_A [mol/m^3]"]
-                            + [f"c_{n} [mol/m^3]" for n in self.names])
+            self.w.writerow(
+                ["t [s]", "X [m]", "x [m]", "c_A [mol/m^3]"] + [f"c_{n} [mol/m^3]" for n in self.names]
+            )
 
     def add(self, t: float) -> None:
         """Sample the writer's nodal fields (call after ``writer.update()``)."""
@@ -82,8 +84,10 @@ def figure7_png(snapshots, picks, names, gel_half: float, reference: dict, path)
     """c_A and the mobile ions against the deformed x at the picked times; dashed: the
     steady state of the same bath on a fixed domain (Donnan, undiluted c_A0)."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     fig, axes = plt.subplots(1, len(picks), figsize=(4.6 * len(picks), 3.8), sharey=True)
     axes = np.atleast_1d(axes)
     colours = ["C3", "C0", "C2", "C4", "C5"]

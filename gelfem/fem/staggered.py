@@ -2,6 +2,7 @@
 monolithically. Each step solves Poisson with the old concentrations, then backward-Euler
 Nernst-Planck with that potential. Above the charge-relaxation time lambda_D^2/D the lagged
 potential over-corrects the space charge and the iteration diverges."""
+
 from __future__ import annotations
 
 from collections.abc import Iterator
@@ -32,7 +33,7 @@ def max_space_charge(prob: ChemoElectric) -> float:
     c = np.exp(c) if prob.data.variable == "log" else c
     x = compat.dof_coordinates(prob.W1)[:n_own]
     half = np.array(prob.scene.geometry.gel) / 2
-    inside = np.all(np.abs(x[:, :len(half)]) < half * (1 - 1e-12), axis=1)
+    inside = np.all(np.abs(x[:, : len(half)]) < half * (1 - 1e-12), axis=1)
     rho = c @ np.array(prob.data.z, float) - np.where(inside, prob.fixed.x.array.max(), 0.0)
     local = float(np.abs(rho).max()) if n_own else 0.0
     return prob.smesh.mesh.comm.allreduce(local, op=MPI.MAX)
@@ -44,13 +45,22 @@ def staggered_run(prob: ChemoElectric, dt: float, steps: int) -> Iterator[tuple]
         yield k, rho, ok
 
 
-def march(prob: ChemoElectric, t_end: float, dt0: float, dt_max: float, tol: float,
-          max_slabs: int, fixed_dt: bool = True, reuse: bool = True,
-          solver: tuple | None = None) -> Iterator:
+def march(
+    prob: ChemoElectric,
+    t_end: float,
+    dt0: float,
+    dt_max: float,
+    tol: float,
+    max_slabs: int,
+    fixed_dt: bool = True,
+    reuse: bool = True,
+    solver: tuple | None = None,
+) -> Iterator:
     """The staggered scheme as a stepper of the FE runner (``numerics.coupling =
     "staggered"``): equal backward-Euler steps of ``time.dt_initial`` (round(end/dt) of them,
     at most max_slabs); a failed or non-finite step stops the run with SolverFailure."""
     from .chemo_electric import SlabResult, SolverFailure, min_concentration
+
     steps = max(1, min(max_slabs, int(round(t_end / dt0))))
     for k, rho, ok, its in _steps(prob, dt0, steps):
         if not ok:
@@ -58,7 +68,8 @@ def march(prob: ChemoElectric, t_end: float, dt0: float, dt_max: float, tol: flo
                 f"staggered step {k} (t = {k * dt0:.6g} s, dt = {dt0:.3g} s) failed or overflowed "
                 f"(space charge {rho:.3g}): the lagged potential is unstable above the "
                 f"charge-relaxation time {charge_relaxation_time(prob):.3g} s; use a smaller "
-                "time.dt_initial or numerics.coupling = \"monolithic\"")
+                "time.dt_initial or numerics.coupling = \"monolithic\""
+            )
         yield SlabResult(k * dt0, dt0, its, its, 0, min_concentration(prob), k)
 
 
@@ -70,8 +81,9 @@ def _steps(prob: ChemoElectric, dt: float, steps: int):
     Vc = compat.function_space(mesh, compat.element("Lagrange", cell, deg, (ns,)))
     Vp = compat.function_space(mesh, compat.element("Lagrange", cell, deg))
     c, c_old, phi = fem.Function(Vc), fem.Function(Vc), fem.Function(Vp)
-    dx, dxl, scale = npp_forms.measures(mesh, prob.smesh.cell_tags, prob.data,
-                                        prob.scene.numerics.lumped, deg)
+    dx, dxl, scale = npp_forms.measures(
+        mesh, prob.smesh.cell_tags, prob.data, prob.scene.numerics.lumped, deg
+    )
     grad = lambda f: prob.data.length * ufl.grad(f)  # noqa: E731
     var = prob.data.variable
     dtc = fem.Constant(mesh, PETSc.ScalarType(dt / prob.scales.time))
@@ -82,14 +94,20 @@ def _steps(prob: ChemoElectric, dt: float, steps: int):
     for a in range(ns):
         ca = npp_forms.concentration(c[a], var)
         r_c += (ca - cs_old[a]) * vc[a] * dxl
-        r_c += dtc * prob.data.D[a] * ufl.inner(
-            npp_forms.flux(c[a], phi, prob.data.z[a], var, grad), grad(vc[a])) * dx
+        r_c += (
+            dtc
+            * prob.data.D[a]
+            * ufl.inner(npp_forms.flux(c[a], phi, prob.data.z[a], var, grad), grad(vc[a]))
+            * dx
+        )
     r_c = scale * r_c
     fdim = mesh.topology.dim - 1
     facets = prob.smesh.facet_tags.find(GROUPS["outer"])
     bc_p = [fem.dirichletbc(PETSc.ScalarType(0.0), compat.locate_dofs_topological(Vp, fdim, facets), Vp)]
-    bc_c = [fem.dirichletbc(prob.bc_values[a], compat.locate_dofs_topological(Vc.sub(a), fdim, facets),
-                            Vc.sub(a)) for a in range(ns)]
+    bc_c = [
+        fem.dirichletbc(prob.bc_values[a], compat.locate_dofs_topological(Vc.sub(a), fdim, facets), Vc.sub(a))
+        for a in range(ns)
+    ]
     n = prob.scene.numerics
     sp = NewtonSolver(r_p, phi, bc_p, n.solver, n.newton_rtol, n.newton_atol, 10)
     sc = NewtonSolver(r_c, c, bc_c, n.solver, n.newton_rtol, n.newton_atol, n.newton_max_it)

@@ -1,6 +1,7 @@
 """Outputs of the network-mechanics block, as an output hook (``fem.outputs``): swelling ratio
 V/V0 and fixed-charge conservation per slab (history columns), x-axis profiles, the figure-7
 PNG, the swelling history PNG, and the summary values compared with the statistical theory."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -15,7 +16,7 @@ from .profiles import AxisProfile, figure7_png, pick_times
 
 class Recorder(Output):
     order = 40
-    needs_fields = True          # the x-axis profiles sample the nodal fields
+    needs_fields = True  # the x-axis profiles sample the nodal fields
 
     def columns(self, run):
         return ["swelling_ratio", "fixed_charge_change"]
@@ -23,12 +24,11 @@ class Recorder(Output):
     def start(self, run):
         prob = run.prob
         self.prob, self.out, self.comm = prob, run.out, run.comm
-        self.forms = run.cached("gel_forms_mechanics",
-                                lambda: mechanics.gel_forms(prob, prob.measures().dx))
+        self.forms = run.cached("gel_forms_mechanics", lambda: mechanics.gel_forms(prob, prob.measures().dx))
         self.volume0 = self._integral("volume0")
         self.fixed0 = self._integral("fixed_charge0")
         self.axis = None
-        self.d0 = self._displacement().copy()       # the t < 0 equilibrium (double-layer stress)
+        self.d0 = self._displacement().copy()  # the t < 0 equilibrium (double-layer stress)
 
     def _integral(self, key: str) -> float:
         return probes.integrate(self.forms[key], self.comm)
@@ -81,10 +81,11 @@ class Recorder(Output):
         fixed = donnan_state(z, cb, s.gel.fixed_charge, temperature=T)
         swollen = donnan_state(z, cb, s.gel.fixed_charge / Q, temperature=T)
         names = [sp.name for sp in s.species]
-        return {"swelling_ratio": Q,
-                "fixed_domain": dict(zip(names, map(float, fixed.c_gel)), fixed=s.gel.fixed_charge),
-                "swollen": dict(zip(names, map(float, swollen.c_gel)),
-                                fixed=s.gel.fixed_charge / Q)}
+        return {
+            "swelling_ratio": Q,
+            "fixed_domain": dict(zip(names, map(float, fixed.c_gel)), fixed=s.gel.fixed_charge),
+            "swollen": dict(zip(names, map(float, swollen.c_gel)), fixed=s.gel.fixed_charge / Q),
+        }
 
     def summary(self, run) -> dict:
         q = run.column("swelling_ratio")
@@ -93,31 +94,45 @@ class Recorder(Output):
             arr = self.axis.snapshots[-1][1]
             centre = float(arr[np.argmin(np.abs(arr[:, 0])), 2])
         centre = self.comm.bcast(centre, root=0)
-        return {"swelling_ratio": float(q[-1]), "swelling_ratio_max": float(max(q)),
-                "fixed_charge_change": float(run.column("fixed_charge_change").max()),
-                "max_displacement": self._max_norm(self._displacement()),
-                "initial_max_displacement": self._max_norm(self.d0),
-                "max_displacement_change": self._max_norm(self._displacement() - self.d0),
-                "gel_center_fixed_charge": centre,
-                "statistical": self.reference(),
-                "mechanics": {"boundary": self.prob.scene.mechanics.boundary,
-                              "couple_ions": self.prob.scene.mechanics.couple_ions,
-                              "prestretch": self.prob.mech.prestretch}}
+        return {
+            "swelling_ratio": float(q[-1]),
+            "swelling_ratio_max": float(max(q)),
+            "fixed_charge_change": float(run.column("fixed_charge_change").max()),
+            "max_displacement": self._max_norm(self._displacement()),
+            "initial_max_displacement": self._max_norm(self.d0),
+            "max_displacement_change": self._max_norm(self._displacement() - self.d0),
+            "gel_center_fixed_charge": centre,
+            "statistical": self.reference(),
+            "mechanics": {
+                "boundary": self.prob.scene.mechanics.boundary,
+                "couple_ions": self.prob.scene.mechanics.couple_ions,
+                "prestretch": self.prob.mech.prestretch,
+            },
+        }
 
     def pictures(self, run) -> None:
         if self.comm.rank != 0:
             return
         import matplotlib
+
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+
         s = self.prob.scene
         ref = self.reference()
         if self.axis is not None and self.axis.snapshots:
             names = [sp.name for sp in s.species]
-            picks = pick_times(self.axis.snapshots, run.column("t [s]"),
-                               run.column(f"gel_mean_{names[-1]} [mol/m^3]"))
-            figure7_png(self.axis.snapshots, picks, names, s.geometry.gel[0] / 2,
-                        ref["fixed_domain"], self.out / "profiles.png")
+            picks = pick_times(
+                self.axis.snapshots, run.column("t [s]"), run.column(f"gel_mean_{names[-1]} [mol/m^3]")
+            )
+            figure7_png(
+                self.axis.snapshots,
+                picks,
+                names,
+                s.geometry.gel[0] / 2,
+                ref["fixed_domain"],
+                self.out / "profiles.png",
+            )
         t, q = run.column("t [s]"), run.column("swelling_ratio")
         fig, ax = plt.subplots(figsize=(5.5, 3.6))
         ax.semilogx(t[1:], q[1:], "o-", ms=3, label="field model")

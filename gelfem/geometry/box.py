@@ -8,6 +8,7 @@ Debye scale, transfinite blocks do not).
 
 Physical groups: ``gel``, ``bath`` (cells), ``interface``, ``outer``, ``symmetry`` (facets).
 """
+
 from __future__ import annotations
 
 import math
@@ -24,10 +25,10 @@ GROUPS = {"gel": 1, "bath": 2, "interface": 11, "outer": 12, "symmetry": 13}
 
 @dataclass(frozen=True)
 class Segment:
-    a: float          # start coordinate
-    b: float          # end coordinate
+    a: float  # start coordinate
+    b: float  # end coordinate
     cells: int
-    ratio: float      # geometric size ratio from a to b (cell k+1 / cell k)
+    ratio: float  # geometric size ratio from a to b (cell k+1 / cell k)
     in_gel: bool
 
 
@@ -38,16 +39,21 @@ class MeshSpec:
     interface_size: float
     bulk_size: float
     growth: float
-    debye: float              # smallest Debye length of the scene (m)
-    cells_kind: str           # "simplex" or "quad"
+    debye: float  # smallest Debye length of the scene (m)
+    cells_kind: str  # "simplex" or "quad"
 
     @property
     def cells(self) -> int:
         n = 1
         for axis in self.axes:
             n *= sum(s.cells for s in axis)
-        return n * (math.factorial(self.dim) if self.cells_kind == "simplex" and self.dim == 3
-                    else 2 if self.cells_kind == "simplex" and self.dim == 2 else 1)
+        return n * (
+            math.factorial(self.dim)
+            if self.cells_kind == "simplex" and self.dim == 3
+            else 2
+            if self.cells_kind == "simplex" and self.dim == 2
+            else 1
+        )
 
     @property
     def h_min(self) -> float:
@@ -56,7 +62,7 @@ class MeshSpec:
 
 def _sizes(seg: Segment) -> np.ndarray:
     k = np.arange(seg.cells)
-    w = seg.ratio ** k
+    w = seg.ratio**k
     return (seg.b - seg.a) * w / w.sum()
 
 
@@ -89,7 +95,7 @@ def _ratio_for(length: float, h0: float, n: int) -> float:
         q = 0.5 * (lo + hi)
         try:
             covered = h0 * (q**n - 1) / (q - 1)
-        except OverflowError:     # q^n beyond floats: far longer than ``length``
+        except OverflowError:  # q^n beyond floats: far longer than ``length``
             covered = math.inf
         if covered > length:
             hi = q
@@ -98,14 +104,15 @@ def _ratio_for(length: float, h0: float, n: int) -> float:
     return 0.5 * (lo + hi)
 
 
-def axis_intervals(half_bath: float, half_gel: float, symmetric: bool, h0: float, r: float,
-                   hmax: float) -> tuple[Segment, ...]:
+def axis_intervals(
+    half_bath: float, half_gel: float, symmetric: bool, h0: float, r: float, hmax: float
+) -> tuple[Segment, ...]:
     """Segments of one axis, ordered by coordinate, graded towards |x| = half_gel."""
     segs = []
     # positive half: gel from 0 to g (graded towards g), bath from g to b (graded from g)
     gel_pieces = _graded(half_gel, h0, r, hmax)
     x = half_gel
-    for length, n, q in gel_pieces:      # walk inward from the interface
+    for length, n, q in gel_pieces:  # walk inward from the interface
         segs.append(Segment(x - length, x, n, 1.0 / q, True))
         x -= length
     segs.reverse()
@@ -132,11 +139,11 @@ def smallest_debye(scene) -> float:
         if not (any(v > 0 for v in z) and any(v < 0 for v in z)):
             # a level without a potential (one species): the bath's ionic strength sets the
             # length only as a mesh scale, there is no Donnan state
-            out.append(debye_length(0.5 * sum(v * v * c for v, c in zip(z, cb)), p.temperature,
-                                    eps_r))
+            out.append(debye_length(0.5 * sum(v * v * c for v, c in zip(z, cb)), p.temperature, eps_r))
             continue
-        st = donnan_state(z, cb, scene.gel.fixed_charge, temperature=p.temperature,
-                          relative_permittivity=eps_r)
+        st = donnan_state(
+            z, cb, scene.gel.fixed_charge, temperature=p.temperature, relative_permittivity=eps_r
+        )
         out += [st.debye_gel, st.debye_bath]
     return min(out)
 
@@ -147,8 +154,10 @@ def mesh_spec(scene) -> MeshSpec:
     h0 = g.interface_size if g.interface_size is not None else debye / 4
     hmax = g.bulk_size if g.bulk_size is not None else min(g.gel) / 50
     sym_axes = {"none": 0, "half": 1, "quarter": 2, "eighth": 3}[g.symmetry]
-    axes = tuple(axis_intervals(b / 2, gl / 2, i < sym_axes, h0, g.growth, hmax)
-                 for i, (b, gl) in enumerate(zip(g.bath, g.gel)))
+    axes = tuple(
+        axis_intervals(b / 2, gl / 2, i < sym_axes, h0, g.growth, hmax)
+        for i, (b, gl) in enumerate(zip(g.bath, g.gel))
+    )
     kind = "simplex" if g.cells == "simplex" else "quad"
     return MeshSpec(g.dim, axes, h0, hmax, g.growth, debye, kind)
 
@@ -177,16 +186,25 @@ def build_gel_in_bath(spec: MeshSpec, gmsh, name: str = "gel_in_bath") -> None:
             for idx in product(*(range(n - (1 if k in (d1, d2) else 0)) for k, n in enumerate(shape))):
                 e1 = tuple(i + (1 if k == d1 else 0) for k, i in enumerate(idx))
                 e2 = tuple(i + (1 if k == d2 else 0) for k, i in enumerate(idx))
-                loop = geo.addCurveLoop([lines[(d1, idx)], lines[(d2, e1)],
-                                         -lines[(d1, e2)], -lines[(d2, idx)]])
+                loop = geo.addCurveLoop(
+                    [lines[(d1, idx)], lines[(d2, e1)], -lines[(d1, e2)], -lines[(d2, idx)]]
+                )
                 faces[((d1, d2), idx)] = geo.addPlaneSurface([loop])
     vols = {}
     if dim == 3:
         for idx in product(*(range(n - 1) for n in shape)):
+
             def up(k):
                 return tuple(i + (1 if j == k else 0) for j, i in enumerate(idx))
-            fs = [faces[((0, 1), idx)], faces[((0, 1), up(2))], faces[((0, 2), idx)],
-                  faces[((0, 2), up(1))], faces[((1, 2), idx)], faces[((1, 2), up(0))]]
+
+            fs = [
+                faces[((0, 1), idx)],
+                faces[((0, 1), up(2))],
+                faces[((0, 2), idx)],
+                faces[((0, 2), up(1))],
+                faces[((1, 2), idx)],
+                faces[((1, 2), up(0))],
+            ]
             vols[idx] = geo.addVolume([geo.addSurfaceLoop(fs)])
     geo.synchronize()
     mesh = gmsh.model.mesh

@@ -1,4 +1,5 @@
 """Make, write and read gel-in-bath meshes (Gmsh on rank 0; meshio for the DE model)."""
+
 from __future__ import annotations
 
 from contextlib import contextmanager
@@ -21,8 +22,10 @@ class MeshReport:
         return self.h_min / self.debye
 
     def line(self) -> str:
-        return (f"mesh: {self.cells} cells, h_min = {self.h_min:.3e} m, "
-                f"h_min/Debye = {self.h_min_over_debye:.3g} (Debye length {self.debye:.3e} m)")
+        return (
+            f"mesh: {self.cells} cells, h_min = {self.h_min:.3e} m, "
+            f"h_min/Debye = {self.h_min_over_debye:.3g} (Debye length {self.debye:.3e} m)"
+        )
 
 
 _GMSH_DEPTH = [0]
@@ -32,6 +35,7 @@ _GMSH_DEPTH = [0]
 def gmsh_session():
     """Initialise gmsh once (nested uses share it), quiet, finalised on the way out."""
     import gmsh
+
     if _GMSH_DEPTH[0] == 0:
         gmsh.initialize(["gelfem"], readConfigFiles=False)
         gmsh.option.setNumber("General.Terminal", 0)
@@ -86,6 +90,7 @@ def read_meshio(path: str | Path):
     """Read a .msh with meshio: (points[:, :dim], cells of the top dimension, dict group -> mask
     over those cells, dict facet group -> array of facet vertex lists)."""
     import meshio
+
     m = meshio.read(str(path))
     tdim = max(_cell_dim(b.type) for b in m.cells)
     phys = m.cell_data.get("gmsh:physical")

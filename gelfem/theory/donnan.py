@@ -5,6 +5,7 @@ potential, y = F psi_D / RT), and the gel is electroneutral:
     sum_a z_a c_a,bath exp(-z_a y) + z_fix c_fix = 0.
 The left side falls strictly with y, so a bracketed root (Brent) always finds the one y.
 """
+
 from __future__ import annotations
 
 import math
@@ -18,14 +19,14 @@ from ..units import GAS_CONSTANT, debye_length, thermal_voltage
 
 @dataclass(frozen=True)
 class DonnanState:
-    c_gel: tuple[float, ...]      # mol/m^3, one per mobile species
+    c_gel: tuple[float, ...]  # mol/m^3, one per mobile species
     c_bath: tuple[float, ...]
     z: tuple[int, ...]
-    y: float                      # Donnan potential in units of RT/F (gel minus bath)
-    potential: float              # V
-    osmotic_pressure: float       # Pa, RT sum(c_gel - c_bath)
-    debye_gel: float              # m
-    debye_bath: float             # m
+    y: float  # Donnan potential in units of RT/F (gel minus bath)
+    potential: float  # V
+    osmotic_pressure: float  # Pa, RT sum(c_gel - c_bath)
+    debye_gel: float  # m
+    debye_bath: float  # m
 
 
 def _ionic_strength(z, c) -> float:
@@ -54,8 +55,14 @@ def donnan_potential_y(z, c_bath, fixed_density: float) -> float:
     return brentq(f, lo, hi, xtol=1e-300, rtol=4 * np.finfo(float).eps, maxiter=500)
 
 
-def donnan_state(z, c_bath, fixed_charge: float, z_fixed: int = -1, temperature: float = 293.0,
-                 relative_permittivity: float = 80.0) -> DonnanState:
+def donnan_state(
+    z,
+    c_bath,
+    fixed_charge: float,
+    z_fixed: int = -1,
+    temperature: float = 293.0,
+    relative_permittivity: float = 80.0,
+) -> DonnanState:
     """Donnan equilibrium for mobile species (valences z, bath concentrations c_bath, mol/m^3)
     and a fixed charge of concentration fixed_charge >= 0 and valence z_fixed."""
     z = tuple(int(v) for v in z)
@@ -71,10 +78,15 @@ def donnan_state(z, c_bath, fixed_charge: float, z_fixed: int = -1, temperature:
     c_gel = tuple(cb * math.exp(-zi * y) for zi, cb in zip(z, c_bath))
     rt = GAS_CONSTANT * temperature
     return DonnanState(
-        c_gel=c_gel, c_bath=c_bath, z=z, y=y, potential=y * thermal_voltage(temperature),
+        c_gel=c_gel,
+        c_bath=c_bath,
+        z=z,
+        y=y,
+        potential=y * thermal_voltage(temperature),
         osmotic_pressure=rt * sum(cg - cb for cg, cb in zip(c_gel, c_bath)),
         debye_gel=debye_length(_ionic_strength(z, c_gel), temperature, relative_permittivity),
-        debye_bath=debye_length(_ionic_strength(z, c_bath), temperature, relative_permittivity))
+        debye_bath=debye_length(_ionic_strength(z, c_bath), temperature, relative_permittivity),
+    )
 
 
 def donnan_1to1(salt: float, fixed_charge: float) -> tuple[float, float]:
@@ -101,17 +113,20 @@ def salt_stoichiometry(species) -> tuple[float, ...]:
     if any(n is not None for n in given):
         missing = [sp.name for sp, n in zip(species, given) if n is None]
         if missing:
-            raise ValueError(f"species.stoichiometry: give it for every species or none "
-                             f"(missing for {', '.join(missing)})")
+            raise ValueError(
+                f"species.stoichiometry: give it for every species or none (missing for {', '.join(missing)})"
+            )
         return tuple(float(n) for n in given)
-    if len(species) == 1:          # one species alone (a test level): salt is its concentration
+    if len(species) == 1:  # one species alone (a test level): salt is its concentration
         return (1.0,)
     cations = [sp for sp in species if sp.z > 0]
     anions = [sp for sp in species if sp.z < 0]
     if len(cations) != 1 or len(anions) != 1:
         names = ", ".join(getattr(sp, "name", str(sp.z)) for sp in species)
-        raise ValueError(f"species.stoichiometry: the bath of {names} is not one binary salt; "
-                         "give every species its ions per formula unit (stoichiometry)")
+        raise ValueError(
+            f"species.stoichiometry: the bath of {names} is not one binary salt; "
+            "give every species its ions per formula unit (stoichiometry)"
+        )
     zp, zm = cations[0].z, -anions[0].z
     g = math.gcd(zp, zm)
     return tuple(float(zm // g if sp.z > 0 else zp // g) for sp in species)
@@ -142,7 +157,7 @@ def donnan_y_array(z, c_bath, fixed: np.ndarray, z_fixed: int = -1) -> np.ndarra
 
     lo = np.full(rho.shape[1], -1.0)
     hi = np.full(rho.shape[1], 1.0)
-    for _ in range(80):                      # expand: f(lo) > 0 > f(hi)
+    for _ in range(80):  # expand: f(lo) > 0 > f(hi)
         bad_lo, bad_hi = f(lo) <= 0, f(hi) >= 0
         if not (bad_lo.any() or bad_hi.any()):
             break

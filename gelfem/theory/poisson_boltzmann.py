@@ -6,6 +6,7 @@ strength I (so that the 1:1 bath reads y'' = sinh y):
 The first integral through the interface gives the interface (surface) potential in closed form:
     y0 = yD - sum_a (c_a,gel - c_a,bath) / (z_fix c_fix)     (1:1: y0 = yD - tanh(yD/2)).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -32,8 +33,15 @@ def space_charge(z, c_bath, fixed_charge: float, y, in_gel, z_fixed: int = -1):
     return rho + np.where(in_gel, z_fixed * fixed_charge, 0.0)
 
 
-def pb_profile(z, c_bath, fixed_charge: float, gel_depth: float = 25.0, bath_depth: float = 25.0,
-               z_fixed: int = -1, n: int = 400):
+def pb_profile(
+    z,
+    c_bath,
+    fixed_charge: float,
+    gel_depth: float = 25.0,
+    bath_depth: float = 25.0,
+    z_fixed: int = -1,
+    n: int = 400,
+):
     """Poisson-Boltzmann profile across the interface x = 0 (gel at x < 0), lengths in bath
     Debye lengths. Gel and bath are two sub-intervals joined by continuity of y and y'.
     Returns a dict with x, y, dy (arrays, gel then bath), y0 and the scipy solution."""
@@ -47,16 +55,23 @@ def pb_profile(z, c_bath, fixed_charge: float, gel_depth: float = 25.0, bath_dep
 
     def rhs(s, u):  # u = [y_gel, y_gel', y_bath, y_bath'] as functions of s in [0, 1]
         # gel: x = -gel_depth (1 - s); bath: x = bath_depth s;  d/ds = depth d/dx
-        return np.vstack([gel_depth * u[1], -gel_depth * rho(u[0], True) / 2.0,
-                          bath_depth * u[3], -bath_depth * rho(u[2], False) / 2.0])
+        return np.vstack(
+            [
+                gel_depth * u[1],
+                -gel_depth * rho(u[0], True) / 2.0,
+                bath_depth * u[3],
+                -bath_depth * rho(u[2], False) / 2.0,
+            ]
+        )
 
     def bc(ua, ub):
         return np.array([ua[0] - yD, ub[2], ub[0] - ua[2], ub[1] - ua[3]])
 
     s = np.linspace(0.0, 1.0, n)  # uniform in s; solve_bvp refines where needed
     xg, xb = -gel_depth * (1 - s), bath_depth * s
-    guess = np.vstack([yD + (y0 - yD) * np.exp(xg), (y0 - yD) * np.exp(xg),
-                       y0 * np.exp(-xb), -y0 * np.exp(-xb)])
+    guess = np.vstack(
+        [yD + (y0 - yD) * np.exp(xg), (y0 - yD) * np.exp(xg), y0 * np.exp(-xb), -y0 * np.exp(-xb)]
+    )
     sol = solve_bvp(rhs, bc, s, guess, tol=1e-10, max_nodes=500000)
     if not sol.success:
         raise RuntimeError(f"Poisson-Boltzmann profile: solve_bvp failed ({sol.message})")
@@ -64,5 +79,12 @@ def pb_profile(z, c_bath, fixed_charge: float, gel_depth: float = 25.0, bath_dep
     x = np.concatenate([-gel_depth * (1 - sg), bath_depth * sg[1:]])
     y = np.concatenate([sol.y[0], sol.y[2][1:]])
     dy = np.concatenate([sol.y[1], sol.y[3][1:]])
-    return {"x": x, "y": y, "dy": dy, "y0": float(sol.y[0][-1]), "yD": yD, "solution": sol,
-            "strength": strength}
+    return {
+        "x": x,
+        "y": y,
+        "dy": dy,
+        "y0": float(sol.y[0][-1]),
+        "yD": yD,
+        "solution": sol,
+        "strength": strength,
+    }

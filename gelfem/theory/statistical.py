@@ -1,4 +1,5 @@
 """The statistical model as a run: homogeneous gel, final bath state, and the salt curves."""
+
 from __future__ import annotations
 
 import csv
@@ -25,15 +26,19 @@ def equilibrium(scene, salt: float | None = None, fixed_charge: float | None = N
     ca = ca0 / Q if dilute else ca0
     z, cb = ions.z, ions.final
     T = scene.physics.temperature
-    st = donnan_state(z, cb, ca, temperature=T,
-                      relative_permittivity=scene.physics.relative_permittivity)
+    st = donnan_state(z, cb, ca, temperature=T, relative_permittivity=scene.physics.relative_permittivity)
     _, y0 = interface_potential(z, cb, ca)
-    return {"swelling_ratio": Q, "fixed_charge": ca, "state": st,
-            "interface_potential": y0 * thermal_voltage(T)}
+    return {
+        "swelling_ratio": Q,
+        "fixed_charge": ca,
+        "state": st,
+        "interface_potential": y0 * thermal_voltage(T),
+    }
 
 
 def run(scene, out: Path) -> dict:
     from .. import summary as summaries
+
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -41,7 +46,8 @@ def run(scene, out: Path) -> dict:
     st = eq["state"]
     names = [sp.name for sp in scene.species]
     return summaries.build(
-        scene.model, {"solve": time.perf_counter() - t0},
+        scene.model,
+        {"solve": time.perf_counter() - t0},
         final_time=None,
         gel_center=dict(zip(names, st.c_gel)),
         donnan_potential=st.potential,
@@ -50,7 +56,10 @@ def run(scene, out: Path) -> dict:
         fixed_charge=eq["fixed_charge"],
         osmotic_pressure=st.osmotic_pressure,
         debye_length={"gel": st.debye_gel, "bath": st.debye_bath},
-        mesh=None, steps=None, newton_iterations=None)
+        mesh=None,
+        steps=None,
+        newton_iterations=None,
+    )
 
 
 def curves(scene, out: Path, n: int = 61) -> Path:
@@ -64,30 +73,40 @@ def curves(scene, out: Path, n: int = 61) -> Path:
     for s in salts:
         try:
             e = equilibrium(scene, salt=float(s))
-        except ValueError:   # no equilibrium at this salt (too soft a network)
+        except ValueError:  # no equilibrium at this salt (too soft a network)
             rows_s.append((s, np.nan, np.nan, np.nan, np.nan))
             continue
-        rows_s.append((s, e["swelling_ratio"], e["state"].potential, e["state"].osmotic_pressure,
-                       e["fixed_charge"]))
+        rows_s.append(
+            (s, e["swelling_ratio"], e["state"].potential, e["state"].osmotic_pressure, e["fixed_charge"])
+        )
     for c in charges:
         try:
             e = equilibrium(scene.with_(gel={"fixed_charge": float(c)}), salt=scene.bath.salt)
-        except ValueError:   # SceneError: no equilibrium, the network cannot hold that pressure
+        except ValueError:  # SceneError: no equilibrium, the network cannot hold that pressure
             rows_c.append((c, np.nan, np.nan, np.nan, np.nan))
             continue
-        rows_c.append((c, e["swelling_ratio"], e["state"].potential, e["state"].osmotic_pressure,
-                       e["fixed_charge"]))
-    head = ["swelling_ratio", "donnan_potential [V]", "osmotic_pressure [Pa]",
-            "fixed_charge_swollen [mol/m^3]"]
-    for name, first, rows in (("salt_curve.csv", "bath_salt [mol/m^3]", rows_s),
-                              ("fixed_charge_curve.csv", "fixed_charge [mol/m^3]", rows_c)):
+        rows_c.append(
+            (c, e["swelling_ratio"], e["state"].potential, e["state"].osmotic_pressure, e["fixed_charge"])
+        )
+    head = [
+        "swelling_ratio",
+        "donnan_potential [V]",
+        "osmotic_pressure [Pa]",
+        "fixed_charge_swollen [mol/m^3]",
+    ]
+    for name, first, rows in (
+        ("salt_curve.csv", "bath_salt [mol/m^3]", rows_s),
+        ("fixed_charge_curve.csv", "fixed_charge [mol/m^3]", rows_c),
+    ):
         with open(out / name, "w", newline="") as fh:
             w = csv.writer(fh)
             w.writerow([first] + head)
             w.writerows([[f"{v:.10g}" for v in r] for r in rows])
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     rs, rc = np.array(rows_s), np.array(rows_c)
     fig, ax = plt.subplots(2, 3, figsize=(13, 7))
     labels = ("swelling ratio Q = V/V0", "Donnan potential [mV]", "osmotic pressure [Pa]")
@@ -96,19 +115,24 @@ def curves(scene, out: Path, n: int = 61) -> Path:
         ax[0, k].semilogx(rs[:, 0], rs[:, 1 + k] * scale[k], lw=2)
         ax[0, k].set_xlabel("bath salt [mM]")
         ax[1, k].semilogx(rc[:, 0], rc[:, 1 + k] * scale[k], lw=2, color="C1")
-        ax[1, k].set_xlabel(f"fixed charge c_A0 [mM] (bath {scene.bath.salt_initial:g} -> "
-                            f"{scene.bath.salt:g} mM; no equilibrium beyond the curve's end)")
+        ax[1, k].set_xlabel(
+            f"fixed charge c_A0 [mM] (bath {scene.bath.salt_initial:g} -> "
+            f"{scene.bath.salt:g} mM; no equilibrium beyond the curve's end)"
+        )
         for a in (ax[0, k], ax[1, k]):
             a.set_ylabel(labels[k])
             a.grid(alpha=0.3, which="both")
     ax[0, 0].axhline(rs[-1, 1], color="0.5", ls=":", lw=1)
-    ax[0, 0].annotate("approaching the neutral gel", (rs[-8, 0], rs[-1, 1]), fontsize=8,
-                      va="bottom", ha="right")
+    ax[0, 0].annotate(
+        "approaching the neutral gel", (rs[-8, 0], rs[-1, 1]), fontsize=8, va="bottom", ha="right"
+    )
     for k in range(2):
         ax[0, k].axvline(scene.bath.salt, color="0.6", ls="--", lw=0.8)
-    fig.suptitle(f"Statistical theory (Flory-Rehner + Donnan), dim = {scene.geometry.dim}, "
-                 f"G = {scene.gel.shear_modulus:g} Pa, chi = {scene.gel.chi:g}; "
-                 f"reference: gel in {scene.bath.salt_initial:g} mM")
+    fig.suptitle(
+        f"Statistical theory (Flory-Rehner + Donnan), dim = {scene.geometry.dim}, "
+        f"G = {scene.gel.shear_modulus:g} Pa, chi = {scene.gel.chi:g}; "
+        f"reference: gel in {scene.bath.salt_initial:g} mM"
+    )
     fig.tight_layout()
     png = out / "statistical_curves.png"
     fig.savefig(png, dpi=110)

@@ -23,6 +23,7 @@ Ions add the osmotic pressure pi = RT sum(c - c_bath) (the general-valence Donna
 local fields in the FE model). ``gel_energy`` is written once for numpy and UFL alike (pass
 ``log``).
 """
+
 from __future__ import annotations
 
 import math
@@ -44,24 +45,31 @@ class NoEquilibrium(ValueError):
 
 @dataclass(frozen=True)
 class Material:
-    shear_modulus: float          # Pa, network G of the prepared state
+    shear_modulus: float  # Pa, network G of the prepared state
     chi: float
-    polymer_fraction: float       # phi_p of the prepared state
-    solvent_molar_volume: float   # m^3/mol
+    polymer_fraction: float  # phi_p of the prepared state
+    solvent_molar_volume: float  # m^3/mol
     temperature: float
     network: str = "neo-hookean"  # key of NETWORKS
 
     @classmethod
     def from_scene(cls, scene) -> "Material":
         g = scene.gel
-        return cls(g.shear_modulus, g.chi, g.polymer_fraction, g.solvent_molar_volume,
-                   scene.physics.temperature, getattr(g, "network", "neo-hookean"))
+        return cls(
+            g.shear_modulus,
+            g.chi,
+            g.polymer_fraction,
+            g.solvent_molar_volume,
+            scene.physics.temperature,
+            getattr(g, "network", "neo-hookean"),
+        )
 
 
 @dataclass(frozen=True)
 class BathIons:
     """Mobile ions of the bath: valences and concentrations (mol/m^3) before t = 0 (the
     reference state's bath) and after."""
+
     z: tuple[int, ...]
     initial: tuple[float, ...]
     final: tuple[float, ...]
@@ -71,9 +79,11 @@ class BathIons:
         """The scene's species in its initial bath and in ``salt`` (default bath.salt) mol/m^3
         of the salt's formula unit."""
         salt = scene.bath.salt if salt is None else salt
-        return cls(tuple(sp.z for sp in scene.species),
-                   bath_concentrations(scene.species, scene.bath.salt_initial),
-                   bath_concentrations(scene.species, salt))
+        return cls(
+            tuple(sp.z for sp in scene.species),
+            bath_concentrations(scene.species, scene.bath.salt_initial),
+            bath_concentrations(scene.species, salt),
+        )
 
 
 def gel_energy(I1, J, mat: Material, prestretch: float, log=np.log):
@@ -108,8 +118,9 @@ def _solve_stretch(residual, what: str) -> float:
     while residual(b) * f0 > 0:
         a, b = b, 2 * b
         if abs(b) > 8:
-            raise NoEquilibrium(f"{what}: no swelling equilibrium (the network cannot hold the "
-                                "osmotic pressure)")
+            raise NoEquilibrium(
+                f"{what}: no swelling equilibrium (the network cannot hold the osmotic pressure)"
+            )
     lo, hi = sorted((a, b))
     return math.exp(brentq(residual, lo, hi, xtol=1e-15, rtol=1e-15, maxiter=300))
 
@@ -130,8 +141,9 @@ def prestretch(mat: Material, fixed_charge: float, ions: BathIons) -> float:
     return _solve_stretch(residual, "gel prestretch (initial bath)")
 
 
-def equilibrium_stretch(mat: Material, fixed_charge: float, ions: BathIons, dim: int = 3,
-                        dilute: bool = True) -> float:
+def equilibrium_stretch(
+    mat: Material, fixed_charge: float, ions: BathIons, dim: int = 3, dilute: bool = True
+) -> float:
     """Stretch lambda (relative to the equilibrated reference) of each of ``dim`` free
     directions at equilibrium with the final bath; the fixed charge dilutes as c_A0/lam^dim."""
     l0 = prestretch(mat, fixed_charge, ions)
@@ -139,20 +151,19 @@ def equilibrium_stretch(mat: Material, fixed_charge: float, ions: BathIons, dim:
     def residual(s):
         lam = math.exp(s)
         ca = fixed_charge / lam**dim if dilute else fixed_charge
-        return free_stress(lam, dim, mat, l0) - ionic_pressure(ions.z, ions.final, ca,
-                                                               mat.temperature)
+        return free_stress(lam, dim, mat, l0) - ionic_pressure(ions.z, ions.final, ca, mat.temperature)
 
     return _solve_stretch(residual, "equilibrium swelling (final bath)")
 
 
-def swelling_ratio(mat: Material, fixed_charge: float, ions: BathIons, dim: int = 3,
-                   dilute: bool = True) -> float:
+def swelling_ratio(
+    mat: Material, fixed_charge: float, ions: BathIons, dim: int = 3, dilute: bool = True
+) -> float:
     """Q = V/V0 relative to the gel equilibrated in the initial bath."""
     return equilibrium_stretch(mat, fixed_charge, ions, dim, dilute) ** dim
 
 
-def neutral_swelling_ratio(mat: Material, fixed_charge: float, ions: BathIons,
-                           dim: int = 3) -> float:
+def neutral_swelling_ratio(mat: Material, fixed_charge: float, ions: BathIons, dim: int = 3) -> float:
     """The high-salt limit: the same network with no ionic pressure (V/V0 of the reference)."""
     l0 = prestretch(mat, fixed_charge, ions)
     lam = _solve_stretch(lambda s: free_stress(math.exp(s), dim, mat, l0), "neutral swelling")
