@@ -25,7 +25,7 @@ from ..errors import RunFailure
 from ..geometry.gel_only import GROUPS
 from ..theory.donnan import bath_concentrations, donnan_state
 from . import en_forms
-from .chemo_electric import SlabResult, scales_of
+from .chemo_electric import SlabResult, scales_of, spread_start, take_end
 from .dg_time import scheme_degree, slab
 from .newton import NewtonSolver
 
@@ -224,20 +224,6 @@ def slab_solver(prob: GelProblem, dt_const) -> NewtonSolver:
         dict(n.petsc),
         stol=n.newton_stol,
     )
-
-
-def spread_start(prob: GelProblem) -> None:
-    start = prob.w1.x.array.reshape(-1, prob.nf)
-    arr = prob.w.x.array.reshape(-1, prob.nf * (prob.q + 1))
-    for j in range(prob.q + 1):
-        arr[:, j * prob.nf : (j + 1) * prob.nf] = start
-    prob.w.x.scatter_forward()
-
-
-def take_end(prob: GelProblem) -> None:
-    arr = prob.w.x.array.reshape(-1, prob.nf * (prob.q + 1))
-    prob.w1.x.array.reshape(-1, prob.nf)[:] = arr[:, prob.q * prob.nf : (prob.q + 1) * prob.nf]
-    prob.w1.x.scatter_forward()
 
 
 def log_concentrations(prob: GelProblem, arr: np.ndarray) -> np.ndarray:
