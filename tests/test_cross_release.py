@@ -1,6 +1,7 @@
 """The whole suite inside a podman image of the other Debian release (dolfinx 0.5.2 <-> 0.9.0).
 Slow (a container build): runs with --runslow, which CI sets (docker/install.sh test)."""
 
+import re
 import subprocess
 
 import pytest
@@ -21,4 +22,5 @@ def test_suite_passes_in_the_other_debian_release():
     assert p.returncode == 0, tail
     assert "dolfinx 0.9.0" in p.stdout or "dolfinx 0.5.2" in p.stdout
     summary = [ln for ln in p.stdout.splitlines() if " passed" in ln and " in " in ln]
-    assert summary and "failed" not in summary[-1], tail
+    # "2 xfailed" (strict, known defects) is fine; "1 failed" or "1 error" is not
+    assert summary and not re.search(r"\b\d+ (failed|errors?)\b", summary[-1]), tail
