@@ -114,6 +114,8 @@ def compute(
         summary = on_rank0(lambda: _numpy_run(runner, scene, out))
     if choice:
         summary["model_choice"] = choice
+    if summary.get("memory_peak") is None:  # a level whose runner does not measure it
+        summary["memory_peak"] = summaries.memory_peak(_comm())
     summaries.finish(summary, t0)
     return summary
 

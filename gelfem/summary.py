@@ -21,6 +21,9 @@ FIXED_KEYS = (
     "mesh",
     "steps",
     "newton_iterations",
+    "linear_iterations_mean",  # Krylov iterations per Newton step; None with a direct solver
+    "linear_iterations_max",
+    "memory_peak",  # {"rank0": bytes, "max": bytes}: peak resident memory over the ranks
 )
 TIMING_KEYS = ("mesh", "setup", "solve", "output")
 
@@ -42,6 +45,16 @@ def finish(summary: dict, t_start: float) -> dict:
     summary["dolfinx_version"] = dolfinx_version()
     summary["wall_time"] = time.perf_counter() - t_start
     return summary
+
+
+def memory_peak(comm=None) -> dict:
+    """Peak resident memory (resource ru_maxrss, KiB on Linux) in bytes of rank 0 and the
+    largest over the ranks of ``comm`` (collective; None: this process alone)."""
+    import resource
+
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    peaks = [rss] if comm is None else comm.allgather(rss)
+    return {"rank0": int(peaks[0]), "max": int(max(peaks))}
 
 
 def dolfinx_version() -> str | None:

@@ -24,7 +24,7 @@ from ..errors import RunFailure
 from ..geometry.box import GROUPS
 from ..theory.donnan import bath_concentrations, donnan_state
 from ..units import Scales, VACUUM_PERMITTIVITY
-from . import npp_forms
+from . import fieldsplit, npp_forms, npp_schur
 from .dg_time import scheme_degree, slab
 from .layout import Layout
 from .newton import NewtonSolver
@@ -62,6 +62,7 @@ class SlabResult:
     min_concentration: float  # mol/m^3, smallest nodal concentration at the slab end
     slab: int
     next_dt: float = 0.0  # s, the length the next slab will try (checkpoints)
+    krylov: tuple = ()  # Krylov iterations per Newton step (every attempt of the slab)
 
 
 @dataclass(frozen=True)
@@ -281,6 +282,25 @@ def slab_residual(prob: Problem, dt_const: fem.Constant, sources: Callable | Non
     return m.scale * sum(b.slab(prob, Us, Vs, old, sl, dt_const, m, sources) for b in prob.level.blocks)
 
 
+def block_preconditioner(prob: Problem, space, w, copies: int, sl: Slab | None = None, dt=None) -> dict:
+    """Keywords of NewtonSolver for ``numerics.solver = "iterative"``: the field splits of
+    ``space`` (``fieldsplit.split_components``, by field name) and the forms approximating the
+    potential's Schur complement (``npp_schur``); empty with "lu" or without a potential."""
+    splits = fieldsplit.split_components(prob.layout, copies)
+    if prob.scene.numerics.solver != "iterative" or splits is None:
+        return {}
+    nf = prob.nf
+
+    def by_copy(u):
+        return [prob.layout.split([u[j * nf + k] for k in range(nf)]) for j in range(copies)]
+
+    Us = [prob.split(w, j) for j in range(copies)]
+    trial, test = by_copy(ufl.TrialFunction(space)), by_copy(ufl.TestFunction(space))
+    weights = None if sl is None else sl.weights
+    schur = npp_schur.potential_schur_forms(prob, Us, trial, test, prob.measures(), weights, dt)
+    return {"splits": splits, "schur": schur}
+
+
 def equilibrium_solver(prob: Problem) -> NewtonSolver:
     n = prob.scene.numerics
     return NewtonSolver(
@@ -293,6 +313,7 @@ def equilibrium_solver(prob: Problem) -> NewtonSolver:
         max(n.newton_max_it, 50),
         dict(n.petsc),
         stol=n.newton_stol,
+        **block_preconditioner(prob, prob.W1, prob.w1, 1),
     )
 
 
@@ -308,6 +329,7 @@ def slab_solver(prob: Problem, dt_const: fem.Constant, sources: Callable | None 
         n.newton_max_it,
         dict(n.petsc),
         stol=n.newton_stol,
+        **block_preconditioner(prob, prob.W, prob.w, prob.q + 1, slab(prob.q), dt_const),
     )
 
 
@@ -405,7 +427,7 @@ def march(
     try:
         while t < t_end * (1 - 1e-12) and n < max_slabs:
             step = min(dt, t_end - t)
-            retries, lin = 0, 0
+            retries, lin, krylov = 0, 0, ()
             if fresh_every and n % fresh_every == 0:
                 last_dt = None  # a checkpoint was written here: fresh Jacobian
             while True:
@@ -417,6 +439,7 @@ def march(
                 spread_start(prob)
                 res = solver.solve()
                 lin += res.linear_solves
+                krylov += res.krylov
                 fresh = res.linear_solves > 0  # this solve started from a new Jacobian
                 if res.converged and (fresh or not reuse or res.iterations <= 12):
                     jump = slab_jump(prob, sl)
@@ -451,7 +474,7 @@ def march(
                 ideal = min(ideal, 2.0 * step, dt_max)
                 k = math.floor(math.log2(max(ideal, dt0) / dt0) + 1e-9)
                 dt = min(dt0 * 2.0**k, dt_max)
-            yield SlabResult(t, step, res.iterations, lin, retries, min_concentration(prob), n, dt)
+            yield SlabResult(t, step, res.iterations, lin, retries, min_concentration(prob), n, dt, krylov)
     finally:
         if own:
             solver.destroy()

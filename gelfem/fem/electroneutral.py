@@ -282,7 +282,7 @@ def march(
     try:
         while t < t_end * (1 - 1e-12) and n < max_slabs:
             step = min(dt, t_end - t)
-            retries, lin = 0, 0
+            retries, lin, krylov = 0, 0, ()
             while True:
                 if step != last_dt:
                     solver.refresh()
@@ -291,6 +291,7 @@ def march(
                 spread_start(prob)
                 res = solver.solve()
                 lin += res.linear_solves
+                krylov += res.krylov
                 fresh = res.linear_solves > 0
                 if res.converged and (fresh or not reuse or res.iterations <= 12):
                     jump = slab_jump(prob, sl)
@@ -320,7 +321,7 @@ def march(
             take_end(prob)
             t += step
             n += 1
-            yield SlabResult(t, step, res.iterations, lin, retries, min_concentration(prob), n)
+            yield SlabResult(t, step, res.iterations, lin, retries, min_concentration(prob), n, krylov=krylov)
             if not fixed_dt:
                 ideal = min(step * (tol / max(jump, 1e-300)) ** (1.0 / order), 2.0 * step, dt_max)
                 k = math.floor(math.log2(max(ideal, dt0) / dt0) + 1e-9)

@@ -12,12 +12,14 @@ from pathlib import Path
 import numpy as np
 from mpi4py import MPI
 
+from .. import summary as summaries
 from ..theory.donnan import bath_concentrations, donnan_state
 from ..theory.poisson_boltzmann import interface_potential
 from ..theory.swelling import BathIons, Material, swelling_ratio
 from . import electroneutral as en
 from . import gel_output, probes
 from .gel_mesh import load_gel_mesh
+from .newton import krylov_summary
 from .runner import say
 
 INTERFACE_NOTE = (
@@ -138,7 +140,7 @@ def run(scene, out: Path | None, comm=MPI.COMM_WORLD, hooks=(), **_) -> dict:
 
         porous_media.switch_load(prob)
     tm = scene.time
-    steps, lin, newton, cmin, t = 0, 0, 0, np.inf, 0.0
+    steps, lin, newton, cmin, t, krylov = 0, 0, 0, np.inf, 0.0, []
     t_solve, out_before = time.perf_counter(), timings["output"]
     try:
         for st in en.march(
@@ -154,6 +156,7 @@ def run(scene, out: Path | None, comm=MPI.COMM_WORLD, hooks=(), **_) -> dict:
             steps, t = st.slab, st.t
             newton += st.iterations
             lin += st.linear_solves
+            krylov += st.krylov
             cmin = min(cmin, st.min_concentration)
             record(st.t, st.dt, st.iterations, st.min_concentration)
             if writer and scene.output.every and st.slab % scene.output.every == 0:
@@ -212,6 +215,8 @@ def run(scene, out: Path | None, comm=MPI.COMM_WORLD, hooks=(), **_) -> dict:
         "steps": steps,
         "newton_iterations": newton,
         "linear_solves": lin,
+        **krylov_summary(krylov),
+        "memory_peak": summaries.memory_peak(comm),
         "min_concentration": cmin,
         "scheme": scene.time.scheme,
         "variable": "electrochemical potential",

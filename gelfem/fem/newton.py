@@ -1,9 +1,14 @@
 """Newton's method through PETSc SNES for a dolfinx residual form.
 
 Options are a merged dict under a prefix: defaults first, the scene's [numerics.petsc] second.
-Direct LU by MUMPS by default; ``iterative`` uses GMRES with an additive-Schwarz/ILU
-preconditioner for meshes too large to factorise. A failed solve is reported, not raised,
-so the caller can retry with a smaller step.
+Direct LU by MUMPS by default. ``iterative`` with ``splits`` (split name -> components of
+the blocked space, ``fieldsplit.split_components``) is FGMRES around a PCFIELDSPLIT
+Schur-complement factorisation (``fieldsplit``): every field but the potential eliminated,
+the potential's Schur complement preconditioned by AMG on the matrices of ``schur``
+(``npp_schur``); rows are scaled by nodal volume so that the Krylov residual weighs the
+Debye-layer rows. ``iterative`` without ``splits`` (no potential, or a solver of its own
+layout): GMRES with ASM/ILU. Every solve reports the Krylov iterations of each Newton step.
+A failed solve is reported, not raised, so the caller can retry with a smaller step.
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ from dolfinx import fem
 from petsc4py import PETSc
 
 from .. import compat
+from . import fieldsplit
 
 _COUNTER = itertools.count()
 
@@ -46,6 +52,7 @@ class NewtonResult:
     iterations: int
     reason: int
     linear_solves: int
+    krylov: tuple[int, ...] = ()  # Krylov iterations of each Newton step's linear solve
 
 
 class NewtonSolver:
@@ -65,6 +72,8 @@ class NewtonSolver:
         options: dict | None = None,
         jit: dict | None = None,
         stol: float = 1e-9,
+        splits: dict | None = None,
+        schur: tuple = (),
     ):
         self.w = w
         self.bcs = list(bcs)
@@ -76,7 +85,10 @@ class NewtonSolver:
         self.x = compat.petsc_vec(w)
         comm = w.function_space.mesh.comm
         self.prefix = f"gelfem_{next(_COUNTER)}_"
+        split = solver == "iterative" and bool(splits)
         opts = dict(DEFAULTS_LU if solver == "lu" else DEFAULTS_ITERATIVE)
+        if split:
+            opts = fieldsplit.options(splits)
         opts.update({"snes_rtol": rtol, "snes_atol": atol, "snes_stol": stol, "snes_max_it": max_it})
         opts.update(options or {})
         db = PETSc.Options()
@@ -87,13 +99,29 @@ class NewtonSolver:
         self.snes.setFunction(self._residual, self.b)
         self.snes.setJacobian(self._jacobian, self.A)
         self.snes.setFromOptions()
-        self.snes.getKSP().setFromOptions()
-        self.snes.getKSP().getPC().setFromOptions()
-        for k in opts:
+        ksp = self.snes.getKSP()
+        ksp.setFromOptions()
+        ksp.getPC().setFromOptions()
+        # a fieldsplit's sub-solvers read their options at set-up: kept until destroy()
+        self._options = list(opts) if split else []
+        for k in [] if split else opts:
             del db[self.prefix + k]
+        self._sets = fieldsplit.set_splits(ksp.getPC(), w.function_space, splits) if split else []
+        # matrices approximating the potential's Schur complement (the last split)
+        self._P_forms = [None if a is None else compat.form(a, jit) for a in schur] if split else []
+        self.P = [None if a is None else fem.petsc.create_matrix(a) for a in self._P_forms]
+        self._P_sub: list | None = None
+        self._Sp = None
+        self.row_scale = fieldsplit.row_scale(w.function_space) if split else None
+        self._krylov: list[int] = []
+        self.snes.setMonitor(self._monitor)
         self.linear_solves = 0  # Jacobian assemblies = LU factorisations with "lu"
         self.reuse = False  # True: keep the last Jacobian (and its factorisation)
         self._have_jacobian = False
+
+    def _monitor(self, snes, its, norm):
+        if its > 0:  # the linear solve of the Newton step just taken
+            self._krylov.append(snes.getKSP().getIterationNumber())
 
     def _sync(self, x):
         if x.handle != self.x.handle:
@@ -110,6 +138,8 @@ class NewtonSolver:
         fem.petsc.apply_lifting(b, [self.J], [self.bcs], [self.x], -1.0)
         compat.ghost_update_reverse_add(b)
         fem.petsc.set_bc(b, self.bcs, self.x, -1.0)
+        if self.row_scale is not None:
+            b.pointwiseMult(b, self.row_scale)
         if not np.isfinite(b.norm()):
             # outside the domain (J <= 0, overflow): a huge residual makes a backtracking
             # line search shorten the step; plain Newton stops with a clear divergence
@@ -123,23 +153,70 @@ class NewtonSolver:
         A.zeroEntries()
         fem.petsc.assemble_matrix(A, self.J, self.bcs)
         A.assemble()
+        if self.row_scale is not None:
+            A.diagonalScale(L=self.row_scale)
+        if self.P:
+            self._assemble_schur()
         self.linear_solves += 1
+
+    def _assemble_schur(self):
+        for P, a in zip(self.P, self._P_forms):
+            if P is not None:
+                P.zeroEntries()
+                fem.petsc.assemble_matrix(P, a, self.bcs)
+                P.assemble()
+                P.diagonalScale(L=self.row_scale)
+        iset = self._sets[-1]
+        if self._P_sub is None:
+            self._P_sub = [None if P is None else P.createSubMatrix(iset, iset) for P in self.P]
+            self._Sp = fieldsplit.schur_pair(self._P_sub, self.A.comm)
+            pc = self.snes.getKSP().getPC()
+            pc.setFieldSplitSchurPreType(PETSc.PC.SchurPreType.USER, self._Sp)
+        else:
+            for P, sub in zip(self.P, self._P_sub):
+                if P is not None:
+                    P.createSubMatrix(iset, iset, submat=sub)
+        self._Sp.assemble()  # a new state: the Schur block's PC is set up again
 
     def refresh(self) -> None:
         self._have_jacobian = False
 
     def solve(self) -> NewtonResult:
         before = self.linear_solves
+        self._krylov = []
         try:
             self.snes.solve(None, self.x)
         except PETSc.Error:
             compat.ghost_update_forward(self.x)
-            return NewtonResult(False, self.snes.getIterationNumber(), -100, self.linear_solves - before)
+            its = self.snes.getIterationNumber()
+            return NewtonResult(False, its, -100, self.linear_solves - before, self.krylov)
         compat.ghost_update_forward(self.x)
         reason = self.snes.getConvergedReason()
-        return NewtonResult(reason > 0, self.snes.getIterationNumber(), reason, self.linear_solves - before)
+        its = self.snes.getIterationNumber()
+        return NewtonResult(reason > 0, its, reason, self.linear_solves - before, self.krylov)
+
+    @property
+    def krylov(self) -> tuple[int, ...]:
+        """Krylov iterations per Newton step of the last solve; empty with a direct solver
+        (preonly + LU: no Krylov iterations)."""
+        direct = self.snes.getKSP().getType() == PETSc.KSP.Type.PREONLY
+        return () if direct else tuple(self._krylov)
 
     def destroy(self) -> None:
         self.snes.destroy()
         self.A.destroy()
         self.b.destroy()
+        for obj in [self.row_scale, *self._sets, *self.P, *(self._P_sub or []), self._Sp]:
+            if obj is not None:
+                obj.destroy()
+        db = PETSc.Options()
+        for k in self._options:
+            db.delValue(self.prefix + k)
+
+
+def krylov_summary(krylov) -> dict:
+    """Summary values: Krylov iterations per Newton step (mean, max) of a run; None for both
+    with a direct solver (no Krylov iterations)."""
+    if not len(krylov):
+        return {"linear_iterations_mean": None, "linear_iterations_max": None}
+    return {"linear_iterations_mean": float(np.mean(krylov)), "linear_iterations_max": int(max(krylov))}

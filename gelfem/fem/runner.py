@@ -23,6 +23,7 @@ from . import checkpoint
 from . import chemo_electric as ce
 from . import probes, staggered
 from .mesh import SceneMesh, load_mesh
+from .newton import krylov_summary
 from .outputs import RunContext, outputs_for
 
 if TYPE_CHECKING:
@@ -141,8 +142,9 @@ def _warnings(comm, smesh, scene) -> list:
     return [warn] if warn else []
 
 
-def _equilibrium(run: RunContext) -> int:
-    """t < 0: equilibrium with the initial bath (Poisson-Boltzmann, from the Donnan start)."""
+def _equilibrium(run: RunContext) -> tuple[int, tuple]:
+    """t < 0: equilibrium with the initial bath (Poisson-Boltzmann, from the Donnan start).
+    Returns its Newton iterations and the Krylov iterations of each Newton step."""
     prob, scene = run.prob, run.scene
     ce.set_bath(prob, scene.bath.salt_initial)
     ce.donnan_guess(prob, scene.bath.salt_initial)
@@ -158,7 +160,7 @@ def _equilibrium(run: RunContext) -> int:
     if not res.converged:
         raise ce.SolverFailure(f"initial equilibrium did not converge (SNES reason {res.reason})")
     run.say(f"t < 0: equilibrium with the initial bath in {res.iterations} Newton iterations")
-    return res.iterations
+    return res.iterations, res.krylov
 
 
 def run(
@@ -195,7 +197,8 @@ def run(
     run_ = RunContext(prob, comm, out, memo, nodes, warnings=warnings)
     run_.timings["mesh"] = t_mesh
     run_.timings["setup"] = time.perf_counter() - t0
-    run_.newton = _equilibrium(run_)
+    run_.newton, krylov = _equilibrium(run_)
+    krylov = list(krylov)
 
     run_.hooks = outputs_for(prob, out)
     saved = checkpoint.read(out, scene, comm) if resume else None
@@ -238,6 +241,7 @@ def run(
             run_.steps, run_.t, run_.last = st.slab, st.t, st
             run_.newton += st.iterations
             run_.linear_solves += st.linear_solves
+            krylov += st.krylov
             run_.min_concentration = min(run_.min_concentration, st.min_concentration)
             run_.call("slab", st)
             sig = stop.requested(comm)
@@ -286,6 +290,8 @@ def run(
         steps=run_.steps,
         newton_iterations=run_.newton,
         linear_solves=run_.linear_solves,
+        **krylov_summary(krylov),
+        memory_peak=summaries.memory_peak(comm),
         scheme=scene.time.scheme,
         variable=scene.numerics.variable,
         coupling=coupling,

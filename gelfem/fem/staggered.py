@@ -41,7 +41,7 @@ def max_space_charge(prob: ChemoElectric) -> float:
 
 def staggered_run(prob: ChemoElectric, dt: float, steps: int) -> Iterator[tuple]:
     """Yield (step, max space charge, converged) for ``steps`` staggered steps of length dt (s)."""
-    for k, rho, ok, _ in _steps(prob, dt, steps):
+    for k, rho, ok, *_ in _steps(prob, dt, steps):
         yield k, rho, ok
 
 
@@ -62,7 +62,7 @@ def march(
     from .chemo_electric import SlabResult, SolverFailure, min_concentration
 
     steps = max(1, min(max_slabs, int(round(t_end / dt0))))
-    for k, rho, ok, its in _steps(prob, dt0, steps):
+    for k, rho, ok, its, krylov in _steps(prob, dt0, steps):
         if not ok:
             raise SolverFailure(
                 f"staggered step {k} (t = {k * dt0:.6g} s, dt = {dt0:.3g} s) failed or overflowed "
@@ -70,7 +70,7 @@ def march(
                 f"charge-relaxation time {charge_relaxation_time(prob):.3g} s; use a smaller "
                 "time.dt_initial or numerics.coupling = \"monolithic\""
             )
-        yield SlabResult(k * dt0, dt0, its, its, 0, min_concentration(prob), k)
+        yield SlabResult(k * dt0, dt0, its, its, 0, min_concentration(prob), k, krylov=krylov)
 
 
 def _steps(prob: ChemoElectric, dt: float, steps: int):
@@ -127,7 +127,7 @@ def _steps(prob: ChemoElectric, dt: float, steps: int):
             arr[:, k_phi] = phi.x.array
             finite = bool(np.all(np.isfinite(arr)))
             rho = max_space_charge(prob) if finite else np.inf
-            yield k, rho, ok and finite, its
+            yield k, rho, ok and finite, its, rp.krylov + rc.krylov
             if not (ok and finite):
                 return
     finally:

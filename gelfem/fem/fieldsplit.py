@@ -1,0 +1,168 @@
+"""Block (field-split) preconditioning of a slab Jacobian on the blocked Lagrange space.
+
+The mixed unknown is one blocked space whose components are interleaved per node (global dof
+= node * bs + component); which component is which field is the layout's business
+(``fem.layout``): ``split_components`` asks it by field name. The splits are
+
+    eliminated  every field but the potential: the concentrations, the displacement and any
+                further field a block adds (e.g. a solvent pressure), all temporal copies
+    potential   "phi", all temporal copies (its Schur complement)
+
+with a full Schur-complement factorisation inside FGMRES. A split's PETSc index set is every
+owned node's dofs of its components, in node order (block size = number of components).
+
+What was measured on the Debye-graded meshes (cells of aspect ratio ~1e5; 1D and 2D, serial
+and 2 ranks) decides the sub-solvers:
+* the potential's Schur complement: ``SumOfInverses`` of the screened-Poisson and the
+  conductivity Laplacian (``npp_schur``), one BoomerAMG V-cycle each: easy;
+* the eliminated block: no preconditioner of its drift-diffusion part converges on these
+  meshes (ASM/ILU(2): 250-1000 outer iterations in 1D on 2 ranks; BoomerAMG/GAMG diverge in
+  2D; the steady problem has no mass term at all), so it is factorised by MUMPS
+  (``ELIMINATED_DIRECT``). ``ELIMINATED_ASM`` is the alternative for meshes without nm cells
+  (``[numerics.petsc]`` overrides the options).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+from petsc4py import PETSc
+
+POTENTIAL = "phi"
+
+
+def split_components(layout, copies: int) -> dict[str, list[int]] | None:
+    """Split name -> components of a space of ``copies`` temporal copies of ``layout``:
+    {"eliminated": [...], "potential": [...]}; None when the layout has no potential (then
+    there is no Schur complement to precondition)."""
+    if POTENTIAL not in layout:
+        return None
+    nf = layout.size
+    phi = [j * nf + layout.offset(POTENTIAL) for j in range(copies)]
+    rest = sorted(set(range(nf * copies)) - set(phi))
+    return {"eliminated": rest, "potential": phi}
+
+
+def field_index_sets(space, splits: Mapping[str, Sequence[int]]) -> list[tuple[str, PETSc.IS]]:
+    """(name, IS) per split, in the order given: the owned global dofs of its components."""
+    imap = space.dofmap.index_map
+    bs = space.dofmap.index_map_bs
+    nodes = np.arange(imap.size_local, dtype=PETSc.IntType) * bs + imap.local_range[0] * bs
+    sets = []
+    for name, comps in splits.items():
+        comps = np.asarray(sorted(comps), dtype=PETSc.IntType)
+        iset = PETSc.IS().createGeneral((nodes[:, None] + comps[None, :]).ravel(), comm=space.mesh.comm)
+        iset.setBlockSize(len(comps))
+        sets.append((name, iset))
+    return sets
+
+
+def set_splits(pc: PETSc.PC, space, splits: Mapping[str, Sequence[int]]) -> list[PETSc.IS]:
+    """Make ``pc`` a fieldsplit over ``splits``; returns the index sets (the caller destroys
+    them with the solver)."""
+    pc.setType("fieldsplit")
+    sets = field_index_sets(space, splits)
+    pc.setFieldSplitIS(*sets)
+    return [s for _, s in sets]
+
+
+def row_scale(space) -> PETSc.Vec:
+    """Per dof: (largest nodal mass) / (this node's mass), from the diagonal of the mass
+    matrix. Left-multiplying residual and Jacobian by it turns the integrated (weak) rows into
+    nodal values of comparable size on graded meshes: unscaled, the Debye-layer rows are 1e-10
+    of the bulk's in 2D and the Krylov residual norm would ignore them."""
+    import ufl
+    from dolfinx import fem
+
+    from .. import compat
+
+    u, v = ufl.TrialFunction(space), ufl.TestFunction(space)
+    M = fem.petsc.assemble_matrix(compat.form(ufl.inner(u, v) * ufl.dx(domain=space.mesh)))
+    M.assemble()
+    d = M.getDiagonal()
+    M.destroy()
+    d.reciprocal()
+    d.scale(1.0 / d.min()[1])
+    return d
+
+
+ELIMINATED_DIRECT = {
+    "fieldsplit_eliminated_pc_type": "lu",
+    "fieldsplit_eliminated_pc_factor_mat_solver_type": "mumps",
+}
+ELIMINATED_ASM = {
+    "fieldsplit_eliminated_pc_type": "asm",
+    "fieldsplit_eliminated_sub_pc_type": "ilu",
+    "fieldsplit_eliminated_sub_pc_factor_levels": 2,
+}
+
+
+def options(splits: Mapping[str, Sequence[int]]) -> dict:
+    """Default PETSc options (without prefix) of the block-preconditioned Newton solver:
+    FGMRES around a full Schur-complement factorisation over ``splits``."""
+    opts = {
+        "snes_type": "newtonls",
+        "snes_linesearch_type": "basic",
+        "ksp_type": "fgmres",
+        "ksp_rtol": 1e-8,
+        "ksp_gmres_restart": 200,
+        "ksp_max_it": 1000,
+        "pc_type": "fieldsplit",
+        "pc_fieldsplit_type": "schur",
+        "pc_fieldsplit_schur_fact_type": "full",
+    }
+    for name in splits:
+        opts[f"fieldsplit_{name}_ksp_type"] = "preonly"
+    opts.update(ELIMINATED_DIRECT)
+    opts["fieldsplit_potential_pc_type"] = "python"
+    opts["fieldsplit_potential_pc_python_type"] = f"{__name__}.SumOfInverses"
+    return opts
+
+
+class SumOfInverses:
+    """PETSc python PC: y = P_1^-1 x + P_2^-1 x, each inverse one BoomerAMG V-cycle (options
+    under the split's prefix + ``p1_``/``p2_``). The PC's operator is a python Mat (``Pair``)
+    carrying P_1 and P_2."""
+
+    def setUp(self, pc):
+        pair = pc.getOperators()[1].getPythonContext()
+        prefix = pc.getOptionsPrefix()
+        if not hasattr(self, "pcs"):
+            self.pcs, self.work = [], None
+            for k in range(len(pair.mats)):
+                sub = PETSc.PC().create(pc.comm)
+                sub.setOptionsPrefix(f"{prefix}p{k + 1}_")
+                sub.setType("hypre")
+                sub.setFromOptions()
+                self.pcs.append(sub)
+        for sub, mat in zip(self.pcs, pair.mats):
+            sub.setOperators(mat, mat)
+            sub.setUp()
+
+    def apply(self, pc, x, y):
+        self.pcs[0].apply(x, y)
+        if len(self.pcs) > 1:
+            if self.work is None:
+                self.work = y.duplicate()
+            self.pcs[1].apply(x, self.work)
+            y.axpy(1.0, self.work)
+
+    def destroy(self, pc):
+        for sub in getattr(self, "pcs", []):
+            sub.destroy()
+        if getattr(self, "work", None) is not None:
+            self.work.destroy()
+
+
+class Pair:
+    """Context of a python Mat holding the matrices of SumOfInverses (never applied)."""
+
+    def __init__(self, mats):
+        self.mats = [m for m in mats if m is not None]
+
+
+def schur_pair(mats, comm) -> PETSc.Mat:
+    pmat = PETSc.Mat().createPython(mats[0].getSizes(), Pair(mats), comm=comm)
+    pmat.setUp()
+    return pmat
