@@ -121,9 +121,13 @@ def options(splits: Mapping[str, Sequence[int]]) -> dict:
 
 
 class SumOfInverses:
-    """PETSc python PC: y = P_1^-1 x + P_2^-1 x, each inverse one BoomerAMG V-cycle (options
-    under the split's prefix + ``p1_``/``p2_``). The PC's operator is a python Mat (``Pair``)
-    carrying P_1 and P_2."""
+    """PETSc python PC: y = P_1^-1 D^-1 x + P_2^-1 D^-1 x, each inverse one BoomerAMG V-cycle
+    (options under the split's prefix + ``p1_``/``p2_``); D: the potential rows' scaling
+    (``row_scale``). The P_k are assembled unscaled, symmetric: AMG's Galerkin coarse
+    operators of the row-scaled (nonsymmetric, rows 1e10 apart) Laplacians are useless on
+    Debye-graded 2D meshes (measured: no reduction of the outer residual in 1000 FGMRES
+    iterations, against 2 per Newton step with the P_k factorised). The PC's operator is a
+    python Mat (``Pair``) carrying P_1, P_2 and D."""
 
     def setUp(self, pc):
         pair = pc.getOperators()[1].getPythonContext()
@@ -141,28 +145,33 @@ class SumOfInverses:
             sub.setUp()
 
     def apply(self, pc, x, y):
-        self.pcs[0].apply(x, y)
-        if len(self.pcs) > 1:
-            if self.work is None:
-                self.work = y.duplicate()
-            self.pcs[1].apply(x, self.work)
-            y.axpy(1.0, self.work)
+        pair = pc.getOperators()[1].getPythonContext()
+        if self.work is None:
+            self.work = (y.duplicate(), y.duplicate())
+        xs, tmp = self.work
+        xs.pointwiseDivide(x, pair.scale)
+        self.pcs[0].apply(xs, y)
+        for sub in self.pcs[1:]:
+            sub.apply(xs, tmp)
+            y.axpy(1.0, tmp)
 
     def destroy(self, pc):
         for sub in getattr(self, "pcs", []):
             sub.destroy()
-        if getattr(self, "work", None) is not None:
-            self.work.destroy()
+        for v in getattr(self, "work", None) or ():
+            v.destroy()
 
 
 class Pair:
-    """Context of a python Mat holding the matrices of SumOfInverses (never applied)."""
+    """Context of a python Mat holding the matrices of SumOfInverses and the potential rows'
+    scaling (never applied)."""
 
-    def __init__(self, mats):
+    def __init__(self, mats, scale):
         self.mats = [m for m in mats if m is not None]
+        self.scale = scale
 
 
-def schur_pair(mats, comm) -> PETSc.Mat:
-    pmat = PETSc.Mat().createPython(mats[0].getSizes(), Pair(mats), comm=comm)
+def schur_pair(mats, scale, comm) -> PETSc.Mat:
+    pmat = PETSc.Mat().createPython(mats[0].getSizes(), Pair(mats, scale), comm=comm)
     pmat.setUp()
     return pmat

@@ -165,11 +165,13 @@ class NewtonSolver:
                 P.zeroEntries()
                 fem.petsc.assemble_matrix(P, a, self.bcs)
                 P.assemble()
-                P.diagonalScale(L=self.row_scale)
         iset = self._sets[-1]
         if self._P_sub is None:
             self._P_sub = [None if P is None else P.createSubMatrix(iset, iset) for P in self.P]
-            self._Sp = fieldsplit.schur_pair(self._P_sub, self.A.comm)
+            sub = self.row_scale.getSubVector(iset)
+            self._phi_scale = sub.copy()
+            self.row_scale.restoreSubVector(iset, sub)
+            self._Sp = fieldsplit.schur_pair(self._P_sub, self._phi_scale, self.A.comm)
             pc = self.snes.getKSP().getPC()
             pc.setFieldSplitSchurPreType(PETSc.PC.SchurPreType.USER, self._Sp)
         else:
@@ -206,7 +208,8 @@ class NewtonSolver:
         self.snes.destroy()
         self.A.destroy()
         self.b.destroy()
-        for obj in [self.row_scale, *self._sets, *self.P, *(self._P_sub or []), self._Sp]:
+        scale = getattr(self, "_phi_scale", None)
+        for obj in [self.row_scale, *self._sets, *self.P, *(self._P_sub or []), self._Sp, scale]:
             if obj is not None:
                 obj.destroy()
         db = PETSc.Options()

@@ -1,0 +1,107 @@
+"""The block-preconditioned iterative solver (numerics.solver = "iterative": FGMRES +
+PCFIELDSPLIT by field name, AMG on the potential's Schur complement) against MUMPS LU: the
+same results, serial and on 2 ranks, and Krylov iterations per Newton step that do not grow
+with the bulk mesh. The reference is the direct solve of the same slab systems (LU), which
+shares nothing with the preconditioner but the residual."""
+
+import json
+
+import pytest
+
+from conftest import run_mpi
+from gelfem import scene as scn
+
+GEO_1D = {"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "half", "growth": 1.3, "bulk_size": 2.5e-4}
+# a small 2D quarter: Debye layer resolved (h_min = Debye/4), coarse grading
+GEO_2D = {
+    "dim": 2,
+    "bath": [0.015, 0.015],
+    "gel": [0.005, 0.005],
+    "symmetry": "quarter",
+    "growth": 2.0,
+    "bulk_size": 1e-3,
+}
+
+
+def scene_dict(model="chemo-electric", solver="lu", end=20.0, geo=GEO_1D, **over):
+    return {
+        "model": model,
+        "geometry": {**geo, **over},
+        "bath": {"salt_initial": 2.0, "salt": 1.0},
+        "time": {"end": end, "scheme": "dG1", "tolerance": 1e-2, "dt_max": 400.0},
+        "numerics": {"solver": solver},
+        "output": {"xdmf": False, "png": False},
+    }
+
+
+def run(d, out=None):
+    from gelfem.fem import runner
+
+    return runner.run(scn.parse(d), out)
+
+
+def compared(s):
+    vals = [s["gel_center"]["Na"], s["gel_center"]["Cl"], s["donnan_potential"], s["interface_potential"]]
+    if s["swelling_ratio"] is not None:
+        vals.append(s["swelling_ratio"])
+    return vals
+
+
+@pytest.mark.parametrize("model", ["chemo-electric", "chemo-electro-mechanical"])
+def test_iterative_equals_lu_1d(model):
+    lu = run(scene_dict(model, "lu"))
+    it = run(scene_dict(model, "iterative"))
+    # reached: 3e-14 (chemo-electric), 5e-11 (mechanical: potentials)
+    assert compared(it) == pytest.approx(compared(lu), rel=1e-9)
+    assert lu["linear_iterations_mean"] is None and lu["linear_iterations_max"] is None
+    # measured: mean 6.2 / 8.6, max 14 / 16
+    assert 2.0 < it["linear_iterations_mean"] <= it["linear_iterations_max"] <= 40
+    assert it["memory_peak"]["max"] >= it["memory_peak"]["rank0"] > 1e7
+
+
+@pytest.mark.parametrize("model", ["chemo-electric"])
+def test_iterative_equals_lu_2d(model):
+    lu = run(scene_dict(model, "lu", end=0.01, geo=GEO_2D))
+    it = run(scene_dict(model, "iterative", end=0.01, geo=GEO_2D))
+    assert it["mesh"]["h_min_over_debye"] == pytest.approx(0.25, rel=0.02)
+    assert compared(it) == pytest.approx(compared(lu), rel=1e-8)
+    assert it["linear_iterations_mean"] <= 40
+
+
+def _toml(d: dict) -> str:
+    def val(v):
+        return json.dumps(v) if not isinstance(v, bool) else str(v).lower()
+
+    top = [f"{k} = {val(v)}" for k, v in d.items() if not isinstance(v, dict)]
+    tables = [
+        f"[{k}]\n" + "\n".join(f"{kk} = {val(vv)}" for kk, vv in v.items())
+        for k, v in d.items()
+        if isinstance(v, dict)
+    ]
+    return "\n".join(top) + "\n\n" + "\n\n".join(tables) + "\n"
+
+
+@pytest.mark.mpi
+@pytest.mark.parametrize("model", ["chemo-electric", "chemo-electro-mechanical"])
+def test_iterative_on_two_ranks_equals_serial_lu(tmp_path, model):
+    lu = run(scene_dict(model, "lu", end=5.0))
+    f = tmp_path / "it.toml"
+    f.write_text(_toml(scene_dict(model, "iterative", end=5.0)))
+    run_mpi(["-m", "gelfem.cli", "run", f, "--out", tmp_path / "par"])
+    par = json.loads((tmp_path / "par" / "summary.json").read_text())
+    assert compared(par) == pytest.approx(compared(lu), rel=1e-8)
+    assert par["linear_iterations_mean"] > 2.0
+    assert par["memory_peak"]["max"] >= par["memory_peak"]["rank0"] > 1e7
+
+
+def test_krylov_iterations_bounded_under_bulk_refinement():
+    """Bulk cells 4e-4, 2e-4, 1e-4 m (the Debye-layer cells unchanged, h_min = Debye/4, and
+    included): the mean Krylov iterations per Newton step stay within 1.5x of each other
+    (the issue's bound; measured 6.15, 6.18, 5.96)."""
+    means = []
+    for h in (4e-4, 2e-4, 1e-4):
+        s = run(scene_dict("chemo-electric", "iterative", end=20.0, bulk_size=h))
+        assert s["mesh"]["h_min_over_debye"] == pytest.approx(0.25, rel=0.02)
+        means.append(s["linear_iterations_mean"])
+    assert max(means) <= 40
+    assert max(means) / min(means) <= 1.5
