@@ -58,6 +58,10 @@ def test_every_level_gives_the_fixed_keys(name):
     assert all(v >= 0.0 for v in s["timings"].values())
     assert sum(s["timings"].values()) <= s["wall_time"] * 1.01
     assert s["gel_center"] and s["swelling_ratio"] is None or s["swelling_ratio"] > 0
+    # every scene here solves directly (LU) or has no linear solver: no Krylov iterations
+    assert s["linear_iterations_mean"] is None and s["linear_iterations_max"] is None
+    # peak resident memory in bytes: more than the interpreter with numpy (> 10 MB)
+    assert s["memory_peak"]["max"] >= s["memory_peak"]["rank0"] > 1e7
 
 
 def test_unknown_model_and_coupling_are_named():

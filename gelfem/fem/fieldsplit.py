@@ -117,6 +117,11 @@ def options(splits: Mapping[str, Sequence[int]]) -> dict:
     opts.update(ELIMINATED_DIRECT)
     opts["fieldsplit_potential_pc_type"] = "python"
     opts["fieldsplit_potential_pc_python_type"] = f"{__name__}.SumOfInverses"
+    # strong-connection threshold for the Debye-layer cells' anisotropy (aspect ratio ~1e5):
+    # measured on a 2D quarter (first 3 ms after the bath exchange), FGMRES iterations per
+    # Newton step 2-27 at 0.7 against 1-190 at hypre's default 0.25
+    for k in (1, 2):
+        opts[f"fieldsplit_potential_p{k}_pc_hypre_boomeramg_strong_threshold"] = 0.7
     return opts
 
 

@@ -1,0 +1,93 @@
+# %% [markdown]
+# # LU against the block-preconditioned iterative solver
+# The paper's fixed-domain case (1D half, 2D quarter; Debye layer resolved, h_min = Debye/4)
+# on bulk meshes refined twice, each with `numerics.solver = "lu"` (MUMPS on the slab) and
+# `"iterative"` (FGMRES + fieldsplit by field name: every field but the potential eliminated
+# and factorised by MUMPS, the potential's Schur complement by BoomerAMG on the
+# screened-Poisson and conductivity Laplacians). Shortened end times (a few slabs in 2D).
+# Writes dofs, slabs, Newton iterations, Krylov iterations per Newton step (mean, max), wall
+# time, peak memory and the gel-centre Na+ to CSV.
+#
+#     python demos/benchmark_solvers.py [--quick] [--out out/benchmark]
+#     mpirun -n 2 python demos/benchmark_solvers.py
+# Under CI=true (or --quick) only the 1D rows run.
+
+# %%
+import argparse
+import csv
+import os
+import time
+from pathlib import Path
+
+from mpi4py import MPI
+
+from gelfem import scene as scn
+from gelfem.fem.runner import run
+
+COMM = MPI.COMM_WORLD
+GEO = {
+    1: {"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "half", "growth": 1.3},
+    2: {"dim": 2, "bath": [0.015, 0.015], "gel": [0.005, 0.005], "symmetry": "quarter", "growth": 1.3},
+}
+
+
+def scene(dim, bulk, solver, end):
+    return scn.parse(
+        {
+            "model": "chemo-electric",
+            "geometry": {**GEO[dim], "bulk_size": bulk},
+            "time": {"end": end, "scheme": "dG1", "tolerance": 1e-2, "dt_max": 400.0},
+            "numerics": {"solver": solver},
+            "output": {"xdmf": False, "png": False},
+        }
+    )
+
+
+def row(dim, bulk, solver, end):
+    t0 = time.perf_counter()
+    s = run(scene(dim, bulk, solver, end), None)
+    return {
+        "dim": dim,
+        "bulk_size": bulk,
+        "solver": solver,
+        "ranks": COMM.size,
+        "end": end,
+        "slab_dofs": s["mesh"]["slab_dofs"],
+        "h_min_over_debye": s["mesh"]["h_min_over_debye"],
+        "steps": s["steps"],
+        "newton": s["newton_iterations"],
+        "krylov_mean": s["linear_iterations_mean"],
+        "krylov_max": s["linear_iterations_max"],
+        "wall_s": time.perf_counter() - t0,
+        "solve_s": s["timings"]["solve"],
+        "memory_rank0": s["memory_peak"]["rank0"],
+        "memory_max": s["memory_peak"]["max"],
+        "gel_center_Na": s["gel_center"]["Na"],
+        "donnan_potential": s["donnan_potential"],
+    }
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--out", default="out/benchmark")
+    a = ap.parse_args()
+    quick = a.quick or bool(os.environ.get("CI"))
+    cases = [(1, b, 20.0) for b in (4e-4, 2e-4, 1e-4)]
+    if not quick:  # the paper case (bulk 0.25 mm) and its bulk refinement series
+        cases += [(2, b, 0.004) for b in (1e-3, 5e-4, 2.5e-4)]
+    rows = [row(d, b, solver, end) for d, b, end in cases for solver in ("lu", "iterative")]
+    if COMM.rank == 0:
+        out = Path(a.out)
+        out.mkdir(parents=True, exist_ok=True)
+        with open(out / f"solvers_{COMM.size}ranks.csv", "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=list(rows[0]))
+            w.writeheader()
+            w.writerows(rows)
+        for r in rows:
+            text = (f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in r.items())
+            print(", ".join(text), flush=True)
+
+
+if __name__ == "__main__":
+    main()
