@@ -96,7 +96,7 @@ class Time:
 class Numerics:
     variable: str = "log"  # "log" (positivity) or "concentration"
     degree: int = 1
-    solver: str = "lu"  # "lu" (MUMPS) or "iterative" (GMRES + ASM/ILU)
+    solver: str = "lu"  # "lu" (MUMPS) or "iterative" (FGMRES + fieldsplit, fem.fieldsplit)
     coupling: str = "monolithic"  # "staggered" only as a demonstration of failure
     lumped: bool = True  # vertex quadrature for mass and charge terms
     reuse_factorisation: bool = True  # modified Newton: keep the slab LU across iterations/slabs
