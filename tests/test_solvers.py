@@ -54,7 +54,7 @@ def test_iterative_equals_lu_1d(model):
     # reached: 3e-14 (chemo-electric), 5e-11 (mechanical: potentials)
     assert compared(it) == pytest.approx(compared(lu), rel=1e-9)
     assert lu["linear_iterations_mean"] is None and lu["linear_iterations_max"] is None
-    # measured: mean 6.2 / 8.6, max 14 / 16
+    # measured (chemo-electric): mean 4.4, max 12
     assert 2.0 < it["linear_iterations_mean"] <= it["linear_iterations_max"] <= 40
     assert it["memory_peak"]["max"] >= it["memory_peak"]["rank0"] > 1e7
 
@@ -106,7 +106,8 @@ def test_iterative_on_two_ranks_equals_serial_lu(tmp_path, model):
 def test_krylov_iterations_bounded_under_bulk_refinement():
     """Bulk cells 4e-4, 2e-4, 1e-4 m (the Debye-layer cells unchanged, h_min = Debye/4, and
     included): the mean Krylov iterations per Newton step stay within 1.5x of each other
-    (the issue's bound; measured 6.15, 6.18, 5.96)."""
+    (the issue's bound; measured 5.49, 5.48, 5.39; 2D quarter in demos/benchmark_solvers.py:
+    12.3, 12.4, 12.5 for bulk 1, 0.5, 0.25 mm)."""
     means = []
     for h in (4e-4, 2e-4, 1e-4):
         s = run(scene_dict("chemo-electric", "iterative", end=20.0, bulk_size=h))
