@@ -115,3 +115,20 @@ def test_krylov_iterations_bounded_under_bulk_refinement():
         means.append(s["linear_iterations_mean"])
     assert max(means) <= 40
     assert max(means) / min(means) <= 1.5
+
+
+@pytest.mark.mpi
+def test_iterative_2d_on_two_ranks_equals_serial_lu(tmp_path):
+    """The small 2D quarter: 2-rank iterative against serial LU (measured: concentrations
+    1e-15, potentials 2.0e-7 / 3.8e-7 as serially; Krylov mean 13.2, max 27 on 2 ranks
+    against 12.9 and 27 serially)."""
+    lu = run(scene_dict("chemo-electric", "lu", end=0.01, geo=GEO_2D))
+    f = tmp_path / "it.toml"
+    f.write_text(_toml(scene_dict("chemo-electric", "iterative", end=0.01, geo=GEO_2D)))
+    run_mpi(["-m", "gelfem.cli", "run", f, "--out", tmp_path / "par"])
+    par = json.loads((tmp_path / "par" / "summary.json").read_text())
+    c = ["Na", "Cl"]
+    assert [par["gel_center"][k] for k in c] == pytest.approx([lu["gel_center"][k] for k in c], rel=1e-13)
+    pots = ["donnan_potential", "interface_potential"]
+    assert [par[k] for k in pots] == pytest.approx([lu[k] for k in pots], rel=4e-6)
+    assert par["linear_iterations_mean"] <= 40 and par["linear_iterations_max"] <= 60
