@@ -89,7 +89,7 @@ def compute(
     resume: bool = False,
 ) -> dict:
     """``run`` without writing summary.json (the command line adds the run's status);
-    ``resume``: an FE level continues from ``out/checkpoint.npz``."""
+    ``resume``: continue from ``out/checkpoint.npz`` (the levels with ``resumable``)."""
     import time
 
     t0 = time.perf_counter()
@@ -105,24 +105,24 @@ def compute(
     level = levels.get(scene.model)
     out = None if out is None else Path(out)
     runner = level.load_runner()
+    kw = {"resume": True} if resume else {}
     if level.finite_element:
-        kw = {"resume": True} if resume else {}
         summary = runner(scene, out, comm=_comm(), workspace=_workspace(), **kw)
     elif not level.serial:  # a parallel runner of its own (the gel-only levels)
-        summary = runner(scene, out, comm=_comm())
+        summary = runner(scene, out, comm=_comm(), **kw)
     else:
-        summary = on_rank0(lambda: _numpy_run(runner, scene, out))
+        summary = on_rank0(lambda: _numpy_run(runner, scene, out, **kw))
     if choice:
         summary["model_choice"] = choice
     summaries.finish(summary, t0)
     return summary
 
 
-def _numpy_run(runner: Callable, scene: Scene, out: Path | None) -> dict:
+def _numpy_run(runner: Callable, scene: Scene, out: Path | None, **kw) -> dict:
     if out is not None:
-        return runner(scene, out)
+        return runner(scene, out, **kw)
     with tempfile.TemporaryDirectory(prefix="gelfem_") as tmp:  # the runner's files, dropped
-        return runner(scene, Path(tmp))
+        return runner(scene, Path(tmp), **kw)
 
 
 class _BelowWarning(logging.Filter):

@@ -97,16 +97,15 @@ def cmd_run(args, comm) -> int:
     original = args.original
     if args.resume and not _has_checkpoint(scene):
         raise SceneError(
-            f"--resume: the {scene.model} model (numerics.coupling = "
-            f"{scene.numerics.coupling!r}) writes no checkpoints; run it again "
-            "without --resume"
+            f"--resume: the {scene.model} model writes no checkpoints (it has no time steps "
+            "to continue); run it again without --resume"
         )
     od = _on_root(comm, lambda: outdir.prepare(args.out, resume=args.resume))
     if args.resume:
-        from .fem import checkpoint
+        from . import checkpoints
 
         try:
-            _on_root(comm, lambda: checkpoint.check(Path(args.out), scene))
+            _on_root(comm, lambda: checkpoints.check(Path(args.out), scene))
         except SceneError:
             if od is not None:
                 od.release()
@@ -192,7 +191,9 @@ def cmd_run(args, comm) -> int:
 
 
 def _has_checkpoint(scene) -> bool:
-    return guard.finite_element(scene) and scene.numerics.coupling == "monolithic"
+    from . import levels
+
+    return levels.get(scene.model).resumable
 
 
 # ---------------------------------------------------------------- mesh, curves, check

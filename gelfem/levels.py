@@ -8,7 +8,9 @@ Design, for whoever adds a level
   bath, or ``"gel"``: the gel alone), the field **blocks** it couples, how it runs (the
   dotted path of a runner ``run(scene, out, **kw) -> dict``), whether that runner is a serial
   numpy code (statistical theory, discrete elements: rank 0 computes under mpirun), the
-  couplings it accepts (``numerics.coupling``) and scene checks of its own.
+  couplings it accepts (``numerics.coupling``), scene checks of its own and whether it can
+  continue a stopped run (``resumable``: its runner writes ``checkpoint.npz`` and takes
+  ``resume=True``; ``gelfem run --resume`` refuses the others with exit 2).
 * A **block** (``gelfem.fem.blocks.Block``, null-object defaults for every hook) owns its
   fields and says, for the mixed space and the solver:
     - ``fields(scene)``: (name, components) of its fields, e.g. ``(("phi", 1),)``; every
@@ -62,6 +64,7 @@ class Level:
     couplings: tuple[str, ...] = ("monolithic",)
     checks: tuple[Callable, ...] = ()  # scene -> None, raise SceneError
     description: str = ""
+    resumable: bool = True  # its runner writes checkpoints and takes ``resume=True``
 
     def __post_init__(self) -> None:
         if self.domain not in ("gel+bath", "gel"):
@@ -104,6 +107,7 @@ def _builtin() -> None:
             serial=True,
             checks=(check_charged_species,),
             description="Flory-Rehner + Donnan equilibrium swelling (numpy/scipy)",
+            resumable=False,  # no time: nothing to continue
         ),
         Level(
             "chemo-electric",
@@ -151,6 +155,7 @@ def _builtin() -> None:
             "gelfem.auto:run",
             checks=(check_charged_species,),
             description="the cheapest level answering the scene's `ask` (gelfem.api resolves it)",
+            resumable=False,  # resolved to a concrete level before it runs
         ),
     ):
         _LEVELS.setdefault(level.name, level)

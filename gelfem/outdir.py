@@ -35,6 +35,7 @@ RUN_PATTERNS = (
     "fields.*",
     "fields*.vtu",
     "fields*.pvtu",
+    "fields_from_*.pvd",  # the series of a resumed run
     "particles.*",
     "checkpoint*.tmp*",
     "summary.json.tmp*",

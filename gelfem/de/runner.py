@@ -1,5 +1,11 @@
 """`gelfem run` for model = "discrete-element": mesh -> lattice -> chemical steps, each
-followed by damped relaxation of the lattice; particle fields through meshio for ParaView."""
+followed by damped relaxation of the lattice; particle fields through meshio for ParaView.
+
+Runs that survive: a signal (``gelfem.stop``) stops the run between chemistry steps; a
+checkpoint (particle state: positions, rotations, velocities, forces; chemistry: ions,
+potential, fixed charge, volumes; the history rows and the kept snapshots) is written then and
+every ``output.checkpoint_every`` chemistry steps; ``resume`` continues from it and repeats
+the uninterrupted run exactly (the model is rebuilt from the scene, the state taken back)."""
 
 from __future__ import annotations
 
@@ -10,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import stop
+from .. import checkpoints, stop
 from ..errors import RunFailure
 from ..geometry.build import write_msh
 from ..theory.donnan import donnan_state
@@ -25,9 +31,48 @@ def _times(end: float, n: int) -> np.ndarray:
 
 
 MAX_RELAX_STEPS = 200000
+KIND = "discrete-element"
+CHEM = ("c", "phi", "c_fixed", "volume")  # dem.ChemState
+MOTION = ("x", "theta", "v", "w", "F", "M")  # dynamics.State (and its energy)
 
 
-def run(scene, out: Path, log=print) -> dict:
+def _save(out: Path, scene, k: int, t: float, ch, st, rows, snaps, counters: dict) -> None:
+    arrays = {f"chem_{n}": getattr(ch, n) for n in CHEM}
+    arrays.update({f"state_{n}": getattr(st, n) for n in MOTION})
+    snap_times = {}
+    for j, (ts, x, c, cA) in snaps.items():
+        arrays.update({f"snap{j}_x": x, f"snap{j}_c": c, f"snap{j}_cA": cA})
+        snap_times[str(j)] = ts
+    meta = checkpoints.header(scene, KIND)
+    meta.update(
+        counters,
+        t=t,
+        steps=k,
+        energy=float(st.energy),
+        rows=checkpoints.plain_rows(rows),
+        snaps=snap_times,
+    )
+    checkpoints.write(out, meta, arrays)
+
+
+def _restore(saved, ch, st):
+    """(chemistry, lattice state, rows, snapshots, counters) of a checkpoint, into the
+    model's freshly built states (their shapes are checked)."""
+    a, m = saved.arrays, saved.meta
+    for obj, prefix, names in ((ch, "chem_", CHEM), (st, "state_", MOTION)):
+        for n in names:
+            now, kept = getattr(obj, n), a[prefix + n]
+            if np.shape(now) != kept.shape:
+                raise checkpoints.SceneError(
+                    "--resume: the checkpoint's lattice does not match this scene's (geometry.mesh changed?)"
+                )
+            setattr(obj, n, kept.copy())
+    st.energy = m["energy"]
+    snaps = {int(j): (ts, a[f"snap{j}_x"], a[f"snap{j}_c"], a[f"snap{j}_cA"]) for j, ts in m["snaps"].items()}
+    return ch, st, [tuple(r) for r in m["rows"]], snaps, m["mechanical_steps"], m["coupling_iterations"]
+
+
+def run(scene, out: Path, log=print, resume: bool = False) -> dict:
     from .. import summary as summaries
 
     t_wall = time.perf_counter()
@@ -57,6 +102,15 @@ def run(scene, out: Path, log=print) -> dict:
     face_pt = np.zeros(lat.dim)
     face_pt[0] = scene.geometry.gel[0] / 2
     face = int(np.argmin(np.linalg.norm(lat.x0 - face_pt, axis=1)))
+    first = 0
+    if resume:
+        saved = checkpoints.verify(checkpoints.load(out), scene)
+        if saved.meta.get("kind") != KIND:
+            raise checkpoints.SceneError(f"--resume: {out / checkpoints.NAME} is not of the DE level")
+        ch, st, rows, snaps, mech_steps, coupling_its = _restore(saved, ch, st)
+        first = saved.meta["steps"] + 1
+        log(f"resuming from {out / checkpoints.NAME}: t = {saved.meta['t']:.6g} s after {first - 1} steps")
+    schedule = checkpoints.Schedule(scene)
     with open(out / "history.csv", "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(
@@ -64,9 +118,11 @@ def run(scene, out: Path, log=print) -> dict:
             + [f"gel_centre_{a} [mol/m^3]" for a in names]
             + ["gel_centre_fixed [mol/m^3]", "mechanical_steps"]
         )
-        for k, t in enumerate(times):
+        for row in rows:  # resumed: the rows up to the checkpoint
+            w.writerow([f"{v:.10g}" for v in row])
+        for k in range(first, len(times)):
+            t = times[k]
             if k > 0:
-                stop.check(None, float(times[k - 1]), k - 1)
                 ch, st, n, it = _coupled_step(m, ch, st, c_bath, t - times[k - 1], f_scale)
                 mech_steps += n
                 coupling_its += it
@@ -81,6 +137,13 @@ def run(scene, out: Path, log=print) -> dict:
                     f"  step {k:3d}  t = {t:9.4g} s  V/V0 = {Q:.5f}  c_{names[co]}(centre) = "
                     f"{ch.c[co, centre]:.5f} mM"
                 )
+            sig = stop.requested()
+            if sig or (k > 0 and schedule.due(None, k, float(t))):
+                counters = {"mechanical_steps": mech_steps, "coupling_iterations": coupling_its}
+                _save(out, scene, k, float(t), ch, st, rows, snaps, counters)
+                schedule.saved()
+            if sig:
+                raise stop.Interrupted(sig, float(t), k)
     t_solve = time.perf_counter()
     _write_fields(out, lat, snaps, names)
     if scene.output.png:

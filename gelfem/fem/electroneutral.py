@@ -268,21 +268,28 @@ def march(
     max_slabs: int,
     fixed_dt: bool = False,
     reuse: bool = True,
+    start: tuple[float, float, int] | None = None,
+    fresh_every: int = 0,
 ):
     """Generator of accepted slabs from w1 at t = 0 to t_end (s); slab control as in
     ``chemo_electric.march`` (jump indicator, lengths dt0 2^k so that LU factorisations are
-    reused, halving on large jumps, quartering on Newton failure)."""
+    reused, halving on large jumps, quartering on Newton failure). ``start = (t, dt, n)``
+    continues a checkpointed run; ``fresh_every = k``: a fresh Jacobian after every k-th slab
+    (where checkpoints are written), so that a resumed run repeats the uninterrupted one."""
     sc = prob.scales
     sl = slab(prob.q)
     dt_const = fem.Constant(prob.smesh.mesh, PETSc.ScalarType(dt0 / sc.time))
     solver = slab_solver(prob, dt_const)
     solver.reuse = reuse
     prob.info["slab_dofs"] = prob.W.dofmap.index_map.size_global * prob.W.dofmap.index_map_bs
-    t, dt, n, last_dt, order = 0.0, dt0, 0, None, prob.q + 1
+    t, dt, n = start if start is not None else (0.0, dt0, 0)
+    last_dt, order = None, prob.q + 1
     try:
         while t < t_end * (1 - 1e-12) and n < max_slabs:
             step = min(dt, t_end - t)
             retries, lin = 0, 0
+            if fresh_every and n % fresh_every == 0:
+                last_dt = None  # a checkpoint was written here: fresh Jacobian
             while True:
                 if step != last_dt:
                     solver.refresh()
@@ -320,10 +327,10 @@ def march(
             take_end(prob)
             t += step
             n += 1
-            yield SlabResult(t, step, res.iterations, lin, retries, min_concentration(prob), n)
             if not fixed_dt:
                 ideal = min(step * (tol / max(jump, 1e-300)) ** (1.0 / order), 2.0 * step, dt_max)
                 k = math.floor(math.log2(max(ideal, dt0) / dt0) + 1e-9)
                 dt = min(dt0 * 2.0**k, dt_max)
+            yield SlabResult(t, step, res.iterations, lin, retries, min_concentration(prob), n, dt)
     finally:
         solver.destroy()

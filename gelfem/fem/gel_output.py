@@ -54,7 +54,7 @@ class GelFields:
     the displacement (m, "Warp By Vector"), the pore pressure relative to the bath (Pa) and
     the fixed charge c_A0/J (mol/m^3), as P1 functions."""
 
-    def __init__(self, prob, path: Path, pressure=None):
+    def __init__(self, prob, path: Path, pressure=None, append: bool = False, pvd_name: str | None = None):
         mesh = prob.smesh.mesh
         cell = compat.cell_name(mesh)
         self.prob, self.pressure_of = prob, pressure
@@ -74,9 +74,19 @@ class GelFields:
             self.c_fix = self._function("c_A [mol/m^3]")
             self.fields += [self.u, self.p, self.c_fix]
         self.path = Path(path).resolve()
-        self.file = XDMFFile(mesh.comm, str(self.path), "w")
-        self.file.write_mesh(mesh)
-        self.pvd = VTKFile(mesh.comm, str(self.path.with_suffix(".pvd")), "w") if self.u else None
+        # append (--resume): the series goes on; times the stopped run had written after its
+        # checkpoint are not written again (HDF5 refuses a second dataset at one time)
+        append = append and self.path.is_file()
+        self.t_done = -np.inf
+        if append:
+            from .output import _last_time
+
+            self.t_done = mesh.comm.bcast(_last_time(self.path) if mesh.comm.rank == 0 else None, root=0)
+        self.file = XDMFFile(mesh.comm, str(self.path), "a" if append else "w")
+        if not append:
+            self.file.write_mesh(mesh)
+        self.pvd_path = self.path.with_name(pvd_name or self.path.stem + ".pvd")
+        self.pvd = VTKFile(mesh.comm, str(self.pvd_path), "w") if self.u else None
         self._count = 0
 
     def _function(self, name):
@@ -93,6 +103,8 @@ class GelFields:
         return g.x.array
 
     def write(self, t: float) -> None:
+        if t <= self.t_done:
+            return
         p, sc = self.prob, self.prob.scales
         ix = p.index
         phi = self._nodal(ix["phi"])
@@ -114,8 +126,12 @@ class GelFields:
         for f in self.fields:
             self.file.write_function(f, t)
         if self.pvd is not None:
-            compat.write_vtk_functions(self.pvd, self.fields, t, self.path.with_suffix(""), self._count)
+            compat.write_vtk_functions(self.pvd, self.fields, t, self.pvd_path.with_suffix(""), self._count)
             self._count += 1
+        # close and reopen (append): HDF5 data and XML complete on disk after every output
+        # step, so a killed run leaves readable fields
+        self.file.close()
+        self.file = XDMFFile(self.prob.smesh.mesh.comm, str(self.path), "a")
 
     def close(self) -> None:
         for f in (self.file, self.pvd):

@@ -1,7 +1,12 @@
 """`gelfem run` for the gel-only levels, model = "electroneutral" and "porous-media": the
 gel equilibrated in the initial bath (exact Donnan reference), bath exchange at t = 0, dG(q)
 slabs to the end time; history.csv, fields.xdmf and summary.json with the chemo-electric
-level's columns and keys (plus the swelling ratio for the porous medium)."""
+level's columns and keys (plus the swelling ratio for the porous medium).
+
+Runs that survive (as the field levels, ``fem.checkpoint``): a checkpoint (the nodal state,
+time, next slab length, counters, history rows) every ``output.checkpoint_every`` slabs and
+when a signal (``gelfem.stop``) stops the run at a slab boundary; ``resume`` continues from
+it, the history and the field series going on without duplicated or missing rows."""
 
 from __future__ import annotations
 
@@ -15,6 +20,8 @@ from mpi4py import MPI
 from ..theory.donnan import bath_concentrations, donnan_state
 from ..theory.poisson_boltzmann import interface_potential
 from ..theory.swelling import BathIons, Material, swelling_ratio
+from .. import checkpoints, stop
+from . import checkpoint
 from . import electroneutral as en
 from . import gel_output, probes
 from .gel_mesh import load_gel_mesh
@@ -82,8 +89,23 @@ def statistical_reference(scene) -> dict:
     }
 
 
-def run(scene, out: Path | None, comm=MPI.COMM_WORLD, hooks=(), **_) -> dict:
-    """Run a gel-only level; ``out = None`` writes no files. Returns the summary."""
+KIND = "gel-only"
+
+
+def _save(out, comm, prob, st, counters, history) -> None:
+    """Checkpoint after slab ``st`` (collective)."""
+    arrays = checkpoint.gather_nodes(prob, comm)
+    meta = None
+    if comm.rank == 0:
+        meta = checkpoints.header(prob.scene, KIND, comm.size)
+        meta.update(counters, t=st.t, dt=st.next_dt, steps=st.slab, rows=checkpoints.plain_rows(history.rows))
+    checkpoint.write_collective(out, comm, meta, arrays)
+
+
+def run(scene, out: Path | None, comm=MPI.COMM_WORLD, hooks=(), resume: bool = False, **_) -> dict:
+    """Run a gel-only level; ``out = None`` writes no files. Returns the summary. ``resume``:
+    continue from ``out/checkpoint.npz``; a signal ends the run at the next slab boundary
+    with a checkpoint and ``stop.Interrupted``."""
     t_wall = time.perf_counter()
     timings = {"mesh": 0.0, "setup": 0.0, "solve": 0.0, "output": 0.0}
     out = None if out is None else Path(out)
@@ -105,6 +127,9 @@ def run(scene, out: Path | None, comm=MPI.COMM_WORLD, hooks=(), **_) -> dict:
     p_centre = probes.NodeProbe(prob.W1, np.zeros(scene.geometry.dim))
     p_face = probes.NodeProbe(prob.W1, _face_point(scene))
     names = [sp.name for sp in scene.species]
+    saved = checkpoint.read(out, scene, comm) if resume else None
+    if saved is not None and saved.meta.get("kind") != KIND:
+        raise checkpoints.SceneError(f"--resume: {out / checkpoints.NAME} is not of a gel-only level")
     history = gel_output.History(
         None if out is None else out / "history.csv",
         gel_output.history_header(names, ["swelling_ratio"] if porous else []),
@@ -112,7 +137,13 @@ def run(scene, out: Path | None, comm=MPI.COMM_WORLD, hooks=(), **_) -> dict:
     )
     writer = None
     if scene.output.xdmf and out is not None:
-        writer = gel_output.GelFields(prob, out / "fields.xdmf", gel_output.pore_pressure)
+        writer = gel_output.GelFields(
+            prob,
+            out / "fields.xdmf",
+            gel_output.pore_pressure,
+            append=saved is not None,
+            pvd_name=None if saved is None else f"fields_from_{saved.meta['steps']}.pvd",
+        )
     timings["setup"] = time.perf_counter() - t0
 
     def record(t, dt, its, cmin):
@@ -128,10 +159,11 @@ def run(scene, out: Path | None, comm=MPI.COMM_WORLD, hooks=(), **_) -> dict:
         writer.write(t)
         timings["output"] += time.perf_counter() - t1
 
-    record(0.0, 0.0, 0, en.min_concentration(prob))
-    if writer:
-        write(0.0)
-    amounts0 = integ.amounts()
+    if saved is None:
+        record(0.0, 0.0, 0, en.min_concentration(prob))
+        if writer:
+            write(0.0)
+    amounts0 = integ.amounts()  # of the reference state (also when resuming)
     en.set_bath(prob, scene.bath.salt)
     if porous and not scene.mechanics.couple_ions:
         from . import porous_media
@@ -139,6 +171,21 @@ def run(scene, out: Path | None, comm=MPI.COMM_WORLD, hooks=(), **_) -> dict:
         porous_media.switch_load(prob)
     tm = scene.time
     steps, lin, newton, cmin, t = 0, 0, 0, np.inf, 0.0
+    start = None
+    if saved is not None:
+        m = saved.meta
+        checkpoint.restore_nodes(prob, comm, saved.arrays, prob.data.length)
+        for row in m["rows"]:
+            history.add(row)
+        steps, lin, newton, t = m["steps"], m["linear_solves"], m["newton"], m["t"]
+        cmin = m["min_concentration"]
+        start = (m["t"], m["dt"], m["steps"])
+        say(
+            comm,
+            f"resuming from {out / checkpoints.NAME}: t = {t:.6g} s after {steps} slabs "
+            f"(saved on {m['ranks']} ranks)",
+        )
+    schedule = checkpoint.Schedule(scene) if out is not None else None
     t_solve, out_before = time.perf_counter(), timings["output"]
     try:
         for st in en.march(
@@ -150,6 +197,8 @@ def run(scene, out: Path | None, comm=MPI.COMM_WORLD, hooks=(), **_) -> dict:
             tm.max_slabs,
             fixed_dt=not tm.adaptive,
             reuse=scene.numerics.reuse_factorisation,
+            start=start,
+            fresh_every=scene.output.checkpoint_every if out is not None else 0,
         ):
             steps, t = st.slab, st.t
             newton += st.iterations
@@ -167,6 +216,15 @@ def run(scene, out: Path | None, comm=MPI.COMM_WORLD, hooks=(), **_) -> dict:
                 )
             for hook in hooks:
                 hook(prob, st)
+            sig = stop.requested(comm)
+            if schedule is not None and (sig or schedule.due(comm, st.slab, st.t)):
+                counters = {"newton": newton, "linear_solves": lin, "min_concentration": cmin}
+                t1 = time.perf_counter()
+                _save(out, comm, prob, st, counters, history)
+                schedule.saved()
+                timings["output"] += time.perf_counter() - t1
+            if sig:
+                raise stop.Interrupted(sig, t, steps)
     finally:
         timings["solve"] = time.perf_counter() - t_solve - (timings["output"] - out_before)
         if writer:

@@ -323,7 +323,7 @@ def outputs_for(prob: Any, out: Path | None) -> list[Output]:
     hooks.append(Progress())
     if o.png and out is not None:
         hooks.append(Pictures())
-    if out is not None and prob.scene.numerics.coupling == "monolithic":
+    if out is not None:
         from .checkpoint import Checkpoint
 
         hooks.append(Checkpoint())

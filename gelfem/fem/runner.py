@@ -214,7 +214,9 @@ def run(
     tm = scene.time
     coupling = scene.numerics.coupling
     ckpt = next((h for h in run_.hooks if isinstance(h, checkpoint.Checkpoint)), None)
-    extra = {"start": start, "fresh_every": scene.output.checkpoint_every} if coupling == "monolithic" else {}
+    extra = {"start": start}
+    if coupling == "monolithic":
+        extra["fresh_every"] = scene.output.checkpoint_every
     kept = None
     if coupling == "monolithic":
         t0 = time.perf_counter()

@@ -55,14 +55,18 @@ def march(
     fixed_dt: bool = True,
     reuse: bool = True,
     solver: tuple | None = None,
+    start: tuple[float, float, int] | None = None,
 ) -> Iterator:
     """The staggered scheme as a stepper of the FE runner (``numerics.coupling =
     "staggered"``): equal backward-Euler steps of ``time.dt_initial`` (round(end/dt) of them,
-    at most max_slabs); a failed or non-finite step stops the run with SolverFailure."""
+    at most max_slabs); a failed or non-finite step stops the run with SolverFailure.
+    ``start = (t, dt, n)``: continue a checkpointed run after its step n (the state in w1;
+    every step starts Newton afresh, so the continuation repeats the uninterrupted run)."""
     from .chemo_electric import SlabResult, SolverFailure, min_concentration
 
     steps = max(1, min(max_slabs, int(round(t_end / dt0))))
-    for k, rho, ok, its in _steps(prob, dt0, steps):
+    first = 1 if start is None else start[2] + 1
+    for k, rho, ok, its in _steps(prob, dt0, steps, first):
         if not ok:
             raise SolverFailure(
                 f"staggered step {k} (t = {k * dt0:.6g} s, dt = {dt0:.3g} s) failed or overflowed "
@@ -70,10 +74,10 @@ def march(
                 f"charge-relaxation time {charge_relaxation_time(prob):.3g} s; use a smaller "
                 "time.dt_initial or numerics.coupling = \"monolithic\""
             )
-        yield SlabResult(k * dt0, dt0, its, its, 0, min_concentration(prob), k)
+        yield SlabResult(k * dt0, dt0, its, its, 0, min_concentration(prob), k, dt0)
 
 
-def _steps(prob: ChemoElectric, dt: float, steps: int):
+def _steps(prob: ChemoElectric, dt: float, steps: int, first: int = 1):
     mesh = prob.smesh.mesh
     cell = compat.cell_name(mesh)
     deg = prob.scene.numerics.degree
@@ -116,7 +120,7 @@ def _steps(prob: ChemoElectric, dt: float, steps: int):
     c.x.array.reshape(-1, ns)[:] = src[:, cols]
     phi.x.array[:] = src[:, k_phi]
     try:
-        for k in range(1, steps + 1):
+        for k in range(first, steps + 1):
             c_old.x.array[:] = c.x.array
             rp = sp.solve()
             rc = sc.solve()
