@@ -19,6 +19,11 @@ BASE_BYTES = 250e6  # interpreter, dolfinx, PETSc, JIT: measured 180 MB for a 1D
 # 82k slab dofs 633 MB, 142k 994 MB (6 kB each above the base); 1D ~1 kB. In 3D the LU fill
 # grows like N^(4/3): scaled from the 2D value at 1e5 unknowns.
 BYTES_PER_SLAB_DOF = {1: 1.0e3, 2: 6.0e3, 3: 6.0e3}
+# The gel-only levels (measured, dolfinx 0.5.2, MUMPS, 2D quarter, 1e4 cells, dG(1)):
+# electroneutral 61k slab dofs 490 MB, porous-media 122k 1.39 GB: 4 and 9.3 kB per slab
+# unknown, growing with the unknowns per node (6 and 12): BYTES_PER_SLAB_DOF scaled by
+# (unknowns per node) / 6, the chemo-electric level's count (estimates 6 and 12 kB).
+FE_UNKNOWNS_PER_NODE = 6
 BYTES_PER_GMSH_CELL = 1.0e3  # Gmsh's own mesh (elements, nodes, physical groups)
 BYTES_PER_PARTICLE = 3.0e3  # DE lattice: positions, beams, sparse stiffness for the critical step
 SIZE_KEYS = "geometry.interface_size, geometry.bulk_size, geometry.growth, geometry.dim"
@@ -77,34 +82,66 @@ def _fields(scene) -> tuple[int, int]:
     return nf, scheme_degree(scene.time.scheme) + 1
 
 
+def _gel_fields(scene) -> tuple[int, int]:
+    """(field components per node, temporal copies) of a gel-only level: mu per species and
+    phi, for the porous medium also m and the displacement (``fem.electroneutral.field_names``;
+    the size test checks the count against a run)."""
+    from .fem.dg_time import scheme_degree  # numpy only
+
+    nf = len(scene.species) + 1 + (1 + scene.geometry.dim if scene.model == "porous-media" else 0)
+    return nf, scheme_degree(scene.time.scheme) + 1
+
+
+def _gel_counts(spec) -> tuple[int, int]:
+    """(cells, particles) of the gel part of a gel-in-bath spec: the DE lattice's particles
+    are the vertices of the gel's cells."""
+    per_axis = [sum(s.cells for s in axis if s.in_gel) for axis in spec.axes]
+    return math.prod(per_axis), math.prod(n + 1 for n in per_axis)
+
+
+def _slab_bytes(dim: int, slab: int, per_node: int) -> float:
+    per = BYTES_PER_SLAB_DOF[dim] * max(1.0, per_node / FE_UNKNOWNS_PER_NODE)
+    if dim == 3:
+        per *= max(1.0, slab / 1e5) ** (1.0 / 3.0)
+    return per * slab
+
+
 def estimate(scene, mesh_cells: int | None = None, mesh_nodes: int | None = None) -> SizeEstimate:
     """Cells, nodes, unknowns and memory from the scene, before any mesh exists (the
-    structured block counts of ``geometry.box``), or from a mesh file's counts."""
+    structured block counts of ``geometry.box``, or ``geometry.gel_only`` for the levels
+    meshing the gel alone), or from a mesh file's counts. None: no mesh (statistical)."""
     from .geometry.box import mesh_spec
+    from .geometry.gel_only import gel_mesh_spec
 
     g = scene.geometry
+    level = _level(scene)
+    if level.serial and scene.model != "discrete-element":
+        return None  # no mesh (statistical theory)
+    gel_only = level.domain == "gel" and not level.serial and not level.finite_element
+    spec = None
     if mesh_cells is None:
-        spec = mesh_spec(scene)
+        spec = gel_mesh_spec(scene) if gel_only else mesh_spec(scene)
         per_axis = [sum(s.cells for s in axis) for axis in spec.axes]
         cells = spec.cells
         k = scene.numerics.degree
         nodes = math.prod(k * n + 1 for n in per_axis)
     else:
         cells, nodes = mesh_cells, mesh_nodes * (scene.numerics.degree**g.dim)
-    level = _level(scene)
+    mesh_bytes = BASE_BYTES + BYTES_PER_GMSH_CELL * cells
     if scene.model == "discrete-element":
+        # Gmsh meshes gel and bath; the lattice (reported) has a particle at every gel vertex
+        gmsh_cells = cells
+        if spec is not None:
+            cells, nodes = _gel_counts(spec)
         dofs = nodes * (3 if g.dim == 2 else 6)
-        run_bytes = BASE_BYTES + BYTES_PER_PARTICLE * nodes + BYTES_PER_GMSH_CELL * cells
+        run_bytes = BASE_BYTES + BYTES_PER_PARTICLE * nodes + BYTES_PER_GMSH_CELL * gmsh_cells
         slab = dofs
-    elif level.finite_element:
-        nf, copies = _fields(scene)
+    elif level.finite_element or gel_only:
+        nf, copies = _gel_fields(scene) if gel_only else _fields(scene)
         dofs = nodes * nf
         slab = dofs * copies
-        per = BYTES_PER_SLAB_DOF[g.dim]
-        if g.dim == 3:
-            per *= max(1.0, slab / 1e5) ** (1.0 / 3.0)
-        run_bytes = BASE_BYTES + per * slab + BYTES_PER_GMSH_CELL * cells
-    else:  # no mesh (statistical) or a level meshing the gel alone: not estimated here
+        run_bytes = BASE_BYTES + _slab_bytes(g.dim, slab, nf * copies) + BYTES_PER_GMSH_CELL * cells
+    else:  # a level of its own the estimate does not know
         return None
     return SizeEstimate(
         int(cells),
@@ -112,7 +149,7 @@ def estimate(scene, mesh_cells: int | None = None, mesh_nodes: int | None = None
         int(dofs),
         int(slab),
         float(run_bytes),
-        BASE_BYTES + BYTES_PER_GMSH_CELL * cells,
+        mesh_bytes,
         mesh_cells is not None,
     )
 
@@ -275,7 +312,9 @@ def preflight(scene, command: str) -> SizeEstimate | None:
         check_equilibrium(scene)
         check_petsc_options(scene)
     est = estimate(scene, *((info.cells, info.nodes) if info else ()))
-    if est is None and command == "mesh":  # `gelfem mesh` builds the gel-in-bath blocks
+    gel_only = _level(scene).domain == "gel" and not _level(scene).serial
+    if command == "mesh" and (est is None or (gel_only and info is None)):
+        # `gelfem mesh` builds the gel-in-bath blocks, whatever the level
         from .geometry.box import mesh_spec
 
         cells = mesh_spec(scene).cells

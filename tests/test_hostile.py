@@ -217,3 +217,107 @@ def test_internal_error_still_leaves_an_incomplete_summary(tmp_path, monkeypatch
     s = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert s["status"] == "incomplete" and "ZeroDivisionError: planted" in s["reason"]
     assert not (tmp_path / "o" / ".gelfem.lock").exists()
+
+
+# ---------------------------------------------------------------- size of the gel-only levels and DE
+GEL_SCENES = {
+    "electroneutral": """model = "electroneutral"
+[geometry]
+dim = 1
+gel = [0.005]
+symmetry = "half"
+bulk_size = 1.0e-4
+[time]
+end = 0.004
+dt_max = 1e-3
+[output]
+png = false
+xdmf = false
+""",
+    "porous-media": """model = "porous-media"
+[geometry]
+dim = 2
+gel = [0.005, 0.005]
+symmetry = "quarter"
+bulk_size = 2.5e-4
+[gel]
+permeability = 1e-12
+[time]
+end = 0.004
+dt_max = 1e-3
+[output]
+png = false
+xdmf = false
+""",
+    "discrete-element": """model = "discrete-element"
+[geometry]
+dim = 2
+bath = [0.015, 0.015]
+gel = [0.005, 0.005]
+symmetry = "quarter"
+interface_size = 5.0e-4
+bulk_size = 5.0e-4
+cells = "quad"
+[gel]
+shear_modulus = 1.0e4
+chi = 0.5
+polymer_fraction = 0.02
+[time]
+end = 10.0
+[discrete]
+chem_steps = 2
+[output]
+png = false
+""",
+}
+
+
+def _size_line(out: str) -> list[int]:
+    import re
+
+    line = next(ln for ln in out.splitlines() if ln.startswith("size: "))
+    m = re.match(r"size: ([\d,]+) cells, ([\d,]+) nodes, ([\d,]+) dofs \(([\d,]+) per solve\)", line)
+    return [int(v.replace(",", "")) for v in m.groups()]
+
+
+@pytest.mark.parametrize("level", list(GEL_SCENES))
+def test_size_estimate_of_gel_only_levels_and_de_matches_the_run(level, tmp_path):
+    """The estimate (from the block counts, before meshing) equals the cells and unknowns the
+    run then reports: the gel-only mesh's cells and dofs (per solve: dG(1), two copies), the
+    DE lattice's cells, particles and particle unknowns (3 per particle in 2D)."""
+    f = tmp_path / "s.toml"
+    f.write_text(GEL_SCENES[level])
+    rc, out, err = cli("check", f)
+    assert rc == 0, err
+    cells, nodes, dofs, slab = _size_line(out)
+    rc, _, err = cli("run", f, "--out", tmp_path / "o")
+    assert rc == 0, err
+    mesh = json.loads((tmp_path / "o" / "summary.json").read_text())["mesh"]
+    assert mesh["cells"] == cells and mesh["dofs"] == dofs
+    if level == "discrete-element":
+        assert mesh["particles"] == nodes and slab == dofs
+    else:
+        assert mesh["slab_dofs"] == slab == 2 * dofs
+
+
+TOO_LARGE = {  # 1D: 2.5e9 cells; 2D: 6e8 gel cells (DE: 2e10 Gmsh cells with the bath)
+    "electroneutral": [("bulk_size = 1.0e-4", "bulk_size = 1e-12")],
+    "porous-media": [("bulk_size = 2.5e-4", "bulk_size = 1e-7")],
+    "discrete-element": [("bulk_size = 5.0e-4", "bulk_size = 1e-7"), ("interface_size = 5.0e-4", "")],
+}
+
+
+@pytest.mark.parametrize("level", list(GEL_SCENES))
+def test_gel_only_levels_and_de_refuse_too_large(level, tmp_path):
+    """check, run and mesh refuse at once with exit 2 naming the size keys."""
+    text = GEL_SCENES[level]
+    for old, new in TOO_LARGE[level]:
+        text = replace(text, old, new)
+    f = tmp_path / "s.toml"
+    f.write_text(text)
+    cases = [("check", f), ("run", f, "--out", tmp_path / "o"), ("mesh", f, "--out", tmp_path / "m.msh")]
+    for cmd in cases:
+        rc, _, err = cli(*cmd)
+        line = one_error_line(err)
+        assert rc == 2 and "geometry.bulk_size" in line and "memory" in line, (cmd, line)
+    assert not (tmp_path / "m.msh").exists() and not (tmp_path / "o" / "summary.json").exists()
