@@ -48,6 +48,12 @@ def _rank() -> int:
     return _world().rank
 
 
+def signal_name(signum: int) -> str:
+    import signal
+
+    return signal.Signals(signum).name
+
+
 def _print(*args, **kw) -> None:
     if _rank() == 0:
         print(*args, **kw, flush=True)
@@ -236,13 +242,32 @@ def cmd_check(args, comm) -> int:
     return 0
 
 
+def _stoppable(comm, out: str, work):
+    """``work()`` in a locked, usable ``out`` directory (exit 2 at the start otherwise), with
+    SIGINT/SIGTERM stopping it between runs/settings (``stop.Interrupted``, see ``main``)."""
+    od = _on_root(comm, lambda: outdir.prepare(out))
+    stop.install()
+    try:
+        return work()
+    finally:
+        stop.uninstall()
+        if od is not None:
+            od.release()
+
+
 def cmd_bench(args, comm) -> int:
     from .bench import bench
 
     scene = load(args.scene)
     if comm.size > 1:
         raise SceneError("gelfem bench: runs serially (wall times of one process); allowed: without mpirun")
-    for path in bench(scene, Path(args.out), quick=args.quick, stability=args.stability, log=_print).values():
+    _start(args, comm, "check")  # what a run of the scene would reject, before any work
+    written = _stoppable(
+        comm,
+        args.out,
+        lambda: bench(scene, Path(args.out), quick=args.quick, stability=args.stability, log=_print),
+    )
+    for path in written.values():
         _print(f"gelfem: wrote {Path(path).resolve()}")
     return 0
 
@@ -251,6 +276,7 @@ def cmd_view(args, comm) -> int:
     from .api import on_rank0
     from .view import render
 
+    _on_root(comm, lambda: outdir.check_file_target(args.out, ".png"))
     png = on_rank0(lambda: render(Path(args.scene), Path(args.out), field=args.field, time=args.time))
     _print(f"gelfem: wrote {png.resolve()}")
     return 0
@@ -260,7 +286,9 @@ def cmd_compare(args: argparse.Namespace, comm=None) -> int:
     from .compare import compare, parse_levels
 
     names = parse_levels(args.levels)
-    compare(load(args.scene), Path(args.out), names, quick=args.quick, log=_print)
+    scene = load(args.scene)
+    _start(args, comm, "check")
+    _stoppable(comm, args.out, lambda: compare(scene, Path(args.out), names, quick=args.quick, log=_print))
     return 0
 
 
@@ -323,12 +351,17 @@ def main(argv: list[str] | None = None) -> int:
         if comm.rank == 0:
             print(f"gelfem: error: {err}", file=sys.stderr, flush=True)
         return 2
+    except stop.Interrupted as err:  # bench, compare (a run writes its own summary)
+        if comm.rank == 0:
+            print(
+                f"gelfem: {args.command} interrupted by {signal_name(err.signum)}; the files "
+                f"written so far are in {args.out}",
+                file=sys.stderr,
+                flush=True,
+            )
+        return err.exit_code
     except KeyboardInterrupt:
-        print(
-            "gelfem: interrupted (second signal: stopped at once, files may be incomplete)",
-            file=sys.stderr,
-            flush=True,
-        )
+        print("gelfem: interrupted (stopped at once, files may be incomplete)", file=sys.stderr, flush=True)
         return 130
     except Exception as err:  # solver failures: clear message, files so far stay readable
         if is_run_failure(err):

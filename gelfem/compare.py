@@ -25,7 +25,7 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from . import levels
+from . import levels, stop
 from .scene import Scene, SceneError, override
 
 LEVELS = (
@@ -53,8 +53,10 @@ class LevelRun:
 
 def parse_levels(text: str | None) -> tuple[str, ...]:
     """The ``--levels`` list (default: all); SceneError naming ``--levels`` for unknown names."""
-    if not text:
+    if text is None:
         return LEVELS
+    if not text.strip():
+        raise SceneError(f"--levels: an empty list; allowed: {', '.join(LEVELS)} (comma-separated)")
     names = tuple(n.strip() for n in text.split(",") if n.strip())
     bad = [n for n in names if n not in LEVELS]
     if bad or not names:
@@ -125,8 +127,8 @@ def run_levels(scene: Scene, out: Path, names, quick: bool = False, log=print) -
         except Exception as err:
             from .errors import is_run_failure
 
-            if not is_run_failure(err):
-                raise
+            if not is_run_failure(err) or isinstance(err, stop.Interrupted):
+                raise  # a bug, or a signal: it ends `gelfem compare`
             r.reason = f"run stopped: {err}"
             log(f"gelfem compare: {name} stopped ({err})")
         runs.append(r)

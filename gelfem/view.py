@@ -163,12 +163,21 @@ def _draw(
 ) -> dict:
     pv = pyvista_module()
     src = find_output(run)
-    if src.suffix == ".pvd":
-        grid, t, times = read_pvd(src, time, pv)
-        particles = False
-    else:
-        snap = read_xdmf(src, time)
-        grid, t, times, particles = _grid(snap, pv), snap.time, snap.times, snap.particles
+    try:
+        if src.suffix == ".pvd":
+            grid, t, times = read_pvd(src, time, pv)
+            particles = False
+        else:
+            snap = read_xdmf(src, time)
+            grid, t, times, particles = _grid(snap, pv), snap.time, snap.times, snap.particles
+    except SceneError:
+        raise
+    except Exception as err:  # a truncated or garbage file (a run killed while writing it)
+        first = (str(err).splitlines() or [type(err).__name__])[0][:120]
+        raise SceneError(
+            f"RUN_DIR: {src} (or the data it points to) cannot be read ({type(err).__name__}: {first}); "
+            "was its run killed while writing it?"
+        ) from None
     names = list(grid.point_data.keys())
     scalars = [n for n in names if grid.point_data[n].ndim == 1]
     field = field or default_field(scalars)

@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import stop
 from . import measure
 from . import methods as mt
 
@@ -84,6 +85,7 @@ def field_map(scene, g: Grid, log=print) -> list[dict]:
             for coupling in ("monolithic", "staggered"):
                 line = []
                 for f in g.dt_over_tau:
+                    stop.check(None, 0.0, len(rows))  # a signal ends `gelfem bench` here
                     with measure.quiet():
                         w = stepping.window(d, coupling, f * d.tau, STEPS)
                     err = (
@@ -163,6 +165,7 @@ def de_map(scene, g: Grid, log=print) -> list[dict]:
         for damp in g.de_damping:
             line = []
             for f in g.de_dt_over_critical:
+                stop.check(None, 0.0, len(rows))
                 res, err = de_relaxation(s, f, damp, guarded)
                 rows.append(
                     {

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import stop
 from . import measure
 from . import methods as mt
 
@@ -113,11 +114,14 @@ def work_precision(scene, quick: bool, log=print, only=None) -> list[Row]:
         try:
             ref_name, ref = r.reference(m.reference)
             r.history(m.settings[0], m.model, m.lift_2d, m.kind, timed=False)  # warm-up
+        except stop.Interrupted:
+            raise  # a signal ends `gelfem bench` (not a method that cannot run)
         except Exception as err:  # a level that exists but cannot run this scene
             log(f"{m.name}: skipped ({err})")
             rows.append(Row(m.name, "", None, None, "skipped", "", note=f"{type(err).__name__}: {err}"))
             continue
         for st in m.settings:
+            stop.check(None, 0.0, len(rows))  # a signal ends `gelfem bench` between settings
             wall, hist = r.history(st, m.model, m.lift_2d, m.kind)
             errs = {k: e for k, e in measure.errors(hist, ref).items() if "_".join(k) in m.errors}
             steps = hist.summary.get("steps")
