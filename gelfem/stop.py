@@ -5,6 +5,7 @@ A second signal stops at once (KeyboardInterrupt, caught by the command line).""
 from __future__ import annotations
 
 import signal
+from contextlib import contextmanager
 
 from .errors import RunFailure
 
@@ -49,6 +50,27 @@ def uninstall() -> None:
             signal.signal(s, signal.SIG_DFL if s == signal.SIGTERM else signal.default_int_handler)
         _STATE["installed"] = False
     _STATE["signal"] = 0
+
+
+@contextmanager
+def handlers_kept():
+    """Put the SIGINT/SIGTERM handlers back after code that replaces them. Gmsh's Python API
+    sets SIGINT to the default action: gmsh 4.8 (Debian 12) when imported, restoring the
+    handler of import time in finalize(); gmsh 4.13 (Debian 13) in initialize(), never
+    restored (its finalize() reads a module global that initialize() only sets locally). That
+    was the Debian 13 defect: SIGINT during a run killed it (return code -2) although this
+    module's handler had been installed; SIGTERM, which Gmsh leaves alone, was handled
+    (measured with /proc/self/status SigCgt in the trixie image)."""
+    saved = {s: signal.getsignal(s) for s in EXIT}
+    try:
+        yield
+    finally:
+        for s, h in saved.items():
+            if h is not None and signal.getsignal(s) is not h:
+                try:
+                    signal.signal(s, h)
+                except ValueError:  # not the main thread: nothing was installed from here
+                    pass
 
 
 def requested(comm=None) -> int:

@@ -169,26 +169,34 @@ def test_max_slabs_reached_is_incomplete_exit_3(tmp_path):
     assert s["final_time"] < 50.0 and s["steps"] == 20
 
 
-def _debian13_stack() -> bool:
-    import dolfinx
-
-    return not dolfinx.__version__.startswith("0.5")
-
-
-SIGINT_CASE = pytest.param(
-    signal.SIGINT,
-    130,
-    marks=pytest.mark.xfail(
-        _debian13_stack(),
-        strict=True,
-        reason="known defect on Debian 13 (dolfinx 0.9, petsc4py 3.22, OpenMPI 5): SIGINT ends "
-        "the run with the default action (return code -2) although the handler was installed; "
-        "SIGTERM is handled there; cause not found yet",
-    ),
-)
+def _caught(sig) -> bool:
+    """The kernel's view (/proc/self/status SigCgt): a handler is installed for ``sig``."""
+    for line in open("/proc/self/status"):
+        if line.startswith("SigCgt:"):
+            return bool(int(line.split()[1], 16) >> (sig - 1) & 1)
+    raise AssertionError("no SigCgt")
 
 
-@pytest.mark.parametrize("sig,code", [SIGINT_CASE, (signal.SIGTERM, 143)])
+def test_gmsh_keeps_the_signal_handlers():
+    """Gmsh's Python API sets SIGINT to the default action (gmsh 4.8 at import, restored only
+    to the handler of import time; gmsh 4.13 in initialize(), never restored): measured to
+    make SIGINT kill a run on Debian 13 (return code -2). Every Gmsh session keeps ours."""
+    from gelfem import stop
+    from gelfem.geometry.build import gmsh_session
+
+    stop.install()
+    try:
+        mine = signal.getsignal(signal.SIGINT)
+        for _ in range(2):  # the first session imports and initialises gmsh, the second again
+            with gmsh_session():
+                assert signal.getsignal(signal.SIGINT) is mine and _caught(signal.SIGINT)
+            assert signal.getsignal(signal.SIGINT) is mine and _caught(signal.SIGINT)
+            assert signal.getsignal(signal.SIGTERM) is mine and _caught(signal.SIGTERM)
+    finally:
+        stop.uninstall()
+
+
+@pytest.mark.parametrize("sig,code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_signal_stops_cleanly_and_resume_finishes(sig, code, tmp_path, reference):
     import h5py
 

@@ -33,19 +33,25 @@ _GMSH_DEPTH = [0]
 
 @contextmanager
 def gmsh_session():
-    """Initialise gmsh once (nested uses share it), quiet, finalised on the way out."""
-    import gmsh
+    """Initialise gmsh once (nested uses share it), quiet, finalised on the way out. The
+    signal handlers (``gelfem.stop``) survive Gmsh's import, initialize and finalize, which
+    set SIGINT to the default action."""
+    from .. import stop
 
-    if _GMSH_DEPTH[0] == 0:
-        gmsh.initialize(["gelfem"], readConfigFiles=False)
-        gmsh.option.setNumber("General.Terminal", 0)
+    with stop.handlers_kept():
+        import gmsh
+
+        if _GMSH_DEPTH[0] == 0:
+            gmsh.initialize(["gelfem"], readConfigFiles=False)
+            gmsh.option.setNumber("General.Terminal", 0)
     _GMSH_DEPTH[0] += 1
     try:
         yield gmsh
     finally:
         _GMSH_DEPTH[0] -= 1
         if _GMSH_DEPTH[0] == 0:
-            gmsh.finalize()
+            with stop.handlers_kept():
+                gmsh.finalize()
 
 
 def write_msh(scene, path: str | Path) -> MeshReport:
