@@ -9,6 +9,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -396,6 +397,50 @@ def test_resume_on_two_ranks(tmp_path, reference):
     assert p.stdout.count("resuming from") == 1
     _close(reference[0], _summary(out), 1e-7)
     assert [r[0] for r in _rows(out)][:3] == [r[0] for r in reference[1]][:3]
+
+
+def _mpirun_start(args):
+    cmd = ["mpirun", "-n", "2", "--oversubscribe", PYTHON, "-m", "gelfem.cli", *map(str, args)]
+    return subprocess.Popen(cmd, env=mpi_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _ranks(launcher) -> list[int]:
+    """The pids of the gelfem ranks started by ``launcher`` (mpirun/prterun's children)."""
+    p = subprocess.run(["pgrep", "-P", str(launcher.pid)], capture_output=True, text=True)
+    pids = [int(v) for v in p.stdout.split()]
+    return [q for q in pids if "gelfem.cli" in Path(f"/proc/{q}/cmdline").read_text(errors="replace")]
+
+
+@pytest.mark.mpi
+@pytest.mark.parametrize("which", ["one rank", "every rank"])
+def test_sigterm_to_the_ranks_under_mpirun(which, tmp_path, reference):
+    """SIGTERM to the ranks (one is enough: the stop flag is collective at slab boundaries):
+    every rank stops at the same slab, one line, the summary and the checkpoint written once,
+    mpirun's exit code is the ranks' 143; --resume on 2 ranks finishes the run.
+    (A signal to mpirun itself is not reliable: OpenMPI 4 and 5 SIGKILL the ranks about 1 s
+    after passing SIGTERM on, before a slab longer than that ends - measured, README.)"""
+    f = _scene(tmp_path)
+    out = tmp_path / "o"
+    proc = _mpirun_start(["run", f, "--out", out])
+    _wait_rows(out, 150, proc)
+    ranks = _ranks(proc)
+    assert len(ranks) == 2, ranks
+    for pid in ranks[:1] if which == "one rank" else ranks:
+        os.kill(pid, signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143, err[-3000:]
+    assert "Traceback" not in err
+    lines = [ln for ln in err.splitlines() if ln.startswith("gelfem:")]
+    s = _summary(out)
+    assert lines == [
+        f"gelfem: interrupted at t = {s['final_time']:.6g} s; resume with gelfem run {f} --out {out} --resume"
+    ], err[-3000:]
+    assert s["status"] == "interrupted" and len(_rows(out)) == s["steps"] + 2
+    assert (out / "checkpoint.npz").is_file() and not (out / ".gelfem.lock").exists()
+    p = _mpirun(["run", f, "--out", out, "--resume"], timeout=300)
+    assert p.returncode == 0, p.stderr[-3000:]
+    _close(reference[0], _summary(out), 1e-7)
+    assert [r[0] for r in _rows(out)] == [r[0] for r in reference[1]]
 
 
 if __name__ == "__main__":  # pragma: no cover
