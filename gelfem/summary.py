@@ -45,11 +45,19 @@ def finish(summary: dict, t_start: float) -> dict:
 
 
 def dolfinx_version() -> str | None:
-    try:
-        import dolfinx
+    """The installed dolfinx's version, without importing it where no run did: importing
+    dolfinx initialises PETSc, a collective call under mpirun that hung a serial level's
+    (DE's) interrupted run when rank 0 alone stamped its summary."""
+    import sys
 
-        return dolfinx.__version__
-    except ImportError:
+    mod = sys.modules.get("dolfinx")
+    if mod is not None:
+        return mod.__version__
+    from importlib import metadata
+
+    try:
+        return metadata.version("fenics-dolfinx")
+    except metadata.PackageNotFoundError:
         return None
 
 

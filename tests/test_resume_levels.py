@@ -8,6 +8,7 @@ The references are the same scenes run without interruption in this module."""
 
 import csv
 import json
+import os
 import signal
 
 import pytest
@@ -224,3 +225,31 @@ def test_resume_refused_where_nothing_resumes(tmp_path):
     proc.communicate(timeout=120)
     rc, _, err = cli("run", en, "--out", out, "--resume")
     assert rc == 2 and "differs from the checkpoint's scene" in one_error_line(err)
+
+
+@pytest.mark.mpi
+@pytest.mark.parametrize("level", ["de", "electroneutral"])
+def test_signal_and_resume_under_mpirun(level, tmp_path, references):
+    """Under mpirun -n 2: SIGTERM to one rank stops both (the DE level computes on rank 0, the
+    others wait; its interrupted summary used to hang rank 0 in a collective PETSc start when
+    it alone imported dolfinx for the version stamp); --resume on 2 ranks ends with the
+    uninterrupted serial run's summary."""
+    from test_runs_survive import _mpirun, _mpirun_start, _ranks
+
+    f = _scene(tmp_path, level)
+    out = tmp_path / "o"
+    proc = _mpirun_start(["run", f, "--out", out])
+    _wait_rows(out, WAIT[level][0], proc)
+    os.kill(_ranks(proc)[0], signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143, err[-3000:]
+    assert "Traceback" not in err
+    assert len([ln for ln in err.splitlines() if ln.startswith("gelfem: interrupted at t = ")]) == 1, err
+    s = _summary(out)
+    assert s["status"] == "interrupted" and len(_rows(out)) == s["steps"] + 2
+    p = _mpirun(["run", f, "--out", out, "--resume"], timeout=300)
+    assert p.returncode == 0, p.stderr[-3000:]
+    ref, ref_rows = references(level)
+    worst = max((d for d in _numbers(ref, _summary(out)) if d[1] not in COUNTS), default=(0, ""))
+    assert worst[0] < (1e-12 if level == "de" else 1e-8), worst
+    assert [r[0] for r in _rows(out)] == [r[0] for r in ref_rows]
