@@ -5,6 +5,8 @@
 # factorisations and errors to CSV:
 # * `steady_s`: the equilibrium (steady) solve alone;
 # * `transient_s`: t = 0 to the end time (form compilation excluded: a warm-up run first);
+#   every file output off (fields, pictures, checkpoints: a checkpoint costs ~10 ms, its
+#   fsync, which is a fifth of a whole 1D run);
 # * `donnan_err`: gel-centre Cl- at the end against the Donnan value (relative);
 # * `trajectory_err`: the largest gap of the gel-centre Cl- history from a tightly converged
 #   reference on the same mesh (dG(2), tolerance 2e-5), as a fraction of its total change.
@@ -60,7 +62,7 @@ def case(dim, growth, bulk, scheme, tol, end=3000.0, model="chemo-electric"):
             "model": model,
             "geometry": geo,
             "time": {"end": end, "scheme": scheme, "tolerance": tol, "dt_max": 400.0},
-            "output": {"xdmf": False, "png": False},
+            "output": {"xdmf": False, "png": False, "checkpoint_every": 0},
         }
     )
 

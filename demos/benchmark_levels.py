@@ -171,7 +171,7 @@ def main():
                 "geometry": geo,
                 "gel": {"permeability": 1e-14},
                 "time": {"end": 1e6, "dt_max": 2e5, "tolerance": 1e-2},
-                "output": {"xdmf": False, "png": False},
+                "output": {"xdmf": False, "png": False, "checkpoint_every": 0},
             }
         )
         summ, wall = timed(gel_runner.run, s, out / f"pm{dim}")

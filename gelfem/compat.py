@@ -86,8 +86,38 @@ def write_vtk_functions(vtkfile, functions, t: float, base, count: int) -> None:
     comm.barrier()
 
 
+def fields_element(cell: str, degree: int, n: int):
+    """``n`` scalar fields in one blocked Lagrange element. dolfinx >= 0.7 gives a blocked
+    space of a single component no sub-space (``space.sub(0)``: 'no subsystems'), so there a
+    single field is a scalar element; ``sub`` and ``components`` read both alike."""
+    if n == 1 and not LEGACY:
+        return element("Lagrange", cell, degree)
+    return element("Lagrange", cell, degree, (n,))
+
+
+def sub(space, i: int):
+    """Field ``i`` of a space from ``fields_element`` (the space itself when it is scalar)."""
+    if space.num_sub_spaces == 0:
+        if i != 0:
+            raise IndexError(f"field {i} of a one-field space")
+        return space
+    return space.sub(i)
+
+
+def components(u) -> list:
+    """The scalar UFL components of a Function or argument on a ``fields_element`` space."""
+    shape = u.ufl_shape
+    return [u] if not shape else [u[i] for i in range(shape[0])]
+
+
 def sub_space_collapse(Vsub):
-    """(collapsed space, map from collapsed dofs to parent dofs)."""
+    """(collapsed space, map from collapsed dofs to parent dofs); a whole scalar space (a
+    one-field layout, see ``fields_element``) maps onto itself."""
+    if Vsub.num_sub_spaces == 0 and not Vsub.component():
+        import numpy as np
+
+        im = Vsub.dofmap.index_map
+        return Vsub, np.arange(im.size_local + im.num_ghosts, dtype=np.int32)
     out = Vsub.collapse()
     return out[0], out[1]
 

@@ -108,21 +108,12 @@ def test_toy_level_conserves_in_a_closed_domain():
     assert gel_before - probes.gel_average(p, forms)[0] > 0.05  # it did move
 
 
-def _dolfinx_09() -> bool:
-    import dolfinx
-
-    return not dolfinx.__version__.startswith("0.5")
-
-
-@pytest.mark.xfail(
-    _dolfinx_09(),
-    strict=True,
-    reason="known defect on dolfinx 0.9: a level whose one-copy space has a single component "
-    "(here the equilibrium solve's W1) cannot take space.sub(0) ('no subsystems'); the slab "
-    "spaces (q + 1 copies) work, as the other toy-level tests show",
-)
-def test_toy_level_runs_through_the_api():
-    s = gelfem.run(toy_scene(), overrides={"time.end": 3000.0, "time.dt_max": 400.0})
+# dG0: the slab space has a single component too (a scalar space on dolfinx >= 0.7, see
+# compat.fields_element); its first-order step control needs a looser tolerance to get there
+@pytest.mark.parametrize(("scheme", "tolerance"), [("dG0", 0.02), ("dG1", 1e-3)])
+def test_toy_level_runs_through_the_api(scheme, tolerance):
+    over = {"time.end": 3000.0, "time.dt_max": 400.0, "time.scheme": scheme, "time.tolerance": tolerance}
+    s = gelfem.run(toy_scene(), overrides=over)
     assert set(FIXED_KEYS) <= set(s)
     assert s["model"] == TOY.name and s["donnan_potential"] is None
     assert s["gel_center"]["X"] == pytest.approx(1.0, rel=1e-4)  # the new bath, steady

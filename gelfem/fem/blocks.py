@@ -152,10 +152,12 @@ class IonTransport(Block):
             return []
         from dolfinx import fem
 
+        from .. import compat
+
         bcs = []
         for j in range(copies):
             for f, value in zip(ion_fields(prob.scene), prob.parts[self.name]):
-                sub = space.sub(j * prob.nf + prob.layout.offset(f))
+                sub = compat.sub(space, j * prob.nf + prob.layout.offset(f))
                 bcs.append(fem.dirichletbc(value, prob.outer_dofs(sub), sub))
         return bcs
 
@@ -233,9 +235,11 @@ class Poisson(Block):
         from dolfinx import fem
         from petsc4py import PETSc
 
+        from .. import compat
+
         bcs = []
         for j in range(copies):
-            sub = space.sub(j * prob.nf + prob.layout.offset("phi"))
+            sub = compat.sub(space, j * prob.nf + prob.layout.offset("phi"))
             bcs.append(fem.dirichletbc(PETSc.ScalarType(0.0), prob.outer_dofs(sub), sub))
         return bcs
 

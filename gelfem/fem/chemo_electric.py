@@ -135,7 +135,7 @@ class Problem:
 
     def split(self, w: fem.Function, copy: int = 0) -> dict:
         """Field name -> UFL component(s) of temporal copy ``copy`` of a Function."""
-        return self.layout.split([w[copy * self.nf + k] for k in range(self.nf)])
+        return self.layout.split(compat.components(w)[copy * self.nf : (copy + 1) * self.nf])
 
     def pullback(self, U: dict) -> npp_forms.Pullback:
         """Pull-back of the transport terms (identity without a displacement field); made
@@ -196,8 +196,8 @@ def build(
     deg = scene.numerics.degree
     layout = Layout(tuple(f for b in level.blocks for f in b.fields(scene)))
     nf = layout.size
-    W1 = compat.function_space(mesh, compat.element("Lagrange", cell, deg, (nf,)))
-    W = compat.function_space(mesh, compat.element("Lagrange", cell, deg, (nf * (q + 1),)))
+    W1 = compat.function_space(mesh, compat.fields_element(cell, deg, nf))
+    W = compat.function_space(mesh, compat.fields_element(cell, deg, nf * (q + 1)))
     fixed = _dg0(mesh, smesh.cell_tags, scene.gel.fixed_charge / sc.concentration, 0.0)
     D_field = _dg0(mesh, smesh.cell_tags, 1.0, bath_mixing)
     parts = {b.name: b.setup(scene, mesh, sc) for b in level.blocks}
@@ -266,7 +266,7 @@ def donnan_guess(prob: Problem, salt: float, stretch: float = 1.0) -> None:
 def steady_residual(prob: Problem) -> ufl.Form:
     m = prob.measures()
     U = prob.split(prob.w1)
-    V = prob.layout.split(list(ufl.TestFunction(prob.W1)))
+    V = prob.layout.split(compat.components(ufl.TestFunction(prob.W1)))
     return m.scale * sum(b.steady(prob, U, V, m) for b in prob.level.blocks)
 
 
@@ -274,7 +274,7 @@ def slab_residual(prob: Problem, dt_const: fem.Constant, sources: Callable | Non
     m = prob.measures()
     q = prob.q
     Us = [prob.split(prob.w, j) for j in range(q + 1)]
-    Vt = list(ufl.TestFunction(prob.W))
+    Vt = compat.components(ufl.TestFunction(prob.W))
     Vs = [prob.layout.split(Vt[j * prob.nf : (j + 1) * prob.nf]) for j in range(q + 1)]
     old = prob.split(prob.w1)
     sl = slab(q)

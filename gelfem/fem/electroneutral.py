@@ -70,7 +70,8 @@ class GelProblem:
 
     def copy(self, U, j: int = 0) -> dict:
         """{field name: UFL component} of temporal copy j of a (slab or one-copy) function."""
-        return {n: U[j * self.nf + k] for k, n in enumerate(self.names)}
+        parts = compat.components(U)
+        return {n: parts[j * self.nf + k] for k, n in enumerate(self.names)}
 
 
 def field_names(scene, porous: bool) -> tuple[str, ...]:
@@ -102,8 +103,8 @@ def build(scene, smesh, porous: bool = False, carry_ions: bool = True) -> GelPro
     nf = len(names)
     cell = compat.cell_name(mesh)
     deg = scene.numerics.degree
-    W1 = compat.function_space(mesh, compat.element("Lagrange", cell, deg, (nf,)))
-    W = compat.function_space(mesh, compat.element("Lagrange", cell, deg, (nf * (q + 1),)))
+    W1 = compat.function_space(mesh, compat.fields_element(cell, deg, nf))
+    W = compat.function_space(mesh, compat.fields_element(cell, deg, nf * (q + 1)))
     fixed = fem.Constant(mesh, PETSc.ScalarType(scene.gel.fixed_charge / sc.concentration))
     cb = bath_concentrations(scene.species, scene.bath.salt_initial)
     bath_mu = [fem.Constant(mesh, PETSc.ScalarType(math.log(c / sc.concentration))) for c in cb]
@@ -147,7 +148,7 @@ def dirichlet(prob: GelProblem, space, copies: int) -> list:
     bcs = []
     for j in range(copies):
         for sp, mu in zip(prob.scene.species, prob.bath_mu):
-            sub = space.sub(j * prob.nf + ix[f"mu_{sp.name}"])
+            sub = compat.sub(space, j * prob.nf + ix[f"mu_{sp.name}"])
             bcs.append(fem.dirichletbc(mu, compat.locate_dofs_topological(sub, fdim, facets), sub))
     if prob.mech is not None:
         from . import porous_media

@@ -59,7 +59,7 @@ class GelFields:
         cell = compat.cell_name(mesh)
         self.prob, self.pressure_of = prob, pressure
         self.V = compat.function_space(mesh, compat.element("Lagrange", cell, 1))
-        self._sub = [compat.sub_space_collapse(prob.W1.sub(k)) for k in range(prob.nf)]
+        self._sub = [compat.sub_space_collapse(compat.sub(prob.W1, k)) for k in range(prob.nf)]
         self.c = [self._function(f"c_{sp.name} [mol/m^3]") for sp in prob.scene.species]
         self.psi = self._function("psi [V]")
         self.rho = self._function("charge density [C/m^3]")

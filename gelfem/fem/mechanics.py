@@ -127,7 +127,7 @@ def dirichlet(prob, space, copies: int) -> list:
     for j in range(copies):
         for facets, comps in groups:
             for i in comps:
-                sub = space.sub(j * prob.nf + prob.layout.offset("d") + i)
+                sub = compat.sub(space, j * prob.nf + prob.layout.offset("d") + i)
                 # on every rank, also with no local facets: locating dofs is collective
                 dofs = compat.locate_dofs_topological(sub, fdim, np.asarray(facets, np.int32))
                 bcs.append(fem.dirichletbc(zero, dofs, sub))

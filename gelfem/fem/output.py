@@ -51,7 +51,7 @@ class FieldWriter:
             self.extra = [self.u, self.c_fix]
             self._fix_forms = _fixed_charge_forms(prob, self.V)
         # map P1 output nodes to the solution's nodes (same mesh, P1 or P2 solution)
-        self._sub = [compat.sub_space_collapse(prob.W1.sub(k)) for k in range(prob.nf)]
+        self._sub = [compat.sub_space_collapse(compat.sub(prob.W1, k)) for k in range(prob.nf)]
         self.path = None if path is None else Path(path).resolve()
         self.file = self.pvd = None
         self._pvd_count = 0

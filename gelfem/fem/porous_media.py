@@ -129,7 +129,7 @@ def dirichlet(prob, space, copies: int) -> list:
     bcs = []
     for j in range(copies):
         for name, facets in groups:
-            sub = space.sub(j * prob.nf + ix[name])
+            sub = compat.sub(space, j * prob.nf + ix[name])
             dofs = compat.locate_dofs_topological(sub, fdim, np.asarray(facets, np.int32))
             bcs.append(fem.dirichletbc(zero, dofs, sub))
     return bcs

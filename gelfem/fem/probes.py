@@ -28,11 +28,13 @@ class NodeProbe:
         self.comm = comm
 
     def values(self, function, bs: int) -> np.ndarray:
-        if self.comm.rank == self.owner:
-            v = function.x.array.reshape(-1, bs)[self.index].copy()
-        else:
-            v = None
-        return self.comm.bcast(v, root=self.owner)
+        """The ``bs`` components at the node, on every rank (a buffer broadcast, no pickling)."""
+        arr = function.x.array.reshape(-1, bs)
+        if self.comm.size == 1:
+            return arr[self.index].copy()
+        v = arr[self.index].copy() if self.comm.rank == self.owner else np.empty(bs, arr.dtype)
+        self.comm.Bcast(v, root=self.owner)
+        return v
 
 
 def gel_forms(prob):
@@ -44,7 +46,8 @@ def gel_forms(prob):
         mesh, prob.smesh.cell_tags, prob.data, prob.scene.numerics.lumped, prob.scene.numerics.degree
     )
     gel = GROUPS["gel"]
-    cs = [npp_forms.concentration(prob.w1[a], prob.data.variable) for a in prob.species_columns]
+    w = compat.components(prob.w1)
+    cs = [npp_forms.concentration(w[a], prob.data.variable) for a in prob.species_columns]
     one = fem.Constant(mesh, 1.0)
     return {
         "gel": [compat.form(c * dxl(gel)) for c in cs],

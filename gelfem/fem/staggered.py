@@ -78,7 +78,7 @@ def _steps(prob: ChemoElectric, dt: float, steps: int):
     cell = compat.cell_name(mesh)
     deg = prob.scene.numerics.degree
     ns = prob.ns
-    Vc = compat.function_space(mesh, compat.element("Lagrange", cell, deg, (ns,)))
+    Vc = compat.function_space(mesh, compat.fields_element(cell, deg, ns))
     Vp = compat.function_space(mesh, compat.element("Lagrange", cell, deg))
     c, c_old, phi = fem.Function(Vc), fem.Function(Vc), fem.Function(Vp)
     dx, dxl, scale = npp_forms.measures(
@@ -87,26 +87,28 @@ def _steps(prob: ChemoElectric, dt: float, steps: int):
     grad = lambda f: prob.data.length * ufl.grad(f)  # noqa: E731
     var = prob.data.variable
     dtc = fem.Constant(mesh, PETSc.ScalarType(dt / prob.scales.time))
-    vc, vp = ufl.TestFunction(Vc), ufl.TestFunction(Vp)
-    cs_old = [npp_forms.concentration(c_old[a], var) for a in range(ns)]
+    vc, vp = compat.components(ufl.TestFunction(Vc)), ufl.TestFunction(Vp)
+    cu, cu_old = compat.components(c), compat.components(c_old)
+    cs_old = [npp_forms.concentration(cu_old[a], var) for a in range(ns)]
     r_p = scale * npp_forms.poisson(phi, cs_old, prob.fixed, vp, prob.data, dx, dxl)
     r_c = 0
     for a in range(ns):
-        ca = npp_forms.concentration(c[a], var)
+        ca = npp_forms.concentration(cu[a], var)
         r_c += (ca - cs_old[a]) * vc[a] * dxl
         r_c += (
             dtc
             * prob.data.D[a]
-            * ufl.inner(npp_forms.flux(c[a], phi, prob.data.z[a], var, grad), grad(vc[a]))
+            * ufl.inner(npp_forms.flux(cu[a], phi, prob.data.z[a], var, grad), grad(vc[a]))
             * dx
         )
     r_c = scale * r_c
     fdim = mesh.topology.dim - 1
     facets = prob.smesh.facet_tags.find(GROUPS["outer"])
     bc_p = [fem.dirichletbc(PETSc.ScalarType(0.0), compat.locate_dofs_topological(Vp, fdim, facets), Vp)]
+    subs = [compat.sub(Vc, a) for a in range(ns)]
     bc_c = [
-        fem.dirichletbc(prob.bc_values[a], compat.locate_dofs_topological(Vc.sub(a), fdim, facets), Vc.sub(a))
-        for a in range(ns)
+        fem.dirichletbc(prob.bc_values[a], compat.locate_dofs_topological(sub, fdim, facets), sub)
+        for a, sub in enumerate(subs)
     ]
     n = prob.scene.numerics
     sp = NewtonSolver(r_p, phi, bc_p, n.solver, n.newton_rtol, n.newton_atol, 10)
