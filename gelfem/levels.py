@@ -93,6 +93,7 @@ _LEVELS: dict[str, Level] = {}
 
 def _builtin() -> None:
     from .fem.blocks import IonTransport, NetworkMechanics, Poisson
+    from .fem.solvent import SolventFlow
     from .scene import check_charged_species, check_porous_media
 
     for level in (
@@ -115,8 +116,9 @@ def _builtin() -> None:
         Level(
             "chemo-electro-mechanical",
             "gel+bath",
-            (IonTransport(), Poisson(), NetworkMechanics()),
-            description="the chemo-electric level coupled to the gel's displacement",
+            (IonTransport(), Poisson(), NetworkMechanics(), SolventFlow()),
+            description="the chemo-electric level coupled to the gel's displacement (and, with "
+            "mechanics.solvent = \"darcy\", the solvent's permeation)",
         ),
         Level(
             "discrete-element",

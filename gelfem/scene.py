@@ -117,6 +117,10 @@ class Mechanics:
     # frictionless walls) or "clamped" (those faces glued)
     couple_ions: bool = True
     eigen_pressure: float = 0.0  # Pa, prescribed pressure (for verification with couple_ions = false)
+    # chemo-electro-mechanical level: "instant" (quasi-static, the solvent follows at once:
+    # trapped ions swell the gel at t = 0+) or "darcy" (the solvent permeates the gel with
+    # gel.permeability, fem.solvent.SolventFlow; the bath's solvent at rest)
+    solvent: str = "instant"
 
 
 @dataclass(frozen=True)
@@ -462,6 +466,10 @@ def check_charged_species(s: Scene) -> None:
     _bath_ions(s.species)
 
 
+SOLVENT_MODELS = ("instant", "darcy")
+DARCY_MODELS = ("chemo-electro-mechanical", "porous-media", "auto")
+
+
 def check_porous_media(s: Scene) -> None:
     """The porous-media level: symmetry planes hold the gel in place; free or walls."""
     g = s.geometry
@@ -617,6 +625,12 @@ def validate(s: Scene) -> Scene:
             )
 
     _choice("mechanics.boundary", s.mechanics.boundary, ("free", "walls", "clamped"))
+    _choice("mechanics.solvent", s.mechanics.solvent, SOLVENT_MODELS)
+    if s.mechanics.solvent == "darcy" and s.model not in DARCY_MODELS:
+        raise SceneError(
+            f"mechanics.solvent: \"darcy\" is for model = {' or '.join(DARCY_MODELS)}, "
+            f"got model = {s.model!r} (no deforming gel)"
+        )
     _within("mechanics.eigen_pressure", s.mechanics.eigen_pressure)
     if s.mechanics.eigen_pressure != 0.0 and s.mechanics.couple_ions:
         raise SceneError(

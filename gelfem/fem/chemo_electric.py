@@ -358,7 +358,17 @@ def slab_jump(prob: Problem, sl: Slab) -> float:
     start = sum(sl.start_values[j] * arr[:, j * nf + cols] for j in range(q + 1))
     old = prob.w1.x.array.reshape(-1, nf)[:n_own][:, cols]
     local = float(np.abs(start - old).max()) if n_own else 0.0
-    return prob.smesh.mesh.comm.allreduce(local, op=MPI.MAX)
+    comm = prob.smesh.mesh.comm
+    out = comm.allreduce(local, op=MPI.MAX)
+    if "m" in prob.layout:  # Darcy solvent: the swelling has its own pace (as porous-media:
+        # the displacement's jump relative to its largest value)
+        dc = np.arange(prob.layout.offset("d"), prob.layout.offset("d") + prob.nd)
+        d_start = sum(sl.start_values[j] * arr[:, j * nf + dc] for j in range(q + 1))
+        d_old = prob.w1.x.array.reshape(-1, nf)[:n_own][:, dc]
+        jd = comm.allreduce(float(np.abs(d_start - d_old).max()) if n_own else 0.0, op=MPI.MAX)
+        size = comm.allreduce(float(np.abs(d_old).max()) if n_own else 0.0, op=MPI.MAX)
+        out = max(out, jd / max(size, jd, 1e-12))
+    return out
 
 
 def march(

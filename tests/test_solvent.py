@@ -1,0 +1,294 @@
+"""The solvent (Darcy) block of the chemo-electro-mechanical level (``mechanics.solvent =
+"darcy"``) against independent results: the statistical swelling (hand-written stress balance)
+with the Donnan ions of the diluted charge, monotone swelling of the paper's 1D gel at a
+realistic permeability, the instant model's history at a very large one, Terzaghi
+consolidation with c_v = k M (M from an energy written in the tests), the porous-media level's
+history, conservation of ions in a closed domain, serial = 2 ranks."""
+
+import json
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+import swelling_reference as ref
+from conftest import run_cli, run_mpi
+from gelfem import scene as scn
+from gelfem.theory import donnan_state
+from gelfem.theory.swelling import BathIons, Material, prestretch
+from test_porous_media import energy_1d
+
+GEO = {"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "half", "growth": 1.3, "bulk_size": 2.5e-4}
+
+
+def scene_dict(**over):
+    d = {
+        "model": "chemo-electro-mechanical",
+        "geometry": dict(GEO),
+        "gel": {"permeability": 1e-14},
+        "bath": {"salt_initial": 2.0, "salt": 1.0},
+        "mechanics": {"solvent": "darcy"},
+        "time": {"end": 1e6, "scheme": "dG1", "tolerance": 1e-3, "dt_max": 2e5},
+        "output": {"xdmf": False, "png": False},
+    }
+    for k, v in over.items():
+        d.setdefault(k, {}).update(v)
+    return d
+
+
+def _toml(d: dict) -> str:
+    top = [f"{k} = {json.dumps(v)}" for k, v in d.items() if not isinstance(v, dict)]
+    tables = [
+        f"[{k}]\n" + "\n".join(f"{kk} = {json.dumps(vv)}" for kk, vv in v.items())
+        for k, v in d.items()
+        if isinstance(v, dict)
+    ]
+    return "\n".join(top) + "\n\n" + "\n\n".join(tables) + "\n"
+
+
+def run_scene(tmp_path, d, name, mpi=False):
+    f = tmp_path / f"{name}.toml"
+    f.write_text(_toml(d))
+    if mpi:
+        run_mpi(["-m", "gelfem.cli", "run", f, "--out", tmp_path / name])
+    else:
+        p = run_cli(["run", f, "--out", tmp_path / name])
+        assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-3000:]
+    out = tmp_path / name
+    rows = np.genfromtxt(out / "history.csv", delimiter=",", names=True)
+    return json.loads((out / "summary.json").read_text()), rows
+
+
+@pytest.fixture(scope="module")
+def paper_1d(tmp_path_factory):
+    """The paper's gel and bath in 1D (half), k = 1e-14, to 1e6 s."""
+    return run_scene(tmp_path_factory.mktemp("darcy"), scene_dict(), "paper")
+
+
+def test_steady_state_is_the_statistical_swelling(paper_1d):
+    s, _ = paper_1d
+    assert s["solvent"] == "darcy" and s["permeability"] == 1e-14
+    Q_ref, _ = ref.swelling("NaCl", 2.0, 1.0, 2.0, 1)  # hand-written balance, not gelfem's
+    assert s["statistical"]["swelling_ratio"] == pytest.approx(Q_ref, rel=1e-11)
+    # the instant model's transient test reaches 2.6e-7 (its bound 3e-6); measured 2.8e-7
+    assert s["swelling_ratio"] == pytest.approx(Q_ref, rel=3e-6)
+    c_gel, _ = ref.donnan("NaCl", 1.0, 2.0 / s["swelling_ratio"])
+    assert [s["gel_center"][n] for n in ("Na", "Cl")] == pytest.approx(c_gel, rel=3e-5)
+    assert s["fixed_charge_change"] < 1e-10
+
+
+def test_paper_gel_swells_monotonically_at_the_solvents_pace(paper_1d):
+    """No jump to 1.19 at t = 0+ (the instant model): the solvent takes ~1e4 s, the gel
+    swells monotonically to Q."""
+    s, rows = paper_1d
+    t, q = rows["t_s"], rows["swelling_ratio"]
+    Q = s["statistical"]["swelling_ratio"]
+    swell = Q - 1
+    assert swell > 0.04
+    assert s["swelling_monotone"] is True
+    assert np.diff(q).min() > -1e-4 * swell  # measured -3.5e-5 (late large slabs)
+    assert q.max() - Q < 1e-4 * swell  # measured 2.5e-5
+    assert q[t <= 1.0].max() < 1 + 0.05 * swell  # measured 2.5e-2: consolidation layer sqrt(c_v t)
+    half = np.interp(1 + swell / 2, q, t)
+    assert 1e3 < half < 1e5  # the poroelastic time H^2/(k M)
+
+
+def _cem(d, level=None, bath_mixing=1.0, closed=False):
+    """A chemo-electro-mechanical problem of the scene dict d, equilibrated at its initial bath."""
+    from gelfem.fem import chemo_electric as ce
+    from gelfem.fem.mesh import load_mesh
+
+    s = scn.parse(d)
+    p = ce.build(s, load_mesh(s), bath_mixing=bath_mixing, closed=closed, level=level)
+    ce.set_bath(p, s.bath.salt_initial)
+    ce.donnan_guess(p, s.bath.salt_initial)
+    sol = ce.equilibrium_solver(p)
+    assert sol.solve().converged
+    sol.destroy()
+    return p
+
+
+def _volume_ratio(p):
+    from mpi4py import MPI
+
+    from gelfem.fem import mechanics, npp_forms, probes
+
+    dx, _, _ = npp_forms.measures(p.smesh.mesh, p.smesh.cell_tags, p.data, True, 1)
+    f = mechanics.gel_forms(p, dx)
+    V0 = probes.integrate(f["volume0"], MPI.COMM_WORLD)
+    return lambda: probes.integrate(f["volume"], MPI.COMM_WORLD) / V0
+
+
+def _history(p, end, dt_max, tol, salt=1.0):
+    from gelfem.fem import chemo_electric as ce
+
+    ratio = _volume_ratio(p)
+    ce.set_bath(p, salt)
+    ce.replace_bath(p, p.scene.bath.salt_initial, salt)
+    return np.array([(st.t, ratio()) for st in ce.march(p, end, 1e-3, dt_max, tol, 4000)])
+
+
+def _gap(a, b, t_min):
+    """Largest relative gap of history b from a (interpolated in log t), for t >= t_min."""
+    m = b[:, 0] >= t_min
+    ai = np.interp(np.log(b[m, 0]), np.log(a[:, 0]), a[:, 1])
+    return float(np.max(np.abs(b[m, 1] - ai) / ai))
+
+
+def test_large_permeability_reproduces_the_instant_history():
+    """k = 1e-5 (poroelastic time ~1e-8 s): with the ions moving with the network, as in the
+    instant model, V/V0(t) is the instant model's. With the ions carried by the inflowing
+    solvent (the level as run) the gel takes up more ions and swells further (shown at
+    k = 1e-10, tau ~ 1 s: from k ~ 1e-9 on the streaming potential of the inflow, ~200 RT/F in
+    the first slab, stops Newton; see the README's known limits)."""
+    from gelfem import levels
+    from gelfem.fem.blocks import IonTransport, NetworkMechanics, Poisson
+    from gelfem.fem.solvent import SolventFlow
+
+    blocks = (IonTransport(), Poisson(), NetworkMechanics(), SolventFlow(carry_ions=False))
+    network = levels.Level("cem-ions-with-network", "gel+bath", blocks)
+    d = scene_dict(gel={"permeability": 1e-5})
+    a = _history(_cem(dict(d, mechanics={"solvent": "instant"})), 300.0, 50.0, 2e-4)
+    b = _history(_cem(d, level=network), 300.0, 50.0, 2e-4)
+    assert a[:, 1].max() > 1.15  # the instant jump
+    # the first slabs (1 ms) do not resolve tau: 3.2e-3 at the end of the first, 7.6e-5 of the
+    # second, 1.8e-6 of the third; from 10 ms on the histories agree to 4.4e-9
+    assert _gap(a, b, 1e-3) < 1e-2
+    assert _gap(a, b, 1e-2) < 5e-8
+    d = scene_dict(gel={"permeability": 1e-10})
+    slow = _history(_cem(d, level=network), 300.0, 50.0, 2e-4)
+    carried = _history(_cem(d), 300.0, 50.0, 2e-4)
+    assert carried[:, 1].max() > slow[:, 1].max() + 0.01  # measured 2.0e-2
+
+
+def test_consolidation_follows_terzaghi():
+    """Ions uncoupled (couple_ions = false), the osmotic pressure steps by 0.1 % at t = 0: the
+    1D gel (drained at its interface with the bath, impermeable and fixed on the symmetry
+    plane) settles as U(T) = 1 - sum 8/((2m+1)^2 pi^2) exp(-(2m+1)^2 pi^2 T/4), T = c_v t/H^2,
+    c_v = k M with M = W''(1) of the energy written in test_porous_media."""
+    from gelfem.fem import chemo_electric as ce
+    from gelfem.fem.probes import NodeProbe
+
+    H, k = 0.0025, 1e-14
+    pi0 = donnan_state((1, -1), (2.0, 2.0), 2.0).osmotic_pressure
+    pe = pi0 * 1.001
+    d = scene_dict(
+        geometry={"bulk_size": H / 100},
+        bath={"salt": 2.0},
+        mechanics={"couple_ions": False, "eigen_pressure": pi0},
+    )
+    p = _cem(d)  # the reference holds pi0
+    mat = Material.from_scene(p.scene)
+    l0 = prestretch(mat, 2.0, BathIons((1, -1), (2.0, 2.0), (2.0, 2.0)))
+    h = 1e-30
+
+    def dW(lam):  # complex step: exact to rounding
+        return energy_1d(lam + 1j * h, mat, l0).imag / h
+
+    assert dW(1.0) == pytest.approx(pi0, rel=1e-9)
+    M = (dW(1 + 1e-4) - dW(1 - 1e-4)) / 2e-4
+    tau = H**2 / (k * M)
+    settlement = (brentq(lambda x: dW(x) - pe, 0.99, 1.01, xtol=1e-16) - 1) * H
+    p.mech.eigen_pressure.value = pe / p.mech.p_ref  # the load at t = 0
+    top = NodeProbe(p.W1, [H])
+    col = p.layout.offset("d")
+    rows = [
+        (st.t, top.values(p.w1, p.nf)[col] * p.data.length)
+        for st in ce.march(p, 3 * tau, 1e-5 * tau, tau, 1e-3, 2000)
+    ]
+    t, u = np.array(rows).T
+    m = np.arange(400)
+    for T in (0.1, 0.5, 1.0, 2.0):
+        U = 1 - np.sum(8 / ((2 * m + 1) ** 2 * np.pi**2) * np.exp(-((2 * m + 1) ** 2) * np.pi**2 * T / 4))
+        got = np.interp(T * tau, t, u) / settlement
+        assert got == pytest.approx(U, rel=4e-3), T  # issue target 1 %; measured <= 3.8e-4
+
+
+def test_porous_media_level_gives_the_same_swelling_history():
+    """The paper's 1D gel at k = 1e-14: the Debye-resolved level (bath stirred, D x 1e4, as
+    the gel-only level's surface values assume) against the electroneutral porous-media level.
+    They differ by the double layer (Debye / gel ~ 3e-6) and the mesh."""
+    from gelfem.fem import electroneutral as en
+    from gelfem.fem import porous_media as pm
+    from gelfem.fem import probes
+    from gelfem.fem.gel_mesh import load_gel_mesh
+    from mpi4py import MPI
+
+    a = _history(_cem(scene_dict(), bath_mixing=1e4), 1e6, 2e5, 1e-3)
+    s = scn.parse(dict(scene_dict(), model="porous-media", mechanics={}))
+    g = en.build(s, load_gel_mesh(s), porous=True)
+    en.reference_state(g)
+    en.set_bath(g, 1.0)
+    dx, _, _ = en.measures(g)
+    f = pm.gel_forms(g, dx)
+    V0 = probes.integrate(f["volume0"], MPI.COMM_WORLD)
+    b = np.array(
+        [
+            (st.t, probes.integrate(f["volume"], MPI.COMM_WORLD) / V0)
+            for st in en.march(g, 1e6, 1e-3, 2e5, 1e-3, 4000)
+        ]
+    )
+    swell = a[-1, 1] - 1
+    m = b[:, 0] >= 1.0
+    ai = np.interp(np.log(b[m, 0]), np.log(a[:, 0]), a[:, 1])
+    gap = np.max(np.abs(b[m, 1] - ai)) / swell
+    assert gap < 1e-2, gap  # of the swelling Q - 1; measured 1.05e-3
+    assert a[-1, 1] == pytest.approx(b[-1, 1], rel=3e-6)  # measured 2.8e-7
+
+
+def test_closed_domain_conserves_ions():
+    """No bath values on `outer`: every species' amount J c over gel + bath is conserved while
+    the solvent flows into the gel and the ions move."""
+    import ufl
+    from mpi4py import MPI
+
+    from gelfem import compat
+    from gelfem.fem import chemo_electric as ce
+    from gelfem.fem import npp_forms, probes
+    from gelfem.geometry.box import GROUPS
+
+    p = _cem(scene_dict(gel={"permeability": 1e-12}), closed=True)
+    ce.set_bath(p, 1.0)  # the osmotic pressure's reference (no bath values on `outer`)
+    ce.replace_bath(p, 2.0, 1.0)
+    d = ufl.as_vector([p.w1[p.layout.offset("d")]])
+    J = ufl.det(ufl.Identity(1) + p.data.length * ufl.grad(d))
+    dx, dxl, _ = npp_forms.measures(p.smesh.mesh, p.smesh.cell_tags, p.data, True, 1)
+    cols = [p.layout.offset(f"ion_{n}") for n in ("Na", "Cl")]
+    total = [compat.form(J * ufl.exp(p.w1[c]) * dxl) for c in cols]
+    gel = [compat.form(J * ufl.exp(p.w1[c]) * dxl(GROUPS["gel"])) for c in cols]
+    ratio = _volume_ratio(p)
+
+    def amounts(forms):
+        return [probes.integrate(f, MPI.COMM_WORLD) for f in forms]
+
+    before, gel_before = amounts(total), amounts(gel)
+    for st in ce.march(p, 2000.0, 1e-3, 200.0, 2e-3, 400):
+        pass
+    after, gel_after = amounts(total), amounts(gel)
+    change = max(abs(x - y) / y for x, y in zip(after, before))
+    print("ion amounts, relative change:", change)
+    assert change < 6e-9  # measured 5.7e-10: the Newton stops over the slabs
+    assert abs(gel_after[1] - gel_before[1]) > 0.05 * gel_before[1]  # ions moved
+    assert abs(ratio() - 1) > 1e-2  # the solvent moved
+
+
+def test_instant_is_the_default_and_bad_solvent_is_named():
+    s = scn.parse(dict(scene_dict(), mechanics={}))
+    assert s.mechanics.solvent == "instant"
+    with pytest.raises(scn.SceneError, match="mechanics.solvent.*allowed: instant, darcy"):
+        scn.parse(scene_dict(mechanics={"solvent": "slow"}))
+    with pytest.raises(scn.SceneError, match="mechanics.solvent"):
+        scn.parse(dict(scene_dict(), model="chemo-electric"))
+
+
+@pytest.mark.mpi
+def test_serial_equals_two_ranks(tmp_path):
+    d = scene_dict(time={"end": 2000.0, "dt_max": 500.0, "tolerance": 1e-2})
+    ser, _ = run_scene(tmp_path, d, "ser")
+    par, _ = run_scene(tmp_path, d, "par", mpi=True)
+    assert par["steps"] == ser["steps"]
+    for key in ("swelling_ratio", "swelling_ratio_max", "max_displacement"):
+        assert par[key] == pytest.approx(ser[key], rel=1e-8), key
+    for n in ("Na", "Cl"):
+        assert par["gel_center"][n] == pytest.approx(ser["gel_center"][n], rel=1e-8)
+    assert par["solvent"] == "darcy"
