@@ -16,8 +16,12 @@
 # chemo-electro-mechanical model (demos/swelling.toml's scene), plus `swelling_err`: the
 # final V/V0 against the statistical theory, relative to its change (Q - 1), and the
 # fixed-charge conservation error. The 2D swelling row has no dG(2) reference (too slow).
+# Each swelling mesh also has a row with the solvent's permeation (`mechanics.solvent =
+# "darcy"`, k = 1e-14, to 1e6 s: the gel swells at the solvent's pace, ~1e4 s), run right after
+# the instant row (dG(1), tolerance 1e-2) so that both see the same machine load;
+# `vs_instant` is its wall time over the instant row's.
 #
-#     python demos/benchmark_chemo_electric.py [--quick] [--out out/benchmark]
+#     python demos/benchmark_chemo_electric.py [--quick] [--out out/benchmark] [--only-swelling]
 #     mpirun -n 2 python demos/benchmark_chemo_electric.py
 # Under CI=true (or --quick) only the 1D cases run.
 
@@ -48,21 +52,23 @@ def say(*a):
         print(*a, flush=True)
 
 
-def case(dim, growth, bulk, scheme, tol, end=3000.0, model="chemo-electric"):
+def case(dim, growth, bulk, scheme, tol, end=3000.0, model="chemo-electric", solvent="instant"):
     geo = (
         {"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "half"}
         if dim == 1
         else {"dim": 2, "bath": [0.015, 0.015], "gel": [0.005, 0.005], "symmetry": "quarter"}
     )
     geo.update(growth=growth, bulk_size=bulk)
-    return scn.parse(
-        {
-            "model": model,
-            "geometry": geo,
-            "time": {"end": end, "scheme": scheme, "tolerance": tol, "dt_max": 400.0},
-            "output": {"xdmf": False, "png": False},
-        }
-    )
+    d = {
+        "model": model,
+        "geometry": geo,
+        "time": {"end": end, "scheme": scheme, "tolerance": tol, "dt_max": 400.0},
+        "output": {"xdmf": False, "png": False},
+    }
+    if solvent == "darcy":  # to the steady state at the solvent's pace
+        d["mechanics"] = {"solvent": "darcy"}
+        d["time"].update(end=1e6, dt_max=2e5)
+    return scn.parse(d)
 
 
 def history(out: Path):
@@ -132,7 +138,9 @@ def measure(s, tag, out, ref_dir, t_steady, c_start, c_end) -> dict:
         row["trajectory_err"] = float(np.abs(c[late] - ref(np.log(t[late]))).max()) / (c_start - c_end)
     if s.model == "chemo-electro-mechanical":
         q, q_stat = summ["swelling_ratio"], summ["statistical"]["swelling_ratio"]
+        row["solvent"] = summ["solvent"]
         row["swelling_err"] = abs(q - q_stat) / (q_stat - 1)
+        row["swelling_max"] = summ["swelling_ratio_max"]
         row["fixed_charge_change"] = summ["fixed_charge_change"]
     say(" ".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}" for k, v in row.items()))
     return row
@@ -202,6 +210,7 @@ def main():
     ap.add_argument("--only2d", action="store_true", help="only the 2D meshes")
     ap.add_argument("--no-swelling", action="store_true", help="skip the mechanical model")
     ap.add_argument("--only-sweep", action="store_true", help="only the API/CLI sweep rows")
+    ap.add_argument("--only-swelling", action="store_true", help="only the swelling rows")
     args = ap.parse_args()
     quick = args.quick or bool(os.environ.get("CI"))
     out = Path(args.out)
@@ -213,19 +222,20 @@ def main():
     if args.only2d:
         meshes = [m for m in meshes if m[0] == 2]
     schemes = [("dG0", 2e-3), ("dG1", 2e-3), ("dG1", 1e-2)]
-    sweep = sweep_rows(out / "sweep")
-    if COMM.rank == 0:
-        out.mkdir(parents=True, exist_ok=True)
-        with open(out / f"api_sweep_np{COMM.size}.csv", "w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=list(sweep[0]))
-            w.writeheader()
-            w.writerows(sweep)
+    if not args.only_swelling:
+        sweep = sweep_rows(out / "sweep")
+        if COMM.rank == 0:
+            out.mkdir(parents=True, exist_ok=True)
+            with open(out / f"api_sweep_np{COMM.size}.csv", "w", newline="") as fh:
+                w = csv.DictWriter(fh, fieldnames=list(sweep[0]))
+                w.writeheader()
+                w.writerows(sweep)
     if args.only_sweep:
         return 0
     c_end = donnan_state((1, -1), (1.0, 1.0), 2.0).c_gel[1]
     c_start = donnan_state((1, -1), (2.0, 2.0), 2.0).c_gel[1]
     rows = []
-    for dim, growth, bulk in meshes:
+    for dim, growth, bulk in [] if args.only_swelling else meshes:
         tag = f"{dim}d_g{growth}_b{bulk:g}"
         ref_scene = case(dim, growth, bulk, "dG2", 2e-5 if dim == 1 else 1e-4)
         run(ref_scene, out / f"{tag}_ref")
@@ -246,6 +256,10 @@ def main():
             for scheme, tol in schemes if dim == 1 else [("dG1", 1e-2)]:
                 s = case(dim, growth, bulk, scheme, tol, model=model)
                 rows.append(measure(s, tag, out, ref_dir, t_steady, c_start, None))
+            # permeation, right after the instant dG(1) 1e-2 row (same machine load)
+            s = case(dim, growth, bulk, "dG1", 1e-2, model=model, solvent="darcy")
+            rows.append(measure(s, tag + "_darcy", out, None, t_steady, c_start, None))
+            rows[-1]["vs_instant"] = round(rows[-1]["transient_s"] / rows[-2]["transient_s"], 3)
     if COMM.rank == 0:
         out.mkdir(parents=True, exist_ok=True)
         f = out / f"chemo_electric_np{COMM.size}.csv"

@@ -13,7 +13,11 @@ from conftest import ROOT, run_cli, run_mpi
 
 DEMOS = ROOT / "demos"
 # CI=true: shorter runs of the long demos (dotted scene keys, as gelfem.run takes them)
-SHORT = {"fixed_domain.toml": {"time.end": 20.0}, "swelling.toml": {"time.end": 0.05}}
+SHORT = {
+    "fixed_domain.toml": {"time.end": 20.0},
+    "swelling.toml": {"time.end": 0.05},
+    "swelling_darcy.toml": {"time.end": 0.05},
+}
 RUN = "import json, sys, gelfem; gelfem.run(sys.argv[1], sys.argv[2], json.loads(sys.argv[3]))"
 
 
@@ -49,7 +53,14 @@ FIXED_KEYS = {
     "steps",
     "newton_iterations",
 }
-OWN_TESTS = {"statistical.toml", "fixed_domain_1d.toml", "fixed_domain.toml", "swelling.toml", "cube_de.toml"}
+OWN_TESTS = {
+    "statistical.toml",
+    "fixed_domain_1d.toml",
+    "fixed_domain.toml",
+    "swelling.toml",
+    "swelling_darcy.toml",
+    "cube_de.toml",
+}
 
 
 @pytest.mark.parametrize(
@@ -180,14 +191,38 @@ def test_fixed_domain_2d_two_ranks_adaptive(tmp_path):
     assert a["interface_potential"] == pytest.approx(b["interface_potential"], rel=1e-8)
 
 
-def test_swelling_demo(tmp_path):
-    """demos/swelling.toml: full run (~2 min) unless CI shortens it to the first 50 ms."""
+def test_swelling_demo_darcy(tmp_path):
+    """demos/swelling_darcy.toml (the paper's scene with permeation): full run to 1e6 s unless
+    CI shortens it to the first 50 ms. No jump: the gel swells at the solvent's pace."""
+    scene = DEMOS / "swelling_darcy.toml"
+    short = bool(_short(scene.name))
+    s = _run(scene, tmp_path / "out", overrides=_short(scene.name))
+    assert FIXED_KEYS <= set(s) and s["solvent"] == "darcy" and s["permeability"] == 1e-14
+    assert s["fixed_charge_change"] < 1e-10
+    Q = s["statistical"]["swelling_ratio"]
+    if short:  # 50 ms: the consolidation layer only (the instant model is at 1.34 by then)
+        assert 1.0 <= s["swelling_ratio_max"] < 1 + 0.05 * (Q - 1)
+    else:
+        assert s["swelling_monotone"] is True
+        assert s["swelling_ratio"] == pytest.approx(Q, rel=1e-4)
+        assert s["swelling_ratio_max"] - Q < 1e-3 * (Q - 1)
+        assert s["gel_center_fixed_charge"] == pytest.approx(2.0 / s["swelling_ratio"], rel=1e-4)
+    _check_outputs(tmp_path / "out", 2)
+    import xml.etree.ElementTree as ET
+
+    names = {a.get("Name") for a in ET.parse(tmp_path / "out" / "fields.xdmf").findall(".//Attribute")}
+    assert {"displacement [m]", "solvent potential [Pa]"} <= names
+
+
+def test_swelling_demo_instant_model(tmp_path):
+    """demos/swelling.toml (mechanics.solvent = "instant"): full run (~2 min) unless CI
+    shortens it to the first 50 ms. The trapped ions swell the gel at once."""
     scene = DEMOS / "swelling.toml"
     short = bool(_short(scene.name))
     s = _run(scene, tmp_path / "out", overrides=_short(scene.name))
     out = tmp_path / "out"
     assert FIXED_KEYS <= set(s) and s["mesh"]["h_min_over_debye"] <= 0.26
-    assert s["fixed_charge_change"] < 1e-10
+    assert s["fixed_charge_change"] < 1e-10 and s["solvent"] == "instant"
     assert s["swelling_ratio_max"] > 1.3  # trapped ions at t = 0+
     if short:
         assert s["swelling_ratio"] > s["statistical"]["swelling_ratio"]

@@ -272,7 +272,13 @@ def test_closed_domain_conserves_ions():
     assert abs(ratio() - 1) > 1e-2  # the solvent moved
 
 
-def test_instant_is_the_default_and_bad_solvent_is_named():
+def test_instant_is_the_default_and_bad_solvent_is_named(tmp_path):
+    f = tmp_path / "bad.toml"
+    f.write_text('model = "chemo-electro-mechanical"\n[mechanics]\nsolvent = "fast"\n')
+    p = run_cli(["run", f, "--out", tmp_path / "o"])
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    line = [x for x in p.stderr.splitlines() if "mechanics.solvent" in x]
+    assert len(line) == 1 and "allowed: instant, darcy" in line[0]
     s = scn.parse(dict(scene_dict(), mechanics={}))
     assert s.mechanics.solvent == "instant"
     with pytest.raises(scn.SceneError, match="mechanics.solvent.*allowed: instant, darcy"):

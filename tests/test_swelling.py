@@ -232,12 +232,17 @@ def _run(tmp_path, d, name):
 
 
 @pytest.mark.parametrize("salt", ["NaCl", "CaCl2"])
-def test_transient_1d_swells_to_equilibrium_and_conserves_fixed_charge(tmp_path, salt):
+def test_instant_model_1d_jumps_then_settles_at_equilibrium_and_conserves_fixed_charge(tmp_path, salt):
+    """mechanics.solvent = "instant" (the default): the solvent follows at once, so the ions
+    trapped at t = 0+ swell the gel to ~1.19 before they diffuse out (the solvent's pace:
+    tests/test_solvent.py)."""
     s = _run(tmp_path, _scene_dict(1, species=ref.species(salt)), "free")
+    assert s["solvent"] == "instant" and s["permeability"] is None
     Q_ref, _ = ref.swelling(salt, 2.0, 1.0, 2.0, 1)
     assert s["statistical"]["swelling_ratio"] == pytest.approx(Q_ref, rel=1e-11)
     assert s["swelling_ratio"] == pytest.approx(Q_ref, rel=TRANSIENT_TOL[salt])
     assert s["swelling_ratio_max"] > s["swelling_ratio"] + 0.1  # trapped ions at t = 0+
+    assert s["swelling_monotone"] is False
     assert s["fixed_charge_change"] < 1e-10
     names = [n for n, _ in ref.SALTS[salt][0]]
     c_gel, _ = ref.donnan(salt, 1.0, 2.0 / s["swelling_ratio"])

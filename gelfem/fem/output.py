@@ -50,6 +50,10 @@ class FieldWriter:
             self.c_fix.name = "c_A [mol/m^3]"
             self.extra = [self.u, self.c_fix]
             self._fix_forms = _fixed_charge_forms(prob, self.V)
+        if "m" in prob.layout:  # Darcy solvent: mu_w - mu_w,bath (Pa), 0 in the bath
+            self.mu_w = fem.Function(self.V)
+            self.mu_w.name = "solvent potential [Pa]"
+            self.extra.append(self.mu_w)
         # map P1 output nodes to the solution's nodes (same mesh, P1 or P2 solution)
         self._sub = [compat.sub_space_collapse(prob.W1.sub(k)) for k in range(prob.nf)]
         self.path = None if path is None else Path(path).resolve()
@@ -98,6 +102,8 @@ class FieldWriter:
             for i in range(prob.nd):
                 arr[:, i] = self._nodal("d", i) * prob.data.length
             self.c_fix.x.array[:] = _nodal_ratio(*self._fix_forms) * sc.concentration
+        if "m" in prob.layout:
+            self.mu_w.x.array[:] = self._nodal("m") * sc.pressure
 
     def write(self, t: float) -> None:
         self.update()
