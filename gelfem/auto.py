@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from .scene import ASK_ITEMS, SceneError, validate
+from .scene import ASK_ITEMS, DARCY_MODELS, SceneError, validate
 
 COST_ORDER = ("statistical", "electroneutral", "porous-media", "chemo-electric", "chemo-electro-mechanical")
 ANSWERS = {
@@ -116,6 +116,8 @@ def resolve(scene) -> tuple[object, dict | None]:
     if scene.model != "auto":
         return scene, None
     level, info = choose(scene)
+    if level not in DARCY_MODELS:  # mechanics.solvent = "darcy" means nothing without a gel's motion
+        scene = replace(scene, mechanics=replace(scene.mechanics, solvent="instant"))
     return validate(replace(scene, model=level)), info
 
 

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from . import levels
-from .scene import Scene, SceneError, override
+from .scene import DARCY_MODELS, Scene, SceneError, override
 
 LEVELS = (
     "statistical",
@@ -84,7 +84,10 @@ def level_overrides(scene: Scene, name: str) -> dict:
     if name == "discrete-element":
         bulk = g.bulk_size if g.bulk_size is not None else min(g.gel) / 25
         ov.update({"geometry.interface_size": bulk, "geometry.bulk_size": bulk, "geometry.cells": "quad"})
-    if name == "porous-media":
+    if scene.mechanics.solvent == "darcy" and name not in DARCY_MODELS:
+        ov["mechanics.solvent"] = "instant"  # a level without a deforming gel has no solvent
+    darcy = name == "chemo-electro-mechanical" and scene.mechanics.solvent == "darcy"
+    if name == "porous-media" or darcy:  # the solvent's pace
         half = min(g.gel) / 2
         M = 2 * scene.gel.shear_modulus * (1 - scene.gel.poisson_ratio) / (1 - 2 * scene.gel.poisson_ratio)
         end = max(scene.time.end, SOLVENT_TIMES * half**2 / (scene.gel.permeability * M))

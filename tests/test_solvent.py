@@ -298,3 +298,16 @@ def test_serial_equals_two_ranks(tmp_path):
     for n in ("Na", "Cl"):
         assert par["gel_center"][n] == pytest.approx(ser["gel_center"][n], rel=1e-8)
     assert par["solvent"] == "darcy"
+
+
+def test_compare_runs_the_other_levels_without_the_solvent():
+    """`gelfem compare` of a Darcy scene: the levels without a deforming gel run it instant
+    (no exit 2), the chemo-electro-mechanical level keeps Darcy and waits for the solvent."""
+    from conftest import ROOT
+    from gelfem import compare
+
+    s = scn.load(ROOT / "demos" / "swelling_darcy.toml")
+    for name in ("statistical", "electroneutral", "chemo-electric"):
+        assert compare._scene_for(s, name, quick=True).mechanics.solvent == "instant"
+    cem = compare._scene_for(s, "chemo-electro-mechanical", quick=True)
+    assert cem.mechanics.solvent == "darcy" and cem.time.end >= 1e6
