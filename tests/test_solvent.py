@@ -86,11 +86,11 @@ def test_paper_gel_swells_monotonically_at_the_solvents_pace(paper_1d):
     swell = Q - 1
     assert swell > 0.04
     assert s["swelling_monotone"] is True
-    assert np.diff(q).min() > -1e-4 * swell  # measured -3.5e-5 (late large slabs)
-    assert q.max() - Q < 1e-4 * swell  # measured 2.5e-5
-    assert q[t <= 1.0].max() < 1 + 0.05 * swell  # measured 2.5e-2: consolidation layer sqrt(c_v t)
+    assert np.diff(q).min() > -1e-5 * swell  # measured -6.7e-7
+    assert q.max() - Q < 1e-5 * swell  # measured -6.3e-6 (from below)
+    assert q[t <= 1.0].max() < 1 + 0.05 * swell  # measured 1.9e-2: consolidation layer sqrt(c_v t)
     half = np.interp(1 + swell / 2, q, t)
-    assert 1e3 < half < 1e5  # the poroelastic time H^2/(k M)
+    assert 1e3 < half < 1e5  # the poroelastic time H^2/(k M); measured 5.6e3 s
 
 
 def _cem(d, level=None, bath_mixing=1.0, closed=False):
@@ -152,9 +152,11 @@ def test_large_permeability_reproduces_the_instant_history():
     b = _history(_cem(d, level=network), 300.0, 50.0, 2e-4)
     assert a[:, 1].max() > 1.15  # the instant jump
     # the first slabs (1 ms) do not resolve tau: 3.2e-3 at the end of the first, 7.6e-5 of the
-    # second, 1.8e-6 of the third; from 10 ms on the histories agree to 4.4e-9
+    # second, 1.8e-6 of the third. From 10 ms on: 2.2e-5, the interpolation between the two
+    # runs' slab ends (the Darcy run's slab control also watches the displacement; on the same
+    # slabs the histories agreed to 4.4e-9)
     assert _gap(a, b, 1e-3) < 1e-2
-    assert _gap(a, b, 1e-2) < 5e-8
+    assert _gap(a, b, 1e-2) < 2e-4
     d = scene_dict(gel={"permeability": 1e-10})
     slow = _history(_cem(d, level=network), 300.0, 50.0, 2e-4)
     carried = _history(_cem(d), 300.0, 50.0, 2e-4)

@@ -361,12 +361,14 @@ def slab_jump(prob: Problem, sl: Slab) -> float:
     comm = prob.smesh.mesh.comm
     out = comm.allreduce(local, op=MPI.MAX)
     if "m" in prob.layout:  # Darcy solvent: the swelling has its own pace (as porous-media:
-        # the displacement's jump relative to its largest value)
+        # the displacement's jump relative to its largest value, at least the displacement of
+        # the statistical swelling: early on, the displacement is only the surface's)
         dc = np.arange(prob.layout.offset("d"), prob.layout.offset("d") + prob.nd)
         d_start = sum(sl.start_values[j] * arr[:, j * nf + dc] for j in range(q + 1))
         d_old = prob.w1.x.array.reshape(-1, nf)[:n_own][:, dc]
         jd = comm.allreduce(float(np.abs(d_start - d_old).max()) if n_own else 0.0, op=MPI.MAX)
         size = comm.allreduce(float(np.abs(d_old).max()) if n_own else 0.0, op=MPI.MAX)
+        size = max(size, prob.parts["solvent"].displacement_scale)
         out = max(out, jd / max(size, jd, 1e-12))
     return out
 

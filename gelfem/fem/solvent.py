@@ -37,6 +37,23 @@ from .outputs import Output
 class SolventData:
     permeability: float  # k~ = k p_ref / D_ref
     carry_ions: bool  # ions carried by the solvent (False: with the network, tests only)
+    displacement_scale: float  # nondimensional displacement of the statistical swelling
+
+
+def swelling_displacement(scene, length: float) -> float:
+    """|Q^(1/dim) - 1| times the gel's largest half-side, per ``length``: the scale the slab
+    control measures the displacement's jumps against (0 when there is no equilibrium or no
+    swelling, e.g. an eigen-pressure load without a salt change)."""
+    from ..theory.swelling import BathIons, Material, swelling_ratio
+
+    g = scene.geometry
+    try:
+        Q = swelling_ratio(
+            Material.from_scene(scene), scene.gel.fixed_charge, BathIons.from_scene(scene), dim=g.dim
+        )
+    except (ValueError, RuntimeError, ArithmeticError):
+        return 0.0
+    return abs(Q ** (1.0 / g.dim) - 1.0) * max(g.gel) / 2 / length if np.isfinite(Q) else 0.0
 
 
 def darcy(scene) -> bool:
@@ -57,7 +74,8 @@ class SolventFlow(Block):
     def setup(self, scene, mesh, scales):
         if not darcy(scene):
             return None
-        return SolventData(scene.gel.permeability * scales.pressure / scales.diffusivity, self.carry_ions)
+        k = scene.gel.permeability * scales.pressure / scales.diffusivity
+        return SolventData(k, self.carry_ions, swelling_displacement(scene, scales.length))
 
     def _terms(self, prob, U, V, m) -> tuple:
         """(transport terms: Darcy and ion convection, algebraic: pore pressure in the balance)
@@ -142,8 +160,8 @@ class SolventSummary(Output):
             out["permeability"] = s.gel.permeability
         q = run.column("swelling_ratio")
         if len(q) > 1:
-            # monotone up to the slabs' time error: measured dips of 3.5e-5 of the swelling at
-            # tolerance 1e-3, 1.8e-4 at 1e-2 (1D paper gel, late large slabs)
+            # monotone up to the slabs' time error: measured dips of 6.7e-7 of the swelling at
+            # tolerance 1e-3, 1.4e-5 at 1e-2 (1D paper gel)
             slack = 0.1 * s.time.tolerance * max(float(np.abs(q - 1).max()), 1e-300)
             out["swelling_monotone"] = bool(np.all(np.diff(q) >= -slack))
         return out
