@@ -132,6 +132,7 @@ class SolventFlow(Block):
         smesh = prob.smesh
         bath = smesh.cell_tags.find(GROUPS["bath"])
         tdim = smesh.mesh.topology.dim
+        smesh.mesh.topology.create_connectivity(tdim, tdim)  # dolfinx 0.9 asks for it (cells)
         bcs = []
         for j in range(copies):
             sub = space.sub(j * prob.nf + prob.layout.offset("m"))
