@@ -25,8 +25,8 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from . import levels
-from .scene import Scene, SceneError, override
+from . import levels, stop
+from .scene import DARCY_MODELS, Scene, SceneError, override
 
 LEVELS = (
     "statistical",
@@ -53,8 +53,10 @@ class LevelRun:
 
 def parse_levels(text: str | None) -> tuple[str, ...]:
     """The ``--levels`` list (default: all); SceneError naming ``--levels`` for unknown names."""
-    if not text:
+    if text is None:
         return LEVELS
+    if not text.strip():
+        raise SceneError(f"--levels: an empty list; allowed: {', '.join(LEVELS)} (comma-separated)")
     names = tuple(n.strip() for n in text.split(",") if n.strip())
     bad = [n for n in names if n not in LEVELS]
     if bad or not names:
@@ -84,7 +86,10 @@ def level_overrides(scene: Scene, name: str) -> dict:
     if name == "discrete-element":
         bulk = g.bulk_size if g.bulk_size is not None else min(g.gel) / 25
         ov.update({"geometry.interface_size": bulk, "geometry.bulk_size": bulk, "geometry.cells": "quad"})
-    if name == "porous-media":
+    if scene.mechanics.solvent == "darcy" and name not in DARCY_MODELS:
+        ov["mechanics.solvent"] = "instant"  # a level without a deforming gel has no solvent
+    darcy = name == "chemo-electro-mechanical" and scene.mechanics.solvent == "darcy"
+    if name == "porous-media" or darcy:  # the solvent's pace
         half = min(g.gel) / 2
         M = 2 * scene.gel.shear_modulus * (1 - scene.gel.poisson_ratio) / (1 - 2 * scene.gel.poisson_ratio)
         end = max(scene.time.end, SOLVENT_TIMES * half**2 / (scene.gel.permeability * M))
@@ -125,8 +130,8 @@ def run_levels(scene: Scene, out: Path, names, quick: bool = False, log=print) -
         except Exception as err:
             from .errors import is_run_failure
 
-            if not is_run_failure(err):
-                raise
+            if not is_run_failure(err) or isinstance(err, stop.Interrupted):
+                raise  # a bug, or a signal: it ends `gelfem compare`
             r.reason = f"run stopped: {err}"
             log(f"gelfem compare: {name} stopped ({err})")
         runs.append(r)

@@ -70,7 +70,8 @@ class GelProblem:
 
     def copy(self, U, j: int = 0) -> dict:
         """{field name: UFL component} of temporal copy j of a (slab or one-copy) function."""
-        return {n: U[j * self.nf + k] for k, n in enumerate(self.names)}
+        parts = compat.components(U)
+        return {n: parts[j * self.nf + k] for k, n in enumerate(self.names)}
 
 
 def field_names(scene, porous: bool) -> tuple[str, ...]:
@@ -102,8 +103,8 @@ def build(scene, smesh, porous: bool = False, carry_ions: bool = True) -> GelPro
     nf = len(names)
     cell = compat.cell_name(mesh)
     deg = scene.numerics.degree
-    W1 = compat.function_space(mesh, compat.element("Lagrange", cell, deg, (nf,)))
-    W = compat.function_space(mesh, compat.element("Lagrange", cell, deg, (nf * (q + 1),)))
+    W1 = compat.function_space(mesh, compat.fields_element(cell, deg, nf))
+    W = compat.function_space(mesh, compat.fields_element(cell, deg, nf * (q + 1)))
     fixed = fem.Constant(mesh, PETSc.ScalarType(scene.gel.fixed_charge / sc.concentration))
     cb = bath_concentrations(scene.species, scene.bath.salt_initial)
     bath_mu = [fem.Constant(mesh, PETSc.ScalarType(math.log(c / sc.concentration))) for c in cb]
@@ -147,7 +148,7 @@ def dirichlet(prob: GelProblem, space, copies: int) -> list:
     bcs = []
     for j in range(copies):
         for sp, mu in zip(prob.scene.species, prob.bath_mu):
-            sub = space.sub(j * prob.nf + ix[f"mu_{sp.name}"])
+            sub = compat.sub(space, j * prob.nf + ix[f"mu_{sp.name}"])
             bcs.append(fem.dirichletbc(mu, compat.locate_dofs_topological(sub, fdim, facets), sub))
     if prob.mech is not None:
         from . import porous_media
@@ -268,21 +269,28 @@ def march(
     max_slabs: int,
     fixed_dt: bool = False,
     reuse: bool = True,
+    start: tuple[float, float, int] | None = None,
+    fresh_every: int = 0,
 ):
     """Generator of accepted slabs from w1 at t = 0 to t_end (s); slab control as in
     ``chemo_electric.march`` (jump indicator, lengths dt0 2^k so that LU factorisations are
-    reused, halving on large jumps, quartering on Newton failure)."""
+    reused, halving on large jumps, quartering on Newton failure). ``start = (t, dt, n)``
+    continues a checkpointed run; ``fresh_every = k``: a fresh Jacobian after every k-th slab
+    (where checkpoints are written), so that a resumed run repeats the uninterrupted one."""
     sc = prob.scales
     sl = slab(prob.q)
     dt_const = fem.Constant(prob.smesh.mesh, PETSc.ScalarType(dt0 / sc.time))
     solver = slab_solver(prob, dt_const)
     solver.reuse = reuse
     prob.info["slab_dofs"] = prob.W.dofmap.index_map.size_global * prob.W.dofmap.index_map_bs
-    t, dt, n, last_dt, order = 0.0, dt0, 0, None, prob.q + 1
+    t, dt, n = start if start is not None else (0.0, dt0, 0)
+    last_dt, order = None, prob.q + 1
     try:
         while t < t_end * (1 - 1e-12) and n < max_slabs:
             step = min(dt, t_end - t)
             retries, lin, krylov = 0, 0, ()
+            if fresh_every and n % fresh_every == 0:
+                last_dt = None  # a checkpoint was written here: fresh Jacobian
             while True:
                 if step != last_dt:
                     solver.refresh()
@@ -321,10 +329,10 @@ def march(
             take_end(prob)
             t += step
             n += 1
-            yield SlabResult(t, step, res.iterations, lin, retries, min_concentration(prob), n, krylov=krylov)
             if not fixed_dt:
                 ideal = min(step * (tol / max(jump, 1e-300)) ** (1.0 / order), 2.0 * step, dt_max)
                 k = math.floor(math.log2(max(ideal, dt0) / dt0) + 1e-9)
                 dt = min(dt0 * 2.0**k, dt_max)
+            yield SlabResult(t, step, res.iterations, lin, retries, min_concentration(prob), n, dt, krylov)
     finally:
         solver.destroy()

@@ -55,14 +55,18 @@ def march(
     fixed_dt: bool = True,
     reuse: bool = True,
     solver: tuple | None = None,
+    start: tuple[float, float, int] | None = None,
 ) -> Iterator:
     """The staggered scheme as a stepper of the FE runner (``numerics.coupling =
     "staggered"``): equal backward-Euler steps of ``time.dt_initial`` (round(end/dt) of them,
-    at most max_slabs); a failed or non-finite step stops the run with SolverFailure."""
+    at most max_slabs); a failed or non-finite step stops the run with SolverFailure.
+    ``start = (t, dt, n)``: continue a checkpointed run after its step n (the state in w1;
+    every step starts Newton afresh, so the continuation repeats the uninterrupted run)."""
     from .chemo_electric import SlabResult, SolverFailure, min_concentration
 
     steps = max(1, min(max_slabs, int(round(t_end / dt0))))
-    for k, rho, ok, its, krylov in _steps(prob, dt0, steps):
+    first = 1 if start is None else start[2] + 1
+    for k, rho, ok, its, krylov in _steps(prob, dt0, steps, first):
         if not ok:
             raise SolverFailure(
                 f"staggered step {k} (t = {k * dt0:.6g} s, dt = {dt0:.3g} s) failed or overflowed "
@@ -70,15 +74,15 @@ def march(
                 f"charge-relaxation time {charge_relaxation_time(prob):.3g} s; use a smaller "
                 "time.dt_initial or numerics.coupling = \"monolithic\""
             )
-        yield SlabResult(k * dt0, dt0, its, its, 0, min_concentration(prob), k, krylov=krylov)
+        yield SlabResult(k * dt0, dt0, its, its, 0, min_concentration(prob), k, dt0, krylov)
 
 
-def _steps(prob: ChemoElectric, dt: float, steps: int):
+def _steps(prob: ChemoElectric, dt: float, steps: int, first: int = 1):
     mesh = prob.smesh.mesh
     cell = compat.cell_name(mesh)
     deg = prob.scene.numerics.degree
     ns = prob.ns
-    Vc = compat.function_space(mesh, compat.element("Lagrange", cell, deg, (ns,)))
+    Vc = compat.function_space(mesh, compat.fields_element(cell, deg, ns))
     Vp = compat.function_space(mesh, compat.element("Lagrange", cell, deg))
     c, c_old, phi = fem.Function(Vc), fem.Function(Vc), fem.Function(Vp)
     dx, dxl, scale = npp_forms.measures(
@@ -87,26 +91,28 @@ def _steps(prob: ChemoElectric, dt: float, steps: int):
     grad = lambda f: prob.data.length * ufl.grad(f)  # noqa: E731
     var = prob.data.variable
     dtc = fem.Constant(mesh, PETSc.ScalarType(dt / prob.scales.time))
-    vc, vp = ufl.TestFunction(Vc), ufl.TestFunction(Vp)
-    cs_old = [npp_forms.concentration(c_old[a], var) for a in range(ns)]
+    vc, vp = compat.components(ufl.TestFunction(Vc)), ufl.TestFunction(Vp)
+    cu, cu_old = compat.components(c), compat.components(c_old)
+    cs_old = [npp_forms.concentration(cu_old[a], var) for a in range(ns)]
     r_p = scale * npp_forms.poisson(phi, cs_old, prob.fixed, vp, prob.data, dx, dxl)
     r_c = 0
     for a in range(ns):
-        ca = npp_forms.concentration(c[a], var)
+        ca = npp_forms.concentration(cu[a], var)
         r_c += (ca - cs_old[a]) * vc[a] * dxl
         r_c += (
             dtc
             * prob.data.D[a]
-            * ufl.inner(npp_forms.flux(c[a], phi, prob.data.z[a], var, grad), grad(vc[a]))
+            * ufl.inner(npp_forms.flux(cu[a], phi, prob.data.z[a], var, grad), grad(vc[a]))
             * dx
         )
     r_c = scale * r_c
     fdim = mesh.topology.dim - 1
     facets = prob.smesh.facet_tags.find(GROUPS["outer"])
     bc_p = [fem.dirichletbc(PETSc.ScalarType(0.0), compat.locate_dofs_topological(Vp, fdim, facets), Vp)]
+    subs = [compat.sub(Vc, a) for a in range(ns)]
     bc_c = [
-        fem.dirichletbc(prob.bc_values[a], compat.locate_dofs_topological(Vc.sub(a), fdim, facets), Vc.sub(a))
-        for a in range(ns)
+        fem.dirichletbc(prob.bc_values[a], compat.locate_dofs_topological(sub, fdim, facets), sub)
+        for a, sub in enumerate(subs)
     ]
     n = prob.scene.numerics
     sp = NewtonSolver(r_p, phi, bc_p, n.solver, n.newton_rtol, n.newton_atol, 10)
@@ -116,7 +122,7 @@ def _steps(prob: ChemoElectric, dt: float, steps: int):
     c.x.array.reshape(-1, ns)[:] = src[:, cols]
     phi.x.array[:] = src[:, k_phi]
     try:
-        for k in range(1, steps + 1):
+        for k in range(first, steps + 1):
             c_old.x.array[:] = c.x.array
             rp = sp.solve()
             rc = sc.solve()
