@@ -96,7 +96,7 @@ def _numbers(a, b, where=""):
     out = []
     if isinstance(a, dict):
         for k in a:
-            if k not in ("wall_time", "timings"):  # seconds, not results
+            if k not in ("wall_time", "timings", "memory_peak"):  # seconds and bytes, not results
                 out += _numbers(a[k], b[k], f"{where}.{k}")
     elif isinstance(a, list):
         for i, (x, y) in enumerate(zip(a, b)):

@@ -324,7 +324,7 @@ def _numbers(a, b, where=""):
     out = []
     if isinstance(a, dict):
         for k in a:
-            if k not in ("wall_time", "timings"):  # seconds, not results
+            if k not in ("wall_time", "timings", "memory_peak"):  # seconds and bytes, not results
                 out += _numbers(a[k], b[k], f"{where}.{k}")
     elif isinstance(a, (int, float)) and not isinstance(a, bool):
         out.append((where, abs(a - b) / max(abs(a), 1e-300)))
