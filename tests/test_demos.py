@@ -15,8 +15,9 @@ DEMOS = ROOT / "demos"
 # CI=true: shorter runs of the long demos (dotted scene keys, as gelfem.run takes them)
 SHORT = {
     "fixed_domain.toml": {"time.end": 20.0},
-    "swelling.toml": {"time.end": 0.05},
-    "swelling_darcy.toml": {"time.end": 0.05},
+    # the first 50 ms on a coarser bulk mesh (Debye-resolved at the interface as in the file)
+    "swelling.toml": {"time.end": 0.05, "geometry.bulk_size": 1e-3, "geometry.growth": 1.6},
+    "swelling_darcy.toml": {"time.end": 0.05, "geometry.bulk_size": 1e-3, "geometry.growth": 1.6},
 }
 RUN = "import json, sys, gelfem; gelfem.run(sys.argv[1], sys.argv[2], json.loads(sys.argv[3]))"
 
@@ -34,6 +35,11 @@ def _run(scene: Path, out: Path, mpi: bool = False, overrides: dict | None = Non
         p = run_cli(["run", scene, "--out", out])
         assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-3000:]
     return json.loads((out / "summary.json").read_text())
+
+
+# serial = 2 ranks on the paper's 2D scene: under CI on a coarser bulk mesh (the same
+# Debye-resolved interface; ~3x fewer cells)
+COARSE_2D = {"geometry.bulk_size": 1e-3, "geometry.growth": 1.6} if os.environ.get("CI") else {}
 
 
 def _short(name: str) -> dict:
@@ -147,6 +153,7 @@ def test_fixed_domain_2d_two_ranks_short(tmp_path):
         "numerics.newton_stol": 1e-12,
         "numerics.newton_max_it": 40,
     }
+    over.update(COARSE_2D)
     scene = DEMOS / "fixed_domain.toml"
     a = _run(scene, tmp_path / "serial", overrides=over)
     b = _run(scene, tmp_path / "par", mpi=True, overrides=over)
@@ -180,7 +187,7 @@ def test_fixed_domain_2d_two_ranks_short(tmp_path):
 
 @pytest.mark.mpi
 def test_fixed_domain_2d_two_ranks_adaptive(tmp_path):
-    over = {"time.end": 20.0}
+    over = {"time.end": 20.0, **COARSE_2D}
     scene = DEMOS / "fixed_domain.toml"
     a = _run(scene, tmp_path / "serial", overrides=over)
     b = _run(scene, tmp_path / "par", mpi=True, overrides=over)
