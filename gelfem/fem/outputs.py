@@ -84,7 +84,6 @@ class RunContext:
     warnings: list = field(default_factory=list)
     resumed: object = None  # fem.checkpoint.Saved of a resumed run
     timings: dict = field(default_factory=lambda: {"mesh": 0.0, "setup": 0.0, "solve": 0.0, "output": 0.0})
-    _probed: dict | None = None  # probe values within one hook call (the state does not change there)
 
     @property
     def scene(self):
@@ -100,14 +99,9 @@ class RunContext:
 
     def at(self, where: str) -> dict:
         """Nodal values (numpy, one per component) of the state w1 at a probe, by field."""
-        if self._probed is not None and where in self._probed:
-            return self._probed[where]
         p = self.prob
         v = self.probes[where].values(p.w1, p.nf)
-        out = {name: p.layout.take(v, name) for name in p.layout.names}
-        if self._probed is not None:
-            self._probed[where] = out
-        return out
+        return {name: p.layout.take(v, name) for name in p.layout.names}
 
     def column(self, name: str) -> np.ndarray:
         k = self.header.index(name)
@@ -116,12 +110,8 @@ class RunContext:
     def call(self, hook: str, *args) -> None:
         t0 = time.perf_counter()
         hooks = reversed(self.hooks) if hook == "finish" else self.hooks
-        self._probed = {}
-        try:
-            for h in hooks:
-                getattr(h, hook)(self, *args)
-        finally:
-            self._probed = None
+        for h in hooks:
+            getattr(h, hook)(self, *args)
         self.timings["output"] += time.perf_counter() - t0
 
     def say(self, *args, file=sys.stdout) -> None:
