@@ -142,3 +142,26 @@ def test_iterative_equals_lu_2d_mechanical():
     it = run(scene_dict("chemo-electro-mechanical", "iterative", end=0.01, geo=GEO_2D))
     assert compared(it) == pytest.approx(compared(lu), rel=5e-10)
     assert it["linear_iterations_mean"] <= 40 and it["linear_iterations_max"] <= 60
+
+
+def test_mumps_options_of_the_scene_reach_the_factorisation():
+    """[numerics.petsc] mat_mumps_* options are read by PETSc at the first factorisation, after
+    the solver is built: they must still be set then (they were dropped before: the scene's
+    MUMPS settings, e.g. the ordering, were silently ignored)."""
+    import ufl
+    from dolfinx import fem, mesh
+    from mpi4py import MPI
+
+    from gelfem import compat
+    from gelfem.fem.newton import NewtonSolver
+
+    m = mesh.create_unit_interval(MPI.COMM_WORLD, 16)
+    V = compat.function_space(m, compat.element("Lagrange", compat.cell_name(m), 1))
+    u, v = fem.Function(V), ufl.TestFunction(V)
+    residual = (ufl.inner(ufl.grad(u), ufl.grad(v)) + (u + u**3 - 1.0) * v) * ufl.dx
+    s = NewtonSolver(residual, u, [], options={"mat_mumps_icntl_14": 55, "mat_mumps_icntl_7": 0})
+    assert s.solve().converged
+    factor = s.snes.getKSP().getPC().getFactorMatrix()
+    assert (factor.getMumpsIcntl(14), factor.getMumpsIcntl(7)) == (55, 0)
+    assert u.x.array.min() == pytest.approx(0.6823278038280193, rel=1e-8)  # u + u^3 = 1
+    s.destroy()

@@ -102,10 +102,9 @@ class NewtonSolver:
         ksp = self.snes.getKSP()
         ksp.setFromOptions()
         ksp.getPC().setFromOptions()
-        # a fieldsplit's sub-solvers read their options at set-up: kept until destroy()
-        self._options = list(opts) if split else []
-        for k in [] if split else opts:
-            del db[self.prefix + k]
+        # read again at set-up (a fieldsplit's sub-solvers, MUMPS's mat_mumps_* at the first
+        # factorisation): kept under this solver's own prefix until destroy()
+        self._options = list(opts)
         self._sets = fieldsplit.set_splits(ksp.getPC(), w.function_space, splits) if split else []
         # matrices approximating the potential's Schur complement (the last split)
         self._P_forms = [None if a is None else compat.form(a, jit) for a in schur] if split else []
