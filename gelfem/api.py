@@ -18,7 +18,7 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
-from . import levels
+from . import levels, threads
 from . import summary as summaries
 from .scene import Scene, load, override
 
@@ -103,6 +103,7 @@ def compute(
             flush=True,
         )
     level = levels.get(scene.model)
+    threads.one_per_rank(_comm())
     out = None if out is None else Path(out)
     runner = level.load_runner()
     kw = {"resume": True} if resume else {}
