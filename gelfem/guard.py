@@ -17,8 +17,10 @@ from .scene import SceneError
 BASE_BYTES = 250e6  # interpreter, dolfinx, PETSc, JIT: measured 180 MB for a 1D run
 # Measured peak memory per slab unknown with MUMPS LU (dG(1), P1, Debian 12): 2D quarter
 # 82k slab dofs 633 MB, 142k 994 MB (6 kB each above the base); 1D ~1 kB. In 3D the LU fill
-# grows like N^(4/3): scaled from the 2D value at 1e5 unknowns.
-BYTES_PER_SLAB_DOF = {1: 1.0e3, 2: 6.0e3, 3: 6.0e3}
+# grows like N^(4/3) (nested dissection; MUMPS here orders with PORD: Debian's MUMPS has no
+# METIS/SCOTCH): 3D eighth cube, Debye-graded (growth 3), 162k slab unknowns: 8.4 GB serial,
+# 52 kB each; 329k: killed at 17.6 GB on 2 ranks. 45 kB at 1e5, times (N/1e5)^(1/3).
+BYTES_PER_SLAB_DOF = {1: 1.0e3, 2: 6.0e3, 3: 4.5e4}
 # The gel-only levels (measured, dolfinx 0.5.2, MUMPS, 2D quarter, 1e4 cells, dG(1)):
 # electroneutral 61k slab dofs 490 MB, porous-media 122k 1.39 GB: 4 and 9.3 kB per slab
 # unknown, growing with the unknowns per node (6 and 12): BYTES_PER_SLAB_DOF scaled by

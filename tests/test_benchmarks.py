@@ -57,3 +57,20 @@ def test_chemo_electric_benchmark_writes_csv(tmp_path):
     reached = [r for r in rows if int(r["slabs"]) < 400]
     assert {r["scheme"] for r in reached} >= {"dG1"}
     assert all(float(r["donnan_err"]) < 1e-4 for r in reached)
+
+
+@pytest.mark.benchmark
+def test_scaling_benchmark_rows_agree_across_ranks(tmp_path):
+    """The scaling benchmark (--quick: 1D, 1 and 2 ranks, LU and iterative) writes its rows
+    and cost model; every row of one scene ends at the same gel-centre Na+ (the solvers and
+    the rank counts solve the same problem) and the Krylov counts do not grow with ranks."""
+    import json
+
+    _run("benchmark_scaling.py", tmp_path)
+    rows = list(csv.DictReader(open(tmp_path / "scaling.csv")))
+    assert {(r["solver"], r["ranks"]) for r in rows} == {(s, p) for s in ("lu", "iterative") for p in "12"}
+    na = [float(r["gel_center_Na"]) for r in rows]
+    assert max(na) == pytest.approx(min(na), rel=1e-9)
+    it = {r["ranks"]: float(r["krylov_mean"]) for r in rows if r["solver"] == "iterative"}
+    assert it["2"] <= 1.5 * it["1"]
+    json.loads((tmp_path / "cost_model.json").read_text())  # written (one size in --quick: no fit)
