@@ -165,3 +165,44 @@ def test_mumps_options_of_the_scene_reach_the_factorisation():
     assert (factor.getMumpsIcntl(14), factor.getMumpsIcntl(7)) == (55, 0)
     assert u.x.array.min() == pytest.approx(0.6823278038280193, rel=1e-8)  # u + u^3 = 1
     s.destroy()
+
+
+# a shortened 3D case: the eighth cube, Debye-resolved (h_min = Debye/4), with the Debye
+# length widened (permittivity x 1e4: 0.64 um) so that a 0.2 mm gel has few cells
+GEO_3D = {
+    "dim": 3,
+    "bath": [6e-4] * 3,
+    "gel": [2e-4] * 3,
+    "symmetry": "eighth",
+    "growth": 3.0,
+    "bulk_size": 5e-5,
+}
+
+
+def scene_3d(model, solver):
+    d = scene_dict(model, solver, end=0.004, geo=GEO_3D)
+    d["physics"] = {"permittivity_scaling": 1e4}
+    d["time"]["dt_initial"] = 1e-3
+    return d
+
+
+@pytest.mark.mpi
+@pytest.mark.parametrize(
+    "model,solver,rel",
+    # reached 3.6e-14 and 1.9e-13
+    [("chemo-electric", "iterative", 4e-13), ("chemo-electro-mechanical", "lu", 2e-12)],
+)
+def test_3d_debye_resolved_two_ranks_equal_serial_lu(tmp_path, model, solver, rel):
+    """The 3D eighth cube, a few slabs of the transient: serial LU against 2 ranks (the
+    chemo-electric level with the iterative solver, the mechanical one with LU)."""
+    serial = run(scene_3d(model, "lu"))
+    assert serial["mesh"]["h_min_over_debye"] == pytest.approx(0.25, rel=0.02)
+    assert serial["steps"] >= 4 and serial["final_time"] == pytest.approx(0.004)
+    f = tmp_path / "par.toml"
+    f.write_text(_toml(scene_3d(model, solver)))
+    run_mpi(["-m", "gelfem.cli", "run", f, "--out", tmp_path / "par"])
+    par = json.loads((tmp_path / "par" / "summary.json").read_text())
+    assert par["steps"] == serial["steps"]
+    assert compared(par) == pytest.approx(compared(serial), rel=rel)
+    # the ions are leaving the gel (0.004 s of a ~10 s transient)
+    assert serial["gel_mean"]["Na"] < 3.236
