@@ -102,7 +102,10 @@ def launch(series, ranks, d, threads, tmp: Path, i: int) -> dict:
     sf.write_text(json.dumps(d))
     env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
     for key in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"):
-        env.pop(key, None) if threads == "all" else env.__setitem__(key, "1")
+        if threads == "all":
+            env.pop(key, None)
+        else:
+            env[key] = "1"
     cmd = [sys.executable, str(HERE), "--worker", str(sf), str(rf)]
     if ranks > 1:
         cmd = ["mpirun", "--oversubscribe", "-n", str(ranks), *cmd]

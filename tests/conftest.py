@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gc
+import json
 import os
 import subprocess
 import sys
@@ -12,6 +13,33 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PYTHON = sys.executable
+
+
+def scene_toml(d: dict) -> str:
+    """A scene dict as TOML (the subset scenes use): top-level values, tables of scalars and
+    lists, and arrays of tables (a list of dicts: [[species]])."""
+
+    def table(head, v):
+        return f"{head}\n" + "\n".join(f"{kk} = {json.dumps(vv)}" for kk, vv in v.items())
+
+    def tables_of(v):
+        return isinstance(v, list) and bool(v) and all(isinstance(t, dict) for t in v)
+
+    top = [f"{k} = {json.dumps(v)}" for k, v in d.items() if not isinstance(v, dict) and not tables_of(v)]
+    tables = [table(f"[{k}]", v) for k, v in d.items() if isinstance(v, dict)]
+    tables += [table(f"[[{k}]]", t) for k, v in d.items() if tables_of(v) for t in v]
+    return "\n".join(top) + "\n\n" + "\n\n".join(tables) + "\n"
+
+
+def terzaghi_degree(T: float, terms: int = 400) -> float:
+    """Terzaghi's degree of consolidation U(T) of a layer drained on one face, T = c_v t / H^2
+    (the Fourier series, written here, not taken from gelfem)."""
+    import numpy as np
+
+    m = np.arange(terms)
+    return float(
+        1 - np.sum(8 / ((2 * m + 1) ** 2 * np.pi**2) * np.exp(-((2 * m + 1) ** 2) * np.pi**2 * T / 4))
+    )
 
 
 def pytest_addoption(parser):

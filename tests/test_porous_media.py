@@ -13,7 +13,7 @@ import pytest
 from scipy.optimize import brentq
 
 import swelling_reference as ref
-from conftest import run_cli, run_mpi
+from conftest import run_cli, run_mpi, terzaghi_degree
 from gelfem import scene as scn
 from gelfem.theory import donnan_state
 from gelfem.theory.swelling import BathIons, Material, prestretch
@@ -138,9 +138,8 @@ def test_consolidation_follows_terzaghi():
         for st in en.march(p, 3 * tau, 1e-5 * tau, tau, 1e-3, 2000)
     ]
     t, d = np.array(rows).T
-    m = np.arange(400)
     for T in (0.1, 0.5, 1.0, 2.0):
-        U = 1 - np.sum(8 / ((2 * m + 1) ** 2 * np.pi**2) * np.exp(-((2 * m + 1) ** 2) * np.pi**2 * T / 4))
+        U = terzaghi_degree(T)
         got = np.interp(T * tau, t, d) / settlement
         assert got == pytest.approx(U, rel=4e-3)  # issue target 1%; measured <= 3.8e-4
 

@@ -12,7 +12,7 @@ import pytest
 from scipy.optimize import brentq
 
 import swelling_reference as ref
-from conftest import run_cli, run_mpi
+from conftest import run_cli, run_mpi, scene_toml, terzaghi_degree
 from gelfem import scene as scn
 from gelfem.theory import donnan_state
 from gelfem.theory.swelling import BathIons, Material, prestretch
@@ -36,19 +36,9 @@ def scene_dict(**over):
     return d
 
 
-def _toml(d: dict) -> str:
-    top = [f"{k} = {json.dumps(v)}" for k, v in d.items() if not isinstance(v, dict)]
-    tables = [
-        f"[{k}]\n" + "\n".join(f"{kk} = {json.dumps(vv)}" for kk, vv in v.items())
-        for k, v in d.items()
-        if isinstance(v, dict)
-    ]
-    return "\n".join(top) + "\n\n" + "\n\n".join(tables) + "\n"
-
-
 def run_scene(tmp_path, d, name, mpi=False):
     f = tmp_path / f"{name}.toml"
-    f.write_text(_toml(d))
+    f.write_text(scene_toml(d))
     if mpi:
         run_mpi(["-m", "gelfem.cli", "run", f, "--out", tmp_path / name])
     else:
@@ -199,9 +189,8 @@ def test_consolidation_follows_terzaghi():
         for st in ce.march(p, 3 * tau, 1e-5 * tau, tau, 1e-3, 2000)
     ]
     t, u = np.array(rows).T
-    m = np.arange(400)
     for T in (0.1, 0.5, 1.0, 2.0):
-        U = 1 - np.sum(8 / ((2 * m + 1) ** 2 * np.pi**2) * np.exp(-((2 * m + 1) ** 2) * np.pi**2 * T / 4))
+        U = terzaghi_degree(T)
         got = np.interp(T * tau, t, u) / settlement
         assert got == pytest.approx(U, rel=4e-3), T  # issue target 1 %; measured <= 3.8e-4
 

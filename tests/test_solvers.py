@@ -8,7 +8,7 @@ import json
 
 import pytest
 
-from conftest import run_mpi
+from conftest import run_mpi, scene_toml
 from gelfem import scene as scn
 
 GEO_1D = {"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "half", "growth": 1.3, "bulk_size": 2.5e-4}
@@ -77,25 +77,12 @@ def test_iterative_equals_lu_2d(model):
     assert it["linear_iterations_mean"] <= 40 and it["linear_iterations_max"] <= 60
 
 
-def _toml(d: dict) -> str:
-    def val(v):
-        return json.dumps(v) if not isinstance(v, bool) else str(v).lower()
-
-    top = [f"{k} = {val(v)}" for k, v in d.items() if not isinstance(v, dict)]
-    tables = [
-        f"[{k}]\n" + "\n".join(f"{kk} = {val(vv)}" for kk, vv in v.items())
-        for k, v in d.items()
-        if isinstance(v, dict)
-    ]
-    return "\n".join(top) + "\n\n" + "\n\n".join(tables) + "\n"
-
-
 @pytest.mark.mpi
 @pytest.mark.parametrize("model", ["chemo-electric", "chemo-electro-mechanical"])
 def test_iterative_on_two_ranks_equals_serial_lu(tmp_path, model):
     lu = run(scene_dict(model, "lu", end=5.0))
     f = tmp_path / "it.toml"
-    f.write_text(_toml(scene_dict(model, "iterative", end=5.0)))
+    f.write_text(scene_toml(scene_dict(model, "iterative", end=5.0)))
     run_mpi(["-m", "gelfem.cli", "run", f, "--out", tmp_path / "par"])
     par = json.loads((tmp_path / "par" / "summary.json").read_text())
     assert compared(par) == pytest.approx(compared(lu), rel=1e-8)
@@ -124,7 +111,7 @@ def test_iterative_2d_on_two_ranks_equals_serial_lu(tmp_path):
     against 12.9 and 27 serially)."""
     lu = run(scene_dict("chemo-electric", "lu", end=0.01, geo=GEO_2D))
     f = tmp_path / "it.toml"
-    f.write_text(_toml(scene_dict("chemo-electric", "iterative", end=0.01, geo=GEO_2D)))
+    f.write_text(scene_toml(scene_dict("chemo-electric", "iterative", end=0.01, geo=GEO_2D)))
     run_mpi(["-m", "gelfem.cli", "run", f, "--out", tmp_path / "par"])
     par = json.loads((tmp_path / "par" / "summary.json").read_text())
     c = ["Na", "Cl"]
@@ -199,7 +186,7 @@ def test_3d_debye_resolved_two_ranks_equal_serial_lu(tmp_path, model, solver, re
     assert serial["mesh"]["h_min_over_debye"] == pytest.approx(0.25, rel=0.02)
     assert serial["steps"] >= 4 and serial["final_time"] == pytest.approx(0.004)
     f = tmp_path / "par.toml"
-    f.write_text(_toml(scene_3d(model, solver)))
+    f.write_text(scene_toml(scene_3d(model, solver)))
     run_mpi(["-m", "gelfem.cli", "run", f, "--out", tmp_path / "par"])
     par = json.loads((tmp_path / "par" / "summary.json").read_text())
     assert par["steps"] == serial["steps"]

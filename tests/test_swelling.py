@@ -11,7 +11,7 @@ import pytest
 from scipy.optimize import brentq
 
 import swelling_reference as ref
-from conftest import run_cli, run_mpi
+from conftest import run_cli, run_mpi, scene_toml
 from gelfem import scene as scn
 from gelfem.theory.swelling import BathIons, Material, prestretch
 
@@ -192,22 +192,9 @@ def test_mechanics_block_converges_at_rate_two():
     assert rate == pytest.approx(2.0, abs=0.1), (rate, errors)
 
 
-def _toml(d: dict) -> str:
-    """The small TOML subset of scenes: top-level strings, tables of scalars and lists, and
-    arrays of tables ([[species]])."""
-
-    def table(head, v):
-        return f"{head}\n" + "\n".join(f"{kk} = {json.dumps(vv)}" for kk, vv in v.items())
-
-    top = [f"{k} = {json.dumps(v)}" for k, v in d.items() if not isinstance(v, (dict, list))]
-    tables = [table(f"[{k}]", v) for k, v in d.items() if isinstance(v, dict)]
-    tables += [table(f"[[{k}]]", t) for k, v in d.items() if isinstance(v, list) for t in v]
-    return "\n".join(top) + "\n\n" + "\n\n".join(tables) + "\n"
-
-
 def _write(tmp_path, s_dict, name="s.toml"):
     f = tmp_path / name
-    f.write_text(_toml(s_dict))
+    f.write_text(scene_toml(s_dict))
     return f
 
 
