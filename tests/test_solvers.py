@@ -59,21 +59,34 @@ def test_iterative_equals_lu_1d(model):
     assert it["memory_peak"]["max"] >= it["memory_peak"]["rank0"] > 1e7
 
 
-@pytest.mark.parametrize("model", ["chemo-electric"])
-def test_iterative_equals_lu_2d(model):
-    lu = run(scene_dict(model, "lu", end=0.01, geo=GEO_2D))
-    it = run(scene_dict(model, "iterative", end=0.01, geo=GEO_2D))
+# the same slab systems for both solvers: equal slabs (adaptive slabs follow the iterates, so
+# two solvers that stop Newton at slightly different iterates choose different slabs; that,
+# not the linear solver, was the 4e-7 of the potentials measured with adaptive slabs) and
+# converged Newton (the stops the runner recommends for the Debye-layer rows)
+SAME_SLABS_2D = {
+    "time": {"adaptive": False, "dt_initial": 0.002},
+    "numerics": {"newton_atol": 1e-14, "newton_rtol": 1e-12, "newton_stol": 1e-12, "newton_max_it": 40},
+}
+
+
+def same_slabs(d):
+    for k, v in SAME_SLABS_2D.items():
+        d[k] = {**d[k], **v}
+    return d
+
+
+def test_iterative_equals_lu_2d():
+    lu = run(same_slabs(scene_dict("chemo-electric", "lu", end=0.01, geo=GEO_2D)))
+    it = run(same_slabs(scene_dict("chemo-electric", "iterative", end=0.01, geo=GEO_2D)))
     assert it["mesh"]["h_min_over_debye"] == pytest.approx(0.25, rel=0.02)
     c = ["Na", "Cl"]
     # concentrations: reached 1e-15
     assert [it["gel_center"][k] for k in c] == pytest.approx([lu["gel_center"][k] for k in c], rel=1e-13)
-    # potentials: reached 2.0e-7 (gel centre) and 3.8e-7 (interface), whatever the Krylov
-    # tolerance (1e-8 or 1e-12): the two Newton runs stop at different iterates (68 against
-    # 59 Newton steps; the iterative solver's Newton norm weighs the Debye-layer rows by the
-    # row scaling, LU's does not), not the 1e-8 the issue asks for
+    # potentials: reached 1.6e-10 (gel centre) and 3.0e-10 (interface); with the default
+    # Newton stops 1.3e-8 / 2.4e-8, with adaptive slabs as well 2e-7 / 4e-7
     pots = ["donnan_potential", "interface_potential"]
-    assert [it[k] for k in pots] == pytest.approx([lu[k] for k in pots], rel=4e-6)
-    # measured: mean 12.9, max 27 Krylov iterations per Newton step
+    assert [it[k] for k in pots] == pytest.approx([lu[k] for k in pots], rel=3e-9)
+    # measured: mean 12.6 Krylov iterations per Newton step
     assert it["linear_iterations_mean"] <= 40 and it["linear_iterations_max"] <= 60
 
 
@@ -106,18 +119,17 @@ def test_krylov_iterations_bounded_under_bulk_refinement():
 
 @pytest.mark.mpi
 def test_iterative_2d_on_two_ranks_equals_serial_lu(tmp_path):
-    """The small 2D quarter: 2-rank iterative against serial LU (measured: concentrations
-    1e-15, potentials 2.0e-7 / 3.8e-7 as serially; Krylov mean 13.2, max 27 on 2 ranks
-    against 12.9 and 27 serially)."""
-    lu = run(scene_dict("chemo-electric", "lu", end=0.01, geo=GEO_2D))
+    """The small 2D quarter on the same slabs: 2-rank iterative against serial LU."""
+    lu = run(same_slabs(scene_dict("chemo-electric", "lu", end=0.01, geo=GEO_2D)))
     f = tmp_path / "it.toml"
-    f.write_text(scene_toml(scene_dict("chemo-electric", "iterative", end=0.01, geo=GEO_2D)))
+    f.write_text(scene_toml(same_slabs(scene_dict("chemo-electric", "iterative", end=0.01, geo=GEO_2D))))
     run_mpi(["-m", "gelfem.cli", "run", f, "--out", tmp_path / "par"])
     par = json.loads((tmp_path / "par" / "summary.json").read_text())
     c = ["Na", "Cl"]
     assert [par["gel_center"][k] for k in c] == pytest.approx([lu["gel_center"][k] for k in c], rel=1e-13)
     pots = ["donnan_potential", "interface_potential"]
-    assert [par[k] for k in pots] == pytest.approx([lu[k] for k in pots], rel=4e-6)
+    print("2 ranks iterative vs serial LU:", [abs(par[k] / lu[k] - 1) for k in pots], par["linear_iterations_mean"])
+    assert [par[k] for k in pots] == pytest.approx([lu[k] for k in pots], rel=3e-9)
     assert par["linear_iterations_mean"] <= 40 and par["linear_iterations_max"] <= 60
 
 
