@@ -128,7 +128,6 @@ def test_iterative_2d_on_two_ranks_equals_serial_lu(tmp_path):
     c = ["Na", "Cl"]
     assert [par["gel_center"][k] for k in c] == pytest.approx([lu["gel_center"][k] for k in c], rel=1e-13)
     pots = ["donnan_potential", "interface_potential"]
-    print("2 ranks iterative vs serial LU:", [abs(par[k] / lu[k] - 1) for k in pots], par["linear_iterations_mean"])
     assert [par[k] for k in pots] == pytest.approx([lu[k] for k in pots], rel=3e-9)
     assert par["linear_iterations_mean"] <= 40 and par["linear_iterations_max"] <= 60
 
