@@ -87,6 +87,8 @@ def _start(args, comm, command: str):
         return original, scene, choice, guard.preflight(scene, command)
 
     args.original, scene, args.choice, est = agree(comm, local)
+    if command in ("run", "check"):
+        agree(comm, lambda: guard.check_petsc_options(scene, None if isinstance(comm, _Serial) else comm))
     return scene, est
 
 

@@ -225,11 +225,13 @@ def check_mesh_file(scene) -> MeshFileInfo:
 
 
 # ---------------------------------------------------------------- PETSc options
-def check_petsc_options(scene) -> None:
+def check_petsc_options(scene, comm=None) -> None:
     """Set the scene's [numerics.petsc] options, over the solver's defaults, on a throwaway
-    SNES whose KSP is set up on a 2x2 matrix, and let PETSc judge them (types, solver
-    packages, numbers); an option PETSc rejects is named (exit 2) before any mesh is built.
-    (Option names PETSc does not know are ignored by PETSc, and so here.)"""
+    SNES whose KSP solves a small 1D Laplacian distributed like the run (``comm``, an mpi4py
+    communicator; collective), and let PETSc judge them (types, solver packages, numbers,
+    what a factorisation accepts only in parallel, such as MUMPS's parallel analysis without
+    a parallel ordering library); an option PETSc rejects is named (exit 2) before any mesh
+    is built. (Option names PETSc does not know are ignored by PETSc, and so here.)"""
     opts = dict(scene.numerics.petsc)
     if not opts or not finite_element(scene):
         return
@@ -237,26 +239,36 @@ def check_petsc_options(scene) -> None:
 
     from .fem.newton import DEFAULTS_ITERATIVE, DEFAULTS_LU
 
+    comm = PETSc.COMM_SELF if comm is None else PETSc.Comm(comm)
     defaults = dict(DEFAULTS_LU if scene.numerics.solver == "lu" else DEFAULTS_ITERATIVE)
-    err = _trial(PETSc, {**defaults, **opts})
+    err = _trial(PETSc, comm, {**defaults, **opts})
     if err is None:
         return
-    bad = next((k for k in opts if _trial(PETSc, {**defaults, k: opts[k]}) is not None), None)
+    bad = next((k for k in opts if _trial(PETSc, comm, {**defaults, k: opts[k]}) is not None), None)
     bad = bad or next(iter(opts))
-    raise SceneError(f"numerics.petsc.{bad}: PETSc rejects {opts[bad]!r} ({_petsc_text(err)})")
+    raise SceneError(f"numerics.petsc.{bad}: PETSc rejects {opts[bad]!r} ({err})")
 
 
-def _trial(PETSc, options: dict):
-    """The PETSc error of a solver set up with ``options`` (None if it sets up)."""
+TRIAL_ROWS = 64  # per rank: below ~50 unknowns MUMPS analyses sequentially whatever ICNTL(28)
+
+
+def _trial(PETSc, comm, options: dict) -> str | None:
+    """Why a solver with ``options`` cannot set up and solve the trial system on ``comm``
+    (None if it can); the same answer on every rank."""
     db = PETSc.Options()
     prefix = "gelfem_check_"
     for k, v in options.items():
         db[prefix + k] = v
-    snes = PETSc.SNES().create(PETSc.COMM_SELF)
-    A = PETSc.Mat().createAIJ([2, 2], nnz=1, comm=PETSc.COMM_SELF)
+    snes = PETSc.SNES().create(comm)
+    A = PETSc.Mat().createAIJ(((TRIAL_ROWS, None), (TRIAL_ROWS, None)), nnz=3, comm=comm)
+    x = b = None
+    err = None
     try:
-        A.setValue(0, 0, 1.0)
-        A.setValue(1, 1, 1.0)
+        lo, hi = A.getOwnershipRange()
+        n = A.getSize()[0]
+        for i in range(lo, hi):
+            cols = [j for j in (i - 1, i, i + 1) if 0 <= j < n]
+            A.setValues([i], cols, [2.0 if j == i else -1.0 for j in cols])
         A.assemble()
         snes.setOptionsPrefix(prefix)
         snes.setFromOptions()
@@ -264,14 +276,23 @@ def _trial(PETSc, options: dict):
         ksp.setOperators(A)
         ksp.setFromOptions()
         ksp.setUp()
-        return None
-    except PETSc.Error as err:
-        return err
+        b, x = A.createVecs()
+        b.set(1.0)
+        ksp.solve(b, x)
+        if ksp.getConvergedReason() == PETSc.KSP.ConvergedReason.DIVERGED_PCSETUP_FAILED:
+            err = "the preconditioner's set-up failed on a trial system"
+    except PETSc.Error as e:
+        err = _petsc_text(e)
     finally:
-        snes.destroy()
-        A.destroy()
+        for obj in (snes, A, x, b):
+            if obj is not None:
+                obj.destroy()
         for k in options:
             db.delValue(prefix + k)
+    if comm.getSize() > 1:
+        errs = comm.tompi4py().allgather(err)
+        err = next((e for e in errs if e), None)
+    return err
 
 
 def _petsc_text(err) -> str:
@@ -306,13 +327,13 @@ def check_equilibrium(scene) -> None:
 
 # ---------------------------------------------------------------- all of it
 def preflight(scene, command: str) -> SizeEstimate | None:
-    """Everything that would stop ``command`` ("run", "mesh", "check") at its start."""
+    """Everything that would stop ``command`` ("run", "mesh", "check") at its start, but the
+    collective PETSc option check (:func:`check_petsc_options`, after every rank passed this)."""
     info = None
     if scene.geometry.mesh is not None and scene.model != "statistical":
         info = check_mesh_file(scene)
     if command in ("run", "check"):
         check_equilibrium(scene)
-        check_petsc_options(scene)
     est = estimate(scene, *((info.cells, info.nodes) if info else ()))
     gel_only = _level(scene).domain == "gel" and not _level(scene).serial
     if command == "mesh" and (est is None or (gel_only and info is None)):

@@ -321,3 +321,27 @@ def test_gel_only_levels_and_de_refuse_too_large(level, tmp_path):
         line = one_error_line(err)
         assert rc == 2 and "geometry.bulk_size" in line and "memory" in line, (cmd, line)
     assert not (tmp_path / "m.msh").exists() and not (tmp_path / "o" / "summary.json").exists()
+
+
+@pytest.mark.mpi
+def test_petsc_option_rejected_only_in_parallel_is_named(tmp_path):
+    """MUMPS's parallel analysis (mat_mumps_icntl_28 = 2) needs PT-SCOTCH or ParMETIS, which
+    Debian 12's MUMPS lacks: a serial trial accepts the option, the run then failed under
+    mpirun with exit 3 ("initial equilibrium did not converge") without naming it. The option
+    check runs on the run's ranks: exit 2 naming the option, or (a MUMPS with a parallel
+    ordering) the run goes through; never exit 3."""
+    import subprocess
+
+    from conftest import PYTHON, mpi_env
+
+    f = tmp_path / "s.toml"
+    f.write_text(_with(_fe("end = 3000.0", "end = 1.0"), "numerics.petsc", "mat_mumps_icntl_28 = 2"))
+    cmd = ["mpirun", "-n", "2", "--oversubscribe", PYTHON, "-m", "gelfem.cli"]
+    cmd += ["run", f, "--out", tmp_path / "o"]
+    p = subprocess.run(list(map(str, cmd)), capture_output=True, text=True, timeout=600, env=mpi_env())
+    if p.returncode == 0:
+        assert json.loads((tmp_path / "o" / "summary.json").read_text())["status"] == "complete"
+        return
+    errors = [ln for ln in p.stderr.splitlines() if ln.startswith("gelfem: error: ")]
+    assert p.returncode == 2 and len(errors) == 1, (p.returncode, p.stdout[-2000:], p.stderr[-2000:])
+    assert "numerics.petsc.mat_mumps_icntl_28" in errors[0] and "Traceback" not in p.stderr
