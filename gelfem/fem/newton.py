@@ -83,6 +83,7 @@ class NewtonSolver:
         self.A = fem.petsc.create_matrix(self.J)
         self.b = fem.petsc.create_vector(self.F)
         self.x = compat.petsc_vec(w)
+        self._bc_gap = self.b.duplicate()
         comm = w.function_space.mesh.comm
         self.prefix = f"gelfem_{next(_COUNTER)}_"
         split = solver == "iterative" and bool(splits)
@@ -132,9 +133,10 @@ class NewtonSolver:
         with b.localForm() as loc:
             loc.set(0.0)
         fem.petsc.assemble_vector(b, self.F)
-        # self.x holds x with updated ghosts (x itself may be an SNES work vector whose
-        # ghosts are stale: lifting with it is wrong in parallel)
-        fem.petsc.apply_lifting(b, [self.J], [self.bcs], [self.x], -1.0)
+        if self._off_bc():
+            # self.x holds x with updated ghosts (x itself may be an SNES work vector whose
+            # ghosts are stale: lifting with it is wrong in parallel)
+            fem.petsc.apply_lifting(b, [self.J], [self.bcs], [self.x], -1.0)
         compat.ghost_update_reverse_add(b)
         fem.petsc.set_bc(b, self.bcs, self.x, -1.0)
         if self.row_scale is not None:
@@ -143,6 +145,19 @@ class NewtonSolver:
             # outside the domain (J <= 0, overflow): a huge residual makes a backtracking
             # line search shorten the step; plain Newton stops with a clear divergence
             b.set(1e30)
+
+    def _off_bc(self) -> bool:
+        """Whether x differs from the Dirichlet values anywhere (collective). The lifting
+        b -= J (g - x) is zero where it does not, yet it costs element Jacobians on every cell
+        with a constrained dof: with the solvent block that is the whole bath (measured: 49 ms
+        per residual against 12 ms for the residual itself, 2D swelling with Darcy flow).
+        After the first Newton step x meets g exactly (identity rows), so only that one lifts."""
+        if not self.bcs:
+            return False
+        z = self._bc_gap
+        z.set(0.0)
+        fem.petsc.set_bc(z, self.bcs, self.x, 1.0)  # z = g - x on the constrained dofs
+        return z.norm(PETSc.NormType.NORM_INFINITY) > 0.0
 
     def _jacobian(self, snes, x, A, P):
         if self.reuse and self._have_jacobian:
@@ -207,6 +222,7 @@ class NewtonSolver:
         self.snes.destroy()
         self.A.destroy()
         self.b.destroy()
+        self._bc_gap.destroy()
         scale = getattr(self, "_phi_scale", None)
         for obj in [self.row_scale, *self._sets, *self.P, *(self._P_sub or []), self._Sp, scale]:
             if obj is not None:
