@@ -204,3 +204,55 @@ def test_3d_debye_resolved_two_ranks_equal_serial_lu(tmp_path, model, solver, re
     assert compared(par) == pytest.approx(compared(serial), rel=rel)
     # the ions are leaving the gel (0.004 s of a ~10 s transient)
     assert serial["gel_mean"]["Na"] < 3.236
+
+
+# the electroneutral level (gel only): the potential's rows are lumped, so its block is
+# diagonal and eliminated exactly; the ions' Schur complement takes one BoomerAMG cycle
+GEL_2D = {"dim": 2, "gel": [0.005, 0.005], "symmetry": "quarter", "bulk_size": 2.5e-4}
+
+
+def en_scene(solver, bulk_size=2.5e-4, end=5.0):
+    return {
+        "model": "electroneutral",
+        "geometry": {**GEL_2D, "bulk_size": bulk_size},
+        "bath": {"salt_initial": 2.0, "salt": 1.0},
+        "time": {"end": end, "scheme": "dG1", "adaptive": False, "dt_initial": 1.0},
+        "numerics": {"solver": solver},
+        "output": {"xdmf": False, "png": False},
+    }
+
+
+def run_level(d):
+    from gelfem import api
+
+    return api.run(scn.parse(d))
+
+
+def en_values(s):
+    return [s["gel_center"]["Na"], s["gel_center"]["Cl"], s["gel_mean"]["Na"], s["donnan_potential"]]
+
+
+def test_electroneutral_iterative_equals_lu_and_iterations_bounded():
+    """Bulk cells 0.5, 0.25, 0.125 mm (108 to 1323 dofs): iterative = LU (reached 2e-16 to
+    4e-15) and Krylov iterations per Newton step 10.2 / 9.9 / 9.9 (GMRES + ASM/ILU, before:
+    5.0 / 8.2 / 13.1, growing 1.6x per refinement); 6.25e-5 m: 10.0 (not run here)."""
+    means = []
+    for h in (5e-4, 2.5e-4, 1.25e-4):
+        lu = run_level(en_scene("lu", h))
+        it = run_level(en_scene("iterative", h))
+        assert en_values(it) == pytest.approx(en_values(lu), rel=5e-14)
+        assert it["newton_iterations"] == lu["newton_iterations"]
+        means.append(it["linear_iterations_mean"])
+    assert max(means) <= 40
+    assert max(means) / min(means) <= 1.2, means
+
+
+@pytest.mark.mpi
+def test_electroneutral_iterative_on_two_ranks_equals_serial_lu(tmp_path):
+    lu = run_level(en_scene("lu", 1.25e-4))
+    f = tmp_path / "it.toml"
+    f.write_text(scene_toml(en_scene("iterative", 1.25e-4)))
+    run_mpi(["-m", "gelfem.cli", "run", f, "--out", tmp_path / "par"])
+    par = json.loads((tmp_path / "par" / "summary.json").read_text())
+    assert en_values(par) == pytest.approx(en_values(lu), rel=1e-12)
+    assert 5 <= par["linear_iterations_mean"] <= 15

@@ -27,6 +27,7 @@ from ..theory.donnan import bath_concentrations, donnan_state
 from . import en_forms
 from .chemo_electric import SlabResult, scales_of, spread_start, take_end
 from .dg_time import scheme_degree, slab
+from . import fieldsplit
 from .newton import NewtonSolver
 
 
@@ -224,7 +225,18 @@ def slab_solver(prob: GelProblem, dt_const) -> NewtonSolver:
         n.newton_max_it,
         dict(n.petsc),
         stol=n.newton_stol,
+        **block_preconditioner(prob, q + 1),
     )
+
+
+def block_preconditioner(prob: GelProblem, copies: int) -> dict:
+    """NewtonSolver keywords for numerics.solver = "iterative" on the electroneutral level
+    (``fieldsplit.multiplier_split``); empty with LU and for the porous medium, whose
+    displacement and solvent stay with GMRES + ASM/ILU."""
+    splits = fieldsplit.multiplier_split(prob.names, copies)
+    if prob.scene.numerics.solver != "iterative" or splits is None:
+        return {}
+    return {"splits": splits, "split_options": fieldsplit.multiplier_options()}
 
 
 def log_concentrations(prob: GelProblem, arr: np.ndarray) -> np.ndarray:

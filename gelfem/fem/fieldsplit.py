@@ -8,7 +8,12 @@ The mixed unknown is one blocked space whose components are interleaved per node
                 further field a block adds (e.g. a solvent pressure), all temporal copies
     potential   "phi", all temporal copies (its Schur complement)
 
-with a full Schur-complement factorisation inside FGMRES. A split's PETSc index set is every
+with a full Schur-complement factorisation inside FGMRES (:func:`options`). The gel-only
+electroneutral level (no Debye layer; the potential a multiplier of electroneutrality whose
+rows are lumped, so its block is diagonal) splits the other way round (:func:`multiplier_split`,
+:func:`multiplier_options`): the potential first, eliminated exactly by its diagonal, then
+the ions' Schur complement, assembled exactly (``selfp`` is exact for a diagonal block), by
+one BoomerAMG cycle. A split's PETSc index set is every
 owned node's dofs of its components, in node order (block size = number of components).
 
 What was measured on the Debye-graded meshes (cells of aspect ratio ~1e5; 1D and 2D, serial
@@ -42,6 +47,39 @@ def split_components(layout, copies: int) -> dict[str, list[int]] | None:
     phi = [j * nf + layout.offset(POTENTIAL) for j in range(copies)]
     rest = sorted(set(range(nf * copies)) - set(phi))
     return {"eliminated": rest, "potential": phi}
+
+
+def multiplier_split(names: Sequence[str], copies: int) -> dict[str, list[int]] | None:
+    """{"potential": [...], "ions": [...]} over ``copies`` temporal copies of the one-copy field
+    ``names`` (all scalar); None unless every field is the potential or an ion's ``mu_``."""
+    nf = len(names)
+    if POTENTIAL not in names or any(n != POTENTIAL and not n.startswith("mu_") for n in names):
+        return None
+    phi = [j * nf + names.index(POTENTIAL) for j in range(copies)]
+    return {"potential": phi, "ions": sorted(set(range(nf * copies)) - set(phi))}
+
+
+def multiplier_options() -> dict:
+    """PETSc options (without prefix) of the electroneutral level's block preconditioner:
+    GMRES around a full Schur factorisation, the potential's (diagonal) block by Jacobi
+    (exact), the ions' Schur complement A11 - A10 diag(A00)^-1 A01 (exact here) by BoomerAMG."""
+    return {
+        "snes_type": "newtonls",
+        "snes_linesearch_type": "basic",
+        "ksp_type": "gmres",
+        "ksp_rtol": 1e-10,
+        "ksp_gmres_restart": 200,
+        "ksp_max_it": 1000,
+        "pc_type": "fieldsplit",
+        "pc_fieldsplit_type": "schur",
+        "pc_fieldsplit_schur_fact_type": "full",
+        "pc_fieldsplit_schur_precondition": "selfp",
+        "fieldsplit_potential_ksp_type": "preonly",
+        "fieldsplit_potential_pc_type": "jacobi",
+        "fieldsplit_ions_ksp_type": "preonly",
+        "fieldsplit_ions_pc_type": "hypre",
+        "fieldsplit_ions_pc_hypre_type": "boomeramg",
+    }
 
 
 def field_index_sets(space, splits: Mapping[str, Sequence[int]]) -> list[tuple[str, PETSc.IS]]:

@@ -74,6 +74,7 @@ class NewtonSolver:
         stol: float = 1e-9,
         splits: dict | None = None,
         schur: tuple = (),
+        split_options: dict | None = None,
     ):
         self.w = w
         self.bcs = list(bcs)
@@ -89,7 +90,7 @@ class NewtonSolver:
         split = solver == "iterative" and bool(splits)
         opts = dict(DEFAULTS_LU if solver == "lu" else DEFAULTS_ITERATIVE)
         if split:
-            opts = fieldsplit.options(splits)
+            opts = dict(split_options) if split_options else fieldsplit.options(splits)
         opts.update({"snes_rtol": rtol, "snes_atol": atol, "snes_stol": stol, "snes_max_it": max_it})
         opts.update(options or {})
         db = PETSc.Options()
@@ -112,7 +113,8 @@ class NewtonSolver:
         self.P = [None if a is None else fem.petsc.create_matrix(a) for a in self._P_forms]
         self._P_sub: list | None = None
         self._Sp = None
-        self.row_scale = fieldsplit.row_scale(w.function_space) if split else None
+        # nodal-volume row scaling: for the Debye-graded potential Schur complement only
+        self.row_scale = fieldsplit.row_scale(w.function_space) if split and not split_options else None
         self._krylov: list[int] = []
         self.snes.setMonitor(self._monitor)
         self.linear_solves = 0  # Jacobian assemblies = LU factorisations with "lu"
