@@ -83,11 +83,14 @@ def mpi_env() -> dict:
     return env
 
 
-def run_mpi(args, n: int = 2, timeout: int = 900, cwd=None) -> subprocess.CompletedProcess:
-    """Run ``python args...`` under ``mpirun -n n``; raise with its output on failure."""
+def run_mpi(
+    args, n: int = 2, timeout: int = 900, cwd=None, check: bool = True
+) -> subprocess.CompletedProcess:
+    """Run ``python args...`` under ``mpirun -n n``; raise with its output on failure (unless
+    ``check`` is false: then the caller judges the exit status)."""
     cmd = ["mpirun", "-n", str(n), "--oversubscribe", PYTHON, *map(str, args)]
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=mpi_env(), cwd=cwd)
-    if p.returncode != 0:
+    if check and p.returncode != 0:
         raise AssertionError(f"mpirun failed ({p.returncode}):\n{p.stdout[-3000:]}\n{p.stderr[-3000:]}")
     return p
 

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from conftest import ROOT
+from conftest import ROOT, run_mpi
 from hostile import BASE_1D, BASE_2D, FIBER, STATISTICAL, cli, one_error_line, replace
 
 FIBER_ABS = FIBER.replace('"../meshes/fiber_quarter.msh"', f'"{ROOT / "meshes" / "fiber_quarter.msh"}"')
@@ -330,15 +330,9 @@ def test_petsc_option_rejected_only_in_parallel_is_named(tmp_path):
     mpirun with exit 3 ("initial equilibrium did not converge") without naming it. The option
     check runs on the run's ranks: exit 2 naming the option, or (a MUMPS with a parallel
     ordering) the run goes through; never exit 3."""
-    import subprocess
-
-    from conftest import PYTHON, mpi_env
-
     f = tmp_path / "s.toml"
     f.write_text(_with(_fe("end = 3000.0", "end = 1.0"), "numerics.petsc", "mat_mumps_icntl_28 = 2"))
-    cmd = ["mpirun", "-n", "2", "--oversubscribe", PYTHON, "-m", "gelfem.cli"]
-    cmd += ["run", f, "--out", tmp_path / "o"]
-    p = subprocess.run(list(map(str, cmd)), capture_output=True, text=True, timeout=600, env=mpi_env())
+    p = run_mpi(["-m", "gelfem.cli", "run", f, "--out", tmp_path / "o"], timeout=600, check=False)
     if p.returncode == 0:
         assert json.loads((tmp_path / "o" / "summary.json").read_text())["status"] == "complete"
         return

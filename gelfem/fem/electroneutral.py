@@ -24,10 +24,9 @@ from .. import compat
 from ..errors import RunFailure
 from ..geometry.gel_only import GROUPS
 from ..theory.donnan import bath_concentrations, donnan_state
-from . import en_forms
+from . import en_forms, fieldsplit
 from .chemo_electric import SlabResult, scales_of, spread_start, take_end
 from .dg_time import scheme_degree, slab
-from . import fieldsplit
 from .newton import NewtonSolver
 
 
