@@ -278,6 +278,21 @@ def test_instant_is_the_default_and_bad_solvent_is_named(tmp_path):
         scn.parse(dict(scene_dict(), model="chemo-electric"))
 
 
+def test_too_permeable_a_gel_stops_with_the_reason_and_the_instant_limit(tmp_path):
+    """k = 1e-9 (k G / D = 100, the paper's D = 1e-7 m^2/s): Newton cannot follow the solvent
+    at t = 0+ (slabs shrink to 4e-12 s by t = 1e-9 s); the run stops with exit 3 and one line
+    saying why and naming the instant solvent. At k = 5e-10 the same scene runs (measured)."""
+    d = scene_dict(gel={"permeability": 1e-9}, time={"end": 1.0})
+    f = tmp_path / "fast.toml"
+    f.write_text(scene_toml(d))
+    p = run_cli(["run", f, "--out", tmp_path / "o"])
+    assert p.returncode == 3 and "Traceback" not in p.stderr
+    line = [x for x in p.stderr.splitlines() if "Newton failed" in x]
+    assert len(line) == 1, p.stderr[-2000:]
+    assert "k G = 1e-05 m^2/s 1e+02 times the fastest ion's D" in line[0]
+    assert 'mechanics.solvent = "instant"' in line[0]
+
+
 @pytest.mark.mpi
 def test_serial_equals_two_ranks(tmp_path):
     d = scene_dict(time={"end": 2000.0, "dt_max": 500.0, "tolerance": 1e-2})

@@ -21,7 +21,7 @@ from .. import stop
 from .. import summary as summaries
 from . import checkpoint
 from . import chemo_electric as ce
-from . import probes, staggered
+from . import probes, solvent, staggered
 from .mesh import SceneMesh, load_mesh
 from .newton import krylov_summary
 from .outputs import RunContext, outputs_for
@@ -259,6 +259,9 @@ def run(
                 "length there Newton cannot follow the gel's instant swelling at t = 0+ "
                 "(J <= 0 in the corner cells); use \"walls\" (normal displacement fixed)"
             ) from e
+        hint = solvent.failure_hint(scene)
+        if hint:
+            raise ce.SolverFailure(f"{e}. {hint}") from e
         raise
     finally:
         run_.timings["solve"] += time.perf_counter() - t_solve - (run_.timings["output"] - out_before)

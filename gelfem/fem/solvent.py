@@ -56,6 +56,26 @@ def swelling_displacement(scene, length: float) -> float:
     return abs(Q ** (1.0 / g.dim) - 1.0) * max(g.gel) / 2 / length if np.isfinite(Q) else 0.0
 
 
+def failure_hint(scene) -> str | None:
+    """Why Newton may fail from t = 0+ with a very permeable gel, for the failure message:
+    the solvent's consolidation coefficient k G far above the ions' D (measured on the paper's
+    1D gel, D = 1e-7 m^2/s: runs up to k = 5e-10 m^4/(N s), k G / D = 50, fails at 1e-9, where
+    slabs shrink to 4e-12 s by t = 1e-9 s); None otherwise."""
+    if not darcy(scene):
+        return None
+    kg = scene.gel.permeability * scene.gel.shear_modulus
+    ratio = kg / max(sp.D for sp in scene.species)
+    if ratio < 50:
+        return None
+    return (
+        f"gel.permeability = {scene.gel.permeability:g} m^4/(N s) makes the solvent's "
+        f"consolidation coefficient k G = {kg:.2g} m^2/s {ratio:.2g} times the fastest ion's D: "
+        "the solvent's flow at t = 0+ across the Debye-resolved interface carries the ions "
+        "faster than Newton follows. Such a gel takes up its solvent at once: the instant "
+        'solvent (mechanics.solvent = "instant") is this model\'s limit of large permeability'
+    )
+
+
 def darcy(scene) -> bool:
     return scene.mechanics.solvent == "darcy"
 
