@@ -47,6 +47,7 @@ def pytest_addoption(parser):
     parser.addoption("--benchmark", action="store_true", help="run benchmarks")
 
 
+@pytest.hookimpl(trylast=True)  # after -k / -m deselection
 def pytest_collection_modifyitems(config, items):
     for item in items:
         if (
@@ -57,6 +58,25 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(pytest.mark.skip(reason="slow: use --runslow"))
         if "benchmark" in item.keywords and not config.getoption("--benchmark"):
             item.add_marker(pytest.mark.skip(reason="benchmark: use --benchmark"))
+    # a "background" test (the suite in the other Debian release, ~25 min in a container)
+    # starts its process now and is checked last: the two suites share the cores instead of
+    # running one after the other (CI's wall time: the longer of the two, not their sum)
+    later = [i for i in items if "background" in i.keywords and not i.get_closest_marker("skip")]
+    for item in later:
+        items.remove(item)
+        items.append(item)
+        if not config.option.collectonly:
+            BACKGROUND[item.nodeid] = item.module.start_in_background()
+
+
+BACKGROUND: dict = {}  # node id -> what its module's start_in_background() returned
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """An interrupted or failed session leaves no background process behind."""
+    for proc, _ in BACKGROUND.values():
+        if proc.poll() is None:
+            proc.terminate()
 
 
 @pytest.fixture(autouse=True)

@@ -1,26 +1,38 @@
 """The whole suite inside a podman image of the other Debian release (dolfinx 0.5.2 <-> 0.9.0).
-Slow (a container build): runs with --runslow, which CI sets (docker/install.sh test)."""
+Slow (a container build): runs with --runslow, which CI sets (docker/install.sh test). Its
+process starts when the test is collected (``conftest``: marker "background") and runs beside
+the host's suite; the test, collected last, waits for it."""
 
 import re
 import subprocess
+import tempfile
 
 import pytest
 
-from conftest import ROOT
+from conftest import BACKGROUND, ROOT
+
+
+def start_in_background():
+    """(process, log file) of docker/cross_release.sh, output to the log (no pipe to fill)."""
+    log = tempfile.NamedTemporaryFile("w+", prefix="gelfem-cross-release-", suffix=".log")
+    cmd = ["bash", str(ROOT / "docker" / "cross_release.sh")]
+    return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, text=True, cwd=ROOT), log
 
 
 @pytest.mark.slow
-def test_suite_passes_in_the_other_debian_release():
-    p = subprocess.run(
-        ["bash", str(ROOT / "docker" / "cross_release.sh")],
-        capture_output=True,
-        text=True,
-        timeout=3000,
-        cwd=ROOT,
-    )
-    tail = p.stdout[-4000:] + p.stderr[-4000:]
-    assert p.returncode == 0, tail
-    assert "dolfinx 0.9.0" in p.stdout or "dolfinx 0.5.2" in p.stdout
-    summary = [ln for ln in p.stdout.splitlines() if " passed" in ln and " in " in ln]
+@pytest.mark.background
+def test_suite_passes_in_the_other_debian_release(request):
+    proc, log = BACKGROUND.get(request.node.nodeid) or start_in_background()
+    try:
+        rc = proc.wait(timeout=3000)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        raise
+    log.seek(0)
+    out = log.read()
+    tail = out[-8000:]
+    assert rc == 0, tail
+    assert "dolfinx 0.9.0" in out or "dolfinx 0.5.2" in out
+    summary = [ln for ln in out.splitlines() if " passed" in ln and " in " in ln]
     # "2 xfailed" (strict, known defects) is fine; "1 failed" or "1 error" is not
     assert summary and not re.search(r"\b\d+ (failed|errors?)\b", summary[-1]), tail
