@@ -289,7 +289,7 @@ def test_too_permeable_a_gel_stops_with_the_reason_and_the_instant_limit(tmp_pat
     assert p.returncode == 3 and "Traceback" not in p.stderr
     line = [x for x in p.stderr.splitlines() if "Newton failed" in x]
     assert len(line) == 1, p.stderr[-2000:]
-    assert "k G = 1e-05 m^2/s 1e+02 times the fastest ion's D" in line[0]
+    assert "k G = 1e-05 m^2/s, 1e+02 times the fastest ion's D" in line[0]
     assert 'mechanics.solvent = "instant"' in line[0]
 
 

@@ -69,7 +69,7 @@ def failure_hint(scene) -> str | None:
         return None
     return (
         f"gel.permeability = {scene.gel.permeability:g} m^4/(N s) makes the solvent's "
-        f"consolidation coefficient k G = {kg:.2g} m^2/s {ratio:.2g} times the fastest ion's D: "
+        f"consolidation coefficient k G = {kg:.2g} m^2/s, {ratio:.2g} times the fastest ion's D: "
         "the solvent's flow at t = 0+ across the Debye-resolved interface carries the ions "
         "faster than Newton follows. Such a gel takes up its solvent at once: the instant "
         'solvent (mechanics.solvent = "instant") is this model\'s limit of large permeability'
