@@ -178,7 +178,9 @@ GEO_3D = {
 
 
 def scene_3d(model, solver):
-    d = scene_dict(model, solver, end=0.004, geo=GEO_3D)
+    # two 1 ms slabs: the 2-rank runs took 8 and 9 minutes with four beside the container's
+    # suite on a 2-core machine, the longest tests of the suite
+    d = scene_dict(model, solver, end=0.002, geo=GEO_3D)
     d["physics"] = {"permittivity_scaling": 1e4}
     d["time"]["dt_initial"] = 1e-3
     return d
@@ -187,7 +189,7 @@ def scene_3d(model, solver):
 @pytest.mark.mpi
 @pytest.mark.parametrize(
     "model,solver,rel",
-    # reached 3.6e-14 and 1.9e-13
+    # reached 3.6e-14 and 1.9e-13 over four slabs (two now: not re-measured)
     [("chemo-electric", "iterative", 4e-13), ("chemo-electro-mechanical", "lu", 2e-12)],
 )
 def test_3d_debye_resolved_two_ranks_equal_serial_lu(tmp_path, model, solver, rel):
@@ -195,14 +197,14 @@ def test_3d_debye_resolved_two_ranks_equal_serial_lu(tmp_path, model, solver, re
     chemo-electric level with the iterative solver, the mechanical one with LU)."""
     serial = run(scene_3d(model, "lu"))
     assert serial["mesh"]["h_min_over_debye"] == pytest.approx(0.25, rel=0.02)
-    assert serial["steps"] >= 4 and serial["final_time"] == pytest.approx(0.004)
+    assert serial["steps"] >= 2 and serial["final_time"] == pytest.approx(0.002)
     f = tmp_path / "par.toml"
     f.write_text(scene_toml(scene_3d(model, solver)))
     run_mpi(["-m", "gelfem.cli", "run", f, "--out", tmp_path / "par"])
     par = json.loads((tmp_path / "par" / "summary.json").read_text())
     assert par["steps"] == serial["steps"]
     assert compared(par) == pytest.approx(compared(serial), rel=rel)
-    # the ions are leaving the gel (0.004 s of a ~10 s transient)
+    # the ions are leaving the gel (0.002 s of a ~10 s transient)
     assert serial["gel_mean"]["Na"] < 3.236
 
 
