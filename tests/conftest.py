@@ -66,17 +66,16 @@ def pytest_collection_modifyitems(config, items):
         items.remove(item)
         items.append(item)
         if not config.option.collectonly:
-            BACKGROUND[item.nodeid] = item.module.start_in_background()
+            BACKGROUND[item.nodeid] = (item.module, item.module.start_in_background())
 
 
-BACKGROUND: dict = {}  # node id -> what its module's start_in_background() returned
+BACKGROUND: dict = {}  # node id -> (module, what its start_in_background() returned)
 
 
 def pytest_sessionfinish(session, exitstatus):
     """An interrupted or failed session leaves no background process behind."""
-    for proc, _ in BACKGROUND.values():
-        if proc.poll() is None:
-            proc.terminate()
+    for module, (proc, _) in BACKGROUND.values():
+        module.stop(proc)
 
 
 @pytest.fixture(autouse=True)

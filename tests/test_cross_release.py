@@ -3,7 +3,9 @@ Slow (a container build): runs with --runslow, which CI sets (docker/install.sh 
 process starts when the test is collected (``conftest``: marker "background") and runs beside
 the host's suite; the test, collected last, waits for it."""
 
+import os
 import re
+import signal
 import subprocess
 import tempfile
 
@@ -16,17 +18,27 @@ def start_in_background():
     """(process, log file) of docker/cross_release.sh, output to the log (no pipe to fill)."""
     log = tempfile.NamedTemporaryFile("w+", prefix="gelfem-cross-release-", suffix=".log")
     cmd = ["bash", str(ROOT / "docker" / "cross_release.sh")]
-    return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, text=True, cwd=ROOT), log
+    # its own process group: stopping it also stops the podman run it started (stop())
+    proc = subprocess.Popen(
+        cmd, stdout=log, stderr=subprocess.STDOUT, text=True, cwd=ROOT, start_new_session=True
+    )
+    return proc, log
+
+
+def stop(proc, sig=signal.SIGTERM):
+    """Stop the script and every process it started (its process group)."""
+    if proc.poll() is None:
+        os.killpg(proc.pid, sig)
 
 
 @pytest.mark.slow
 @pytest.mark.background
 def test_suite_passes_in_the_other_debian_release(request):
-    proc, log = BACKGROUND.get(request.node.nodeid) or start_in_background()
+    _, (proc, log) = BACKGROUND.get(request.node.nodeid) or (None, start_in_background())
     try:
         rc = proc.wait(timeout=3000)
     except subprocess.TimeoutExpired:
-        proc.kill()
+        stop(proc, signal.SIGKILL)
         raise
     log.seek(0)
     out = log.read()
