@@ -36,23 +36,28 @@ def test_no_files_without_out(tmp_path, monkeypatch):
     assert s["steps"] > 0 and list(tmp_path.iterdir()) == []
 
 
-def test_sweep_reuses_mesh_and_forms_and_reaches_donnan(tmp_path):
+def test_sweep_reuses_mesh_and_forms_and_reaches_donnan(tmp_path, monkeypatch):
+    from gelfem.fem import runner
+
     over = {**COARSE, "time.end": 3000.0, "time.tolerance": 1e-2}
     first = gelfem.run(SCENE, overrides={**over, "bath.salt": 1.0})
     ws = api._workspace()
     n_mesh, n_prob = len(ws.meshes), len(ws.problems)
+    built = []
+    load_mesh = runner.load_mesh
+    monkeypatch.setattr(runner, "load_mesh", lambda *a: built.append(a) or load_mesh(*a))
     again = gelfem.run(SCENE, overrides={**over, "bath.salt": 1.0})
+    assert built == []  # the mesh is not read or built again
     assert len(ws.meshes) == n_mesh and len(ws.problems) == n_prob  # nothing rebuilt
     for k in ("Na", "Cl"):
         assert again["gel_center"][k] == pytest.approx(first["gel_center"][k], rel=1e-12)
     assert again["steps"] == first["steps"]
-    assert again["timings"]["mesh"] < 0.05 * max(first["timings"]["mesh"], 1e-3) + 1e-3
     for salt in (0.5, 1.5):  # (above salt_initial the Debye length, so the mesh, changes)
         s = gelfem.run(SCENE, tmp_path / f"s{salt}", overrides={**over, "bath.salt": salt})
         ref = donnan_state((1, -1), (salt, salt), 2.0).c_gel
         assert [s["gel_center"]["Na"], s["gel_center"]["Cl"]] == pytest.approx(ref, rel=1e-5)
         assert (tmp_path / f"s{salt}" / "summary.json").is_file()
-    assert len(ws.problems) == n_prob
+    assert len(ws.problems) == n_prob and built == []
 
 
 def _charge_relaxation_time():
