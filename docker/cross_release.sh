@@ -1,9 +1,11 @@
 #!/bin/bash
-# Run the whole test suite inside a Debian image of the *other* release (Debian 12 <-> 13),
+# Run the test suite inside a Debian image of the *other* release (Debian 12 <-> 13),
 # built with podman from docker/Dockerfile (PLATFORM.md: no registry, base image made with
 # debootstrap, runc runtime). Proves the dolfinx 0.5.2 / 0.9.0 compatibility on one machine.
 #   bash docker/cross_release.sh            # the other release
 #   bash docker/cross_release.sh trixie     # a given release
+# Without the tests marked heavy (tests/heavy.txt, the longest; they run on the host) and
+# without the demo; GELFEM_CROSS_FULL=1 runs the whole suite and then the demo.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 say() { echo "[gelfem cross-release] $*"; }
@@ -38,8 +40,14 @@ fi
 cp /usr/local/share/ca-certificates/*.crt docker/certs/ 2>/dev/null || true
 say "building gelfem:$rel from docker/Dockerfile"
 podman build --pull=never --build-arg DEBIAN="$rel" -t "gelfem:$rel" -f docker/Dockerfile . 
-say "running the test suite in gelfem:$rel"
-podman run --rm -e CI="${CI:-true}" "gelfem:$rel" bash -c \
-    '.venv/bin/python -c "import dolfinx; print(\"dolfinx\", dolfinx.__version__)" && .venv/bin/python -m pytest -q -ra -p no:cacheprovider tests'
-say "running the demo in gelfem:$rel"
-podman run --rm -e CI="${CI:-true}" "gelfem:$rel"
+full="${GELFEM_CROSS_FULL:-}"
+select=(-m "not heavy"); what="without the heavy tests"
+[ -n "$full" ] && select=() && what="whole"
+say "running the test suite in gelfem:$rel ($what)"
+podman run --rm -e CI="${CI:-true}" "gelfem:$rel" \
+    bash -c '.venv/bin/python -c "import dolfinx; print(\"dolfinx\", dolfinx.__version__)" && "$@"' _ \
+    .venv/bin/python -m pytest -q -ra -p no:cacheprovider --durations=15 "${select[@]}" tests
+if [ -n "$full" ]; then
+    say "running the demo in gelfem:$rel"
+    podman run --rm -e CI="${CI:-true}" "gelfem:$rel"
+fi

@@ -55,7 +55,7 @@ case "$what" in
         # CI (CI=true) also runs the slow tests: the suite inside the other Debian release
         slow=""; [ -n "${CI:-}" ] && slow="--runslow"
         say "running the test suite ${slow:+(with the slow cross-release container test)}"
-        .venv/bin/python -m pytest -q -ra $slow tests
+        .venv/bin/python -m pytest -q -ra --durations=40 $slow tests
         ;;
     none) ;;
     *) echo "usage: bash docker/install.sh [demo|test|none|apt]" >&2; exit 2 ;;

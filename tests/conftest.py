@@ -47,6 +47,21 @@ def pytest_addoption(parser):
     parser.addoption("--benchmark", action="store_true", help="run benchmarks")
 
 
+def _heavy() -> tuple[str, ...]:
+    lines = (ln.split("#")[0].strip() for ln in (ROOT / "tests" / "heavy.txt").read_text().splitlines())
+    return tuple(ln for ln in lines if ln)
+
+
+HEAVY = _heavy()
+
+
+def pytest_itemcollected(item):
+    """Marker "heavy" from tests/heavy.txt (a node id, or a file for its whole module), before
+    -m selects: the cross-release container run leaves them out."""
+    if any(item.nodeid == h or item.nodeid.startswith(h + "::") for h in HEAVY):
+        item.add_marker(pytest.mark.heavy)
+
+
 @pytest.hookimpl(trylast=True)  # after -k / -m deselection
 def pytest_collection_modifyitems(config, items):
     for item in items:
