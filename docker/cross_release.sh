@@ -44,7 +44,10 @@ full="${GELFEM_CROSS_FULL:-}"
 select=(-m "not heavy"); what="without the heavy tests"
 [ -n "$full" ] && select=() && what="whole"
 say "running the test suite in gelfem:$rel ($what)"
-podman run --rm -e CI="${CI:-true}" "gelfem:$rel" \
+# the container's JIT (FFCx/CFFI) and matplotlib caches live on the host between runs, as the
+# host's own ~/.cache does: a warm cache saves the form compilations (~5 s of a 15 s test)
+cache="/var/tmp/gelfem-cache-$rel"; mkdir -p "$cache"
+podman run --rm -e CI="${CI:-true}" -v "$cache:/root/.cache" "gelfem:$rel" \
     bash -c '.venv/bin/python -c "import dolfinx; print(\"dolfinx\", dolfinx.__version__)" && "$@"' _ \
     .venv/bin/python -m pytest -q -ra -p no:cacheprovider --durations=15 "${select[@]}" tests
 if [ -n "$full" ]; then

@@ -55,11 +55,28 @@ def _heavy() -> tuple[str, ...]:
 HEAVY = _heavy()
 
 
+HEAVY_SEEN: set = set()  # entries of tests/heavy.txt that named a collected test
+FILES_SEEN: set = set()
+
+
 def pytest_itemcollected(item):
     """Marker "heavy" from tests/heavy.txt (a node id, or a file for its whole module), before
     -m selects: the cross-release container run leaves them out."""
-    if any(item.nodeid == h or item.nodeid.startswith(h + "::") for h in HEAVY):
-        item.add_marker(pytest.mark.heavy)
+    FILES_SEEN.add(item.nodeid.split("::")[0])
+    for h in HEAVY:
+        if item.nodeid == h or item.nodeid.startswith(h + "::"):
+            item.add_marker(pytest.mark.heavy)
+            HEAVY_SEEN.add(h)
+
+
+def pytest_collection_finish(session):
+    """A tests/heavy.txt entry of a collected file that names no test is a typo (or a renamed
+    test), not a silent no-op (checked unless single tests were asked for)."""
+    if any("::" in a for a in session.config.args):
+        return
+    stale = [h for h in HEAVY if h.split("::")[0] in FILES_SEEN and h not in HEAVY_SEEN]
+    if stale:
+        raise pytest.UsageError(f"tests/heavy.txt names no collected test: {', '.join(stale)}")
 
 
 @pytest.hookimpl(trylast=True)  # after -k / -m deselection

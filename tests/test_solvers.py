@@ -177,29 +177,30 @@ GEO_3D = {
 }
 
 
-def scene_3d(model, solver):
+def scene_3d(model, solver, scheme="dG1"):
     # two 1 ms slabs: the 2-rank runs took 8 and 9 minutes with four beside the container's
-    # suite on a 2-core machine, the longest tests of the suite
+    # suite on a 2-core machine, the longest tests of the suite; the mechanical level by
+    # dG(0) (half the slab's unknowns: its serial run 52 s against 152 s with dG(1))
     d = scene_dict(model, solver, end=0.002, geo=GEO_3D)
     d["physics"] = {"permittivity_scaling": 1e4}
-    d["time"]["dt_initial"] = 1e-3
+    d["time"].update(dt_initial=1e-3, scheme=scheme)
     return d
 
 
 @pytest.mark.mpi
 @pytest.mark.parametrize(
-    "model,solver,rel",
-    # reached 3.6e-14 and 1.9e-13 over four slabs (two now: not re-measured)
-    [("chemo-electric", "iterative", 4e-13), ("chemo-electro-mechanical", "lu", 2e-12)],
+    "model,solver,scheme,rel",
+    # reached: 3.6e-14 over four dG(1) slabs (two now: not re-measured), 1.3e-13 over two dG(0)
+    [("chemo-electric", "iterative", "dG1", 4e-13), ("chemo-electro-mechanical", "lu", "dG0", 1e-12)],
 )
-def test_3d_debye_resolved_two_ranks_equal_serial_lu(tmp_path, model, solver, rel):
+def test_3d_debye_resolved_two_ranks_equal_serial_lu(tmp_path, model, solver, scheme, rel):
     """The 3D eighth cube, a few slabs of the transient: serial LU against 2 ranks (the
     chemo-electric level with the iterative solver, the mechanical one with LU)."""
-    serial = run(scene_3d(model, "lu"))
+    serial = run(scene_3d(model, "lu", scheme))
     assert serial["mesh"]["h_min_over_debye"] == pytest.approx(0.25, rel=0.02)
     assert serial["steps"] >= 2 and serial["final_time"] == pytest.approx(0.002)
     f = tmp_path / "par.toml"
-    f.write_text(scene_toml(scene_3d(model, solver)))
+    f.write_text(scene_toml(scene_3d(model, solver, scheme)))
     run_mpi(["-m", "gelfem.cli", "run", f, "--out", tmp_path / "par"])
     par = json.loads((tmp_path / "par" / "summary.json").read_text())
     assert par["steps"] == serial["steps"]
