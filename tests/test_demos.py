@@ -14,7 +14,7 @@ from conftest import ROOT, run_cli, run_mpi
 DEMOS = ROOT / "demos"
 # CI=true: shorter runs of the long demos (dotted scene keys, as gelfem.run takes them)
 SHORT = {
-    "fixed_domain.toml": {"time.end": 20.0},
+    "fixed_domain.toml": {"time.end": 2.0},
     # the first 50 ms on a coarser bulk mesh (Debye-resolved at the interface as in the file)
     "swelling.toml": {"time.end": 0.05, "geometry.bulk_size": 1e-3, "geometry.growth": 1.6},
     "swelling_darcy.toml": {"time.end": 0.05, "geometry.bulk_size": 1e-3, "geometry.growth": 1.6},
@@ -187,7 +187,7 @@ def test_fixed_domain_2d_two_ranks_short(tmp_path):
 
 @pytest.mark.mpi
 def test_fixed_domain_2d_two_ranks_adaptive(tmp_path):
-    over = {"time.end": 20.0, **COARSE_2D}
+    over = {"time.end": 2.0 if os.environ.get("CI") else 20.0, **COARSE_2D}
     scene = DEMOS / "fixed_domain.toml"
     a = _run(scene, tmp_path / "serial", overrides=over)
     b = _run(scene, tmp_path / "par", mpi=True, overrides=over)

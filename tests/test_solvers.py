@@ -178,9 +178,10 @@ GEO_3D = {
 
 
 def scene_3d(model, solver, scheme="dG1"):
-    # two 1 ms slabs: the 2-rank runs took 8 and 9 minutes with four beside the container's
-    # suite on a 2-core machine, the longest tests of the suite; the mechanical level by
-    # dG(0) (half the slab's unknowns: its serial run 52 s against 152 s with dG(1))
+    # two 1 ms dG(0) slabs (half the unknowns of dG(1), whose slab copies the 1D and 2D
+    # two-rank cases check): the 2-rank runs took 8 and 9 minutes with four dG(1) slabs
+    # beside the container's suite on a 2-core machine; the mechanical serial run 52 s
+    # against 152 s with two dG(1) slabs
     d = scene_dict(model, solver, end=0.002, geo=GEO_3D)
     d["physics"] = {"permittivity_scaling": 1e4}
     d["time"].update(dt_initial=1e-3, scheme=scheme)
@@ -190,8 +191,8 @@ def scene_3d(model, solver, scheme="dG1"):
 @pytest.mark.mpi
 @pytest.mark.parametrize(
     "model,solver,scheme,rel",
-    # reached: 3.6e-14 over four dG(1) slabs (two now: not re-measured), 1.3e-13 over two dG(0)
-    [("chemo-electric", "iterative", "dG1", 4e-13), ("chemo-electro-mechanical", "lu", "dG0", 1e-12)],
+    # two dG(0) slabs, reached: 5.9e-14 (iterative), 1.3e-13 (LU)
+    [("chemo-electric", "iterative", "dG0", 5e-13), ("chemo-electro-mechanical", "lu", "dG0", 1e-12)],
 )
 def test_3d_debye_resolved_two_ranks_equal_serial_lu(tmp_path, model, solver, scheme, rel):
     """The 3D eighth cube, a few slabs of the transient: serial LU against 2 ranks (the
