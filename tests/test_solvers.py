@@ -177,31 +177,31 @@ GEO_3D = {
 }
 
 
-def scene_3d(model, solver, scheme="dG1"):
+def scene_3d(model, solver):
     # two 1 ms dG(0) slabs (half the unknowns of dG(1), whose slab copies the 1D and 2D
     # two-rank cases check): the 2-rank runs took 8 and 9 minutes with four dG(1) slabs
     # beside the container's suite on a 2-core machine; the mechanical serial run 52 s
     # against 152 s with two dG(1) slabs
     d = scene_dict(model, solver, end=0.002, geo=GEO_3D)
     d["physics"] = {"permittivity_scaling": 1e4}
-    d["time"].update(dt_initial=1e-3, scheme=scheme)
+    d["time"].update(dt_initial=1e-3, scheme="dG0")
     return d
 
 
 @pytest.mark.mpi
 @pytest.mark.parametrize(
-    "model,solver,scheme,rel",
+    "model,solver,rel",
     # two dG(0) slabs, reached: 5.9e-14 (iterative), 1.3e-13 (LU)
-    [("chemo-electric", "iterative", "dG0", 5e-13), ("chemo-electro-mechanical", "lu", "dG0", 1e-12)],
+    [("chemo-electric", "iterative", 5e-13), ("chemo-electro-mechanical", "lu", 1e-12)],
 )
-def test_3d_debye_resolved_two_ranks_equal_serial_lu(tmp_path, model, solver, scheme, rel):
+def test_3d_debye_resolved_two_ranks_equal_serial_lu(tmp_path, model, solver, rel):
     """The 3D eighth cube, a few slabs of the transient: serial LU against 2 ranks (the
     chemo-electric level with the iterative solver, the mechanical one with LU)."""
-    serial = run(scene_3d(model, "lu", scheme))
+    serial = run(scene_3d(model, "lu"))
     assert serial["mesh"]["h_min_over_debye"] == pytest.approx(0.25, rel=0.02)
     assert serial["steps"] >= 2 and serial["final_time"] == pytest.approx(0.002)
     f = tmp_path / "par.toml"
-    f.write_text(scene_toml(scene_3d(model, solver, scheme)))
+    f.write_text(scene_toml(scene_3d(model, solver)))
     run_mpi(["-m", "gelfem.cli", "run", f, "--out", tmp_path / "par"])
     par = json.loads((tmp_path / "par" / "summary.json").read_text())
     assert par["steps"] == serial["steps"]
