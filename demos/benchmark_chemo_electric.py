@@ -19,8 +19,9 @@
 # final V/V0 against the statistical theory, relative to its change (Q - 1), and the
 # fixed-charge conservation error. The 2D swelling row has no dG(2) reference (too slow).
 # Each swelling mesh also has a row with the solvent's permeation (`mechanics.solvent =
-# "darcy"`, k = 1e-14, to 1e6 s: the gel swells at the solvent's pace, ~1e4 s), run right after
-# the instant row (dG(1), tolerance 1e-2) so that both see the same machine load;
+# "darcy"`, k = 1e-14, to 1e6 s, slab lengths 1 ms 4^k: the gel swells at the solvent's pace,
+# ~1e4 s), run right after the instant row (dG(1), tolerance 1e-2) so that both see the same
+# machine load;
 # `vs_instant` is its wall time over the instant row's.
 #
 #     python demos/benchmark_chemo_electric.py [--quick] [--out out/benchmark] [--only-swelling]
@@ -69,7 +70,7 @@ def case(dim, growth, bulk, scheme, tol, end=3000.0, model="chemo-electric", sol
     }
     if solvent == "darcy":  # to the steady state at the solvent's pace
         d["mechanics"] = {"solvent": "darcy"}
-        d["time"].update(end=1e6, dt_max=2e5)
+        d["time"].update(end=1e6, dt_max=2e5, dt_ratio=4)  # as demos/swelling_darcy.toml
     return scn.parse(d)
 
 

@@ -90,6 +90,11 @@ class Time:
     tolerance: float = 2e-3  # target jump of log c (or c~) at a slab start (local error)
     max_slabs: int = 400
     adaptive: bool = True  # false: equal slabs of dt_initial (reproducible sequences)
+    # slab lengths are dt_initial * dt_ratio^k: every new length costs an LU factorisation,
+    # so a larger factor means fewer of them and more slabs shorter than the ideal length
+    # (measured, 2D Darcy swelling gel: 4 against 2, 20 against 35 factorisations, 97
+    # against 70 slabs, 12 % less time; the runs' histories agree to 7.5e-4 of their change)
+    dt_ratio: int = 2
 
 
 @dataclass(frozen=True)
@@ -100,6 +105,7 @@ class Numerics:
     coupling: str = "monolithic"  # "staggered" only as a demonstration of failure
     lumped: bool = True  # vertex quadrature for mass and charge terms
     reuse_factorisation: bool = True  # modified Newton: keep the slab LU across iterations/slabs
+    predictor: bool = True  # Newton's first guess: the last slab's polynomial continued
     # Newton stops (PETSc SNES: any one suffices). The residual norm is not uniform across the
     # Debye-layer rows (tiny cells): for slabs far below 1 ms (the double layer relaxing right
     # after the bath exchange) 1e-11 stops far from the solution; use 1e-14 / 1e-12 / 1e-12
@@ -448,6 +454,7 @@ BOUNDS = {
 INT_BOUNDS = {
     "species.z": (-8, 8),
     "time.max_slabs": (1, 10**7),
+    "time.dt_ratio": (2, 16),
     "numerics.newton_max_it": (1, 1000),
     "discrete.chem_steps": (1, 10**5),
     "output.every": (0, 10**9),
@@ -511,15 +518,16 @@ def _choice(key: str, value, allowed) -> None:
 
 def minimum_slabs(t, equal: bool = False) -> int:
     """Fewest slabs that reach time.end: equal slabs of dt_initial (``equal``: the staggered
-    stepper), or (adaptive) doubling from dt_initial to dt_max (the controller grows a slab
-    at most twofold) and then dt_max."""
+    stepper), or (adaptive) growing from dt_initial by time.dt_ratio f per slab (the
+    controller's largest growth) to dt_max and then dt_max."""
     if equal or not t.adaptive or t.dt_max <= t.dt_initial:
         dt = t.dt_initial if (equal or not t.adaptive) else min(t.dt_initial, t.dt_max)
         return max(1, math.ceil(t.end / dt * (1 - 1e-12)))
-    n_ramp = math.ceil(math.log2(t.dt_max / t.dt_initial) - 1e-12)
-    t_ramp = t.dt_initial * (2.0**n_ramp - 1.0)
+    f = t.dt_ratio
+    n_ramp = math.ceil(math.log2(t.dt_max / t.dt_initial) / math.log2(f) - 1e-12)
+    t_ramp = t.dt_initial * (f**n_ramp - 1.0) / (f - 1)
     if t_ramp >= t.end:
-        return max(1, math.ceil(math.log2(t.end / t.dt_initial + 1.0) - 1e-12))
+        return max(1, math.ceil(math.log2(t.end / t.dt_initial * (f - 1) + 1.0) / math.log2(f) - 1e-12))
     return n_ramp + max(1, math.ceil((t.end - t_ramp) / t.dt_max * (1 - 1e-12)))
 
 
@@ -596,6 +604,7 @@ def validate(s: Scene) -> Scene:
         _within(f"time.{key}", getattr(t, key))
     _choice("time.scheme", t.scheme, ("dG0", "dG1", "dG2"))
     _int_within("time.max_slabs", t.max_slabs)
+    _int_within("time.dt_ratio", t.dt_ratio)
     n = s.numerics
     _choice("numerics.variable", n.variable, ("log", "concentration"))
     _choice("numerics.degree", n.degree, (1, 2))

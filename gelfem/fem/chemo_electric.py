@@ -25,7 +25,7 @@ from ..geometry.box import GROUPS
 from ..theory.donnan import bath_concentrations, donnan_state
 from ..units import Scales, VACUUM_PERMITTIVITY
 from . import fieldsplit, npp_forms, npp_schur
-from .dg_time import scheme_degree, slab
+from .dg_time import extrapolation, next_length, scheme_degree, slab
 from .layout import Layout
 from .newton import NewtonSolver
 
@@ -342,6 +342,18 @@ def spread_start(prob: Problem) -> None:
     prob.w.x.scatter_forward()
 
 
+def predict(prob: Problem, sl, last: np.ndarray, ratio: float) -> None:
+    """Every temporal copy of the slab unknown := the last slab's polynomial (``last``: its
+    copies, ghosts included) continued to this slab's nodes; ``ratio`` = this length / last."""
+    E = extrapolation(sl, ratio)
+    nf, n = prob.nf, prob.q + 1
+    old = last.reshape(-1, nf * n)
+    arr = prob.w.x.array.reshape(-1, nf * n)
+    for j in range(n):
+        arr[:, j * nf : (j + 1) * nf] = sum(E[j, i] * old[:, i * nf : (i + 1) * nf] for i in range(n))
+    prob.w.x.scatter_forward()
+
+
 def take_end(prob: Problem) -> None:
     arr = prob.w.x.array.reshape(-1, prob.nf * (prob.q + 1))
     prob.w1.x.array.reshape(-1, prob.nf)[:] = arr[:, prob.q * prob.nf : (prob.q + 1) * prob.nf]
@@ -413,16 +425,20 @@ def march(
 
     Slab length control: the jump at the slab start (max norm of the species variables) is
     an O(dt^(q+1)) local error indicator; the ideal next length dt (tol/jump)^(1/(q+1)) is
-    rounded down to dt0 * 2^k, so that runs of equal slabs reuse the LU factorisation of the
+    rounded down to dt0 * f^k (f = ``time.dt_ratio``, default 2; the length grows at most
+    f-fold per slab), so that runs of equal slabs reuse the LU factorisation of the
     slab Jacobian (modified Newton; a fresh Jacobian when the reused one converges slowly or
     fails, then full Newton). A slab whose jump exceeds 4 tol is redone at half length. A
     failure of full Newton retries the slab at a quarter of the length; below 1e-9 of the first length
-    the run stops with SolverFailure. ``solver``: a kept ``(NewtonSolver, dt_const, t_const)``
-    of this problem (``slab_solver_kept``) instead of a fresh one (then not destroyed).
+    the run stops with SolverFailure. Newton's first guess (``numerics.predictor``, default
+    on) is the last slab's polynomial continued (measured: 15-17 % fewer Newton iterations on
+    the 2D Darcy swelling gel); a retry starts from the slab-start state. ``solver``: a kept
+    ``(NewtonSolver, dt_const, t_const)`` of this problem (``slab_solver_kept``) instead of a
+    fresh one (then not destroyed).
 
     ``start = (t, dt, n)`` continues a checkpointed run (time, next slab length, slabs done);
-    ``fresh_every = k`` takes a fresh Jacobian after every k-th slab, where checkpoints are
-    written, so that a resumed run repeats the uninterrupted one exactly."""
+    ``fresh_every = k`` takes a fresh Jacobian and no predictor after every k-th slab, where
+    checkpoints are written, so that a resumed run repeats the uninterrupted one exactly."""
     sc = prob.scales
     sl = slab(prob.q)
     own = solver is None
@@ -436,10 +452,13 @@ def march(
     dt_floor = dt0 * 1e-9
     last_dt = None
     order = prob.q + 1
+    factor = prob.scene.time.dt_ratio
+    predictor = prob.scene.numerics.predictor
+    last = last_step = None  # the last accepted slab (all its copies) and its length
     try:
         while t < t_end * (1 - 1e-12) and n < max_slabs:
             step = min(dt, t_end - t)
-            retries, lin, krylov = 0, 0, ()
+            retries, lin, krylov, first = 0, 0, (), predictor
             if fresh_every and n % fresh_every == 0:
                 last_dt = None  # a checkpoint was written here: fresh Jacobian
             while True:
@@ -448,7 +467,11 @@ def march(
                     last_dt = step
                 dt_const.value = step / sc.time
                 t_const.value = t / sc.time
-                spread_start(prob)
+                if first and last is not None and not (fresh_every and n % fresh_every == 0):
+                    predict(prob, sl, last, step / last_step)
+                else:  # a retry, the first slab, a checkpoint's slab (exact resumes)
+                    spread_start(prob)
+                first = False
                 res = solver.solve()
                 lin += res.linear_solves
                 krylov += res.krylov
@@ -478,14 +501,13 @@ def march(
                 step *= 0.25
                 dt = step
             solver.reuse = reuse
+            if predictor:
+                last, last_step = prob.w.x.array.copy(), step
             take_end(prob)
             t += step
             n += 1
             if not fixed_dt:
-                ideal = step * (tol / max(jump, 1e-300)) ** (1.0 / order)
-                ideal = min(ideal, 2.0 * step, dt_max)
-                k = math.floor(math.log2(max(ideal, dt0) / dt0) + 1e-9)
-                dt = min(dt0 * 2.0**k, dt_max)
+                dt = next_length(step, jump, tol, order, dt0, dt_max, factor)
             yield SlabResult(t, step, res.iterations, lin, retries, min_concentration(prob), n, dt, krylov)
     finally:
         if own:

@@ -12,6 +12,7 @@ keeps the total amount of every ion exact for any nonlinear c(U) (log variables 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -56,3 +57,29 @@ def slab(q: int) -> Slab:
 
 def scheme_degree(scheme: str) -> int:
     return {"dG0": 0, "dG1": 1, "dG2": 2}[scheme]
+
+
+def extrapolation(sl: Slab, ratio: float) -> np.ndarray:
+    """E[j, i] = l_i(1 + ratio tau_j): the last slab's polynomial continued to the next slab's
+    nodes, ``ratio`` = next length / last length (Newton's first guess: a predictor)."""
+    n = sl.copies
+    E = np.ones((n, n))
+    for j in range(n):
+        x = 1.0 + ratio * sl.nodes[j]
+        for i in range(n):
+            for m in range(n):
+                if m != i:
+                    E[j, i] *= (x - sl.nodes[m]) / (sl.nodes[i] - sl.nodes[m])
+    return E
+
+
+def next_length(
+    step: float, jump: float, tol: float, order: int, dt0: float, dt_max: float, factor: float
+) -> float:
+    """The next slab length: the ideal step (tol / jump)^(1/order), at most ``factor`` times
+    the last and dt_max, rounded down to dt0 factor^k (equal lengths reuse an LU
+    factorisation; a larger factor means fewer lengths, so fewer factorisations, at the price
+    of slabs up to ``factor`` times shorter than ideal)."""
+    ideal = min(step * (tol / max(jump, 1e-300)) ** (1.0 / order), factor * step, dt_max)
+    k = math.floor(math.log2(max(ideal, dt0) / dt0) / math.log2(factor) + 1e-9)
+    return min(dt0 * factor**k, dt_max)

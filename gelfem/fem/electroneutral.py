@@ -26,7 +26,7 @@ from ..geometry.gel_only import GROUPS
 from ..theory.donnan import bath_concentrations, donnan_state
 from . import en_forms, fieldsplit
 from .chemo_electric import SlabResult, scales_of, spread_start, take_end
-from .dg_time import scheme_degree, slab
+from .dg_time import next_length, scheme_degree, slab
 from .newton import NewtonSolver
 
 
@@ -284,10 +284,11 @@ def march(
     fresh_every: int = 0,
 ):
     """Generator of accepted slabs from w1 at t = 0 to t_end (s); slab control as in
-    ``chemo_electric.march`` (jump indicator, lengths dt0 2^k so that LU factorisations are
-    reused, halving on large jumps, quartering on Newton failure). ``start = (t, dt, n)``
-    continues a checkpointed run; ``fresh_every = k``: a fresh Jacobian after every k-th slab
-    (where checkpoints are written), so that a resumed run repeats the uninterrupted one."""
+    ``chemo_electric.march`` (jump indicator, lengths dt0 f^k, f = ``time.dt_ratio``, so that
+    LU factorisations are reused, halving on large jumps, quartering on Newton failure).
+    ``start = (t, dt, n)`` continues a checkpointed run; ``fresh_every = k``: a fresh
+    Jacobian after every k-th slab (where checkpoints are written), so that a resumed run
+    repeats the uninterrupted one."""
     sc = prob.scales
     sl = slab(prob.q)
     dt_const = fem.Constant(prob.smesh.mesh, PETSc.ScalarType(dt0 / sc.time))
@@ -341,9 +342,7 @@ def march(
             t += step
             n += 1
             if not fixed_dt:
-                ideal = min(step * (tol / max(jump, 1e-300)) ** (1.0 / order), 2.0 * step, dt_max)
-                k = math.floor(math.log2(max(ideal, dt0) / dt0) + 1e-9)
-                dt = min(dt0 * 2.0**k, dt_max)
+                dt = next_length(step, jump, tol, order, dt0, dt_max, prob.scene.time.dt_ratio)
             yield SlabResult(t, step, res.iterations, lin, retries, min_concentration(prob), n, dt, krylov)
     finally:
         solver.destroy()
