@@ -105,7 +105,7 @@ class Numerics:
     coupling: str = "monolithic"  # "staggered" only as a demonstration of failure
     lumped: bool = True  # vertex quadrature for mass and charge terms
     reuse_factorisation: bool = True  # modified Newton: keep the slab LU across iterations/slabs
-    predictor: bool = True  # Newton's first guess: the last slab's polynomial continued
+    predictor: bool = True  # gel + bath levels: Newton starts from the last slab continued
     # Newton stops (PETSc SNES: any one suffices). The residual norm is not uniform across the
     # Debye-layer rows (tiny cells): for slabs far below 1 ms (the double layer relaxing right
     # after the bath exchange) 1e-11 stops far from the solution; use 1e-14 / 1e-12 / 1e-12
