@@ -459,7 +459,8 @@ def march(
         while t < t_end * (1 - 1e-12) and n < max_slabs:
             step = min(dt, t_end - t)
             retries, lin, krylov, first = 0, 0, (), predictor
-            if fresh_every and n % fresh_every == 0:
+            checkpointed = fresh_every and n % fresh_every == 0
+            if checkpointed:
                 last_dt = None  # a checkpoint was written here: fresh Jacobian
             while True:
                 if step != last_dt:
@@ -467,7 +468,7 @@ def march(
                     last_dt = step
                 dt_const.value = step / sc.time
                 t_const.value = t / sc.time
-                if first and last is not None and not (fresh_every and n % fresh_every == 0):
+                if first and last is not None and not checkpointed:
                     predict(prob, sl, last, step / last_step)
                 else:  # a retry, the first slab, a checkpoint's slab (exact resumes)
                     spread_start(prob)

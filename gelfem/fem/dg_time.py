@@ -40,18 +40,24 @@ class Slab:
         return self.q + 1
 
 
+def _lagrange(tau: np.ndarray) -> list[np.poly1d]:
+    """The Lagrange polynomials l_i of the nodes tau (l_i(tau_j) = delta_ij)."""
+    basis = []
+    for i in range(len(tau)):
+        others = [t for m, t in enumerate(tau) if m != i]
+        basis.append(
+            np.poly1d(others, r=True) / np.prod([tau[i] - t for t in others]) if others else np.poly1d([1.0])
+        )
+    return basis
+
+
 def slab(q: int) -> Slab:
     if q not in _RADAU:
         raise ValueError(f"dG(q): q must be one of {sorted(_RADAU)}, got {q}")
     tau, w = _RADAU[q]
-    n = q + 1
-    start = np.empty(n)
-    deriv = np.empty((n, n))
-    for i in range(n):
-        others = [tau[m] for m in range(n) if m != i]
-        li = np.poly1d(others, r=True) / np.prod([tau[i] - t for t in others]) if others else np.poly1d([1.0])
-        start[i] = li(0.0)
-        deriv[i] = np.polyder(li)(tau) if others else 0.0
+    basis = _lagrange(tau)
+    start = np.array([li(0.0) for li in basis])
+    deriv = np.array([np.polyder(li)(tau) if q else np.zeros(1) for li in basis])
     return Slab(q, tau, w, start, deriv)
 
 
@@ -62,15 +68,7 @@ def scheme_degree(scheme: str) -> int:
 def extrapolation(sl: Slab, ratio: float) -> np.ndarray:
     """E[j, i] = l_i(1 + ratio tau_j): the last slab's polynomial continued to the next slab's
     nodes, ``ratio`` = next length / last length (Newton's first guess: a predictor)."""
-    n = sl.copies
-    E = np.ones((n, n))
-    for j in range(n):
-        x = 1.0 + ratio * sl.nodes[j]
-        for i in range(n):
-            for m in range(n):
-                if m != i:
-                    E[j, i] *= (x - sl.nodes[m]) / (sl.nodes[i] - sl.nodes[m])
-    return E
+    return np.array([li(1.0 + ratio * sl.nodes) for li in _lagrange(sl.nodes)]).T
 
 
 def next_length(
