@@ -112,7 +112,7 @@ class Numerics:
     # there (the runner warns). Adaptive runs from 1 ms on are converged with the defaults.
     newton_rtol: float = 1e-10
     newton_atol: float = 1e-11
-    newton_stol: float = 1e-9  # relative error estimate: last update x rho/(1 - rho)
+    newton_stol: float = 1e-9  # relative size of the last Newton update
     newton_max_it: int = 25
     petsc: tuple[tuple[str, Any], ...] = ()  # extra PETSc options, applied after the defaults
 

@@ -113,14 +113,13 @@ def darcy_runs(tmp_path_factory):
 
 def test_predictor_changes_newtons_path_not_its_answer(darcy_runs):
     (s_on, on), (s_off, off) = darcy_runs["f2"], darcy_runs["f2_no_predictor"]
-    # measured: 263 against 341 Newton iterations (23 % fewer), same slabs
+    # measured: 320 against 389 Newton iterations (18 % fewer), same slabs
     assert s_on["newton_iterations"] < 0.9 * s_off["newton_iterations"]
     assert s_on["steps"] == s_off["steps"]
     assert on["t_s"] == pytest.approx(off["t_s"], rel=1e-12)
-    # the same slab solutions up to Newton's tolerance (stol 1e-9 of |x| on the iterate's
-    # estimated error): measured 2.4e-8 (V/V0) and 1.2e-8 (centre Cl) of the change
+    # the same slab solutions up to Newton's tolerance: measured 1.6e-9 of the change
     for col in ("swelling_ratio", "gel_centre_Cl_molm3"):
-        assert _history_error(on, off, col) < 1e-7
+        assert _history_error(on, off, col) < 2e-8
 
 
 def test_factor_four_takes_fewer_factorisations_at_the_same_accuracy(darcy_runs):

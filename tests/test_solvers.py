@@ -134,12 +134,11 @@ def test_iterative_2d_on_two_ranks_equals_serial_lu(tmp_path):
 
 def test_iterative_equals_lu_2d_mechanical():
     """The same small 2D quarter with the gel's displacement (eliminated with the
-    concentrations): measured agreement 6.5e-10 (interface potential; Newton stops at
-    its estimated error 1e-9 |x|, of which the potentials are a small part), 4e-15 (swelling
+    concentrations): measured agreement 5.3e-11 (interface potential), 4e-15 (swelling
     ratio); Krylov mean 10.3, max 31."""
     lu = run(scene_dict("chemo-electro-mechanical", "lu", end=0.01, geo=GEO_2D))
     it = run(scene_dict("chemo-electro-mechanical", "iterative", end=0.01, geo=GEO_2D))
-    assert compared(it) == pytest.approx(compared(lu), rel=3e-9)
+    assert compared(it) == pytest.approx(compared(lu), rel=5e-10)
     assert it["linear_iterations_mean"] <= 40 and it["linear_iterations_max"] <= 60
 
 

@@ -117,9 +117,6 @@ class NewtonSolver:
         self.row_scale = fieldsplit.row_scale(w.function_space) if split and not split_options else None
         self._krylov: list[int] = []
         self.snes.setMonitor(self._monitor)
-        self._divtol = db.getReal(self.prefix + "snes_divergence_tolerance", 1e4)
-        self._history: dict = {}
-        self.snes.setConvergenceTest(self._converged)
         self.linear_solves = 0  # Jacobian assemblies = LU factorisations with "lu"
         self.reuse = False  # True: keep the last Jacobian (and its factorisation)
         self._have_jacobian = False
@@ -127,35 +124,6 @@ class NewtonSolver:
     def _monitor(self, snes, its, norm):
         if its > 0:  # the linear solve of the Newton step just taken
             self._krylov.append(snes.getKSP().getIterationNumber())
-
-    def _converged(self, snes, its, norms):
-        """PETSc's default test, with the step test on the estimated error of the iterate:
-        the last update times rho / (1 - rho), rho = the ratio of the last two updates (the
-        contraction of a linearly converging, modified Newton iteration; for full Newton the
-        estimate is about the next update). Stopping at ``stol * |x|`` for that estimate
-        instead of for the update itself saves about one iteration per solve at the same
-        error (measured: 18 % fewer Newton iterations, 1D Darcy swelling gel)."""
-        xnorm, ynorm, fnorm = norms
-        rtol, atol, stol, _ = snes.getTolerances()
-        R = PETSc.SNES.ConvergedReason
-        h = self._history
-        if its == 0:
-            h.clear()
-            h["f0"] = fnorm
-        if fnorm != fnorm:
-            return R.DIVERGED_FNORM_NAN
-        if fnorm < atol:
-            return R.CONVERGED_FNORM_ABS
-        if its == 0:
-            return R.ITERATING
-        if fnorm <= rtol * h["f0"]:
-            return R.CONVERGED_FNORM_RELATIVE
-        last, h["update"] = h.get("update"), ynorm
-        if estimated_error(last, ynorm) < stol * xnorm:
-            return R.CONVERGED_SNORM_RELATIVE
-        if self._divtol > 0 and fnorm > self._divtol * h["f0"]:
-            return R.DIVERGED_DTOL
-        return R.ITERATING
 
     def _sync(self, x):
         if x.handle != self.x.handle:
@@ -264,16 +232,6 @@ class NewtonSolver:
         db = PETSc.Options()
         for k in self._options:
             db.delValue(self.prefix + k)
-
-
-def estimated_error(last: float | None, update: float) -> float:
-    """Error estimate of an iterate whose last two updates had norms ``last``, ``update``:
-    ``update * rho / (1 - rho)`` (rho = update / last, the geometric tail of a contraction),
-    never more than ``update`` itself; ``update`` without a last one or when not contracting."""
-    if not last or update >= last:
-        return update
-    rho = update / last
-    return update * min(1.0, rho / (1.0 - rho))
 
 
 def krylov_summary(krylov) -> dict:
