@@ -20,7 +20,6 @@ from mpi4py import MPI
 from petsc4py import PETSc
 
 from .. import compat
-from ..errors import RunFailure
 from ..geometry.box import GROUPS
 from ..theory.donnan import bath_concentrations, donnan_state
 from ..units import Scales, VACUUM_PERMITTIVITY
@@ -28,6 +27,8 @@ from . import fieldsplit, npp_forms, npp_schur
 from .dg_time import extrapolation, next_length, scheme_degree, slab
 from .layout import Layout
 from .newton import NewtonSolver
+from .slab_retry import SolverFailure as SolverFailure  # raised here, caught as ce.SolverFailure
+from .slab_retry import Rules, solve_slab
 
 if TYPE_CHECKING:
     from ..levels import Level
@@ -35,10 +36,7 @@ if TYPE_CHECKING:
     from .dg_time import Slab
     from .mechanics import MechData
     from .mesh import SceneMesh
-
-
-class SolverFailure(RunFailure):
-    """The run cannot go on (Newton failed at the smallest allowed step)."""
+    from .slab_retry import Solved
 
 
 def scales_of(scene: Scene) -> Scales:
@@ -63,6 +61,12 @@ class SlabResult:
     slab: int
     next_dt: float = 0.0  # s, the length the next slab will try (checkpoints)
     krylov: tuple = ()  # Krylov iterations per Newton step (every attempt of the slab)
+
+    @classmethod
+    def accepted(cls, t: float, done: Solved, c_min: float, n: int, next_dt: float) -> SlabResult:
+        """The slab ending at t, solved as ``done`` says (``slab_retry``)."""
+        its, lin, krylov = done.result.iterations, done.linear_solves, done.krylov
+        return cls(t, done.step, its, lin, done.retries, c_min, n, next_dt, krylov)
 
 
 @dataclass(frozen=True)
@@ -427,14 +431,13 @@ def march(
     an O(dt^(q+1)) local error indicator; the ideal next length dt (tol/jump)^(1/(q+1)) is
     rounded down to dt0 * f^k (f = ``time.dt_ratio``, default 2; the length grows at most
     f-fold per slab), so that runs of equal slabs reuse the LU factorisation of the
-    slab Jacobian (modified Newton; a fresh Jacobian when the reused one converges slowly or
-    fails, then full Newton). A slab whose jump exceeds 4 tol is redone at half length. A
-    failure of full Newton retries the slab at a quarter of the length; below 1e-9 of the first length
-    the run stops with SolverFailure. Newton's first guess (``numerics.predictor``, default
-    on) is the last slab's polynomial continued (measured: 15-17 % fewer Newton iterations on
-    the 2D Darcy swelling gel); a retry starts from the slab-start state. ``solver``: a kept
-    ``(NewtonSolver, dt_const, t_const)`` of this problem (``slab_solver_kept``) instead of a
-    fresh one (then not destroyed).
+    slab Jacobian (modified Newton). The retries (a fresh Jacobian, full Newton, half the
+    length on a jump above 4 tol, a quarter on a failure of full Newton, SolverFailure below
+    1e-9 of the first length) are ``slab_retry.solve_slab``'s. Newton's first guess
+    (``numerics.predictor``, default on) is the last slab's polynomial continued (measured:
+    15-17 % fewer Newton iterations on the 2D Darcy swelling gel); a retry starts from the
+    slab-start state. ``solver``: a kept ``(NewtonSolver, dt_const, t_const)`` of this problem
+    (``slab_solver_kept``) instead of a fresh one (then not destroyed).
 
     ``start = (t, dt, n)`` continues a checkpointed run (time, next slab length, slabs done);
     ``fresh_every = k`` takes a fresh Jacobian and no predictor after every k-th slab, where
@@ -449,67 +452,42 @@ def march(
     dt_const.value = dt0 / sc.time
     solver.reuse = reuse
     t, dt, n = start if start is not None else (0.0, dt0, 0)
-    dt_floor = dt0 * 1e-9
-    last_dt = None
-    order = prob.q + 1
+    jacobian_dt = None
     factor = prob.scene.time.dt_ratio
     predictor = prob.scene.numerics.predictor
-    last = last_step = None  # the last accepted slab (all its copies) and its length
+    last = None  # (all copies, length) of the last accepted slab, for the predictor
+    guess = None  # what the predictor continues for this slab (None: the slab-start state)
+
+    def start_slab(step: float, first: bool) -> None:
+        dt_const.value = step / sc.time
+        t_const.value = t / sc.time
+        if first and guess is not None:
+            predict(prob, sl, guess[0], step / guess[1])
+        else:  # a retry, the first slab, a checkpoint's slab (exact resumes)
+            spread_start(prob)
+
+    rules = Rules(tol, dt0, dt0 * 1e-9, reuse, fixed_dt)
+
+    def jump() -> float:
+        return slab_jump(prob, sl)
+
     try:
         while t < t_end * (1 - 1e-12) and n < max_slabs:
-            step = min(dt, t_end - t)
-            retries, lin, krylov, first = 0, 0, (), predictor
             checkpointed = fresh_every and n % fresh_every == 0
             if checkpointed:
-                last_dt = None  # a checkpoint was written here: fresh Jacobian
-            while True:
-                if step != last_dt:
-                    solver.refresh()
-                    last_dt = step
-                dt_const.value = step / sc.time
-                t_const.value = t / sc.time
-                if first and last is not None and not checkpointed:
-                    predict(prob, sl, last, step / last_step)
-                else:  # a retry, the first slab, a checkpoint's slab (exact resumes)
-                    spread_start(prob)
-                first = False
-                res = solver.solve()
-                lin += res.linear_solves
-                krylov += res.krylov
-                fresh = res.linear_solves > 0  # this solve started from a new Jacobian
-                if res.converged and (fresh or not reuse or res.iterations <= 12):
-                    jump = slab_jump(prob, sl)
-                    if fixed_dt or jump <= 4 * tol or step <= dt0:
-                        break
-                    step *= 0.5  # too large a jump: redo at half length
-                    dt = step
-                    retries += 1
-                    continue
-                if solver.reuse and res.linear_solves == 0:
-                    solver.refresh()  # stale Jacobian: try once more with a fresh one
-                    continue
-                if solver.reuse:  # modified Newton failed: full Newton, same slab
-                    solver.reuse = False
-                    solver.refresh()
-                    continue
-                solver.reuse = reuse
-                retries += 1
-                if fixed_dt or step * 0.25 < dt_floor:
-                    raise SolverFailure(
-                        f"Newton failed at t = {t:.6g} s with dt = {step:.3g} s "
-                        f"(SNES reason {res.reason}); cannot go on"
-                    )
-                step *= 0.25
-                dt = step
-            solver.reuse = reuse
+                jacobian_dt = None  # a checkpoint was written here: fresh Jacobian
+            guess = last if predictor and not checkpointed else None
+            step = min(dt, t_end - t)
+            done = solve_slab(solver, t, step, jacobian_dt, start_slab, jump, rules)
+            step, jacobian_dt = done.step, done.jacobian_dt
             if predictor:
-                last, last_step = prob.w.x.array.copy(), step
+                last = (prob.w.x.array.copy(), step)
             take_end(prob)
             t += step
             n += 1
             if not fixed_dt:
-                dt = next_length(step, jump, tol, order, dt0, dt_max, factor)
-            yield SlabResult(t, step, res.iterations, lin, retries, min_concentration(prob), n, dt, krylov)
+                dt = next_length(step, done.jump, tol, prob.q + 1, dt0, dt_max, factor)
+            yield SlabResult.accepted(t, done, min_concentration(prob), n, dt)
     finally:
         if own:
             solver.destroy()

@@ -21,17 +21,13 @@ from mpi4py import MPI
 from petsc4py import PETSc
 
 from .. import compat
-from ..errors import RunFailure
 from ..geometry.gel_only import GROUPS
 from ..theory.donnan import bath_concentrations, donnan_state
 from . import en_forms, fieldsplit
 from .chemo_electric import SlabResult, scales_of, spread_start, take_end
 from .dg_time import next_length, scheme_degree, slab
 from .newton import NewtonSolver
-
-
-class SolverFailure(RunFailure):
-    """Newton failed at the smallest allowed slab."""
+from .slab_retry import Rules, solve_slab
 
 
 @dataclass
@@ -285,7 +281,7 @@ def march(
 ):
     """Generator of accepted slabs from w1 at t = 0 to t_end (s); slab control as in
     ``chemo_electric.march`` (jump indicator, lengths dt0 f^k, f = ``time.dt_ratio``, so that
-    LU factorisations are reused, halving on large jumps, quartering on Newton failure).
+    LU factorisations are reused; the retries of ``slab_retry.solve_slab``).
     ``start = (t, dt, n)`` continues a checkpointed run; ``fresh_every = k``: a fresh
     Jacobian after every k-th slab (where checkpoints are written), so that a resumed run
     repeats the uninterrupted one."""
@@ -296,53 +292,27 @@ def march(
     solver.reuse = reuse
     prob.info["slab_dofs"] = prob.W.dofmap.index_map.size_global * prob.W.dofmap.index_map_bs
     t, dt, n = start if start is not None else (0.0, dt0, 0)
-    last_dt, order = None, prob.q + 1
+    jacobian_dt = None
+    rules = Rules(tol, dt0, dt0 * 1e-9, reuse, fixed_dt)
+
+    def start_slab(step: float, first: bool) -> None:
+        dt_const.value = step / sc.time
+        spread_start(prob)
+
+    def jump() -> float:
+        return slab_jump(prob, sl)
+
     try:
         while t < t_end * (1 - 1e-12) and n < max_slabs:
-            step = min(dt, t_end - t)
-            retries, lin, krylov = 0, 0, ()
             if fresh_every and n % fresh_every == 0:
-                last_dt = None  # a checkpoint was written here: fresh Jacobian
-            while True:
-                if step != last_dt:
-                    solver.refresh()
-                    last_dt = step
-                dt_const.value = step / sc.time
-                spread_start(prob)
-                res = solver.solve()
-                lin += res.linear_solves
-                krylov += res.krylov
-                fresh = res.linear_solves > 0
-                if res.converged and (fresh or not reuse or res.iterations <= 12):
-                    jump = slab_jump(prob, sl)
-                    if fixed_dt or jump <= 4 * tol or step <= dt0:
-                        break
-                    step *= 0.5
-                    dt = step
-                    retries += 1
-                    continue
-                if solver.reuse and res.linear_solves == 0:
-                    solver.refresh()
-                    continue
-                if solver.reuse:
-                    solver.reuse = False
-                    solver.refresh()
-                    continue
-                solver.reuse = reuse
-                retries += 1
-                if fixed_dt or step * 0.25 < dt0 * 1e-9:
-                    raise SolverFailure(
-                        f"Newton failed at t = {t:.6g} s with dt = {step:.3g} s "
-                        f"(SNES reason {res.reason}); cannot go on"
-                    )
-                step *= 0.25
-                dt = step
-            solver.reuse = reuse
+                jacobian_dt = None  # a checkpoint was written here: fresh Jacobian
+            done = solve_slab(solver, t, min(dt, t_end - t), jacobian_dt, start_slab, jump, rules)
+            step, jacobian_dt = done.step, done.jacobian_dt
             take_end(prob)
             t += step
             n += 1
             if not fixed_dt:
-                dt = next_length(step, jump, tol, order, dt0, dt_max, prob.scene.time.dt_ratio)
-            yield SlabResult(t, step, res.iterations, lin, retries, min_concentration(prob), n, dt, krylov)
+                dt = next_length(step, done.jump, tol, prob.q + 1, dt0, dt_max, prob.scene.time.dt_ratio)
+            yield SlabResult.accepted(t, done, min_concentration(prob), n, dt)
     finally:
         solver.destroy()
