@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import ufl
-from dolfinx import fem, mesh as dmesh
+from dolfinx import fem
 from mpi4py import MPI
 from petsc4py import PETSc
 
@@ -21,6 +21,7 @@ from ..geometry.box import GROUPS
 from ..theory.donnan import bath_concentrations
 from ..theory.swelling import BathIons, Material, prestretch
 from . import mech_forms, probes
+from .mesh import facets_at
 from .npp_forms import concentration
 
 # bath mesh-motion stiffness relative to the gel's shear modulus, for the largest cells;
@@ -97,18 +98,6 @@ def residual(U, V, prob, dx):
     )
 
 
-def _facets_where(smesh, group: str, axis: int, value: float):
-    mesh = smesh.mesh
-    fdim = mesh.topology.dim - 1
-    mesh.topology.create_connectivity(fdim, 0)
-    facets = smesh.facet_tags.find(GROUPS[group])
-    if facets.size == 0:
-        return facets
-    mid = dmesh.compute_midpoints(mesh, fdim, facets)
-    scale = max(np.abs(mesh.geometry.x).max(), 1e-300)
-    return facets[np.abs(mid[:, axis] - value) < 1e-9 * scale]
-
-
 def dirichlet(prob, space, copies: int) -> list:
     """d = 0 on `outer`; normal component 0 on each symmetry plane; on the gel faces normal to
     x (x = +-gel/2, the one in the domain): boundary = "walls" fixes the normal component
@@ -118,10 +107,10 @@ def dirichlet(prob, space, copies: int) -> list:
     zero = PETSc.ScalarType(0.0)
     every = range(prob.nd)
     groups = [(smesh.facet_tags.find(GROUPS["outer"]), every)]
-    groups += [(_facets_where(smesh, "symmetry", i, 0.0), [i]) for i in every]
+    groups += [(facets_at(smesh, GROUPS["symmetry"], i, 0.0), [i]) for i in every]
     if prob.mech.boundary in ("walls", "clamped"):
         half = prob.scene.geometry.gel[0] / 2
-        faces = np.concatenate([_facets_where(smesh, "interface", 0, s * half) for s in (1, -1)])
+        faces = np.concatenate([facets_at(smesh, GROUPS["interface"], 0, s * half) for s in (1, -1)])
         groups.append((faces, every if prob.mech.boundary == "clamped" else [0]))
     bcs = []
     for j in range(copies):

@@ -58,3 +58,19 @@ def global_h_min(mesh) -> float:
             if d.size:
                 h = min(h, float(d.min()))
     return mesh.comm.allreduce(h, op=MPI.MIN)
+
+
+def facets_at(smesh: SceneMesh, tag: int, axis: int, value: float) -> np.ndarray:
+    """The facets tagged ``tag`` whose midpoints lie on the plane x_axis = value (to 1e-9 of
+    the mesh's extent)."""
+    from dolfinx import mesh as dmesh
+
+    mesh = smesh.mesh
+    fdim = mesh.topology.dim - 1
+    mesh.topology.create_connectivity(fdim, 0)
+    facets = smesh.facet_tags.find(tag)
+    if facets.size == 0:
+        return facets
+    mid = dmesh.compute_midpoints(mesh, fdim, facets)
+    scale = max(np.abs(mesh.geometry.x).max(), 1e-300)
+    return facets[np.abs(mid[:, axis] - value) < 1e-9 * scale]

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import ufl
-from dolfinx import fem, mesh as dmesh
+from dolfinx import fem
 from petsc4py import PETSc
 
 from .. import compat
@@ -33,6 +33,7 @@ from ..geometry.gel_only import GROUPS
 from ..theory.donnan import bath_concentrations, donnan_state
 from ..theory.swelling import BathIons, Material, prestretch
 from . import en_forms, mech_forms
+from .mesh import facets_at
 
 
 @dataclass
@@ -101,18 +102,6 @@ def copy_parts(prob, U: dict, V: dict, mus, tests, cs, dx, dxl):
     return conserved, en_forms.charge_row(cs, prob.fixed, J, data, V["phi"], dxl) + balance
 
 
-def _facets_at(smesh, group: str, axis: int, value: float):
-    mesh = smesh.mesh
-    fdim = mesh.topology.dim - 1
-    mesh.topology.create_connectivity(fdim, 0)
-    facets = smesh.facet_tags.find(GROUPS[group])
-    if facets.size == 0:
-        return facets
-    mid = dmesh.compute_midpoints(mesh, fdim, facets)
-    scale = max(np.abs(mesh.geometry.x).max(), 1e-300)
-    return facets[np.abs(mid[:, axis] - value) < 1e-9 * scale]
-
-
 def dirichlet(prob, space, copies: int) -> list:
     """m = 0 on `surface`; d_i = 0 on the symmetry plane normal to i; walls: d_0 = 0 on the
     gel faces x = +-gel/2."""
@@ -121,10 +110,10 @@ def dirichlet(prob, space, copies: int) -> list:
     zero = PETSc.ScalarType(0.0)
     surface = smesh.facet_tags.find(GROUPS["surface"])
     groups = [("m", surface)]
-    groups += [(f"d{i}", _facets_at(smesh, "symmetry", i, 0.0)) for i in range(prob.nd)]
+    groups += [(f"d{i}", facets_at(smesh, GROUPS["symmetry"], i, 0.0)) for i in range(prob.nd)]
     if prob.mech.boundary == "walls":
         half = prob.scene.geometry.gel[0] / 2
-        groups.append(("d0", _facets_at(smesh, "surface", 0, half)))
+        groups.append(("d0", facets_at(smesh, GROUPS["surface"], 0, half)))
     ix = prob.index
     bcs = []
     for j in range(copies):
