@@ -466,7 +466,7 @@ def march(
         else:  # a retry, the first slab, a checkpoint's slab (exact resumes)
             spread_start(prob)
 
-    rules = Rules(tol, dt0, dt0 * 1e-9, reuse, fixed_dt)
+    rules = Rules.of(tol, dt0, reuse, fixed_dt)
 
     def jump() -> float:
         return slab_jump(prob, sl)

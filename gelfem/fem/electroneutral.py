@@ -293,7 +293,7 @@ def march(
     prob.info["slab_dofs"] = prob.W.dofmap.index_map.size_global * prob.W.dofmap.index_map_bs
     t, dt, n = start if start is not None else (0.0, dt0, 0)
     jacobian_dt = None
-    rules = Rules(tol, dt0, dt0 * 1e-9, reuse, fixed_dt)
+    rules = Rules.of(tol, dt0, reuse, fixed_dt)
 
     def start_slab(step: float, first: bool) -> None:
         dt_const.value = step / sc.time

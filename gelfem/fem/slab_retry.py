@@ -6,8 +6,8 @@ A slab is solved first on the kept Jacobian and its LU factors (modified Newton)
 Jacobian that needs more than ``MAX_STALE`` iterations, or fails, is refreshed once; if that
 fails too, full Newton solves the same slab. A converged slab whose jump indicator exceeds
 4 tol is redone at half its length; a failure of full Newton retries at a quarter of the
-length, and below ``Rules.dt_floor`` the run stops with ``SolverFailure``. A new slab length always
-means a fresh Jacobian.
+length, and below ``Rules.dt_floor`` the run stops with ``SolverFailure``. A new slab
+length always means a fresh Jacobian.
 """
 
 from __future__ import annotations
@@ -35,6 +35,11 @@ class Rules:
     dt_floor: float  # s, below this a failed slab stops the run
     reuse: bool = True  # modified Newton (keep the Jacobian and its factors)
     fixed_dt: bool = False  # no shortening: a failure stops the run
+
+    @classmethod
+    def of(cls, tol: float, dt0: float, reuse: bool = True, fixed_dt: bool = False) -> Rules:
+        """The steppers' rules: the floor at 1e-9 of the first length."""
+        return cls(tol, dt0, dt0 * 1e-9, reuse, fixed_dt)
 
 
 @dataclass
