@@ -20,10 +20,12 @@ What was measured on the Debye-graded meshes (cells of aspect ratio ~1e5; 1D and
 and 2 ranks) decides the sub-solvers:
 * the potential's Schur complement: ``SumOfInverses`` of the screened-Poisson and the
   conductivity Laplacian (``npp_schur``), one BoomerAMG V-cycle each: easy;
-* the eliminated block: no preconditioner of its drift-diffusion part converges on these
-  meshes (ASM/ILU(2): 250-1000 outer iterations in 1D on 2 ranks; BoomerAMG/GAMG diverge in
-  2D; the steady problem has no mass term at all), so it is factorised by MUMPS
-  (``ELIMINATED_DIRECT``). ``ELIMINATED_ASM`` is the alternative for meshes without nm cells
+* the eliminated block: it is factorised by MUMPS (``ELIMINATED_DIRECT``), because nothing
+  cheaper made the outer iteration converge on these meshes:
+  - ASM/ILU(2): 250-1000 outer iterations in 1D on 2 ranks;
+  - BoomerAMG: no convergence on the nonsymmetric slab blocks (the drift of the early front);
+  - block Gauss-Seidel with plain-aggregation GAMG: bounded on the block alone (16-21
+    iterations in 2D), but with it the 2D equilibrium's outer FGMRES stalls (README). ``ELIMINATED_ASM`` is the alternative for meshes without nm cells
   (``[numerics.petsc]`` overrides the options).
 """
 
