@@ -25,8 +25,9 @@ and 2 ranks) decides the sub-solvers:
   - ASM/ILU(2): 250-1000 outer iterations in 1D on 2 ranks;
   - BoomerAMG: no convergence on the nonsymmetric slab blocks (the drift of the early front);
   - block Gauss-Seidel with plain-aggregation GAMG: bounded on the block alone (16-21
-    iterations in 2D), but with it the 2D equilibrium's outer FGMRES stalls (README). ``ELIMINATED_ASM`` is the alternative for meshes without nm cells
-  (``[numerics.petsc]`` overrides the options).
+    iterations in 2D), but with it the 2D equilibrium's outer FGMRES stalls (README).
+  ``ELIMINATED_ASM`` is the alternative for meshes without nm cells (``[numerics.petsc]``
+  overrides the options).
 """
 
 from __future__ import annotations
