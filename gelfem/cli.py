@@ -84,7 +84,7 @@ def _start(args, comm, command: str):
     def local():
         original = load(args.scene)
         scene, choice = resolve(original)
-        return original, scene, choice, guard.preflight(scene, command)
+        return original, scene, choice, guard.preflight(scene, command, comm.size)
 
     args.original, scene, args.choice, est = agree(comm, local)
     if command in ("run", "check"):

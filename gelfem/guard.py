@@ -21,6 +21,10 @@ BASE_BYTES = 250e6  # interpreter, dolfinx, PETSc, JIT: measured 180 MB for a 1D
 # METIS/SCOTCH): 3D eighth cube, Debye-graded (growth 3), 162k slab unknowns: 8.4 GB serial,
 # 52 kB each; 329k: killed at 17.6 GB on 2 ranks. 45 kB at 1e5, times (N/1e5)^(1/3).
 BYTES_PER_SLAB_DOF = {1: 1.0e3, 2: 6.0e3, 3: 4.5e4}
+# The same 3D run on 2 ranks: 5.1 + 7.6 = 12.7 GB together against 8.4 GB serial (MUMPS's
+# distributed fronts and their buffers), so 1.5x for any rank count above one (measured at 2).
+# 2D on 2 ranks: 6.9 kB per slab unknown together, within the serial figure's rough factor.
+LU_RANKS_FACTOR_3D = 1.5
 # The gel-only levels (measured, dolfinx 0.5.2, MUMPS, 2D quarter, 1e4 cells, dG(1)):
 # electroneutral 61k slab dofs 490 MB, porous-media 122k 1.39 GB: 4 and 9.3 kB per slab
 # unknown, growing with the unknowns per node (6 and 12): BYTES_PER_SLAB_DOF scaled by
@@ -101,17 +105,22 @@ def _gel_counts(spec) -> tuple[int, int]:
     return math.prod(per_axis), math.prod(n + 1 for n in per_axis)
 
 
-def _slab_bytes(dim: int, slab: int, per_node: int) -> float:
+def _slab_bytes(dim: int, slab: int, per_node: int, ranks: int = 1) -> float:
     per = BYTES_PER_SLAB_DOF[dim] * max(1.0, per_node / FE_UNKNOWNS_PER_NODE)
     if dim == 3:
         per *= max(1.0, slab / 1e5) ** (1.0 / 3.0)
+        if ranks > 1:
+            per *= LU_RANKS_FACTOR_3D
     return per * slab
 
 
-def estimate(scene, mesh_cells: int | None = None, mesh_nodes: int | None = None) -> SizeEstimate:
+def estimate(
+    scene, mesh_cells: int | None = None, mesh_nodes: int | None = None, ranks: int = 1
+) -> SizeEstimate:
     """Cells, nodes, unknowns and memory from the scene, before any mesh exists (the
     structured block counts of ``geometry.box``, or ``geometry.gel_only`` for the levels
-    meshing the gel alone), or from a mesh file's counts. None: no mesh (statistical)."""
+    meshing the gel alone), or from a mesh file's counts. None: no mesh (statistical).
+    ``ranks``: the run's MPI ranks on this machine (all of them share its memory)."""
     from .geometry.box import mesh_spec
     from .geometry.gel_only import gel_mesh_spec
 
@@ -142,7 +151,8 @@ def estimate(scene, mesh_cells: int | None = None, mesh_nodes: int | None = None
         nf, copies = _gel_fields(scene) if gel_only else _fields(scene)
         dofs = nodes * nf
         slab = dofs * copies
-        run_bytes = BASE_BYTES + _slab_bytes(g.dim, slab, nf * copies) + BYTES_PER_GMSH_CELL * cells
+        lu_ranks = ranks if scene.numerics.solver == "lu" else 1  # iterative: 6.1 GB on 2 ranks
+        run_bytes = BASE_BYTES + _slab_bytes(g.dim, slab, nf * copies, lu_ranks) + BYTES_PER_GMSH_CELL * cells
     else:  # a level of its own the estimate does not know
         return None
     return SizeEstimate(
@@ -326,15 +336,17 @@ def check_equilibrium(scene) -> None:
 
 
 # ---------------------------------------------------------------- all of it
-def preflight(scene, command: str) -> SizeEstimate | None:
+def preflight(scene, command: str, ranks: int = 1) -> SizeEstimate | None:
     """Everything that would stop ``command`` ("run", "mesh", "check") at its start, but the
-    collective PETSc option check (:func:`check_petsc_options`, after every rank passed this)."""
+    collective PETSc option check (:func:`check_petsc_options`, after every rank passed this).
+    ``ranks``: the MPI ranks of the command (for the memory estimate)."""
     info = None
     if scene.geometry.mesh is not None and scene.model != "statistical":
         info = check_mesh_file(scene)
     if command in ("run", "check"):
         check_equilibrium(scene)
-    est = estimate(scene, *((info.cells, info.nodes) if info else ()))
+    counts = (info.cells, info.nodes) if info else (None, None)
+    est = estimate(scene, *counts, ranks=ranks)
     gel_only = _level(scene).domain == "gel" and not _level(scene).serial
     if command == "mesh" and (est is None or (gel_only and info is None)):
         # `gelfem mesh` builds the gel-in-bath blocks, whatever the level

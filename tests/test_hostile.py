@@ -154,6 +154,40 @@ def test_check_prints_size_estimate_that_matches_the_mesh(tmp_path):
     assert rc == 0 and "mesh: 221 cells" in out
 
 
+CUBE_3D = """model = "chemo-electric"
+[geometry]
+dim = 3
+bath = [0.015, 0.015, 0.015]
+gel = [0.005, 0.005, 0.005]
+symmetry = "eighth"
+growth = 3.0
+bulk_size = 2e-3
+[numerics]
+solver = "SOLVER"
+"""
+
+
+def _estimate_gb(out: str) -> float:
+    return float(out.split("memory ~")[1].split(" GB")[0])
+
+
+@pytest.mark.parametrize("solver", ["lu", "iterative"])
+def test_check_counts_the_ranks_of_a_3d_run(tmp_path, solver):
+    """The 3D paper case (eighth cube, growth 3, 162k slab unknowns) measured 8.4 GB serial
+    and 12.7 GB on 2 ranks together with LU (README), 6.1 GB on 2 ranks with the iterative
+    solver: the estimate of the ranks `gelfem check` runs on covers each, within 2x."""
+    f = tmp_path / "cube.toml"
+    f.write_text(CUBE_3D.replace("SOLVER", solver))
+    rc, out, _ = cli("check", f)
+    assert rc == 0 and "162,000 per solve" in out
+    p = run_mpi(["-m", "gelfem.cli", "check", f], timeout=300)
+    serial, ranks2 = _estimate_gb(out), _estimate_gb(p.stdout)
+    measured = {"lu": (8.4, 12.7), "iterative": (None, 6.1)}[solver]
+    if measured[0] is not None:
+        assert measured[0] <= serial <= 2 * measured[0]
+    assert measured[1] <= ranks2 <= 2 * measured[1]
+
+
 def test_mesh_and_run_refuse_too_large(tmp_path):
     f = tmp_path / "s.toml"
     f.write_text(replace(BASE_2D, "bulk_size = 2.5e-4", "bulk_size = 1e-6"))
