@@ -171,6 +171,7 @@ def _estimate_gb(out: str) -> float:
     return float(out.split("memory ~")[1].split(" GB")[0])
 
 
+@pytest.mark.mpi
 @pytest.mark.parametrize("solver", ["lu", "iterative"])
 def test_check_counts_the_ranks_of_a_3d_run(tmp_path, solver):
     """The 3D paper case (eighth cube, growth 3, 162k slab unknowns) measured 8.4 GB serial
