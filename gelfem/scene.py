@@ -114,6 +114,11 @@ class Numerics:
     newton_atol: float = 1e-11
     newton_stol: float = 1e-9  # relative size of the last Newton update
     newton_max_it: int = 25
+    # porous-media level: c of the pressure stabilisation d_t (c h^2/M Grad m) . Grad q of its
+    # P1-P1 pair (0: off; 1/4 is Aguilar et al.'s monotone value in 1D). It makes the
+    # iterative solver's counts bounded under refinement and costs the early transient an
+    # O(c h) solvent volume (fem.porous_media.stabilisation, README)
+    pressure_stabilisation: float = 0.0
     petsc: tuple[tuple[str, Any], ...] = ()  # extra PETSc options, applied after the defaults
 
 
@@ -447,6 +452,7 @@ BOUNDS = {
     "numerics.newton_rtol": (1e-300, 1.0, ""),
     "numerics.newton_atol": (1e-300, 1.0, ""),
     "numerics.newton_stol": (1e-300, 1.0, ""),
+    "numerics.pressure_stabilisation": (0.0, 100.0, "(c of c h^2 / M; 1/4 is the monotone value)"),
     "mechanics.eigen_pressure": (-1e9, 1e9, "Pa"),
     "discrete.damping": (1e-6, 10.0, "(fraction of the critical damping; 1 is critical)"),
     "output.checkpoint_seconds": (0.0, 1e9, "s"),
@@ -618,6 +624,12 @@ def validate(s: Scene) -> Scene:
     for key in ("newton_rtol", "newton_atol", "newton_stol"):
         _within(f"numerics.{key}", getattr(n, key))
     _int_within("numerics.newton_max_it", n.newton_max_it)
+    _within("numerics.pressure_stabilisation", n.pressure_stabilisation)
+    if n.pressure_stabilisation > 0 and s.model not in ("porous-media", "auto"):
+        raise SceneError(
+            "numerics.pressure_stabilisation: only the porous-media model has it (its P1-P1 "
+            f"displacement and solvent); model = {s.model!r} takes 0"
+        )
     if level.finite_element:
         equal = s.numerics.coupling == "staggered"
         need = minimum_slabs(t, equal)

@@ -348,3 +348,61 @@ def test_sphere_relaxes_at_the_tanaka_fillmore_rate(tmp_path):
     fitted = -np.polyfit(t[m], np.log(remaining[m]), 1)[0]
     assert fitted == pytest.approx(rate, rel=0.04)  # measured 1.9 % (h = a/6)
     assert G / M > 0.3  # far from the G = 0 rate
+
+
+@pytest.mark.parametrize("c", [0.0, 0.25])
+def test_pressure_stabilisation_removes_the_early_oscillation(c):
+    """Terzaghi's layer (above) right after the load step, one slab of 1e-6 of its time scale
+    H^2/(k M): the exact pore pressure is still the undrained load everywhere but in a
+    boundary layer far thinner than a cell, so m = p~ - pi_e lies in [-load, 0] and falls
+    monotonically from the drained top. P1-P1 without stabilisation oscillates node to node
+    (measured: m from -0.39 to -1.79 load); with c = 1/4 (Aguilar et al.'s value) it is monotone
+    and within the bounds (measured: to 4e-9 of the load)."""
+    from gelfem.fem import electroneutral as en
+    from gelfem.fem import porous_media as pm
+
+    H, k = 0.0025, 1e-14
+    pi0 = donnan_state((1, -1), (2.0, 2.0), 2.0).osmotic_pressure
+    pe = pi0 * 1.001
+    s = scene(
+        1,
+        geometry={"bulk_size": H / 50},
+        gel={"permeability": k},
+        bath={"salt": 2.0},
+        mechanics={"couple_ions": False, "eigen_pressure": pe},
+        numerics={"pressure_stabilisation": c},
+    )
+    mat = Material.from_scene(s)
+    l0 = prestretch(mat, 2.0, NACL)
+    hc = 1e-30
+    M = (
+        (energy_1d(1 + 1e-4 + 1j * hc, mat, l0).imag - energy_1d(1 - 1e-4 + 1j * hc, mat, l0).imag)
+        / hc
+        / 2e-4
+    )
+    dt = 1e-6 * H**2 / (k * M)
+    p = build(s)
+    pm.switch_load(p)
+    for _ in en.march(p, dt, dt, dt, 1e-3, 3):
+        pass
+    x = p.W1.tabulate_dof_coordinates()[:, 0]
+    m = p.w1.x.array.reshape(-1, p.nf)[np.argsort(x), p.index["m"]] * p.mech.p_ref / (pe - pi0)
+    assert m[-1] == 0.0  # drained top
+    inside = m.min() >= -1 - 1e-8 and bool(np.all(np.diff(m) >= -1e-8))
+    assert inside == (c > 0), m
+
+
+def test_pressure_stabilisation_keeps_the_statistical_steady_state():
+    """The stabilisation acts on d_t Grad m only: the steady state is the theory's still."""
+    from gelfem.fem import electroneutral as en
+
+    s = scene(
+        1, gel={"permeability": 1e-12}, time={"tolerance": 1e-2}, numerics={"pressure_stabilisation": 0.25}
+    )
+    p = build(s)
+    en.set_bath(p, 1.0)
+    ratio = volume_ratio(p)
+    for st in en.march(p, 1e7, 1e-3, 1e6, 1e-2, 400):
+        pass
+    Q, _ = ref.swelling("NaCl", 2.0, 1.0, 2.0, dim=1)  # hand-written balance, not gelfem's
+    assert ratio() == pytest.approx(Q, rel=1e-11)

@@ -46,6 +46,17 @@ BAD = [
     ("[time]", "[timing]", "timing"),
     ("z = 1", "z = 1.5", "species[0].z"),
     ("end = 10.0", "end = 10.0\nscheme = \"rk4\"", "time.scheme"),
+    # the chemo-electric model has no P1-P1 pair to stabilise; negative values are no c
+    (
+        "end = 10.0",
+        "end = 10.0\n[numerics]\npressure_stabilisation = 0.25",
+        "numerics.pressure_stabilisation",
+    ),
+    (
+        "model = \"chemo-electric\"",
+        "model = \"porous-media\"\n[numerics]\npressure_stabilisation = -1.0",
+        "numerics.pressure_stabilisation",
+    ),
 ]
 
 

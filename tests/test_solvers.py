@@ -260,3 +260,49 @@ def test_electroneutral_iterative_on_two_ranks_equals_serial_lu(tmp_path):
     par = json.loads((tmp_path / "par" / "summary.json").read_text())
     assert en_values(par) == pytest.approx(en_values(lu), rel=1e-12)
     assert 5 <= par["linear_iterations_mean"] <= 15
+
+
+def pm_scene(solver, bulk_size, dt=1e-3, slabs=3, stabilisation=0.25):
+    """The paper's gel at the porous-media level (k = 1e-14 m^4/(N s)), equal slabs of dt."""
+    return {
+        "model": "porous-media",
+        "geometry": {**GEL_2D, "bulk_size": bulk_size},
+        "gel": {"fixed_charge": 2.0, "shear_modulus": 1e4, "chi": 0.5, "permeability": 1e-14},
+        "bath": {"salt_initial": 2.0, "salt": 1.0},
+        "time": {"end": slabs * dt, "scheme": "dG1", "adaptive": False, "dt_initial": dt},
+        "numerics": {"solver": solver, "pressure_stabilisation": stabilisation},
+        "output": {"xdmf": False, "png": False},
+    }
+
+
+def pm_values(s):
+    return [*en_values(s), s["swelling_ratio"]]
+
+
+@pytest.mark.parametrize("dt", [1e-3, 1.0])
+def test_porous_media_iterative_equals_lu_and_iterations_bounded(dt):
+    """The fixed-stress block preconditioner on the stabilised P1-P1 porous medium, bulk 0.5,
+    0.25, 0.125 mm (150 to 2400 dofs), on slabs far shorter than h^2/(k M) (1 ms) and on 1-s
+    slabs: iterative = LU (reached 6e-14 to 2.5e-12) and Krylov iterations per Newton step 21.8 / 25.7 /
+    31.1 (1 ms) and 19.5 / 20.1 / 21.9 (1 s); at 0.0625 / 0.03125 mm 35.3 / 41.2 and 23.7 /
+    26.0 (not run here). Unstabilised, with exact sub-solves, 49 / 94 / 187 (1 ms)."""
+    means = []
+    for h in (5e-4, 2.5e-4, 1.25e-4):
+        lu = run_level(pm_scene("lu", h, dt))
+        it = run_level(pm_scene("iterative", h, dt))
+        assert pm_values(it) == pytest.approx(pm_values(lu), rel=2e-11)  # reached <= 2.5e-12
+        assert it["newton_iterations"] == lu["newton_iterations"]
+        means.append(it["linear_iterations_mean"])
+    assert max(means) <= 40, means
+    assert means[-1] / means[0] <= 1.5, means
+
+
+@pytest.mark.mpi
+def test_porous_media_iterative_on_two_ranks_equals_serial_lu(tmp_path):
+    lu = run_level(pm_scene("lu", 2.5e-4))
+    f = tmp_path / "it.toml"
+    f.write_text(scene_toml(pm_scene("iterative", 2.5e-4)))
+    run_mpi(["-m", "gelfem.cli", "run", f, "--out", tmp_path / "par"])
+    par = json.loads((tmp_path / "par" / "summary.json").read_text())
+    assert pm_values(par) == pytest.approx(pm_values(lu), rel=2e-11)
+    assert 15 <= par["linear_iterations_mean"] <= 35

@@ -210,6 +210,13 @@ def slab_solver(prob: GelProblem, dt_const) -> NewtonSolver:
         en_forms.grad_of(prob.data),
     )
     n = prob.scene.numerics
+    if prob.mech is not None:
+        from . import porous_media
+
+        Us = [prob.copy(prob.w, j) for j in range(q + 1)]
+        r += porous_media.stabilisation(
+            prob, Us, [prob.copy(V, j) for j in range(q + 1)], prob.copy(prob.w1), slab(q), dx
+        )
     return NewtonSolver(
         scale * r,
         prob.w,
@@ -220,16 +227,31 @@ def slab_solver(prob: GelProblem, dt_const) -> NewtonSolver:
         n.newton_max_it,
         dict(n.petsc),
         stol=n.newton_stol,
-        **block_preconditioner(prob, q + 1),
+        **block_preconditioner(prob, q + 1, scale * r, V, dxl),
     )
 
 
-def block_preconditioner(prob: GelProblem, copies: int) -> dict:
-    """NewtonSolver keywords for numerics.solver = "iterative" on the electroneutral level
-    (``fieldsplit.multiplier_split``); empty with LU and for the porous medium, whose
-    displacement and solvent stay with GMRES + ASM/ILU."""
+def block_preconditioner(prob: GelProblem, copies: int, residual, V, dxl) -> dict:
+    """NewtonSolver keywords for numerics.solver = "iterative": the electroneutral level by
+    ``fieldsplit.multiplier_split``; the porous medium by ``fieldsplit.porous_split`` with the
+    fixed-stress Schur matrix (the slab Jacobian plus the derivative of
+    ``porous_media.fixed_stress``); empty with LU."""
+    if prob.scene.numerics.solver != "iterative":
+        return {}
+    if prob.mech is not None:
+        from . import porous_media
+
+        Us = [prob.copy(prob.w, j) for j in range(copies)]
+        Vs = [prob.copy(V, j) for j in range(copies)]
+        fs = prob.data.length ** (-prob.data.dim) * porous_media.fixed_stress(prob, Us, Vs, slab(prob.q), dxl)
+        schur = ufl.derivative(residual + fs, prob.w, ufl.TrialFunction(prob.W))
+        return {
+            "splits": fieldsplit.porous_split(prob.names, copies),
+            "split_options": fieldsplit.porous_options(prob.names, copies),
+            "schur": (schur,),
+        }
     splits = fieldsplit.multiplier_split(prob.names, copies)
-    if prob.scene.numerics.solver != "iterative" or splits is None:
+    if splits is None:
         return {}
     return {"splits": splits, "split_options": fieldsplit.multiplier_options()}
 

@@ -13,7 +13,10 @@ electroneutral level (no Debye layer; the potential a multiplier of electroneutr
 rows are lumped, so its block is diagonal) splits the other way round (:func:`multiplier_split`,
 :func:`multiplier_options`): the potential first, eliminated exactly by its diagonal, then
 the ions' Schur complement, assembled exactly (``selfp`` is exact for a diagonal block), by
-one BoomerAMG cycle. A split's PETSc index set is every
+one BoomerAMG cycle. The porous medium (:func:`porous_split`, :func:`porous_options`)
+eliminates its displacement (BoomerAMG) and preconditions the chemistry's Schur complement
+by a fixed-stress matrix that the caller assembles (``porous_media.fixed_stress``; bounded
+iterations need ``numerics.pressure_stabilisation``, README). A split's PETSc index set is every
 owned node's dofs of its components, in node order (block size = number of components).
 
 What was measured on the Debye-graded meshes (cells of aspect ratio ~1e5; 1D and 2D, serial
@@ -221,3 +224,62 @@ def schur_pair(mats, scale, comm) -> PETSc.Mat:
     pmat = PETSc.Mat().createPython(mats[0].getSizes(), Pair(mats, scale), comm=comm)
     pmat.setUp()
     return pmat
+
+
+def porous_split(names: Sequence[str], copies: int) -> dict[str, list[int]]:
+    """{"displacement": the d components, "chemistry": the potential, ions and solvent} over
+    ``copies`` temporal copies of the porous medium's one-copy field ``names``."""
+    nf = len(names)
+    d = [j * nf + i for j in range(copies) for i, n in enumerate(names) if n.startswith("d")]
+    return {"displacement": d, "chemistry": sorted(set(range(nf * copies)) - set(d))}
+
+
+def porous_options(names: Sequence[str], copies: int) -> dict:
+    """PETSc options (without prefix) of the porous medium's block preconditioner: FGMRES
+    around a full Schur factorisation, the displacement by one BoomerAMG cycle (nodal
+    coarsening), the chemistry's Schur complement by the fixed-stress matrix (the caller's
+    ``schur`` form), itself split as the electroneutral level: the potential (lumped
+    multiplier rows, diagonal) by Jacobi, then the ions' and the solvent's ``selfp``
+    complement by one GAMG cycle with plain aggregation and GMRES(3) smoothers (block
+    Jacobi, ILU per rank).
+    BoomerAMG there fails on slabs far shorter than h^2 / (k M), where that block is a
+    nonsymmetric (dG) mass matrix singular in the charge mode (measured: 555 iterations
+    against GAMG's 22 at bulk 0.5 mm on 1-ms slabs)."""
+    nf = len(names)
+    chem = porous_split(names, copies)["chemistry"]
+    phi = [k for k, c in enumerate(chem) if names[c % nf] == POTENTIAL]
+    rest = [k for k in range(len(chem)) if k not in phi]
+    chem_pc = "fieldsplit_chemistry_"
+    ions = f"{chem_pc}fieldsplit_1_"
+    return {
+        "snes_type": "newtonls",
+        "snes_linesearch_type": "basic",
+        "ksp_type": "fgmres",
+        "ksp_rtol": 1e-10,
+        "ksp_gmres_restart": 200,
+        "ksp_max_it": 1000,
+        "pc_type": "fieldsplit",
+        "pc_fieldsplit_type": "schur",
+        "pc_fieldsplit_schur_fact_type": "full",
+        "fieldsplit_displacement_ksp_type": "preonly",
+        "fieldsplit_displacement_pc_type": "hypre",
+        "fieldsplit_displacement_pc_hypre_boomeramg_nodal_coarsen": 6,
+        f"{chem_pc}ksp_type": "preonly",
+        f"{chem_pc}pc_type": "fieldsplit",
+        f"{chem_pc}pc_fieldsplit_block_size": len(chem),
+        f"{chem_pc}pc_fieldsplit_0_fields": ",".join(map(str, phi)),
+        f"{chem_pc}pc_fieldsplit_1_fields": ",".join(map(str, rest)),
+        f"{chem_pc}pc_fieldsplit_type": "schur",
+        f"{chem_pc}pc_fieldsplit_schur_fact_type": "full",
+        f"{chem_pc}pc_fieldsplit_schur_precondition": "selfp",
+        f"{chem_pc}fieldsplit_0_ksp_type": "preonly",
+        f"{chem_pc}fieldsplit_0_pc_type": "jacobi",
+        f"{ions}ksp_type": "preonly",
+        f"{ions}pc_type": "gamg",
+        f"{ions}pc_gamg_agg_nsmooths": 0,
+        f"{ions}pc_gamg_threshold": 0.05,
+        f"{ions}mg_levels_ksp_type": "gmres",
+        f"{ions}mg_levels_ksp_max_it": 3,
+        f"{ions}mg_levels_pc_type": "bjacobi",  # ILU on each rank's rows
+        f"{ions}mg_levels_sub_pc_type": "ilu",
+    }

@@ -7,7 +7,10 @@ Schur-complement factorisation (``fieldsplit``): every field but the potential e
 the potential's Schur complement preconditioned by AMG on the matrices of ``schur``
 (``npp_schur``); rows are scaled by nodal volume so that the Krylov residual weighs the
 Debye-layer rows. ``iterative`` without ``splits`` (no potential, or a solver of its own
-layout): GMRES with ASM/ILU. Every solve reports the Krylov iterations of each Newton step.
+layout): GMRES with ASM/ILU. With ``split_options`` of its own a level may give one
+``schur`` form: its matrix, restricted to the last split, is that split's Schur
+preconditioning matrix as it is (the porous medium's fixed stress). Every solve reports
+the Krylov iterations of each Newton step.
 A failed solve is reported, not raised, so the caller can retry with a smaller step.
 """
 
@@ -182,6 +185,14 @@ class NewtonSolver:
                 fem.petsc.assemble_matrix(P, a, self.bcs)
                 P.assemble()
         iset = self._sets[-1]
+        if self.row_scale is None:  # the Schur matrix itself (assembled, e.g. fixed stress)
+            if self._P_sub is None:
+                self._P_sub = [self.P[0].createSubMatrix(iset, iset)]
+                pc = self.snes.getKSP().getPC()
+                pc.setFieldSplitSchurPreType(PETSc.PC.SchurPreType.USER, self._P_sub[0])
+            else:
+                self.P[0].createSubMatrix(iset, iset, submat=self._P_sub[0])
+            return
         if self._P_sub is None:
             self._P_sub = [None if P is None else P.createSubMatrix(iset, iset) for P in self.P]
             sub = self.row_scale.getSubVector(iset)
