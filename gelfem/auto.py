@@ -118,6 +118,8 @@ def resolve(scene) -> tuple[object, dict | None]:
     level, info = choose(scene)
     if level not in DARCY_MODELS:  # mechanics.solvent = "darcy" means nothing without a gel's motion
         scene = replace(scene, mechanics=replace(scene.mechanics, solvent="instant"))
+    if level != "porous-media":  # its P1-P1 pair is the only one stabilised
+        scene = replace(scene, numerics=replace(scene.numerics, pressure_stabilisation=0.0))
     return validate(replace(scene, model=level)), info
 
 

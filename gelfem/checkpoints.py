@@ -46,12 +46,26 @@ def scene_record(scene) -> dict:
     return {k: v for k, v in flat.items() if k not in IGNORED}
 
 
+def _default(scene, key: str):
+    """The dataclass default of ``section.key`` (a key added after a checkpoint was written
+    holds it there); None when there is none."""
+    section, _, name = key.partition(".")
+    part = getattr(scene, section, None)
+    if not dataclasses.is_dataclass(part):
+        return None
+    for f in dataclasses.fields(part):
+        if f.name == name and f.default is not dataclasses.MISSING:
+            return json.loads(json.dumps(f.default, default=str))
+    return None
+
+
 def compare_scenes(saved: dict, scene) -> None:
     now = scene_record(scene)
     for key in sorted(set(saved) | set(now)):
-        if saved.get(key) != now.get(key):
+        was = saved[key] if key in saved else _default(scene, key)
+        if was != now.get(key):
             raise SceneError(
-                f"{key}: differs from the checkpoint's scene ({saved.get(key)!r} there, "
+                f"{key}: differs from the checkpoint's scene ({was!r} there, "
                 f"{now.get(key)!r} now); --resume continues the same scene"
             )
 

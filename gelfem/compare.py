@@ -88,6 +88,8 @@ def level_overrides(scene: Scene, name: str) -> dict:
         ov.update({"geometry.interface_size": bulk, "geometry.bulk_size": bulk, "geometry.cells": "quad"})
     if scene.mechanics.solvent == "darcy" and name not in DARCY_MODELS:
         ov["mechanics.solvent"] = "instant"  # a level without a deforming gel has no solvent
+    if scene.numerics.pressure_stabilisation > 0 and name != "porous-media":
+        ov["numerics.pressure_stabilisation"] = 0.0  # the porous medium's P1-P1 pair only
     darcy = name == "chemo-electro-mechanical" and scene.mechanics.solvent == "darcy"
     if name == "porous-media" or darcy:  # the solvent's pace
         half = min(g.gel) / 2

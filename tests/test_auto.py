@@ -163,3 +163,16 @@ def test_other_models_with_ask_run_as_named(tmp_path):
     assert p.returncode == 0
     s = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert s["model"] == "statistical" and "model_choice" not in s
+
+
+@pytest.mark.parametrize(
+    "ask,level,kept", [(["kinetics"], "porous-media", 0.25), (["equilibrium"], "statistical", 0.0)]
+)
+def test_pressure_stabilisation_goes_only_to_the_porous_medium(ask, level, kept):
+    """numerics.pressure_stabilisation is the porous medium's: auto keeps it there and drops it
+    for a level without that P1-P1 pair (which would reject it)."""
+    from gelfem.auto import resolve
+
+    scene, info = resolve(auto(ask, numerics={"pressure_stabilisation": 0.25}))
+    assert (info["chosen"], scene.model) == (level, level)
+    assert scene.numerics.pressure_stabilisation == kept

@@ -275,3 +275,15 @@ def test_compare_under_mpirun_gives_the_serial_csv(paper_1d, tmp_path):
                 assert va == b[col], (level, col)
                 continue
             assert abs(x - y) <= 1e-7 * max(abs(x), 1e-3), (level, col, x, y)
+
+
+def test_pressure_stabilisation_is_the_porous_media_row_only():
+    from gelfem import scene as scn
+    from gelfem.compare import level_overrides
+
+    s = scn.parse(
+        {"model": "porous-media", "geometry": {"dim": 1}, "numerics": {"pressure_stabilisation": 0.25}}
+    )
+    assert "numerics.pressure_stabilisation" not in level_overrides(s, "porous-media")
+    for name in ("electroneutral", "chemo-electric", "chemo-electro-mechanical", "discrete-element"):
+        assert level_overrides(s, name)["numerics.pressure_stabilisation"] == 0.0

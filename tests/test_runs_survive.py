@@ -445,3 +445,19 @@ def test_sigterm_to_the_ranks_under_mpirun(which, tmp_path, reference):
 
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(pytest.main([__file__, "-q"]))
+
+
+def test_a_checkpoint_without_a_newer_scene_key_holds_its_default():
+    """A checkpoint written before a scene key existed resumes when the scene leaves that key
+    at its default, and refuses it when the scene sets another value."""
+    import dataclasses
+
+    from gelfem.checkpoints import compare_scenes, scene_record
+    from gelfem.scene import SceneError, parse
+
+    s = parse({"model": "porous-media", "geometry": {"dim": 1}})
+    old = {k: v for k, v in scene_record(s).items() if k != "numerics.pressure_stabilisation"}
+    compare_scenes(old, s)
+    other = dataclasses.replace(s, numerics=dataclasses.replace(s.numerics, pressure_stabilisation=0.25))
+    with pytest.raises(SceneError, match="numerics.pressure_stabilisation: differs"):
+        compare_scenes(old, other)

@@ -276,21 +276,24 @@ def pm_scene(solver, bulk_size, dt=1e-3, slabs=3, stabilisation=0.25):
 
 
 def pm_values(s):
-    return [*en_values(s), s["swelling_ratio"]]
+    """What a few short slabs change: the mean ions (the centre and the potential are still
+    the initial Donnan values) and the volume change."""
+    return [s["gel_mean"]["Na"], s["gel_mean"]["Cl"], s["swelling_ratio"] - 1]
 
 
 @pytest.mark.parametrize("dt", [1e-3, 1.0])
 def test_porous_media_iterative_equals_lu_and_iterations_bounded(dt):
     """The fixed-stress block preconditioner on the stabilised P1-P1 porous medium, bulk 0.5,
-    0.25, 0.125 mm (150 to 2400 dofs), on slabs far shorter than h^2/(k M) (1 ms) and on 1-s
-    slabs: iterative = LU (reached 6e-14 to 2.5e-12) and Krylov iterations per Newton step 21.8 / 25.7 /
-    31.1 (1 ms) and 19.5 / 20.1 / 21.9 (1 s); at 0.0625 / 0.03125 mm 35.3 / 41.2 and 23.7 /
-    26.0 (not run here). Unstabilised, with exact sub-solves, 49 / 94 / 187 (1 ms)."""
+    0.25, 0.125 mm (216 to 2646 dofs), on slabs far shorter than h^2/(k M) (1 ms) and on 1-s
+    slabs: iterative = LU (mean ions, V/V0 - 1: reached 1e-16 to 4.7e-13) and Krylov
+    iterations per Newton step 21.1 / 25.1 / 30.3 (1 ms) and 19.3 / 20.1 / 22.1 (1 s); at
+    0.0625 / 0.03125 mm 35.4 / 42.6 and 23.5 / 25.9 (not run here). Unstabilised, with exact
+    sub-solves, 49 / 94 / 187 (1 ms)."""
     means = []
     for h in (5e-4, 2.5e-4, 1.25e-4):
         lu = run_level(pm_scene("lu", h, dt))
         it = run_level(pm_scene("iterative", h, dt))
-        assert pm_values(it) == pytest.approx(pm_values(lu), rel=2e-11)  # reached <= 2.5e-12
+        assert pm_values(it) == pytest.approx(pm_values(lu), rel=5e-12, abs=0)  # reached <= 4.7e-13
         assert it["newton_iterations"] == lu["newton_iterations"]
         means.append(it["linear_iterations_mean"])
     assert max(means) <= 40, means
@@ -304,5 +307,5 @@ def test_porous_media_iterative_on_two_ranks_equals_serial_lu(tmp_path):
     f.write_text(scene_toml(pm_scene("iterative", 2.5e-4)))
     run_mpi(["-m", "gelfem.cli", "run", f, "--out", tmp_path / "par"])
     par = json.loads((tmp_path / "par" / "summary.json").read_text())
-    assert pm_values(par) == pytest.approx(pm_values(lu), rel=2e-11)
+    assert pm_values(par) == pytest.approx(pm_values(lu), rel=5e-12, abs=0)
     assert 15 <= par["linear_iterations_mean"] <= 35

@@ -227,15 +227,15 @@ def slab_solver(prob: GelProblem, dt_const) -> NewtonSolver:
         n.newton_max_it,
         dict(n.petsc),
         stol=n.newton_stol,
-        **block_preconditioner(prob, q + 1, scale * r, V, dxl),
+        **block_preconditioner(prob, q + 1, scale, V, dxl),
     )
 
 
-def block_preconditioner(prob: GelProblem, copies: int, residual, V, dxl) -> dict:
+def block_preconditioner(prob: GelProblem, copies: int, scale: float, V, dxl) -> dict:
     """NewtonSolver keywords for numerics.solver = "iterative": the electroneutral level by
-    ``fieldsplit.multiplier_split``; the porous medium by ``fieldsplit.porous_split`` with the
-    fixed-stress Schur matrix (the slab Jacobian plus the derivative of
-    ``porous_media.fixed_stress``); empty with LU."""
+    ``fieldsplit.multiplier_split``; the porous medium by ``fieldsplit.porous_split``, its
+    Schur matrix the slab Jacobian's chemistry block plus ``porous_media.fixed_stress``
+    (``scale``: the residual's factor); empty with LU."""
     if prob.scene.numerics.solver != "iterative":
         return {}
     if prob.mech is not None:
@@ -243,12 +243,11 @@ def block_preconditioner(prob: GelProblem, copies: int, residual, V, dxl) -> dic
 
         Us = [prob.copy(prob.w, j) for j in range(copies)]
         Vs = [prob.copy(V, j) for j in range(copies)]
-        fs = prob.data.length ** (-prob.data.dim) * porous_media.fixed_stress(prob, Us, Vs, slab(prob.q), dxl)
-        schur = ufl.derivative(residual + fs, prob.w, ufl.TrialFunction(prob.W))
+        du = ufl.TrialFunction(prob.W)
         return {
             "splits": fieldsplit.porous_split(prob.names, copies),
             "split_options": fieldsplit.porous_options(prob.names, copies),
-            "schur": (schur,),
+            "schur": (scale * porous_media.fixed_stress(prob, Us, Vs, slab(prob.q), dxl, du),),
         }
     splits = fieldsplit.multiplier_split(prob.names, copies)
     if splits is None:

@@ -250,7 +250,7 @@ def porous_options(names: Sequence[str], copies: int) -> dict:
     phi = [k for k, c in enumerate(chem) if names[c % nf] == POTENTIAL]
     rest = [k for k in range(len(chem)) if k not in phi]
     chem_pc = "fieldsplit_chemistry_"
-    ions = f"{chem_pc}fieldsplit_1_"
+    inner = f"{chem_pc}fieldsplit_1_"  # the ions and the solvent
     return {
         "snes_type": "newtonls",
         "snes_linesearch_type": "basic",
@@ -274,12 +274,12 @@ def porous_options(names: Sequence[str], copies: int) -> dict:
         f"{chem_pc}pc_fieldsplit_schur_precondition": "selfp",
         f"{chem_pc}fieldsplit_0_ksp_type": "preonly",
         f"{chem_pc}fieldsplit_0_pc_type": "jacobi",
-        f"{ions}ksp_type": "preonly",
-        f"{ions}pc_type": "gamg",
-        f"{ions}pc_gamg_agg_nsmooths": 0,
-        f"{ions}pc_gamg_threshold": 0.05,
-        f"{ions}mg_levels_ksp_type": "gmres",
-        f"{ions}mg_levels_ksp_max_it": 3,
-        f"{ions}mg_levels_pc_type": "bjacobi",  # ILU on each rank's rows
-        f"{ions}mg_levels_sub_pc_type": "ilu",
+        f"{inner}ksp_type": "preonly",
+        f"{inner}pc_type": "gamg",
+        f"{inner}pc_gamg_agg_nsmooths": 0,
+        f"{inner}pc_gamg_threshold": 0.05,
+        f"{inner}mg_levels_ksp_type": "gmres",
+        f"{inner}mg_levels_ksp_max_it": 3,
+        f"{inner}mg_levels_pc_type": "bjacobi",  # ILU on each rank's rows
+        f"{inner}mg_levels_sub_pc_type": "ilu",
     }

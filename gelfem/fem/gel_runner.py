@@ -123,6 +123,14 @@ def run(scene, out: Path | None, comm=MPI.COMM_WORLD, hooks=(), resume: bool = F
         f"mesh (gel only): {smesh.cells} cells, h_min = {smesh.h_min:.3e} m; electroneutral: "
         f"Debye length {smesh.debye:.3e} m = {smesh.debye / min(scene.geometry.gel):.2e} of the gel",
     )
+    n = scene.numerics
+    if porous and n.solver == "iterative" and n.pressure_stabilisation == 0:
+        say(
+            comm,
+            "note: the iterative solver's Krylov iterations double per mesh refinement on the "
+            "unstabilised P1-P1 porous medium; numerics.pressure_stabilisation = 0.25 bounds "
+            "them (at an O(h) error of the early swelling, README)",
+        )
     prob = en.build(scene, smesh, porous=porous)
     en.reference_state(prob)
     integ = GelIntegrals(prob)

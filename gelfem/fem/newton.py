@@ -8,9 +8,9 @@ the potential's Schur complement preconditioned by AMG on the matrices of ``schu
 (``npp_schur``); rows are scaled by nodal volume so that the Krylov residual weighs the
 Debye-layer rows. ``iterative`` without ``splits`` (no potential, or a solver of its own
 layout): GMRES with ASM/ILU. With ``split_options`` of its own a level may give one
-``schur`` form: its matrix, restricted to the last split, is that split's Schur
-preconditioning matrix as it is (the porous medium's fixed stress). Every solve reports
-the Krylov iterations of each Newton step.
+``schur`` form: its matrix, restricted to the last split and added to the Jacobian's block
+there, is that split's Schur preconditioning matrix (the porous medium's fixed stress).
+Every solve reports the Krylov iterations of each Newton step.
 A failed solve is reported, not raised, so the caller can retry with a smaller step.
 """
 
@@ -182,16 +182,12 @@ class NewtonSolver:
         for P, a in zip(self.P, self._P_forms):
             if P is not None:
                 P.zeroEntries()
-                fem.petsc.assemble_matrix(P, a, self.bcs)
+                # an added term (user path) keeps the Jacobian's identity rows of the bcs
+                fem.petsc.assemble_matrix(P, a, self.bcs, diagonal=0.0 if self.row_scale is None else 1.0)
                 P.assemble()
         iset = self._sets[-1]
-        if self.row_scale is None:  # the Schur matrix itself (assembled, e.g. fixed stress)
-            if self._P_sub is None:
-                self._P_sub = [self.P[0].createSubMatrix(iset, iset)]
-                pc = self.snes.getKSP().getPC()
-                pc.setFieldSplitSchurPreType(PETSc.PC.SchurPreType.USER, self._P_sub[0])
-            else:
-                self.P[0].createSubMatrix(iset, iset, submat=self._P_sub[0])
+        if self.row_scale is None:
+            self._add_to_schur_block(iset)
             return
         if self._P_sub is None:
             self._P_sub = [None if P is None else P.createSubMatrix(iset, iset) for P in self.P]
@@ -206,6 +202,20 @@ class NewtonSolver:
                 if P is not None:
                     P.createSubMatrix(iset, iset, submat=sub)
         self._Sp.assemble()  # a new state: the Schur block's PC is set up again
+
+    def _add_to_schur_block(self, iset) -> None:
+        """The last split's Schur matrix: the Jacobian's block plus the one ``schur`` form's
+        (e.g. the porous medium's fixed stress), same sparsity (one blocked space)."""
+        if len(self.P) != 1:
+            raise ValueError("a Schur matrix added to the Jacobian's block takes one schur form")
+        if self._P_sub is None:
+            self._P_sub = [self.A.createSubMatrix(iset, iset), self.P[0].createSubMatrix(iset, iset)]
+            pc = self.snes.getKSP().getPC()
+            pc.setFieldSplitSchurPreType(PETSc.PC.SchurPreType.USER, self._P_sub[0])
+        else:
+            self.A.createSubMatrix(iset, iset, submat=self._P_sub[0])
+            self.P[0].createSubMatrix(iset, iset, submat=self._P_sub[1])
+        self._P_sub[0].axpy(1.0, self._P_sub[1], PETSc.Mat.Structure.SAME_NONZERO_PATTERN)
 
     def refresh(self) -> None:
         self._have_jacobian = False

@@ -140,7 +140,7 @@ def gel_forms(prob, dx):
 def constrained_modulus(prob) -> float:
     """Drained constrained (uniaxial-strain) modulus M of the network + mixing energy at the
     reference state, per p_ref: d^2 W / d eps^2 of F = diag(1 + eps, 1, 1), by central
-    differences of a complex-step first derivative (the paper's gel: M = 7.2 p_ref)."""
+    differences of a complex-step first derivative (the paper's gel: 17.7 kPa)."""
     from ..theory.swelling import gel_energy
 
     md = prob.mech
@@ -153,19 +153,6 @@ def constrained_modulus(prob) -> float:
     return (dW(d) - dW(-d)) / (2 * d) / md.p_ref
 
 
-def _dg_derivative(values, old, i: int, sl):
-    """dG(q) time derivative at temporal node i (times the slab length) of a quantity given
-    at the nodes (``values``) and the slab start (``old``; None: its derivative is not
-    needed), as ``npp_forms.slab_mass``."""
-    q = sl.q
-    out = 0 if old is None else -float(sl.start_values[i]) * old
-    if i == q:
-        out = out + values[q]
-    for k in range(q + 1):
-        out = out - float(sl.weights[k] * sl.derivative[i, k]) * values[k]
-    return out
-
-
 def stabilisation(prob, Us, Vs, old, sl, dx):
     """Pressure stabilisation of the P1-P1 displacement / solvent pair (Aguilar, Gaspar,
     Lisbona, Rodrigo 2008; ``numerics.pressure_stabilisation`` = c):
@@ -176,34 +163,39 @@ def stabilisation(prob, Us, Vs, old, sl, dx):
     iterations double per refinement, measured). It vanishes at steady state, so the
     equilibrium is the statistical theory's still; in a transient it lets the solvent enter
     as if a time h^2 c / (k M) had passed (an O(c h) volume early on, README)."""
+    from .npp_forms import slab_mass
+
     c = prob.scene.numerics.pressure_stabilisation
     if c <= 0:
         return 0
     tau = c / constrained_modulus(prob)
     h = ufl.CellDiameter(prob.smesh.mesh) / prob.data.length
     grad = en_forms.grad_of(prob.data)
-    gm = [grad(U["m"]) for U in Us]
+    ms = [U["m"] for U in Us]
     r = 0
-    for i in range(sl.q + 1):
-        r += tau * h**2 * ufl.inner(_dg_derivative(gm, grad(old["m"]), i, sl), grad(Vs[i]["m"])) * dx
+    for i in range(sl.q + 1):  # h is the reference mesh's: d_t commutes with h^2 Grad
+        r += tau * h**2 * ufl.inner(grad(slab_mass(i, ms, old["m"], sl)), grad(Vs[i]["m"])) * dx
     return r
 
 
-def fixed_stress(prob, Us, Vs, sl, dxl):
-    """Terms of the fixed-stress Schur matrix (only their derivative is used): at fixed total
-    stress the volume follows the pore pressure, delta J = delta p~ / M, so the solvent's
-    amount J gains p~ / M and each ion's J c_a gains c_a p~ / M in the dG time derivative."""
+def fixed_stress(prob, Us, Vs, sl, dxl, du):
+    """Bilinear form added to the chemistry's block of the slab Jacobian to make the
+    fixed-stress Schur matrix: at fixed total stress the volume follows the pore pressure,
+    delta J = delta p~ / M, so the solvent's amount J changes by delta p~ / M and each ion's
+    J c_a by c_a delta p~ / M, in the dG time derivative."""
+    from .npp_forms import slab_mass
+
     beta = 1.0 / constrained_modulus(prob)
     names = [f"mu_{sp.name}" for sp in prob.scene.species]
-
-    def amounts(U):
+    volume, ions = [], []
+    for U in Us:
         cs = [en_forms.concentration(U[n], U["phi"], z) for n, z in zip(names, prob.data.z)]
-        pt = beta * pore_pressure(prob, U, cs)
-        return [("m", pt)] + [(n, c * pt) for n, c in zip(names, cs)]
-
-    per = [amounts(U) for U in Us]
+        dJ = beta * ufl.derivative(pore_pressure(prob, U, cs), prob.w, du)
+        volume.append(dJ)
+        ions.append([c * dJ for c in cs])
     r = 0
     for i in range(sl.q + 1):
-        for a, (name, _) in enumerate(per[i]):
-            r += _dg_derivative([p[a][1] for p in per], None, i, sl) * Vs[i][name] * dxl
+        r += slab_mass(i, volume, 0, sl) * Vs[i]["m"] * dxl
+        for a, n in enumerate(names):
+            r += slab_mass(i, [x[a] for x in ions], 0, sl) * Vs[i][n] * dxl
     return r
