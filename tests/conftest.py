@@ -159,6 +159,26 @@ def run_cli(args, timeout: int = 900, cwd=None) -> subprocess.CompletedProcess:
     )
 
 
+# the X server under xvfb-run, not ParaView or gelfem's files: once in a full CI run (loaded
+# machine) pvpython aborted in vtkXOpenGLRenderWindow::CreateAWindow, and passed alone
+X_SERVER_FAILURES = ("CreateAWindow", "cannot open display", "bad X server connection")
+
+
+def run_pvpython(args, attempts: int = 3) -> subprocess.CompletedProcess:
+    """pvpython under a fresh xvfb-run X server; a run whose X server gave it no window is
+    repeated (up to ``attempts`` in all), any other failure is returned as it is."""
+    for _ in range(attempts):
+        p = subprocess.run(
+            ["xvfb-run", "-a", "-s", "-screen 0 1024x768x24", "pvpython", *map(str, args)],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+        if p.returncode == 0 or not any(f in p.stdout + p.stderr for f in X_SERVER_FAILURES):
+            return p
+    return p
+
+
 @pytest.fixture
 def in_ci() -> bool:
     return bool(os.environ.get("CI"))

@@ -8,12 +8,11 @@ import csv
 import json
 import math
 import shutil
-import subprocess
 import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
-from conftest import ROOT, run_cli, run_mpi
+from conftest import ROOT, run_cli, run_mpi, run_pvpython
 
 DEMOS = ROOT / "demos"
 GEL_HALF = 0.0025  # m, the paper's 5 mm gel
@@ -195,12 +194,7 @@ def test_paraview_opens_every_level_of_the_pvd(paper_1d, tmp_path):
     script = tmp_path / "blocks.py"
     script.write_text(PVD_BLOCKS)
     pvd = (paper_1d / "compare.pvd").resolve()
-    p = subprocess.run(
-        ["xvfb-run", "-a", "-s", "-screen 0 1024x768x24", "pvpython", str(script), str(pvd)],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+    p = run_pvpython([script, pvd])
     lines = [ln for ln in p.stdout.splitlines() if ln.startswith("[")]
     assert p.returncode == 0 and lines, p.stdout[-2000:] + p.stderr[-2000:]
     blocks = json.loads(lines[-1])

@@ -3,11 +3,10 @@ apt-get install paraview python3-paraview xvfb)."""
 
 import json
 import shutil
-import subprocess
 
 import pytest
 
-from conftest import ROOT, run_cli
+from conftest import ROOT, run_cli, run_pvpython
 
 pytestmark = pytest.mark.skipif(
     not (shutil.which("pvpython") and shutil.which("xvfb-run")),
@@ -16,22 +15,7 @@ pytestmark = pytest.mark.skipif(
 
 
 def paraview_view(path, field, png):
-    p = subprocess.run(
-        [
-            "xvfb-run",
-            "-a",
-            "-s",
-            "-screen 0 1024x768x24",
-            "pvpython",
-            str(ROOT / "demos" / "paraview_view.py"),
-            str(path),
-            field,
-            str(png),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+    p = run_pvpython([ROOT / "demos" / "paraview_view.py", path, field, png])
     lines = [ln for ln in p.stdout.splitlines() if ln.startswith("{")]
     assert p.returncode == 0 and lines, p.stdout[-2000:] + p.stderr[-2000:]
     return json.loads(lines[-1])
