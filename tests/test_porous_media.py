@@ -407,3 +407,33 @@ def test_pressure_stabilisation_keeps_the_statistical_steady_state():
         pass
     Q, _ = ref.swelling("NaCl", 2.0, 1.0, 2.0, dim=1)  # hand-written balance, not gelfem's
     assert ratio() == pytest.approx(Q, rel=1e-12)
+
+
+def constrained_modulus_closed_form(mat, l0):
+    """W''(1) of ``energy_1d`` by hand: the network G (l0^2 + 1) / l0^3 plus the mixing
+    RT/v l0^3 f''(l0^3), f(x) = (x - phi) ln(1 - phi/x) + chi phi (1 - phi/x)."""
+    G, phip, chi = mat.shear_modulus, mat.polymer_fraction, mat.chi
+    rt_v = 8.314462618 * mat.temperature / mat.solvent_molar_volume
+    x = l0**3
+    f2 = phip**2 / (x**2 * (x - phip)) - 2 * chi * phip**2 / x**3
+    return G * (l0**2 + 1) / l0**3 + rt_v * x * f2
+
+
+@pytest.mark.parametrize("dim,h_max", [(1, 1e-4), (2, math.sqrt(2) * 5e-4)])
+def test_constrained_modulus_and_stabilisation_time_are_the_closed_forms(dim, h_max):
+    """M (the fixed stress's and the stabilisation's modulus) against its closed form, and
+    the stabilisation's time c h_max^2 / (k M) with h_max the cell diameter of the uniform
+    mesh (1D: the cell, 2D: a square's diagonal). Reached 4.9e-9 (the code's central
+    difference of step 1e-4)."""
+    from gelfem.fem import porous_media as pm
+
+    c, k = 0.25, 1e-14
+    s = scene(dim, gel={"permeability": k}, numerics={"pressure_stabilisation": c})
+    mat = Material.from_scene(s)
+    M = constrained_modulus_closed_form(mat, prestretch(mat, 2.0, NACL))
+    assert 1e4 < M < 1e5  # the paper's gel: 17.7 kPa
+    p = build(s)
+    assert pm.constrained_modulus(p) * p.mech.p_ref == pytest.approx(M, rel=1e-8)
+    assert pm.stabilisation_time(p) == pytest.approx(c * h_max**2 / (k * M), rel=1e-8)
+    s0 = scene(dim, gel={"permeability": k})
+    assert pm.stabilisation_time(build(s0)) == 0.0

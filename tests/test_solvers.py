@@ -262,11 +262,11 @@ def test_electroneutral_iterative_on_two_ranks_equals_serial_lu(tmp_path):
     assert 5 <= par["linear_iterations_mean"] <= 15
 
 
-def pm_scene(solver, bulk_size, dt=1e-3, slabs=3, stabilisation=0.25):
+def pm_scene(solver, bulk_size, dt=1e-3, slabs=3, stabilisation=0.25, geo=GEL_2D):
     """The paper's gel at the porous-media level (k = 1e-14 m^4/(N s)), equal slabs of dt."""
     return {
         "model": "porous-media",
-        "geometry": {**GEL_2D, "bulk_size": bulk_size},
+        "geometry": {**geo, "bulk_size": bulk_size},
         "gel": {"fixed_charge": 2.0, "shear_modulus": 1e4, "chi": 0.5, "permeability": 1e-14},
         "bath": {"salt_initial": 2.0, "salt": 1.0},
         "time": {"end": slabs * dt, "scheme": "dG1", "adaptive": False, "dt_initial": dt},
@@ -309,3 +309,24 @@ def test_porous_media_iterative_on_two_ranks_equals_serial_lu(tmp_path):
     par = json.loads((tmp_path / "par" / "summary.json").read_text())
     assert pm_values(par) == pytest.approx(pm_values(lu), rel=5e-12, abs=0)
     assert 15 <= par["linear_iterations_mean"] <= 35
+
+
+GEL_3D = {"dim": 3, "gel": [0.005] * 3, "symmetry": "eighth"}
+
+
+def test_porous_media_iterative_equals_lu_in_3d():
+    """The eighth gel cube at bulk 0.5 mm, three 1-ms slabs: the fixed-stress split with a
+    3-component displacement = LU (reached 6.9e-13; mean 37.1 Krylov iterations). Its counts
+    are not bounded in 3D (37.1 / 51.4 / 97.9 at 0.5 / 0.25 / 0.125 mm, README), so only this
+    mesh's is held. On a mesh this coarse the stabilisation's time c h_max^2 / (k M) (h_max a
+    cube's diagonal, M = 17.72 kPa: test_porous_media's closed form) is 1e3 s, so the gel has
+    swollen by 72 % of its equilibrium after 3 ms (unstabilised: 2.5 %)."""
+    lu = run_level(pm_scene("lu", 5e-4, geo=GEL_3D))
+    it = run_level(pm_scene("iterative", 5e-4, geo=GEL_3D))
+    assert it["stabilisation_time"] == pytest.approx(0.25 * 3 * 5e-4**2 / (1e-14 * 17.72e3), rel=1e-3)
+    swelling = it["statistical"]["swelling_ratio"] - 1
+    exact = run_level(pm_scene("lu", 5e-4, geo=GEL_3D, stabilisation=0.0))
+    assert it["swelling_ratio"] - 1 > 0.5 * swelling > 10 * (exact["swelling_ratio"] - 1)
+    assert pm_values(it) == pytest.approx(pm_values(lu), rel=5e-12, abs=0)
+    assert it["newton_iterations"] == lu["newton_iterations"]
+    assert 20 <= it["linear_iterations_mean"] <= 45

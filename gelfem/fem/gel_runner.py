@@ -104,6 +104,21 @@ def _save(out, comm, prob, st, counters, history) -> None:
     checkpoint.write_collective(out, comm, meta, arrays)
 
 
+def _stabilisation_note(prob, comm) -> float:
+    """The pressure stabilisation's time (``porous_media.stabilisation_time``), said once."""
+    from . import porous_media
+
+    t = porous_media.stabilisation_time(prob)
+    if t > 0:
+        say(
+            comm,
+            f"note: numerics.pressure_stabilisation = {prob.scene.numerics.pressure_stabilisation:g} lets "
+            f"the solvent in as if {t:.3g} s had passed (c h_max^2 / (k M)): the swelling before a "
+            "few times that is not accurate; refine the mesh or lower c to shorten it",
+        )
+    return t
+
+
 def run(scene, out: Path | None, comm=MPI.COMM_WORLD, hooks=(), resume: bool = False, **_) -> dict:
     """Run a gel-only level; ``out = None`` writes no files. Returns the summary. ``resume``:
     continue from ``out/checkpoint.npz``; a signal ends the run at the next slab boundary
@@ -133,6 +148,7 @@ def run(scene, out: Path | None, comm=MPI.COMM_WORLD, hooks=(), resume: bool = F
         )
     prob = en.build(scene, smesh, porous=porous)
     en.reference_state(prob)
+    t_stab = _stabilisation_note(prob, comm) if porous else 0.0
     integ = GelIntegrals(prob)
     p_centre = probes.NodeProbe(prob.W1, np.zeros(scene.geometry.dim))
     p_face = probes.NodeProbe(prob.W1, _face_point(scene))
@@ -307,6 +323,7 @@ def run(scene, out: Path | None, comm=MPI.COMM_WORLD, hooks=(), resume: bool = F
                 ),
                 "statistical": statistical_reference(scene),
                 "permeability": scene.gel.permeability,
+                "stabilisation_time": t_stab,
                 "mechanics": {
                     "boundary": scene.mechanics.boundary,
                     "couple_ions": scene.mechanics.couple_ions,

@@ -46,18 +46,26 @@ def load_mesh(scene: Scene, comm: MPI.Comm = MPI.COMM_WORLD) -> SceneMesh:
     return SceneMesh(mesh, ct, ft, smallest_debye(scene), global_h_min(mesh), compat.num_cells_global(mesh))
 
 
-def global_h_min(mesh) -> float:
-    """Shortest distance between two nodes of a cell, over all ranks (m)."""
+def _vertex_distances(mesh) -> np.ndarray:
+    """Per local cell, the distance of each pair of its nodes (cells x pairs, m)."""
     x = mesh.geometry.x
     dofs = compat.cell_geometry_dofs(mesh)
-    h = np.inf
     n = dofs.shape[1]
-    for a in range(n):
-        for b in range(a + 1, n):
-            d = np.linalg.norm(x[dofs[:, a]] - x[dofs[:, b]], axis=1)
-            if d.size:
-                h = min(h, float(d.min()))
-    return mesh.comm.allreduce(h, op=MPI.MIN)
+    pairs = [(a, b) for a in range(n) for b in range(a + 1, n)]
+    return np.stack([np.linalg.norm(x[dofs[:, a]] - x[dofs[:, b]], axis=1) for a, b in pairs], axis=1)
+
+
+def global_h_min(mesh) -> float:
+    """Shortest distance between two nodes of a cell, over all ranks (m)."""
+    d = _vertex_distances(mesh)
+    return mesh.comm.allreduce(float(d.min()) if d.size else np.inf, op=MPI.MIN)
+
+
+def global_h_max(mesh) -> float:
+    """Largest cell diameter (longest distance between two nodes of a cell, UFL's
+    CellDiameter of an affine cell), over all ranks (m)."""
+    d = _vertex_distances(mesh)
+    return mesh.comm.allreduce(float(d.max()) if d.size else 0.0, op=MPI.MAX)
 
 
 def facets_at(smesh: SceneMesh, tag: int, axis: int, value: float) -> np.ndarray:

@@ -153,6 +153,19 @@ def constrained_modulus(prob) -> float:
     return (dW(d) - dW(-d)) / (2 * d) / md.p_ref
 
 
+def stabilisation_time(prob) -> float:
+    """Seconds c h_max^2 / (k M) (h_max the largest cell diameter, M in Pa): the stabilised
+    solvent enters as if about this much time had passed, so the swelling is not accurate
+    before a few of it; 0 without the stabilisation."""
+    from .mesh import global_h_max
+
+    c = prob.scene.numerics.pressure_stabilisation
+    if c <= 0:
+        return 0.0
+    modulus = constrained_modulus(prob) * prob.mech.p_ref
+    return c * global_h_max(prob.smesh.mesh) ** 2 / (prob.scene.gel.permeability * modulus)
+
+
 def stabilisation(prob, Us, Vs, old, sl, dx):
     """Pressure stabilisation of the P1-P1 displacement / solvent pair (Aguilar, Gaspar,
     Lisbona, Rodrigo 2008; ``numerics.pressure_stabilisation`` = c):
