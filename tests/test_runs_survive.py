@@ -5,6 +5,7 @@ Runs are tiny 1D scenes (~800 equal-ish slabs in ~3 s) so that a signal can arri
 import csv
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -308,10 +309,10 @@ symmetry = "half"
 growth = 1.3
 bulk_size = 2.5e-4
 [time]
-end = 50.0
+end = 80.0
 tolerance = 1e-2
 dt_max = 0.1
-max_slabs = 1000
+max_slabs = 2000
 [output]
 png = false
 every = 50
@@ -331,10 +332,25 @@ def _numbers(a, b, where=""):
     return out
 
 
-def test_swelling_gel_killed_after_an_output_resumes_exactly(tmp_path):
+def _drop_last_step(xml: str) -> str:
+    """The XDMF of one output step less (the good copy kept before that step was written)."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.fromstring(xml)
+    for series in root.iter("Grid"):
+        if series.get("GridType") == "Collection":
+            series.remove(list(series)[-1])
+    return ET.tostring(root, encoding="unicode")
+
+
+@pytest.mark.parametrize("xml", ["as left", "cut while saved"])
+def test_swelling_gel_killed_after_an_output_resumes_exactly(tmp_path, xml):
     """The mechanical model (profiles, .pvd beside the XDMF): killed after an output step
     that follows its last checkpoint; the resumed run does not write that step again (HDF5
-    refuses a second dataset at one time) and ends with the uninterrupted summary."""
+    refuses a second dataset at one time) and ends with the uninterrupted summary. "cut
+    while saved": the kill came while dolfinx rewrote the XML in place (once in CI, at the
+    final output), leaving it empty and that step's last dataset written; the resumed run
+    takes the last good copy and writes the step again whole."""
     import h5py
 
     f = _scene(tmp_path, CEM_1D)
@@ -345,6 +361,14 @@ def test_swelling_gel_killed_after_an_output_resumes_exactly(tmp_path):
     _wait_rows(out, 760, proc)  # checkpoint at 700, fields at 750
     proc.kill()
     proc.communicate(timeout=60)
+    if xml == "cut while saved":  # as at step 750: its datasets in the HDF5, the XML empty
+        good = (out / "fields.xdmf.good").read_text()
+        assert good == (out / "fields.xdmf").read_text()
+        (out / "fields.xdmf").write_text("")
+        with h5py.File(out / "fields.h5", "r") as h5:
+            psi = h5["Function"]["psi [V]"]
+            assert len(psi.keys()) == len(set(re.findall(r'<Time Value="([^"]+)"', good)))
+        (out / "fields.xdmf.good").write_text(_drop_last_step(good))
     p = run_cli(["run", f, "--out", out, "--resume"], timeout=600)
     assert p.returncode == 0, p.stderr[-2000:]
     ref, done = _summary(tmp_path / "ref"), _summary(out)

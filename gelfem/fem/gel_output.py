@@ -79,9 +79,9 @@ class GelFields:
         append = append and self.path.is_file()
         self.t_done = -np.inf
         if append:
-            from .output import _last_time
+            from .output import series_time
 
-            self.t_done = mesh.comm.bcast(_last_time(self.path) if mesh.comm.rank == 0 else None, root=0)
+            self.t_done = series_time(self.path, mesh.comm)
         self.file = XDMFFile(mesh.comm, str(self.path), "a" if append else "w")
         if not append:
             self.file.write_mesh(mesh)
@@ -130,8 +130,9 @@ class GelFields:
             self._count += 1
         # close and reopen (append): HDF5 data and XML complete on disk after every output
         # step, so a killed run leaves readable fields
-        self.file.close()
-        self.file = XDMFFile(self.prob.smesh.mesh.comm, str(self.path), "a")
+        from .output import reopen
+
+        self.file = reopen(self.file, self.path, self.prob.smesh.mesh.comm)
 
     def close(self) -> None:
         for f in (self.file, self.pvd):

@@ -65,7 +65,7 @@ class FieldWriter:
             # killed run had already written after its checkpoint are not written again
             append = append and self.path.is_file()
             if append:
-                self.t_done = mesh.comm.bcast(_last_time(self.path) if mesh.comm.rank == 0 else None, root=0)
+                self.t_done = series_time(self.path, mesh.comm)
             self.file = XDMFFile(mesh.comm, str(self.path), "a" if append else "w")
             if not append:
                 self.file.write_mesh(mesh)
@@ -122,13 +122,80 @@ class FieldWriter:
         """Close and reopen the XDMF file (append): its HDF5 data and XML are complete on
         disk after every output step, so a killed run leaves readable fields."""
         if self.file is not None:
-            self.file.close()
-            self.file = XDMFFile(self.prob.smesh.mesh.comm, str(self.path), "a")
+            self.file = reopen(self.file, self.path, self.prob.smesh.mesh.comm)
 
     def close(self) -> None:
         for f in (self.file, self.pvd):
             if f is not None:
                 f.close()
+
+
+def series_time(path: Path, comm) -> float:
+    """The last time of the XDMF series a resumed run appends to (its XML restored first if
+    a kill cut it), on every rank."""
+    if comm.rank == 0:
+        _restore_if_broken(path)
+    return comm.bcast(_last_time(path) if comm.rank == 0 else None, root=0)
+
+
+def reopen(file, path: Path, comm):
+    """Close the XDMF file (HDF5 data and XML complete on disk), keep a good copy of its XML,
+    and open it again to append."""
+    file.close()
+    if comm.rank == 0:
+        _keep_good_copy(path)
+    comm.barrier()
+    return XDMFFile(comm, str(path), "a")
+
+
+def _good_copy(path: Path) -> Path:
+    return path.with_name(path.name + ".good")
+
+
+def _keep_good_copy(path: Path) -> None:
+    """A copy of the complete XML beside it (written whole, then renamed): dolfinx rewrites
+    the XML in place, so a run killed during that leaves it empty or cut."""
+    import os
+    import shutil
+
+    tmp = path.with_name(path.name + ".tmp")
+    shutil.copyfile(path, tmp)
+    os.replace(tmp, _good_copy(path))
+
+
+def _restore_if_broken(path: Path) -> None:
+    """Before a resumed run appends: an XML that does not parse is replaced by its last good
+    copy, and the HDF5 datasets of later times (a step cut short) are removed, so that step
+    is written again whole."""
+    import shutil
+    import xml.etree.ElementTree as ET
+
+    try:
+        ok = ET.parse(path).getroot().find("Domain") is not None
+    except (ET.ParseError, OSError):
+        ok = False
+    good = _good_copy(path)
+    if ok or not good.is_file():
+        return
+    shutil.copyfile(good, path)
+    t_good = _last_time(path)
+    import h5py
+
+    with h5py.File(path.with_suffix(".h5"), "a") as h5:
+        later = []
+
+        def visit(name, obj):
+            if isinstance(obj, h5py.Dataset) and name.startswith("Function/"):
+                try:
+                    t = float(name.rsplit("/", 1)[1].replace("_", "."))
+                except ValueError:
+                    return
+                if t > t_good:
+                    later.append(name)
+
+        h5.visititems(visit)
+        for name in later:
+            del h5[name]
 
 
 def _last_time(path: Path) -> float:
