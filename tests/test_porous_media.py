@@ -100,6 +100,32 @@ def energy_1d(lam, mat, l0):
     return _energy(lam**2 + 2, lam, mat, l0)
 
 
+TERZAGHI_H, TERZAGHI_K = 0.0025, 1e-14  # m, m^4/(N s)
+
+
+def terzaghi_layer(cells: int, **over):
+    """Terzaghi's 1D layer of ``cells`` cells, the osmotic pressure stepped by 0.1 % at t = 0:
+    the scene, the initial and the stepped pressure, W'(lam) (complex step: exact to
+    rounding) and M = W''(1) (central difference of it)."""
+    pi0 = donnan_state((1, -1), (2.0, 2.0), 2.0).osmotic_pressure
+    pe = pi0 * 1.001
+    s = scene(
+        1,
+        geometry={"bulk_size": TERZAGHI_H / cells},
+        gel={"permeability": TERZAGHI_K},
+        bath={"salt": 2.0},
+        mechanics={"couple_ions": False, "eigen_pressure": pe},
+        **over,
+    )
+    mat = Material.from_scene(s)
+    l0 = prestretch(mat, 2.0, NACL)
+
+    def dW(lam):
+        return energy_1d(lam + 1e-30j, mat, l0).imag / 1e-30
+
+    return s, pi0, pe, dW, (dW(1 + 1e-4) - dW(1 - 1e-4)) / 2e-4
+
+
 def test_consolidation_follows_terzaghi():
     """1D layer (thickness H on the symmetry plane: impermeable, fixed), drained top; the
     osmotic pressure steps by 0.1 % at t = 0 (couple_ions = false). Settlement fraction
@@ -109,25 +135,9 @@ def test_consolidation_follows_terzaghi():
     from gelfem.fem import porous_media as pm
     from gelfem.fem.probes import NodeProbe
 
-    H, k = 0.0025, 1e-14
-    pi0 = donnan_state((1, -1), (2.0, 2.0), 2.0).osmotic_pressure
-    pe = pi0 * 1.001
-    s = scene(
-        1,
-        geometry={"bulk_size": H / 100},
-        gel={"permeability": k},
-        bath={"salt": 2.0},
-        mechanics={"couple_ions": False, "eigen_pressure": pe},
-    )
-    mat = Material.from_scene(s)
-    l0 = prestretch(mat, 2.0, NACL)
-    h = 1e-30
-
-    def dW(lam):  # complex step: exact to rounding
-        return energy_1d(lam + 1j * h, mat, l0).imag / h
-
+    H, k = TERZAGHI_H, TERZAGHI_K
+    s, pi0, pe, dW, M = terzaghi_layer(100)
     assert dW(1.0) == pytest.approx(pi0, rel=1e-9)  # the reference holds the initial pressure
-    M = (dW(1 + 1e-4) - dW(1 - 1e-4)) / 2e-4
     tau = H**2 / (k * M)
     settlement = (brentq(lambda x: dW(x) - pe, 0.99, 1.01, xtol=1e-16) - 1) * H
     p = build(s)
@@ -361,25 +371,8 @@ def test_pressure_stabilisation_removes_the_early_oscillation(c):
     from gelfem.fem import electroneutral as en
     from gelfem.fem import porous_media as pm
 
-    H, k = 0.0025, 1e-14
-    pi0 = donnan_state((1, -1), (2.0, 2.0), 2.0).osmotic_pressure
-    pe = pi0 * 1.001
-    s = scene(
-        1,
-        geometry={"bulk_size": H / 50},
-        gel={"permeability": k},
-        bath={"salt": 2.0},
-        mechanics={"couple_ions": False, "eigen_pressure": pe},
-        numerics={"pressure_stabilisation": c},
-    )
-    mat = Material.from_scene(s)
-    l0 = prestretch(mat, 2.0, NACL)
-    hc = 1e-30
-    M = (
-        (energy_1d(1 + 1e-4 + 1j * hc, mat, l0).imag - energy_1d(1 - 1e-4 + 1j * hc, mat, l0).imag)
-        / hc
-        / 2e-4
-    )
+    H, k = TERZAGHI_H, TERZAGHI_K
+    s, pi0, pe, _, M = terzaghi_layer(50, numerics={"pressure_stabilisation": c})
     dt = 1e-6 * H**2 / (k * M)
     p = build(s)
     pm.switch_load(p)

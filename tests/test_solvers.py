@@ -40,6 +40,14 @@ def run(d, out=None):
     return runner.run(scn.parse(d), out)
 
 
+def two_ranks(tmp_path, d) -> dict:
+    """The summary of ``gelfem run`` of scene ``d`` under mpirun -n 2."""
+    f = tmp_path / "it.toml"
+    f.write_text(scene_toml(d))
+    run_mpi(["-m", "gelfem.cli", "run", f, "--out", tmp_path / "par"])
+    return json.loads((tmp_path / "par" / "summary.json").read_text())
+
+
 def compared(s):
     vals = [s["gel_center"]["Na"], s["gel_center"]["Cl"], s["donnan_potential"], s["interface_potential"]]
     if s["swelling_ratio"] is not None:
@@ -94,10 +102,7 @@ def test_iterative_equals_lu_2d():
 @pytest.mark.parametrize("model", ["chemo-electric", "chemo-electro-mechanical"])
 def test_iterative_on_two_ranks_equals_serial_lu(tmp_path, model):
     lu = run(scene_dict(model, "lu", end=5.0))
-    f = tmp_path / "it.toml"
-    f.write_text(scene_toml(scene_dict(model, "iterative", end=5.0)))
-    run_mpi(["-m", "gelfem.cli", "run", f, "--out", tmp_path / "par"])
-    par = json.loads((tmp_path / "par" / "summary.json").read_text())
+    par = two_ranks(tmp_path, scene_dict(model, "iterative", end=5.0))
     assert compared(par) == pytest.approx(compared(lu), rel=1e-8)
     assert par["linear_iterations_mean"] > 2.0
     assert par["memory_peak"]["max"] >= par["memory_peak"]["rank0"] > 1e7
@@ -121,10 +126,7 @@ def test_krylov_iterations_bounded_under_bulk_refinement():
 def test_iterative_2d_on_two_ranks_equals_serial_lu(tmp_path):
     """The small 2D quarter on the same slabs: 2-rank iterative against serial LU."""
     lu = run(same_slabs(scene_dict("chemo-electric", "lu", end=0.01, geo=GEO_2D)))
-    f = tmp_path / "it.toml"
-    f.write_text(scene_toml(same_slabs(scene_dict("chemo-electric", "iterative", end=0.01, geo=GEO_2D))))
-    run_mpi(["-m", "gelfem.cli", "run", f, "--out", tmp_path / "par"])
-    par = json.loads((tmp_path / "par" / "summary.json").read_text())
+    par = two_ranks(tmp_path, same_slabs(scene_dict("chemo-electric", "iterative", end=0.01, geo=GEO_2D)))
     c = ["Na", "Cl"]
     assert [par["gel_center"][k] for k in c] == pytest.approx([lu["gel_center"][k] for k in c], rel=1e-13)
     pots = ["donnan_potential", "interface_potential"]
@@ -200,10 +202,7 @@ def test_3d_debye_resolved_two_ranks_equal_serial_lu(tmp_path, model, solver, re
     serial = run(scene_3d(model, "lu"))
     assert serial["mesh"]["h_min_over_debye"] == pytest.approx(0.25, rel=0.02)
     assert serial["steps"] >= 2 and serial["final_time"] == pytest.approx(0.002)
-    f = tmp_path / "par.toml"
-    f.write_text(scene_toml(scene_3d(model, solver)))
-    run_mpi(["-m", "gelfem.cli", "run", f, "--out", tmp_path / "par"])
-    par = json.loads((tmp_path / "par" / "summary.json").read_text())
+    par = two_ranks(tmp_path, scene_3d(model, solver))
     assert par["steps"] == serial["steps"]
     assert compared(par) == pytest.approx(compared(serial), rel=rel)
     # the ions are leaving the gel (0.002 s of a ~10 s transient)
@@ -254,10 +253,7 @@ def test_electroneutral_iterative_equals_lu_and_iterations_bounded():
 @pytest.mark.mpi
 def test_electroneutral_iterative_on_two_ranks_equals_serial_lu(tmp_path):
     lu = run_level(en_scene("lu", 1.25e-4))
-    f = tmp_path / "it.toml"
-    f.write_text(scene_toml(en_scene("iterative", 1.25e-4)))
-    run_mpi(["-m", "gelfem.cli", "run", f, "--out", tmp_path / "par"])
-    par = json.loads((tmp_path / "par" / "summary.json").read_text())
+    par = two_ranks(tmp_path, en_scene("iterative", 1.25e-4))
     assert en_values(par) == pytest.approx(en_values(lu), rel=1e-12)
     assert 5 <= par["linear_iterations_mean"] <= 15
 
@@ -303,10 +299,7 @@ def test_porous_media_iterative_equals_lu_and_iterations_bounded(dt):
 @pytest.mark.mpi
 def test_porous_media_iterative_on_two_ranks_equals_serial_lu(tmp_path):
     lu = run_level(pm_scene("lu", 2.5e-4))
-    f = tmp_path / "it.toml"
-    f.write_text(scene_toml(pm_scene("iterative", 2.5e-4)))
-    run_mpi(["-m", "gelfem.cli", "run", f, "--out", tmp_path / "par"])
-    par = json.loads((tmp_path / "par" / "summary.json").read_text())
+    par = two_ranks(tmp_path, pm_scene("iterative", 2.5e-4))
     assert pm_values(par) == pytest.approx(pm_values(lu), rel=5e-12, abs=0)
     assert 15 <= par["linear_iterations_mean"] <= 35
 

@@ -70,21 +70,28 @@ def multiplier_options() -> dict:
     GMRES around a full Schur factorisation, the potential's (diagonal) block by Jacobi
     (exact), the ions' Schur complement A11 - A10 diag(A00)^-1 A01 (exact here) by BoomerAMG."""
     return {
-        "snes_type": "newtonls",
-        "snes_linesearch_type": "basic",
-        "ksp_type": "gmres",
-        "ksp_rtol": 1e-10,
-        "ksp_gmres_restart": 200,
-        "ksp_max_it": 1000,
-        "pc_type": "fieldsplit",
-        "pc_fieldsplit_type": "schur",
-        "pc_fieldsplit_schur_fact_type": "full",
+        **_outer_schur("gmres"),
         "pc_fieldsplit_schur_precondition": "selfp",
         "fieldsplit_potential_ksp_type": "preonly",
         "fieldsplit_potential_pc_type": "jacobi",
         "fieldsplit_ions_ksp_type": "preonly",
         "fieldsplit_ions_pc_type": "hypre",
         "fieldsplit_ions_pc_hypre_type": "boomeramg",
+    }
+
+
+def _outer_schur(ksp_type: str) -> dict:
+    """Newton (full steps) around a Krylov solve of one full Schur factorisation of two splits."""
+    return {
+        "snes_type": "newtonls",
+        "snes_linesearch_type": "basic",
+        "ksp_type": ksp_type,
+        "ksp_rtol": 1e-10,
+        "ksp_gmres_restart": 200,
+        "ksp_max_it": 1000,
+        "pc_type": "fieldsplit",
+        "pc_fieldsplit_type": "schur",
+        "pc_fieldsplit_schur_fact_type": "full",
     }
 
 
@@ -252,15 +259,7 @@ def porous_options(names: Sequence[str], copies: int) -> dict:
     chem_pc = "fieldsplit_chemistry_"
     inner = f"{chem_pc}fieldsplit_1_"  # the ions and the solvent
     return {
-        "snes_type": "newtonls",
-        "snes_linesearch_type": "basic",
-        "ksp_type": "fgmres",
-        "ksp_rtol": 1e-10,
-        "ksp_gmres_restart": 200,
-        "ksp_max_it": 1000,
-        "pc_type": "fieldsplit",
-        "pc_fieldsplit_type": "schur",
-        "pc_fieldsplit_schur_fact_type": "full",
+        **_outer_schur("fgmres"),
         "fieldsplit_displacement_ksp_type": "preonly",
         "fieldsplit_displacement_pc_type": "hypre",
         "fieldsplit_displacement_pc_hypre_boomeramg_nodal_coarsen": 6,
