@@ -343,6 +343,25 @@ def _drop_last_step(xml: str) -> str:
     return ET.tostring(root, encoding="unicode")
 
 
+def test_a_cut_xdmf_without_its_good_copy_stops_resume_with_one_line(tmp_path):
+    """Nothing to restore from: --resume says which file and what to do, exit 3."""
+    f = _scene(tmp_path, CEM_1D)
+    out = tmp_path / "o"
+    proc = _start(["run", f, "--out", out])
+    _wait_rows(out, 760, proc)
+    proc.kill()
+    proc.communicate(timeout=60)
+    (out / "fields.xdmf").write_text("")
+    (out / "fields.xdmf.good").unlink()
+    p = run_cli(["run", f, "--out", out, "--resume"], timeout=600)
+    assert p.returncode == 3, p.stderr[-2000:]
+    assert "Traceback" not in p.stderr
+    assert p.stderr.strip().splitlines()[-1] == (
+        f"gelfem: run stopped: --resume: {(out / 'fields.xdmf').resolve()} is cut (not XDMF) and "
+        "fields.xdmf.good is missing; run again without --resume"
+    )
+
+
 @pytest.mark.parametrize("xml", ["as left", "cut while saved"])
 def test_swelling_gel_killed_after_an_output_resumes_exactly(tmp_path, xml):
     """The mechanical model (profiles, .pvd beside the XDMF): killed after an output step

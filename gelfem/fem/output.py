@@ -133,9 +133,16 @@ class FieldWriter:
 def series_time(path: Path, comm) -> float:
     """The last time of the XDMF series a resumed run appends to (its XML restored first if
     a kill cut it), on every rank."""
+    err = t = None
     if comm.rank == 0:
-        _restore_if_broken(path)
-    return comm.bcast(_last_time(path) if comm.rank == 0 else None, root=0)
+        err = _restore_if_broken(path)
+        t = None if err else _last_time(path)
+    err, t = comm.bcast((err, t), root=0)  # every rank raises, none waits
+    if err:
+        from ..errors import RunFailure
+
+        raise RunFailure(err)
+    return t
 
 
 def reopen(file, path: Path, comm):
@@ -163,10 +170,10 @@ def _keep_good_copy(path: Path) -> None:
     os.replace(tmp, _good_copy(path))
 
 
-def _restore_if_broken(path: Path) -> None:
+def _restore_if_broken(path: Path) -> str | None:
     """Before a resumed run appends: an XML that does not parse is replaced by its last good
     copy, and the HDF5 datasets of later times (a step cut short) are removed, so that step
-    is written again whole."""
+    is written again whole. Returns why it cannot be, or None."""
     import shutil
     import xml.etree.ElementTree as ET
 
@@ -175,8 +182,10 @@ def _restore_if_broken(path: Path) -> None:
     except (ET.ParseError, OSError):
         ok = False
     good = _good_copy(path)
-    if ok or not good.is_file():
-        return
+    if ok:
+        return None
+    if not good.is_file():
+        return f"--resume: {path} is cut (not XDMF) and {good.name} is missing; run again without --resume"
     shutil.copyfile(good, path)
     t_good = _last_time(path)
     import h5py
@@ -196,6 +205,7 @@ def _restore_if_broken(path: Path) -> None:
         h5.visititems(visit)
         for name in later:
             del h5[name]
+    return None
 
 
 def _last_time(path: Path) -> float:
