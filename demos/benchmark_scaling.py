@@ -12,8 +12,11 @@
 # of a plain `gelfem run`). Rows -> scaling.csv; a cost model fitted to the rows ->
 # cost_model.json (time per slab unknown per Newton step, bytes per unknown).
 #
-#     python demos/benchmark_scaling.py [--quick] [--out out/benchmark]
+#     python demos/benchmark_scaling.py [--quick] [--backends] [--out out/benchmark]
 # --quick (or CI=true): the 1D case on 1 and 2 ranks, LU and iterative.
+# --backends: instead, the distributed LU back-ends on the strong LU row (1 and 2 ranks, each
+# run 3 times; medians -> backends.csv): MUMPS as gelfem sets it, MUMPS with the root front
+# factorised on one rank (ICNTL(13) = 1, no ScaLAPACK), SuperLU_DIST.
 
 # %%
 import argparse
@@ -33,8 +36,8 @@ GEO_1D = {"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "half", "bulk_s
 SHORT = 0.004  # s: the first slabs of the transient (a few Newton solves)
 
 
-def scene(geo, growth, solver, end):
-    return {
+def scene(geo, growth, solver, end, petsc=None):
+    d = {
         "model": "chemo-electric",
         "geometry": {**geo, "growth": growth},
         "bath": {"salt_initial": 2.0, "salt": 1.0},
@@ -42,6 +45,55 @@ def scene(geo, growth, solver, end):
         "numerics": {"solver": solver},
         "output": {"xdmf": False, "png": False, "checkpoint_every": 0},
     }
+    if petsc:
+        d["numerics"]["petsc"] = petsc
+    return d
+
+
+BACKENDS = {
+    "mumps": {},
+    "mumps_root_on_one_rank": {"mat_mumps_icntl_13": 1},
+    "superlu_dist": {"pc_factor_mat_solver_type": "superlu_dist"},
+}
+REPEATS = 3
+
+
+def backend_cases(quick):
+    """The strong LU row (quick: the 1D case) with every back-end, 1 and 2 ranks."""
+    geo, growth, end = (GEO_1D, 1.3, 20.0) if quick else (GEO_2D, 1.3, 3000.0)
+    return [
+        (f"backend {name}", p, scene(geo, growth, "lu", end, opts), None)
+        for name, opts in BACKENDS.items()
+        for p in (1, 2)
+        for _ in range(1 if quick else REPEATS)
+    ]
+
+
+def backend_table(rows):
+    """Median wall time of each back-end and rank count, the 2-rank speedup of the medians."""
+    out = []
+    for name in BACKENDS:
+        walls = {
+            p: [r["wall_s"] for r in rows if r["series"] == f"backend {name}" and r["ranks"] == p]
+            for p in (1, 2)
+        }
+        med = {p: float(np.median(w)) for p, w in walls.items()}
+        one = next(r for r in rows if r["series"] == f"backend {name}")
+        out.append(
+            {
+                "backend": name,
+                "slab_dofs": one["slab_dofs"],
+                "newton": one["newton"],
+                "runs": len(walls[1]),
+                "wall_1_rank_median": med[1],
+                "wall_2_ranks_median": med[2],
+                "speedup": med[1] / med[2],
+                "walls_1_rank": walls[1],
+                "walls_2_ranks": walls[2],
+                "memory_max_1_rank": one["memory_max"],
+            }
+        )
+    return out
 
 
 def cases(quick):
@@ -162,6 +214,7 @@ def cost_model(rows):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--backends", action="store_true", help="the LU back-ends instead")
     ap.add_argument("--out", default="out/benchmark")
     ap.add_argument("--worker", nargs=2, help=argparse.SUPPRESS)
     a = ap.parse_args()
@@ -171,13 +224,26 @@ def main():
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
-        rows = [launch(*c, Path(tmp), i) for i, c in enumerate(cases(quick))]
+        todo = backend_cases(quick) if a.backends else cases(quick)
+        rows = [launch(*c, Path(tmp), i) for i, c in enumerate(todo)]
     rows = derived(rows)
     keys = list(dict.fromkeys(k for r in rows for k in r))
     with open(out / "scaling.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=keys)
         w.writeheader()
         w.writerows(rows)
+    if a.backends:
+        table = backend_table(rows)
+        with open(out / "backends.csv", "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=list(table[0]))
+            w.writeheader()
+            w.writerows(table)
+        for r in table:
+            print(
+                f"{r['backend']}: 1 rank {r['wall_1_rank_median']:.3g} s, 2 ranks "
+                f"{r['wall_2_ranks_median']:.3g} s, speedup {r['speedup']:.3g} (medians of {r['runs']})"
+            )
+        return
     model = cost_model(rows)
     (out / "cost_model.json").write_text(json.dumps(model, indent=1))
     for r in rows:

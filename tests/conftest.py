@@ -16,11 +16,17 @@ PYTHON = sys.executable
 
 
 def scene_toml(d: dict) -> str:
-    """A scene dict as TOML (the subset scenes use): top-level values, tables of scalars and
-    lists, and arrays of tables (a list of dicts: [[species]])."""
+    """A scene dict as TOML (the subset scenes use): top-level values, tables of scalars,
+    lists and inline tables of scalars ([numerics] petsc = {...}), and arrays of tables (a
+    list of dicts: [[species]])."""
+
+    def value(v):
+        if isinstance(v, dict):
+            return "{" + ", ".join(f"{k} = {json.dumps(x)}" for k, x in v.items()) + "}"
+        return json.dumps(v)
 
     def table(head, v):
-        return f"{head}\n" + "\n".join(f"{kk} = {json.dumps(vv)}" for kk, vv in v.items())
+        return f"{head}\n" + "\n".join(f"{kk} = {value(vv)}" for kk, vv in v.items())
 
     def tables_of(v):
         return isinstance(v, list) and bool(v) and all(isinstance(t, dict) for t in v)

@@ -74,3 +74,18 @@ def test_scaling_benchmark_rows_agree_across_ranks(tmp_path):
     it = {r["ranks"]: float(r["krylov_mean"]) for r in rows if r["solver"] == "iterative"}
     assert it["2"] <= 1.5 * it["1"]
     json.loads((tmp_path / "cost_model.json").read_text())  # written (one size in --quick: no fit)
+
+
+def test_scaling_benchmark_backends_solve_the_same_problem(tmp_path):
+    """--backends (--quick: 1D, 1 and 2 ranks): every LU back-end row ends at the same
+    gel-centre Na+ with the same Newton iterations, and the medians table names them all."""
+    _run("benchmark_scaling.py", tmp_path, "--backends", timeout=600)
+    rows = list(csv.DictReader(open(tmp_path / "scaling.csv")))
+    names = ("mumps", "mumps_root_on_one_rank", "superlu_dist")
+    assert {r["series"] for r in rows} == {f"backend {n}" for n in names}
+    assert {r["ranks"] for r in rows} == {"1", "2"}
+    na = [float(r["gel_center_Na"]) for r in rows]
+    assert max(na) == pytest.approx(min(na), rel=1e-12)
+    assert len({r["newton"] for r in rows}) == 1
+    table = list(csv.DictReader(open(tmp_path / "backends.csv")))
+    assert tuple(r["backend"] for r in table) == names

@@ -108,6 +108,23 @@ def test_iterative_on_two_ranks_equals_serial_lu(tmp_path, model):
     assert par["memory_peak"]["max"] >= par["memory_peak"]["rank0"] > 1e7
 
 
+@pytest.mark.mpi
+@pytest.mark.parametrize("model", ["chemo-electric", "chemo-electro-mechanical"])
+def test_superlu_dist_equals_mumps_serial_and_on_two_ranks(tmp_path, model):
+    """Debian's PETSc has a second distributed LU, SuperLU_DIST ([numerics.petsc]
+    pc_factor_mat_solver_type = "superlu_dist"): the same slabs, Newton iterations and
+    results as serial MUMPS, serial and on 2 ranks. Reached: serial 1.3e-13 (chemo-electric)
+    and 1.0e-12 (mechanical); 2 ranks 1.7e-13 and 1.3e-11 (the interface potential; MUMPS
+    itself on 2 ranks: 1.2e-11). Slower here (README, "Parallel runs")."""
+    lu = run(scene_dict(model, "lu", end=5.0))
+    d = scene_dict(model, "lu", end=5.0)
+    d["numerics"]["petsc"] = {"pc_factor_mat_solver_type": "superlu_dist"}
+    for s, rel in ((run(d), 1e-11), (two_ranks(tmp_path, d), 1e-10)):
+        assert (s["steps"], s["newton_iterations"]) == (lu["steps"], lu["newton_iterations"])
+        assert compared(s) == pytest.approx(compared(lu), rel=rel, abs=0)
+        assert compared(s) != compared(lu)  # another factorisation ran: not MUMPS's bits
+
+
 def test_krylov_iterations_bounded_under_bulk_refinement():
     """Bulk cells 4e-4, 2e-4, 1e-4 m (the Debye-layer cells unchanged, h_min = Debye/4, and
     included): the mean Krylov iterations per Newton step stay within 1.5x of each other
