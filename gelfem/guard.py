@@ -25,6 +25,11 @@ BYTES_PER_SLAB_DOF = {1: 1.0e3, 2: 6.0e3, 3: 4.5e4}
 # distributed fronts and their buffers), so 1.5x for any rank count above one (measured at 2).
 # 2D on 2 ranks: 6.9 kB per slab unknown together, within the serial figure's rough factor.
 LU_RANKS_FACTOR_3D = 1.5
+# SuperLU_DIST ([numerics.petsc] pc_factor_mat_solver_type = "superlu_dist") instead of MUMPS,
+# 2D paper quarter, 82k slab unknowns: 1.45 GB against 0.63 GB serial, 1.85 against 1.05 GB
+# on 2 ranks together: 3.1x MUMPS's bytes above the base (the same factor assumed in 3D,
+# not measured there)
+SUPERLU_DIST_FACTOR = 3.1
 # The gel-only levels (measured, dolfinx 0.5.2, MUMPS, 2D quarter, 1e4 cells, dG(1)):
 # electroneutral 61k slab dofs 490 MB, porous-media 122k 1.39 GB: 4 and 9.3 kB per slab
 # unknown, growing with the unknowns per node (6 and 12): BYTES_PER_SLAB_DOF scaled by
@@ -114,6 +119,11 @@ def _slab_bytes(dim: int, slab: int, per_node: int, ranks: int = 1) -> float:
     return per * slab
 
 
+def _factor_package(scene) -> str:
+    """The LU package the scene asks PETSc for (MUMPS unless [numerics.petsc] says another)."""
+    return str(dict(scene.numerics.petsc).get("pc_factor_mat_solver_type", "mumps")).lower()
+
+
 def estimate(
     scene, mesh_cells: int | None = None, mesh_nodes: int | None = None, ranks: int = 1
 ) -> SizeEstimate:
@@ -152,7 +162,10 @@ def estimate(
         dofs = nodes * nf
         slab = dofs * copies
         lu_ranks = ranks if scene.numerics.solver == "lu" else 1  # iterative: 6.1 GB on 2 ranks
-        run_bytes = BASE_BYTES + _slab_bytes(g.dim, slab, nf * copies, lu_ranks) + BYTES_PER_GMSH_CELL * cells
+        slab_bytes = _slab_bytes(g.dim, slab, nf * copies, lu_ranks)
+        if scene.numerics.solver == "lu" and _factor_package(scene) == "superlu_dist":
+            slab_bytes *= SUPERLU_DIST_FACTOR
+        run_bytes = BASE_BYTES + slab_bytes + BYTES_PER_GMSH_CELL * cells
     else:  # a level of its own the estimate does not know
         return None
     return SizeEstimate(

@@ -189,6 +189,19 @@ def test_check_counts_the_ranks_of_a_3d_run(tmp_path, solver):
     assert measured[1] <= ranks2 <= 2 * measured[1]
 
 
+@pytest.mark.parametrize("package,measured", [("mumps", 0.63), ("superlu_dist", 1.45)])
+def test_check_counts_the_lu_package(tmp_path, package, measured):
+    """The 2D paper case (82k slab unknowns) measured 0.63 GB serial with MUMPS and 1.45 GB
+    with SuperLU_DIST (README, demos/benchmark_scaling.py --backends): the estimate covers
+    each, within 2x."""
+    f = tmp_path / "s.toml"
+    f.write_text(BASE_2D + f'\n[numerics.petsc]\npc_factor_mat_solver_type = "{package}"\n')
+    rc, out, err = cli("check", f)
+    assert rc == 0, err
+    assert "82,134 per solve" in out
+    assert measured <= _estimate_gb(out) <= 2 * measured
+
+
 def test_mesh_and_run_refuse_too_large(tmp_path):
     f = tmp_path / "s.toml"
     f.write_text(replace(BASE_2D, "bulk_size = 2.5e-4", "bulk_size = 1e-6"))
