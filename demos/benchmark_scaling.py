@@ -15,8 +15,9 @@
 #     python demos/benchmark_scaling.py [--quick] [--backends] [--out out/benchmark]
 # --quick (or CI=true): the 1D case on 1 and 2 ranks, LU and iterative.
 # --backends: instead, the distributed LU back-ends on the strong LU row (1 and 2 ranks, each
-# run 3 times; medians -> backends.csv): MUMPS as gelfem sets it, MUMPS with the root front
-# factorised on one rank (ICNTL(13) = 1, no ScaLAPACK), SuperLU_DIST.
+# run 3 times; medians -> backends.csv, every run -> backends_runs.csv): MUMPS as gelfem sets
+# it, MUMPS with the root front factorised on one rank (ICNTL(13) = 1, no ScaLAPACK),
+# SuperLU_DIST.
 
 # %%
 import argparse
@@ -59,13 +60,14 @@ REPEATS = 3
 
 
 def backend_cases(quick):
-    """The strong LU row (quick: the 1D case) with every back-end, 1 and 2 ranks."""
+    """The strong LU row (quick: the 1D case) with every back-end, 1 and 2 ranks; the repeats
+    outermost, so that the machine's drift between batches reaches every back-end alike."""
     geo, growth, end = (GEO_1D, 1.3, 20.0) if quick else (GEO_2D, 1.3, 3000.0)
     return [
         (f"backend {name}", p, scene(geo, growth, "lu", end, opts), None)
+        for _ in range(1 if quick else REPEATS)
         for name, opts in BACKENDS.items()
         for p in (1, 2)
-        for _ in range(1 if quick else REPEATS)
     ]
 
 
@@ -78,7 +80,7 @@ def backend_table(rows):
             for p in (1, 2)
         }
         med = {p: float(np.median(w)) for p, w in walls.items()}
-        one = next(r for r in rows if r["series"] == f"backend {name}")
+        one = next(r for r in rows if r["series"] == f"backend {name}" and r["ranks"] == 1)
         out.append(
             {
                 "backend": name,
@@ -88,8 +90,8 @@ def backend_table(rows):
                 "wall_1_rank_median": med[1],
                 "wall_2_ranks_median": med[2],
                 "speedup": med[1] / med[2],
-                "walls_1_rank": walls[1],
-                "walls_2_ranks": walls[2],
+                "walls_1_rank": ";".join(f"{w:.2f}" for w in walls[1]),
+                "walls_2_ranks": ";".join(f"{w:.2f}" for w in walls[2]),
                 "memory_max_1_rank": one["memory_max"],
             }
         )
@@ -228,7 +230,7 @@ def main():
         rows = [launch(*c, Path(tmp), i) for i, c in enumerate(todo)]
     rows = derived(rows)
     keys = list(dict.fromkeys(k for r in rows for k in r))
-    with open(out / "scaling.csv", "w", newline="") as f:
+    with open(out / ("backends_runs.csv" if a.backends else "scaling.csv"), "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=keys)
         w.writeheader()
         w.writerows(rows)

@@ -26,9 +26,9 @@ BYTES_PER_SLAB_DOF = {1: 1.0e3, 2: 6.0e3, 3: 4.5e4}
 # 2D on 2 ranks: 6.9 kB per slab unknown together, within the serial figure's rough factor.
 LU_RANKS_FACTOR_3D = 1.5
 # SuperLU_DIST ([numerics.petsc] pc_factor_mat_solver_type = "superlu_dist") instead of MUMPS,
-# 2D paper quarter, 82k slab unknowns: 1.45 GB against 0.63 GB serial, 1.85 against 1.05 GB
-# on 2 ranks together: 3.1x MUMPS's bytes above the base (the same factor assumed in 3D,
-# not measured there)
+# 2D paper quarter, 82k slab unknowns, serial: 1.45 GB against 0.63 GB, 3.1x MUMPS's bytes
+# above the base (assumed in 3D, not measured there). On 2 ranks 1.85 against 1.05 GB
+# together (2.5x above two bases): the estimate, 1.79 GB, is 3 % short there.
 SUPERLU_DIST_FACTOR = 3.1
 # The gel-only levels (measured, dolfinx 0.5.2, MUMPS, 2D quarter, 1e4 cells, dG(1)):
 # electroneutral 61k slab dofs 490 MB, porous-media 122k 1.39 GB: 4 and 9.3 kB per slab

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import gc
 import json
+import math
 import os
 import subprocess
 import sys
@@ -15,23 +16,40 @@ ROOT = Path(__file__).resolve().parents[1]
 PYTHON = sys.executable
 
 
+def toml_key(k) -> str:
+    return json.dumps(str(k), ensure_ascii=False)
+
+
+def toml_value(v) -> str:
+    """One TOML value (tests only): booleans, 64-bit integers, floats with inf/nan, strings,
+    arrays and inline tables."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v) if abs(v) < 2**63 else repr(float(v))  # TOML integers are 64-bit
+    if isinstance(v, float):
+        return "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf") if math.isinf(v) else repr(v)
+    if isinstance(v, str):
+        return json.dumps(v, ensure_ascii=False)
+    if isinstance(v, list):
+        return "[" + ", ".join(toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{toml_key(k)} = {toml_value(x)}" for k, x in v.items()) + "}"
+    raise TypeError(v)
+
+
 def scene_toml(d: dict) -> str:
     """A scene dict as TOML (the subset scenes use): top-level values, tables of scalars,
     lists and inline tables of scalars ([numerics] petsc = {...}), and arrays of tables (a
     list of dicts: [[species]])."""
 
-    def value(v):
-        if isinstance(v, dict):
-            return "{" + ", ".join(f"{k} = {json.dumps(x)}" for k, x in v.items()) + "}"
-        return json.dumps(v)
-
     def table(head, v):
-        return f"{head}\n" + "\n".join(f"{kk} = {value(vv)}" for kk, vv in v.items())
+        return f"{head}\n" + "\n".join(f"{kk} = {toml_value(vv)}" for kk, vv in v.items())
 
     def tables_of(v):
         return isinstance(v, list) and bool(v) and all(isinstance(t, dict) for t in v)
 
-    top = [f"{k} = {json.dumps(v)}" for k, v in d.items() if not isinstance(v, dict) and not tables_of(v)]
+    top = [f"{k} = {toml_value(v)}" for k, v in d.items() if not isinstance(v, dict) and not tables_of(v)]
     tables = [table(f"[{k}]", v) for k, v in d.items() if isinstance(v, dict)]
     tables += [table(f"[[{k}]]", t) for k, v in d.items() if tables_of(v) for t in v]
     return "\n".join(top) + "\n\n" + "\n\n".join(tables) + "\n"

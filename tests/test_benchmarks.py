@@ -1,6 +1,7 @@
 """Benchmarks (demos/benchmark_*.py): they print their figures and write CSV files. The DE
-throughput script is quick and runs always (as a demo); the chemo-electric one is behind the
-``benchmark`` marker (pytest --benchmark). No timing is asserted here."""
+throughput script and the scaling script's 1D back-end rows are quick and run always (as
+demos); the others are behind the ``benchmark`` marker (pytest --benchmark). No timing is
+asserted here."""
 
 import csv
 import subprocess
@@ -78,14 +79,15 @@ def test_scaling_benchmark_rows_agree_across_ranks(tmp_path):
 
 def test_scaling_benchmark_backends_solve_the_same_problem(tmp_path):
     """--backends (--quick: 1D, 1 and 2 ranks): every LU back-end row ends at the same
-    gel-centre Na+ with the same Newton iterations, and the medians table names them all."""
+    gel-centre Na+ with the same Newton iterations, and the medians table names them all.
+    Not behind the benchmark marker: the 1D rows take seconds."""
     _run("benchmark_scaling.py", tmp_path, "--backends", timeout=600)
-    rows = list(csv.DictReader(open(tmp_path / "scaling.csv")))
+    rows = list(csv.DictReader(open(tmp_path / "backends_runs.csv")))
     names = ("mumps", "mumps_root_on_one_rank", "superlu_dist")
     assert {r["series"] for r in rows} == {f"backend {n}" for n in names}
     assert {r["ranks"] for r in rows} == {"1", "2"}
     na = [float(r["gel_center_Na"]) for r in rows]
-    assert max(na) == pytest.approx(min(na), rel=1e-12)
+    assert max(na) == pytest.approx(min(na), rel=1e-14)  # reached 6.7e-16
     assert len({r["newton"] for r in rows}) == 1
     table = list(csv.DictReader(open(tmp_path / "backends.csv")))
     assert tuple(r["backend"] for r in table) == names

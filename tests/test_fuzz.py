@@ -18,6 +18,7 @@ from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 from gelfem import scene as scn  # noqa: E402
+from conftest import toml_key, toml_value  # noqa: E402
 from hostile import cli  # noqa: E402
 
 CI = bool(os.environ.get("CI"))
@@ -171,38 +172,18 @@ def scene_data(draw):
 
 
 # ---------------------------------------------------------------- TOML writer (tests only)
-def _key(k) -> str:
-    return json.dumps(str(k), ensure_ascii=False)
-
-
-def _toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v) if abs(v) < 2**63 else repr(float(v))  # TOML integers are 64-bit
-    if isinstance(v, float):
-        return "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf") if math.isinf(v) else repr(v)
-    if isinstance(v, str):
-        return json.dumps(v, ensure_ascii=False)
-    if isinstance(v, list):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{" + ", ".join(f"{_key(k)} = {_toml_value(x)}" for k, x in v.items()) + "}"
-    raise TypeError(v)
-
-
 def to_toml(data: dict) -> str:
     lines, tables = [], []
     for k, v in data.items():
         if k == "species" and isinstance(v, list) and v and all(isinstance(x, dict) for x in v):
             for sp in v:
                 tables.append("[[species]]")
-                tables += [f"{_key(a)} = {_toml_value(b)}" for a, b in sp.items()]
+                tables += [f"{toml_key(a)} = {toml_value(b)}" for a, b in sp.items()]
         elif isinstance(v, dict) and k in SECTIONS:
             tables.append(f"[{k}]")
-            tables += [f"{_key(a)} = {_toml_value(b)}" for a, b in v.items()]
+            tables += [f"{toml_key(a)} = {toml_value(b)}" for a, b in v.items()]
         else:
-            lines.append(f"{_key(k)} = {_toml_value(v)}")
+            lines.append(f"{toml_key(k)} = {toml_value(v)}")
     return "\n".join(lines + tables) + "\n"
 
 

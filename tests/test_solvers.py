@@ -109,8 +109,11 @@ def test_iterative_on_two_ranks_equals_serial_lu(tmp_path, model):
 
 
 @pytest.mark.mpi
-@pytest.mark.parametrize("model", ["chemo-electric", "chemo-electro-mechanical"])
-def test_superlu_dist_equals_mumps_serial_and_on_two_ranks(tmp_path, model):
+@pytest.mark.parametrize(
+    "model,rel_serial,rel_ranks",
+    [("chemo-electric", 1e-12, 1e-12), ("chemo-electro-mechanical", 1e-11, 1e-10)],
+)
+def test_superlu_dist_equals_mumps_serial_and_on_two_ranks(tmp_path, model, rel_serial, rel_ranks):
     """Debian's PETSc has a second distributed LU, SuperLU_DIST ([numerics.petsc]
     pc_factor_mat_solver_type = "superlu_dist"): the same slabs, Newton iterations and
     results as serial MUMPS, serial and on 2 ranks. Reached: serial 1.3e-13 (chemo-electric)
@@ -119,7 +122,7 @@ def test_superlu_dist_equals_mumps_serial_and_on_two_ranks(tmp_path, model):
     lu = run(scene_dict(model, "lu", end=5.0))
     d = scene_dict(model, "lu", end=5.0)
     d["numerics"]["petsc"] = {"pc_factor_mat_solver_type": "superlu_dist"}
-    for s, rel in ((run(d), 1e-11), (two_ranks(tmp_path, d), 1e-10)):
+    for s, rel in ((run(d), rel_serial), (two_ranks(tmp_path, d), rel_ranks)):
         assert (s["steps"], s["newton_iterations"]) == (lu["steps"], lu["newton_iterations"])
         assert compared(s) == pytest.approx(compared(lu), rel=rel, abs=0)
         assert compared(s) != compared(lu)  # another factorisation ran: not MUMPS's bits
