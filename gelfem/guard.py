@@ -120,8 +120,9 @@ def _slab_bytes(dim: int, slab: int, per_node: int, ranks: int = 1) -> float:
 
 
 def _factor_package(scene) -> str:
-    """The LU package the scene asks PETSc for (MUMPS unless [numerics.petsc] says another)."""
-    return str(dict(scene.numerics.petsc).get("pc_factor_mat_solver_type", "mumps")).lower()
+    """The LU package the scene asks PETSc for (MUMPS unless [numerics.petsc] says another;
+    lower case: the scene writes it so)."""
+    return str(dict(scene.numerics.petsc).get("pc_factor_mat_solver_type", "mumps"))
 
 
 def estimate(
@@ -161,9 +162,9 @@ def estimate(
         nf, copies = _gel_fields(scene) if gel_only else _fields(scene)
         dofs = nodes * nf
         slab = dofs * copies
-        lu_ranks = ranks if scene.numerics.solver == "lu" else 1  # iterative: 6.1 GB on 2 ranks
-        slab_bytes = _slab_bytes(g.dim, slab, nf * copies, lu_ranks)
-        if scene.numerics.solver == "lu" and _factor_package(scene) == "superlu_dist":
+        lu = scene.numerics.solver == "lu"
+        slab_bytes = _slab_bytes(g.dim, slab, nf * copies, ranks if lu else 1)  # iterative: 6.1 GB on 2 ranks
+        if lu and _factor_package(scene) == "superlu_dist":
             slab_bytes *= SUPERLU_DIST_FACTOR
         run_bytes = BASE_BYTES + slab_bytes + BYTES_PER_GMSH_CELL * cells
     else:  # a level of its own the estimate does not know

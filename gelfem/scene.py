@@ -275,6 +275,10 @@ def _petsc_options(key: str, value) -> tuple[tuple[str, Any], ...]:
             )
         if isinstance(v, str) and not re.fullmatch(r"[A-Za-z0-9_.+-]{1,80}", v):
             raise SceneError(f"{key}.{name}: {_short(v)} is not a PETSc option value")
+        if name.endswith("mat_solver_type") and isinstance(v, str):
+            # PETSc finds a factor package in any case, but SuperLU_DIST's clean-up compares
+            # the name as written: "SUPERLU_DIST" factorised, then failed (error 77) at MatDestroy
+            v = v.lower()
         out.append((name, v))
     return tuple(sorted(out))
 

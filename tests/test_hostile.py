@@ -202,6 +202,20 @@ def test_check_counts_the_lu_package(tmp_path, package, measured):
     assert measured <= _estimate_gb(out) <= 2 * measured
 
 
+def test_factor_package_in_upper_case_runs(tmp_path):
+    """PETSc finds "SUPERLU_DIST" as it finds "superlu_dist", but its clean-up did not: the
+    run factorised and then stopped with PETSc's error 77 and a traceback. The scene writes
+    the package in lower case, so the run ends as the lower-case one does."""
+    runs = {}
+    for name in ("SUPERLU_DIST", "superlu_dist"):
+        f = tmp_path / f"{name}.toml"
+        f.write_text(BASE_1D + f'\n[numerics.petsc]\npc_factor_mat_solver_type = "{name}"\n')
+        rc, _, err = cli("run", f, "--out", tmp_path / name)
+        assert rc == 0, err
+        runs[name] = json.loads((tmp_path / name / "summary.json").read_text())["gel_center"]
+    assert runs["SUPERLU_DIST"] == runs["superlu_dist"]
+
+
 def test_mesh_and_run_refuse_too_large(tmp_path):
     f = tmp_path / "s.toml"
     f.write_text(replace(BASE_2D, "bulk_size = 2.5e-4", "bulk_size = 1e-6"))
