@@ -213,7 +213,9 @@ def test_factor_package_in_upper_case_runs(tmp_path):
         rc, _, err = cli("run", f, "--out", tmp_path / name)
         assert rc == 0, err
         runs[name] = json.loads((tmp_path / name / "summary.json").read_text())["gel_center"]
-    assert runs["SUPERLU_DIST"] == runs["superlu_dist"]
+    # equal to the last bits on Debian 12; Debian 13's SuperLU_DIST runs OpenMP threads
+    # (two runs of one spelling differ by ~1e-16 there)
+    assert runs["SUPERLU_DIST"] == pytest.approx(runs["superlu_dist"], rel=1e-12)
 
 
 def test_mesh_and_run_refuse_too_large(tmp_path):

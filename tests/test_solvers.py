@@ -111,19 +111,23 @@ def test_iterative_on_two_ranks_equals_serial_lu(tmp_path, model):
 @pytest.mark.mpi
 @pytest.mark.parametrize(
     "model,rel_serial,rel_ranks",
-    [("chemo-electric", 1e-12, 1e-12), ("chemo-electro-mechanical", 1e-11, 1e-10)],
+    [("chemo-electric", 1e-12, 1e-12), ("chemo-electro-mechanical", 1e-8, 1e-8)],
 )
 def test_superlu_dist_equals_mumps_serial_and_on_two_ranks(tmp_path, model, rel_serial, rel_ranks):
     """Debian's PETSc has a second distributed LU, SuperLU_DIST ([numerics.petsc]
     pc_factor_mat_solver_type = "superlu_dist"): the same slabs, Newton iterations and
     results as serial MUMPS, serial and on 2 ranks. Reached: serial 1.3e-13 (chemo-electric)
     and 1.0e-12 (mechanical); 2 ranks 1.7e-13 and 1.3e-11 (the interface potential; MUMPS
-    itself on 2 ranks: 1.2e-11). Slower here (README, "Parallel runs")."""
+    itself on 2 ranks: 1.2e-11). On Debian 13 SuperLU_DIST runs OpenMP threads in a serial
+    run: two serial mechanical runs differ by up to 1.3e-11 (0 with one thread), and once
+    took one Newton iteration more (135 against 134), so that level's Newton stops may land
+    one iterate apart: 1e-8, the suite's figure for that (as for iterative against LU).
+    Slower here (README, "Parallel runs")."""
     lu = run(scene_dict(model, "lu", end=5.0))
     d = scene_dict(model, "lu", end=5.0)
     d["numerics"]["petsc"] = {"pc_factor_mat_solver_type": "superlu_dist"}
     for s, rel in ((run(d), rel_serial), (two_ranks(tmp_path, d), rel_ranks)):
-        assert (s["steps"], s["newton_iterations"]) == (lu["steps"], lu["newton_iterations"])
+        assert s["steps"] == lu["steps"] and abs(s["newton_iterations"] - lu["newton_iterations"]) <= 1
         assert compared(s) == pytest.approx(compared(lu), rel=rel, abs=0)
         assert compared(s) != compared(lu)  # another factorisation ran: not MUMPS's bits
 
