@@ -110,6 +110,11 @@ def _gel_counts(spec) -> tuple[int, int]:
     return math.prod(per_axis), math.prod(n + 1 for n in per_axis)
 
 
+# numerics.solver = "kronecker" beyond its spatial LU: measured on the 2D paper quarter (82k
+# slab unknowns), 0.383 GB against 0.320 GB for a dG(0) run's spatial LU of the same mesh
+KRONECKER_BYTES_PER_SLAB_DOF = 800.0
+
+
 def _slab_bytes(dim: int, slab: int, per_node: int, ranks: int = 1) -> float:
     per = BYTES_PER_SLAB_DOF[dim] * max(1.0, per_node / FE_UNKNOWNS_PER_NODE)
     if dim == 3:
@@ -163,8 +168,12 @@ def estimate(
         dofs = nodes * nf
         slab = dofs * copies
         lu = scene.numerics.solver == "lu"
-        slab_bytes = _slab_bytes(g.dim, slab, nf * copies, ranks if lu else 1)  # iterative: 6.1 GB on 2 ranks
-        if lu and _factor_package(scene) == "superlu_dist":
+        if scene.numerics.solver == "kronecker":  # one spatial LU, the slab matrix, GMRES
+            slab_bytes = _slab_bytes(g.dim, dofs, nf, ranks) + KRONECKER_BYTES_PER_SLAB_DOF * slab
+        else:
+            # iterative: 6.1 GB on 2 ranks
+            slab_bytes = _slab_bytes(g.dim, slab, nf * copies, ranks if lu else 1)
+        if scene.numerics.solver != "iterative" and _factor_package(scene) == "superlu_dist":
             slab_bytes *= SUPERLU_DIST_FACTOR
         run_bytes = BASE_BYTES + slab_bytes + BYTES_PER_GMSH_CELL * cells
     else:  # a level of its own the estimate does not know
@@ -264,7 +273,8 @@ def check_petsc_options(scene, comm=None) -> None:
     from .fem.newton import DEFAULTS_ITERATIVE, DEFAULTS_LU
 
     comm = PETSc.COMM_SELF if comm is None else PETSc.Comm(comm)
-    defaults = dict(DEFAULTS_LU if scene.numerics.solver == "lu" else DEFAULTS_ITERATIVE)
+    # "kronecker": its spatial LU reads the LU options (the PC itself is gelfem's)
+    defaults = dict(DEFAULTS_ITERATIVE if scene.numerics.solver == "iterative" else DEFAULTS_LU)
     err = _trial(PETSc, comm, {**defaults, **opts})
     if err is None:
         return

@@ -97,11 +97,15 @@ class Time:
     dt_ratio: int = 2
 
 
+KRONECKER_MODELS = ("chemo-electric", "chemo-electro-mechanical")
+
+
 @dataclass(frozen=True)
 class Numerics:
     variable: str = "log"  # "log" (positivity) or "concentration"
     degree: int = 1
-    solver: str = "lu"  # "lu" (MUMPS) or "iterative" (FGMRES + fieldsplit, fem.fieldsplit)
+    solver: str = "lu"  # "lu" (MUMPS), "iterative" (FGMRES + fieldsplit, fem.fieldsplit) or
+    # "kronecker" (dG(1) Debye-resolved levels: GMRES + one spatial LU, fem.slab_kronecker)
     coupling: str = "monolithic"  # "staggered" only as a demonstration of failure
     lumped: bool = True  # vertex quadrature for mass and charge terms
     reuse_factorisation: bool = True  # modified Newton: keep the slab LU across iterations/slabs
@@ -618,7 +622,15 @@ def validate(s: Scene) -> Scene:
     n = s.numerics
     _choice("numerics.variable", n.variable, ("log", "concentration"))
     _choice("numerics.degree", n.degree, (1, 2))
-    _choice("numerics.solver", n.solver, ("lu", "iterative"))
+    _choice("numerics.solver", n.solver, ("lu", "iterative", "kronecker"))
+    if n.solver == "kronecker" and (
+        t.scheme != "dG1" or s.model not in KRONECKER_MODELS or n.coupling != "monolithic"
+    ):
+        raise SceneError(
+            "numerics.solver: \"kronecker\" preconditions the dG(1) slab of a monolithic "
+            f"{' or '.join(KRONECKER_MODELS)} run; got time.scheme = {t.scheme!r}, "
+            f"model = {s.model!r}, numerics.coupling = {n.coupling!r} (use \"lu\")"
+        )
     _choice("numerics.coupling", n.coupling, ("monolithic", "staggered"))
     if n.coupling not in level.couplings:
         raise SceneError(

@@ -172,18 +172,19 @@ def _estimate_gb(out: str) -> float:
 
 
 @pytest.mark.mpi
-@pytest.mark.parametrize("solver", ["lu", "iterative"])
+@pytest.mark.parametrize("solver", ["lu", "iterative", "kronecker"])
 def test_check_counts_the_ranks_of_a_3d_run(tmp_path, solver):
     """The 3D paper case (eighth cube, growth 3, 162k slab unknowns) measured 8.4 GB serial
     and 12.7 GB on 2 ranks together with LU (README), 6.1 GB on 2 ranks with the iterative
-    solver: the estimate of the ranks `gelfem check` runs on covers each, within 2x."""
+    solver, 3.6 GB with "kronecker" (its first 14 slabs, to 0.05 s; LU 7.9 GB there): the
+    estimate of the ranks `gelfem check` runs on covers each, within 2x."""
     f = tmp_path / "cube.toml"
     f.write_text(CUBE_3D.replace("SOLVER", solver))
     rc, out, _ = cli("check", f)
     assert rc == 0 and "162,000 per solve" in out
     p = run_mpi(["-m", "gelfem.cli", "check", f], timeout=300)
     serial, ranks2 = _estimate_gb(out), _estimate_gb(p.stdout)
-    measured = {"lu": (8.4, 12.7), "iterative": (None, 6.1)}[solver]
+    measured = {"lu": (8.4, 12.7), "iterative": (None, 6.1), "kronecker": (None, 3.6)}[solver]
     if measured[0] is not None:
         assert measured[0] <= serial <= 2 * measured[0]
     assert measured[1] <= ranks2 <= 2 * measured[1]

@@ -23,7 +23,7 @@ from .. import compat
 from ..geometry.box import GROUPS
 from ..theory.donnan import bath_concentrations, donnan_state
 from ..units import Scales, VACUUM_PERMITTIVITY
-from . import fieldsplit, npp_forms, npp_schur
+from . import fieldsplit, npp_forms, npp_schur, slab_kronecker
 from .dg_time import extrapolation, next_length, scheme_degree, slab
 from .layout import Layout
 from .newton import NewtonSolver
@@ -311,7 +311,7 @@ def equilibrium_solver(prob: Problem) -> NewtonSolver:
         steady_residual(prob),
         prob.w1,
         dirichlet(prob, prob.W1, 1),
-        n.solver,
+        "lu" if n.solver == "kronecker" else n.solver,  # one copy: no time structure
         n.newton_rtol,
         n.newton_atol,
         max(n.newton_max_it, 50),
@@ -323,6 +323,7 @@ def equilibrium_solver(prob: Problem) -> NewtonSolver:
 
 def slab_solver(prob: Problem, dt_const: fem.Constant, sources: Callable | None = None) -> NewtonSolver:
     n = prob.scene.numerics
+    kron = kronecker_pc(prob) if n.solver == "kronecker" else {}
     return NewtonSolver(
         slab_residual(prob, dt_const, sources),
         prob.w,
@@ -334,7 +335,17 @@ def slab_solver(prob: Problem, dt_const: fem.Constant, sources: Callable | None 
         dict(n.petsc),
         stol=n.newton_stol,
         **block_preconditioner(prob, prob.W, prob.w, prob.q + 1, slab(prob.q), dt_const),
+        **kron,
     )
+
+
+def kronecker_pc(prob: Problem) -> dict:
+    """NewtonSolver keywords for numerics.solver = "kronecker": the dG(1) slab's python PC
+    (``slab_kronecker``) over the index sets of the two temporal copies."""
+    nf = prob.nf
+    sets = fieldsplit.field_index_sets(prob.W, {"0": range(nf), "1": range(nf, 2 * nf)})
+    package = dict(prob.scene.numerics.petsc).get("pc_factor_mat_solver_type", "mumps")
+    return {"python_pc": slab_kronecker.KroneckerPC([s for _, s in sets], nf, slab(prob.q), package)}
 
 
 def spread_start(prob: Problem) -> None:

@@ -36,6 +36,19 @@ DEFAULTS_LU = {
     "pc_type": "lu",
     "pc_factor_mat_solver_type": "mumps",
 }
+# "kronecker": GMRES around fem.slab_kronecker's PC (one spatial LU per Jacobian). Modified
+# Newton converges linearly anyway: 1e-3 gave the same Newton iterations as LU (2D quarter,
+# first 50 ms: 81 both; Krylov mean 4.2, against 11.7 at 1e-8)
+DEFAULTS_KRONECKER = {
+    "snes_type": "newtonls",
+    "snes_linesearch_type": "basic",
+    "ksp_type": "gmres",
+    "ksp_pc_side": "right",
+    "ksp_rtol": 1e-3,
+    "ksp_gmres_restart": 100,
+    "ksp_max_it": 100,
+    "pc_type": "python",
+}
 DEFAULTS_ITERATIVE = {
     "snes_type": "newtonls",
     "snes_linesearch_type": "basic",
@@ -78,6 +91,7 @@ class NewtonSolver:
         splits: dict | None = None,
         schur: tuple = (),
         split_options: dict | None = None,
+        python_pc=None,
     ):
         self.w = w
         self.bcs = list(bcs)
@@ -91,7 +105,7 @@ class NewtonSolver:
         comm = w.function_space.mesh.comm
         self.prefix = f"gelfem_{next(_COUNTER)}_"
         split = solver == "iterative" and bool(splits)
-        opts = dict(DEFAULTS_LU if solver == "lu" else DEFAULTS_ITERATIVE)
+        opts = dict({"lu": DEFAULTS_LU, "kronecker": DEFAULTS_KRONECKER}.get(solver, DEFAULTS_ITERATIVE))
         if split:
             opts = dict(split_options) if split_options else fieldsplit.options(splits)
         opts.update({"snes_rtol": rtol, "snes_atol": atol, "snes_stol": stol, "snes_max_it": max_it})
@@ -106,6 +120,8 @@ class NewtonSolver:
         self.snes.setFromOptions()
         ksp = self.snes.getKSP()
         ksp.setFromOptions()
+        if solver == "kronecker":
+            ksp.getPC().setPythonContext(python_pc)
         ksp.getPC().setFromOptions()
         # read again at set-up (a fieldsplit's sub-solvers, MUMPS's mat_mumps_* at the first
         # factorisation): kept under this solver's own prefix until destroy()
