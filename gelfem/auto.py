@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from .scene import ASK_ITEMS, DARCY_MODELS, SceneError, validate
+from .scene import ASK_ITEMS, DARCY_MODELS, KRONECKER_MODELS, SceneError, validate
 
 COST_ORDER = ("statistical", "electroneutral", "porous-media", "chemo-electric", "chemo-electro-mechanical")
 ANSWERS = {
@@ -120,6 +120,8 @@ def resolve(scene) -> tuple[object, dict | None]:
         scene = replace(scene, mechanics=replace(scene.mechanics, solvent="instant"))
     if level != "porous-media":  # its P1-P1 pair is the only one stabilised
         scene = replace(scene, numerics=replace(scene.numerics, pressure_stabilisation=0.0))
+    if scene.numerics.solver == "kronecker" and level not in KRONECKER_MODELS:
+        scene = replace(scene, numerics=replace(scene.numerics, solver="lu"))  # dG(1) slabs only
     return validate(replace(scene, model=level)), info
 
 

@@ -274,6 +274,11 @@ def check_petsc_options(scene, comm=None) -> None:
 
     comm = PETSc.COMM_SELF if comm is None else PETSc.Comm(comm)
     # "kronecker": its spatial LU reads the LU options (the PC itself is gelfem's)
+    if scene.numerics.solver == "kronecker" and "pc_type" in opts:
+        raise SceneError(
+            "numerics.petsc.pc_type: numerics.solver = \"kronecker\" is gelfem's own PC; its "
+            "spatial LU takes pc_factor_mat_solver_type and mat_mumps_* (or use solver \"lu\")"
+        )
     defaults = dict(DEFAULTS_ITERATIVE if scene.numerics.solver == "iterative" else DEFAULTS_LU)
     err = _trial(PETSc, comm, {**defaults, **opts})
     if err is None:

@@ -623,19 +623,18 @@ def validate(s: Scene) -> Scene:
     _choice("numerics.variable", n.variable, ("log", "concentration"))
     _choice("numerics.degree", n.degree, (1, 2))
     _choice("numerics.solver", n.solver, ("lu", "iterative", "kronecker"))
-    if n.solver == "kronecker" and (
-        t.scheme != "dG1" or s.model not in KRONECKER_MODELS or n.coupling != "monolithic"
-    ):
-        raise SceneError(
-            "numerics.solver: \"kronecker\" preconditions the dG(1) slab of a monolithic "
-            f"{' or '.join(KRONECKER_MODELS)} run; got time.scheme = {t.scheme!r}, "
-            f"model = {s.model!r}, numerics.coupling = {n.coupling!r} (use \"lu\")"
-        )
     _choice("numerics.coupling", n.coupling, ("monolithic", "staggered"))
     if n.coupling not in level.couplings:
         raise SceneError(
             f"numerics.coupling: the {s.model} model is {' or '.join(level.couplings)} "
             f"only, got {n.coupling!r}"
+        )
+    models = (*KRONECKER_MODELS, "auto")  # auto: "lu" unless it picks one of them
+    if n.solver == "kronecker" and (t.scheme != "dG1" or s.model not in models or n.coupling != "monolithic"):
+        raise SceneError(
+            "numerics.solver: \"kronecker\" preconditions the dG(1) slab of a monolithic "
+            f"{' or '.join(KRONECKER_MODELS)} run; got time.scheme = {t.scheme!r}, "
+            f"model = {s.model!r}, numerics.coupling = {n.coupling!r} (use \"lu\")"
         )
     for key in ("newton_rtol", "newton_atol", "newton_stol"):
         _within(f"numerics.{key}", getattr(n, key))

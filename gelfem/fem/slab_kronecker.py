@@ -2,18 +2,24 @@
 
 On a slab the nodal dG(q) unknowns U_0..U_q (Radau nodes tau_k, weights w_k, ``dg_time``)
 enter the residual as mass terms m(U_k), combined over the copies, and spatial terms
-dt w_i F(U_i) at each node. The slab Jacobian is therefore exactly
+dt w_i F(U_i) at each node. On the rows with a mass term (the ions) the slab Jacobian is
+therefore
 
     J = (A_t (x) I) blockdiag(M_k) + dt blockdiag(w_i K_i),   A_t[i, k] = d_i1 d_k1 - w_k l_i'(tau_k)
 
-(M_k = dm/dU, K_i = dF/dU at the copies' states). Freezing the states at the slab end
+(M_k = dm/dU, K_i = dF/dU at the copies' states). The rows without one (Poisson, the
+momentum balance, Dirichlet rows: zero rows of J_01) hold G(U_i) at each node without the
+weight w_i; their residuals are weighted by w_i / w_1 before the transform, which gives them
+the same form. Freezing the states at the slab end
 (M_k, K_i -> M, K) gives J~ = (W V (x) I)(R (x) M + dt I (x) K)(V^-1 (x) I), where
 T = W^-1 A_t = V R V^-1 and R = [[a, b], [-b, a]] is the real form of T's complex eigenvalue
 pair a +- ib (2 +- i sqrt 2 for dG(1): Radau IIA). The middle factor is a complex system of
 one spatial size written in real form, [[A, B], [-B, A]] with A = a M + dt K, B = b M; it is
 solved by PRESB (Axelsson, Neytcheva and Ahmad, Numer. Algorithms 2014) with two solves of
-S = (a + b) M + dt K, whose eigenvalue bound [1/2, 1] (A positive definite, B semidefinite)
-does not depend on h or dt. GMRES around it on the true J accounts for both approximations.
+S = (a + b) M + dt K. For symmetric A positive definite and B semidefinite the eigenvalues
+lie in [1/2, 1] whatever h and dt (tests/test_kronecker.py checks it on such a matrix); the
+drift and the charge coupling make A nonsymmetric here, so the bound is a guide, not a
+guarantee. GMRES around it on the true J accounts for both approximations.
 
 The matrices come from the assembled slab Jacobian itself: J_01 = A_t[0, 1] M_1 and
 J_11 = A_t[1, 1] M_1 + dt w_1 K_1, so S = J_11 / w_1 + ((a + b) - A_t[1, 1] / w_1) J_01 / A_t[0, 1]
@@ -58,6 +64,7 @@ class KroneckerPC:
         self.t = time_transform(sl)
         self.package = package
         self.J01 = self.S = self.inner = None
+        self.work = []
         self.factorisations = 0
 
     def setUp(self, pc):
@@ -82,8 +89,13 @@ class KroneckerPC:
         self.inner.setUp()
         self.factorisations += 1
         self.scale_B = b / At[0, 1]  # B = b M_1 = scale_B J_01
-        if not hasattr(self, "work"):
+        if not self.work:
             self.work = [self.S.createVecRight() for _ in range(4)]
+        # rows without a mass term: weight w_i / w_1 in copy i (module docstring)
+        rows = self.J01.findZeroRows().getIndices() - self.J01.getOwnershipRange()[0]
+        weights = np.ones((self.S.getLocalSize()[0], 2))
+        weights[rows, 0] = w[0] / w[1]
+        self.row_weights = weights.reshape(-1, self.nf, 2).transpose(0, 2, 1)  # (node, copy, field)
 
     def apply(self, pc, x, y):
         """y = J~^-1 x: the copies are interleaved per node in the local arrays (node, copy,
@@ -92,7 +104,7 @@ class KroneckerPC:
         f, g, h, u = self.work
         tmp = f  # f is no longer needed once h is
         nf = self.nf
-        X = x.getArray(readonly=True).reshape(-1, 2, nf)
+        X = x.getArray(readonly=True).reshape(-1, 2, nf) * self.row_weights
         Z = np.einsum("ji,nif->jnf", t["Vinv"] / t["w"][None, :], X)  # V^-1 W^-1 r
         # PRESB on [[A, -B], [B, A]] [y0, -y1] = [z0, -z1]:
         # h = S^-1 (f + g); y1' = S^-1 (g - B h); y0 = h - y1'; y1 = -y1'
@@ -109,7 +121,7 @@ class KroneckerPC:
         y.setArray(Y.ravel())
 
     def destroy(self, pc):
-        for obj in [self.J01, self.S, self.inner, *getattr(self, "work", []), *self.sets]:
+        for obj in [self.J01, self.S, self.inner, *self.work, *self.sets]:
             if obj is not None:
                 obj.destroy()
         self.J01 = self.S = self.inner = None
