@@ -110,9 +110,12 @@ def _gel_counts(spec) -> tuple[int, int]:
     return math.prod(per_axis), math.prod(n + 1 for n in per_axis)
 
 
-# numerics.solver = "kronecker" beyond its spatial LU: measured on the 2D paper quarter (82k
-# slab unknowns), 0.383 GB against 0.320 GB for a dG(0) run's spatial LU of the same mesh
-KRONECKER_BYTES_PER_SLAB_DOF = 800.0
+# numerics.solver = "kronecker" beyond its spatial LU (the slab matrix, its two spatial
+# blocks, GMRES's vectors): measured on the 2D paper quarter (82k slab unknowns), 0.383 GB
+# against 0.320 GB for a dG(0) run's spatial LU of the same mesh. In 3D a P1 row couples ~27
+# nodes: the 3D paper case's chemo-electro-mechanical slab (324k unknowns) peaked at
+# 5.6 + 8.4 = 14.1 GB on 2 ranks, 4 kB per slab unknown above the spatial LU's estimate
+KRONECKER_BYTES_PER_SLAB_DOF = {1: 800.0, 2: 800.0, 3: 4.0e3}
 
 
 def _slab_bytes(dim: int, slab: int, per_node: int, ranks: int = 1) -> float:
@@ -169,7 +172,7 @@ def estimate(
         slab = dofs * copies
         lu = scene.numerics.solver == "lu"
         if scene.numerics.solver == "kronecker":  # one spatial LU, the slab matrix, GMRES
-            slab_bytes = _slab_bytes(g.dim, dofs, nf, ranks) + KRONECKER_BYTES_PER_SLAB_DOF * slab
+            slab_bytes = _slab_bytes(g.dim, dofs, nf, ranks) + KRONECKER_BYTES_PER_SLAB_DOF[g.dim] * slab
         else:
             # iterative: 6.1 GB on 2 ranks
             slab_bytes = _slab_bytes(g.dim, slab, nf * copies, ranks if lu else 1)

@@ -172,6 +172,21 @@ def _estimate_gb(out: str) -> float:
 
 
 @pytest.mark.mpi
+def test_check_counts_the_kronecker_solvers_3d_mechanical_run(tmp_path):
+    """The 3D paper case with the gel's displacement (324k slab unknowns), refused with LU
+    (~43 GB), ran two 1 ms slabs with numerics.solver = "kronecker" on 2 ranks at 5.6 + 8.4 =
+    14.1 GB: the 2-rank estimate covers it, within 2x."""
+    f = tmp_path / "cube.toml"
+    text = CUBE_3D.replace("SOLVER", "kronecker").replace(
+        'model = "chemo-electric"', 'model = "chemo-electro-mechanical"'
+    )
+    f.write_text(text)
+    p = run_mpi(["-m", "gelfem.cli", "check", f], timeout=300)
+    assert "324,000 per solve" in p.stdout
+    assert 14.1 <= _estimate_gb(p.stdout) <= 2 * 14.1
+
+
+@pytest.mark.mpi
 @pytest.mark.parametrize("solver", ["lu", "iterative", "kronecker"])
 def test_check_counts_the_ranks_of_a_3d_run(tmp_path, solver):
     """The 3D paper case (eighth cube, growth 3, 162k slab unknowns) measured 8.4 GB serial
