@@ -127,12 +127,6 @@ def _slab_bytes(dim: int, slab: int, per_node: int, ranks: int = 1) -> float:
     return per * slab
 
 
-def _factor_package(scene) -> str:
-    """The LU package the scene asks PETSc for (MUMPS unless [numerics.petsc] says another;
-    lower case: the scene writes it so)."""
-    return str(dict(scene.numerics.petsc).get("pc_factor_mat_solver_type", "mumps"))
-
-
 def estimate(
     scene, mesh_cells: int | None = None, mesh_nodes: int | None = None, ranks: int = 1
 ) -> SizeEstimate:
@@ -176,7 +170,7 @@ def estimate(
         else:
             # iterative: 6.1 GB on 2 ranks
             slab_bytes = _slab_bytes(g.dim, slab, nf * copies, ranks if lu else 1)
-        if scene.numerics.solver != "iterative" and _factor_package(scene) == "superlu_dist":
+        if scene.numerics.solver != "iterative" and scene.numerics.factor_package == "superlu_dist":
             slab_bytes *= SUPERLU_DIST_FACTOR
         run_bytes = BASE_BYTES + slab_bytes + BYTES_PER_GMSH_CELL * cells
     else:  # a level of its own the estimate does not know

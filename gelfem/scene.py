@@ -125,6 +125,12 @@ class Numerics:
     pressure_stabilisation: float = 0.0
     petsc: tuple[tuple[str, Any], ...] = ()  # extra PETSc options, applied after the defaults
 
+    @property
+    def factor_package(self) -> str:
+        """The LU package asked of PETSc: MUMPS unless ``petsc`` names another (in lower case:
+        ``_petsc_options`` writes it so)."""
+        return str(dict(self.petsc).get("pc_factor_mat_solver_type", "mumps"))
+
 
 @dataclass(frozen=True)
 class Mechanics:

@@ -344,7 +344,7 @@ def kronecker_pc(prob: Problem) -> dict:
     (``slab_kronecker``) over the index sets of the two temporal copies."""
     nf = prob.nf
     sets = fieldsplit.field_index_sets(prob.W, {"0": range(nf), "1": range(nf, 2 * nf)})
-    package = dict(prob.scene.numerics.petsc).get("pc_factor_mat_solver_type", "mumps")
+    package = prob.scene.numerics.factor_package
     return {"python_pc": slab_kronecker.KroneckerPC([s for _, s in sets], nf, slab(prob.q), package)}
 
 

@@ -88,14 +88,15 @@ class KroneckerPC:
         self.inner.setOperators(self.S, self.S)
         self.inner.setUp()
         self.factorisations += 1
-        self.scale_B = b / At[0, 1]  # B = b M_1 = scale_B J_01
-        if not self.work:
+        if not self.work:  # the first set-up: what does not change between Jacobians
             self.work = [self.S.createVecRight() for _ in range(4)]
-        # rows without a mass term: weight w_i / w_1 in copy i (module docstring)
-        rows = self.J01.findZeroRows().getIndices() - self.J01.getOwnershipRange()[0]
-        weights = np.ones((self.S.getLocalSize()[0], 2))
-        weights[rows, 0] = w[0] / w[1]
-        self.row_weights = weights.reshape(-1, self.nf, 2).transpose(0, 2, 1)  # (node, copy, field)
+            self.scale_B = b / At[0, 1]  # B = b M_1 = scale_B J_01
+            # rows without a mass term (the same in every Jacobian of the slab's forms):
+            # weight w_i / w_1 in copy i (module docstring)
+            rows = self.J01.findZeroRows().getIndices() - self.J01.getOwnershipRange()[0]
+            weights = np.ones((self.S.getLocalSize()[0], 2))
+            weights[rows, 0] = w[0] / w[1]
+            self.row_weights = weights.reshape(-1, self.nf, 2).transpose(0, 2, 1)  # (node, copy, field)
 
     def apply(self, pc, x, y):
         """y = J~^-1 x: the copies are interleaved per node in the local arrays (node, copy,
