@@ -5,11 +5,15 @@
 # `"iterative"` (FGMRES + fieldsplit by field name: every field but the potential eliminated
 # and factorised by MUMPS, the potential's Schur complement by BoomerAMG on the
 # screened-Poisson and conductivity Laplacians). Shortened end times (a few slabs in 2D).
+# Each also with `"kronecker"` (GMRES around the dG(1) slab's time-diagonalised
+# preconditioner: one spatial LU in block low-rank factors). `--paper-3d` runs instead the 3D
+# paper case to steady state (eighth cube, bulk 2 mm, growth 3, 162k slab unknowns; LU
+# ~18 min, kronecker ~9.5 min on 2 ranks of a 2-core machine, README).
 # Writes dofs, slabs, Newton iterations, Krylov iterations per Newton step (mean, max), wall
 # time, peak memory and the gel-centre Na+ to CSV.
 #
 #     python demos/benchmark_solvers.py [--quick] [--out out/benchmark]
-#     mpirun -n 2 python demos/benchmark_solvers.py
+#     mpirun -n 2 python demos/benchmark_solvers.py [--paper-3d]
 # Under CI=true (or --quick) only the 1D rows run.
 
 # %%
@@ -28,7 +32,9 @@ COMM = MPI.COMM_WORLD
 GEO = {
     1: {"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "half", "growth": 1.3},
     2: {"dim": 2, "bath": [0.015, 0.015], "gel": [0.005, 0.005], "symmetry": "quarter", "growth": 1.3},
+    3: {"dim": 3, "bath": [0.015] * 3, "gel": [0.005] * 3, "symmetry": "eighth", "growth": 3.0},
 }
+SOLVERS = ("lu", "iterative", "kronecker")
 
 
 def scene(dim, bulk, solver, end):
@@ -71,16 +77,21 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--out", default="out/benchmark")
+    ap.add_argument("--paper-3d", action="store_true", help="the 3D paper case to steady state")
     a = ap.parse_args()
     quick = a.quick or bool(os.environ.get("CI"))
-    cases = [(1, b, 20.0) for b in (4e-4, 2e-4, 1e-4)]
-    if not quick:  # the paper case (bulk 0.25 mm) and its bulk refinement series
-        cases += [(2, b, 0.004) for b in (1e-3, 5e-4, 2.5e-4)]
-    rows = [row(d, b, solver, end) for d, b, end in cases for solver in ("lu", "iterative")]
+    if a.paper_3d:  # LU and kronecker only: the iterative solver's transient is far slower
+        rows = [row(3, 2e-3, solver, 3000.0) for solver in ("kronecker", "lu")]
+    else:
+        cases = [(1, b, 20.0) for b in (4e-4, 2e-4, 1e-4)]
+        if not quick:  # the paper case (bulk 0.25 mm) and its bulk refinement series
+            cases += [(2, b, 0.004) for b in (1e-3, 5e-4, 2.5e-4)]
+        rows = [row(d, b, solver, end) for d, b, end in cases for solver in SOLVERS]
     if COMM.rank == 0:
         out = Path(a.out)
         out.mkdir(parents=True, exist_ok=True)
-        with open(out / f"solvers_{COMM.size}ranks.csv", "w", newline="") as f:
+        name = "solvers_3d" if a.paper_3d else "solvers"
+        with open(out / f"{name}_{COMM.size}ranks.csv", "w", newline="") as f:
             w = csv.DictWriter(f, fieldnames=list(rows[0]))
             w.writeheader()
             w.writerows(rows)

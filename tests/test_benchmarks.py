@@ -91,3 +91,20 @@ def test_scaling_benchmark_backends_solve_the_same_problem(tmp_path):
     assert len({r["newton"] for r in rows}) == 1
     table = list(csv.DictReader(open(tmp_path / "backends.csv")))
     assert tuple(r["backend"] for r in table) == names
+
+
+def test_solvers_benchmark_quick_rows_agree(tmp_path):
+    """demos/benchmark_solvers.py --quick (1D, bulk refined twice, LU / iterative /
+    kronecker): every solver ends at the same gel-centre Na+ on each mesh, and the kronecker
+    rows report their Krylov counts (LU's are empty)."""
+    _run("benchmark_solvers.py", tmp_path)
+    rows = list(csv.DictReader(open(tmp_path / "solvers_1ranks.csv")))
+    assert {(r["solver"], r["bulk_size"]) for r in rows} == {
+        (s, b) for s in ("lu", "iterative", "kronecker") for b in ("0.0004", "0.0002", "0.0001")
+    }
+    for b in {r["bulk_size"] for r in rows}:
+        na = [float(r["gel_center_Na"]) for r in rows if r["bulk_size"] == b]
+        assert max(na) == pytest.approx(min(na), rel=1e-9)
+    kr = [r for r in rows if r["solver"] == "kronecker"]
+    assert all(1.0 < float(r["krylov_mean"]) <= int(r["krylov_max"]) <= 8 for r in kr)
+    assert all(r["krylov_mean"] == "" for r in rows if r["solver"] == "lu")

@@ -101,6 +101,86 @@ def test_preconditioned_spectrum_of_an_exact_kronecker_slab():
     A.destroy()
 
 
+@pytest.mark.parametrize("override", [None, 1e-9])
+def test_spatial_lu_reads_the_solver_options(override):
+    """The chemo-electric level's spatial LU is MUMPS in block low-rank factors to 1e-6 (the
+    3D speed-up, README), read under the outer solver's prefix, so [numerics.petsc]
+    overrides it; GMRES converges in PRESB's few iterations still."""
+    from petsc4py import PETSc
+
+    from gelfem.fem.dg_time import slab
+    from gelfem.fem.newton import DEFAULTS_KRONECKER
+    from gelfem.fem.slab_kronecker import BLR_OPTIONS, KroneckerPC
+
+    J, n, nf = _exact_kronecker_slab()
+    N = J.shape[0]
+    A = PETSc.Mat().createAIJ([N, N], comm=PETSc.COMM_SELF)
+    A.setPreallocationNNZ(N)
+    A.setValues(range(N), range(N), J)
+    A.assemble()
+    node, field = np.divmod(np.arange(n * nf), nf)
+    sets = [
+        PETSc.IS().createGeneral(_slab_dofs(node, c, field, nf).astype(PETSc.IntType), comm=PETSc.COMM_SELF)
+        for c in range(2)
+    ]
+    prefix = f"test_kron_{override is None}_"
+    user = {} if override is None else {"mat_mumps_cntl_7": override}
+    opts = {**DEFAULTS_KRONECKER, **BLR_OPTIONS, **user}
+    db = PETSc.Options()
+    for k, v in opts.items():
+        db[prefix + k] = v
+    ctx = KroneckerPC(sets, nf, slab(1))
+    ksp = PETSc.KSP().create(PETSc.COMM_SELF)
+    ksp.setOptionsPrefix(prefix)
+    ksp.setOperators(A, A)
+    ksp.setFromOptions()
+    ksp.getPC().setPythonContext(ctx)
+    ksp.setUp()
+    F = ctx.inner.getFactorMatrix()
+    assert F.getMumpsIcntl(35) == 2
+    assert F.getMumpsCntl(7) == pytest.approx(1e-6 if override is None else override, rel=1e-12)
+    b, x = A.createVecs()
+    b.setArray(np.linspace(1.0, 2.0, N))
+    ksp.solve(b, x)
+    assert ksp.getConvergedReason() > 0 and ksp.getIterationNumber() <= 6
+    assert np.allclose(J @ x.getArray(), b.getArray(), rtol=0, atol=1e-3 * np.linalg.norm(b.getArray()))
+    for k in opts:
+        db.delValue(prefix + k)
+    ksp.destroy()
+    A.destroy()
+
+
+@pytest.mark.parametrize(
+    "model,petsc,cntl7",
+    [
+        ("chemo-electric", {}, 1e-6),
+        ("chemo-electric", {"mat_mumps_cntl_7": 1e-9}, 1e-9),
+        ("chemo-electro-mechanical", {}, None),  # slower with them (README)
+    ],
+)
+def test_block_low_rank_factors_for_the_chemo_electric_level(model, petsc, cntl7):
+    """The slab solver's options: the chemo-electric level's kronecker PC factorises S in
+    block low-rank factors unless [numerics.petsc] says otherwise; the mechanical level's
+    and every LU solver's factors stay exact."""
+    from petsc4py import PETSc
+
+    from gelfem import scene as scn
+    from gelfem.fem import chemo_electric as ce
+    from gelfem.fem.mesh import load_mesh
+
+    db = PETSc.Options()
+    for solver in ("kronecker", "lu"):
+        d = scene_dict(model, solver)
+        d["numerics"]["petsc"] = petsc
+        s = scn.parse(d)
+        newton, _, _ = ce.slab_solver_kept(ce.build(s, load_mesh(s)))
+        low_rank = solver == "kronecker" and cntl7 is not None
+        assert db.hasName(newton.prefix + "mat_mumps_icntl_35") == low_rank
+        if low_rank:
+            assert db.getReal(newton.prefix + "mat_mumps_cntl_7") == pytest.approx(cntl7, rel=1e-12)
+        newton.destroy()
+
+
 @pytest.mark.parametrize("model", ["chemo-electric", "chemo-electro-mechanical"])
 def test_kronecker_equals_lu_1d(model):
     """The same slabs and results as LU; Krylov iterations few (the PC's bound [1/2, 1]

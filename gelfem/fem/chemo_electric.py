@@ -324,6 +324,7 @@ def equilibrium_solver(prob: Problem) -> NewtonSolver:
 def slab_solver(prob: Problem, dt_const: fem.Constant, sources: Callable | None = None) -> NewtonSolver:
     n = prob.scene.numerics
     kron = kronecker_pc(prob) if n.solver == "kronecker" else {}
+    blr = n.solver == "kronecker" and prob.scene.model == "chemo-electric"
     return NewtonSolver(
         slab_residual(prob, dt_const, sources),
         prob.w,
@@ -332,7 +333,7 @@ def slab_solver(prob: Problem, dt_const: fem.Constant, sources: Callable | None 
         n.newton_rtol,
         n.newton_atol,
         n.newton_max_it,
-        dict(n.petsc),
+        {**(slab_kronecker.BLR_OPTIONS if blr else {}), **dict(n.petsc)},
         stol=n.newton_stol,
         **block_preconditioner(prob, prob.W, prob.w, prob.q + 1, slab(prob.q), dt_const),
         **kron,

@@ -53,6 +53,15 @@ def time_transform(sl: Slab) -> dict:
     return {"At": At, "w": w, "V": V, "Vinv": np.linalg.inv(V), "a": a, "b": b}
 
 
+# The chemo-electric level's spatial LU in MUMPS's block low-rank factors (ICNTL(35) = 2) to
+# 1e-6: GMRES corrects them. 3D paper case to steady state on 2 ranks: 758 -> 568 s, Krylov
+# mean 4.3 -> 4.7 (max 6 both); 1e-5: 540 s but max 13; 1e-4: max 11; 1e-3: failed solves.
+# No effect in 2D (fronts too small to compress). Not for the chemo-electro-mechanical
+# level: its 3D paper case's first two slabs took more than 21 min with them, against 10
+# min without. Defaults below [numerics.petsc]; other factor packages ignore them.
+BLR_OPTIONS = {"mat_mumps_icntl_35": 2, "mat_mumps_cntl_7": 1e-6}
+
+
 class KroneckerPC:
     """PETSc python PC of a dG(1) slab Jacobian (module docstring). ``sets``: the index sets
     of copy 0 and copy 1 (owned dofs, node order); ``package``: the LU factor package of S
