@@ -14,7 +14,9 @@
 #
 #     python demos/benchmark_solvers.py [--quick] [--out out/benchmark]
 #     mpirun -n 2 python demos/benchmark_solvers.py [--paper-3d]
-# Under CI=true (or --quick) only the 1D rows run.
+# Under CI=true (or --quick) only the 1D rows run. The rows share one process, so a row's
+# peak memory (ru_maxrss) is at least every earlier row's: compare memory across processes
+# (`--paper-3d` runs kronecker first for that reason).
 
 # %%
 import argparse

@@ -131,23 +131,26 @@ def test_spatial_lu_reads_the_solver_options(override):
         db[prefix + k] = v
     ctx = KroneckerPC(sets, nf, slab(1))
     ksp = PETSc.KSP().create(PETSc.COMM_SELF)
-    ksp.setOptionsPrefix(prefix)
-    ksp.setOperators(A, A)
-    ksp.setFromOptions()
-    ksp.getPC().setPythonContext(ctx)
-    ksp.setUp()
-    F = ctx.inner.getFactorMatrix()
-    assert F.getMumpsIcntl(35) == 2
-    assert F.getMumpsCntl(7) == pytest.approx(1e-6 if override is None else override, rel=1e-12)
-    b, x = A.createVecs()
-    b.setArray(np.linspace(1.0, 2.0, N))
-    ksp.solve(b, x)
-    assert ksp.getConvergedReason() > 0 and ksp.getIterationNumber() <= 6
-    assert np.allclose(J @ x.getArray(), b.getArray(), rtol=0, atol=1e-3 * np.linalg.norm(b.getArray()))
-    for k in opts:
-        db.delValue(prefix + k)
-    ksp.destroy()
-    A.destroy()
+    try:
+        ksp.setOptionsPrefix(prefix)
+        ksp.setOperators(A, A)
+        ksp.setFromOptions()
+        ksp.getPC().setPythonContext(ctx)
+        ksp.setUp()
+        F = ctx.inner.getFactorMatrix()
+        assert F.getMumpsIcntl(35) == 2
+        assert F.getMumpsCntl(7) == pytest.approx(1e-6 if override is None else override, rel=1e-12)
+        b, x = A.createVecs()
+        b.setArray(np.linspace(1.0, 2.0, N))
+        ksp.solve(b, x)
+        assert ksp.getConvergedReason() > 0 and ksp.getIterationNumber() <= 6
+        r = J @ x.getArray() - b.getArray()
+        assert np.linalg.norm(r) <= 1e-3 * np.linalg.norm(b.getArray())
+    finally:
+        for k in opts:
+            db.delValue(prefix + k)
+        ksp.destroy()
+        A.destroy()
 
 
 @pytest.mark.parametrize(
