@@ -58,11 +58,9 @@ def _slab_dofs(node, copy, field, nf):
     return node * 2 * nf + copy * nf + field
 
 
-def test_preconditioned_spectrum_of_an_exact_kronecker_slab():
-    """On a matrix of exactly the assumed structure (symmetric K, rows with and without a
-    mass term) the preconditioned spectrum is PRESB's: real, in [1/2, 1]. A sign error in
-    the transform or B, or the missing w_i weighting of the rows without mass, moves
-    eigenvalues out of it (measured by the review: to 1/3)."""
+def _exact_slab_operator():
+    """The exact Kronecker slab as a serial PETSc matrix, with a KroneckerPC over its copies'
+    index sets: (dense J, matrix, PC context)."""
     from petsc4py import PETSc
 
     from gelfem.fem.dg_time import slab
@@ -79,7 +77,18 @@ def test_preconditioned_spectrum_of_an_exact_kronecker_slab():
         PETSc.IS().createGeneral(_slab_dofs(node, c, field, nf).astype(PETSc.IntType), comm=PETSc.COMM_SELF)
         for c in range(2)
     ]
-    ctx = KroneckerPC(sets, nf, slab(1))
+    return J, A, KroneckerPC(sets, nf, slab(1))
+
+
+def test_preconditioned_spectrum_of_an_exact_kronecker_slab():
+    """On a matrix of exactly the assumed structure (symmetric K, rows with and without a
+    mass term) the preconditioned spectrum is PRESB's: real, in [1/2, 1]. A sign error in
+    the transform or B, or the missing w_i weighting of the rows without mass, moves
+    eigenvalues out of it (measured by the review: to 1/3)."""
+    from petsc4py import PETSc
+
+    J, A, ctx = _exact_slab_operator()
+    N = J.shape[0]
     pc = PETSc.PC().create(PETSc.COMM_SELF)
     pc.setType(PETSc.PC.Type.PYTHON)
     pc.setPythonContext(ctx)
@@ -108,28 +117,17 @@ def test_spatial_lu_reads_the_solver_options(override):
     overrides it; GMRES converges in PRESB's few iterations still."""
     from petsc4py import PETSc
 
-    from gelfem.fem.dg_time import slab
     from gelfem.fem.newton import DEFAULTS_KRONECKER
-    from gelfem.fem.slab_kronecker import BLR_OPTIONS, KroneckerPC
+    from gelfem.fem.slab_kronecker import BLR_OPTIONS
 
-    J, n, nf = _exact_kronecker_slab()
+    J, A, ctx = _exact_slab_operator()
     N = J.shape[0]
-    A = PETSc.Mat().createAIJ([N, N], comm=PETSc.COMM_SELF)
-    A.setPreallocationNNZ(N)
-    A.setValues(range(N), range(N), J)
-    A.assemble()
-    node, field = np.divmod(np.arange(n * nf), nf)
-    sets = [
-        PETSc.IS().createGeneral(_slab_dofs(node, c, field, nf).astype(PETSc.IntType), comm=PETSc.COMM_SELF)
-        for c in range(2)
-    ]
     prefix = f"test_kron_{override is None}_"
     user = {} if override is None else {"mat_mumps_cntl_7": override}
     opts = {**DEFAULTS_KRONECKER, **BLR_OPTIONS, **user}
     db = PETSc.Options()
     for k, v in opts.items():
         db[prefix + k] = v
-    ctx = KroneckerPC(sets, nf, slab(1))
     ksp = PETSc.KSP().create(PETSc.COMM_SELF)
     try:
         ksp.setOptionsPrefix(prefix)
