@@ -108,7 +108,7 @@ class Numerics:
     # "kronecker" (dG(1) Debye-resolved levels: GMRES + one spatial LU, fem.slab_kronecker)
     coupling: str = "monolithic"  # "staggered" only as a demonstration of failure
     lumped: bool = True  # vertex quadrature for mass and charge terms
-    reuse_factorisation: bool = True  # modified Newton: keep the slab LU across iterations/slabs
+    reuse_factorisation: bool = True  # modified Newton: keep the LU (slabs and the equilibrium)
     predictor: bool = True  # gel + bath levels: Newton starts from the last slab continued
     # Newton stops (PETSc SNES: any one suffices). The residual norm is not uniform across the
     # Debye-layer rows (tiny cells): for slabs far below 1 ms (the double layer relaxing right

@@ -152,7 +152,7 @@ def _equilibrium(run: RunContext) -> tuple[int, tuple]:
     eq = run.cached("equilibrium", lambda: ce.equilibrium_solver(prob))
     run.timings["setup"] += time.perf_counter() - t0
     t0 = time.perf_counter()
-    res = eq.solve()
+    res = _solve_equilibrium(eq, prob, scene)
     run.timings["solve"] += time.perf_counter() - t0
     if run.memo.get("_owned"):
         eq.destroy()
@@ -161,6 +161,31 @@ def _equilibrium(run: RunContext) -> tuple[int, tuple]:
         raise ce.SolverFailure(f"initial equilibrium did not converge (SNES reason {res.reason})")
     run.say(f"t < 0: equilibrium with the initial bath in {res.iterations} Newton iterations")
     return res.iterations, res.krylov
+
+
+def _solve_equilibrium(eq, prob, scene: Scene):
+    """With ``numerics.reuse_factorisation``: modified Newton on the first Jacobian and its
+    factors (in 3D the factorisations are the cost: on the 3D paper mesh, 2 ranks, the
+    chemo-electro-mechanical equilibrium 192 -> 69 s, 5 -> 11 iterations; the chemo-electric
+    equilibrium 23 -> 7 s, 4 -> 7 iterations), and full Newton from the same start if that
+    fails. The result counts both attempts."""
+    reuse = scene.numerics.reuse_factorisation
+    eq.reuse = reuse
+    eq.refresh()  # a kept solver (Workspace) holds an earlier run's Jacobian
+    res = eq.solve()
+    if res.converged or not reuse:
+        return res
+    ce.donnan_guess(prob, scene.bath.salt_initial)
+    eq.reuse = False
+    eq.refresh()
+    full = eq.solve()
+    eq.reuse = reuse
+    return replace(
+        full,
+        iterations=res.iterations + full.iterations,
+        linear_solves=res.linear_solves + full.linear_solves,
+        krylov=res.krylov + full.krylov,
+    )
 
 
 def run(
