@@ -172,12 +172,13 @@ def _solve_equilibrium(eq, prob, scene: Scene):
     reuse = scene.numerics.reuse_factorisation
     eq.reuse = reuse
     eq.refresh()  # a kept solver (Workspace) holds an earlier run's Jacobian
+    start = prob.w1.x.array.copy()
     res = eq.solve()
     if res.converged or not reuse:
         return res
-    ce.donnan_guess(prob, scene.bath.salt_initial)
+    prob.w1.x.array[:] = start  # every field back at the start, whatever the level
+    prob.w1.x.scatter_forward()
     eq.reuse = False
-    eq.refresh()
     full = eq.solve()
     eq.reuse = reuse
     return replace(
