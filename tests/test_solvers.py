@@ -305,7 +305,7 @@ def pm_values(s):
 def test_porous_media_iterative_equals_lu_and_iterations_bounded(dt):
     """The fixed-stress block preconditioner on the stabilised P1-P1 porous medium, bulk 0.5,
     0.25, 0.125 mm (216 to 2646 dofs), on slabs far shorter than h^2/(k M) (1 ms) and on 1-s
-    slabs: iterative = LU (mean ions, V/V0 - 1: reached 1e-16 to 4.7e-13) and Krylov
+    slabs: iterative = LU (mean ions, V/V0 - 1: reached 1e-16 to 5.7e-11) and Krylov
     iterations per Newton step 21.1 / 25.1 / 30.3 (1 ms) and 19.3 / 20.1 / 22.1 (1 s); at
     0.0625 / 0.03125 mm 35.4 / 42.6 and 23.5 / 25.9 (not run here). Unstabilised, with exact
     sub-solves, 49 / 94 / 187 (1 ms)."""
@@ -313,7 +313,9 @@ def test_porous_media_iterative_equals_lu_and_iterations_bounded(dt):
     for h in (5e-4, 2.5e-4, 1.25e-4):
         lu = run_level(pm_scene("lu", h, dt))
         it = run_level(pm_scene("iterative", h, dt))
-        assert pm_values(it) == pytest.approx(pm_values(lu), rel=5e-12, abs=0)  # reached <= 4.7e-13
+        # reached <= 4.7e-13 (Debian 12) and 5.7e-11 (Debian 13, CI of stop 29): the Krylov
+        # tolerance is 1e-10 per Newton step, so agreement is bounded by that, not by LU's
+        assert pm_values(it) == pytest.approx(pm_values(lu), rel=5e-10, abs=0)
         assert it["newton_iterations"] == lu["newton_iterations"]
         means.append(it["linear_iterations_mean"])
     assert max(means) <= 40, means
