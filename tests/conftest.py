@@ -8,6 +8,7 @@ import math
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -183,17 +184,22 @@ def run_cli(args, timeout: int = 900, cwd=None) -> subprocess.CompletedProcess:
     )
 
 
-# the X server under xvfb-run, not ParaView or gelfem's files: once in a full CI run (loaded
-# machine) pvpython aborted in vtkXOpenGLRenderWindow::CreateAWindow, and passed alone
+# the X server under xvfb-run, not ParaView or gelfem's files: in full CI runs (loaded
+# machine) pvpython aborted in vtkXOpenGLRenderWindow::CreateAWindow, and passed alone; once
+# three immediate attempts in a row failed so (stop 29), so the attempts are spaced out
 X_SERVER_FAILURES = ("CreateAWindow", "cannot open display", "bad X server connection")
 
 
-def run_pvpython(args, attempts: int = 3) -> subprocess.CompletedProcess:
+def run_pvpython(args, attempts: int = 5) -> subprocess.CompletedProcess:
     """pvpython under a fresh xvfb-run X server; a run whose X server gave it no window is
-    repeated (up to ``attempts`` in all), any other failure is returned as it is."""
-    for _ in range(attempts):
+    repeated after a pause (2, 4, 8, 16 s; up to ``attempts`` in all), any other failure is
+    returned as it is. Xvfb's own messages go to the captured stdout."""
+    for k in range(attempts):
+        if k:
+            time.sleep(2.0**k)
         p = subprocess.run(
-            ["xvfb-run", "-a", "-s", "-screen 0 1024x768x24", "pvpython", *map(str, args)],
+            ["xvfb-run", "-a", "-e", "/dev/stdout", "-s", "-screen 0 1024x768x24", "pvpython"]
+            + [str(a) for a in args],
             capture_output=True,
             text=True,
             timeout=300,
