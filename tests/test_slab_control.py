@@ -134,3 +134,48 @@ def test_factor_four_takes_fewer_factorisations_at_the_same_accuracy(darcy_runs)
         # change, centre Cl 2.5e-4 and 2.5e-4: the same tolerance, the same accuracy
         assert e4 < 2 * e2 and e4 < 2.5e-3, (col, e2, e4)
     assert s4["swelling_ratio"] == pytest.approx(s4["statistical"]["swelling_ratio"], rel=3e-6)
+
+
+@pytest.mark.parametrize("model", ["chemo-electric", "electroneutral"])
+def test_history_jacobians_are_each_slabs_factorisations(tmp_path, monkeypatch, model):
+    """history.csv's ``jacobians``: per slab, the LU factorisations PETSc counted
+    (MatLUFactorNum events between one history row and the next, read here from PETSc's log
+    around both runners' row writers); every new slab length has one; they add up to the
+    summary's ``linear_solves``."""
+    import csv
+
+    from petsc4py import PETSc
+
+    import gelfem
+    from gelfem.fem import gel_output, output
+
+    PETSc.Log.begin()
+    event = PETSc.Log.Event("MatLUFactorNum")
+    counts = []
+    for cls in (output.HistoryFile, gel_output.History):
+        original = cls.add
+
+        def add(self, row, _original=original):
+            counts.append(event.getPerfInfo()["count"])
+            _original(self, row)
+
+        monkeypatch.setattr(cls, "add", add)
+    geo = {"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "half", "growth": 1.3, "bulk_size": 5e-4}
+    scene = scn.parse(
+        {
+            "model": model,
+            "geometry": geo,
+            "time": {"end": 20.0, "scheme": "dG1", "tolerance": 1e-2},
+            "output": {"xdmf": False, "png": False},
+        }
+    )
+    s = gelfem.run(scene, out=tmp_path / "o")
+    with open(tmp_path / "o" / "history.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    jac = [int(r["jacobians"]) for r in rows]
+    dt = [float(r["dt [s]"]) for r in rows]
+    assert len(rows) == s["steps"] + 1 == len(counts)  # t = 0, then one row per slab
+    assert jac[0] == 0 and jac[1:] == list(np.diff(counts))
+    assert sum(jac) == s["linear_solves"] and s["linear_solves"] < s["newton_iterations"]
+    assert all(jac[k] >= 1 for k in range(1, len(rows)) if k == 1 or dt[k] != dt[k - 1])
+    assert 0 in jac[1:]  # and equal slabs keep the factors (modified Newton)

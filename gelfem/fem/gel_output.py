@@ -17,7 +17,7 @@ from . import electroneutral as en
 
 def history_header(names, extra=()) -> list[str]:
     return (
-        ["t [s]", "dt [s]", "newton_iterations"]
+        ["t [s]", "dt [s]", "newton_iterations", "jacobians"]
         + [f"gel_mean_{n} [mol/m^3]" for n in names]
         + [f"gel_centre_{n} [mol/m^3]" for n in names]
         + ["gel_centre_psi [V]", "min_concentration [mol/m^3]"]

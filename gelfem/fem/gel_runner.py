@@ -172,11 +172,11 @@ def run(scene, out: Path | None, comm=MPI.COMM_WORLD, hooks=(), resume: bool = F
         )
     timings["setup"] = time.perf_counter() - t0
 
-    def record(t, dt, its, cmin):
+    def record(t, dt, its, jac, cmin):
         t1 = time.perf_counter()
         c, psi = gel_output.centre_values(prob, p_centre)
         history.add(
-            [t, dt, its, *integ.means(), *c, psi, cmin] + ([integ.swelling_ratio()] if porous else [])
+            [t, dt, its, jac, *integ.means(), *c, psi, cmin] + ([integ.swelling_ratio()] if porous else [])
         )
         timings["output"] += time.perf_counter() - t1
 
@@ -186,7 +186,7 @@ def run(scene, out: Path | None, comm=MPI.COMM_WORLD, hooks=(), resume: bool = F
         timings["output"] += time.perf_counter() - t1
 
     if saved is None:
-        record(0.0, 0.0, 0, en.min_concentration(prob))
+        record(0.0, 0.0, 0, 0, en.min_concentration(prob))
         if writer:
             write(0.0)
     amounts0 = integ.amounts()  # of the reference state (also when resuming)
@@ -231,7 +231,7 @@ def run(scene, out: Path | None, comm=MPI.COMM_WORLD, hooks=(), resume: bool = F
             lin += st.linear_solves
             krylov += st.krylov
             cmin = min(cmin, st.min_concentration)
-            record(st.t, st.dt, st.iterations, st.min_concentration)
+            record(st.t, st.dt, st.iterations, st.linear_solves, st.min_concentration)
             if writer and scene.output.every and st.slab % scene.output.every == 0:
                 write(st.t)
             if comm.rank == 0 and (st.slab % 10 == 0 or st.t >= tm.end):

@@ -221,26 +221,26 @@ class History(Output):
         from .output import HistoryFile
 
         self.providers = sorted((h for h in run.hooks if h is not self), key=lambda h: h.order)
-        run.header = ["t [s]", "dt [s]", "newton_iterations"]
+        run.header = ["t [s]", "dt [s]", "newton_iterations", "jacobians"]
         for h in self.providers:
             run.header += h.columns(run)
         self.file = HistoryFile(run.path("history.csv"), run.header, run.comm)
         if run.resumed is None:
-            self._add(run, 0.0, 0.0, 0)
+            self._add(run, 0.0, 0.0, 0, 0)
             return
         for row in run.resumed.meta["rows"]:  # the rows up to the checkpoint
             run.rows.append(row)
             self.file.add(row)
 
-    def _add(self, run, t, dt, its):
-        row = [t, dt, its]
+    def _add(self, run, t, dt, its, jacobians):
+        row = [t, dt, its, jacobians]
         for h in self.providers:
             row += list(h.values(run))
         run.rows.append(row)
         self.file.add(row)
 
     def slab(self, run, st):
-        self._add(run, st.t, st.dt, st.iterations)
+        self._add(run, st.t, st.dt, st.iterations, st.linear_solves)
 
     def finish(self, run):
         self.file.close()

@@ -244,7 +244,7 @@ def run(
     coupling = scene.numerics.coupling
     ckpt = next((h for h in run_.hooks if isinstance(h, checkpoint.Checkpoint)), None)
     extra = {"start": start}
-    if coupling == "monolithic":
+    if coupling == "monolithic" and out is not None:  # no files: no checkpoints to repeat
         extra["fresh_every"] = scene.output.checkpoint_every
     kept = None
     if coupling == "monolithic":
