@@ -10,10 +10,13 @@
 # paper case to steady state (eighth cube, bulk 2 mm, growth 3, 162k slab unknowns; LU
 # ~18 min, kronecker ~9.5 min on 2 ranks of a 2-core machine, README).
 # Writes dofs, slabs, Newton iterations, Krylov iterations per Newton step (mean, max), wall
-# time, peak memory and the gel-centre Na+ to CSV.
+# time, peak memory and the gel-centre Na+ to CSV. `--newton-tolerance` runs instead the
+# chemo-electro-mechanical level (kronecker) to steady state with numerics.newton_rtol = 1e-10
+# (the default) .. 1e-4 (atol = rtol / 10, stol = 10 rtol): Newton iterations, Jacobians,
+# wall time, V/V0 and gel-centre Na+ against the default's (1D half; 2D quarter unless quick).
 #
 #     python demos/benchmark_solvers.py [--quick] [--out out/benchmark]
-#     mpirun -n 2 python demos/benchmark_solvers.py [--paper-3d]
+#     mpirun -n 2 python demos/benchmark_solvers.py [--paper-3d | --newton-tolerance]
 # Under CI=true (or --quick) only the 1D rows run. The rows share one process, so a row's
 # peak memory (ru_maxrss) is at least every earlier row's: compare memory across processes
 # (`--paper-3d` runs kronecker first for that reason).
@@ -75,14 +78,63 @@ def row(dim, bulk, solver, end):
     }
 
 
+NEWTON_RTOLS = (1e-10, 1e-8, 1e-6, 1e-4)
+
+
+def newton_rows(dim, bulk):
+    """The chemo-electro-mechanical level to steady state at each Newton tolerance."""
+    rows = []
+    for rtol in NEWTON_RTOLS:
+        sc = scn.parse(
+            {
+                "model": "chemo-electro-mechanical",
+                "geometry": {**GEO[dim], "bulk_size": bulk},
+                "time": {"end": 3000.0, "scheme": "dG1", "tolerance": 1e-2, "dt_max": 400.0},
+                "numerics": {
+                    "solver": "kronecker",
+                    "newton_rtol": rtol,
+                    "newton_atol": rtol / 10,
+                    "newton_stol": rtol * 10,
+                },
+                "output": {"xdmf": False, "png": False},
+            }
+        )
+        t0 = time.perf_counter()
+        s = run(sc, None)
+        rows.append(
+            {
+                "dim": dim,
+                "bulk_size": bulk,
+                "ranks": COMM.size,
+                "newton_rtol": rtol,
+                "slab_dofs": s["mesh"]["slab_dofs"],
+                "steps": s["steps"],
+                "newton": s["newton_iterations"],
+                "jacobians": s["linear_solves"],
+                "wall_s": time.perf_counter() - t0,
+                "swelling_ratio": s["swelling_ratio"],
+                "statistical_swelling_ratio": s["statistical"]["swelling_ratio"],
+                "gel_center_Na": s["gel_center"]["Na"],
+            }
+        )
+    ref = rows[0]
+    for r in rows:
+        for key in ("swelling_ratio", "gel_center_Na"):
+            r[f"{key}_change"] = abs(r[key] / ref[key] - 1)
+    return rows
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--out", default="out/benchmark")
     ap.add_argument("--paper-3d", action="store_true", help="the 3D paper case to steady state")
+    ap.add_argument("--newton-tolerance", action="store_true", help="Newton tolerance series")
     a = ap.parse_args()
     quick = a.quick or bool(os.environ.get("CI"))
-    if a.paper_3d:  # LU and kronecker only: the iterative solver's transient is far slower
+    if a.newton_tolerance:
+        rows = newton_rows(1, 2.5e-4) + ([] if quick else newton_rows(2, 2.5e-4))
+    elif a.paper_3d:  # LU and kronecker only: the iterative solver's transient is far slower
         rows = [row(3, 2e-3, solver, 3000.0) for solver in ("kronecker", "lu")]
     else:
         cases = [(1, b, 20.0) for b in (4e-4, 2e-4, 1e-4)]
@@ -92,7 +144,7 @@ def main():
     if COMM.rank == 0:
         out = Path(a.out)
         out.mkdir(parents=True, exist_ok=True)
-        name = "solvers_3d" if a.paper_3d else "solvers"
+        name = "newton_tolerance" if a.newton_tolerance else "solvers_3d" if a.paper_3d else "solvers"
         with open(out / f"{name}_{COMM.size}ranks.csv", "w", newline="") as f:
             w = csv.DictWriter(f, fieldnames=list(rows[0]))
             w.writeheader()

@@ -108,3 +108,23 @@ def test_solvers_benchmark_quick_rows_agree(tmp_path):
     kr = [r for r in rows if r["solver"] == "kronecker"]
     assert all(1.0 < float(r["krylov_mean"]) <= int(r["krylov_max"]) <= 8 for r in kr)
     assert all(r["krylov_mean"] == "" for r in rows if r["solver"] == "lu")
+
+
+def test_newton_tolerance_series_fewer_iterations_same_answer(tmp_path):
+    """demos/benchmark_solvers.py --newton-tolerance --quick (1D half, chemo-electro-mechanical,
+    kronecker, to steady state): looser Newton tolerances take fewer Newton iterations on the
+    same slabs, and 1e-8 and 1e-6 end where the default 1e-10 does (measured: V/V0 2.0e-11 and
+    2.3e-8, gel-centre Na+ 2.3e-11 and 2.7e-8; 1e-4 is 2e-6 off, above the steady state's
+    3e-7 distance from the statistical theory)."""
+    _run("benchmark_solvers.py", tmp_path, "--newton-tolerance")
+    rows = list(csv.DictReader(open(tmp_path / "newton_tolerance_1ranks.csv")))
+    assert [float(r["newton_rtol"]) for r in rows] == [1e-10, 1e-8, 1e-6, 1e-4]
+    newton = [int(r["newton"]) for r in rows]
+    assert all(a > b for a, b in zip(newton, newton[1:]))
+    assert len({r["steps"] for r in rows[:3]}) == 1
+    bound = {"1e-08": 2e-10, "1e-06": 3e-7}
+    for r in rows[1:3]:
+        b = bound[r["newton_rtol"]]
+        assert float(r["swelling_ratio_change"]) < b and float(r["gel_center_Na_change"]) < b, r
+    q, q_stat = float(rows[0]["swelling_ratio"]), float(rows[0]["statistical_swelling_ratio"])
+    assert abs(q / q_stat - 1) < 3e-6  # measured 2.6e-7
