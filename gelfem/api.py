@@ -8,7 +8,8 @@
 ``overrides`` maps dotted scene keys to values and is checked like the file (SceneError
 naming the key). ``out = None`` writes no files. Runs in one process share a workspace:
 an unchanged mesh is not rebuilt, and a scene that differs only in ``bath.salt``, the time
-stepping (besides the scheme) or ``[output]`` reuses the compiled forms and solvers.
+stepping (besides the scheme) or ``[output]`` reuses the compiled forms and solvers; the
+last ``fem.runner.KEEP_PROBLEMS`` problems are kept.
 """
 
 from __future__ import annotations

@@ -85,3 +85,28 @@ def test_staggered_coupling_runs_through_the_registry(factor, stable):
     else:
         with pytest.raises(RunFailure, match="staggered step"):
             gelfem.run(SCENE, overrides=over)
+
+
+def test_long_sweep_keeps_the_workspace_and_petsc_options_bounded():
+    """A sweep over more meshes than the workspace keeps (runner.KEEP_PROBLEMS): the oldest
+    problems' solvers are destroyed with their PETSc options, whose database (512 entries
+    on Debian 12) grows by about 18 per kept problem otherwise; a scene run again after its
+    problem was dropped gives the same numbers."""
+    from petsc4py import PETSc
+
+    from gelfem.fem import runner
+
+    over = {**COARSE, "time.end": 0.01}
+    bulks = [2.5e-4 * (1 + k / 20) for k in range(runner.KEEP_PROBLEMS + 4)]
+    first = gelfem.run(SCENE, overrides={**over, "geometry.bulk_size": bulks[0]})
+    ws = api._workspace()
+    counts = []
+    for b in bulks[1:]:
+        gelfem.run(SCENE, overrides={**over, "geometry.bulk_size": b})
+        counts.append(len(PETSc.Options().getAll()))
+        assert len(ws.problems) <= runner.KEEP_PROBLEMS
+        assert len(ws.meshes) <= runner.KEEP_PROBLEMS
+    assert counts[-1] <= counts[runner.KEEP_PROBLEMS - 2]  # flat once the workspace is full
+    again = gelfem.run(SCENE, overrides={**over, "geometry.bulk_size": bulks[0]})
+    for k in ("Na", "Cl"):
+        assert again["gel_center"][k] == pytest.approx(first["gel_center"][k], rel=1e-12)

@@ -146,7 +146,7 @@ def test_history_jacobians_are_each_slabs_factorisations(tmp_path, monkeypatch, 
 
     from petsc4py import PETSc
 
-    import gelfem
+    from gelfem import levels
     from gelfem.fem import gel_output, output
 
     PETSc.Log.begin()
@@ -169,7 +169,8 @@ def test_history_jacobians_are_each_slabs_factorisations(tmp_path, monkeypatch, 
             "output": {"xdmf": False, "png": False},
         }
     )
-    s = gelfem.run(scene, out=tmp_path / "o")
+    # the level's runner itself: no Workspace keeping solvers (and their PETSc options)
+    s = levels.get(model).load_runner()(scene, tmp_path / "o")
     with open(tmp_path / "o" / "history.csv") as fh:
         rows = list(csv.DictReader(fh))
     jac = [int(r["jacobians"]) for r in rows]

@@ -76,10 +76,25 @@ def points(scene: Scene, domain: str = "gel+bath") -> tuple[np.ndarray, np.ndarr
     return centre, face, far
 
 
+# problems one process keeps (each with its solvers: ~18 entries in PETSc's options
+# database, which holds 512 at most on Debian 12's PETSc: the test suite's process overflowed it)
+KEEP_PROBLEMS = 8
+
+
+def _release(memo: dict) -> None:
+    """Destroy a problem's kept solvers (their PETSc objects and options)."""
+    for v in memo.values():
+        obj = v[0] if isinstance(v, tuple) else v
+        if hasattr(obj, "destroy"):
+            obj.destroy()
+    memo.clear()
+
+
 class Workspace:
     """What runs in one process can share: meshes by their spec, problems by the scene
     values their forms depend on (everything but bath.salt, the time stepping besides the
-    scheme, and the outputs), and each problem's compiled solvers and forms."""
+    scheme, and the outputs), and each problem's compiled solvers and forms. The last
+    ``KEEP_PROBLEMS`` problems used are kept (and the meshes they stand on)."""
 
     def __init__(self) -> None:
         self.meshes: dict = {}
@@ -110,10 +125,21 @@ class Workspace:
             source="",
         )
 
+    def _evict(self, key, keep_mesh: int) -> None:
+        _, memo = self.problems.pop(key)
+        _release(memo)
+        used = {k[0] for k in self.problems} | {keep_mesh}
+        for mk in [mk for mk, m in self.meshes.items() if id(m) == key[0] and id(m) not in used]:
+            del self.meshes[mk]
+
     def problem(self, scene: Scene, smesh: SceneMesh) -> tuple[ce.Problem, dict]:
         """(problem, memo): memo holds its kept solvers and compiled forms."""
         key = (id(smesh), self._form_key(scene))
-        if key not in self.problems:
+        if key in self.problems:
+            self.problems[key] = self.problems.pop(key)  # the most recent last
+        else:
+            while len(self.problems) >= KEEP_PROBLEMS:
+                self._evict(next(iter(self.problems)), id(smesh))
             self.problems[key] = (ce.build(scene, smesh), {})
         prob, memo = self.problems[key]
         if prob.scene is not scene:  # same forms, other salt/time/output: a new record
