@@ -42,13 +42,13 @@ GEO = {
 SOLVERS = ("lu", "iterative", "kronecker")
 
 
-def scene(dim, bulk, solver, end):
+def scene(dim, bulk, solver, end, model="chemo-electric", **numerics):
     return scn.parse(
         {
-            "model": "chemo-electric",
+            "model": model,
             "geometry": {**GEO[dim], "bulk_size": bulk},
             "time": {"end": end, "scheme": "dG1", "tolerance": 1e-2, "dt_max": 400.0},
-            "numerics": {"solver": solver},
+            "numerics": {"solver": solver, **numerics},
             "output": {"xdmf": False, "png": False},
         }
     )
@@ -85,20 +85,8 @@ def newton_rows(dim, bulk):
     """The chemo-electro-mechanical level to steady state at each Newton tolerance."""
     rows = []
     for rtol in NEWTON_RTOLS:
-        sc = scn.parse(
-            {
-                "model": "chemo-electro-mechanical",
-                "geometry": {**GEO[dim], "bulk_size": bulk},
-                "time": {"end": 3000.0, "scheme": "dG1", "tolerance": 1e-2, "dt_max": 400.0},
-                "numerics": {
-                    "solver": "kronecker",
-                    "newton_rtol": rtol,
-                    "newton_atol": rtol / 10,
-                    "newton_stol": rtol * 10,
-                },
-                "output": {"xdmf": False, "png": False},
-            }
-        )
+        tol = {"newton_rtol": rtol, "newton_atol": rtol / 10, "newton_stol": rtol * 10}
+        sc = scene(dim, bulk, "kronecker", 3000.0, "chemo-electro-mechanical", **tol)
         t0 = time.perf_counter()
         s = run(sc, None)
         rows.append(

@@ -13,11 +13,12 @@ from dolfinx.io import VTKFile, XDMFFile
 from .. import compat
 from ..units import FARADAY
 from . import electroneutral as en
+from .output import SLAB_COLUMNS
 
 
 def history_header(names, extra=()) -> list[str]:
     return (
-        ["t [s]", "dt [s]", "newton_iterations", "jacobians"]
+        list(SLAB_COLUMNS)
         + [f"gel_mean_{n} [mol/m^3]" for n in names]
         + [f"gel_centre_{n} [mol/m^3]" for n in names]
         + ["gel_centre_psi [V]", "min_concentration [mol/m^3]"]

@@ -237,6 +237,11 @@ def _nodal_ratio(num_form, den_form) -> np.ndarray:
     return np.divide(num, den, out=np.zeros_like(num), where=den > 0)
 
 
+# history.csv's first columns, the same on every FE level (gel-only ones too): per slab
+# its end, length, Newton iterations and Jacobians (each an LU factorisation)
+SLAB_COLUMNS = ("t [s]", "dt [s]", "newton_iterations", "jacobians")
+
+
 class HistoryFile:
     """history.csv: one row per slab, written by rank 0 and flushed each row so that a
     stopped run leaves a readable file; ``path = None`` writes nothing."""

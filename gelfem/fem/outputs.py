@@ -218,10 +218,10 @@ class History(Output):
     the rows in memory; the columns of every other hook, in their ``order``."""
 
     def start(self, run):
-        from .output import HistoryFile
+        from .output import SLAB_COLUMNS, HistoryFile
 
         self.providers = sorted((h for h in run.hooks if h is not self), key=lambda h: h.order)
-        run.header = ["t [s]", "dt [s]", "newton_iterations", "jacobians"]
+        run.header = list(SLAB_COLUMNS)
         for h in self.providers:
             run.header += h.columns(run)
         self.file = HistoryFile(run.path("history.csv"), run.header, run.comm)

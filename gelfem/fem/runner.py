@@ -126,11 +126,12 @@ class Workspace:
         )
 
     def _evict(self, key, keep_mesh: int) -> None:
+        """Drop a problem (destroying its solvers) and its mesh if nothing else uses it."""
         _, memo = self.problems.pop(key)
         _release(memo)
-        used = {k[0] for k in self.problems} | {keep_mesh}
-        for mk in [mk for mk, m in self.meshes.items() if id(m) == key[0] and id(m) not in used]:
-            del self.meshes[mk]
+        mesh_id = key[0]
+        if mesh_id != keep_mesh and all(k[0] != mesh_id for k in self.problems):
+            self.meshes = {mk: m for mk, m in self.meshes.items() if id(m) != mesh_id}
 
     def problem(self, scene: Scene, smesh: SceneMesh) -> tuple[ce.Problem, dict]:
         """(problem, memo): memo holds its kept solvers and compiled forms."""
