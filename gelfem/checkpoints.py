@@ -15,6 +15,7 @@ import dataclasses
 import json
 import os
 import time
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -133,7 +134,7 @@ def load(out: Path) -> Saved:
         with np.load(Path(out) / NAME) as z:
             arrays = {k: z[k] for k in z.files}
         saved = Saved(json.loads(bytes(arrays.pop("meta")).decode()), arrays)
-    except (OSError, ValueError, KeyError) as e:
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as e:  # a cut file: BadZipFile
         raise SceneError(f"--resume: {Path(out) / NAME} is not a readable checkpoint ({e})") from None
     if saved.meta.get("version") != VERSION:
         raise SceneError(f"--resume: checkpoint version {saved.meta.get('version')} is not {VERSION}")

@@ -11,6 +11,7 @@ start are collective: an error on any rank ends every rank with the same line.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 import traceback
@@ -278,6 +279,9 @@ def cmd_view(args, comm) -> int:
     from .api import on_rank0
     from .view import render
 
+    if args.time is not None and not math.isfinite(args.time):
+        raise SceneError(f"--time: must be a finite time in seconds, got {args.time}")
+    _on_root(comm, lambda: outdir.usable("RUN_DIR", Path(args.scene)))
     _on_root(comm, lambda: outdir.check_file_target(args.out, ".png"))
     png = on_rank0(lambda: render(Path(args.scene), Path(args.out), field=args.field, time=args.time))
     _print(f"gelfem: wrote {png.resolve()}")

@@ -86,6 +86,7 @@ def prepare(out: str, resume: bool = False, lock: bool = True) -> OutDir:
     """Make ``out`` a usable, locked run directory (rank 0 only). Exit 2 (SceneError) when it
     is a file, under a file, cannot be created or written, or is in use by another run."""
     path = check_dir_text(out)
+    usable("--out", path)
     if path.exists() and not path.is_dir():
         raise SceneError(f"--out: {path} exists and is not a directory")
     anc = _blocking_ancestor(path)
@@ -105,10 +106,9 @@ def prepare(out: str, resume: bool = False, lock: bool = True) -> OutDir:
     if lock:
         od.lock = _take_lock(path)
     try:
-        if (path / "summary.json").is_dir():
-            raise SceneError(
-                f"--out: {path / 'summary.json'} is a directory; summary.json cannot be written there"
-            )
+        for p in _run_paths(path):
+            if p.is_dir():
+                raise SceneError(f"--out: {p} is a directory; {p.name} cannot be written there")
         if resume:
             if not (path / "checkpoint.npz").is_file():
                 raise SceneError(f"--resume: {path} holds no checkpoint.npz to continue from")
@@ -148,13 +148,27 @@ def _take_lock(path: Path) -> Path:
     raise SceneError(f"--out: {path}: could not take the lock {lock}")
 
 
-def clear_run_files(path: Path) -> list[str]:
-    """Remove what an earlier gelfem run wrote into ``path`` (nothing else)."""
-    gone = []
+def usable(key: str, path: Path) -> None:
+    """Exit 2 when the system refuses even to look at ``path`` (a name part longer than the
+    file system allows, a loop of links)."""
+    try:
+        path.exists()
+    except OSError as err:
+        raise SceneError(f"{key}: {path} cannot be used ({err.strerror})") from None
+
+
+def _run_paths(path: Path) -> set[Path]:
+    """Every path in ``path`` that a gelfem run writes (or an earlier one wrote)."""
     names = {path / n for n in RUN_FILES}
     for pattern in RUN_PATTERNS:
         names.update(path.glob(pattern))
-    for p in sorted(names):
+    return names
+
+
+def clear_run_files(path: Path) -> list[str]:
+    """Remove what an earlier gelfem run wrote into ``path`` (nothing else)."""
+    gone = []
+    for p in sorted(_run_paths(path)):
         if p.is_file() or p.is_symlink():
             try:
                 p.unlink()
@@ -170,6 +184,7 @@ def check_file_target(out: str, suffix: str) -> Path:
     if out is None or not str(out).strip():
         raise SceneError(f"--out: must name a {suffix} file, got an empty string")
     path = Path(out)
+    usable("--out", path)
     if path.is_dir():
         raise SceneError(f"--out: {path} is a directory; give a {suffix} file name")
     if path.suffix != suffix:

@@ -452,6 +452,7 @@ BOUNDS = {
     "gel.shear_modulus": (1e-6, 1e11, "Pa"),
     "gel.chi": (-10.0, 10.0, "(Flory-Huggins parameter)"),
     "gel.solvent_molar_volume": (1e-7, 1e-1, "m^3/mol"),
+    "gel.permeability": (1e-30, 1.0, "m^4/(N s) (Darcy k = intrinsic permeability / viscosity)"),
     "bath.salt_initial": (1e-6, 1e5, "mol/m^3"),
     "bath.salt": (1e-6, 1e5, "mol/m^3"),
     "species.D": (1e-30, 1.0, "m^2/s"),
@@ -584,7 +585,7 @@ def validate(s: Scene) -> Scene:
     _choice("gel.network", gel.network, ("neo-hookean", "flory-rehner"))
     if not (-1.0 < gel.poisson_ratio < 0.5):
         raise SceneError(f"gel.poisson_ratio: must be in (-1, 0.5), got {gel.poisson_ratio}")
-    _positive("gel.permeability", gel.permeability)
+    _within("gel.permeability", gel.permeability)
     if s.ask is not None:
         for item in s.ask:
             _choice("ask", item, ASK_ITEMS)

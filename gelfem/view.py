@@ -75,6 +75,15 @@ def _pad3(x: np.ndarray) -> np.ndarray:
     return np.column_stack([x, np.zeros((len(x), 3 - x.shape[1]))]) if x.shape[1] < 3 else x
 
 
+def nearest(times, time: float | None) -> float:
+    """The saved time nearest ``time`` (the last for None); ``time`` is clamped to the saved
+    range first, so that a huge value means the last time and not a tie of rounded distances."""
+    if time is None:
+        return times[-1]
+    time = min(max(time, min(times)), max(times))
+    return min(times, key=lambda v: abs(v - time))
+
+
 def read_xdmf(path: Path, time: float | None) -> Snapshot:
     """A dolfinx or meshio XDMF time series: the mesh and every point field at the saved time
     nearest ``time`` (default: the last)."""
@@ -96,7 +105,7 @@ def read_xdmf(path: Path, time: float | None) -> Snapshot:
         times = sorted({t for t, _ in stamped})
         if not times:
             raise SceneError(f"{path}: no time steps in the file")
-        t = times[-1] if time is None else min(times, key=lambda v: abs(v - time))
+        t = nearest(times, time)
         fields = {}
         for tt, g in stamped:
             if tt != t:
@@ -122,7 +131,7 @@ def read_xdmf(path: Path, time: float | None) -> Snapshot:
 def read_pvd(path: Path, time: float | None, pv) -> tuple[object, float, tuple]:
     reader = pv.get_reader(str(path))
     times = tuple(float(v) for v in reader.time_values)
-    t = times[-1] if time is None else min(times, key=lambda v: abs(v - time))
+    t = nearest(times, time)
     reader.set_active_time_value(t)
     data = reader.read()
     grid = data.combine() if hasattr(data, "combine") else data

@@ -9,6 +9,7 @@ import pytest
 from conftest import ROOT, run_mpi
 from hostile import BASE_1D, BASE_2D, FIBER, STATISTICAL, cli, one_error_line, replace
 
+POROUS = (ROOT / "demos" / "porous_media.toml").read_text()
 FIBER_ABS = FIBER.replace('"../meshes/fiber_quarter.msh"', f'"{ROOT / "meshes" / "fiber_quarter.msh"}"')
 
 
@@ -99,6 +100,12 @@ CASES = [
     ("2D bulk_size 1e-6", replace(BASE_2D, "bulk_size = 2.5e-4", "bulk_size = 1e-6"), "geometry.bulk_size"),
     ("1D 7.5e9 cells", _fe("bulk_size = 1.0e-4", "bulk_size = 1e-12"), "geometry.bulk_size"),
     ("3D from dim only", 'model = "chemo-electric"\n[geometry]\ndim = 3\n', "geometry.dim"),
+    # a Darcy k that overflows the nondimensional form constants (was a C compile error)
+    (
+        "permeability 1e300",
+        replace(POROUS, "permeability = 1.0e-14", "permeability = 1e300"),
+        "gel.permeability",
+    ),
     # wrong types and garbage
     ("model a table", 'model = {a = 1}\n', "model"),
     ("species name markup", _fe('name = "Na"', 'name = "<Na>"'), "species[0].name"),
@@ -419,3 +426,51 @@ def test_petsc_option_rejected_only_in_parallel_is_named(tmp_path):
     errors = [ln for ln in p.stderr.splitlines() if ln.startswith("gelfem: error: ")]
     assert p.returncode == 2 and len(errors) == 1, (p.returncode, p.stdout[-2000:], p.stderr[-2000:])
     assert "numerics.petsc.mat_mumps_icntl_28" in errors[0] and "Traceback" not in p.stderr
+
+
+# ---------------------------------------------------------------- second fuzzing pass (issue 15 stop)
+def test_out_paths_the_system_refuses_and_directories_at_output_names(tmp_path):
+    """A name part longer than the file system allows, and a directory where a run writes a
+    file (fields.h5, history.csv, checkpoint.npz, ...): exit 2 naming the path, before any work."""
+    f = tmp_path / "s.toml"
+    f.write_text(STATISTICAL)
+    rc, _, err = cli("run", f, "--out", tmp_path / ("x" * 300))
+    assert rc == 2 and "cannot be used" in one_error_line(err), err
+    m = tmp_path / "m.toml"
+    m.write_text(BASE_1D)
+    rc, _, err = cli("mesh", m, "--out", tmp_path / ("x" * 300 + ".msh"))
+    assert rc == 2 and "cannot be used" in one_error_line(err), err
+    for name in ("fields.h5", "fields.xdmf.good", "history.csv", "checkpoint.npz"):
+        out = tmp_path / f"o-{name}"
+        (out / name).mkdir(parents=True)
+        rc, _, err = cli("run", f, "--out", out)
+        line = one_error_line(err)
+        assert rc == 2 and f"{name} is a directory" in line, (name, err)
+        assert (out / name).is_dir()
+
+
+def test_resume_from_a_cut_checkpoint_is_refused(tmp_path):
+    """A checkpoint.npz cut short (a full disk, a copy interrupted): exit 2, not BadZipFile."""
+    import numpy as np
+
+    f = tmp_path / "s.toml"
+    f.write_text(BASE_1D)
+    out = tmp_path / "o"
+    out.mkdir()
+    np.savez(out / "checkpoint.npz", meta=np.frombuffer(b'{"version": 1}', np.uint8), x=np.arange(4000.0))
+    data = (out / "checkpoint.npz").read_bytes()
+    (out / "checkpoint.npz").write_bytes(data[: len(data) // 2])
+    rc, _, err = cli("run", f, "--out", out, "--resume")
+    assert rc == 2 and "is not a readable checkpoint" in one_error_line(err), err
+
+
+def test_view_time_must_be_finite_and_huge_times_mean_the_last(tmp_path):
+    from gelfem.view import nearest
+
+    for t in ("nan", "inf", "-inf"):
+        rc, _, err = cli("view", tmp_path, "--out", tmp_path / "v.png", f"--time={t}")
+        assert rc == 2 and "--time" in one_error_line(err), (t, err)
+    times = (0.0, 0.005, 0.01)
+    # |t - 1e300| rounds to 1e300 for every saved time: a tie that picked the first one
+    picked = [nearest(times, t) for t in (1e300, -1e300, 0.006, 0.0074, None)]
+    assert picked == [0.01, 0.0, 0.005, 0.005, 0.01]
