@@ -21,7 +21,7 @@ from pathlib import Path
 
 from . import levels, threads
 from . import summary as summaries
-from .scene import Scene, load, override
+from .scene import Scene, SceneError, load, override, validate
 
 _WORKSPACE = None
 
@@ -63,8 +63,46 @@ def on_rank0(compute: Callable[[], dict]) -> dict:
 
 
 def scene_of(path_or_scene: str | Path | Scene, overrides: dict | None = None) -> Scene:
-    scene = path_or_scene if isinstance(path_or_scene, Scene) else load(path_or_scene)
+    """The validated scene of a file path or a ``Scene`` (checked again: one built by hand
+    has had no parser), with ``overrides``; SceneError naming what is wrong."""
+    if isinstance(path_or_scene, Scene):
+        scene = _checked(path_or_scene)
+    elif isinstance(path_or_scene, (str, Path)):
+        scene = load(path_or_scene)
+    else:
+        raise SceneError(
+            "scene: must be a scene file path (str or pathlib.Path) or a gelfem.scene.Scene, "
+            f"got {type(path_or_scene).__name__}"
+        )
     return override(scene, overrides)
+
+
+def _checked(scene: Scene) -> Scene:
+    try:
+        return validate(scene)
+    except SceneError:
+        raise
+    except (TypeError, ValueError, AttributeError, KeyError) as err:  # a field of the wrong type
+        raise SceneError(
+            f"scene: not a valid Scene ({type(err).__name__}: {err}); build it with "
+            "gelfem.scene.load or gelfem.scene.parse, or change it with overrides"
+        ) from None
+
+
+def _preflight(scene: Scene, out) -> None:
+    """What `gelfem run` checks at its start (the mesh file, the swelling equilibrium, the
+    size, PETSc's verdict on [numerics.petsc], a usable ``out``), on every rank together."""
+    from . import guard, outdir
+    from .cli import _Serial, agree
+
+    comm = _comm() or _Serial()
+    agree(comm, lambda: guard.preflight(scene, "run", comm.size))
+    agree(comm, lambda: guard.check_petsc_options(scene, None if isinstance(comm, _Serial) else comm))
+    if out is not None:
+        if not isinstance(out, (str, Path)):
+            kind = type(out).__name__
+            raise SceneError(f"out: must be a directory path (str or pathlib.Path) or None, got {kind}")
+        agree(comm, lambda: outdir.creatable(out, "out") if comm.rank == 0 else None)
 
 
 def run(
@@ -88,15 +126,19 @@ def compute(
     out: str | Path | None = None,
     overrides: dict | None = None,
     resume: bool = False,
+    checked: bool = False,
 ) -> dict:
     """``run`` without writing summary.json (the command line adds the run's status);
-    ``resume``: continue from ``out/checkpoint.npz`` (the levels with ``resumable``)."""
+    ``resume``: continue from ``out/checkpoint.npz`` (the levels with ``resumable``);
+    ``checked``: the start-up checks were made (the command line makes them itself)."""
     import time
 
     t0 = time.perf_counter()
     from .auto import resolve
 
     scene, choice = resolve(scene_of(path_or_scene, overrides))
+    if not checked:
+        _preflight(scene, out)
     if choice and (_comm() is None or _comm().rank == 0):
         print(
             f"gelfem: auto chose {choice['chosen']!r}: {choice['reason']} "

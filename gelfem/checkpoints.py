@@ -134,6 +134,8 @@ def load(out: Path) -> Saved:
         with np.load(Path(out) / NAME) as z:
             arrays = {k: z[k] for k in z.files}
         saved = Saved(json.loads(bytes(arrays.pop("meta")).decode()), arrays)
+        if not isinstance(saved.meta, dict):
+            raise ValueError("its meta data is not a table")
     except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as e:  # a cut file: BadZipFile
         raise SceneError(f"--resume: {Path(out) / NAME} is not a readable checkpoint ({e})") from None
     if saved.meta.get("version") != VERSION:

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from . import guard, outdir, stop
 from .errors import RunFailure, is_run_failure
-from .scene import SceneError, load
+from .scene import SceneError, load, usable_path
 from .summary import dolfinx_version
 
 
@@ -133,7 +133,7 @@ def cmd_run(args, comm) -> int:
     stop.install()
     code, summary = 0, None
     try:
-        summary = api.compute(original, out, resume=args.resume)
+        summary = api.compute(original, out, resume=args.resume, checked=True)
         summary.setdefault("status", "complete")
         end = scene.time.end
         reached = summary.get("final_time")
@@ -281,8 +281,8 @@ def cmd_view(args, comm) -> int:
 
     if args.time is not None and not math.isfinite(args.time):
         raise SceneError(f"--time: must be a finite time in seconds, got {args.time}")
-    _on_root(comm, lambda: outdir.usable("RUN_DIR", Path(args.scene)))
-    _on_root(comm, lambda: outdir.check_file_target(args.out, ".png"))
+    _on_root(comm, lambda: usable_path("RUN_DIR", args.scene))
+    _on_root(comm, lambda: outdir.check_file_target(args.out, ".png", also=".json"))
     png = on_rank0(lambda: render(Path(args.scene), Path(args.out), field=args.field, time=args.time))
     _print(f"gelfem: wrote {png.resolve()}")
     return 0

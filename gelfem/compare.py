@@ -119,11 +119,21 @@ def _scene_for(scene: Scene, name: str, quick: bool) -> Scene:
 def run_levels(scene: Scene, out: Path, names, quick: bool = False, log=print) -> list[LevelRun]:
     from . import api
 
+    from .outdir import prepare
+
     runs = []
     for name in names:
         r = LevelRun(name, out=out / name)
+        runs.append(r)
         try:
             r.scene = _scene_for(scene, name, quick)
+        except SceneError as err:
+            r.reason = f"does not apply: {err}"
+            log(f"gelfem compare: {name} skipped ({err})")
+            continue
+        # out/<level> a usable directory holding this run only (exit 2 on every rank if not)
+        api.on_rank0(lambda: prepare(r.out, lock=False) and None)
+        try:
             log(f"gelfem compare: {name} -> {r.out}")
             r.summary = api.run(r.scene, r.out)
         except SceneError as err:
@@ -136,7 +146,6 @@ def run_levels(scene: Scene, out: Path, names, quick: bool = False, log=print) -
                 raise  # a bug, or a signal: it ends `gelfem compare`
             r.reason = f"run stopped: {err}"
             log(f"gelfem compare: {name} stopped ({err})")
-        runs.append(r)
     return runs
 
 

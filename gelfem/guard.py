@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from .scene import SceneError
+from .scene import SceneError, usable_path
 
 BASE_BYTES = 250e6  # interpreter, dolfinx, PETSc, JIT: measured 180 MB for a 1D run
 # Measured peak memory per slab unknown with MUMPS LU (dG(1), P1, Debian 12): 2D quarter
@@ -214,6 +214,7 @@ def check_mesh_file(scene) -> MeshFileInfo:
 
     path = Path(scene.geometry.mesh)
     key = "geometry.mesh"
+    usable_path(key, path)
     if not path.exists():
         raise SceneError(f"{key}: {path} does not exist")
     if not path.is_file():

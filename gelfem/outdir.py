@@ -11,7 +11,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from .scene import SceneError
+from .scene import SceneError, usable_path
 
 LOCK = ".gelfem.lock"
 # what any gelfem command writes into its --out directory (removed before a new run)
@@ -30,6 +30,23 @@ RUN_FILES = (
     "fixed_charge_curve.csv",
     "statistical_curves.png",
     "checkpoint.npz",
+    "fields.xdmf",
+    "fields.h5",
+    "fields.xdmf.good",
+    "fields.pvd",
+    "particles.xdmf",
+    "particles.h5",
+    "particles3d.png",
+    "particles3d.json",
+    "view3d.png",
+    "compare.csv",
+    "compare.pvd",
+    "figure7.png",
+    "figure7.csv",
+    "work_precision.csv",
+    "work_precision.png",
+    "stability.csv",
+    "stability.png",
 )
 RUN_PATTERNS = (
     "fields.*",
@@ -82,31 +99,38 @@ def check_dir_text(out: str, key: str = "--out") -> Path:
     return Path(out)
 
 
-def prepare(out: str, resume: bool = False, lock: bool = True) -> OutDir:
-    """Make ``out`` a usable, locked run directory (rank 0 only). Exit 2 (SceneError) when it
-    is a file, under a file, cannot be created or written, or is in use by another run."""
-    path = check_dir_text(out)
-    usable("--out", path)
+def creatable(out: str, key: str = "--out") -> Path:
+    """``out`` as an existing or newly made, writable directory (rank 0 only). Exit 2
+    (SceneError naming ``key``) when it is a file, under a file, or cannot be made or written."""
+    path = check_dir_text(out, key)
+    usable_path(key, path)
     if path.exists() and not path.is_dir():
-        raise SceneError(f"--out: {path} exists and is not a directory")
+        raise SceneError(f"{key}: {path} exists and is not a directory")
     anc = _blocking_ancestor(path)
     if anc is not None:
-        raise SceneError(f"--out: {path} cannot be created: {anc} is a file")
+        raise SceneError(f"{key}: {path} cannot be created: {anc} is a file")
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as err:
-        raise SceneError(f"--out: {path} cannot be created ({err.strerror})") from None
+        raise SceneError(f"{key}: {path} cannot be created ({err.strerror})") from None
     probe = path / f".gelfem-probe-{os.getpid()}"
     try:
         probe.write_text("probe")
         probe.unlink()
     except OSError as err:
-        raise SceneError(f"--out: {path} is not writable ({err.strerror})") from None
+        raise SceneError(f"{key}: {path} is not writable ({err.strerror})") from None
+    return path
+
+
+def prepare(out: str, resume: bool = False, lock: bool = True) -> OutDir:
+    """Make ``out`` a usable, locked run directory (rank 0 only). Exit 2 (SceneError) when it
+    is a file, under a file, cannot be created or written, or is in use by another run."""
+    path = creatable(out)
     od = OutDir(path)
     if lock:
         od.lock = _take_lock(path)
     try:
-        for p in _run_paths(path):
+        for p in (path / n for n in RUN_FILES):  # exact names: a user's fields.old/ stays
             if p.is_dir():
                 raise SceneError(f"--out: {p} is a directory; {p.name} cannot be written there")
         if resume:
@@ -148,15 +172,6 @@ def _take_lock(path: Path) -> Path:
     raise SceneError(f"--out: {path}: could not take the lock {lock}")
 
 
-def usable(key: str, path: Path) -> None:
-    """Exit 2 when the system refuses even to look at ``path`` (a name part longer than the
-    file system allows, a loop of links)."""
-    try:
-        path.exists()
-    except OSError as err:
-        raise SceneError(f"{key}: {path} cannot be used ({err.strerror})") from None
-
-
 def _run_paths(path: Path) -> set[Path]:
     """Every path in ``path`` that a gelfem run writes (or an earlier one wrote)."""
     names = {path / n for n in RUN_FILES}
@@ -178,17 +193,20 @@ def clear_run_files(path: Path) -> list[str]:
     return gone
 
 
-def check_file_target(out: str, suffix: str) -> Path:
+def check_file_target(out: str, suffix: str, also: str | None = None) -> Path:
     """``gelfem mesh --out FILE``: a file path (not a directory) with ``suffix``, its directory
-    creatable and writable."""
+    creatable and writable; ``also``: the suffix of a file written beside it (not a directory
+    either)."""
     if out is None or not str(out).strip():
         raise SceneError(f"--out: must name a {suffix} file, got an empty string")
     path = Path(out)
-    usable("--out", path)
+    usable_path("--out", path)
     if path.is_dir():
         raise SceneError(f"--out: {path} is a directory; give a {suffix} file name")
     if path.suffix != suffix:
         raise SceneError(f"--out: {path} must end in {suffix}")
+    if also and path.with_suffix(also).is_dir():
+        raise SceneError(f"--out: {path.with_suffix(also)} is a directory; it is written beside {path.name}")
     anc = _blocking_ancestor(path)
     if anc is not None:
         raise SceneError(f"--out: {path} cannot be created: {anc} is a file")

@@ -7,6 +7,7 @@ and what is allowed; the command line turns it into exit status 2.
 from __future__ import annotations
 
 import math
+import os
 import re
 import tomllib
 from dataclasses import dataclass, field, fields, replace
@@ -271,7 +272,7 @@ def _petsc_options(key: str, value) -> tuple[tuple[str, Any], ...]:
         raise SceneError(f"{key}: must be a table of PETSc options, got {_short(value)}")
     out = []
     for name, v in value.items():
-        if not _PETSC_KEY.fullmatch(name):
+        if not isinstance(name, str) or not _PETSC_KEY.fullmatch(name):
             raise SceneError(
                 f"{key}.{_name(name)}: not a PETSc option name (lower case letters, "
                 "digits and _, e.g. snes_linesearch_type)"
@@ -331,6 +332,12 @@ def _species(table) -> tuple[Species, ...]:
     return tuple(out)
 
 
+def _ask(value) -> tuple[str, ...]:
+    if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
+        raise SceneError(f"ask: must be a list of names from {', '.join(ASK_ITEMS)}, got {_short(value)}")
+    return tuple(value)
+
+
 def parse(data: dict, source: str = "<scene>") -> Scene:
     """Build a validated :class:`Scene` from a TOML dictionary."""
     from . import levels
@@ -348,9 +355,7 @@ def parse(data: dict, source: str = "<scene>") -> Scene:
         if key == "species":
             kwargs["species"] = _species(value)
         elif key == "ask":
-            if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
-                raise SceneError(f"ask: must be a list of names from {', '.join(ASK_ITEMS)}, got {value!r}")
-            kwargs["ask"] = tuple(value)
+            kwargs["ask"] = _ask(value)
         elif key in _SECTIONS:
             kwargs[key] = _section(key, _SECTIONS[key], value)
         else:
@@ -371,9 +376,22 @@ def parse(data: dict, source: str = "<scene>") -> Scene:
     return validate(Scene(**kwargs))
 
 
+def usable_path(key: str, path: str | Path) -> None:
+    """Exit 2 (SceneError naming ``key``) when the system refuses even to look at ``path``: a
+    name part longer than the file system allows, a loop of links, a part not searchable.
+    A path that does not exist (yet) is left to the caller."""
+    try:
+        os.stat(path)
+    except (FileNotFoundError, NotADirectoryError):
+        return
+    except OSError as err:
+        raise SceneError(f"{key}: {path} cannot be used ({err.strerror})") from None
+
+
 def load(path: str | Path) -> Scene:
     """Read and validate a scene file."""
     path = Path(path)
+    usable_path("scene file", path)
     if not path.is_file():
         raise SceneError(f"scene file: {path} does not exist or is not a file")
     try:
@@ -403,6 +421,8 @@ def load(path: str | Path) -> Scene:
 def override(scene: Scene, overrides: dict | None) -> Scene:
     """A copy with dotted keys replaced, checked like the file: ``{"bath.salt": 0.5,
     "output.png": False, "model": "statistical", "species": [{...}, ...]}``."""
+    if overrides is not None and not isinstance(overrides, dict):
+        raise SceneError(f"overrides: must be a dict of dotted scene keys, got {_short(overrides)}")
     if not overrides:
         return scene
     top: dict[str, Any] = {}
@@ -416,18 +436,21 @@ def override(scene: Scene, overrides: dict | None) -> Scene:
                 top["model"] = value
             elif head == "species":
                 top["species"] = _species(value)
+            elif head == "ask":
+                top["ask"] = _ask(value)
             elif head in _SECTIONS and isinstance(value, dict):
                 sections.setdefault(head, {}).update(value)
             else:
                 raise SceneError(
-                    f"{key}: unknown key; allowed: model, species, "
+                    f"{key}: unknown key; allowed: model, species, ask, "
                     f"{', '.join(f'{s}.<key>' for s in _SECTIONS)}"
                 )
         elif head in _SECTIONS:
             sections.setdefault(head, {})[rest] = value
         else:
             raise SceneError(
-                f"{key}: unknown key; allowed: model, species, {', '.join(f'{s}.<key>' for s in _SECTIONS)}"
+                f"{key}: unknown key; allowed: model, species, ask, "
+                f"{', '.join(f'{s}.<key>' for s in _SECTIONS)}"
             )
     new = dict(top)
     if "model" in new:

@@ -12,6 +12,7 @@ libosmesa6)."""
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -78,8 +79,12 @@ def _pad3(x: np.ndarray) -> np.ndarray:
 def nearest(times, time: float | None) -> float:
     """The saved time nearest ``time`` (the last for None); ``time`` is clamped to the saved
     range first, so that a huge value means the last time and not a tie of rounded distances."""
+    if not times:
+        raise SceneError("no saved times to draw")
     if time is None:
-        return times[-1]
+        return max(times)
+    if not math.isfinite(time):
+        raise SceneError(f"--time: must be a finite time in seconds, got {time}")
     time = min(max(time, min(times)), max(times))
     return min(times, key=lambda v: abs(v - time))
 

@@ -110,3 +110,50 @@ def test_long_sweep_keeps_the_workspace_and_petsc_options_bounded():
     again = gelfem.run(SCENE, overrides={**over, "geometry.bulk_size": bulks[0]})
     for k in ("Na", "Cl"):
         assert again["gel_center"][k] == pytest.approx(first["gel_center"][k], rel=1e-12)
+
+
+# ---------------------------------------------------------------- the API fuzzing pass
+def test_api_refuses_what_the_command_line_refuses(tmp_path):
+    """gelfem.run makes `gelfem run`'s start-up checks: PETSc's verdict on [numerics.petsc],
+    the mesh file, the argument types, a Scene built by hand: SceneError naming the key, not
+    PETSc's error, meshio's SystemExit or a TypeError from inside (found by fuzzing)."""
+    import dataclasses
+
+    from petsc4py import PETSc
+
+    quick = {**COARSE, "time.end": 0.01}
+    FIBER = ROOT / "demos" / "fiber.toml"
+    junk = tmp_path / "junk.msh"
+    junk.write_text("garbage\n")
+    base = scn.load(SCENE)
+    cases = [
+        ((SCENE, None, {**quick, "numerics.petsc": {"ksp_type": "bogus"}}), "numerics.petsc.ksp_type"),
+        ((SCENE, None, {**quick, "numerics.petsc": {"snes_monitor": True}}), "numerics.petsc.snes_monitor"),
+        ((SCENE, None, {**quick, "numerics.petsc": {1: "x"}}), "numerics.petsc.1"),
+        ((SCENE, None, {**quick, "geometry.mesh": str(tmp_path / "none.msh")}), "geometry.mesh"),
+        ((FIBER, None, {"geometry.mesh": str(junk), "time.end": 1.0}), "geometry.mesh"),
+        (({"model": "statistical"},), "scene: must be"),
+        ((SCENE, 123, quick), "out: must be"),
+        ((SCENE, SCENE, quick), "out: .* is not a directory"),
+        ((SCENE, None, [("bath.salt", 0.5)]), "overrides: must be"),
+        ((dataclasses.replace(base, time=dataclasses.replace(base.time, end=-1.0)),), "time.end"),
+        ((scn.Scene("statistical", bath=scn.Bath(salt="1")),), "scene: not a valid Scene"),
+    ]
+    before = set(PETSc.Options().getAll())
+    for args, match in cases:
+        with pytest.raises(scn.SceneError, match=match):
+            gelfem.run(*args)
+    # refused options leave nothing in PETSc's database (70 such calls used to fill it),
+    # also when PETSc itself refuses them at the solver's set-up (the checks skipped)
+    with pytest.raises(PETSc.Error):
+        api.compute(SCENE, None, {**quick, "numerics.petsc": {"ksp_type": "bogus"}}, checked=True)
+    assert set(PETSc.Options().getAll()) <= before  # (fewer: the workspace may evict one)
+    s = gelfem.run(SCENE, overrides=quick)  # and the process goes on
+    assert s["gel_center"]["Na"] > 0
+
+
+def test_ask_and_auto_can_be_overridden():
+    s = api.scene_of(SCENE, {"model": "auto", "ask": ["equilibrium"]})
+    assert s.model == "auto" and s.ask == ("equilibrium",)
+    with pytest.raises(scn.SceneError, match="ask"):
+        api.scene_of(SCENE, {"model": "auto", "ask": "equilibrium"})

@@ -82,8 +82,7 @@ def test_compiled_atan2_is_libm_in_every_quadrant():
 
 
 def _integrator(b, x, kernel, damping, fixes, dtc=None):
-    """Masses varying over the particles; the step (ARPACK's critical step varies in its last
-    digits from call to call) given or computed."""
+    """Masses varying over the particles; the step given or computed."""
     mass = np.linspace(1.0, 2.0, len(x)) * 1e-5
     inertia = mass * 1e-8 / 6
     dtc = dtc or critical_step(b, x, mass, inertia)
@@ -121,6 +120,16 @@ def test_compiled_verlet_step_is_the_numpy_step(dim, damping, truss):
         assert close(c.theta - theta, n.theta - theta) and close(c.w, n.w) and close(c.M, n.M)
     # the constraints hold: fixed components keep their velocity's decay only
     assert np.allclose(c.v[side, 0], v[side, 0] * math.exp(-damping * it.dt), rtol=1e-14, atol=0)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_critical_step_is_the_same_on_every_call(dim):
+    """ARPACK starts from a random vector unless given one: the critical step (and so a DE
+    run) differed in its last bit between calls in one process (found by fuzzing the API)."""
+    x, b = lattice(dim, 5)
+    mass = np.linspace(1.0, 2.0, len(x)) * 1e-5
+    steps = {critical_step(b, x, mass, mass * 1e-8 / 6) for _ in range(8)}
+    assert len(steps) == 1 and np.isfinite(steps.pop())
 
 
 def test_kernel_choice_env_and_fallback(monkeypatch):

@@ -430,23 +430,49 @@ def test_petsc_option_rejected_only_in_parallel_is_named(tmp_path):
 
 # ---------------------------------------------------------------- second fuzzing pass (issue 15 stop)
 def test_out_paths_the_system_refuses_and_directories_at_output_names(tmp_path):
-    """A name part longer than the file system allows, and a directory where a run writes a
-    file (fields.h5, history.csv, checkpoint.npz, ...): exit 2 naming the path, before any work."""
+    """A name part longer than the file system allows, a loop of links, and a directory where
+    a run writes a file (fields.h5, history.csv, checkpoint.npz, ...): exit 2 naming the path,
+    before any work (these ended in OSError, HDF5's RuntimeError or IsADirectoryError)."""
     f = tmp_path / "s.toml"
-    f.write_text(STATISTICAL)
-    rc, _, err = cli("run", f, "--out", tmp_path / ("x" * 300))
-    assert rc == 2 and "cannot be used" in one_error_line(err), err
-    m = tmp_path / "m.toml"
-    m.write_text(BASE_1D)
-    rc, _, err = cli("mesh", m, "--out", tmp_path / ("x" * 300 + ".msh"))
-    assert rc == 2 and "cannot be used" in one_error_line(err), err
+    f.write_text(BASE_1D)
+    long = "x" * 300
+    loop = tmp_path / "loop.msh"
+    loop.symlink_to(loop)
+    for args in (
+        ("run", f, "--out", tmp_path / long),
+        ("mesh", f, "--out", tmp_path / f"{long}.msh"),
+        ("mesh", f, "--out", loop),
+        ("check", tmp_path / f"{long}.toml"),
+        ("view", tmp_path / long, "--out", tmp_path / "v.png"),
+    ):
+        rc, _, err = cli(*args)
+        assert rc == 2 and "cannot be used" in one_error_line(err), (args, err)
     for name in ("fields.h5", "fields.xdmf.good", "history.csv", "checkpoint.npz"):
         out = tmp_path / f"o-{name}"
         (out / name).mkdir(parents=True)
         rc, _, err = cli("run", f, "--out", out)
-        line = one_error_line(err)
-        assert rc == 2 and f"{name} is a directory" in line, (name, err)
+        assert rc == 2 and f"{name} is a directory" in one_error_line(err), (name, err)
         assert (out / name).is_dir()
+    out = tmp_path / "o-resume"
+    (out / "fields.h5").mkdir(parents=True)
+    (out / "checkpoint.npz").write_bytes(b"")
+    rc, _, err = cli("run", f, "--out", out, "--resume")
+    assert rc == 2 and "fields.h5 is a directory" in one_error_line(err), err
+    (out / "fields.h5").rmdir()
+    (out / "fields.old").mkdir()  # the user's own: no output name of gelfem's
+    rc, _, err = cli("run", f, "--out", out, "--resume")
+    assert rc == 2 and "not a readable checkpoint" in one_error_line(err), err
+    (tmp_path / "v.json").mkdir()
+    rc, _, err = cli("view", out, "--out", tmp_path / "v.png")
+    assert rc == 2 and "v.json is a directory" in one_error_line(err), err
+
+
+def test_compare_refuses_an_unusable_level_directory(tmp_path):
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "statistical").write_text("a file where the level's directory goes")
+    rc, _, err = cli("compare", ROOT / "demos" / "bench_1d.toml", "--out", out, "--levels", "statistical")
+    assert rc == 2 and "statistical exists and is not a directory" in one_error_line(err), err
 
 
 def test_resume_from_a_cut_checkpoint_is_refused(tmp_path):
@@ -462,9 +488,13 @@ def test_resume_from_a_cut_checkpoint_is_refused(tmp_path):
     (out / "checkpoint.npz").write_bytes(data[: len(data) // 2])
     rc, _, err = cli("run", f, "--out", out, "--resume")
     assert rc == 2 and "is not a readable checkpoint" in one_error_line(err), err
+    np.savez(out / "checkpoint.npz", meta=np.frombuffer(b"[1]", np.uint8))  # JSON, not a table
+    rc, _, err = cli("run", f, "--out", out, "--resume")
+    assert rc == 2 and "is not a readable checkpoint" in one_error_line(err), err
 
 
 def test_view_time_must_be_finite_and_huge_times_mean_the_last(tmp_path):
+    from gelfem.scene import SceneError
     from gelfem.view import nearest
 
     for t in ("nan", "inf", "-inf"):
@@ -474,3 +504,8 @@ def test_view_time_must_be_finite_and_huge_times_mean_the_last(tmp_path):
     # |t - 1e300| rounds to 1e300 for every saved time: a tie that picked the first one
     picked = [nearest(times, t) for t in (1e300, -1e300, 0.006, 0.0074, None)]
     assert picked == [0.01, 0.0, 0.005, 0.005, 0.01]
+    assert nearest((0.01, 0.0, 0.005), None) == 0.01  # unsorted (a reader's order)
+    with pytest.raises(SceneError, match="no saved times"):
+        nearest((), 0.0)
+    with pytest.raises(SceneError, match="--time"):
+        nearest(times, float("nan"))  # the API's render(), without the command line's check

@@ -107,7 +107,11 @@ def critical_step(
     s = sp.diags(1.0 / np.sqrt(m))
     A = s @ K @ s
     try:
-        lam = float(spla.eigsh(A, k=1, which="LA", return_eigenvectors=False, tol=1e-6)[0])
+        # a fixed start vector: ARPACK's own is random, so repeated runs in one process
+        # differed in the last bit of the critical step (not ones: near a rigid motion, it
+        # holds little of the top mode)
+        v0 = np.random.default_rng(0).standard_normal(A.shape[0])
+        lam = float(spla.eigsh(A, k=1, which="LA", return_eigenvectors=False, tol=1e-6, v0=v0)[0])
     except Exception:  # Gershgorin: a safe upper bound
         lam = float(np.abs(A).sum(axis=1).max())
     return 2.0 / np.sqrt(lam)

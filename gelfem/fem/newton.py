@@ -113,16 +113,21 @@ class NewtonSolver:
         db = PETSc.Options()
         for k, v in opts.items():
             db[self.prefix + k] = v
-        self.snes = PETSc.SNES().create(comm)
-        self.snes.setOptionsPrefix(self.prefix)
-        self.snes.setFunction(self._residual, self.b)
-        self.snes.setJacobian(self._jacobian, self.A)
-        self.snes.setFromOptions()
-        ksp = self.snes.getKSP()
-        ksp.setFromOptions()
-        if solver == "kronecker":
-            ksp.getPC().setPythonContext(python_pc)
-        ksp.getPC().setFromOptions()
+        try:
+            self.snes = PETSc.SNES().create(comm)
+            self.snes.setOptionsPrefix(self.prefix)
+            self.snes.setFunction(self._residual, self.b)
+            self.snes.setJacobian(self._jacobian, self.A)
+            self.snes.setFromOptions()
+            ksp = self.snes.getKSP()
+            ksp.setFromOptions()
+            if solver == "kronecker":
+                ksp.getPC().setPythonContext(python_pc)
+            ksp.getPC().setFromOptions()
+        except BaseException:  # options PETSc refused: none left behind in the database
+            for k in opts:
+                db.delValue(self.prefix + k)
+            raise
         # read again at set-up (a fieldsplit's sub-solvers, MUMPS's mat_mumps_* at the first
         # factorisation): kept under this solver's own prefix until destroy()
         self._options = list(opts)
