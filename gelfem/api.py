@@ -93,11 +93,11 @@ def _preflight(scene: Scene, out) -> None:
     """What `gelfem run` checks at its start (the mesh file, the swelling equilibrium, the
     size, PETSc's verdict on [numerics.petsc], a usable ``out``), on every rank together."""
     from . import guard, outdir
-    from .cli import _Serial, agree
+    from .collective import Serial, agree
 
-    comm = _comm() or _Serial()
+    comm = _comm() or Serial()
     agree(comm, lambda: guard.preflight(scene, "run", comm.size))
-    agree(comm, lambda: guard.check_petsc_options(scene, None if isinstance(comm, _Serial) else comm))
+    agree(comm, lambda: guard.check_petsc_options(scene, None if isinstance(comm, Serial) else comm))
     if out is not None:
         if not isinstance(out, (str, Path)):
             kind = type(out).__name__

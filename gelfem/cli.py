@@ -18,22 +18,11 @@ import traceback
 from pathlib import Path
 
 from . import guard, outdir, stop
+from .collective import Serial as _Serial
+from .collective import agree
 from .errors import RunFailure, is_run_failure
 from .scene import SceneError, load, usable_path
 from .summary import dolfinx_version
-
-
-class _Serial:
-    rank, size = 0, 1
-
-    def allgather(self, value):
-        return [value]
-
-    def bcast(self, value, root=0):
-        return value
-
-    def Abort(self, code):  # pragma: no cover
-        raise SystemExit(code)
 
 
 def _world():
@@ -58,22 +47,6 @@ def signal_name(signum: int) -> str:
 def _print(*args, **kw) -> None:
     if _rank() == 0:
         print(*args, **kw, flush=True)
-
-
-def agree(comm, func):
-    """Run ``func`` on every rank; a SceneError on any rank is raised on all of them (the
-    first rank's message), so that no rank is left waiting at a later barrier."""
-    result, err = None, None
-    try:
-        result = func()
-    except SceneError as e:
-        err = str(e)
-    if comm.size > 1:
-        errors = comm.allgather(err)
-        err = next((e for e in errors if e), None)
-    if err:
-        raise SceneError(err)
-    return result
 
 
 def _start(args, comm, command: str):
