@@ -254,7 +254,8 @@ def swelling_png(runs, stat: dict | None, path: Path) -> None:
         )
     ax.set_xlabel("t [s]")
     ax.set_ylabel("V/V0")
-    ax.legend(fontsize=8)
+    if ax.get_legend_handles_labels()[0]:  # no deforming level ran: no empty legend's warning
+        ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)

@@ -601,14 +601,13 @@ def validate(s: Scene) -> Scene:
         raise SceneError("geometry.mesh: must name a .msh file, got an empty string")
 
     gel = s.gel
-    for key in ("fixed_charge", "shear_modulus", "chi", "solvent_molar_volume"):
+    for key in ("fixed_charge", "shear_modulus", "chi", "solvent_molar_volume", "permeability"):
         _within(f"gel.{key}", getattr(gel, key))
     if not (0.0 < gel.polymer_fraction < 1.0):
         raise SceneError(f"gel.polymer_fraction: must be in (0, 1), got {gel.polymer_fraction}")
     _choice("gel.network", gel.network, ("neo-hookean", "flory-rehner"))
     if not (-1.0 < gel.poisson_ratio < 0.5):
         raise SceneError(f"gel.poisson_ratio: must be in (-1, 0.5), got {gel.poisson_ratio}")
-    _within("gel.permeability", gel.permeability)
     if s.ask is not None:
         for item in s.ask:
             _choice("ask", item, ASK_ITEMS)

@@ -204,3 +204,21 @@ def test_cli_bench_bad_input(tmp_path):
     assert p.returncode == 2 and "scene file" in p.stderr and "Traceback" not in p.stderr
     p = run_cli(["bench", "--help"])
     assert p.returncode == 0 and "--stability" in p.stdout and "--quick" in p.stdout
+
+
+def test_pictures_without_curves_draw_without_warnings(tmp_path, caplog):
+    """A kind whose every run failed, a compare without a deforming level: the pictures are
+    written without matplotlib's "No artists with labels" warning (found by fuzzing)."""
+    import warnings
+
+    from gelfem.bench.plots import work_precision_png
+    from gelfem.bench.work_precision import Row
+    from gelfem.compare_figures import swelling_png
+
+    rows = [Row("dG1", "tol 1e-2", None, None, "gel_center_cation", "dG2", note="failed")]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        work_precision_png(rows, tmp_path / "wp.png")
+        swelling_png([], None, tmp_path / "sw.png")
+    assert not [r for r in caplog.records if "No artists" in r.getMessage()]  # matplotlib logs it
+    assert (tmp_path / "wp.png").stat().st_size > 0 and (tmp_path / "sw.png").stat().st_size > 0

@@ -41,7 +41,8 @@ def work_precision_png(rows, path: Path) -> Path:
         ax.set_ylabel("relative error")
         ax.set_title(kind.replace("_", " "), fontsize=10)
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=7)
+        if ax.get_legend_handles_labels()[0]:  # every run of this kind failed: no curve
+            ax.legend(fontsize=7)
     for ax in list(axes.flat)[len(kinds) :]:
         ax.axis("off")
     skipped = [f"{r.method}: {r.note}" for r in rows if r.error_kind == "skipped"]
