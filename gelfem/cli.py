@@ -11,14 +11,13 @@ start are collective: an error on any rank ends every rank with the same line.
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 import time
 import traceback
 from pathlib import Path
 
 from . import guard, outdir, stop
-from .collective import Serial as _Serial
+from .collective import Serial
 from .collective import agree
 from .errors import RunFailure, is_run_failure
 from .scene import SceneError, load, usable_path
@@ -31,7 +30,7 @@ def _world():
 
         return MPI.COMM_WORLD
     except ImportError:  # pragma: no cover
-        return _Serial()
+        return Serial()
 
 
 def _rank() -> int:
@@ -62,7 +61,7 @@ def _start(args, comm, command: str):
 
     args.original, scene, args.choice, est = agree(comm, local)
     if command in ("run", "check"):
-        agree(comm, lambda: guard.check_petsc_options(scene, None if isinstance(comm, _Serial) else comm))
+        agree(comm, lambda: guard.check_petsc_options(scene, None if isinstance(comm, Serial) else comm))
     return scene, est
 
 
@@ -250,10 +249,9 @@ def cmd_bench(args, comm) -> int:
 
 def cmd_view(args, comm) -> int:
     from .api import on_rank0
-    from .view import render
+    from .view import check_time, render
 
-    if args.time is not None and not math.isfinite(args.time):
-        raise SceneError(f"--time: must be a finite time in seconds, got {args.time}")
+    check_time(args.time)
     _on_root(comm, lambda: usable_path("RUN_DIR", args.scene))
     _on_root(comm, lambda: outdir.check_file_target(args.out, ".png", also=".json"))
     png = on_rank0(lambda: render(Path(args.scene), Path(args.out), field=args.field, time=args.time))

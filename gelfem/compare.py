@@ -118,7 +118,6 @@ def _scene_for(scene: Scene, name: str, quick: bool) -> Scene:
 
 def run_levels(scene: Scene, out: Path, names, quick: bool = False, log=print) -> list[LevelRun]:
     from . import api
-
     from .outdir import prepare
 
     runs = []
@@ -132,7 +131,7 @@ def run_levels(scene: Scene, out: Path, names, quick: bool = False, log=print) -
             log(f"gelfem compare: {name} skipped ({err})")
             continue
         # out/<level> a usable directory holding this run only (exit 2 on every rank if not)
-        api.on_rank0(lambda: prepare(r.out, lock=False) and None)
+        api.on_rank0(lambda: prepare(r.out, lock=False))
         try:
             log(f"gelfem compare: {name} -> {r.out}")
             r.summary = api.run(r.scene, r.out)

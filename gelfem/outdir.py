@@ -172,18 +172,13 @@ def _take_lock(path: Path) -> Path:
     raise SceneError(f"--out: {path}: could not take the lock {lock}")
 
 
-def _run_paths(path: Path) -> set[Path]:
-    """Every path in ``path`` that a gelfem run writes (or an earlier one wrote)."""
-    names = {path / n for n in RUN_FILES}
-    for pattern in RUN_PATTERNS:
-        names.update(path.glob(pattern))
-    return names
-
-
 def clear_run_files(path: Path) -> list[str]:
     """Remove what an earlier gelfem run wrote into ``path`` (nothing else)."""
     gone = []
-    for p in sorted(_run_paths(path)):
+    names = {path / n for n in RUN_FILES}
+    for pattern in RUN_PATTERNS:
+        names.update(path.glob(pattern))
+    for p in sorted(names):
         if p.is_file() or p.is_symlink():
             try:
                 p.unlink()

@@ -76,6 +76,11 @@ def _pad3(x: np.ndarray) -> np.ndarray:
     return np.column_stack([x, np.zeros((len(x), 3 - x.shape[1]))]) if x.shape[1] < 3 else x
 
 
+def check_time(time: float | None) -> None:
+    if time is not None and not math.isfinite(time):
+        raise SceneError(f"--time: must be a finite time in seconds, got {time}")
+
+
 def nearest(times, time: float | None) -> float:
     """The saved time nearest ``time`` (the last for None); ``time`` is clamped to the saved
     range first, so that a huge value means the last time and not a tie of rounded distances."""
@@ -83,8 +88,7 @@ def nearest(times, time: float | None) -> float:
         raise SceneError("no saved times to draw")
     if time is None:
         return max(times)
-    if not math.isfinite(time):
-        raise SceneError(f"--time: must be a finite time in seconds, got {time}")
+    check_time(time)
     time = min(max(time, min(times)), max(times))
     return min(times, key=lambda v: abs(v - time))
 
