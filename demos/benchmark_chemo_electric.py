@@ -42,9 +42,10 @@ from mpi4py import MPI
 from scipy.interpolate import PchipInterpolator
 
 from gelfem import scene as scn
-from gelfem.fem import chemo_electric as ce
+from gelfem.fem import problem as ce
+from gelfem.fem.solvers.build import equilibrium_solver
 from gelfem.fem.mesh import load_mesh
-from gelfem.fem.runner import run
+from gelfem.fem.driver import run
 from gelfem.theory import donnan_state
 
 COMM = MPI.COMM_WORLD
@@ -88,7 +89,7 @@ def steady_time(s, salt=None) -> float:
     salt = s.bath.salt_initial if salt is None else salt
     ce.set_bath(p, salt)
     ce.donnan_guess(p, salt)
-    sol = ce.equilibrium_solver(p)
+    sol = equilibrium_solver(p)
     COMM.barrier()
     t0 = time.perf_counter()
     res = sol.solve()

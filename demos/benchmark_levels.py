@@ -52,9 +52,11 @@ def centre_na(out: Path):
 
 def chemo_electric_well_mixed(scene, mixing=1e4, shell=3e-4):
     """The chemo-electric run with the electroneutral level's bath (API: bath_mixing)."""
-    from gelfem.fem import chemo_electric as ce
+    from gelfem.fem import problem as ce
+    from gelfem.fem.solvers.build import equilibrium_solver
+    from gelfem.fem.stepping.march import march
     from gelfem.fem.mesh import load_mesh
-    from gelfem.fem.probes import NodeProbe
+    from gelfem.fem.output.probes import NodeProbe
 
     t0 = time.perf_counter()
     s = scene.with_(geometry={"bath": [g + 2 * shell for g in scene.geometry.gel]})
@@ -62,16 +64,16 @@ def chemo_electric_well_mixed(scene, mixing=1e4, shell=3e-4):
     p = ce.build(s, sm, bath_mixing=mixing)
     ce.set_bath(p, s.bath.salt_initial)
     ce.donnan_guess(p, s.bath.salt_initial)
-    sol = ce.equilibrium_solver(p)
+    sol = equilibrium_solver(p)
     res = sol.solve()
     sol.destroy()
     assert res.converged
     probe = NodeProbe(p.W1, np.zeros(s.geometry.dim))
     ce.set_bath(p, s.bath.salt)
-    ce.replace_bath(p, s.bath.salt_initial, s.bath.salt)
+    ce.exchange_bath(p, s.bath.salt_initial, s.bath.salt)
     tm = s.time
     hist, newton, lin, n = [], res.iterations, 0, 0
-    for st in ce.march(p, tm.end, tm.dt_initial, tm.dt_max, tm.tolerance, tm.max_slabs):
+    for st in march(p, tm.end, tm.dt_initial, tm.dt_max, tm.tolerance, tm.max_slabs):
         hist.append((st.t, float(np.exp(probe.values(p.w1, p.nf)[0]) * p.scales.concentration)))
         newton, lin, n = newton + st.iterations, lin + st.linear_solves, st.slab
     summary = {

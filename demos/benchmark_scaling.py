@@ -123,7 +123,7 @@ def worker(scene_file: str, row_file: str) -> None:
     from mpi4py import MPI
 
     from gelfem import scene as scn
-    from gelfem.fem.runner import run
+    from gelfem.fem.driver import run
 
     t0 = time.perf_counter()
     d = json.loads(Path(scene_file).read_text())

@@ -31,7 +31,7 @@ from pathlib import Path
 from mpi4py import MPI
 
 from gelfem import scene as scn
-from gelfem.fem.runner import run
+from gelfem.fem.driver import run
 
 COMM = MPI.COMM_WORLD
 GEO = {

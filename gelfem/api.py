@@ -9,7 +9,7 @@
 naming the key). ``out = None`` writes no files. Runs in one process share a workspace:
 an unchanged mesh is not rebuilt, and a scene that differs only in ``bath.salt``, the time
 stepping (besides the scheme) or ``[output]`` reuses the compiled forms and solvers; the
-last ``fem.runner.KEEP_PROBLEMS`` problems are kept.
+last ``fem.workspace.KEEP_PROBLEMS`` problems are kept.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ _WORKSPACE = None
 def _workspace():
     global _WORKSPACE
     if _WORKSPACE is None:
-        from .fem.runner import Workspace
+        from .fem.workspace import Workspace
 
         _WORKSPACE = Workspace()
     return _WORKSPACE
@@ -152,8 +152,6 @@ def compute(
     kw = {"resume": True} if resume else {}
     if level.finite_element:
         summary = runner(scene, out, comm=_comm(), workspace=_workspace(), **kw)
-    elif not level.serial:  # a parallel runner of its own (the gel-only levels)
-        summary = runner(scene, out, comm=_comm(), **kw)
     else:
         summary = on_rank0(lambda: _numpy_run(runner, scene, out, **kw))
     if choice:

@@ -14,23 +14,13 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from .scene import ASK_ITEMS, DARCY_MODELS, KRONECKER_MODELS, SceneError, validate
+from . import levels
+from .scene import SceneError, validate
 
-COST_ORDER = ("statistical", "electroneutral", "porous-media", "chemo-electric", "chemo-electro-mechanical")
-ANSWERS = {
-    "statistical": {"equilibrium"},
-    "electroneutral": {"equilibrium", "kinetics"},
-    "porous-media": {"equilibrium", "kinetics", "deformation"},
-    "chemo-electric": {"equilibrium", "kinetics", "double_layer"},
-    "chemo-electro-mechanical": set(ASK_ITEMS),
-}
-LEAVES_OUT = {
-    "statistical": ("electroneutrality",),
-    "electroneutral": ("electroneutrality", "rigid_gel"),
-    "porous-media": ("electroneutrality",),
-    "chemo-electric": ("rigid_gel",),
-    "chemo-electro-mechanical": (),
-}
+
+def candidates() -> tuple:
+    """The levels auto may choose, cheapest first (``Level.auto_candidate``)."""
+    return levels.by_cost(lambda lv: lv.auto_candidate)
 
 
 def estimates(scene) -> dict:
@@ -55,38 +45,50 @@ def estimates(scene) -> dict:
     }
 
 
-def _applicable(scene, level: str) -> str | None:
-    """Why a level cannot run this scene (None: it can)."""
-    if level == "porous-media":
-        full = {1: "half", 2: "quarter", 3: "eighth"}[scene.geometry.dim]
-        if scene.geometry.symmetry != full or scene.mechanics.boundary == "clamped":
-            return f"needs geometry.symmetry = {full!r} and a free or walls boundary"
+def _applicable(scene, level) -> str | None:
+    """Why a level cannot run this scene (None: it can): its own checks."""
+    try:
+        level.validate(_as(scene, level))
+    except SceneError as err:
+        return str(err)
     return None
 
 
+def _as(scene, level):
+    """The scene for ``level``: settings the level does not take fall back to their defaults
+    (a Darcy solvent without a deforming gel, a stabilisation without a solvent, the
+    Kronecker solver off the levels that take it)."""
+    if not level.takes_darcy:
+        scene = replace(scene, mechanics=replace(scene.mechanics, solvent="instant"))
+        scene = replace(scene, numerics=replace(scene.numerics, pressure_stabilisation=0.0))
+    if scene.numerics.solver not in level.solvers:
+        scene = replace(scene, numerics=replace(scene.numerics, solver="lu"))
+    return replace(scene, model=level.name)
+
+
 def choose(scene) -> tuple[str, dict]:
-    """(level, model_choice) for a scene with model = "auto"."""
+    """(Level, model_choice) for a scene with model = "auto"."""
     asked = list(scene.ask)
     tol = scene.auto.tolerance
     est = estimates(scene)
     alternatives = []
     chosen = None
-    for level in COST_ORDER:
-        missing = [a for a in asked if a not in ANSWERS[level]]
-        error = max((est[k] for k in LEAVES_OUT[level]), default=0.0)
-        why_not = _applicable(scene, level)
+    for lv in candidates():
+        missing = [a for a in asked if a not in lv.answers]
+        error = max((est[k] for k in lv.leaves_out), default=0.0)
+        why_not = _applicable(scene, lv)
         ok = not missing and why_not is None and error <= tol
         alternatives.append(
             {
-                "level": level,
+                "level": lv.name,
                 "answers": not missing,
                 "estimated_error": error,
-                "leaves_out": list(LEAVES_OUT[level]),
+                "leaves_out": list(lv.leaves_out),
                 **({"not_applicable": why_not} if why_not else {}),
             }
         )
         if ok and chosen is None:
-            chosen = (level, error, missing)
+            chosen = (lv, error, missing)
     if chosen is None:
         worst = min(alternatives, key=lambda a: (not a["answers"], a["estimated_error"]))
         raise SceneError(
@@ -95,7 +97,7 @@ def choose(scene) -> tuple[str, dict]:
             f"{worst['estimated_error']:.2g})"
         )
     level, error, _ = chosen
-    left = [k for k in LEAVES_OUT[level]]
+    left = list(level.leaves_out)
     reason = (
         f"cheapest level answering {', '.join(asked)}; it leaves out "
         + (", ".join(f"{k} (estimated {est[k]:.2g})" for k in left) if left else "nothing")
@@ -103,7 +105,7 @@ def choose(scene) -> tuple[str, dict]:
     )
     return level, {
         "asked": asked,
-        "chosen": level,
+        "chosen": level.name,
         "reason": reason,
         "estimated_error": error,
         "estimates": est,
@@ -116,13 +118,7 @@ def resolve(scene) -> tuple[object, dict | None]:
     if scene.model != "auto":
         return scene, None
     level, info = choose(scene)
-    if level not in DARCY_MODELS:  # mechanics.solvent = "darcy" means nothing without a gel's motion
-        scene = replace(scene, mechanics=replace(scene.mechanics, solvent="instant"))
-    if level != "porous-media":  # its P1-P1 pair is the only one stabilised
-        scene = replace(scene, numerics=replace(scene.numerics, pressure_stabilisation=0.0))
-    if scene.numerics.solver == "kronecker" and level not in KRONECKER_MODELS:
-        scene = replace(scene, numerics=replace(scene.numerics, solver="lu"))  # dG(1) slabs only
-    return validate(replace(scene, model=level)), info
+    return validate(_as(scene, level)), info
 
 
 def run(scene, out, **kw) -> dict:

@@ -1,6 +1,6 @@
 """The checkpoint file of a run directory, ``DIR/checkpoint.npz``, shared by every level that
 can resume (``gelfem run SCENE --out DIR --resume``): the finite element levels
-(``fem.checkpoint``), the gel-only levels (``fem.gel_runner``) and the discrete elements
+(``fem.output.checkpoint``, every finite element level) and the discrete elements
 (``de.runner``). numpy only (no dolfinx, no MPI).
 
 The file holds a JSON record ``meta`` (format version, the level's ``kind``, the scene as flat

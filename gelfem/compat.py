@@ -86,13 +86,22 @@ def write_vtk_functions(vtkfile, functions, t: float, base, count: int) -> None:
     comm.barrier()
 
 
-def fields_element(cell: str, degree: int, n: int):
-    """``n`` scalar fields in one blocked Lagrange element. dolfinx >= 0.7 gives a blocked
-    space of a single component no sub-space (``space.sub(0)``: 'no subsystems'), so there a
-    single field is a scalar element; ``sub`` and ``components`` read both alike."""
+def fields_element(cell: str, degree: int, n: int, family: str = "Lagrange"):
+    """``n`` scalar fields in one blocked element. dolfinx >= 0.7 gives a blocked space of a
+    single component no sub-space (``space.sub(0)``: 'no subsystems'), so there a single
+    field is a scalar element; ``sub`` and ``components`` read both alike."""
     if n == 1 and not LEGACY:
-        return element("Lagrange", cell, degree)
-    return element("Lagrange", cell, degree, (n,))
+        return element(family, cell, degree)
+    return element(family, cell, degree, (n,))
+
+
+def mixed_element(elements: list):
+    """A mixed element of the given sub-elements (fields of different elements)."""
+    if LEGACY:
+        return ufl.MixedElement(elements)
+    import basix.ufl
+
+    return basix.ufl.mixed_element(elements)
 
 
 def sub(space, i: int):

@@ -76,7 +76,7 @@ def available_memory() -> float:
 def _level(scene):
     from . import levels
 
-    return levels.get(scene.model)
+    return levels.compose(scene)
 
 
 def finite_element(scene) -> bool:
@@ -84,22 +84,16 @@ def finite_element(scene) -> bool:
 
 
 def _fields(scene) -> tuple[int, int]:
-    """(field components per node, temporal copies per slab) of the scene's level."""
-    from .fem.dg_time import scheme_degree  # numpy only
+    """(field components per node, temporal copies per slab) of the scene's level (its
+    blocks' fields; a field of a higher degree counts as its nodes' share per P1 node)."""
+    from .fem.stepping.dg_time import scheme_degree  # numpy only
 
+    deg = scene.numerics.degree
     nf = sum(
-        n if isinstance(n, int) else math.prod(n) for b in _level(scene).blocks for _, n in b.fields(scene)
+        f.components * ((f.degree or deg) / deg) ** scene.geometry.dim
+        for b in _level(scene).blocks
+        for f in b.fields(scene)
     )
-    return nf, scheme_degree(scene.time.scheme) + 1
-
-
-def _gel_fields(scene) -> tuple[int, int]:
-    """(field components per node, temporal copies) of a gel-only level: mu per species and
-    phi, for the porous medium also m and the displacement (``fem.electroneutral.field_names``;
-    the size test checks the count against a run)."""
-    from .fem.dg_time import scheme_degree  # numpy only
-
-    nf = len(scene.species) + 1 + (1 + scene.geometry.dim if scene.model == "porous-media" else 0)
     return nf, scheme_degree(scene.time.scheme) + 1
 
 
@@ -139,9 +133,10 @@ def estimate(
 
     g = scene.geometry
     level = _level(scene)
-    if level.serial and scene.model != "discrete-element":
+    lattice = level.lattice  # the discrete elements' particles
+    if not level.meshed:
         return None  # no mesh (statistical theory)
-    gel_only = level.domain == "gel" and not level.serial and not level.finite_element
+    gel_only = level.finite_element and level.domain == "gel"
     spec = None
     if mesh_cells is None:
         spec = gel_mesh_spec(scene) if gel_only else mesh_spec(scene)
@@ -152,7 +147,7 @@ def estimate(
     else:
         cells, nodes = mesh_cells, mesh_nodes * (scene.numerics.degree**g.dim)
     mesh_bytes = BASE_BYTES + BYTES_PER_GMSH_CELL * cells
-    if scene.model == "discrete-element":
+    if lattice:
         # Gmsh meshes gel and bath; the lattice (reported) has a particle at every gel vertex
         gmsh_cells = cells
         if spec is not None:
@@ -160,8 +155,8 @@ def estimate(
         dofs = nodes * (3 if g.dim == 2 else 6)
         run_bytes = BASE_BYTES + BYTES_PER_PARTICLE * nodes + BYTES_PER_GMSH_CELL * gmsh_cells
         slab = dofs
-    elif level.finite_element or gel_only:
-        nf, copies = _gel_fields(scene) if gel_only else _fields(scene)
+    elif level.finite_element:
+        nf, copies = _fields(scene)
         dofs = nodes * nf
         slab = dofs * copies
         lu = scene.numerics.solver == "lu"
@@ -268,7 +263,7 @@ def check_petsc_options(scene, comm=None) -> None:
         return
     from petsc4py import PETSc
 
-    from .fem.newton import DEFAULTS_ITERATIVE, DEFAULTS_LU
+    from .fem.solvers.newton import DEFAULTS_ITERATIVE, DEFAULTS_LU
 
     comm = PETSc.COMM_SELF if comm is None else PETSc.Comm(comm)
     # "kronecker": its spatial LU reads the LU options (the PC itself is gelfem's)
@@ -341,10 +336,8 @@ def _petsc_text(err) -> str:
 def check_equilibrium(scene) -> None:
     """Models that swell need the gel's equilibrium in the initial and final baths (the
     statistical theory; the reference state of the mechanics and the DE lattice)."""
-    from .scene import SWELLING_MODELS
-
-    if scene.model not in SWELLING_MODELS:
-        return  # a fixed domain: no swelling equilibrium needed
+    if not _level(scene).swelling_theory:
+        return  # no swelling equilibrium needed
     from .theory.statistical import equilibrium
 
     try:
@@ -368,13 +361,13 @@ def preflight(scene, command: str, ranks: int = 1) -> SizeEstimate | None:
     collective PETSc option check (:func:`check_petsc_options`, after every rank passed this).
     ``ranks``: the MPI ranks of the command (for the memory estimate)."""
     info = None
-    if scene.geometry.mesh is not None and scene.model != "statistical":
+    if scene.geometry.mesh is not None and _level(scene).meshed:
         info = check_mesh_file(scene)
     if command in ("run", "check"):
         check_equilibrium(scene)
     counts = (info.cells, info.nodes) if info else (None, None)
     est = estimate(scene, *counts, ranks=ranks)
-    gel_only = _level(scene).domain == "gel" and not _level(scene).serial
+    gel_only = _level(scene).domain == "gel" and _level(scene).finite_element
     if command == "mesh" and (est is None or (gel_only and info is None)):
         # `gelfem mesh` builds the gel-in-bath blocks, whatever the level
         from .geometry.box import mesh_spec

@@ -5,83 +5,152 @@ Importable without dolfinx (scene validation and the command line read it).
 Design, for whoever adds a level
 --------------------------------
 * A **level** is a frozen composition: a name, a domain (``"gel+bath"``: the gel in its
-  bath, or ``"gel"``: the gel alone), the field **blocks** it couples, how it runs (the
-  dotted path of a runner ``run(scene, out, **kw) -> dict``), whether that runner is a serial
-  numpy code (statistical theory, discrete elements: rank 0 computes under mpirun), the
-  couplings it accepts (``numerics.coupling``), scene checks of its own and whether it can
-  continue a stopped run (``resumable``: its runner writes ``checkpoint.npz`` and takes
-  ``resume=True``; ``gelfem run --resume`` refuses the others with exit 2).
-* A **block** (``gelfem.fem.blocks.Block``, null-object defaults for every hook) owns its
-  fields and says, for the mixed space and the solver:
-    - ``fields(scene)``: (name, components) of its fields, e.g. ``(("phi", 1),)``; every
-      field is Lagrange of ``numerics.degree`` in one blocked element (``fem.layout``);
-    - ``setup(scene, mesh, scales)``: its per-problem data (-> ``prob.parts[name]``);
-    - ``steady(prob, U, V, m)`` and ``slab(prob, Us, Vs, old, sl, dt, m, src)``: its
-      residual terms (U, V split by field name: ``U["phi"]``; absent fields are absent,
-      so ``U.get("phi")`` is None on a level without a potential);
-    - ``dirichlet(prob, space, copies)``, ``set_bath(prob, salt)``, ``initial(prob, start)``;
-    - ``validate(scene)`` (raise ``SceneError``) and ``outputs(prob)``: output hooks
-      (``gelfem.fem.outputs.Output``: history columns, summary values, files).
-  Other blocks' fields are read by name only; deformation enters through
-  ``prob.pullback(U)`` (identity without a field "d").
-* The FE runner (``gelfem.fem.runner.run``) drives any FE level the same way: mesh
-  (cached by the Python API), ``Problem`` from the blocks (``fem.chemo_electric.build``),
-  equilibrium with the initial bath (Newton on the sum of the blocks' ``steady`` terms, from
-  the blocks' ``initial`` values), the bath exchanged at t = 0, then the stepper chosen by
-  ``numerics.coupling`` (``STEPPERS``: monolithic dG(q) slabs on the sum of the blocks'
-  ``slab`` terms, or staggered) yields slabs to the output hooks (start / slab / finish /
-  summary), and one summary builder (``gelfem.summary``) adds the fixed keys.
+  bath, or ``"gel"``: the gel alone), the field **blocks** it couples, and what it knows of
+  itself: what it answers (``answers``: items of a scene's ``ask``), what it leaves out
+  (``leaves_out``: names of ``gelfem.auto``'s estimates), its cost rank, whether it deforms,
+  the solvers and couplings it takes, its reference level in ``gelfem compare``, its plot
+  style, scene checks of its own, and whether it can continue a stopped run. auto, compare,
+  bench, the guard and scene validation read these attributes; no other module keeps a table
+  of model names.
+* **Options** are choices made when the level is composed for a scene: ``options`` maps a
+  scene key to {value: ``Variant``} (extra blocks, another domain), e.g.
+  ``mechanics.solvent = "darcy"`` adds the Darcy solvent block. ``level.composed(scene)`` is
+  the level with the scene's choices; ``compose(scene)`` that of the scene's model. Blocks
+  never read such a flag themselves.
+* A **block** (``gelfem.fem.blocks.base.Block``, null-object defaults for every hook) owns
+  its fields (each with its element), residual terms, boundary conditions, start values,
+  slab-control indicator and outputs (history columns, summary values, nodal fields).
+* **One driver**: every level runs through its ``runner`` (``"module:function"``, called as
+  ``run(scene, out, comm=, workspace=, resume=)``); the FE levels share ``gelfem.fem.driver``
+  (equilibrium, bath exchange, the stepper of ``numerics.coupling`` yielding slabs to the
+  output hooks, one summary builder), the discrete elements and the statistical theory have
+  steppers of their own on the same pattern.
 
 Adding a level = one file defining its blocks (if new) and one call::
 
     from gelfem import levels
-    from gelfem.fem.blocks import IonTransport
+    from gelfem.fem.blocks.ions import IonTransport
     levels.register(levels.Level("diffusion", "gel+bath", (IonTransport(),)))
 
-(built-in levels are listed in ``_builtin`` below; tests/test_toy_level.py registers one
-from outside the package).
+(built-in levels are listed in ``_builtin`` below; tests/test_toy_level.py registers two from
+outside the package).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Callable
 
 if TYPE_CHECKING:
-    from .fem.blocks import Block
     from .scene import Scene
 
-FE_RUNNER = "gelfem.fem.runner:run"
+FE_RUNNER = "gelfem.fem.driver:run"
+DOMAINS = ("gel+bath", "gel")
+
+
+@dataclass(frozen=True)
+class Variant:
+    """What one value of an option adds to a level: blocks (after the level's own), and
+    optionally another domain."""
+
+    blocks: tuple = ()
+    domain: str | None = None
 
 
 @dataclass(frozen=True)
 class Level:
     name: str
     domain: str = "gel+bath"  # "gel+bath" | "gel"
-    blocks: tuple = ()  # gelfem.fem.blocks.Block instances, in layout order
+    blocks: tuple = ()  # gelfem.fem.blocks Block instances, in layout order
     runner: str = FE_RUNNER  # "module:function", imported when the level runs
     serial: bool = False  # numpy runner: rank 0 computes under mpirun
     couplings: tuple[str, ...] = ("monolithic",)
     checks: tuple[Callable, ...] = ()  # scene -> None, raise SceneError
     description: str = ""
     resumable: bool = True  # its runner writes checkpoints and takes ``resume=True``
+    answers: tuple[str, ...] = ()  # items of a scene's ``ask`` the level answers
+    leaves_out: tuple[str, ...] = ()  # what it omits (gelfem.auto's estimates by name)
+    cost: int = 0  # rank: cheaper levels first (auto, compare's order)
+    deforms: bool | None = None  # None: whether a block has the displacement "d"
+    solvers: tuple[str, ...] = ("lu", "iterative")  # numerics.solver values it takes
+    preconditioner: str | None = None  # fem.solvers.build.PRECONDITIONERS key ("iterative")
+    kronecker_low_rank: bool = False  # kronecker: S factorised in MUMPS's low-rank factors
+    reference: str | None = None  # gelfem compare: the level its rows are compared with
+    style: dict = field(default_factory=dict)  # plot style (matplotlib: ls, marker, label)
+    options: dict = field(default_factory=dict)  # scene key -> {value: Variant}
+    swelling_theory: bool = False  # its reference state comes from the swelling equilibrium
+    compare_overrides: Callable | None = None  # scene -> dict: what compare changes for it
+    in_compare: bool = True  # gelfem compare runs it
+    lattice: bool = False  # its mesh is a particle lattice (the discrete elements)
+    auto_candidate: bool = True  # model = "auto" may choose it
 
     def __post_init__(self) -> None:
-        if self.domain not in ("gel+bath", "gel"):
+        if self.domain not in DOMAINS:
             raise ValueError(f"Level {self.name}: domain must be 'gel+bath' or 'gel'")
 
     @property
     def finite_element(self) -> bool:
         return self.runner == FE_RUNNER
 
-    def block(self, name: str) -> Block | None:
+    @property
+    def meshed(self) -> bool:
+        """Whether the level runs on a mesh (finite elements, or a lattice built from one)."""
+        return self.finite_element or self.lattice
+
+    @property
+    def is_deforming(self) -> bool:
+        if self.deforms is not None:
+            return self.deforms
+        return any(b.deforms for b in self.blocks)
+
+    @property
+    def resolves_debye(self) -> bool:
+        return any(b.resolves_debye for b in self.blocks)
+
+    @property
+    def fixed_domain(self) -> bool:
+        """A finite element level on a domain that does not move."""
+        return self.finite_element and not self.is_deforming
+
+    def block(self, name: str):
         """The block called ``name`` (None if the level has none)."""
         return next((b for b in self.blocks if b.name == name), None)
 
+    def has_block(self, kind: type) -> bool:
+        return any(isinstance(b, kind) for b in self.blocks)
+
+    def option_values(self, key: str) -> tuple:
+        return tuple(self.options.get(key, {}))
+
+    @property
+    def takes_darcy(self) -> bool:
+        """Whether the solvent permeates (always, or with ``mechanics.solvent = "darcy"``)."""
+        return "darcy" in self.option_values("mechanics.solvent") or any(b.permeates for b in self.blocks)
+
+    def composed(self, scene: Scene) -> Level:
+        """This level with the scene's choices of its options (blocks added, domain)."""
+        blocks, domain = self.blocks, self.domain
+        for key, choices in self.options.items():
+            variant = choices.get(_value(scene, key))
+            if variant is None:
+                continue
+            blocks = blocks + tuple(variant.blocks)
+            domain = variant.domain or domain
+        if blocks is self.blocks and domain == self.domain:
+            return self
+        return replace(self, blocks=blocks, domain=domain, options={})
+
     def validate(self, scene: Scene) -> None:
+        for key, choices in self.options.items():
+            value = _value(scene, key)
+            if value not in choices:
+                from .scene import SceneError
+
+                allowed = ", ".join(map(str, choices))
+                raise SceneError(f"{key}: {value!r} is not for model = {self.name!r}; allowed: {allowed}")
         for check in self.checks:
             check(scene)
-        for b in self.blocks:
+        for b in self.composed(scene).blocks:
             b.validate(scene)
 
     def load_runner(self) -> Callable:
@@ -91,14 +160,24 @@ class Level:
         return getattr(importlib.import_module(module), func)
 
 
+def _value(scene: Scene, key: str):
+    section, _, name = key.partition(".")
+    return getattr(getattr(scene, section), name)
+
+
 _LEVELS: dict[str, Level] = {}
 
 
 def _builtin() -> None:
-    from .fem.blocks import IonTransport, NetworkMechanics, Poisson
-    from .fem.solvent import SolventFlow
+    from .fem.blocks.electroneutral import ElectrochemicalTransport, Electroneutrality
+    from .fem.blocks.ions import IonTransport, Poisson
+    from .fem.blocks.network import BathMeshMotion, NetworkMechanics
+    from .fem.blocks.solvent import DarcySolvent, InstantSolvent
     from .scene import check_charged_species, check_porous_media
 
+    solvent = {
+        "mechanics.solvent": {"instant": Variant((InstantSolvent(),)), "darcy": Variant((DarcySolvent(),))}
+    }
     for level in (
         Level(
             "statistical",
@@ -109,6 +188,44 @@ def _builtin() -> None:
             checks=(check_charged_species,),
             description="Flory-Rehner + Donnan equilibrium swelling (numpy/scipy)",
             resumable=False,  # no time: nothing to continue
+            answers=("equilibrium",),
+            leaves_out=("electroneutrality",),
+            cost=0,
+            deforms=False,
+            solvers=("lu", "iterative", "kronecker"),
+            swelling_theory=True,
+            style={"ls": "none", "marker": "s", "label": "statistical theory"},
+        ),
+        Level(
+            "electroneutral",
+            "gel",
+            (ElectrochemicalTransport(), Electroneutrality()),
+            description="the gel alone: Nernst-Planck, potential from electroneutrality, Donnan "
+            "surface values",
+            answers=("equilibrium", "kinetics"),
+            leaves_out=("electroneutrality", "rigid_gel"),
+            cost=1,
+            preconditioner="multiplier",
+            reference="chemo-electric",
+            style={"ls": ":"},
+        ),
+        Level(
+            "porous-media",
+            "gel",
+            (
+                ElectrochemicalTransport(),
+                Electroneutrality(),
+                NetworkMechanics(switch_at_exchange=True),
+                DarcySolvent(),
+            ),
+            checks=(check_porous_media,),
+            description="electroneutral gel + network + Darcy solvent (TPM), swelling kinetics",
+            answers=("equilibrium", "kinetics", "deformation"),
+            leaves_out=("electroneutrality",),
+            cost=2,
+            preconditioner="porous",
+            reference="statistical",
+            style={"ls": "-."},
         ),
         Level(
             "chemo-electric",
@@ -116,13 +233,29 @@ def _builtin() -> None:
             (IonTransport(), Poisson()),
             couplings=("monolithic", "staggered"),
             description="Nernst-Planck + Poisson, space-time dG(q)",
+            answers=("equilibrium", "kinetics", "double_layer"),
+            leaves_out=("rigid_gel",),
+            cost=3,
+            solvers=("lu", "iterative", "kronecker"),
+            preconditioner="potential",
+            kronecker_low_rank=True,
+            reference="chemo-electric",
+            style={"ls": "-"},
         ),
         Level(
             "chemo-electro-mechanical",
             "gel+bath",
-            (IonTransport(), Poisson(), NetworkMechanics(), SolventFlow()),
+            (IonTransport(), Poisson(), NetworkMechanics(), BathMeshMotion()),
             description="the chemo-electric level coupled to the gel's displacement (and, with "
             "mechanics.solvent = \"darcy\", the solvent's permeation)",
+            answers=("equilibrium", "kinetics", "deformation", "double_layer"),
+            cost=4,
+            solvers=("lu", "iterative", "kronecker"),
+            preconditioner="potential",
+            options=solvent,
+            swelling_theory=True,
+            reference="statistical",
+            style={"ls": "--"},
         ),
         Level(
             "discrete-element",
@@ -130,25 +263,19 @@ def _builtin() -> None:
             (),
             "gelfem.de.runner:run",
             serial=True,
-            checks=(check_charged_species,),
+            checks=(check_charged_species, _check_lattice_dimension),
             description="particles and Hrennikoff beams (numpy/scipy)",
-        ),
-        Level(
-            "electroneutral",
-            "gel",
-            (),
-            "gelfem.fem.gel_runner:run",
-            checks=(check_charged_species,),
-            description="the gel alone: Nernst-Planck, potential from electroneutrality, Donnan "
-            "surface values (own runner: fem.gel_runner)",
-        ),
-        Level(
-            "porous-media",
-            "gel",
-            (),
-            "gelfem.fem.gel_runner:run",
-            checks=(check_charged_species, check_porous_media),
-            description="electroneutral gel + network + Darcy solvent (TPM), swelling kinetics",
+            answers=("equilibrium", "kinetics", "deformation"),
+            leaves_out=("electroneutrality",),
+            cost=5,
+            deforms=True,
+            solvers=("lu", "iterative", "kronecker"),
+            swelling_theory=True,
+            reference="statistical",
+            style={"ls": "none", "marker": "o", "label": "discrete elements"},
+            compare_overrides=_lattice_overrides,
+            lattice=True,
+            auto_candidate=False,
         ),
         Level(
             "auto",
@@ -158,9 +285,30 @@ def _builtin() -> None:
             checks=(check_charged_species,),
             description="the cheapest level answering the scene's `ask` (gelfem.api resolves it)",
             resumable=False,  # resolved to a concrete level before it runs
+            solvers=("lu", "iterative", "kronecker"),
+            options={"mechanics.solvent": {"instant": Variant(), "darcy": Variant()}},
+            in_compare=False,
+            auto_candidate=False,
         ),
     ):
         _LEVELS.setdefault(level.name, level)
+
+
+def _check_lattice_dimension(scene: Scene) -> None:
+    if scene.geometry.dim == 1:
+        from .scene import SceneError
+
+        raise SceneError(
+            "geometry.dim: the discrete-element model needs dim = 2 or 3 (a lattice of particles), got 1"
+        )
+
+
+def _lattice_overrides(scene: Scene) -> dict:
+    """compare: the lattice takes the gel's cells of ``bulk_size`` without the Debye grading
+    (particles nm apart would need a critical step of 1e-10 s), as quads."""
+    g = scene.geometry
+    bulk = g.bulk_size if g.bulk_size is not None else min(g.gel) / 25
+    return {"geometry.interface_size": bulk, "geometry.bulk_size": bulk, "geometry.cells": "quad"}
 
 
 def register(level: Level, replace: bool = False) -> Level:
@@ -187,6 +335,11 @@ def names() -> tuple[str, ...]:
     return tuple(levels())
 
 
+def by_cost(predicate: Callable[[Level], bool] = lambda lv: True) -> tuple[Level, ...]:
+    """The registered levels that satisfy ``predicate``, cheapest first."""
+    return tuple(sorted((lv for lv in levels().values() if predicate(lv)), key=lambda lv: lv.cost))
+
+
 def get(name: str) -> Level:
     """The level of a model name; SceneError naming ``model`` when it is not registered."""
     lv = levels().get(name)
@@ -195,3 +348,8 @@ def get(name: str) -> Level:
 
         raise SceneError(f"model: {name!r} is not known; allowed: {', '.join(names())}")
     return lv
+
+
+def compose(scene: Scene) -> Level:
+    """The scene's level composed with the scene's choices (``Level.composed``)."""
+    return get(scene.model).composed(scene)

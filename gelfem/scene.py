@@ -14,16 +14,6 @@ from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
-MODELS = (
-    "statistical",
-    "electroneutral",
-    "porous-media",
-    "chemo-electric",
-    "chemo-electro-mechanical",
-    "discrete-element",
-    "auto",
-)
-# (the built-in levels; ``gelfem.levels`` is the registry that validation reads)
 ASK_ITEMS = ("equilibrium", "kinetics", "deformation", "double_layer")
 SYMMETRIES = {1: ("none", "half"), 2: ("none", "half", "quarter"), 3: ("none", "half", "quarter", "eighth")}
 
@@ -96,9 +86,6 @@ class Time:
     # (measured, 2D Darcy swelling gel: 4 against 2, 20 against 35 factorisations, 97
     # against 70 slabs, 12 % less time; the runs' histories agree to 7.5e-4 of their change)
     dt_ratio: int = 2
-
-
-KRONECKER_MODELS = ("chemo-electric", "chemo-electro-mechanical")
 
 
 @dataclass(frozen=True)
@@ -518,7 +505,6 @@ def check_charged_species(s: Scene) -> None:
 
 
 SOLVENT_MODELS = ("instant", "darcy")
-DARCY_MODELS = ("chemo-electro-mechanical", "porous-media", "auto")
 
 
 def check_porous_media(s: Scene) -> None:
@@ -658,21 +644,27 @@ def validate(s: Scene) -> Scene:
             f"numerics.coupling: the {s.model} model is {' or '.join(level.couplings)} "
             f"only, got {n.coupling!r}"
         )
-    models = (*KRONECKER_MODELS, "auto")  # auto: "lu" unless it picks one of them
-    if n.solver == "kronecker" and (t.scheme != "dG1" or s.model not in models or n.coupling != "monolithic"):
+    if n.solver not in level.solvers:
+        from . import levels
+
+        takes = [lv.name for lv in levels.by_cost(lambda lv: n.solver in lv.solvers and lv.finite_element)]
         raise SceneError(
-            "numerics.solver: \"kronecker\" preconditions the dG(1) slab of a monolithic "
-            f"{' or '.join(KRONECKER_MODELS)} run; got time.scheme = {t.scheme!r}, "
-            f"model = {s.model!r}, numerics.coupling = {n.coupling!r} (use \"lu\")"
+            f"numerics.solver: {n.solver!r} is not for model = {s.model!r}; it takes "
+            f"{', '.join(level.solvers)} ({n.solver!r} is for {', '.join(takes)})"
+        )
+    if n.solver == "kronecker" and (t.scheme != "dG1" or n.coupling != "monolithic"):
+        raise SceneError(
+            "numerics.solver: \"kronecker\" preconditions the dG(1) slab of a monolithic run; "
+            f"got time.scheme = {t.scheme!r}, numerics.coupling = {n.coupling!r} (use \"lu\")"
         )
     for key in ("newton_rtol", "newton_atol", "newton_stol"):
         _within(f"numerics.{key}", getattr(n, key))
     _int_within("numerics.newton_max_it", n.newton_max_it)
     _within("numerics.pressure_stabilisation", n.pressure_stabilisation)
-    if n.pressure_stabilisation > 0 and s.model not in ("porous-media", "auto"):
+    if n.pressure_stabilisation > 0 and not level.takes_darcy:
         raise SceneError(
-            "numerics.pressure_stabilisation: only the porous-media model has it (its P1-P1 "
-            f"displacement and solvent); model = {s.model!r} takes 0"
+            "numerics.pressure_stabilisation: only a level with a Darcy solvent has it (its "
+            f"P1-P1 displacement and solvent); model = {s.model!r} takes 0"
         )
     if level.finite_element:
         equal = s.numerics.coupling == "staggered"
@@ -691,9 +683,12 @@ def validate(s: Scene) -> Scene:
 
     _choice("mechanics.boundary", s.mechanics.boundary, ("free", "walls", "clamped"))
     _choice("mechanics.solvent", s.mechanics.solvent, SOLVENT_MODELS)
-    if s.mechanics.solvent == "darcy" and s.model not in DARCY_MODELS:
+    if s.mechanics.solvent == "darcy" and not level.takes_darcy:
+        from . import levels
+
+        darcy = [lv.name for lv in levels.by_cost(lambda lv: lv.takes_darcy)]
         raise SceneError(
-            f"mechanics.solvent: \"darcy\" is for model = {' or '.join(DARCY_MODELS)}, "
+            f"mechanics.solvent: \"darcy\" is for model = {' or '.join(darcy)}, "
             f"got model = {s.model!r} (no deforming gel)"
         )
     _within("mechanics.eigen_pressure", s.mechanics.eigen_pressure)
@@ -715,14 +710,10 @@ def validate(s: Scene) -> Scene:
         raise SceneError(
             f"discrete.coupling_passes: must be an integer from 1 to 1000, got {d.coupling_passes}"
         )
-    if s.model == "discrete-element" and g.dim == 1:
-        raise SceneError(
-            "geometry.dim: the discrete-element model needs dim = 2 or 3 (a lattice of particles), got 1"
-        )
     _int_within("output.every", s.output.every)
     _int_within("output.checkpoint_every", s.output.checkpoint_every)
     _within("output.checkpoint_seconds", s.output.checkpoint_seconds)
-    if s.model in SWELLING_MODELS:
+    if level.swelling_theory:
         from .theory.swelling import NoEquilibrium, check_equilibrium
 
         try:
@@ -730,10 +721,6 @@ def validate(s: Scene) -> Scene:
         except NoEquilibrium as err:
             raise SceneError(str(err)) from None
     return s
-
-
-# models whose reference state and result come from the swelling theory
-SWELLING_MODELS = ("statistical", "chemo-electro-mechanical", "discrete-element")
 
 
 def _bath_ions(species) -> None:

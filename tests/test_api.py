@@ -37,7 +37,7 @@ def test_no_files_without_out(tmp_path, monkeypatch):
 
 
 def test_sweep_reuses_mesh_and_forms_and_reaches_donnan(tmp_path, monkeypatch):
-    from gelfem.fem import runner
+    from gelfem.fem import workspace as runner
 
     over = {**COARSE, "time.end": 3000.0, "time.tolerance": 1e-2}
     first = gelfem.run(SCENE, overrides={**over, "bath.salt": 1.0})
@@ -94,7 +94,7 @@ def test_long_sweep_keeps_the_workspace_and_petsc_options_bounded():
     problem was dropped gives the same numbers."""
     from petsc4py import PETSc
 
-    from gelfem.fem import runner
+    from gelfem.fem import workspace as runner
 
     over = {**COARSE, "time.end": 0.01}
     bulks = [2.5e-4 * (1 + k / 20) for k in range(runner.KEEP_PROBLEMS + 4)]

@@ -79,8 +79,12 @@ def test_measured_errors_against_the_estimates():
     import numpy as np
     from mpi4py import MPI
 
-    from gelfem.fem import chemo_electric as ce
-    from gelfem.fem import mechanics, npp_forms, probes
+    from gelfem.fem import problem as ce
+
+    from gelfem.fem.solvers.build import equilibrium_solver
+    from gelfem.fem.blocks import network as mechanics
+    from gelfem.fem.forms import npp as npp_forms
+    from gelfem.fem.output import probes
     from gelfem.fem.mesh import load_mesh
     from gelfem.geometry.box import smallest_debye
     from gelfem.theory.swelling import Material, equilibrium_stretch
@@ -94,7 +98,7 @@ def test_measured_errors_against_the_estimates():
     p = ce.build(full, load_mesh(full))
     ce.set_bath(p, 1.0)
     ce.donnan_guess(p, 1.0, lam)
-    sol = ce.equilibrium_solver(p)
+    sol = equilibrium_solver(p)
     assert sol.solve().converged
     sol.destroy()
     dx, _, _ = npp_forms.measures(p.smesh.mesh, p.smesh.cell_tags, p.data, True, 1)

@@ -35,14 +35,15 @@ def scene_1d(**over):
 
 
 def equilibrium(scene, salt):
-    from gelfem.fem import chemo_electric as ce
+    from gelfem.fem import problem as ce
+    from gelfem.fem.solvers.build import equilibrium_solver
     from gelfem.fem.mesh import load_mesh
 
     sm = load_mesh(scene)
     p = ce.build(scene, sm)
     ce.set_bath(p, salt)
     ce.donnan_guess(p, salt)
-    sol = ce.equilibrium_solver(p)
+    sol = equilibrium_solver(p)
     res = sol.solve()
     sol.destroy()
     assert res.converged
@@ -50,7 +51,7 @@ def equilibrium(scene, salt):
 
 
 def node_values(p, point):
-    from gelfem.fem.probes import NodeProbe
+    from gelfem.fem.output.probes import NodeProbe
 
     pr = NodeProbe(p.W1, point)
     assert pr.distance < 1e-15
@@ -112,13 +113,14 @@ def test_multivalent_salt_in_formula_units_is_donnan(salt):
 
 def test_steady_state_after_dilution_unequal_diffusivities():
     """Transient with D_Na != D_Cl ends in the Donnan state of the new bath."""
-    from gelfem.fem import chemo_electric as ce
+    from gelfem.fem import problem as ce
+    from gelfem.fem.stepping.march import march
 
     s = scene_1d(species=[{"name": "Na", "z": 1, "D": 1.33e-9}, {"name": "Cl", "z": -1, "D": 2.03e-9}])
     p = equilibrium(s, 2.0)
     ce.set_bath(p, 1.0)
-    ce.replace_bath(p, 2.0, 1.0)
-    for st in ce.march(p, 2e6, 1e-2, 2e5, 5e-3, 300):
+    ce.exchange_bath(p, 2.0, 1.0)
+    for st in march(p, 2e6, 1e-2, 2e5, 5e-3, 300):
         pass
     c, y = node_values(p, [0.0])
     ref = donnan_state((1, -1), (1.0, 1.0), 2.0)
@@ -128,19 +130,20 @@ def test_steady_state_after_dilution_unequal_diffusivities():
 
 
 def test_closed_domain_conserves_ions_and_charge():
-    from gelfem.fem import chemo_electric as ce
-    from gelfem.fem import probes
+    from gelfem.fem import problem as ce
+    from gelfem.fem.stepping.march import march
+    from gelfem.fem.output import probes
     from gelfem.fem.mesh import load_mesh
 
     s = scene_1d()
     sm = load_mesh(s)
     p = ce.build(s, sm, closed=True)
     ce.donnan_guess(p, 2.0)
-    ce.replace_bath(p, 2.0, 1.0)  # far from equilibrium: ions must move
+    ce.exchange_bath(p, 2.0, 1.0)  # far from equilibrium: ions must move
     forms = probes.gel_forms(p)
     before = probes.totals(p, forms)
     gel_before = probes.gel_average(p, forms)
-    for st in ce.march(p, 50.0, 1e-3, 10.0, 2e-3, 200):
+    for st in march(p, 50.0, 1e-3, 10.0, 2e-3, 200):
         pass
     after = probes.totals(p, forms)
     gel_after = probes.gel_average(p, forms)
@@ -161,8 +164,10 @@ def _slab_series(D, a, t, terms=200):
 def test_electroneutral_transient_matches_series():
     """Equal D, well-mixed bath: gel-mean Cl- follows plain diffusion into a slab with the
     Donnan value on its face (the fixed charge makes grad(psi) vanish in the gel)."""
-    from gelfem.fem import chemo_electric as ce
-    from gelfem.fem import probes
+    from gelfem.fem import problem as ce
+    from gelfem.fem.solvers.build import equilibrium_solver
+    from gelfem.fem.stepping.march import march
+    from gelfem.fem.output import probes
     from gelfem.fem.mesh import load_mesh
 
     s = scene_1d()
@@ -171,15 +176,15 @@ def test_electroneutral_transient_matches_series():
     forms = probes.gel_forms(p)
     ce.set_bath(p, 2.0)
     ce.donnan_guess(p, 2.0)
-    sol = ce.equilibrium_solver(p)
+    sol = equilibrium_solver(p)
     assert sol.solve().converged
     sol.destroy()
     c0 = donnan_state((1, -1), (2.0, 2.0), 2.0).c_gel[1]
     c1 = donnan_state((1, -1), (1.0, 1.0), 2.0).c_gel[1]
     ce.set_bath(p, 1.0)
-    ce.replace_bath(p, 2.0, 1.0)
+    ce.exchange_bath(p, 2.0, 1.0)
     worst = 0.0
-    for st in ce.march(p, 400.0, 1e-3, 10.0, 1e-3, 400):
+    for st in march(p, 400.0, 1e-3, 10.0, 1e-3, 400):
         if st.t < 5.0:
             continue
         mean = probes.gel_average(p, forms)[1]

@@ -52,42 +52,52 @@ def scene(model, dim=1, species=None, bath=0.015, **over):
     return scn.parse(d)
 
 
+def gel_only(s):
+    """The gel-only problem of a scene, in its Donnan reference state (the initial bath)."""
+    from gelfem.fem import problem as ce
+    from gelfem.fem.mesh import load_mesh
+
+    p = ce.build(s, load_mesh(s))
+    ce.donnan_guess(p, s.bath.salt_initial)
+    return p
+
+
 def electroneutral_history(s, end, tol, dt_max, dt0=1e-3):
-    from gelfem.fem import electroneutral as en
-    from gelfem.fem import probes
-    from gelfem.fem.gel_mesh import load_gel_mesh
-    from gelfem.fem.gel_output import centre_values
-    from gelfem.fem.gel_runner import GelIntegrals
+    from gelfem.fem import problem as ce
+    from gelfem.fem.output import probes
+    from gelfem.fem.stepping.march import march
 
     s = scn.validate(dataclasses.replace(s, model="electroneutral"))
-    p = en.build(s, load_gel_mesh(s))
-    en.reference_state(p)
-    en.set_bath(p, s.bath.salt)
-    integ = GelIntegrals(p)
-    centre = probes.NodeProbe(p.W1, np.zeros(s.geometry.dim))
+    p = gel_only(s)
+    ce.exchange_bath(p, s.bath.salt_initial, s.bath.salt)
+    forms = probes.gel_forms(p)
+    centre = probes.FieldProbe(p, np.zeros(s.geometry.dim))
     rows = []
-    for st in en.march(p, end, dt0, dt_max, tol, 2000):
-        rows.append([st.t, *integ.means(), *centre_values(p, centre)[0]])
+    for st in march(p, end, dt0, dt_max, tol, 2000):
+        c = np.exp(p.log_concentrations(centre.values())) * p.scales.concentration
+        rows.append([st.t, *probes.gel_average(p, forms), *c])
     return np.array(rows)
 
 
 def chemo_electric_history(s, end, tol, dt_max, mixing, dt0=1e-3):
-    from gelfem.fem import chemo_electric as ce
-    from gelfem.fem import probes
+    from gelfem.fem import problem as ce
+    from gelfem.fem.solvers.build import equilibrium_solver
+    from gelfem.fem.stepping.march import march
+    from gelfem.fem.output import probes
     from gelfem.fem.mesh import load_mesh
 
     p = ce.build(s, load_mesh(s), bath_mixing=mixing)
     ce.set_bath(p, s.bath.salt_initial)
     ce.donnan_guess(p, s.bath.salt_initial)
-    sol = ce.equilibrium_solver(p)
+    sol = equilibrium_solver(p)
     assert sol.solve().converged
     sol.destroy()
     forms = probes.gel_forms(p)
     centre = probes.NodeProbe(p.W1, np.zeros(s.geometry.dim))
     ce.set_bath(p, s.bath.salt)
-    ce.replace_bath(p, s.bath.salt_initial, s.bath.salt)
+    ce.exchange_bath(p, s.bath.salt_initial, s.bath.salt)
     rows = []
-    for st in ce.march(p, end, dt0, dt_max, tol, 2000):
+    for st in march(p, end, dt0, dt_max, tol, 2000):
         rows.append(
             [
                 st.t,
@@ -154,19 +164,18 @@ def test_gel_mean_follows_the_slab_diffusion_series():
 
 
 def test_steady_state_is_donnan_for_a_two_one_salt_everywhere():
-    from gelfem.fem import electroneutral as en
-    from gelfem.fem.gel_mesh import load_gel_mesh
+    from gelfem.fem import problem as ce
+    from gelfem.fem.stepping.march import march
     from gelfem.theory.donnan import bath_concentrations
 
     s = scene("electroneutral", 2, TWO_ONE, geometry={"bulk_size": 5e-4})
-    p = en.build(s, load_gel_mesh(s))
-    en.reference_state(p)
-    en.set_bath(p, 1.0)
-    for st in en.march(p, 1e5, 1e-3, 2e4, 1e-2, 300):
+    p = gel_only(s)
+    ce.exchange_bath(p, 2.0, 1.0)
+    for st in march(p, 1e5, 1e-3, 2e4, 1e-2, 300):
         pass
     cb = bath_concentrations(s.species, 1.0)
     ref = donnan_state((2, -1), cb, 2.0)
-    c = np.exp(en.log_concentrations(p, p.w1.x.array.reshape(-1, p.nf))) * p.scales.concentration
+    c = np.exp(p.log_concentrations(p.values())) * p.scales.concentration
     assert np.abs(c / np.array(ref.c_gel) - 1).max() < 1e-9
     assert st.t == pytest.approx(1e5)
 

@@ -11,7 +11,7 @@ GEO_1D = {"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "half", "growth
 
 
 def _problem(model, reuse=True):
-    from gelfem.fem import chemo_electric as ce
+    from gelfem.fem import problem as ce
     from gelfem.fem.mesh import load_mesh
 
     s = scn.parse(
@@ -30,11 +30,11 @@ def _problem(model, reuse=True):
 
 
 def _equilibrium(model, reuse):
-    from gelfem.fem import chemo_electric as ce
-    from gelfem.fem.runner import _solve_equilibrium
+    from gelfem.fem.solvers.build import equilibrium_solver
+    from gelfem.fem.driver import _solve_equilibrium
 
     s, p = _problem(model, reuse)
-    eq = ce.equilibrium_solver(p)
+    eq = equilibrium_solver(p)
     res = _solve_equilibrium(eq, p, s)
     eq.destroy()
     return res, p.w1.x.array.copy()
@@ -54,12 +54,12 @@ def test_modified_newton_equilibrium_takes_one_jacobian_and_equals_full_newton(m
 
 
 def test_failed_modified_newton_falls_back_to_full_newton_from_the_donnan_start():
-    from gelfem.fem import chemo_electric as ce
-    from gelfem.fem.newton import NewtonResult
-    from gelfem.fem.runner import _solve_equilibrium
+    from gelfem.fem.solvers.build import equilibrium_solver
+    from gelfem.fem.solvers.newton import NewtonResult
+    from gelfem.fem.driver import _solve_equilibrium
 
     s, p = _problem("chemo-electric")
-    eq = ce.equilibrium_solver(p)
+    eq = equilibrium_solver(p)
     calls = []
 
     class Flaky:

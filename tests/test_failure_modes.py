@@ -8,11 +8,11 @@ from gelfem.theory import donnan_state
 
 
 def _disturbed(**over):
-    from gelfem.fem import chemo_electric as ce
+    from gelfem.fem import problem as ce
 
     p = equilibrium(scene_1d(**over), 2.0)
     ce.set_bath(p, 1.0)
-    ce.replace_bath(p, 2.0, 1.0)  # the double layer is out of balance: charge must relax
+    ce.exchange_bath(p, 2.0, 1.0)  # the double layer is out of balance: charge must relax
     return p
 
 
@@ -21,8 +21,8 @@ def _disturbed(**over):
 def test_staggered_diverges_above_charge_relaxation_time(factor, diverges, variable):
     """Measured: stable up to ~2 tau, diverging from ~10 tau (log: overflow and a failed
     solve within 2 steps at 1e3 tau; concentration: space charge oscillating 40-400x)."""
-    from gelfem.fem import chemo_electric as ce
-    from gelfem.fem.staggered import charge_relaxation_time, max_space_charge, staggered_run
+    from gelfem.fem.stepping.march import march
+    from gelfem.fem.stepping.staggered import charge_relaxation_time, max_space_charge, staggered_run
 
     p = _disturbed(numerics={"variable": variable})
     tau = charge_relaxation_time(p)
@@ -32,7 +32,7 @@ def test_staggered_diverges_above_charge_relaxation_time(factor, diverges, varia
     assert blew_up == diverges, hist
     # the monolithic slab converges at the same step
     q = _disturbed(numerics={"variable": variable})
-    results = list(ce.march(q, 12 * factor * tau, factor * tau, factor * tau, 1.0, 12, fixed_dt=True))
+    results = list(march(q, 12 * factor * tau, factor * tau, factor * tau, 1.0, 12, fixed_dt=True))
     assert len(results) == 12 and np.isfinite(max_space_charge(q))
     assert max_space_charge(q) < 10 * rho0
 
@@ -41,7 +41,7 @@ def test_coarse_mesh_concentration_variable_wrong_log_exact():
     """A 2D mesh ~1e4 Debye lengths coarse at the interface: the concentration variable misses
     the Donnan plateau (measured 1.4e-4 relative), the log variable is exact at equilibrium
     (the Boltzmann factors are nodal), and both runs are warned about."""
-    from gelfem.fem.runner import resolution_warning
+    from gelfem.fem.driver import resolution_warning
 
     coarse = {
         "dim": 2,

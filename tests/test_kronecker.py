@@ -16,8 +16,8 @@ def test_radau_time_matrix_has_the_complex_pair_of_radau_iia():
     the conservative time term's derivative A_t[i, k] = d_i1 d_k1 - w_k l_i'(tau_k).
     W^-1 A_t is the inverse of Radau IIA(3)'s Butcher matrix [[5/12, -1/12], [3/4, 1/4]],
     eigenvalues 2 +- i sqrt 2; the PC's real form V R V^-1 reproduces it."""
-    from gelfem.fem.dg_time import slab
-    from gelfem.fem.slab_kronecker import time_transform
+    from gelfem.fem.stepping.dg_time import slab
+    from gelfem.fem.solvers.kronecker import time_transform
 
     w = np.array([0.75, 0.25])
     dl = np.array([-1.5, 1.5])  # l_i' (constant)
@@ -63,8 +63,8 @@ def _exact_slab_operator():
     index sets: (dense J, matrix, PC context)."""
     from petsc4py import PETSc
 
-    from gelfem.fem.dg_time import slab
-    from gelfem.fem.slab_kronecker import KroneckerPC
+    from gelfem.fem.stepping.dg_time import slab
+    from gelfem.fem.solvers.kronecker import KroneckerPC
 
     J, n, nf = _exact_kronecker_slab()
     N = J.shape[0]
@@ -117,8 +117,8 @@ def test_spatial_lu_reads_the_solver_options(override):
     overrides it; GMRES converges in PRESB's few iterations still."""
     from petsc4py import PETSc
 
-    from gelfem.fem.newton import DEFAULTS_KRONECKER
-    from gelfem.fem.slab_kronecker import BLR_OPTIONS
+    from gelfem.fem.solvers.newton import DEFAULTS_KRONECKER
+    from gelfem.fem.solvers.kronecker import BLR_OPTIONS
 
     J, A, ctx = _exact_slab_operator()
     N = J.shape[0]
@@ -166,7 +166,8 @@ def test_block_low_rank_factors_for_the_chemo_electric_level(model, petsc, cntl7
     from petsc4py import PETSc
 
     from gelfem import scene as scn
-    from gelfem.fem import chemo_electric as ce
+    from gelfem.fem import problem as ce
+    from gelfem.fem.solvers.build import slab_solver_kept
     from gelfem.fem.mesh import load_mesh
 
     db = PETSc.Options()
@@ -174,7 +175,7 @@ def test_block_low_rank_factors_for_the_chemo_electric_level(model, petsc, cntl7
         d = scene_dict(model, solver)
         d["numerics"]["petsc"] = petsc
         s = scn.parse(d)
-        newton, _, _ = ce.slab_solver_kept(ce.build(s, load_mesh(s)))
+        newton, _, _ = slab_solver_kept(ce.build(s, load_mesh(s)))
         low_rank = solver == "kronecker" and cntl7 is not None
         assert db.hasName(newton.prefix + "mat_mumps_icntl_35") == low_rank
         if low_rank:

@@ -63,7 +63,7 @@ def _unit_mesh(n):
 
 
 def _sources_factory(prob, steady):
-    from gelfem.fem.dg_time import slab
+    from gelfem.fem.stepping.dg_time import slab
 
     L = prob.scales.length
     ell2 = prob.data.ell2
@@ -101,13 +101,14 @@ def _set_exact(prob, t, steady):
 
 
 def _solve(n, degree, scheme, steps, T, steady):
-    from gelfem.fem import chemo_electric as ce
+    from gelfem.fem import problem as ce
+    from gelfem.fem.stepping.march import march
 
     s = _scene(degree, scheme)
     prob = ce.build(s, _unit_mesh(n))
     _set_exact(prob, 0.0, steady)
     dt = T / steps * prob.scales.time
-    for st in ce.march(
+    for st in march(
         prob,
         T * prob.scales.time,
         dt,

@@ -39,24 +39,42 @@ def scene(dim, **over):
     return scn.parse(d)
 
 
-def build(s, **kw):
-    from gelfem.fem import electroneutral as en
-    from gelfem.fem.gel_mesh import load_gel_mesh
+def build(s, carry_ions=True):
+    """The porous medium's problem in its reference state (``carry_ions = False``: the level
+    composed with a solvent that does not carry the ions)."""
+    from gelfem import levels
+    from gelfem.fem import problem as ce
+    from gelfem.fem.blocks.solvent import DarcySolvent
+    from gelfem.fem.mesh import load_mesh
 
-    p = en.build(s, load_gel_mesh(s), porous=True, **kw)
-    en.reference_state(p)
+    level = levels.get("porous-media")
+    if not carry_ions:
+        level = dataclasses.replace(level, blocks=level.blocks[:-1] + (DarcySolvent(carry_ions=False),))
+    p = ce.build(s, load_mesh(s), level=level)
+    ce.donnan_guess(p, s.bath.salt_initial)
     return p
+
+
+def start(p, salt=None):
+    """t = 0: the bath exchanged (to ``salt``; default the scene's), the load switched."""
+    from gelfem.fem import problem as ce
+
+    ce.exchange_bath(p, p.scene.bath.salt_initial, p.scene.bath.salt if salt is None else salt)
+
+
+def march(p, *args):
+    from gelfem.fem.stepping.march import march as march_
+
+    return march_(p, *args)
 
 
 def volume_ratio(p):
     from mpi4py import MPI
 
-    from gelfem.fem import electroneutral as en
-    from gelfem.fem import porous_media as pm
-    from gelfem.fem import probes
+    from gelfem.fem.blocks.network import gel_forms
+    from gelfem.fem.output import probes
 
-    dx, _, _ = en.measures(p)
-    f = pm.gel_forms(p, dx)
+    f = gel_forms(p, p.measures().dx)
     return lambda: (
         probes.integrate(f["volume"], MPI.COMM_WORLD) / probes.integrate(f["volume0"], MPI.COMM_WORLD)
     )
@@ -64,22 +82,20 @@ def volume_ratio(p):
 
 @pytest.mark.parametrize("dim,boundary", [(1, "free"), (2, "free"), (2, "walls"), (3, "free")])
 def test_steady_state_is_the_statistical_swelling(dim, boundary):
-    from gelfem.fem import electroneutral as en
-    from gelfem.fem.probes import NodeProbe
+    from gelfem.fem.output.probes import FieldProbe
 
     s = scene(dim, gel={"permeability": 1e-12}, mechanics={"boundary": boundary}, time={"tolerance": 1e-2})
     p = build(s)
-    en.set_bath(p, 1.0)
+    start(p, 1.0)
     ratio = volume_ratio(p)
-    for st in en.march(p, 1e7, 1e-3, 1e6, 1e-2, 400):
+    for st in march(p, 1e7, 1e-3, 1e6, 1e-2, 400):
         pass
     assert st.t == pytest.approx(1e7)
     free = dim - 1 if boundary == "walls" else dim  # walls hold x (and the plane strain z)
     Q, _ = ref.swelling("NaCl", 2.0, 1.0, 2.0, dim=free)  # hand-written balance, not gelfem's
     assert Q > 1.04
     assert ratio() == pytest.approx(Q, rel=1e-11)  # issue target 1e-4; measured <= 6e-13
-    v = NodeProbe(p.W1, np.zeros(dim)).values(p.w1, p.nf)
-    c = np.exp(en.log_concentrations(p, v[None, :])[0]) * p.scales.concentration
+    c = np.exp(p.log_concentrations(FieldProbe(p, np.zeros(dim)).values())) * p.scales.concentration
     assert c == pytest.approx(donnan_state((1, -1), (1.0, 1.0), 2.0 / Q).c_gel, rel=1e-9)
 
 
@@ -131,9 +147,7 @@ def test_consolidation_follows_terzaghi():
     osmotic pressure steps by 0.1 % at t = 0 (couple_ions = false). Settlement fraction
     against U(T) = 1 - sum 8/((2m+1)^2 pi^2) exp(-(2m+1)^2 pi^2 T/4), T = c_v t/H^2,
     c_v = k M with M = W''(1) of the energy above."""
-    from gelfem.fem import electroneutral as en
-    from gelfem.fem import porous_media as pm
-    from gelfem.fem.probes import NodeProbe
+    from gelfem.fem.output.probes import FieldProbe
 
     H, k = TERZAGHI_H, TERZAGHI_K
     s, pi0, pe, dW, M = terzaghi_layer(100)
@@ -141,11 +155,10 @@ def test_consolidation_follows_terzaghi():
     tau = H**2 / (k * M)
     settlement = (brentq(lambda x: dW(x) - pe, 0.99, 1.01, xtol=1e-16) - 1) * H
     p = build(s)
-    pm.switch_load(p)
-    top = NodeProbe(p.W1, [H])
+    start(p)
+    top = FieldProbe(p, [H])
     rows = [
-        (st.t, top.values(p.w1, p.nf)[p.index["d0"]] * p.data.length)
-        for st in en.march(p, 3 * tau, 1e-5 * tau, tau, 1e-3, 2000)
+        (st.t, top.values()["d"][0] * p.data.length) for st in march(p, 3 * tau, 1e-5 * tau, tau, 1e-3, 2000)
     ]
     t, d = np.array(rows).T
     for T in (0.1, 0.5, 1.0, 2.0):
@@ -193,9 +206,12 @@ def test_large_permeability_reproduces_the_quasi_static_history():
     chemo-electro-mechanical level, V/V0(t) is that level's (1D, its bath well mixed). With the
     ions carried by the inflowing solvent (the porous-media level as run) the gel takes up
     more ions and swells further: measured 3 % more at the peak."""
-    from gelfem.fem import chemo_electric as ce
-    from gelfem.fem import electroneutral as en
-    from gelfem.fem import mechanics, npp_forms, probes
+    from gelfem.fem import problem as ce
+    from gelfem.fem.solvers.build import equilibrium_solver
+    from gelfem.fem.stepping.march import march
+    from gelfem.fem.blocks import network as mechanics
+    from gelfem.fem.forms import npp as npp_forms
+    from gelfem.fem.output import probes
     from gelfem.fem.mesh import load_mesh
     from gelfem.geometry.box import smallest_debye
     from mpi4py import MPI
@@ -218,27 +234,27 @@ def test_large_permeability_reproduces_the_quasi_static_history():
     c = ce.build(s, load_mesh(s), bath_mixing=1e4)
     ce.set_bath(c, 2.0)
     ce.donnan_guess(c, 2.0)
-    sol = ce.equilibrium_solver(c)
+    sol = equilibrium_solver(c)
     assert sol.solve().converged
     sol.destroy()
     dx, _, _ = npp_forms.measures(c.smesh.mesh, c.smesh.cell_tags, c.data, True, 1)
     f = mechanics.gel_forms(c, dx)
     V0 = probes.integrate(f["volume0"], MPI.COMM_WORLD)
     ce.set_bath(c, 1.0)
-    ce.replace_bath(c, 2.0, 1.0)
+    ce.exchange_bath(c, 2.0, 1.0)
     a = np.array(
         [
             (st.t, probes.integrate(f["volume"], MPI.COMM_WORLD) / V0)
-            for st in ce.march(c, 300.0, 1e-3, 50.0, 2e-4, 2000)
+            for st in march(c, 300.0, 1e-3, 50.0, 2e-4, 2000)
         ]
     )
     s2 = scn.validate(dataclasses.replace(s, model="porous-media"))
     histories = {}
     for carry in (False, True):
         p = build(s2, carry_ions=carry)
-        en.set_bath(p, 1.0)
+        start(p, 1.0)
         ratio = volume_ratio(p)
-        histories[carry] = np.array([(st.t, ratio()) for st in en.march(p, 300.0, 1e-3, 50.0, 2e-4, 2000)])
+        histories[carry] = np.array([(st.t, ratio()) for st in march(p, 300.0, 1e-3, 50.0, 2e-4, 2000)])
     assert a[:, 1].max() > 1.15  # the quasi-static jump
     for carry, limit in ((False, 1e-3), (True, None)):
         b = histories[carry]
@@ -313,8 +329,6 @@ def test_sphere_relaxes_at_the_tanaka_fillmore_rate(tmp_path):
     G/M = alpha^2/(4 - 4 alpha cot alpha) (Tanaka-Fillmore with a shear modulus). M and G are
     the incremental moduli of the prestressed reference, from the energy written above:
     M = W''(uniaxial), G = d^2 W/d gamma^2 (simple shear; the pore-pressure term drops out)."""
-    from gelfem.fem import electroneutral as en
-    from gelfem.fem import porous_media as pm
     from gelfem.theory.swelling import free_stress
 
     a, k = 0.0025, 1e-14
@@ -348,9 +362,9 @@ def test_sphere_relaxes_at_the_tanaka_fillmore_rate(tmp_path):
     rate = alpha**2 * k * M / a**2
     lam = brentq(lambda x: free_stress(x, 3, mat, l0) - pe, 0.99, 1.01, xtol=1e-16)
     p = build(s)
-    pm.switch_load(p)
+    start(p)
     ratio = volume_ratio(p)
-    rows = [(st.t, ratio()) for st in en.march(p, 5 / rate, 1e-4 / rate, 0.5 / rate, 1e-3, 1000)]
+    rows = [(st.t, ratio()) for st in march(p, 5 / rate, 1e-4 / rate, 0.5 / rate, 1e-3, 1000)]
     t, q = np.array(rows).T
     remaining = 1 - (q - 1) / (lam**3 - 1)
     assert abs(remaining[-1]) < 0.01  # it reaches the statistical ratio
@@ -368,18 +382,15 @@ def test_pressure_stabilisation_removes_the_early_oscillation(c):
     monotonically from the drained top. P1-P1 without stabilisation oscillates node to node
     (measured: m from -0.39 to -1.79 load); with c = 1/4 (Aguilar et al.'s value) it is monotone
     and within the bounds (measured: to 4e-9 of the load)."""
-    from gelfem.fem import electroneutral as en
-    from gelfem.fem import porous_media as pm
-
     H, k = TERZAGHI_H, TERZAGHI_K
     s, pi0, pe, _, M = terzaghi_layer(50, numerics={"pressure_stabilisation": c})
     dt = 1e-6 * H**2 / (k * M)
     p = build(s)
-    pm.switch_load(p)
-    for _ in en.march(p, dt, dt, dt, 1e-3, 3):
+    start(p)
+    for _ in march(p, dt, dt, dt, 1e-3, 3):
         pass
-    x = p.W1.tabulate_dof_coordinates()[:, 0]
-    m = p.w1.x.array.reshape(-1, p.nf)[np.argsort(x), p.index["m"]] * p.mech.p_ref / (pe - pi0)
+    x = p.one.coordinates("m")[:, 0]
+    m = p.one.values(p.w1, "m")[np.argsort(x)] * p.mech.p_ref / (pe - pi0)
     assert m[-1] == 0.0  # drained top
     inside = m.min() >= -1 - 1e-8 and bool(np.all(np.diff(m) >= -1e-8))
     assert inside == (c > 0), m
@@ -388,15 +399,13 @@ def test_pressure_stabilisation_removes_the_early_oscillation(c):
 def test_pressure_stabilisation_keeps_the_statistical_steady_state():
     """The stabilisation acts on d_t Grad m only: the steady state is the theory's still
     (measured to 1.4e-13)."""
-    from gelfem.fem import electroneutral as en
-
     s = scene(
         1, gel={"permeability": 1e-12}, time={"tolerance": 1e-2}, numerics={"pressure_stabilisation": 0.25}
     )
     p = build(s)
-    en.set_bath(p, 1.0)
+    start(p, 1.0)
     ratio = volume_ratio(p)
-    for st in en.march(p, 1e7, 1e-3, 1e6, 1e-2, 400):
+    for st in march(p, 1e7, 1e-3, 1e6, 1e-2, 400):
         pass
     Q, _ = ref.swelling("NaCl", 2.0, 1.0, 2.0, dim=1)  # hand-written balance, not gelfem's
     assert ratio() == pytest.approx(Q, rel=1e-12)
@@ -418,7 +427,7 @@ def test_constrained_modulus_and_stabilisation_time_are_the_closed_forms(dim, h_
     the stabilisation's time c h_max^2 / (k M) with h_max the cell diameter of the uniform
     mesh (1D: the cell, 2D: a square's diagonal). Reached 4.9e-9 (the code's central
     difference of step 1e-4)."""
-    from gelfem.fem import porous_media as pm
+    from gelfem.fem.blocks import solvent as pm
 
     c, k = 0.25, 1e-14
     s = scene(dim, gel={"permeability": k}, numerics={"pressure_stabilisation": c})

@@ -11,7 +11,7 @@ from scipy.interpolate import PchipInterpolator
 
 from conftest import run_cli, scene_toml
 from gelfem import scene as scn
-from gelfem.fem.dg_time import extrapolation, next_length, slab
+from gelfem.fem.stepping.dg_time import extrapolation, next_length, slab
 from test_solvent import run_scene, scene_dict
 
 RADAU = {0: [1.0], 1: [1.0 / 3.0, 1.0], 2: [(4 - math.sqrt(6)) / 10, (4 + math.sqrt(6)) / 10, 1.0]}
@@ -147,12 +147,12 @@ def test_history_jacobians_are_each_slabs_factorisations(tmp_path, monkeypatch, 
     from petsc4py import PETSc
 
     from gelfem import levels
-    from gelfem.fem import gel_output, output
+    from gelfem.fem.output import files as output
 
     PETSc.Log.begin()
     event = PETSc.Log.Event("MatLUFactorNum")
     counts = []
-    for cls in (output.HistoryFile, gel_output.History):
+    for cls in (output.HistoryFile,):
         original = cls.add
 
         def add(self, row, _original=original):

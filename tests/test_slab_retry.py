@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import pytest
 
-from gelfem.fem.newton import NewtonResult
-from gelfem.fem.slab_retry import MAX_STALE, Rules, SolverFailure, solve_slab
+from gelfem.fem.solvers.newton import NewtonResult
+from gelfem.fem.stepping.slab_retry import MAX_STALE, Rules, SolverFailure, solve_slab
 
 
 class Scripted:

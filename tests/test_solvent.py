@@ -85,14 +85,15 @@ def test_paper_gel_swells_monotonically_at_the_solvents_pace(paper_1d):
 
 def _cem(d, level=None, bath_mixing=1.0, closed=False):
     """A chemo-electro-mechanical problem of the scene dict d, equilibrated at its initial bath."""
-    from gelfem.fem import chemo_electric as ce
+    from gelfem.fem import problem as ce
+    from gelfem.fem.solvers.build import equilibrium_solver
     from gelfem.fem.mesh import load_mesh
 
     s = scn.parse(d)
     p = ce.build(s, load_mesh(s), bath_mixing=bath_mixing, closed=closed, level=level)
     ce.set_bath(p, s.bath.salt_initial)
     ce.donnan_guess(p, s.bath.salt_initial)
-    sol = ce.equilibrium_solver(p)
+    sol = equilibrium_solver(p)
     assert sol.solve().converged
     sol.destroy()
     return p
@@ -101,7 +102,9 @@ def _cem(d, level=None, bath_mixing=1.0, closed=False):
 def _volume_ratio(p):
     from mpi4py import MPI
 
-    from gelfem.fem import mechanics, npp_forms, probes
+    from gelfem.fem.blocks import network as mechanics
+    from gelfem.fem.forms import npp as npp_forms
+    from gelfem.fem.output import probes
 
     dx, _, _ = npp_forms.measures(p.smesh.mesh, p.smesh.cell_tags, p.data, True, 1)
     f = mechanics.gel_forms(p, dx)
@@ -110,12 +113,13 @@ def _volume_ratio(p):
 
 
 def _history(p, end, dt_max, tol, salt=1.0):
-    from gelfem.fem import chemo_electric as ce
+    from gelfem.fem import problem as ce
+    from gelfem.fem.stepping.march import march
 
     ratio = _volume_ratio(p)
     ce.set_bath(p, salt)
-    ce.replace_bath(p, p.scene.bath.salt_initial, salt)
-    return np.array([(st.t, ratio()) for st in ce.march(p, end, 1e-3, dt_max, tol, 4000)])
+    ce.exchange_bath(p, p.scene.bath.salt_initial, salt)
+    return np.array([(st.t, ratio()) for st in march(p, end, 1e-3, dt_max, tol, 4000)])
 
 
 def _gap(a, b, t_min):
@@ -132,10 +136,11 @@ def test_large_permeability_reproduces_the_instant_history():
     k = 1e-10, tau ~ 1 s: from k ~ 1e-9 on the streaming potential of the inflow, ~200 RT/F in
     the first slab, stops Newton; see the README's known limits)."""
     from gelfem import levels
-    from gelfem.fem.blocks import IonTransport, NetworkMechanics, Poisson
-    from gelfem.fem.solvent import SolventFlow
+    from gelfem.fem.blocks.ions import IonTransport, Poisson
+    from gelfem.fem.blocks.network import BathMeshMotion, NetworkMechanics
+    from gelfem.fem.blocks.solvent import DarcySolvent
 
-    blocks = (IonTransport(), Poisson(), NetworkMechanics(), SolventFlow(carry_ions=False))
+    blocks = (IonTransport(), Poisson(), NetworkMechanics(), BathMeshMotion(), DarcySolvent(carry_ions=False))
     network = levels.Level("cem-ions-with-network", "gel+bath", blocks)
     d = scene_dict(gel={"permeability": 1e-5})
     a = _history(_cem(dict(d, mechanics={"solvent": "instant"})), 300.0, 50.0, 2e-4)
@@ -158,8 +163,8 @@ def test_consolidation_follows_terzaghi():
     1D gel (drained at its interface with the bath, impermeable and fixed on the symmetry
     plane) settles as U(T) = 1 - sum 8/((2m+1)^2 pi^2) exp(-(2m+1)^2 pi^2 T/4), T = c_v t/H^2,
     c_v = k M with M = W''(1) of the energy written in test_porous_media."""
-    from gelfem.fem import chemo_electric as ce
-    from gelfem.fem.probes import NodeProbe
+    from gelfem.fem.stepping.march import march
+    from gelfem.fem.output.probes import NodeProbe
 
     H, k = 0.0025, 1e-14
     pi0 = donnan_state((1, -1), (2.0, 2.0), 2.0).osmotic_pressure
@@ -186,7 +191,7 @@ def test_consolidation_follows_terzaghi():
     col = p.layout.offset("d")
     rows = [
         (st.t, top.values(p.w1, p.nf)[col] * p.data.length)
-        for st in ce.march(p, 3 * tau, 1e-5 * tau, tau, 1e-3, 2000)
+        for st in march(p, 3 * tau, 1e-5 * tau, tau, 1e-3, 2000)
     ]
     t, u = np.array(rows).T
     for T in (0.1, 0.5, 1.0, 2.0):
@@ -199,24 +204,24 @@ def test_porous_media_level_gives_the_same_swelling_history():
     """The paper's 1D gel at k = 1e-14: the Debye-resolved level (bath stirred, D x 1e4, as
     the gel-only level's surface values assume) against the electroneutral porous-media level.
     They differ by the double layer (Debye / gel ~ 3e-6) and the mesh."""
-    from gelfem.fem import electroneutral as en
-    from gelfem.fem import porous_media as pm
-    from gelfem.fem import probes
-    from gelfem.fem.gel_mesh import load_gel_mesh
+    from gelfem.fem import problem as ce
+    from gelfem.fem.blocks.network import gel_forms
+    from gelfem.fem.mesh import load_mesh
+    from gelfem.fem.output import probes
+    from gelfem.fem.stepping.march import march
     from mpi4py import MPI
 
     a = _history(_cem(scene_dict(), bath_mixing=1e4), 1e6, 2e5, 1e-3)
     s = scn.parse(dict(scene_dict(), model="porous-media", mechanics={}))
-    g = en.build(s, load_gel_mesh(s), porous=True)
-    en.reference_state(g)
-    en.set_bath(g, 1.0)
-    dx, _, _ = en.measures(g)
-    f = pm.gel_forms(g, dx)
+    g = ce.build(s, load_mesh(s))
+    ce.donnan_guess(g, s.bath.salt_initial)
+    ce.exchange_bath(g, 2.0, 1.0)
+    f = gel_forms(g, g.measures().dx)
     V0 = probes.integrate(f["volume0"], MPI.COMM_WORLD)
     b = np.array(
         [
             (st.t, probes.integrate(f["volume"], MPI.COMM_WORLD) / V0)
-            for st in en.march(g, 1e6, 1e-3, 2e5, 1e-3, 4000)
+            for st in march(g, 1e6, 1e-3, 2e5, 1e-3, 4000)
         ]
     )
     swell = a[-1, 1] - 1
@@ -234,13 +239,15 @@ def test_closed_domain_conserves_ions():
     from mpi4py import MPI
 
     from gelfem import compat
-    from gelfem.fem import chemo_electric as ce
-    from gelfem.fem import npp_forms, probes
+    from gelfem.fem import problem as ce
+    from gelfem.fem.stepping.march import march
+    from gelfem.fem.forms import npp as npp_forms
+    from gelfem.fem.output import probes
     from gelfem.geometry.box import GROUPS
 
     p = _cem(scene_dict(gel={"permeability": 1e-12}), closed=True)
     ce.set_bath(p, 1.0)  # the osmotic pressure's reference (no bath values on `outer`)
-    ce.replace_bath(p, 2.0, 1.0)
+    ce.exchange_bath(p, 2.0, 1.0)
     d = ufl.as_vector([p.w1[p.layout.offset("d")]])
     J = ufl.det(ufl.Identity(1) + p.data.length * ufl.grad(d))
     dx, dxl, _ = npp_forms.measures(p.smesh.mesh, p.smesh.cell_tags, p.data, True, 1)
@@ -253,7 +260,7 @@ def test_closed_domain_conserves_ions():
         return [probes.integrate(f, MPI.COMM_WORLD) for f in forms]
 
     before, gel_before = amounts(total), amounts(gel)
-    for st in ce.march(p, 2000.0, 1e-3, 200.0, 2e-3, 400):
+    for st in march(p, 2000.0, 1e-3, 200.0, 2e-3, 400):
         pass
     after, gel_after = amounts(total), amounts(gel)
     change = max(abs(x - y) / y for x, y in zip(after, before))

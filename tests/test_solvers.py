@@ -35,7 +35,7 @@ def scene_dict(model="chemo-electric", solver="lu", end=20.0, geo=GEO_1D, **over
 
 
 def run(d, out=None):
-    from gelfem.fem import runner
+    from gelfem.fem import driver as runner
 
     return runner.run(scn.parse(d), out)
 
@@ -177,7 +177,7 @@ def test_mumps_options_of_the_scene_reach_the_factorisation():
     from mpi4py import MPI
 
     from gelfem import compat
-    from gelfem.fem.newton import NewtonSolver
+    from gelfem.fem.solvers.newton import NewtonSolver
 
     m = mesh.create_unit_interval(MPI.COMM_WORLD, 16)
     V = compat.function_space(m, compat.element("Lagrange", compat.cell_name(m), 1))

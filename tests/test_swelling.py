@@ -41,13 +41,14 @@ def scene(dim, **over):
 
 
 def equilibrium(s, salt, stretch=1.0):
-    from gelfem.fem import chemo_electric as ce
+    from gelfem.fem import problem as ce
+    from gelfem.fem.solvers.build import equilibrium_solver
     from gelfem.fem.mesh import load_mesh
 
     p = ce.build(s, load_mesh(s))
     ce.set_bath(p, salt)
     ce.donnan_guess(p, salt, stretch)
-    sol = ce.equilibrium_solver(p)
+    sol = equilibrium_solver(p)
     res = sol.solve()
     sol.destroy()
     assert res.converged, res
@@ -57,7 +58,9 @@ def equilibrium(s, salt, stretch=1.0):
 def gel_integrals(p):
     from mpi4py import MPI
 
-    from gelfem.fem import mechanics, npp_forms, probes
+    from gelfem.fem.blocks import network as mechanics
+    from gelfem.fem.forms import npp as npp_forms
+    from gelfem.fem.output import probes
 
     dx, _, _ = npp_forms.measures(p.smesh.mesh, p.smesh.cell_tags, p.data, True, 1)
     f = mechanics.gel_forms(p, dx)
@@ -65,7 +68,7 @@ def gel_integrals(p):
 
 
 def centre(p):
-    from gelfem.fem.probes import NodeProbe
+    from gelfem.fem.output.probes import NodeProbe
 
     v = NodeProbe(p.W1, np.zeros(p.nd)).values(p.w1, p.nf)
     return np.exp(v[: p.ns]) * p.scales.concentration
@@ -148,8 +151,8 @@ def test_mechanics_block_converges_at_rate_two():
     from mpi4py import MPI
 
     from gelfem import compat
-    from gelfem.fem import mech_forms
-    from gelfem.fem.newton import NewtonSolver
+    from gelfem.fem.forms import mech as mech_forms
+    from gelfem.fem.solvers.newton import NewtonSolver
 
     mat = Material(1e4, 0.5, 0.02, 1.8e-5, 293.0)
     l0 = prestretch(mat, 2.0, BathIons((1, -1), (2.0, 2.0), (2.0, 2.0)))

@@ -11,7 +11,7 @@ import pytest
 import gelfem
 from gelfem import levels
 from gelfem import scene as scn
-from gelfem.fem.blocks import IonTransport
+from gelfem.fem.blocks.ions import IonTransport
 from gelfem.summary import FIXED_KEYS
 
 TOY = levels.Level(
@@ -68,8 +68,9 @@ def test_toy_level_is_registered_and_validated():
 def test_toy_level_diffuses_like_the_slab_series():
     """Well-mixed bath (diffusivity x 1e3 there): the gel mean follows plain diffusion into
     a slab whose faces hold the new bath value."""
-    from gelfem.fem import chemo_electric as ce
-    from gelfem.fem import probes
+    from gelfem.fem import problem as ce
+    from gelfem.fem.stepping.march import march
+    from gelfem.fem.output import probes
     from gelfem.fem.mesh import load_mesh
 
     s = toy_scene()
@@ -79,9 +80,9 @@ def test_toy_level_diffuses_like_the_slab_series():
     ce.set_bath(p, 2.0)
     ce.donnan_guess(p, 2.0)  # uncharged level: the bath value everywhere
     ce.set_bath(p, 1.0)
-    ce.replace_bath(p, 2.0, 1.0)
+    ce.exchange_bath(p, 2.0, 1.0)
     worst, seen = 0.0, 0
-    for st in ce.march(p, 400.0, 1e-3, 10.0, 1e-3, 400):
+    for st in march(p, 400.0, 1e-3, 10.0, 1e-3, 400):
         if st.t < 5.0:
             continue
         exact = 1.0 + (2.0 - 1.0) * _series(st.t)
@@ -92,17 +93,18 @@ def test_toy_level_diffuses_like_the_slab_series():
 
 
 def test_toy_level_conserves_in_a_closed_domain():
-    from gelfem.fem import chemo_electric as ce
-    from gelfem.fem import probes
+    from gelfem.fem import problem as ce
+    from gelfem.fem.stepping.march import march
+    from gelfem.fem.output import probes
     from gelfem.fem.mesh import load_mesh
 
     s = toy_scene()
     p = ce.build(s, load_mesh(s), closed=True)
     ce.donnan_guess(p, 2.0)
-    ce.replace_bath(p, 2.0, 1.0)
+    ce.exchange_bath(p, 2.0, 1.0)
     forms = probes.gel_forms(p)
     before, gel_before = probes.totals(p, forms)[0], probes.gel_average(p, forms)[0]
-    for _ in ce.march(p, 50.0, 1e-3, 10.0, 2e-3, 200):
+    for _ in march(p, 50.0, 1e-3, 10.0, 2e-3, 200):
         pass
     assert probes.totals(p, forms)[0] == pytest.approx(before, rel=1e-10)
     assert gel_before - probes.gel_average(p, forms)[0] > 0.05  # it did move

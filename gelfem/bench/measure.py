@@ -19,7 +19,6 @@ from pathlib import Path
 
 import numpy as np
 
-FIELD_MODELS = ("chemo-electric", "chemo-electro-mechanical")
 SHORT_RUN = 2.0  # s: runs shorter than this are timed as the best of 3
 
 
@@ -53,33 +52,14 @@ def quiet():
             os.close(fd)
 
 
-def runner(model: str):
-    """The run function of a model: the package's ``gelfem.run`` when it exists (one entry
-    for every level), else the model's own runner."""
-    import gelfem
-
-    if hasattr(gelfem, "run"):
-        return lambda scene, out: gelfem.run(scene, out)
-    if model in FIELD_MODELS:
-        from ..fem.runner import run
-
-        return run
-    if model == "discrete-element":
-        from ..de.runner import run as de_run
-
-        return lambda scene, out: de_run(scene, out, log=lambda *a: None)
-    from ..theory.statistical import run as stat_run
-
-    return stat_run
-
-
 def run_once(scene) -> tuple[float, History]:
     """Run a scene into a temporary directory; (wall time, its history)."""
     with tempfile.TemporaryDirectory(prefix="gelfem-bench-") as tmp:
-        run = runner(scene.model)
+        import gelfem
+
         with quiet():
             t0 = time.perf_counter()
-            summary = run(scene, Path(tmp))
+            summary = gelfem.run(scene, Path(tmp))
             wall = time.perf_counter() - t0
         return wall, read_history(Path(tmp) / "history.csv", scene, summary)
 

@@ -39,16 +39,17 @@ class Window:
 
 def disturbed(scene) -> Disturbed:
     """Mesh, problem and the equilibrium with the initial bath of a chemo-electric scene."""
-    from ..fem import chemo_electric as ce
+    from ..fem import problem as ce
+    from ..fem.driver import points
     from ..fem.mesh import load_mesh
-    from ..fem.probes import NodeProbe
-    from ..fem.runner import points
-    from ..fem.staggered import charge_relaxation_time
+    from ..fem.output.probes import NodeProbe
+    from ..fem.solvers.build import equilibrium_solver
+    from ..fem.stepping.staggered import charge_relaxation_time
 
     scene = scene.with_(numerics=TIGHT_NEWTON)
     prob = ce.build(scene, load_mesh(scene))
     ce.donnan_guess(prob, scene.bath.salt_initial)
-    eq = ce.equilibrium_solver(prob)
+    eq = equilibrium_solver(prob)
     res = eq.solve()
     eq.destroy()
     if not res.converged:
@@ -58,12 +59,11 @@ def disturbed(scene) -> Disturbed:
 
 
 def _restart(d: Disturbed) -> None:
-    from ..fem import chemo_electric as ce
+    from ..fem import problem as ce
 
     s = d.prob.scene
     d.prob.w1.x.array[:] = d.start
-    ce.set_bath(d.prob, s.bath.salt)
-    ce.replace_bath(d.prob, s.bath.salt_initial, s.bath.salt)
+    ce.exchange_bath(d.prob, s.bath.salt_initial, s.bath.salt)
 
 
 def values(d: Disturbed) -> dict:
@@ -83,8 +83,9 @@ def values(d: Disturbed) -> dict:
 
 def window(d: Disturbed, coupling: str, dt: float, steps: int) -> Window:
     """``steps`` steps of ``dt`` seconds from the bath exchange."""
-    from ..fem import chemo_electric as ce
-    from ..fem.staggered import max_space_charge, staggered_run
+    from ..fem import problem as ce
+    from ..fem.stepping.march import march
+    from ..fem.stepping.staggered import max_space_charge, staggered_run
 
     _restart(d)
     ok, n = True, 0
@@ -97,7 +98,7 @@ def window(d: Disturbed, coupling: str, dt: float, steps: int) -> Window:
                     ok = False
                     break
         else:
-            for st in ce.march(d.prob, steps * dt, dt, dt, 1.0, steps, fixed_dt=True):
+            for st in march(d.prob, steps * dt, dt, dt, 1.0, steps, fixed_dt=True):
                 n = st.slab
     except ce.SolverFailure:
         ok = False
@@ -110,10 +111,10 @@ def window(d: Disturbed, coupling: str, dt: float, steps: int) -> Window:
 def reference(d: Disturbed, t_end: float, tol: float = 1e-7) -> dict:
     """The state at t_end from adaptive monolithic slabs starting at tau/100 (the problem's
     own scheme; use dG2 for a reference)."""
-    from ..fem import chemo_electric as ce
+    from ..fem.stepping.march import march
 
     _restart(d)
     dt0 = min(d.tau / 100, t_end / 100)
-    for _ in ce.march(d.prob, t_end, dt0, t_end, tol, 10**5):
+    for _ in march(d.prob, t_end, dt0, t_end, tol, 10**5):
         pass
     return values(d)

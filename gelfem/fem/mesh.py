@@ -9,7 +9,7 @@ import numpy as np
 from mpi4py import MPI
 
 from .. import compat
-from ..geometry.box import mesh_spec, smallest_debye
+from ..geometry.box import GROUPS, mesh_spec, smallest_debye
 from ..geometry.build import gmsh_session
 
 if TYPE_CHECKING:
@@ -24,26 +24,55 @@ class SceneMesh:
     debye: float
     h_min: float
     cells: int
+    domain: str = "gel+bath"  # "gel+bath": the gel in its bath; "gel": the gel alone
 
     @property
     def h_min_over_debye(self) -> float:
         return self.h_min / self.debye
 
+    @property
+    def groups(self) -> dict:
+        """Physical group tags by name; ``outer`` bounds the domain (the bath's far side, or
+        the gel's surface on a gel-only domain), ``gel_surface`` is the gel's surface."""
+        surface = GROUPS["interface"] if self.domain == "gel+bath" else GROUPS["outer"]
+        return {**GROUPS, "gel_surface": surface}
 
-def load_mesh(scene: Scene, comm: MPI.Comm = MPI.COMM_WORLD) -> SceneMesh:
+
+def mesh_key(scene: Scene, domain: str):
+    """What identifies the mesh of a scene on a domain (the Python API caches by it)."""
+    from ..geometry.gel_only import gel_mesh_spec
+
+    g = scene.geometry
+    if g.mesh is not None:
+        return (domain, g.mesh)
+    return (domain, mesh_spec(scene) if domain == "gel+bath" else gel_mesh_spec(scene))
+
+
+def load_mesh(scene: Scene, comm: MPI.Comm = MPI.COMM_WORLD, domain: str | None = None) -> SceneMesh:
+    """The scene's mesh on ``domain`` (default: its level's): the gel in its bath (Debye
+    graded) or the gel alone (``geometry.gel_only``); or ``geometry.mesh`` (a .msh with the
+    groups of ``geometry.box.GROUPS``). Built by Gmsh on rank 0 and distributed."""
+    from ..geometry.box import build_gel_in_bath
+    from ..geometry.gel_only import build_gel_only, gel_mesh_spec
+
+    if domain is None:
+        from .. import levels
+
+        domain = levels.compose(scene).domain
     g = scene.geometry
     with gmsh_session() as gmsh:
         if comm.rank == 0:
             if g.mesh is not None:
                 gmsh.open(g.mesh)
-            else:
-                from ..geometry.box import build_gel_in_bath
-
+            elif domain == "gel+bath":
                 build_gel_in_bath(mesh_spec(scene), gmsh)
+            else:
+                build_gel_only(gel_mesh_spec(scene), gmsh)
         mesh, ct, ft = compat.model_to_mesh(gmsh.model, comm, 0, g.dim)
         if comm.rank == 0:
             gmsh.model.remove()
-    return SceneMesh(mesh, ct, ft, smallest_debye(scene), global_h_min(mesh), compat.num_cells_global(mesh))
+    cells = compat.num_cells_global(mesh)
+    return SceneMesh(mesh, ct, ft, smallest_debye(scene), global_h_min(mesh), cells, domain)
 
 
 def _vertex_distances(mesh) -> np.ndarray:

@@ -18,24 +18,44 @@ from pathlib import Path
 import numpy as np
 from mpi4py import MPI
 
-from .. import checkpoints as files
-from ..checkpoints import NAME, VERSION, Saved, Schedule, compare_scenes, scene_record  # noqa: F401
-from ..scene import SceneError
-from .outputs import Output
+from ... import checkpoints as files
+from ...checkpoints import NAME, VERSION, Saved, Schedule, compare_scenes, scene_record  # noqa: F401
+from ...scene import SceneError
+from .hooks import Output
 
 
 def _hook_key(i: int, hook, key: str) -> str:
     return f"hook{i}_{type(hook).__name__}__{key}"
 
 
+def _groups(layout) -> list[list]:
+    """The layout's fields grouped by element (fields of one element share their nodes)."""
+    groups: dict = {}
+    for f in layout.fields:
+        groups.setdefault((f.family, f.degree), []).append(f)
+    return list(groups.values())
+
+
+def _keys(k: int) -> tuple[str, str]:
+    return ("x", "w") if k == 0 else (f"x{k}", f"w{k}")
+
+
 def gather_nodes(prob, comm) -> dict | None:
-    """{"x": node coordinates, "w": values (nodes, nf)} of w1 from every rank, on rank 0
-    (None on the others). Collective."""
-    n_own = prob.W1.dofmap.index_map.size_local
-    x = np.ascontiguousarray(prob.W1.tabulate_dof_coordinates()[:n_own])
-    w = np.ascontiguousarray(prob.w1.x.array.reshape(-1, prob.nf)[:n_own])
-    xs, ws = comm.gather(x, root=0), comm.gather(w, root=0)
-    return {"x": np.concatenate(xs), "w": np.concatenate(ws)} if comm.rank == 0 else None
+    """{"x": node coordinates, "w": values (nodes, components)} of w1 from every rank, on
+    rank 0 (None on the others), one pair per element of the layout ("x1", "w1", ... for a
+    second element). Collective."""
+    out = {}
+    for k, group in enumerate(_groups(prob.layout)):
+        first = group[0].name
+        n_own = prob.one.owned_nodes(first)
+        x = np.ascontiguousarray(prob.one.coordinates(first)[:n_own])
+        cols = [prob.one.values(prob.w1, f.name, owned=True).reshape(n_own, -1) for f in group]
+        w = np.ascontiguousarray(np.column_stack(cols))
+        xs, ws = comm.gather(x, root=0), comm.gather(w, root=0)
+        if comm.rank == 0:
+            kx, kw = _keys(k)
+            out[kx], out[kw] = np.concatenate(xs), np.concatenate(ws)
+    return out if comm.rank == 0 else None
 
 
 def restore_nodes(prob, comm, arrays: dict, length: float) -> None:
@@ -43,16 +63,27 @@ def restore_nodes(prob, comm, arrays: dict, length: float) -> None:
     when the mesh or the fields differ (``length``: the mesh's scale, m)."""
     from scipy.spatial import cKDTree
 
-    x_all = prob.W1.tabulate_dof_coordinates()
-    dist, idx = cKDTree(arrays["x"]).query(x_all)
-    tol = 1e-9 * length
-    bad = comm.allreduce(int(np.sum(dist > tol)) if len(dist) else 0, op=MPI.SUM)
-    w = arrays["w"]
-    if bad or w.shape[1] != prob.nf or len(w) != prob.W1.dofmap.index_map.size_global:
-        raise SceneError(
-            "--resume: the checkpoint's mesh or fields do not match this scene's (geometry.mesh changed?)"
-        )
-    prob.w1.x.array.reshape(-1, prob.nf)[:] = w[idx]
+    mismatch = SceneError(
+        "--resume: the checkpoint's mesh or fields do not match this scene's (geometry.mesh changed?)"
+    )
+    for k, group in enumerate(_groups(prob.layout)):
+        kx, kw = _keys(k)
+        if kx not in arrays or kw not in arrays:
+            raise mismatch
+        first = group[0].name
+        x_all = prob.one.coordinates(first)
+        dist, idx = cKDTree(arrays[kx]).query(x_all)
+        bad = comm.allreduce(int(np.sum(dist > 1e-9 * length)) if len(dist) else 0, op=MPI.SUM)
+        w = arrays[kw]
+        n_global = comm.allreduce(prob.one.owned_nodes(first), op=MPI.SUM)
+        width = sum(f.components for f in group)
+        if bad or w.ndim != 2 or w.shape[1] != width or len(w) != n_global:
+            raise mismatch
+        col = 0
+        for f in group:
+            vals = w[idx, col : col + f.components]
+            prob.one.assign(prob.w1, f.name, vals if f.shape else vals[:, 0])
+            col += f.components
     prob.w1.x.scatter_forward()
 
 

@@ -21,8 +21,7 @@ from __future__ import annotations
 
 import ufl
 
-from .blocks import ion_fields
-from .npp_forms import _grad, concentration
+from ..forms.npp import _grad
 
 
 def potential_schur_forms(prob, Us, trial, test, m, weights=None, dt=None):
@@ -32,11 +31,10 @@ def potential_schur_forms(prob, Us, trial, test, m, weights=None, dt=None):
     ``weights``/``dt``: Radau weights and slab length (None for the steady problem)."""
     data = prob.data
     grad = _grad(data)
-    names = ion_fields(prob.scene)
     screened, conductive = 0, 0
     for j, U in enumerate(Us):
         pb = prob.pullback(U)
-        cs = [concentration(U[f], data.variable) for f in names]
+        cs = prob.concentrations(U)
         dphi, v = trial[j]["phi"], test[j]["phi"]
         stiff = ufl.inner(pb.flux(grad(dphi)), grad(v))
         screened += data.ell2 * stiff * m.dx

@@ -38,9 +38,10 @@ class AxisProfile:
     def add(self, t: float) -> None:
         """Sample the writer's nodal fields (call after ``writer.update()``)."""
         wr = self.writer
-        ux = wr.u.x.array.reshape(-1, wr.prob.nd)[self.idx, 0] if wr.prob.nd else 0.0 * self.X
-        cols = [self.X, self.X + ux, wr.c_fix.x.array[self.idx] if wr.prob.nd else 0.0 * self.X]
-        cols += [f.x.array[self.idx] for f in wr.funcs]
+        u, c_fix = wr.function("displacement [m]"), wr.function("c_A [mol/m^3]")
+        ux = u.x.array.reshape(-1, wr.prob.nd)[self.idx, 0] if u is not None else 0.0 * self.X
+        cols = [self.X, self.X + ux, c_fix.x.array[self.idx] if c_fix is not None else 0.0 * self.X]
+        cols += [wr.function(f"c_{n} [mol/m^3]").x.array[self.idx] for n in self.names]
         parts = self.comm.gather(np.column_stack(cols), root=0)
         if self.comm.rank != 0:
             return

@@ -16,10 +16,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from ..errors import RunFailure
+from ...errors import RunFailure
 
 if TYPE_CHECKING:
-    from .newton import NewtonResult, NewtonSolver
+    from ..solvers.newton import NewtonResult, NewtonSolver
 
 MAX_STALE = 12  # iterations on a kept Jacobian before it counts as too stale to keep
 

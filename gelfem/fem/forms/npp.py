@@ -69,7 +69,7 @@ def _grad(data: NPPData):
 
 def measures(mesh, cell_tags, data: NPPData, lumped: bool, degree: int):
     """(dx, dx for mass/charge terms), both scaled by L^-d, with gel cells tagged 1."""
-    from .. import compat
+    from ... import compat
 
     md = compat.lumped_metadata(compat.cell_name(mesh)) if (lumped and degree == 1) else {}
     # P1/P2 with smooth exp(u) coefficients: 2p is plenty (UFL's estimate for exp is far higher)

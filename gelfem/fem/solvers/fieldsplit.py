@@ -55,13 +55,14 @@ def split_components(layout, copies: int) -> dict[str, list[int]] | None:
     return {"eliminated": rest, "potential": phi}
 
 
-def multiplier_split(names: Sequence[str], copies: int) -> dict[str, list[int]] | None:
-    """{"potential": [...], "ions": [...]} over ``copies`` temporal copies of the one-copy field
-    ``names`` (all scalar); None unless every field is the potential or an ion's ``mu_``."""
-    nf = len(names)
+def multiplier_split(layout, copies: int) -> dict[str, list[int]] | None:
+    """{"potential": [...], "ions": [...]} over ``copies`` temporal copies of ``layout``;
+    None unless every field is the potential or an ion's electrochemical potential ``mu_``."""
+    nf = layout.size
+    names = layout.names
     if POTENTIAL not in names or any(n != POTENTIAL and not n.startswith("mu_") for n in names):
         return None
-    phi = [j * nf + names.index(POTENTIAL) for j in range(copies)]
+    phi = [j * nf + layout.offset(POTENTIAL) for j in range(copies)]
     return {"potential": phi, "ions": sorted(set(range(nf * copies)) - set(phi))}
 
 
@@ -126,7 +127,7 @@ def row_scale(space) -> PETSc.Vec:
     import ufl
     from dolfinx import fem
 
-    from .. import compat
+    from ... import compat
 
     u, v = ufl.TrialFunction(space), ufl.TestFunction(space)
     M = fem.petsc.assemble_matrix(compat.form(ufl.inner(u, v) * ufl.dx(domain=space.mesh)))
@@ -233,15 +234,16 @@ def schur_pair(mats, scale, comm) -> PETSc.Mat:
     return pmat
 
 
-def porous_split(names: Sequence[str], copies: int) -> dict[str, list[int]]:
+def porous_split(layout, copies: int) -> dict[str, list[int]]:
     """{"displacement": the d components, "chemistry": the potential, ions and solvent} over
-    ``copies`` temporal copies of the porous medium's one-copy field ``names``."""
-    nf = len(names)
-    d = [j * nf + i for j in range(copies) for i, n in enumerate(names) if n.startswith("d")]
+    ``copies`` temporal copies of ``layout``."""
+    nf = layout.size
+    d0 = layout.offset("d")
+    d = [j * nf + d0 + i for j in range(copies) for i in range(layout.components("d"))]
     return {"displacement": d, "chemistry": sorted(set(range(nf * copies)) - set(d))}
 
 
-def porous_options(names: Sequence[str], copies: int) -> dict:
+def porous_options(layout, copies: int) -> dict:
     """PETSc options (without prefix) of the porous medium's block preconditioner: FGMRES
     around a full Schur factorisation, the displacement by one BoomerAMG cycle (nodal
     coarsening), the chemistry's Schur complement by the fixed-stress matrix (the caller's
@@ -252,9 +254,9 @@ def porous_options(names: Sequence[str], copies: int) -> dict:
     BoomerAMG there fails on slabs far shorter than h^2 / (k M), where that block is a
     nonsymmetric (dG) mass matrix singular in the charge mode (measured: 555 iterations
     against GAMG's 22 at bulk 0.5 mm on 1-ms slabs)."""
-    nf = len(names)
-    chem = porous_split(names, copies)["chemistry"]
-    phi = [k for k, c in enumerate(chem) if names[c % nf] == POTENTIAL]
+    nf = layout.size
+    chem = porous_split(layout, copies)["chemistry"]
+    phi = [k for k, c in enumerate(chem) if c % nf == layout.offset(POTENTIAL)]
     rest = [k for k in range(len(chem)) if k not in phi]
     chem_pc = "fieldsplit_chemistry_"
     inner = f"{chem_pc}fieldsplit_1_"  # the ions and the solvent

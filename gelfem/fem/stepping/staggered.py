@@ -13,11 +13,10 @@ from dolfinx import fem
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from .. import compat
-from ..geometry.box import GROUPS
-from . import npp_forms
-from .chemo_electric import Problem as ChemoElectric
-from .newton import NewtonSolver
+from ... import compat
+from ..forms import npp as npp_forms
+from ..problem import Problem as ChemoElectric
+from ..solvers.newton import NewtonSolver
 
 
 def charge_relaxation_time(prob: ChemoElectric) -> float:
@@ -62,7 +61,7 @@ def march(
     at most max_slabs); a failed or non-finite step stops the run with SolverFailure.
     ``start = (t, dt, n)``: continue a checkpointed run after its step n (the state in w1;
     every step starts Newton afresh, so the continuation repeats the uninterrupted run)."""
-    from .chemo_electric import SlabResult, SolverFailure, min_concentration
+    from ..problem import SlabResult, SolverFailure, min_concentration
 
     steps = max(1, min(max_slabs, int(round(t_end / dt0))))
     first = 1 if start is None else start[2] + 1
@@ -107,7 +106,7 @@ def _steps(prob: ChemoElectric, dt: float, steps: int, first: int = 1):
         )
     r_c = scale * r_c
     fdim = mesh.topology.dim - 1
-    facets = prob.smesh.facet_tags.find(GROUPS["outer"])
+    facets = prob.smesh.facet_tags.find(prob.smesh.groups["outer"])
     bc_p = [fem.dirichletbc(PETSc.ScalarType(0.0), compat.locate_dofs_topological(Vp, fdim, facets), Vp)]
     subs = [compat.sub(Vc, a) for a in range(ns)]
     bc_c = [

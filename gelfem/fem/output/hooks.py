@@ -98,10 +98,8 @@ class RunContext:
         return self.memo[key]
 
     def at(self, where: str) -> dict:
-        """Nodal values (numpy, one per component) of the state w1 at a probe, by field."""
-        p = self.prob
-        v = self.probes[where].values(p.w1, p.nf)
-        return {name: p.layout.take(v, name) for name in p.layout.names}
+        """Nodal values (numpy) of the state w1 at a probe (``probes.FieldProbe``), by field."""
+        return self.probes[where].values()
 
     def column(self, name: str) -> np.ndarray:
         k = self.header.index(name)
@@ -119,12 +117,9 @@ class RunContext:
             print(*args, file=file, flush=True)
 
 
-def _concentrations(prob, values) -> np.ndarray:
-    return (np.exp(values) if prob.data.variable == "log" else values) * prob.scales.concentration
-
-
-class IonProbes(Output):
-    """Per species: gel mean and gel centre concentration (history), totals (summary)."""
+class GelIons(Output):
+    """Per species: gel mean (amount J c over the gel's current volume) and gel centre
+    concentration (history), totals over the domain (summary)."""
 
     order = 10
 
@@ -137,10 +132,10 @@ class IonProbes(Output):
         return [sp.name for sp in run.scene.species]
 
     def centre(self, run) -> list[float]:
-        from .blocks import ion_fields
-
+        prob = run.prob
         at = run.at("centre")
-        return [float(_concentrations(run.prob, at[f])) for f in ion_fields(run.scene)]
+        lnc = prob.log_concentrations({k: np.asarray(v) for k, v in at.items()})
+        return [float(c) for c in np.exp(lnc) * prob.scales.concentration]
 
     def columns(self, run):
         n = self.names(run)
@@ -194,6 +189,47 @@ class PotentialProbes(Output):
         }
 
 
+INTERFACE_NOTE = (
+    "estimated: Donnan potential of the surface state minus the Poisson-Boltzmann "
+    "first-integral correction (the double layer is not resolved at this level)"
+)
+
+
+class SurfacePotentials(PotentialProbes):
+    """An electroneutral level (potential relative to the bath, no double layer): the
+    centre's and the surface node's Donnan potentials, and the interface potential
+    estimated from the surface state by the Poisson-Boltzmann first integral."""
+
+    def summary(self, run):
+        from ...theory.donnan import bath_concentrations
+        from ...theory.poisson_boltzmann import interface_potential
+
+        s, prob = run.scene, run.prob
+        face = run.at("face")
+        lnc = prob.log_concentrations({k: np.asarray(v) for k, v in face.items()})
+        c_face = np.exp(lnc) * prob.scales.concentration
+        local_fixed = float(np.dot(prob.data.z, c_face))  # electroneutrality there: c_A0/J
+        cb = bath_concentrations(s.species, s.bath.salt)
+        _, y0 = interface_potential(prob.data.z, cb, max(local_fixed, 0.0))
+        return {
+            "donnan_potential": self._psi(run, "centre"),
+            "interface_potential": float(y0 * prob.scales.potential),
+            "interface_potential_estimated": True,
+            "interface_potential_note": INTERFACE_NOTE,
+            "surface_donnan_potential": self._psi(run, "face"),
+        }
+
+
+class Values(Output):
+    """Fixed summary values of a block (e.g. which variable its fields are)."""
+
+    def __init__(self, **values) -> None:
+        self.fixed = values
+
+    def summary(self, run):
+        return dict(self.fixed)
+
+
 class MinConcentration(Output):
     """Smallest nodal concentration of the last slab (history) and of the run (summary)."""
 
@@ -204,9 +240,9 @@ class MinConcentration(Output):
 
     def values(self, run):
         if run.last is None:
-            from . import chemo_electric as ce
+            from ..problem import min_concentration
 
-            return [ce.min_concentration(run.prob)]
+            return [min_concentration(run.prob)]
         return [run.last.min_concentration]
 
     def summary(self, run):
@@ -218,7 +254,7 @@ class History(Output):
     the rows in memory; the columns of every other hook, in their ``order``."""
 
     def start(self, run):
-        from .output import SLAB_COLUMNS, HistoryFile
+        from .files import SLAB_COLUMNS, HistoryFile
 
         self.providers = sorted((h for h in run.hooks if h is not self), key=lambda h: h.order)
         run.header = list(SLAB_COLUMNS)
@@ -255,7 +291,7 @@ class Fields(Output):
         self.write = write
 
     def start(self, run):
-        from .output import FieldWriter
+        from .files import FieldWriter
 
         path = run.path("fields.xdmf") if self.write else None
         self.last_written = None
@@ -315,8 +351,6 @@ def outputs_for(prob: Any, out: Path | None) -> list[Output]:
     """The hooks of a run: the blocks' quantities, then those chosen by ``[output]``."""
     o = prob.scene.output
     hooks = [h for b in prob.level.blocks for h in b.outputs(prob)]
-    if "ions" in prob.parts:
-        hooks.append(MinConcentration())
     hooks.append(History())
     if (o.xdmf and out is not None) or any(h.needs_fields for h in hooks):
         hooks.append(Fields(o.xdmf and out is not None))

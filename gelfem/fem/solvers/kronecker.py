@@ -33,7 +33,7 @@ from __future__ import annotations
 import numpy as np
 from petsc4py import PETSc
 
-from .dg_time import Slab
+from ..stepping.dg_time import Slab
 
 
 def time_transform(sl: Slab) -> dict:

@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import ufl
 
-from ..theory.swelling import gel_energy
-from .npp_forms import Pullback
+from ...theory.swelling import gel_energy
+from .npp import Pullback
 
 
 def deformation_gradient(d, length: float, dim: int):

@@ -24,7 +24,7 @@ import ufl
 from dolfinx import fem
 from petsc4py import PETSc
 
-from .. import compat
+from ... import compat
 from . import fieldsplit
 
 _COUNTER = itertools.count()

@@ -4,22 +4,20 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import compat
+from ... import compat
 
 
 def _gather_nodes(prob):
     """Owned node coordinates and [c_1..c_n (mol/m^3), psi (V) if the level has it] gathered
     on rank 0."""
-    comm = prob.smesh.mesh.comm
-    n_own = prob.W1.dofmap.index_map.size_local
-    x = compat.dof_coordinates(prob.W1)[:n_own]
-    arr = prob.w1.x.array.reshape(-1, prob.nf)[:n_own].copy()
+    comm = prob.comm
+    first = prob.transport_fields[0]
+    x = prob.one.coordinates(first)[: prob.one.owned_nodes(first)]
+    values = prob.values(owned=True)
     sc = prob.scales
-    c = arr[:, prob.species_columns]
-    c = np.exp(c) if prob.data.variable == "log" else c
-    cols = [c * sc.concentration]
+    cols = [np.exp(prob.log_concentrations(values)) * sc.concentration]
     if "phi" in prob.layout:
-        cols.append(prob.layout.take(arr, "phi")[:, None] * sc.potential)
+        cols.append(values["phi"][:, None] * sc.potential)
     vals = np.column_stack(cols)
     xs, vs = comm.gather(x, root=0), comm.gather(vals, root=0)
     if comm.rank != 0:

@@ -7,10 +7,10 @@ from __future__ import annotations
 import numpy as np
 from mpi4py import MPI
 
-from ..theory.donnan import donnan_state
-from ..theory.swelling import BathIons, Material, swelling_ratio
-from . import mechanics, probes
-from .outputs import Output
+from ...theory.donnan import donnan_state
+from ...theory.swelling import BathIons, Material, swelling_ratio
+from . import probes
+from .hooks import Output
 from .profiles import AxisProfile, figure7_png, pick_times
 
 
@@ -24,7 +24,9 @@ class Recorder(Output):
     def start(self, run):
         prob = run.prob
         self.prob, self.out, self.comm = prob, run.out, run.comm
-        self.forms = run.cached("gel_forms_mechanics", lambda: mechanics.gel_forms(prob, prob.measures().dx))
+        from ..blocks.network import gel_forms
+
+        self.forms = run.cached("gel_forms_mechanics", lambda: gel_forms(prob, prob.measures().dx))
         self.volume0 = self._integral("volume0")
         self.fixed0 = self._integral("fixed_charge0")
         self.axis = None
@@ -37,7 +39,8 @@ class Recorder(Output):
         return self._integral("volume") / self.volume0
 
     def fixed_charge_change(self) -> float:
-        return abs(self._integral("fixed_charge") - self.fixed0) / abs(self.fixed0)
+        """Relative change of the bound charge's moles (absolute for an uncharged gel)."""
+        return abs(self._integral("fixed_charge") - self.fixed0) / max(abs(self.fixed0), 1e-300)
 
     def values(self, run) -> list[float]:
         return [self.swelling_ratio(), self.fixed_charge_change()]
@@ -63,8 +66,7 @@ class Recorder(Output):
 
     def _displacement(self) -> np.ndarray:
         p = self.prob
-        n_own = p.W1.dofmap.index_map.size_local
-        return p.layout.take(p.w1.x.array.reshape(-1, p.nf)[:n_own], "d") * p.data.length
+        return p.one.values(p.w1, "d", owned=True).reshape(-1, p.nd) * p.data.length
 
     def _max_norm(self, d) -> float:
         local = float(np.linalg.norm(d, axis=1).max(initial=0.0))
@@ -75,7 +77,9 @@ class Recorder(Output):
         s = self.prob.scene
         mat = Material.from_scene(s)
         ions = BathIons.from_scene(s)
-        Q = swelling_ratio(mat, s.gel.fixed_charge, ions, dim=s.geometry.dim)
+        # gel faces held in x: it swells in the other directions only (not at all in 1D)
+        free = s.geometry.dim - (1 if s.mechanics.boundary in ("walls", "clamped") else 0)
+        Q = swelling_ratio(mat, s.gel.fixed_charge, ions, dim=free) if free else 1.0
         z, cb = ions.z, ions.final
         T = s.physics.temperature
         fixed = donnan_state(z, cb, s.gel.fixed_charge, temperature=T)
@@ -94,9 +98,13 @@ class Recorder(Output):
             arr = self.axis.snapshots[-1][1]
             centre = float(arr[np.argmin(np.abs(arr[:, 0])), 2])
         centre = self.comm.bcast(centre, root=0)
+        # monotone up to the slabs' time error: measured dips of 6.7e-7 of the swelling at
+        # tolerance 1e-3, 1.4e-5 at 1e-2 (1D paper gel)
+        slack = 0.1 * self.prob.scene.time.tolerance * max(float(np.abs(q - 1).max()), 1e-300)
         return {
             "swelling_ratio": float(q[-1]),
             "swelling_ratio_max": float(max(q)),
+            "swelling_monotone": bool(np.all(np.diff(q) >= -slack)),
             "fixed_charge_change": float(run.column("fixed_charge_change").max()),
             "max_displacement": self._max_norm(self._displacement()),
             "initial_max_displacement": self._max_norm(self.d0),
@@ -106,6 +114,7 @@ class Recorder(Output):
             "mechanics": {
                 "boundary": self.prob.scene.mechanics.boundary,
                 "couple_ions": self.prob.scene.mechanics.couple_ions,
+                "eigen_pressure": self.prob.scene.mechanics.eigen_pressure,
                 "prestretch": self.prob.mech.prestretch,
             },
         }
@@ -147,3 +156,28 @@ class Recorder(Output):
     def finish(self, run) -> None:
         if self.axis is not None:
             self.axis.close()
+
+
+class SolventSummary(Output):
+    """summary.json of a Darcy solvent: ``solvent`` ("darcy"), the permeability, whether
+    V/V0 rose monotonically, and the pressure stabilisation's time (``stabilisation_time``,
+    said once at the start)."""
+
+    order = 45
+
+    def start(self, run):
+        from ..blocks.solvent import stabilisation_time
+
+        self.t_stab = stabilisation_time(run.prob)
+        if self.t_stab > 0 and run.resumed is None:
+            run.say(
+                f"note: numerics.pressure_stabilisation = {run.scene.numerics.pressure_stabilisation:g} lets "
+                f"the solvent in as if {self.t_stab:.3g} s had passed (c h_max^2 / (k M)): the swelling "
+                "before a few times that is not accurate; refine the mesh or lower c to shorten it",
+            )
+
+    def summary(self, run):
+        s = run.prob.scene
+        out = {"solvent": "darcy", "permeability": s.gel.permeability, "stabilisation_time": self.t_stab}
+        out["mechanics_pore_pressure"] = "Pa, relative to the bath"
+        return out

@@ -1,0 +1,158 @@
+"""Blocks of the electroneutral levels: ion transport in electrochemical potentials and the
+potential as the multiplier of electroneutrality (no Poisson equation, no Debye layer).
+
+Variables per mobile species a: mu_a = ln c~_a + z_a phi (c~ = c/c_ref, phi = F psi/RT), so
+c_a = exp(mu_a - z_a phi) > 0 and the Nernst-Planck flux is -D_a c_a grad mu_a. The
+potential's row is electroneutrality node by node (lumped),
+    J sum_a z_a c_a + z_fix c_fix0 = 0          (J = 1 on a fixed domain),
+whose left side falls strictly with phi (derivative -J sum z^2 c): every node has one root.
+On the gel's surface mu_a is the bath's ln c~_a, so the nodal root there is the Donnan state
+of the bath and the local fixed charge (c_A0/J on a deforming gel); at equilibrium (mu
+uniform) every node is Donnan on any mesh. The forms are ``fem.forms.en``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..layout import Field
+from .base import Block
+
+
+def mu_fields(scene) -> tuple[str, ...]:
+    return tuple(f"mu_{sp.name}" for sp in scene.species)
+
+
+class ElectrochemicalTransport(Block):
+    """Nernst-Planck transport of every mobile species in its electrochemical potential
+    "mu_<name>" (needs the potential "phi" of ``Electroneutrality``); the bath's ln c~ on
+    `outer`."""
+
+    name = "electrochemical"
+    provides_concentrations = True
+
+    def fields(self, scene):
+        return tuple(Field(f) for f in mu_fields(scene))
+
+    def setup(self, scene, mesh, scales):
+        from dolfinx import fem
+        from petsc4py import PETSc
+
+        from ...theory.donnan import bath_concentrations
+
+        cb = bath_concentrations(scene.species, scene.bath.salt_initial)
+        return [fem.Constant(mesh, PETSc.ScalarType(math.log(c / scales.concentration))) for c in cb]
+
+    def concentrations(self, prob, U):
+        from ..forms.en import concentration
+
+        return [concentration(U[f], U["phi"], z) for f, z in zip(mu_fields(prob.scene), prob.data.z)]
+
+    def log_concentrations(self, prob, values):
+        phi = values["phi"]
+        return np.stack([values[f] - z * phi for f, z in zip(mu_fields(prob.scene), prob.data.z)], axis=-1)
+
+    def _flux(self, prob, U, V, a, f, m):
+        import ufl
+
+        L = prob.data.length
+        c = prob.concentrations(U)[a]
+        drive = prob.data.D[a] * c * L * ufl.grad(U[f])
+        return ufl.inner(prob.pullback(U).flux(drive), L * ufl.grad(V[f])) * m.dx
+
+    def steady(self, prob, U, V, m):
+        return sum(self._flux(prob, U, V, a, f, m) for a, f in enumerate(mu_fields(prob.scene)))
+
+    def slab(self, prob, Us, Vs, old, sl, dt, m, src):
+        from ..forms.npp import slab_mass
+
+        pbs = [prob.pullback(U) for U in Us]
+        cs = [prob.concentrations(U) for U in Us]
+        cs_old = prob.concentrations(old)
+        pb_old = prob.pullback(old)
+        r = 0
+        for a, f in enumerate(mu_fields(prob.scene)):
+            amounts = [pbs[j].amount(cs[j][a]) for j in range(sl.q + 1)]
+            for i in range(sl.q + 1):
+                r += slab_mass(i, amounts, pb_old.amount(cs_old[a]), sl) * Vs[i][f] * m.dxl
+                r += dt * sl.weights[i] * self._flux(prob, Us[i], Vs[i], a, f, m)
+        return r
+
+    def dirichlet(self, prob, space, copies):
+        from dolfinx import fem
+
+        bcs = []
+        for j in range(copies):
+            for f, mu in zip(mu_fields(prob.scene), prob.parts[self.name]):
+                sub = space.sub(f, j)
+                bcs.append(fem.dirichletbc(mu, prob.outer_dofs(sub), sub))
+        return bcs
+
+    def set_bath(self, prob, salt):
+        from ...theory.donnan import bath_concentrations
+
+        for mu, c in zip(prob.parts[self.name], bath_concentrations(prob.scene.species, salt)):
+            mu.value = math.log(c / prob.scales.concentration)
+
+    def initial(self, prob, start):
+        """Equilibrium: every electrochemical potential is the bath's, everywhere."""
+        for f, cb in zip(mu_fields(prob.scene), start.c_bath):
+            prob.one.assign(prob.w1, f, math.log(cb / prob.scales.concentration))
+
+    def jump(self, prob, start, old):
+        from mpi4py import MPI
+
+        d = np.abs(self.log_concentrations(prob, start) - self.log_concentrations(prob, old))
+        return prob.comm.allreduce(float(d.max(initial=0.0)), op=MPI.MAX)
+
+    def field_outputs(self, prob):
+        from ..output.files import concentration_fields
+
+        return concentration_fields(prob)
+
+    def outputs(self, prob):
+        from ..output.hooks import GelIons, MinConcentration, Values
+
+        return (GelIons(), MinConcentration(), Values(variable="electrochemical potential"))
+
+
+class Electroneutrality(Block):
+    """The potential "phi" as the multiplier of electroneutrality (lumped rows, every
+    temporal node); no boundary condition (the surface's Donnan jump follows from mu)."""
+
+    name = "electroneutrality"
+    sets_potential = True
+
+    def fields(self, scene):
+        return (Field("phi"),)
+
+    def validate(self, scene) -> None:
+        from ...scene import check_charged_species
+
+        check_charged_species(scene)
+
+    def _row(self, prob, U, V, m):
+        from ..forms.npp import charge
+
+        return charge(prob.concentrations(U), prob.fixed, prob.data, prob.pullback(U)) * V["phi"] * m.dxl
+
+    def steady(self, prob, U, V, m):
+        return self._row(prob, U, V, m)
+
+    def slab(self, prob, Us, Vs, old, sl, dt, m, src):
+        return sum(self._row(prob, Us[i], Vs[i], m) for i in range(sl.q + 1))
+
+    def initial(self, prob, start):
+        prob.one.assign(prob.w1, "phi", np.where(prob.inside("phi"), start.y, 0.0))
+
+    def field_outputs(self, prob):
+        from ..output.files import potential_fields
+
+        return potential_fields(prob)
+
+    def outputs(self, prob):
+        from ..output.hooks import SurfacePotentials
+
+        return (SurfacePotentials(),)

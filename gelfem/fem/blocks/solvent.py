@@ -1,0 +1,237 @@
+"""The solvent block: Darcy permeation of the gel by its solvent (TPM: incompressible network
+and solvent), on the gel alone (porous-media level) or on the gel in its bath (the
+chemo-electro-mechanical level with ``mechanics.solvent = "darcy"``).
+
+Field "m": the solvent's chemical potential relative to the bath's far field, per p_ref,
+    m = (mu_w + R T sum_a c_a,bath) / p_ref,       mu_w = p - R T sum_a c_a,
+so that the pore pressure is p~ = m + sum_a (c~_a - c~_a,bath) = m + pi~. In the gel
+(reference configuration, K = J C^-1, nondimensional, k~ = k p_ref / D_ref):
+    d_t J + Div( -k~ K Grad m ) = 0                  incompressible network and solvent
+    the ions also carried by the solvent: their flux gains -c_a k~ K Grad m
+    the balance: Div( P_net - (m + pi) J F^-T ) = 0  (``NetworkMechanics`` holds P_net - pi
+                                                      J F^-T; this block adds -m J F^-T)
+The bath's solvent is at rest, m = 0: on the gel's surface of a gel-only domain, on every
+node of a bath cell for a gel in its bath (the interface included: continuity of the
+solvent's chemical potential with the bath's). The steady state is m = 0: the statistical
+theory's equilibrium.
+
+``numerics.pressure_stabilisation = c`` adds d_t (c h^2 / M Grad m) . Grad q (Aguilar,
+Gaspar, Lisbona, Rodrigo 2008; M the drained constrained modulus): without it the P1-P1
+displacement / solvent pair is not inf-sup stable (the pressure oscillates on slabs far
+shorter than h^2 / (k M)). It vanishes at steady state; in a transient it lets the solvent
+enter as if a time c h^2 / (k M) had passed. A P2 displacement (``NetworkMechanics(degree=2)``)
+is the stable pair without it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..layout import Field
+from .base import BATH, GEL, Block
+
+
+@dataclass(frozen=True)
+class SolventData:
+    permeability: float  # k~ = k p_ref / D_ref
+    carry_ions: bool  # ions carried by the solvent (False: with the network, tests only)
+    displacement_scale: float  # nondimensional displacement of the statistical swelling
+    stabilisation: float  # c of the pressure stabilisation (0: none)
+
+
+def swelling_displacement(scene, length: float) -> float:
+    """|Q^(1/dim) - 1| times the gel's largest half-side, per ``length``: the scale the slab
+    control measures the displacement's jumps against (0 when there is no equilibrium or no
+    swelling, e.g. an eigen-pressure load without a salt change)."""
+    from ...theory.swelling import BathIons, Material, swelling_ratio
+
+    g = scene.geometry
+    try:
+        Q = swelling_ratio(
+            Material.from_scene(scene), scene.gel.fixed_charge, BathIons.from_scene(scene), dim=g.dim
+        )
+    except (ValueError, RuntimeError, ArithmeticError):
+        return 0.0
+    return abs(Q ** (1.0 / g.dim) - 1.0) * max(g.gel) / 2 / length if np.isfinite(Q) else 0.0
+
+
+class DarcySolvent(Block):
+    """Darcy flow of the solvent in the gel (field "m"); needs the displacement "d"."""
+
+    name = "solvent"
+    permeates = True
+
+    def __init__(self, carry_ions: bool = True) -> None:
+        self.carry_ions = carry_ions  # False only to compare with the instant solvent
+
+    def fields(self, scene):
+        return (Field("m"),)
+
+    def setup(self, scene, mesh, scales):
+        k = scene.gel.permeability * scales.pressure / scales.diffusivity
+        c = scene.numerics.pressure_stabilisation
+        return SolventData(k, self.carry_ions, swelling_displacement(scene, scales.length), c)
+
+    def _terms(self, prob, U, V, m) -> tuple:
+        """(transport: Darcy and ion convection, pore: the pore pressure in the balance) of
+        one temporal copy, integrated over the gel."""
+        import ufl
+
+        from ..forms import mech
+
+        sd, L = prob.parts[self.name], prob.data.length
+        gel = m.dx(GEL)
+        pb = prob.pullback(U)
+        grad_m = L * ufl.grad(U["m"])
+        transport = sd.permeability * ufl.inner(pb.flux(grad_m), L * ufl.grad(V["m"])) * gel
+        if sd.carry_ions:
+            for f, c in zip(prob.transport_fields, prob.concentrations(U)):
+                transport += sd.permeability * ufl.inner(pb.flux(c * grad_m), L * ufl.grad(V[f])) * gel
+        F = mech.deformation_gradient(U["d"], L, prob.nd)
+        pore = -U["m"] * pb.J * ufl.inner(ufl.inv(F).T, L * ufl.grad(V["d"])) * gel
+        return transport, pore
+
+    def steady(self, prob, U, V, m):
+        transport, pore = self._terms(prob, U, V, m)
+        return transport + pore
+
+    def slab(self, prob, Us, Vs, old, sl, dt, m, src):
+        from ..forms.npp import slab_mass
+
+        volumes = [prob.pullback(U).J for U in Us]
+        volume_old = prob.pullback(old).J
+        r = 0
+        for i in range(sl.q + 1):
+            transport, pore = self._terms(prob, Us[i], Vs[i], m)
+            r += slab_mass(i, volumes, volume_old, sl) * Vs[i]["m"] * m.dxl(GEL)
+            r += dt * sl.weights[i] * transport + pore  # the balance at every node
+        return r + self._stabilisation(prob, Us, Vs, old, sl, m)
+
+    def _stabilisation(self, prob, Us, Vs, old, sl, m):
+        """d_t (tau h^2 Grad m) . Grad q, tau = c / M (module docstring); 0 when c = 0."""
+        import ufl
+
+        from ..forms.npp import slab_mass
+
+        c = prob.parts[self.name].stabilisation
+        if c <= 0:
+            return 0
+        tau = c / constrained_modulus(prob)
+        h = ufl.CellDiameter(prob.smesh.mesh) / prob.data.length
+        L = prob.data.length
+        ms = [U["m"] for U in Us]
+        r = 0
+        for i in range(sl.q + 1):  # h is the reference mesh's: d_t commutes with h^2 Grad
+            mass = slab_mass(i, ms, old["m"], sl)
+            r += tau * h**2 * ufl.inner(L * ufl.grad(mass), L * ufl.grad(Vs[i]["m"])) * m.dx(GEL)
+        return r
+
+    def dirichlet(self, prob, space, copies):
+        """m = 0 where the bath's solvent is at rest: the gel's surface (gel alone) or every
+        node of a bath cell (gel in its bath)."""
+        from dolfinx import fem
+        from petsc4py import PETSc
+
+        from ... import compat
+
+        smesh = prob.smesh
+        tdim = smesh.mesh.topology.dim
+        if prob.level.domain == "gel":
+            dim, entities = tdim - 1, smesh.facet_tags.find(smesh.groups["outer"])
+        else:
+            smesh.mesh.topology.create_connectivity(tdim, tdim)  # dolfinx 0.9 asks for it (cells)
+            dim, entities = tdim, smesh.cell_tags.find(BATH)
+        bcs = []
+        for j in range(copies):
+            sub = space.sub("m", j)
+            dofs = compat.locate_dofs_topological(sub, dim, entities)
+            bcs.append(fem.dirichletbc(PETSc.ScalarType(0.0), dofs, sub))
+        return bcs
+
+    def initial(self, prob, start):
+        prob.one.assign(prob.w1, "m", 0.0)
+
+    def jump(self, prob, start, old):
+        """The displacement's jump relative to its largest value, at least the displacement of
+        the statistical swelling (early on, the displacement is only the surface's): with
+        permeation the swelling has its own pace."""
+        from mpi4py import MPI
+
+        comm = prob.comm
+        jd = comm.allreduce(float(np.abs(start["d"] - old["d"]).max(initial=0.0)), op=MPI.MAX)
+        size = comm.allreduce(float(np.abs(old["d"]).max(initial=0.0)), op=MPI.MAX)
+        size = max(size, prob.parts[self.name].displacement_scale)
+        return jd / max(size, jd, 1e-12)
+
+    def field_outputs(self, prob):
+        from ..output.files import solvent_fields
+
+        return solvent_fields(prob)
+
+    def outputs(self, prob):
+        from ..output.swelling import SolventSummary
+
+        return (SolventSummary(),)
+
+    def failure_hint(self, prob):
+        """Why Newton may fail from t = 0+ with a very permeable gel: the solvent's
+        consolidation coefficient k G far above the ions' D (measured on the paper's 1D gel in
+        its bath, D = 1e-7 m^2/s: runs up to k = 5e-10 m^4/(N s), k G / D = 50, fails at
+        1e-9, where slabs shrink to 4e-12 s by t = 1e-9 s)."""
+        scene = prob.scene
+        if prob.level.domain != "gel+bath":
+            return None
+        kg = scene.gel.permeability * scene.gel.shear_modulus
+        ratio = kg / max(sp.D for sp in scene.species)
+        if ratio < 50:
+            return None
+        return (
+            f"gel.permeability = {scene.gel.permeability:g} m^4/(N s) makes the solvent's "
+            f"consolidation coefficient k G = {kg:.2g} m^2/s, {ratio:.2g} times the fastest ion's D: "
+            "the solvent's flow at t = 0+ across the Debye-resolved interface carries the ions "
+            "faster than Newton follows. Such a gel takes up its solvent at once: the instant "
+            'solvent (mechanics.solvent = "instant") is this model\'s limit of large permeability'
+        )
+
+
+class InstantSolvent(Block):
+    """The null solvent: it follows the network at once (quasi-static; trapped ions swell the
+    gel at t = 0+), no field. Its summary says which solvent model ran."""
+
+    name = "solvent"
+
+    def outputs(self, prob):
+        from ..output.hooks import Values
+
+        return (Values(solvent="instant", permeability=None),)
+
+
+def constrained_modulus(prob) -> float:
+    """Drained constrained (uniaxial-strain) modulus M of the network + mixing energy at the
+    reference state, per p_ref: d^2 W / d eps^2 of F = diag(1 + eps, 1, 1), by central
+    differences of a complex-step first derivative (the paper's gel: 17.7 kPa)."""
+    from ...theory.swelling import gel_energy
+
+    md = prob.mech
+    h, d = 1e-30, 1e-4
+
+    def dW(e):
+        lc = 1.0 + e + 1j * h
+        return gel_energy(lc**2 + 2.0, lc, md.material, md.prestretch, log=np.log).imag / h
+
+    return (dW(d) - dW(-d)) / (2 * d) / md.p_ref
+
+
+def stabilisation_time(prob) -> float:
+    """Seconds c h_max^2 / (k M) (h_max the largest cell diameter, M in Pa): the stabilised
+    solvent enters as if about this much time had passed, so the swelling is not accurate
+    before a few of it; 0 without the stabilisation."""
+    from ..mesh import global_h_max
+
+    c = prob.scene.numerics.pressure_stabilisation
+    if c <= 0:
+        return 0.0
+    modulus = constrained_modulus(prob) * prob.mech.p_ref
+    return c * global_h_max(prob.smesh.mesh) ** 2 / (prob.scene.gel.permeability * modulus)

@@ -1,0 +1,343 @@
+"""One FE level on one mesh: the level's blocks laid out in one mixed space (``fem.layout``),
+their data, the state, and the residuals (the sums of the blocks' terms).
+
+Data flow: Scene -> Problem (scene untouched) -> solvers (``solvers.build``) -> the slab
+stepper (``stepping.march``) -> output hooks (``output.hooks``), driven by ``fem.driver``.
+Fields are found by name.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+import ufl
+from dolfinx import fem
+from mpi4py import MPI
+
+from .. import compat
+from ..theory.donnan import bath_concentrations, donnan_state
+from ..units import VACUUM_PERMITTIVITY, Scales
+from .blocks.base import GEL
+from .forms import npp
+from .layout import FieldSpace, Layout
+from .stepping.dg_time import scheme_degree, slab
+from .stepping.slab_retry import SolverFailure as SolverFailure  # noqa: F401 (ce.SolverFailure)
+
+if TYPE_CHECKING:
+    from ..levels import Level
+    from ..scene import Scene
+    from .mesh import SceneMesh
+
+
+def scales_of(scene: Scene) -> Scales:
+    p = scene.physics
+    return Scales(
+        length=min(scene.geometry.gel) / 2,
+        concentration=scene.bath.salt_initial,
+        diffusivity=max(sp.D for sp in scene.species),
+        temperature=p.temperature,
+        permittivity=p.relative_permittivity * p.permittivity_scaling * VACUUM_PERMITTIVITY,
+    )
+
+
+@dataclass
+class SlabResult:
+    t: float  # s, slab end
+    dt: float  # s
+    iterations: int
+    linear_solves: int
+    retries: int
+    min_concentration: float  # mol/m^3, smallest nodal concentration at the slab end
+    slab: int
+    next_dt: float = 0.0  # s, the length the next slab will try (checkpoints)
+    krylov: tuple = ()  # Krylov iterations per Newton step (every attempt of the slab)
+
+    @classmethod
+    def accepted(cls, t: float, done, c_min: float, n: int, next_dt: float) -> SlabResult:
+        """The slab ending at t, solved as ``done`` (``slab_retry.Solved``) says."""
+        its, lin, krylov = done.result.iterations, done.linear_solves, done.krylov
+        return cls(t, done.step, its, lin, done.retries, c_min, n, next_dt, krylov)
+
+
+@dataclass(frozen=True)
+class Measures:
+    dx: object  # gradient terms (quadrature degree 2p)
+    dxl: object  # mass and charge terms (vertex quadrature when lumped)
+    scale: float  # L^-d: the nondimensional measure
+
+
+@dataclass(frozen=True)
+class Start:
+    """The flat start of the equilibrium solve, handed to every block's ``initial``."""
+
+    c_bath: tuple  # mol/m^3 per species
+    c_gel: tuple  # mol/m^3 per species (Donnan when the level is charged)
+    y: float  # Donnan potential (RT/F), 0 without a potential
+    stretch: float  # homogeneous stretch of the gel (deforming levels)
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One FE level on one mesh: spaces, functions and the blocks' data. The record itself
+    is never rebound (the Functions hold the state); the scene is never changed."""
+
+    scene: object
+    level: object  # gelfem.levels.Level (composed for the scene)
+    smesh: object
+    scales: Scales
+    data: npp.NPPData
+    layout: Layout  # named fields of one copy
+    one: FieldSpace  # one copy (the steady problem, the slab-start state)
+    slabs: FieldSpace  # q + 1 copies (a dG(q) slab)
+    w: object  # slab unknown
+    w1: object  # steady / slab-start state (one copy)
+    fixed: object  # DG0 nondimensional fixed charge
+    D_field: object  # DG0 diffusivity multiplier (bath mixing)
+    q: int
+    closed: bool = False  # no bath values on `outer` (conservation tests)
+    parts: dict = field(default_factory=dict)  # block name -> what its setup returned
+
+    @property
+    def W1(self):
+        return self.one.V
+
+    @property
+    def W(self):
+        return self.slabs.V
+
+    @property
+    def comm(self):
+        return self.smesh.mesh.comm
+
+    @property
+    def ns(self) -> int:
+        return len(self.data.z)
+
+    @property
+    def nf(self) -> int:
+        return self.layout.size
+
+    @property
+    def nd(self) -> int:
+        return self.layout.components("d") if "d" in self.layout else 0
+
+    @property
+    def mech(self):
+        return self.parts.get("mechanics")
+
+    @property
+    def bc_values(self) -> list:
+        return self.parts["ions"]
+
+    @property
+    def transport(self):
+        """The block that says what the concentrations are (its fields are the species')."""
+        return next(b for b in self.level.blocks if b.provides_concentrations)
+
+    @property
+    def transport_fields(self) -> tuple[str, ...]:
+        return tuple(f.name for f in self.transport.fields(self.scene))
+
+    @property
+    def species_columns(self) -> list[int]:
+        """Positions of the transport fields in one copy (blocked layouts only)."""
+        return [self.layout.offset(f) for f in self.transport_fields]
+
+    @property
+    def slab_dofs(self) -> int:
+        return self.slabs.global_size
+
+    def space_of(self, w) -> FieldSpace:
+        """The FieldSpace a Function lives on (one copy or the slab)."""
+        return self.one if w is self.w1 or w.function_space == self.W1 else self.slabs
+
+    def split(self, w, copy: int = 0) -> dict:
+        """Field name -> UFL component(s) of temporal copy ``copy`` of a Function."""
+        return self.space_of(w).split(w, copy)
+
+    def pullback(self, U: dict) -> npp.Pullback:
+        """Pull-back of the transport terms (identity without a displacement field); made
+        once per split copy (kept in ``U["pullback"]``), so that every block's terms share
+        one J and J C^-1 in the form."""
+        if "d" not in U:
+            return npp.FIXED
+        if "pullback" not in U:
+            from .forms import mech
+
+            F = mech.deformation_gradient(U["d"], self.data.length, self.nd)
+            U["pullback"] = mech.pullback(F)
+        return U["pullback"]
+
+    def concentrations(self, U: dict) -> list:
+        """UFL concentrations of every species in the copy ``U`` (the transport block's)."""
+        if "concentrations" not in U:
+            U["concentrations"] = self.transport.concentrations(self, U)
+        return U["concentrations"]
+
+    def values(self, w=None, copy: int = 0, owned: bool = False) -> dict:
+        """Nodal values {field: array} of one copy of ``w`` (default: the state w1)."""
+        w = self.w1 if w is None else w
+        space = self.space_of(w)
+        return {n: space.values(w, n, copy, owned) for n in self.layout.names}
+
+    def log_concentrations(self, values: dict) -> np.ndarray:
+        return self.transport.log_concentrations(self, values)
+
+    def inside(self, name: str) -> np.ndarray:
+        """Nodes of field ``name`` (rows of ``one.dofs``) inside the closed gel box."""
+        x = self.one.coordinates(name)
+        half = np.array(self.scene.geometry.gel) / 2
+        tol = 1e-9 * half.min()
+        return np.all(np.abs(x[:, : len(half)]) <= half + tol, axis=1)
+
+    def outer_dofs(self, sub) -> np.ndarray:
+        fdim = self.smesh.mesh.topology.dim - 1
+        return compat.locate_dofs_topological(
+            sub, fdim, self.smesh.facet_tags.find(self.smesh.groups["outer"])
+        )
+
+    def measures(self) -> Measures:
+        n = self.scene.numerics
+        return Measures(*npp.measures(self.smesh.mesh, self.smesh.cell_tags, self.data, n.lumped, n.degree))
+
+
+def _dg0(mesh, cell_tags, gel_value: float, other_value: float):
+    V0 = compat.function_space(mesh, compat.element("DG", compat.cell_name(mesh), 0))
+    f = fem.Function(V0)
+    f.x.array[:] = other_value
+    f.x.array[cell_tags.find(GEL)] = gel_value
+    f.x.scatter_forward()
+    return f
+
+
+def build(
+    scene: Scene, smesh: SceneMesh, bath_mixing: float = 1.0, closed: bool = False, level: Level | None = None
+) -> Problem:
+    """Spaces, fixed charge and the blocks' data of the scene's level on a loaded mesh
+    (``level``: a level of one's own instead of the scene's, composed for the scene)."""
+    from .. import levels
+
+    level = levels.compose(scene) if level is None else level.composed(scene)
+    sc = scales_of(scene)
+    mesh = smesh.mesh
+    data = npp.NPPData(
+        z=tuple(sp.z for sp in scene.species),
+        D=tuple(sp.D / sc.diffusivity for sp in scene.species),
+        ell2=sc.ell2,
+        length=sc.length,
+        dim=scene.geometry.dim,
+        variable=scene.numerics.variable,
+    )
+    q = scheme_degree(scene.time.scheme)
+    deg = scene.numerics.degree
+    layout = Layout(tuple(f.resolved(deg) for b in level.blocks for f in b.fields(scene)))
+    one, slabs = FieldSpace(mesh, layout, 1), FieldSpace(mesh, layout, q + 1)
+    fixed = _dg0(mesh, smesh.cell_tags, scene.gel.fixed_charge / sc.concentration, 0.0)
+    D_field = _dg0(mesh, smesh.cell_tags, 1.0, bath_mixing)
+    parts = {b.name: b.setup(scene, mesh, sc) for b in level.blocks}
+    w, w1 = fem.Function(slabs.V), fem.Function(one.V)
+    return Problem(scene, level, smesh, sc, data, layout, one, slabs, w, w1, fixed, D_field, q, closed, parts)
+
+
+def dirichlet(prob: Problem, space: FieldSpace, copies: int) -> list:
+    """Every block's Dirichlet conditions, for every temporal copy."""
+    return [bc for b in prob.level.blocks for bc in b.dirichlet(prob, space, copies)]
+
+
+def set_bath(prob: Problem, salt: float) -> None:
+    for b in prob.level.blocks:
+        b.set_bath(prob, salt)
+
+
+def exchange_bath(prob: Problem, salt_old: float, salt_new: float) -> None:
+    """t = 0: the new bath's boundary values, then every block's exchange."""
+    set_bath(prob, salt_new)
+    for b in prob.level.blocks:
+        b.exchange(prob, salt_old, salt_new)
+
+
+def donnan_guess(prob: Problem, salt: float, stretch: float = 1.0) -> None:
+    """Piecewise start state into w1, written by every block: on a charged level the Donnan
+    state (of the fixed charge diluted by a homogeneous ``stretch`` of the gel on a
+    deforming level), otherwise the bath's concentrations everywhere."""
+    cb = bath_concentrations(prob.scene.species, salt)
+    if any(b.sets_potential for b in prob.level.blocks):
+        ca = prob.scene.gel.fixed_charge / stretch ** max(prob.nd, 0)
+        st = donnan_state(prob.data.z, cb, ca, temperature=prob.scene.physics.temperature)
+        start = Start(cb, st.c_gel, st.y, stretch)
+    else:
+        start = Start(cb, cb, 0.0, stretch)
+    for b in prob.level.blocks:
+        b.initial(prob, start)
+    prob.w1.x.scatter_forward()
+
+
+def steady_residual(prob: Problem) -> ufl.Form:
+    m = prob.measures()
+    U = prob.one.split(prob.w1)
+    V = prob.one.split(ufl.TestFunction(prob.W1))
+    return m.scale * sum(b.steady(prob, U, V, m) for b in prob.level.blocks)
+
+
+def slab_residual(prob: Problem, dt_const: fem.Constant, sources: Callable | None = None) -> ufl.Form:
+    m = prob.measures()
+    q = prob.q
+    Us = [prob.slabs.split(prob.w, j) for j in range(q + 1)]
+    v = ufl.TestFunction(prob.W)
+    Vs = [prob.slabs.split(v, j) for j in range(q + 1)]
+    old = prob.one.split(prob.w1)
+    sl = slab(q)
+    return m.scale * sum(b.slab(prob, Us, Vs, old, sl, dt_const, m, sources) for b in prob.level.blocks)
+
+
+def spread_start(prob: Problem) -> None:
+    """Every temporal copy of the slab unknown := slab-start state (Newton's first guess)."""
+    for j in range(prob.q + 1):
+        prob.slabs.copy_values(prob.w1, 0, j, target=prob.w, src_space=prob.one)
+    prob.w.x.scatter_forward()
+
+
+def predict(prob: Problem, sl, last: np.ndarray, ratio: float) -> None:
+    """Every temporal copy of the slab unknown := the last slab's polynomial (``last``: its
+    local array, ghosts included) continued to this slab's nodes; ``ratio`` = this length
+    / last."""
+    from .stepping.dg_time import extrapolation
+
+    E = extrapolation(sl, ratio)
+    n, S = prob.q + 1, prob.slabs
+    for name in prob.layout.names:
+        old = [last[S.dofs(name, i)] for i in range(n)]
+        for j in range(n):
+            S.assign(prob.w, name, sum(E[j, i] * old[i] for i in range(n)), j)
+    prob.w.x.scatter_forward()
+
+
+def take_end(prob: Problem) -> None:
+    prob.one.copy_values(prob.w, prob.q, 0, target=prob.w1, src_space=prob.slabs)
+    prob.w1.x.scatter_forward()
+
+
+def min_concentration(prob: Problem) -> float:
+    lnc = prob.log_concentrations(prob.values(owned=True))
+    local = float(np.exp(lnc).min()) if lnc.size else np.inf
+    return prob.comm.allreduce(local, op=MPI.MIN) * prob.scales.concentration
+
+
+def slab_start_values(prob: Problem, sl) -> dict:
+    """U(t_{n-1}^+) of the solved slab (owned nodes), {field: array}."""
+    S = prob.slabs
+    return {
+        n: sum(sl.start_values[j] * S.values(prob.w, n, j, owned=True) for j in range(prob.q + 1))
+        for n in prob.layout.names
+    }
+
+
+def slab_jump(prob: Problem, sl) -> float:
+    """The largest of the blocks' jump indicators |U(t_{n-1}^+) - U(t_{n-1}^-)| (each block
+    measures its own fields: ion variables, the displacement relative to its size): a local
+    error indicator of order dt^(q+1) that dG(q) penalises at the slab start."""
+    start, old = slab_start_values(prob, sl), prob.values(owned=True)
+    return max(b.jump(prob, start, old) for b in prob.level.blocks)

@@ -1,0 +1,91 @@
+"""The monolithic dG(q) slab stepper: a generator of accepted slabs for any FE level.
+
+Slab length control: the jump at the slab start (``problem.slab_jump``: the largest of the
+blocks' indicators) is an O(dt^(q+1)) local error indicator; the ideal next length
+dt (tol/jump)^(1/(q+1)) is rounded down to dt0 * f^k (f = ``time.dt_ratio``, default 2; the
+length grows at most f-fold per slab), so that runs of equal slabs reuse the LU
+factorisation of the slab Jacobian (modified Newton). The retries (a fresh Jacobian, full
+Newton, half the length on a jump above 4 tol, a quarter on a failure of full Newton,
+SolverFailure below 1e-9 of the first length) are ``slab_retry.solve_slab``'s. Newton's first
+guess (``numerics.predictor``, default on) is the last slab's polynomial continued (measured:
+15-17 % fewer Newton iterations on the 2D Darcy swelling gel); a retry starts from the
+slab-start state.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from typing import TYPE_CHECKING
+
+from .. import problem as pr
+from .dg_time import next_length, slab
+from .slab_retry import Rules, solve_slab
+
+if TYPE_CHECKING:
+    from ..problem import Problem, SlabResult
+
+
+def march(
+    prob: Problem,
+    t_end: float,
+    dt0: float,
+    dt_max: float,
+    tol: float,
+    max_slabs: int,
+    sources_factory: Callable | None = None,
+    fixed_dt: bool = False,
+    reuse: bool = True,
+    solver: tuple | None = None,
+    start: tuple[float, float, int] | None = None,
+    fresh_every: int = 0,
+) -> Iterator[SlabResult]:
+    """Generator of accepted slabs from the state in w1 at t = 0 to t_end (s) (module
+    docstring). ``solver``: a kept ``(NewtonSolver, dt_const, t_const)`` of this problem
+    (``solvers.build.slab_solver_kept``) instead of a fresh one (then not destroyed).
+    ``start = (t, dt, n)`` continues a checkpointed run (time, next slab length, slabs done);
+    ``fresh_every = k`` takes a fresh Jacobian and no predictor after every k-th slab, where
+    checkpoints are written, so that a resumed run repeats the uninterrupted one exactly."""
+    from ..solvers.build import slab_solver_kept
+
+    sc = prob.scales
+    sl = slab(prob.q)
+    own = solver is None
+    solver, dt_const, t_const = slab_solver_kept(prob, sources_factory) if own else solver
+    dt_const.value = dt0 / sc.time
+    solver.reuse = reuse
+    t, dt, n = start if start is not None else (0.0, dt0, 0)
+    jacobian_dt = None
+    factor = prob.scene.time.dt_ratio
+    predictor = prob.scene.numerics.predictor
+    last = None  # (all copies, length) of the last accepted slab, for the predictor
+    guess = None  # what the predictor continues for this slab (None: the slab-start state)
+
+    def start_slab(step: float, first: bool) -> None:
+        dt_const.value = step / sc.time
+        t_const.value = t / sc.time
+        if first and guess is not None:
+            pr.predict(prob, sl, guess[0], step / guess[1])
+        else:  # a retry, the first slab, a checkpoint's slab (exact resumes)
+            pr.spread_start(prob)
+
+    rules = Rules.of(tol, dt0, reuse, fixed_dt)
+    try:
+        while t < t_end * (1 - 1e-12) and n < max_slabs:
+            checkpointed = fresh_every and n % fresh_every == 0
+            if checkpointed:
+                jacobian_dt = None  # a checkpoint was written here: fresh Jacobian
+            guess = last if predictor and not checkpointed else None
+            step = min(dt, t_end - t)
+            done = solve_slab(solver, t, step, jacobian_dt, start_slab, lambda: pr.slab_jump(prob, sl), rules)
+            step, jacobian_dt = done.step, done.jacobian_dt
+            if predictor:
+                last = (prob.w.x.array.copy(), step)
+            pr.take_end(prob)
+            t += step
+            n += 1
+            if not fixed_dt:
+                dt = next_length(step, done.jump, tol, prob.q + 1, dt0, dt_max, factor)
+            yield pr.SlabResult.accepted(t, done, pr.min_concentration(prob), n, dt)
+    finally:
+        if own:
+            solver.destroy()
