@@ -15,7 +15,6 @@ last ``fem.workspace.KEEP_PROBLEMS`` problems are kept.
 from __future__ import annotations
 
 import logging
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
@@ -45,21 +44,11 @@ def _comm():
 
 
 def on_rank0(compute: Callable[[], dict]) -> dict:
-    """A serial (numpy-only) model under mpirun: rank 0 computes, prints and writes; the
-    other ranks wait for its result (or its error), so files are written once."""
-    comm = _comm()
-    if comm is None or comm.size == 1:
-        return compute()
-    result = error = None
-    if comm.rank == 0:
-        try:
-            result = compute()
-        except Exception as err:  # re-raised on every rank below
-            error = err
-    result, error = comm.bcast((result, error), root=0)
-    if error is not None:
-        raise error
-    return result
+    """A serial (numpy-only) computation under mpirun: rank 0 computes, the others receive
+    its result or its error (``collective.on_rank0``)."""
+    from .collective import on_rank0 as rank0
+
+    return rank0(_comm(), compute)
 
 
 def scene_of(path_or_scene: str | Path | Scene, overrides: dict | None = None) -> Scene:
@@ -149,24 +138,13 @@ def compute(
     threads.one_per_rank(_comm())
     out = None if out is None else Path(out)
     runner = level.load_runner()
-    kw = {"resume": True} if resume else {}
-    if level.finite_element:
-        summary = runner(scene, out, comm=_comm(), workspace=_workspace(), **kw)
-    else:
-        summary = on_rank0(lambda: _numpy_run(runner, scene, out, **kw))
+    summary = runner(scene, out, comm=_comm(), workspace=_workspace(), resume=resume)
     if choice:
         summary["model_choice"] = choice
     if summary.get("memory_peak") is None:  # a level whose runner does not measure it
         summary["memory_peak"] = summaries.memory_peak(_comm())
     summaries.finish(summary, t0)
     return summary
-
-
-def _numpy_run(runner: Callable, scene: Scene, out: Path | None, **kw) -> dict:
-    if out is not None:
-        return runner(scene, out, **kw)
-    with tempfile.TemporaryDirectory(prefix="gelfem_") as tmp:  # the runner's files, dropped
-        return runner(scene, Path(tmp), **kw)
 
 
 class _BelowWarning(logging.Filter):

@@ -115,13 +115,13 @@ def choose(scene) -> tuple[str, dict]:
 
 def resolve(scene) -> tuple[object, dict | None]:
     """The scene to run (model replaced when it was "auto") and its model_choice."""
-    if scene.model != "auto":
+    if not levels.get(scene.model).chooser:
         return scene, None
     level, info = choose(scene)
     return validate(_as(scene, level)), info
 
 
-def run(scene, out, **kw) -> dict:
+def run(scene, out, comm=None, workspace=None, resume: bool = False) -> dict:
     """The registry's runner for "auto": ``gelfem.api.run`` resolves the level first."""
     from .api import run as api_run
 

@@ -34,3 +34,36 @@ def agree(comm, func):
     if err:
         raise SceneError(err)
     return result
+
+
+def on_rank0(comm, compute):
+    """A serial (numpy-only) computation under mpirun: rank 0 computes, prints and writes;
+    the other ranks wait for its result (or its error), so files are written once. ``comm``
+    None or of one rank: just compute."""
+    if comm is None or comm.size == 1:
+        return compute()
+    result = error = None
+    if comm.rank == 0:
+        try:
+            result = compute()
+        except Exception as err:  # re-raised on every rank below
+            error = err
+    result, error = comm.bcast((result, error), root=0)
+    if error is not None:
+        raise error
+    return result
+
+
+def serial_run(comm, out, compute):
+    """``compute(out)`` of a serial level on rank 0 (``on_rank0``); ``out = None``: into a
+    temporary directory, dropped afterwards."""
+    import tempfile
+    from pathlib import Path
+
+    def in_dir():
+        if out is not None:
+            return compute(Path(out))
+        with tempfile.TemporaryDirectory(prefix="gelfem_") as tmp:
+            return compute(Path(tmp))
+
+    return on_rank0(comm, in_dir)

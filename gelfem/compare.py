@@ -26,18 +26,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from . import levels, stop
-from .scene import DARCY_MODELS, Scene, SceneError, override
+from .scene import Scene, SceneError, override
 
-LEVELS = (
-    "statistical",
-    "electroneutral",
-    "porous-media",
-    "chemo-electric",
-    "chemo-electro-mechanical",
-    "discrete-element",
-)
-DEFORMING = ("porous-media", "chemo-electro-mechanical", "discrete-element")
-FIXED_REFERENCES = ("chemo-electric", "electroneutral")
 SOLVENT_TIMES = 50.0  # porous-media runs to 50 poroelastic times L^2/(k M)
 
 
@@ -51,8 +41,14 @@ class LevelRun:
     profiles: dict = field(default_factory=dict)  # state -> {"x": ..., "c_A": ..., species}
 
 
+def level_names() -> tuple[str, ...]:
+    """The levels compare runs (``Level.in_compare``), cheapest first."""
+    return tuple(lv.name for lv in levels.by_cost(lambda lv: lv.in_compare))
+
+
 def parse_levels(text: str | None) -> tuple[str, ...]:
     """The ``--levels`` list (default: all); SceneError naming ``--levels`` for unknown names."""
+    LEVELS = level_names()
     if text is None:
         return LEVELS
     if not text.strip():
@@ -83,15 +79,15 @@ def level_overrides(scene: Scene, name: str) -> dict:
     """What a level changes in the shared scene (see the module docstring)."""
     ov: dict = {"model": name, "output.xdmf": True}  # the profiles and the .pvd read the fields
     g = scene.geometry
-    if name == "discrete-element":
-        bulk = g.bulk_size if g.bulk_size is not None else min(g.gel) / 25
-        ov.update({"geometry.interface_size": bulk, "geometry.bulk_size": bulk, "geometry.cells": "quad"})
-    if scene.mechanics.solvent == "darcy" and name not in DARCY_MODELS:
-        ov["mechanics.solvent"] = "instant"  # a level without a deforming gel has no solvent
-    if scene.numerics.pressure_stabilisation > 0 and name != "porous-media":
-        ov["numerics.pressure_stabilisation"] = 0.0  # the porous medium's P1-P1 pair only
-    darcy = name == "chemo-electro-mechanical" and scene.mechanics.solvent == "darcy"
-    if name == "porous-media" or darcy:  # the solvent's pace
+    lv = levels.get(name)
+    if lv.compare_overrides is not None:
+        ov.update(lv.compare_overrides(scene))
+    if not lv.takes_darcy:
+        if scene.mechanics.solvent == "darcy":
+            ov["mechanics.solvent"] = "instant"  # a level without a deforming gel has no solvent
+        if scene.numerics.pressure_stabilisation > 0:
+            ov["numerics.pressure_stabilisation"] = 0.0  # a Darcy solvent's P1-P1 pair only
+    if any(b.permeates for b in lv.composed(scene).blocks):  # the solvent's pace
         half = min(g.gel) / 2
         M = 2 * scene.gel.shear_modulus * (1 - scene.gel.poisson_ratio) / (1 - 2 * scene.gel.poisson_ratio)
         end = max(scene.time.end, SOLVENT_TIMES * half**2 / (scene.gel.permeability * M))
@@ -99,20 +95,11 @@ def level_overrides(scene: Scene, name: str) -> dict:
     return ov
 
 
-def check_applies(scene: Scene, name: str) -> None:
-    """Conditions of a level that its runner finds only late (SceneError: not applicable)."""
-    if name == "discrete-element" and scene.geometry.dim not in (2, 3):
-        raise SceneError(
-            f"geometry.dim: discrete elements need a 2D or 3D gel (scene: {scene.geometry.dim}D)"
-        )
-
-
 def _scene_for(scene: Scene, name: str, quick: bool) -> Scene:
     ov = quick_overrides(scene) if quick else {}
     ov.update(level_overrides(scene, name))
     lv_scene = override(scene, ov)
     levels.get(name).validate(lv_scene)
-    check_applies(lv_scene, name)
     return lv_scene
 
 
@@ -149,10 +136,8 @@ def run_levels(scene: Scene, out: Path, names, quick: bool = False, log=print) -
 
 
 def _reference(run: LevelRun, by_name: dict) -> LevelRun | None:
-    if run.level == "statistical":
-        return None
-    names = ("statistical",) if run.level in DEFORMING else FIXED_REFERENCES
-    for n in names:
+    """The first of the level's ``references`` that ran."""
+    for n in levels.get(run.level).references:
         ref = by_name.get(n)
         if ref is not None and ref.summary is not None and ref is not run:
             return ref
@@ -204,7 +189,7 @@ def rows(runs: list[LevelRun], species: tuple[str, ...]) -> list[dict]:
                     _rel(row[f"gel_center_{sp}"], (rs.get("gel_center") or {}).get(sp)) for sp in species
                 )
                 row["diff_fixed_charge"] = _rel(row["fixed_charge"], fixed_charge(ref))
-                if r.level in DEFORMING:
+                if levels.get(r.level).is_deforming:
                     row["diff_swelling_ratio"] = _rel(row["swelling_ratio"], rs.get("swelling_ratio"))
         out.append(row)
     return out
@@ -247,7 +232,7 @@ def compare(path_or_scene, out, names=None, quick: bool = False, log=print) -> l
     comm = api._comm()
     rank0 = comm is None or comm.rank == 0
     say = log if rank0 else (lambda *a, **k: None)
-    runs = run_levels(scene, out, names or LEVELS, quick, say)
+    runs = run_levels(scene, out, names or level_names(), quick, say)
     species = tuple(sp.name for sp in scene.species)
     if comm is not None:
         comm.barrier()

@@ -17,16 +17,21 @@ from pathlib import Path
 
 import numpy as np
 
+from . import levels
+
 STATES = ("initial", "steady")
-FIXED_DOMAIN = ("electroneutral", "chemo-electric")
 CELL_TYPES = {(1, 2): "line", (2, 3): "triangle", (2, 4): "quad", (3, 4): "tetra", (3, 8): "hexahedron"}
 PALETTE = ("C3", "C0", "C2", "C4", "C5", "C6")
-STYLES = {
-    "electroneutral": ":",
-    "chemo-electric": "-",
-    "porous-media": "-.",
-    "chemo-electro-mechanical": "--",
-}
+
+
+def _ls(name: str) -> str:
+    """The level's line style (``Level.style``)."""
+    return levels.get(name).style.get("ls", ":")
+
+
+def _markers(name: str) -> bool:
+    """A level drawn as markers (particles), not lines."""
+    return levels.get(name).style.get("marker") is not None
 
 
 def _time_of(key: str) -> float:
@@ -135,7 +140,7 @@ def write_all(runs, scene, out: Path) -> None:
     species = [sp.name for sp in scene.species]
     ran = [r for r in runs if r.summary is not None]
     write_profiles_csv(ran, species, out / "figure7.csv")
-    stat = next((r.summary for r in ran if r.level == "statistical"), None)
+    stat = next((r.summary for r in ran if levels.get(r.level).homogeneous), None)
     figure7_png(ran, species, stat, out / "figure7.png")
     swelling_png(ran, stat, out / "swelling.png")
     write_pvd(ran, out)
@@ -158,7 +163,7 @@ def write_profiles_csv(runs, species, path: Path) -> None:
 def _panels(run) -> list:
     """(panel index, state) pairs where a level's profiles go: 0 initial, 1 steady on a fixed
     domain, 2 steady with deformation."""
-    steady = 1 if run.level in FIXED_DOMAIN else 2
+    steady = 1 if levels.get(run.level).fixed_domain else 2
     return [(0, "initial"), (steady, "steady")]
 
 
@@ -178,7 +183,7 @@ def figure7_png(runs, species, stat: dict | None, path: Path) -> None:
         if not r.profiles:
             continue
         used.append(r.level)
-        de = r.level == "discrete-element"
+        de = _markers(r.level)
         for panel, state in _panels(r):
             p = r.profiles[state]
             x = p["x"] * 1e3
@@ -188,7 +193,7 @@ def figure7_png(runs, species, stat: dict | None, path: Path) -> None:
                 if de:
                     axes[panel].plot(x[keep], y[keep], "o", ms=3.5, mfc="none", color=colour[q])
                 else:
-                    axes[panel].plot(x[keep], y[keep], STYLES.get(r.level, ":"), lw=1.3, color=colour[q])
+                    axes[panel].plot(x[keep], y[keep], _ls(r.level), lw=1.3, color=colour[q])
     if stat is not None:
         ref = dict(stat["gel_center"], c_A=stat.get("fixed_charge"))
         for q in quantities:
@@ -204,8 +209,8 @@ def figure7_png(runs, species, stat: dict | None, path: Path) -> None:
             [],
             [],
             color="0.3",
-            ls="none" if lv == "discrete-element" else STYLES.get(lv, ":"),
-            marker="o" if lv == "discrete-element" else None,
+            ls="none" if _markers(lv) else _ls(lv),
+            marker="o" if _markers(lv) else None,
             mfc="none",
             label=lv,
         )
@@ -242,7 +247,7 @@ def swelling_png(runs, stat: dict | None, path: Path) -> None:
         h = _history(hist)
         h = h[h[:, 0] > 0]
         if len(h):
-            de = r.level == "discrete-element"
+            de = _markers(r.level)
             ax.semilogx(h[:, 0], h[:, 1], "o-" if de else "-", ms=3, mfc="none", label=r.level)
     if stat is not None:
         ax.axhline(

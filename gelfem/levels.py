@@ -75,7 +75,9 @@ class Level:
     solvers: tuple[str, ...] = ("lu", "iterative")  # numerics.solver values it takes
     preconditioner: str | None = None  # fem.solvers.build.PRECONDITIONERS key ("iterative")
     kronecker_low_rank: bool = False  # kronecker: S factorised in MUMPS's low-rank factors
-    reference: str | None = None  # gelfem compare: the level its rows are compared with
+    references: tuple[str, ...] = ()  # gelfem compare: the levels its rows are compared with
+    # (the first that ran)
+    homogeneous: bool = False  # the gel as one homogeneous state (no fields): the theory
     style: dict = field(default_factory=dict)  # plot style (matplotlib: ls, marker, label)
     options: dict = field(default_factory=dict)  # scene key -> {value: Variant}
     swelling_theory: bool = False  # its reference state comes from the swelling equilibrium
@@ -83,6 +85,7 @@ class Level:
     in_compare: bool = True  # gelfem compare runs it
     lattice: bool = False  # its mesh is a particle lattice (the discrete elements)
     auto_candidate: bool = True  # model = "auto" may choose it
+    chooser: bool = False  # it chooses the level to run from the scene's ``ask`` (auto)
 
     def __post_init__(self) -> None:
         if self.domain not in DOMAINS:
@@ -173,7 +176,7 @@ def _builtin() -> None:
     from .fem.blocks.ions import IonTransport, Poisson
     from .fem.blocks.network import BathMeshMotion, NetworkMechanics
     from .fem.blocks.solvent import DarcySolvent, InstantSolvent
-    from .scene import check_charged_species, check_porous_media
+    from .scene import check_ask, check_charged_species, check_porous_media
 
     solvent = {
         "mechanics.solvent": {"instant": Variant((InstantSolvent(),)), "darcy": Variant((DarcySolvent(),))}
@@ -194,6 +197,7 @@ def _builtin() -> None:
             deforms=False,
             solvers=("lu", "iterative", "kronecker"),
             swelling_theory=True,
+            homogeneous=True,
             style={"ls": "none", "marker": "s", "label": "statistical theory"},
         ),
         Level(
@@ -206,7 +210,7 @@ def _builtin() -> None:
             leaves_out=("electroneutrality", "rigid_gel"),
             cost=1,
             preconditioner="multiplier",
-            reference="chemo-electric",
+            references=("chemo-electric",),
             style={"ls": ":"},
         ),
         Level(
@@ -224,7 +228,7 @@ def _builtin() -> None:
             leaves_out=("electroneutrality",),
             cost=2,
             preconditioner="porous",
-            reference="statistical",
+            references=("statistical",),
             style={"ls": "-."},
         ),
         Level(
@@ -239,7 +243,7 @@ def _builtin() -> None:
             solvers=("lu", "iterative", "kronecker"),
             preconditioner="potential",
             kronecker_low_rank=True,
-            reference="chemo-electric",
+            references=("electroneutral",),
             style={"ls": "-"},
         ),
         Level(
@@ -254,7 +258,7 @@ def _builtin() -> None:
             preconditioner="potential",
             options=solvent,
             swelling_theory=True,
-            reference="statistical",
+            references=("statistical",),
             style={"ls": "--"},
         ),
         Level(
@@ -271,7 +275,7 @@ def _builtin() -> None:
             deforms=True,
             solvers=("lu", "iterative", "kronecker"),
             swelling_theory=True,
-            reference="statistical",
+            references=("statistical",),
             style={"ls": "none", "marker": "o", "label": "discrete elements"},
             compare_overrides=_lattice_overrides,
             lattice=True,
@@ -282,13 +286,14 @@ def _builtin() -> None:
             "gel",
             (),
             "gelfem.auto:run",
-            checks=(check_charged_species,),
+            checks=(check_ask, check_charged_species),
             description="the cheapest level answering the scene's `ask` (gelfem.api resolves it)",
             resumable=False,  # resolved to a concrete level before it runs
             solvers=("lu", "iterative", "kronecker"),
             options={"mechanics.solvent": {"instant": Variant(), "darcy": Variant()}},
             in_compare=False,
             auto_candidate=False,
+            chooser=True,
         ),
     ):
         _LEVELS.setdefault(level.name, level)

@@ -92,6 +92,9 @@ class Time:
 class Numerics:
     variable: str = "log"  # "log" (positivity) or "concentration"
     degree: int = 1
+    # the displacement's degree on a deforming level (None: numerics.degree). 2 with P1
+    # elsewhere is the stable (Taylor-Hood-like) pair for a Darcy solvent, no stabilisation
+    displacement_degree: int | None = None
     solver: str = "lu"  # "lu" (MUMPS), "iterative" (FGMRES + fieldsplit, fem.fieldsplit) or
     # "kronecker" (dG(1) Debye-resolved levels: GMRES + one spatial LU, fem.slab_kronecker)
     coupling: str = "monolithic"  # "staggered" only as a demonstration of failure
@@ -493,6 +496,14 @@ INT_BOUNDS = {
 }
 
 
+def check_ask(s: Scene) -> None:
+    """A level that chooses the level (model = "auto") needs to know what is asked."""
+    if s.ask is None:
+        raise SceneError(f"ask: missing; model = {s.model!r} needs a list from {', '.join(ASK_ITEMS)}")
+    if not s.ask:
+        raise SceneError(f"ask: model = {s.model!r} needs at least one of {', '.join(ASK_ITEMS)}")
+
+
 def check_charged_species(s: Scene) -> None:
     """Charged mobile species with both signs (Donnan, Poisson, electroneutrality)."""
     for i, sp in enumerate(s.species):
@@ -594,13 +605,8 @@ def validate(s: Scene) -> Scene:
     _choice("gel.network", gel.network, ("neo-hookean", "flory-rehner"))
     if not (-1.0 < gel.poisson_ratio < 0.5):
         raise SceneError(f"gel.poisson_ratio: must be in (-1, 0.5), got {gel.poisson_ratio}")
-    if s.ask is not None:
-        for item in s.ask:
-            _choice("ask", item, ASK_ITEMS)
-        if not s.ask and s.model == "auto":
-            raise SceneError(f"ask: model = \"auto\" needs at least one of {', '.join(ASK_ITEMS)}")
-    elif s.model == "auto":
-        raise SceneError(f"ask: missing; model = \"auto\" needs a list from {', '.join(ASK_ITEMS)}")
+    for item in s.ask or ():
+        _choice("ask", item, ASK_ITEMS)
     _positive("auto.tolerance", s.auto.tolerance)
 
     _within("bath.salt_initial", s.bath.salt_initial)
@@ -637,6 +643,18 @@ def validate(s: Scene) -> Scene:
     n = s.numerics
     _choice("numerics.variable", n.variable, ("log", "concentration"))
     _choice("numerics.degree", n.degree, (1, 2))
+    if n.displacement_degree is not None:
+        _choice("numerics.displacement_degree", n.displacement_degree, (1, 2))
+        if n.displacement_degree < n.degree:
+            raise SceneError(
+                f"numerics.displacement_degree: must be at least numerics.degree = {n.degree}, "
+                f"got {n.displacement_degree}"
+            )
+        if n.displacement_degree != n.degree and n.solver == "kronecker":
+            raise SceneError(
+                "numerics.displacement_degree: the kronecker solver needs one element for every "
+                f"field (numerics.degree = {n.degree}); use numerics.solver = \"lu\" or \"iterative\""
+            )
     _choice("numerics.solver", n.solver, ("lu", "iterative", "kronecker"))
     _choice("numerics.coupling", n.coupling, ("monolithic", "staggered"))
     if n.coupling not in level.couplings:
@@ -717,7 +735,8 @@ def validate(s: Scene) -> Scene:
         from .theory.swelling import NoEquilibrium, check_equilibrium
 
         try:
-            check_equilibrium(s)
+            # the homogeneous theory may hold c_A0 (physics.swell_fixed_charge = false)
+            check_equilibrium(s, s.physics.swell_fixed_charge if level.homogeneous else True)
         except NoEquilibrium as err:
             raise SceneError(str(err)) from None
     return s

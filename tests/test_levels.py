@@ -74,6 +74,6 @@ def test_unknown_model_and_coupling_are_named():
 def test_level_blocks_compose_the_layout():
     s = scn.load(DEMOS / "swelling.toml")
     lv = levels.get(s.model)
-    fields = [f for b in lv.blocks for f, _ in b.fields(s)]
+    fields = [f.name for b in lv.blocks for f in b.fields(s)]
     assert fields == ["ion_Na", "ion_Cl", "phi", "d"]
     assert lv.block("poisson").sets_potential and lv.block("electroneutrality") is None

@@ -120,3 +120,41 @@ def test_toy_level_runs_through_the_api(scheme, tolerance):
     assert s["model"] == TOY.name and s["donnan_potential"] is None
     assert s["gel_center"]["X"] == pytest.approx(1.0, rel=1e-4)  # the new bath, steady
     assert s["steps"] > 5 and s["newton_iterations"] > 0
+
+
+# ---------------------------------------------------------------- a gel-only level
+def test_gel_only_network_level_swells_to_the_statistical_ratio():
+    """The electroneutral gel with its network and an instant solvent (tests/toy_gel_network.py,
+    registered from outside): the trapped ions swell it at t = 0+ beyond the equilibrium (the
+    instant model's overshoot), then it settles at the statistical ratio of the stress
+    balance written in tests/swelling_reference.py, with the Donnan ions of the diluted
+    charge at its centre."""
+    import swelling_reference as ref
+    from toy_gel_network import GEL_NETWORK
+
+    levels.register(GEL_NETWORK, replace=True)
+    try:
+        s = scn.parse(
+            {
+                "model": GEL_NETWORK.name,
+                "geometry": {
+                    "dim": 1,
+                    "gel": [2 * HALF],
+                    "bath": [0.015],
+                    "symmetry": "half",
+                    "bulk_size": 1e-4,
+                },
+                "time": {"end": 1e5, "dt_max": 2e4, "tolerance": 1e-3},
+                "output": {"xdmf": False, "png": False},
+            }
+        )
+        out = gelfem.run(s)
+    finally:
+        levels.unregister(GEL_NETWORK.name)
+    Q, _ = ref.swelling("NaCl", 2.0, 1.0, 2.0, 1)
+    assert out["model"] == GEL_NETWORK.name and out["final_time"] == pytest.approx(1e5)
+    assert out["swelling_ratio"] == pytest.approx(Q, rel=1e-12)  # measured 1.2e-13
+    assert out["swelling_ratio_max"] > out["swelling_ratio"] + 0.1  # trapped ions at t = 0+: 1.189
+    c_gel, _ = ref.donnan("NaCl", 1.0, 2.0 / Q)
+    assert [out["gel_center"]["Na"], out["gel_center"]["Cl"]] == pytest.approx(c_gel, rel=2e-12)  # 2.2e-13
+    assert out["fixed_charge_change"] < 1e-14  # measured 3.5e-16

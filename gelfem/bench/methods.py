@@ -11,10 +11,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from .. import scene as scn
+from .. import levels
 from ..geometry.box import smallest_debye
 
-FE_MODELS = ("chemo-electric", "chemo-electro-mechanical")
 # The potential's trajectory is not among them: every run's first slab (time.dt_initial,
 # 1 ms, against a charge-relaxation time of ~1e-10 s) steps over the double layer's
 # relaxation after the bath exchange, so the potential at the first saved time is not
@@ -146,7 +145,7 @@ def methods(scene, p: Plan) -> list[Method]:
                 errors=WINDOW_ERRORS,
             )
         )
-    for level in ("electroneutral", "porous-media"):
+    for level in gel_only_levels():
         out.append(
             Method(
                 level,
@@ -156,17 +155,28 @@ def methods(scene, p: Plan) -> list[Method]:
                 note="level, tolerance",
             )
         )
-    out.append(
-        Method(
-            "discrete elements",
-            tuple(Setting(f"{n} cells/half side", lattice_overrides(n, scene)) for n in p.lattice_cells),
-            "statistical",
-            model="discrete-element",
-            lift_2d=True,
-            note="lattice size",
+    for lv in levels.by_cost(lambda lv: lv.lattice):
+        out.append(
+            Method(
+                lv.style.get("label", lv.name),
+                tuple(Setting(f"{n} cells/half side", lattice_overrides(n, scene)) for n in p.lattice_cells),
+                "statistical",
+                model=lv.name,
+                lift_2d=True,
+                note="lattice size",
+            )
         )
-    )
     return out
+
+
+def gel_only_levels() -> tuple[str, ...]:
+    """The finite element levels of the gel alone (its bath as surface values)."""
+    return tuple(lv.name for lv in levels.by_cost(lambda lv: lv.finite_element and lv.domain == "gel"))
+
+
+def theory_level() -> str:
+    """The homogeneous theory's level (the references of the deforming methods)."""
+    return next(lv.name for lv in levels.by_cost(lambda lv: lv.homogeneous))
 
 
 def references(scene, p: Plan) -> dict[str, Reference]:
@@ -183,12 +193,12 @@ def references(scene, p: Plan) -> dict[str, Reference]:
         "statistical": Reference(
             "statistical theory (homogeneous continuum)",
             Setting("ref"),
-            model="statistical",
+            model=theory_level(),
             lift_2d=True,
             statistical=True,
         ),
     }
-    for level in ("electroneutral", "porous-media"):
+    for level in gel_only_levels():
         refs[f"{level} reference"] = Reference(
             f"{level} dG2 tol {tight:g}", Setting("ref", _time("dG2", tight), level), model=level
         )
@@ -213,12 +223,15 @@ def lifted(scene):
 def skip_reason(method: Method, scene) -> str | None:
     """Why a method cannot run on this scene, or None."""
     model = method.model or scene.model
-    if model not in scn.MODELS:
-        return f"model {model!r} is not accepted by gelfem.scene (allowed: {', '.join(scn.MODELS)})"
-    if method.kind == "window" and scene.model != "chemo-electric":
-        return "the first-steps window (staggered against monolithic) is for the chemo-electric model only"
-    if method.model is None and scene.model not in FE_MODELS:
-        return f"needs a field model (chemo-electric or chemo-electro-mechanical), scene is {scene.model!r}"
+    if model not in levels.names():
+        return f"model {model!r} is not accepted by gelfem.scene (allowed: {', '.join(levels.names())})"
+    own = levels.compose(scene)
+    if method.kind == "window" and "staggered" not in own.couplings:
+        staggered = [lv.name for lv in levels.by_cost(lambda lv: "staggered" in lv.couplings)]
+        return f"the first-steps window (staggered against monolithic) is for {', '.join(staggered)} only"
+    if method.model is None and not own.resolves_debye:
+        fields = [lv.name for lv in levels.by_cost(lambda lv: lv.resolves_debye)]
+        return f"needs a field model ({' or '.join(fields)}), scene is {scene.model!r}"
     return None
 
 

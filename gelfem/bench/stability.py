@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import stop
+from .. import levels, stop
 from . import measure
 from . import methods as mt
 
@@ -157,7 +157,8 @@ def de_relaxation(scene, dt_factor: float, damping: float, guarded: bool) -> tup
 
 def de_map(scene, g: Grid, log=print) -> list[dict]:
     """DE stability on the coarsest lattice of the work-precision chart, to the steady state."""
-    s = mt.apply(mt.base(scene), mt.Setting("de", mt.lattice_overrides(5, scene)), "discrete-element", True)
+    lattice = next(lv.name for lv in levels.by_cost(lambda lv: lv.lattice))
+    s = mt.apply(mt.base(scene), mt.Setting("de", mt.lattice_overrides(5, scene)), lattice, True)
     s = s.with_(discrete={"chem_steps": 10})
     rows = []
     for guarded in (True, False):
@@ -188,11 +189,12 @@ def de_map(scene, g: Grid, log=print) -> list[dict]:
 def stability(scene, quick: bool, log=print, g: Grid | None = None) -> list[dict]:
     g = g or grid(quick)
     rows = []
-    if scene.model == "chemo-electric":
+    if "staggered" in levels.compose(scene).couplings:
         rows += field_map(scene, g, log)
     else:
+        staggered = ", ".join(lv.name for lv in levels.by_cost(lambda lv: "staggered" in lv.couplings))
         log(
-            f"stability: field map skipped (the staggered coupling exists for the chemo-electric "
+            f"stability: field map skipped (the staggered coupling exists for the {staggered} "
             f"model only; scene is {scene.model!r})"
         )
     rows += de_map(scene, g, log)

@@ -1,6 +1,10 @@
 """`gelfem run` for model = "discrete-element": mesh -> lattice -> chemical steps, each
 followed by damped relaxation of the lattice; particle fields through meshio for ParaView.
 
+On the one driver's pattern (``gelfem.drive``): ``Stepper.run()`` yields a ``Step`` per
+chemical step (the t = 0 state first), the output hooks below write history.csv, keep the
+snapshots (particles.xdmf and the pictures at the end), print progress and checkpoint.
+
 Runs that survive: a signal (``gelfem.stop``) stops the run between chemistry steps; a
 checkpoint (particle state: positions, rotations, velocities, forces; chemistry: ions,
 potential, fixed charge, volumes; the history rows and the kept snapshots) is written then and
@@ -12,11 +16,13 @@ from __future__ import annotations
 import csv
 import math
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from .. import checkpoints, stop
+from .. import checkpoints, drive
+from ..drive import Output
 from ..errors import RunFailure
 from ..geometry.build import write_msh
 from ..theory.donnan import donnan_state
@@ -25,182 +31,120 @@ from ..units import thermal_voltage
 from . import model as dem
 from .lattice import from_msh
 
-
-def _times(end: float, n: int) -> np.ndarray:
-    return np.concatenate([[0.0], np.geomspace(end * 1e-4, end, n)])
-
-
 MAX_RELAX_STEPS = 200000
 KIND = "discrete-element"
 CHEM = ("c", "phi", "c_fixed", "volume")  # dem.ChemState
 MOTION = ("x", "theta", "v", "w", "F", "M")  # dynamics.State (and its energy)
 
 
-def _save(out: Path, scene, k: int, t: float, ch, st, rows, snaps, counters: dict) -> None:
-    arrays = {f"chem_{n}": getattr(ch, n) for n in CHEM}
-    arrays.update({f"state_{n}": getattr(st, n) for n in MOTION})
-    snap_times = {}
-    for j, (ts, x, c, cA) in snaps.items():
-        arrays.update({f"snap{j}_x": x, f"snap{j}_c": c, f"snap{j}_cA": cA})
-        snap_times[str(j)] = ts
-    meta = checkpoints.header(scene, KIND)
-    meta.update(
-        counters,
-        t=t,
-        steps=k,
-        energy=float(st.energy),
-        rows=checkpoints.plain_rows(rows),
-        snaps=snap_times,
-    )
-    checkpoints.write(out, meta, arrays)
+def chemical_times(end: float, n: int) -> np.ndarray:
+    """t = 0 and ``n`` chemical steps growing geometrically from end * 1e-4 to ``end``
+    (one step: the end itself)."""
+    later = np.geomspace(end * 1e-4, end, n) if n > 1 else np.array([end])
+    return np.concatenate([[0.0], later])
 
 
-def _restore(saved, ch, st):
-    """(chemistry, lattice state, rows, snapshots, counters) of a checkpoint, into the
-    model's freshly built states (their shapes are checked)."""
-    a, m = saved.arrays, saved.meta
-    for obj, prefix, names in ((ch, "chem_", CHEM), (st, "state_", MOTION)):
-        for n in names:
-            now, kept = getattr(obj, n), a[prefix + n]
-            if np.shape(now) != kept.shape:
-                raise checkpoints.SceneError(
-                    "--resume: the checkpoint's lattice does not match this scene's (geometry.mesh changed?)"
-                )
-            setattr(obj, n, kept.copy())
-    st.energy = m["energy"]
-    snaps = {int(j): (ts, a[f"snap{j}_x"], a[f"snap{j}_c"], a[f"snap{j}_cA"]) for j, ts in m["snaps"].items()}
-    return ch, st, [tuple(r) for r in m["rows"]], snaps, m["mechanical_steps"], m["coupling_iterations"]
+@dataclass
+class Step:
+    """One chemical step's result (k = 0: the state at t = 0)."""
+
+    k: int
+    t: float
+    swelling_ratio: float
+    chem: object  # dem.ChemState
+    state: object  # dynamics.State
 
 
-def run(scene, out: Path, log=print, resume: bool = False) -> dict:
-    from .. import summary as summaries
+@dataclass
+class Run:
+    """The DE run's context: the stepper, its hooks and counters (as ``fem`` RunContext)."""
 
-    t_wall = time.perf_counter()
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    msh = Path(scene.geometry.mesh) if scene.geometry.mesh else out / "mesh.msh"
-    rep = write_msh(scene, msh) if not scene.geometry.mesh else None
-    lat = from_msh(msh)
-    t_mesh = time.perf_counter()
-    m = dem.build(scene, lat)
-    t_setup = time.perf_counter()
-    log(
-        f"lattice: {lat.n} particles, {len(lat.beams)} beams; E = {m.youngs:.4g} Pa, nu = {m.poisson}; "
-        f"critical step {m.integrator.dt_crit:.3e} s, step {m.integrator.dt:.3e} s"
-    )
-    ch = dem.initial_chemistry(m)
-    st = m.integrator.start(dem.start_state(m), lat.L0.copy())
-    c_bath = m.ions.final
-    names = m.names
-    co = int(np.argmin([sp.z for sp in scene.species]))  # the most negative: a co-ion shown
-    times = _times(scene.time.end, scene.discrete.chem_steps)
-    f_scale = float(np.abs(m.beams.ka).max() * lat.L0.min() * 1e-7)
-    rows, snaps, mech_steps, coupling_its = [], {}, 0, 0
-    keep = {0, len(times) // 2, len(times) - 1}
-    V0 = lat.volume0.sum()
-    centre = int(np.argmin(np.linalg.norm(lat.x0, axis=1)))
-    face_pt = np.zeros(lat.dim)
-    face_pt[0] = scene.geometry.gel[0] / 2
-    face = int(np.argmin(np.linalg.norm(lat.x0 - face_pt, axis=1)))
-    first = 0
-    if resume:
-        saved = checkpoints.verify(checkpoints.load(out), scene)
-        if saved.meta.get("kind") != KIND:
-            raise checkpoints.SceneError(f"--resume: {out / checkpoints.NAME} is not of the DE level")
-        ch, st, rows, snaps, mech_steps, coupling_its = _restore(saved, ch, st)
-        first = saved.meta["steps"] + 1
-        log(f"resuming from {out / checkpoints.NAME}: t = {saved.meta['t']:.6g} s after {first - 1} steps")
-    schedule = checkpoints.Schedule(scene)
-    with open(out / "history.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(
-            ["t [s]", "swelling_ratio"]
-            + [f"gel_centre_{a} [mol/m^3]" for a in names]
-            + ["gel_centre_fixed [mol/m^3]", "mechanical_steps"]
+    stepper: object
+    out: Path
+    log: object
+    hooks: list = field(default_factory=list)
+    t: float = 0.0
+    steps: int = 0
+    last: Step | None = None
+    resumed: object = None
+    comm = None  # serial: rank 0 computes (gelfem.collective.on_rank0)
+
+    @property
+    def scene(self):
+        return self.stepper.scene
+
+    def call(self, hook: str, *args) -> None:
+        drive.call(self.hooks, hook, self, *args)
+
+    def advance(self, st: Step) -> None:
+        self.t, self.steps, self.last = float(st.t), st.k, st
+
+
+class Stepper:
+    """The lattice and its chemistry, built from the scene; ``run()`` yields the steps."""
+
+    def __init__(self, scene, out: Path, log=print):
+        t0 = time.perf_counter()
+        self.scene, self.log = scene, log
+        msh = Path(scene.geometry.mesh) if scene.geometry.mesh else out / "mesh.msh"
+        self.mesh_report = None if scene.geometry.mesh else write_msh(scene, msh)
+        self.lat = lat = from_msh(msh)
+        t1 = time.perf_counter()
+        self.m = m = dem.build(scene, lat)
+        self.timings = {"mesh": t1 - t0, "setup": time.perf_counter() - t1, "solve": 0.0, "output": 0.0}
+        log(
+            f"lattice: {lat.n} particles, {len(lat.beams)} beams; E = {m.youngs:.4g} Pa, nu = {m.poisson}; "
+            f"critical step {m.integrator.dt_crit:.3e} s, step {m.integrator.dt:.3e} s"
         )
-        for row in rows:  # resumed: the rows up to the checkpoint
-            w.writerow([f"{v:.10g}" for v in row])
-        for k in range(first, len(times)):
-            t = times[k]
+        self.chem = dem.initial_chemistry(m)
+        self.state = m.integrator.start(dem.start_state(m), lat.L0.copy())
+        self.times = chemical_times(scene.time.end, scene.discrete.chem_steps)
+        self.f_scale = float(np.abs(m.beams.ka).max() * lat.L0.min() * 1e-7)
+        self.V0 = lat.volume0.sum()
+        self.mechanical_steps = self.coupling_iterations = 0
+        self.first = 0
+        self.centre = int(np.argmin(np.linalg.norm(lat.x0, axis=1)))
+        face = np.zeros(lat.dim)
+        face[0] = scene.geometry.gel[0] / 2
+        self.face = int(np.argmin(np.linalg.norm(lat.x0 - face, axis=1)))
+
+    def swelling_ratio(self) -> float:
+        lat = self.lat
+        return float(dem.dual_volumes(self.state.x, lat.cells, lat.n).sum() / self.V0)
+
+    def run(self):
+        c_bath = self.m.ions.final
+        for k in range(self.first, len(self.times)):
+            t = self.times[k]
             if k > 0:
-                ch, st, n, it = _coupled_step(m, ch, st, c_bath, t - times[k - 1], f_scale)
-                mech_steps += n
-                coupling_its += it
-            Q = float(dem.dual_volumes(st.x, lat.cells, lat.n).sum() / V0)
-            rows.append((t, Q, *ch.c[:, centre], ch.c_fixed[centre], mech_steps))
-            w.writerow([f"{v:.10g}" for v in rows[-1]])
-            fh.flush()
-            if k in keep:
-                snaps[k] = (t, st.x.copy(), ch.c.copy(), ch.c_fixed.copy())
-            if k % 10 == 0 or k == len(times) - 1:
-                log(
-                    f"  step {k:3d}  t = {t:9.4g} s  V/V0 = {Q:.5f}  c_{names[co]}(centre) = "
-                    f"{ch.c[co, centre]:.5f} mM"
-                )
-            sig = stop.requested()
-            if sig or (k > 0 and schedule.due(None, k, float(t))):
-                counters = {"mechanical_steps": mech_steps, "coupling_iterations": coupling_its}
-                _save(out, scene, k, float(t), ch, st, rows, snaps, counters)
-                schedule.saved()
-            if sig:
-                raise stop.Interrupted(sig, float(t), k)
-    t_solve = time.perf_counter()
-    _write_fields(out, lat, snaps, names)
-    if scene.output.png:
-        from .pictures import de_pictures
+                t0 = time.perf_counter()
+                dt = t - self.times[k - 1]
+                step = coupled_step(self.m, self.chem, self.state, c_bath, dt, self.f_scale)
+                self.chem, self.state, n, it = step
+                self.mechanical_steps += n
+                self.coupling_iterations += it
+                self.timings["solve"] += time.perf_counter() - t0
+            yield Step(k, float(t), self.swelling_ratio(), self.chem, self.state)
 
-        de_pictures(out, scene, lat, snaps, rows, names[co], co)
-    t_out = time.perf_counter()
-    T = scene.physics.temperature
-    cc, cA = ch.c[:, centre], float(ch.c_fixed[centre])
-    z = m.ions.z
-    st_c = donnan_state(z, c_bath, cA, temperature=T)
-    _, y0 = interface_potential(z, c_bath, float(ch.c_fixed[face]))
-    h_min = float(lat.L0.min())
-    timings = {
-        "mesh": t_mesh - t_wall,
-        "setup": t_setup - t_mesh,
-        "solve": t_solve - t_setup,
-        "output": t_out - t_solve,
-    }
-    return summaries.build(
-        scene.model,
-        timings,
-        final_time=float(times[-1]),
-        gel_center=dict(zip(names, map(float, cc))),
-        fixed_charge_center=cA,
-        # from the centre's counter-ion: c = c_bath exp(-z y)
-        donnan_potential=thermal_voltage(T) * math.log(c_bath[0] / cc[0]) / z[0],
-        diffusion_potential_center=thermal_voltage(T) * float(ch.phi[centre]),
-        donnan_potential_check=st_c.potential,
-        interface_potential=y0 * thermal_voltage(T),
-        swelling_ratio=rows[-1][1],
-        mesh={
-            "cells": int(len(lat.cells)),
-            "dofs": (3 if lat.dim == 2 else 6) * lat.n,
-            "particles": lat.n,
-            "beams": int(len(lat.beams)),
-            "h_min": h_min,
-            "h_min_over_debye": h_min / st_c.debye_gel,
-        },
-        steps=len(times) - 1,
-        newton_iterations=None,
-        mechanical_steps=mech_steps,
-        coupling_iterations=coupling_its,
-        critical_step=m.integrator.dt_crit,
-        mechanical_step=m.integrator.dt,
-        force_kernel=m.integrator.kernel,
-        youngs_modulus=m.youngs,
-        poisson_ratio=m.poisson,
-        fixed_charge_moles_change=abs(float((ch.c_fixed * ch.volume).sum() - m.n_fixed.sum()))
-        / float(m.n_fixed.sum()),
-        electroneutrality=float(np.abs(np.asarray(z, float) @ ch.c - ch.c_fixed).max() / ch.c_fixed.max()),
-        wall_time=time.perf_counter() - t_wall,
-        mesh_report=None if rep is None else rep.line(),
-    )
+    def restore(self, saved) -> None:
+        """The state of a checkpoint into the freshly built model (shapes checked)."""
+        a, meta = saved.arrays, saved.meta
+        for obj, prefix, names in ((self.chem, "chem_", CHEM), (self.state, "state_", MOTION)):
+            for n in names:
+                now, kept = getattr(obj, n), a.get(prefix + n)
+                if kept is None or np.shape(now) != np.shape(kept):
+                    raise checkpoints.SceneError(
+                        "--resume: the checkpoint's lattice does not match this scene's "
+                        "(geometry.mesh changed?)"
+                    )
+                setattr(obj, n, kept.copy())
+        self.state.energy = meta["energy"]
+        self.mechanical_steps = meta["mechanical_steps"]
+        self.coupling_iterations = meta["coupling_iterations"]
+        self.first = meta["steps"] + 1
 
 
-def _coupled_step(m, ch, st, c_bath, dt: float, f_scale: float):
+def coupled_step(m, ch, st, c_bath, dt: float, f_scale: float):
     """One chemical step coupled to the lattice: diffusion on the current geometry, the
     eigenstretch, relaxation; repeated from the same old amounts on the new geometry until the
     volume changes by less than discrete.coupling_tolerance (a staggered fixed point that
@@ -225,6 +169,198 @@ def _coupled_step(m, ch, st, c_bath, dt: float, f_scale: float):
             break
         q_prev = q
     return new, st, steps, it
+
+
+# ---------------------------------------------------------------- output hooks
+class History(Output):
+    """history.csv: V/V0, the centre particle's ions and fixed charge, mechanical steps."""
+
+    def start(self, run):
+        sp = run.stepper
+        self.rows = [tuple(r) for r in run.resumed.meta["rows"]] if run.resumed else []
+        self.fh = open(run.out / "history.csv", "w", newline="")
+        self.w = csv.writer(self.fh)
+        self.w.writerow(
+            ["t [s]", "swelling_ratio"]
+            + [f"gel_centre_{a} [mol/m^3]" for a in sp.m.names]
+            + ["gel_centre_fixed [mol/m^3]", "mechanical_steps"]
+        )
+        for row in self.rows:  # resumed: the rows up to the checkpoint
+            self.w.writerow([f"{v:.10g}" for v in row])
+
+    def slab(self, run, st):
+        sp, c = run.stepper, st.chem
+        row = (st.t, st.swelling_ratio, *c.c[:, sp.centre], c.c_fixed[sp.centre], sp.mechanical_steps)
+        self.rows.append(row)
+        self.w.writerow([f"{v:.10g}" for v in row])
+        self.fh.flush()
+
+    def finish(self, run):
+        self.fh.close()
+
+
+class Snapshots(Output):
+    """The particle fields at t = 0, half-way and the end: particles.xdmf (and the pictures)
+    when the run completes."""
+
+    def start(self, run):
+        a = run.resumed.arrays if run.resumed else {}
+        times = run.resumed.meta["snaps"] if run.resumed else {}
+        self.snaps = {
+            int(j): (ts, a[f"snap{j}_x"], a[f"snap{j}_c"], a[f"snap{j}_cA"]) for j, ts in times.items()
+        }
+        n = len(run.stepper.times)
+        self.keep = {0, n // 2, n - 1}
+
+    def slab(self, run, st):
+        if st.k in self.keep:
+            self.snaps[st.k] = (st.t, st.state.x.copy(), st.chem.c.copy(), st.chem.c_fixed.copy())
+
+    def checkpoint(self, run):
+        arrays = {}
+        for j, (_, x, c, cA) in self.snaps.items():
+            arrays.update({f"snap{j}_x": x, f"snap{j}_c": c, f"snap{j}_cA": cA})
+        return arrays
+
+    def summary(self, run):
+        t0 = time.perf_counter()
+        sp = run.stepper
+        _write_fields(run.out, sp.lat, self.snaps, sp.m.names)
+        if run.scene.output.png:
+            from .pictures import de_pictures
+
+            co = int(np.argmin([s.z for s in run.scene.species]))  # the most negative: a co-ion shown
+            rows = next(h for h in run.hooks if isinstance(h, History)).rows
+            de_pictures(run.out, run.scene, sp.lat, self.snaps, rows, sp.m.names[co], co)
+        sp.timings["output"] += time.perf_counter() - t0
+        return {}
+
+
+class Progress(Output):
+    """One line every 10 chemical steps and at the end."""
+
+    def slab(self, run, st):
+        sp = run.stepper
+        if st.k % 10 == 0 or st.k == len(sp.times) - 1:
+            co = int(np.argmin([s.z for s in run.scene.species]))
+            run.log(
+                f"  step {st.k:3d}  t = {st.t:9.4g} s  V/V0 = {st.swelling_ratio:.5f}  "
+                f"c_{sp.m.names[co]}(centre) = {st.chem.c[co, sp.centre]:.5f} mM"
+            )
+
+
+class Checkpoint(Output):
+    """checkpoint.npz every ``output.checkpoint_every`` steps and when a signal stops the run."""
+
+    def start(self, run):
+        self.schedule = checkpoints.Schedule(run.scene)
+
+    def slab(self, run, st):
+        if st.k > 0 and self.schedule.due(None, st.k, st.t):
+            self.save(run, st)
+
+    def interrupted(self, run, st):
+        self.save(run, st)
+
+    def save(self, run, st) -> None:
+        sp = run.stepper
+        arrays = {f"chem_{n}": getattr(sp.chem, n) for n in CHEM}
+        arrays.update({f"state_{n}": getattr(sp.state, n) for n in MOTION})
+        snaps = next(h for h in run.hooks if isinstance(h, Snapshots))
+        arrays.update(snaps.checkpoint(run))
+        meta = checkpoints.header(run.scene, KIND)
+        meta.update(
+            mechanical_steps=sp.mechanical_steps,
+            coupling_iterations=sp.coupling_iterations,
+            t=st.t,
+            steps=st.k,
+            energy=float(sp.state.energy),
+            rows=checkpoints.plain_rows(next(h for h in run.hooks if isinstance(h, History)).rows),
+            snaps={str(j): s[0] for j, s in snaps.snaps.items()},
+        )
+        checkpoints.write(run.out, meta, arrays)
+        self.schedule.saved()
+
+
+def run(scene, out: Path, comm=None, workspace=None, resume: bool = False, log=print) -> dict:
+    """Run the discrete elements into ``out`` (serial: under mpirun rank 0 computes, the
+    others receive its summary; ``out = None``: a temporary directory)."""
+    from ..collective import serial_run
+
+    return serial_run(comm, out, lambda o: _run(scene, o, resume, log))
+
+
+def _run(scene, out: Path, resume: bool, log) -> dict:
+    t_wall = time.perf_counter()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    sp = Stepper(scene, out, log)
+    ctx = Run(sp, out, log, hooks=[History(), Snapshots(), Progress(), Checkpoint()])
+    if resume:
+        saved = checkpoints.verify(checkpoints.load(out), scene)
+        if saved.meta.get("kind") != KIND:
+            raise checkpoints.SceneError(f"--resume: {out / checkpoints.NAME} is not of the DE level")
+        sp.restore(saved)
+        ctx.resumed = saved
+        log(f"resuming from {out / checkpoints.NAME}: t = {saved.meta['t']:.6g} s after {sp.first - 1} steps")
+    ctx.call("start")
+    drive.drive(ctx, sp.run())
+    values = drive.summaries(ctx)
+    summary = _summary(sp, ctx)
+    summary.update(values)
+    summary["wall_time"] = time.perf_counter() - t_wall
+    return summary
+
+
+def _summary(sp: Stepper, ctx: Run) -> dict:
+    from .. import summary as summaries
+
+    scene, m, lat, ch = sp.scene, sp.m, sp.lat, sp.chem
+    T = scene.physics.temperature
+    c_bath = m.ions.final
+    cc, cA = ch.c[:, sp.centre], float(ch.c_fixed[sp.centre])
+    z = m.ions.z
+    st_c = donnan_state(z, c_bath, cA, temperature=T)
+    _, y0 = interface_potential(z, c_bath, float(ch.c_fixed[sp.face]))
+    h_min = float(lat.L0.min())
+    n_fixed = float(m.n_fixed.sum())
+    moles_change = abs(float((ch.c_fixed * ch.volume).sum()) - n_fixed)
+    return summaries.build(
+        scene.model,
+        dict(sp.timings),
+        final_time=float(sp.times[-1]),
+        gel_center=dict(zip(m.names, map(float, cc))),
+        fixed_charge_center=cA,
+        # from the centre's counter-ion: c = c_bath exp(-z y)
+        donnan_potential=thermal_voltage(T) * math.log(c_bath[0] / cc[0]) / z[0],
+        diffusion_potential_center=thermal_voltage(T) * float(ch.phi[sp.centre]),
+        donnan_potential_check=st_c.potential,
+        interface_potential=y0 * thermal_voltage(T),
+        swelling_ratio=ctx.last.swelling_ratio,
+        mesh={
+            "cells": int(len(lat.cells)),
+            "dofs": (3 if lat.dim == 2 else 6) * lat.n,
+            "particles": lat.n,
+            "beams": int(len(lat.beams)),
+            "h_min": h_min,
+            "h_min_over_debye": h_min / st_c.debye_gel,
+        },
+        steps=len(sp.times) - 1,
+        newton_iterations=None,
+        mechanical_steps=sp.mechanical_steps,
+        coupling_iterations=sp.coupling_iterations,
+        critical_step=m.integrator.dt_crit,
+        mechanical_step=m.integrator.dt,
+        force_kernel=m.integrator.kernel,
+        youngs_modulus=m.youngs,
+        poisson_ratio=m.poisson,
+        # relative to the bound charge's moles (absolute for an uncharged gel)
+        fixed_charge_moles_change=moles_change / n_fixed if n_fixed > 0 else moles_change,
+        electroneutrality=float(
+            np.abs(np.asarray(z, float) @ ch.c - ch.c_fixed).max() / max(ch.c_fixed.max(), 1e-300)
+        ),
+        mesh_report=None if sp.mesh_report is None else sp.mesh_report.line(),
+    )
 
 
 def _write_fields(out: Path, lat, snaps, names) -> None:

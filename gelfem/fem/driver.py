@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, TextIO
 import numpy as np
 from mpi4py import MPI
 
-from .. import stop
+from .. import drive
 from .. import summary as summaries
 from . import problem as pr
 from .mesh import SceneMesh, load_mesh
@@ -219,25 +219,13 @@ def _stepper(run: RunContext, start):
     return steps, extra.get("solver")
 
 
-def _march(run: RunContext, start, krylov: list) -> None:
-    """Every slab to the output hooks; a signal stops at the slab's end (checkpoint first)."""
+def _march(run: RunContext, start) -> None:
+    """Every slab to the output hooks (``gelfem.drive``); a failure names the blocks' hints."""
     prob = run.prob
-    ckpt = next((h for h in run.hooks if isinstance(h, checkpoint.Checkpoint)), None)
     steps, kept = _stepper(run, start)
     t_solve, out_before = time.perf_counter(), run.timings["output"]
     try:
-        for st in steps:
-            run.steps, run.t, run.last = st.slab, st.t, st
-            run.newton += st.iterations
-            run.linear_solves += st.linear_solves
-            krylov += st.krylov
-            run.min_concentration = min(run.min_concentration, st.min_concentration)
-            run.call("slab", st)
-            sig = stop.requested(run.comm)
-            if sig:
-                if ckpt is not None:
-                    ckpt.save(run, st)
-                raise stop.Interrupted(sig, run.t, run.steps)
+        drive.drive(run, steps)
     except pr.SolverFailure as e:
         hints = [h for h in (b.failure_hint(prob) for b in prob.level.blocks) if h]
         if hints:
@@ -245,12 +233,11 @@ def _march(run: RunContext, start, krylov: list) -> None:
         raise
     finally:
         run.timings["solve"] += time.perf_counter() - t_solve - (run.timings["output"] - out_before)
-        run.call("finish")
         if kept is not None and run.memo.get("_owned"):
             kept[0].destroy()
 
 
-def _summary(run: RunContext, krylov: list, t_wall: float) -> dict:
+def _summary(run: RunContext, t_wall: float) -> dict:
     prob, scene, smesh, tm = run.prob, run.scene, run.prob.smesh, run.scene.time
     if run.t < tm.end * (1 - 1e-12):
         w = (
@@ -259,10 +246,8 @@ def _summary(run: RunContext, krylov: list, t_wall: float) -> dict:
         )
         run.say(w, file=sys.stderr)
         run.warnings.append(w)
-    values = {}
     t0 = time.perf_counter()
-    for h in run.hooks:
-        values.update(h.summary(run))
+    values = drive.summaries(run)
     run.timings["output"] += time.perf_counter() - t0
     summary = summaries.build(
         scene.model,
@@ -279,7 +264,7 @@ def _summary(run: RunContext, krylov: list, t_wall: float) -> dict:
         steps=run.steps,
         newton_iterations=run.newton,
         linear_solves=run.linear_solves,
-        **krylov_summary(krylov),
+        **krylov_summary(run.krylov),
         memory_peak=summaries.memory_peak(run.comm),
         scheme=scene.time.scheme,
         variable=scene.numerics.variable,
@@ -310,7 +295,7 @@ def run(
     comm.barrier()
     run_ = _context(scene, out, comm, workspace)
     run_.newton, krylov = _equilibrium(run_)
-    krylov = list(krylov)
+    run_.krylov = list(krylov)
     start = _start(run_, resume)
-    _march(run_, start, krylov)
-    return _summary(run_, krylov, t_wall)
+    _march(run_, start)
+    return _summary(run_, t_wall)

@@ -220,7 +220,20 @@ class FieldSpace:
         if self.layout.blocked:
             return compat.dof_coordinates(self.V)
         V, _ = compat.sub_space_collapse(self.sub(name, 0))
-        return V.tabulate_dof_coordinates()  # one row per node (a vector's block)
+        return compat.dof_coordinates(V)  # one row per node (a vector's block)
+
+    def component_dofs(self, k: int):
+        """Owned global dofs of unrolled component ``k`` = copy * size + offset + c."""
+        import numpy as np
+
+        lay = self.layout
+        copy, rest = divmod(k, lay.size)
+        f = next(f for f in lay.fields if lay.offset(f.name) <= rest < lay.offset(f.name) + f.components)
+        dofs = self._maps[f.name, copy]
+        col = dofs if dofs.ndim == 1 else dofs[:, rest - lay.offset(f.name)]
+        col = col[col < self.owned_dofs]
+        start = self.V.dofmap.index_map.local_range[0] * self.V.dofmap.index_map_bs
+        return np.asarray(col + start)
 
     def copy_values(self, u, src: int, dst: int, target=None, src_space=None) -> None:
         """Every field of copy ``src`` (of ``src_space`` and ``u``, default this space) into

@@ -201,7 +201,10 @@ class Problem:
 
     def measures(self) -> Measures:
         n = self.scene.numerics
-        return Measures(*npp.measures(self.smesh.mesh, self.smesh.cell_tags, self.data, n.lumped, n.degree))
+        highest = max(f.degree for f in self.layout.fields)
+        return Measures(
+            *npp.measures(self.smesh.mesh, self.smesh.cell_tags, self.data, n.lumped, n.degree, highest)
+        )
 
 
 def _dg0(mesh, cell_tags, gel_value: float, other_value: float):

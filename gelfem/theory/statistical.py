@@ -36,7 +36,14 @@ def equilibrium(scene, salt: float | None = None, fixed_charge: float | None = N
     }
 
 
-def run(scene, out: Path) -> dict:
+def run(scene, out: Path | None, comm=None, workspace=None, resume: bool = False) -> dict:
+    """The statistical theory as a run (serial: rank 0 under mpirun); nothing to resume."""
+    from ..collective import serial_run
+
+    return serial_run(comm, out, lambda o: _run(scene, o))
+
+
+def _run(scene, out: Path) -> dict:
     from .. import summary as summaries
 
     out = Path(out)

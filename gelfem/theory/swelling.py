@@ -170,13 +170,12 @@ def neutral_swelling_ratio(mat: Material, fixed_charge: float, ions: BathIons, d
     return lam**dim
 
 
-def check_equilibrium(scene) -> None:
+def check_equilibrium(scene, dilute: bool = True) -> None:
     """Raise NoEquilibrium with one line naming the keys that would change it, when the
     scene's gel has no swelling equilibrium in its initial or final bath (free swelling in
-    the scene's dimension; the statistical model's dilution setting)."""
+    the scene's dimension; ``dilute``: the fixed charge diluted by the swelling)."""
     mat = Material.from_scene(scene)
     ions = BathIons.from_scene(scene)
-    dilute = scene.physics.swell_fixed_charge if scene.model == "statistical" else True
     try:
         equilibrium_stretch(mat, scene.gel.fixed_charge, ions, scene.geometry.dim, dilute)
     except NoEquilibrium as err:

@@ -52,12 +52,12 @@ class NetworkMechanics(Block):
     name = "mechanics"
     deforms = True
 
-    def __init__(self, degree: int | None = None, switch_at_exchange: bool = False) -> None:
-        self.degree = degree  # None: numerics.degree (2 with a P1 solvent: a stable pair)
+    def __init__(self, switch_at_exchange: bool = False) -> None:
         self.switch_at_exchange = switch_at_exchange
 
     def fields(self, scene):
-        return (Field("d", (scene.geometry.dim,), self.degree),)
+        # numerics.displacement_degree (None: numerics.degree); 2 beside P1: a stable pair
+        return (Field("d", (scene.geometry.dim,), scene.numerics.displacement_degree),)
 
     def setup(self, scene, mesh, scales):
         from dolfinx import fem

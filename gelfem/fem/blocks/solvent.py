@@ -19,8 +19,8 @@ theory's equilibrium.
 Gaspar, Lisbona, Rodrigo 2008; M the drained constrained modulus): without it the P1-P1
 displacement / solvent pair is not inf-sup stable (the pressure oscillates on slabs far
 shorter than h^2 / (k M)). It vanishes at steady state; in a transient it lets the solvent
-enter as if a time c h^2 / (k M) had passed. A P2 displacement (``NetworkMechanics(degree=2)``)
-is the stable pair without it.
+enter as if a time c h^2 / (k M) had passed. A P2 displacement
+(``numerics.displacement_degree = 2``) is the stable pair without it.
 """
 
 from __future__ import annotations

@@ -67,13 +67,17 @@ def _grad(data: NPPData):
     return lambda f: L * ufl.grad(f)
 
 
-def measures(mesh, cell_tags, data: NPPData, lumped: bool, degree: int):
-    """(dx, dx for mass/charge terms), both scaled by L^-d, with gel cells tagged 1."""
+def measures(mesh, cell_tags, data: NPPData, lumped: bool, degree: int, highest: int | None = None):
+    """(dx, dx for mass/charge terms), both scaled by L^-d, with gel cells tagged 1.
+    ``degree``: the transport fields' (lumping is for P1); ``highest``: the highest degree
+    of any field (a P2 displacement: its stiffness needs 2 x 2, or Q2 cells keep
+    hourglass modes), default ``degree``."""
     from ... import compat
 
     md = compat.lumped_metadata(compat.cell_name(mesh)) if (lumped and degree == 1) else {}
     # P1/P2 with smooth exp(u) coefficients: 2p is plenty (UFL's estimate for exp is far higher)
-    dx = ufl.Measure("dx", domain=mesh, subdomain_data=cell_tags, metadata={"quadrature_degree": 2 * degree})
+    q = 2 * max(degree, highest or degree)
+    dx = ufl.Measure("dx", domain=mesh, subdomain_data=cell_tags, metadata={"quadrature_degree": q})
     dxl = ufl.Measure("dx", domain=mesh, subdomain_data=cell_tags, metadata=md)
     return dx, dxl, data.length ** (-data.dim)
 

@@ -127,6 +127,9 @@ class Checkpoint(Output):
         if self.schedule.due(run.comm, st.slab, st.t):
             self.save(run, st)
 
+    def interrupted(self, run, st):
+        self.save(run, st)
+
     def save(self, run, st) -> None:
         """Collective: gather the state to rank 0, which writes ``checkpoint.npz`` atomically."""
         prob, comm = run.prob, run.comm

@@ -1,65 +1,20 @@
-"""Output hooks of the FE runner and the run context they read.
-
-An output is an object with four hooks, called by ``fem.runner.run`` in list order (finish
-in reverse order; a resumed run has ``run.resumed`` set when ``start`` is called):
-    start(run)        after the equilibrium at t <= 0, before the bath exchange
-    slab(run, st)     after every accepted slab (``st``: chemo_electric.SlabResult)
-    finish(run)       always, also when the run stops (files stay readable)
-    summary(run)      on success: a dict merged into summary.json
-and may add history columns: ``columns(run)`` names them, ``values(run)`` gives the current
-row's values, ``order`` places them (blocks' quantities first). ``snapshot(run, writer, t)``
-is called whenever the fields are written, ``pictures(run)`` when PNGs are asked for.
-History columns are read back by name: ``run.column("swelling_ratio")``. ``checkpoint(run)``
-gives the arrays a hook needs to continue (``fem.checkpoint`` stores them), ``resume(run,
-arrays)`` takes them back.
+"""Output hooks of the finite element levels and the run context they read (the hooks'
+protocol: ``gelfem.drive``). History columns are read back by name:
+``run.column("swelling_ratio")``; ``checkpoint(run)`` gives the arrays a hook needs to
+continue (``output.checkpoint`` stores them), ``resume(run, arrays)`` takes them back.
 """
 
 from __future__ import annotations
 
 import sys
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-
-class Output:
-    """Null output: every hook does nothing."""
-
-    order = 100
-    needs_fields = False  # True: the nodal fields (FieldWriter) must be kept up to date
-
-    def columns(self, run: RunContext) -> list[str]:
-        return []
-
-    def values(self, run: RunContext) -> list:
-        return []
-
-    def start(self, run: RunContext) -> None:
-        pass
-
-    def slab(self, run: RunContext, st: Any) -> None:
-        pass
-
-    def snapshot(self, run: RunContext, writer: Any, t: float) -> None:
-        pass
-
-    def finish(self, run: RunContext) -> None:
-        pass
-
-    def summary(self, run: RunContext) -> dict:
-        return {}
-
-    def pictures(self, run: RunContext) -> None:
-        pass
-
-    def checkpoint(self, run: RunContext) -> dict:
-        return {}
-
-    def resume(self, run: RunContext, arrays: dict) -> None:
-        pass
+from ... import drive
+from ...drive import Output
 
 
 @dataclass
@@ -82,7 +37,8 @@ class RunContext:
     rows: list = field(default_factory=list)
     writer: object = None
     warnings: list = field(default_factory=list)
-    resumed: object = None  # fem.checkpoint.Saved of a resumed run
+    resumed: object = None  # checkpoints.Saved of a resumed run
+    krylov: list = field(default_factory=list)  # Krylov iterations of every Newton step
     timings: dict = field(default_factory=lambda: {"mesh": 0.0, "setup": 0.0, "solve": 0.0, "output": 0.0})
 
     @property
@@ -106,11 +62,15 @@ class RunContext:
         return np.array([float(r[k]) for r in self.rows])
 
     def call(self, hook: str, *args) -> None:
-        t0 = time.perf_counter()
-        hooks = reversed(self.hooks) if hook == "finish" else self.hooks
-        for h in hooks:
-            getattr(h, hook)(self, *args)
-        self.timings["output"] += time.perf_counter() - t0
+        drive.call(self.hooks, hook, self, *args, timings=self.timings)
+
+    def advance(self, st) -> None:
+        """The counters after slab ``st`` (``problem.SlabResult``)."""
+        self.steps, self.t, self.last = st.slab, st.t, st
+        self.newton += st.iterations
+        self.linear_solves += st.linear_solves
+        self.krylov += st.krylov
+        self.min_concentration = min(self.min_concentration, st.min_concentration)
 
     def say(self, *args, file=sys.stdout) -> None:
         if self.comm.rank == 0:

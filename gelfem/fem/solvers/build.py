@@ -56,10 +56,12 @@ def porous(prob: Problem, space, w, copies: int, sl=None, dt=None) -> dict:
     Vs = [S.split(ufl.TestFunction(space), j) for j in range(copies)]
     du = ufl.TrialFunction(space)
     m = prob.measures()
+    nested = not prob.layout.blocked  # a mixed space: the chemistry's split by index sets
     return {
         "splits": fieldsplit.porous_split(prob.layout, copies),
-        "split_options": fieldsplit.porous_options(prob.layout, copies),
+        "split_options": fieldsplit.porous_options(prob.layout, copies, nested),
         "schur": (m.scale * fixed_stress(prob, Us, Vs, sl, m.dxl, du, w),),
+        **({"inner_splits": {"chemistry": fieldsplit.porous_inner(prob.layout, copies)}} if nested else {}),
     }
 
 
@@ -100,7 +102,8 @@ def block_preconditioner(prob: Problem, space, w, copies: int, sl=None, dt=None)
     name = prob.level.preconditioner
     if prob.scene.numerics.solver != "iterative" or name is None:
         return {}
-    return PRECONDITIONERS[name](prob, space, w, copies, sl, dt)
+    kw = PRECONDITIONERS[name](prob, space, w, copies, sl, dt)
+    return {**kw, "space": prob.space_of(w)} if kw else kw
 
 
 def equilibrium_solver(prob: Problem) -> NewtonSolver:
@@ -142,7 +145,7 @@ def kronecker_pc(prob: Problem) -> dict:
     """NewtonSolver keywords for numerics.solver = "kronecker": the dG(1) slab's python PC
     (``kronecker``) over the index sets of the two temporal copies."""
     nf = prob.nf
-    sets = fieldsplit.field_index_sets(prob.W, {"0": range(nf), "1": range(nf, 2 * nf)})
+    sets = fieldsplit.field_index_sets(prob.slabs, {"0": range(nf), "1": range(nf, 2 * nf)})
     package = prob.scene.numerics.factor_package
     return {"python_pc": kronecker.KroneckerPC([s for _, s in sets], nf, slab(prob.q), package)}
 

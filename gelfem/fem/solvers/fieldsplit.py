@@ -96,17 +96,71 @@ def _outer_schur(ksp_type: str) -> dict:
     }
 
 
-def field_index_sets(space, splits: Mapping[str, Sequence[int]]) -> list[tuple[str, PETSc.IS]]:
-    """(name, IS) per split, in the order given: the owned global dofs of its components."""
+def component_dofs(space, k: int) -> np.ndarray:
+    """Owned global dofs of unrolled component ``k`` (copy j, field component c: k = j *
+    size + offset + c) of a ``fem.layout.FieldSpace`` or of a blocked dolfinx space."""
+    if hasattr(space, "component_dofs"):
+        return space.component_dofs(k)
     imap = space.dofmap.index_map
     bs = space.dofmap.index_map_bs
-    nodes = np.arange(imap.size_local, dtype=PETSc.IntType) * bs + imap.local_range[0] * bs
+    return np.arange(imap.size_local, dtype=PETSc.IntType) * bs + imap.local_range[0] * bs + k
+
+
+def split_dofs(space, comps: Sequence[int]) -> tuple[np.ndarray, int]:
+    """(owned global dofs, block size) of the components ``comps``, sorted (PETSc's
+    fieldsplit needs sorted index sets): on a blocked space they interleave per node (block
+    size = their number), on a mixed one each field's dofs lie where the dofmap put them."""
+    cols = [component_dofs(space, k) for k in sorted(comps)]
+    if len({len(c) for c in cols}) == 1:
+        idx = np.column_stack(cols).ravel()
+        if np.all(np.diff(idx) > 0):
+            return idx, len(cols)
+    idx = np.sort(np.concatenate(cols))
+    return idx, _node_blocks(space, comps, idx)
+
+
+def _node_blocks(space, comps, idx) -> int:
+    """The block size of a sorted split of a mixed space: a vector field's components stay
+    together per node (its sub-element is blocked), so a split of one vector field's copies
+    has that field's size; 1 otherwise."""
+    lay = getattr(space, "layout", None)
+    if lay is None:
+        return 1
+    sizes = {
+        f.components
+        for f in lay.fields
+        if any(lay.offset(f.name) <= k % lay.size < lay.offset(f.name) + f.components for k in comps)
+        and f.shape
+    }
+    bs = sizes.pop() if len(sizes) == 1 else 1
+    if bs == 1 or len(idx) % bs:
+        return 1
+    blocks = idx.reshape(-1, bs)
+    return bs if np.all(blocks - blocks[:, :1] == np.arange(bs)) else 1
+
+
+def field_index_sets(space, splits: Mapping[str, Sequence[int]]) -> list[tuple[str, PETSc.IS]]:
+    """(name, IS) per split, in the order given (``split_dofs``)."""
+    comm = space.mesh.comm
     sets = []
     for name, comps in splits.items():
-        comps = np.asarray(sorted(comps), dtype=PETSc.IntType)
-        iset = PETSc.IS().createGeneral((nodes[:, None] + comps[None, :]).ravel(), comm=space.mesh.comm)
-        iset.setBlockSize(len(comps))
+        idx, bs = split_dofs(space, comps)
+        iset = PETSc.IS().createGeneral(np.asarray(idx, dtype=PETSc.IntType), comm=comm)
+        iset.setBlockSize(bs)
         sets.append((name, iset))
+    return sets
+
+
+def nested_index_sets(space, outer: Sequence[int], inner: Mapping[str, Sequence[int]], comm) -> list:
+    """(name, IS) of splits ``inner`` (component lists) within the split of the components
+    ``outer``, numbered as the outer split's sub-matrix (its rows in IS order, ranks in turn)."""
+    idx, _ = split_dofs(space, outer)
+    start = comm.exscan(len(idx)) or 0
+    sets = []
+    for name, comps in inner.items():
+        sub, _ = split_dofs(space, comps)
+        pos = np.searchsorted(idx, sub) + start
+        sets.append((name, PETSc.IS().createGeneral(np.asarray(pos, dtype=PETSc.IntType), comm=comm)))
     return sets
 
 
@@ -243,7 +297,14 @@ def porous_split(layout, copies: int) -> dict[str, list[int]]:
     return {"displacement": d, "chemistry": sorted(set(range(nf * copies)) - set(d))}
 
 
-def porous_options(layout, copies: int) -> dict:
+def porous_inner(layout, copies: int) -> dict[str, list[int]]:
+    """The chemistry's own split: {"0": the potential's components, "1": the rest}."""
+    chem = porous_split(layout, copies)["chemistry"]
+    phi = [c for c in chem if c % layout.size == layout.offset(POTENTIAL)]
+    return {"0": phi, "1": [c for c in chem if c not in phi]}
+
+
+def porous_options(layout, copies: int, nested: bool = False) -> dict:
     """PETSc options (without prefix) of the porous medium's block preconditioner: FGMRES
     around a full Schur factorisation, the displacement by one BoomerAMG cycle (nodal
     coarsening), the chemistry's Schur complement by the fixed-stress matrix (the caller's
@@ -253,13 +314,20 @@ def porous_options(layout, copies: int) -> dict:
     Jacobi, ILU per rank).
     BoomerAMG there fails on slabs far shorter than h^2 / (k M), where that block is a
     nonsymmetric (dG) mass matrix singular in the charge mode (measured: 555 iterations
-    against GAMG's 22 at bulk 0.5 mm on 1-ms slabs)."""
-    nf = layout.size
+    against GAMG's 22 at bulk 0.5 mm on 1-ms slabs).
+    ``nested``: the chemistry's own split is given as index sets (``porous_inner``, a mixed
+    space: its fields do not interleave per node) instead of fields of a block."""
     chem = porous_split(layout, copies)["chemistry"]
-    phi = [k for k, c in enumerate(chem) if c % nf == layout.offset(POTENTIAL)]
-    rest = [k for k in range(len(chem)) if k not in phi]
+    inner_split = porous_inner(layout, copies)
+    phi = [chem.index(c) for c in inner_split["0"]]
+    rest = [chem.index(c) for c in inner_split["1"]]
     chem_pc = "fieldsplit_chemistry_"
     inner = f"{chem_pc}fieldsplit_1_"  # the ions and the solvent
+    block = {
+        f"{chem_pc}pc_fieldsplit_block_size": len(chem),
+        f"{chem_pc}pc_fieldsplit_0_fields": ",".join(map(str, phi)),
+        f"{chem_pc}pc_fieldsplit_1_fields": ",".join(map(str, rest)),
+    }
     return {
         **_outer_schur("fgmres"),
         "fieldsplit_displacement_ksp_type": "preonly",
@@ -267,9 +335,7 @@ def porous_options(layout, copies: int) -> dict:
         "fieldsplit_displacement_pc_hypre_boomeramg_nodal_coarsen": 6,
         f"{chem_pc}ksp_type": "preonly",
         f"{chem_pc}pc_type": "fieldsplit",
-        f"{chem_pc}pc_fieldsplit_block_size": len(chem),
-        f"{chem_pc}pc_fieldsplit_0_fields": ",".join(map(str, phi)),
-        f"{chem_pc}pc_fieldsplit_1_fields": ",".join(map(str, rest)),
+        **({} if nested else block),
         f"{chem_pc}pc_fieldsplit_type": "schur",
         f"{chem_pc}pc_fieldsplit_schur_fact_type": "full",
         f"{chem_pc}pc_fieldsplit_schur_precondition": "selfp",

@@ -92,6 +92,8 @@ class NewtonSolver:
         schur: tuple = (),
         split_options: dict | None = None,
         python_pc=None,
+        space=None,
+        inner_splits: dict | None = None,
     ):
         self.w = w
         self.bcs = list(bcs)
@@ -131,7 +133,11 @@ class NewtonSolver:
         # read again at set-up (a fieldsplit's sub-solvers, MUMPS's mat_mumps_* at the first
         # factorisation): kept under this solver's own prefix until destroy()
         self._options = list(opts)
-        self._sets = fieldsplit.set_splits(ksp.getPC(), w.function_space, splits) if split else []
+        # ``space``: the unknown's fem.layout.FieldSpace (fields of several elements)
+        self._sets = fieldsplit.set_splits(ksp.getPC(), space or w.function_space, splits) if split else []
+        # splits of a split, as index sets of its sub-matrix (set once the outer PC is set up)
+        self._inner = (space, splits, inner_splits) if split and inner_splits else None
+        self._inner_sets: list = []
         # matrices approximating the potential's Schur complement (the last split)
         self._P_forms = [None if a is None else compat.form(a, jit) for a in schur] if split else []
         self.P = [None if a is None else fem.petsc.create_matrix(a) for a in self._P_forms]
@@ -197,7 +203,28 @@ class NewtonSolver:
             A.diagonalScale(L=self.row_scale)
         if self.P:
             self._assemble_schur()
+        if self._inner is not None:  # the outer PC is complete now: set it up, then its splits'
+            self._set_inner_splits(A)
         self.linear_solves += 1
+
+    def _set_inner_splits(self, A) -> None:
+        """The splits within a split (``inner_splits``): the outer PC set up on ``A``, then
+        each named split's PC made a fieldsplit over its index sets (once)."""
+        space, splits, inner = self._inner
+        self._inner = None
+        pc = self.snes.getKSP().getPC()
+        if pc.getType() != "fieldsplit":  # [numerics.petsc] chose another PC
+            return
+        pc.setOperators(A, A)
+        pc.setUp()
+        subs = dict(zip(splits, pc.getFieldSplitSubKSP()))
+        for name, parts in inner.items():
+            sub_pc = subs[name].getPC()
+            if sub_pc.getType() != "fieldsplit":  # [numerics.petsc] chose another PC there
+                continue
+            sets = fieldsplit.nested_index_sets(space, splits[name], parts, space.mesh.comm)
+            sub_pc.setFieldSplitIS(*sets)
+            self._inner_sets += [s for _, s in sets]
 
     def _assemble_schur(self):
         for P, a in zip(self.P, self._P_forms):
@@ -268,7 +295,15 @@ class NewtonSolver:
         self.b.destroy()
         self._bc_gap.destroy()
         scale = getattr(self, "_phi_scale", None)
-        for obj in [self.row_scale, *self._sets, *self.P, *(self._P_sub or []), self._Sp, scale]:
+        for obj in [
+            self.row_scale,
+            *self._sets,
+            *self._inner_sets,
+            *self.P,
+            *(self._P_sub or []),
+            self._Sp,
+            scale,
+        ]:
             if obj is not None:
                 obj.destroy()
         db = PETSc.Options()
