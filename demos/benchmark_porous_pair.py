@@ -30,6 +30,7 @@ import time
 from pathlib import Path
 
 import gelfem
+from gelfem.scene import SceneError
 
 PAIRS = {
     "P1-P1, c = 1/4": {"numerics.pressure_stabilisation": 0.25},
@@ -57,12 +58,16 @@ def scene(dim: int, bulk: float) -> dict:
     }
 
 
-def measure(dim: int, bulk: float, pair: str, exact: bool) -> dict:
+def measure(dim: int, bulk: float, pair: str, exact: bool) -> dict | None:
     over = {**scene(dim, bulk), **PAIRS[pair]}
     if exact:
         over["numerics.petsc"] = EXACT
     t0 = time.perf_counter()
-    s = gelfem.run(demo_scene(), overrides=over)
+    try:
+        s = gelfem.run(demo_scene(), overrides=over)
+    except SceneError as err:  # e.g. more memory than the machine has
+        print(f"{pair:>15s} bulk {bulk:8.3g} m: skipped ({err})", flush=True)
+        return None
     return {
         "dim": dim,
         "bulk [m]": bulk,
@@ -87,23 +92,27 @@ def main() -> None:
     ap.add_argument("--dim", type=int, default=3)
     ap.add_argument("--bulk", default="5e-4,2.5e-4,1.25e-4")
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--pairs", default=",".join(PAIRS), help="comma-separated: " + "; ".join(PAIRS))
     ap.add_argument("--out", default="out/benchmark")
     a = ap.parse_args()
     dim, bulks = a.dim, [float(b) for b in a.bulk.split(",")]
     if a.quick or os.environ.get("CI"):
         dim, bulks = 2, [5e-4, 2.5e-4]
     rows = []
-    for pair in PAIRS:
+    for pair in a.pairs.split(","):
         for exact in (False, True):
+            series = []
             for bulk in bulks:
                 r = measure(dim, bulk, pair, exact)
+                if r is None:
+                    continue
                 rows.append(r)
+                series.append(r["krylov_mean"])
                 print(
                     f"{pair:>15s} {r['sub-solves']:>5s} bulk {bulk:8.3g} m  dofs {r['dofs']:7d}  "
                     f"Krylov {r['krylov_mean']:6.1f} (max {r['krylov_max']:3d})  {r['wall [s]']:7.1f} s",
                     flush=True,
                 )
-            series = [x["krylov_mean"] for x in rows[-len(bulks) :]]
             growth = [b / a_ for a_, b in zip(series, series[1:])]
             print(f"{'':>15s} growth per refinement: {', '.join(f'{g:.2f}' for g in growth)}", flush=True)
     out = Path(a.out)

@@ -67,7 +67,7 @@ def _as(scene, level):
 
 
 def choose(scene) -> tuple[str, dict]:
-    """(Level, model_choice) for a scene with model = "auto"."""
+    """(level name, model_choice) for a scene with model = "auto"."""
     asked = list(scene.ask)
     tol = scene.auto.tolerance
     est = estimates(scene)
@@ -103,7 +103,7 @@ def choose(scene) -> tuple[str, dict]:
         + (", ".join(f"{k} (estimated {est[k]:.2g})" for k in left) if left else "nothing")
         + f", within tolerance {tol:g}"
     )
-    return level, {
+    return level.name, {
         "asked": asked,
         "chosen": level.name,
         "reason": reason,
@@ -117,8 +117,8 @@ def resolve(scene) -> tuple[object, dict | None]:
     """The scene to run (model replaced when it was "auto") and its model_choice."""
     if not levels.get(scene.model).chooser:
         return scene, None
-    level, info = choose(scene)
-    return validate(_as(scene, level)), info
+    name, info = choose(scene)
+    return validate(_as(scene, levels.get(name))), info
 
 
 def run(scene, out, comm=None, workspace=None, resume: bool = False) -> dict:

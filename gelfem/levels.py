@@ -119,9 +119,6 @@ class Level:
         """The block called ``name`` (None if the level has none)."""
         return next((b for b in self.blocks if b.name == name), None)
 
-    def has_block(self, kind: type) -> bool:
-        return any(isinstance(b, kind) for b in self.blocks)
-
     def option_values(self, key: str) -> tuple:
         return tuple(self.options.get(key, {}))
 
@@ -172,16 +169,17 @@ _LEVELS: dict[str, Level] = {}
 
 
 def _builtin() -> None:
-    from .fem.blocks.electroneutral import ElectrochemicalTransport, Electroneutrality
-    from .fem.blocks.ions import IonTransport, Poisson
-    from .fem.blocks.network import BathMeshMotion, NetworkMechanics
-    from .fem.blocks.solvent import DarcySolvent, InstantSolvent
-    from .scene import check_ask, check_charged_species, check_porous_media
+    for level in (*_homogeneous_and_gel_levels(), *_gel_in_bath_levels(), *_other_levels()):
+        _LEVELS.setdefault(level.name, level)
 
-    solvent = {
-        "mechanics.solvent": {"instant": Variant((InstantSolvent(),)), "darcy": Variant((DarcySolvent(),))}
-    }
-    for level in (
+
+def _homogeneous_and_gel_levels() -> tuple[Level, ...]:
+    from .fem.blocks.electroneutral import ElectrochemicalTransport, Electroneutrality
+    from .fem.blocks.network import NetworkMechanics
+    from .fem.blocks.solvent import DarcySolvent
+    from .scene import check_charged_species, check_porous_media
+
+    return (
         Level(
             "statistical",
             "gel",
@@ -231,6 +229,16 @@ def _builtin() -> None:
             references=("statistical",),
             style={"ls": "-."},
         ),
+    )
+
+
+def _gel_in_bath_levels() -> tuple[Level, ...]:
+    from .fem.blocks.ions import IonTransport, Poisson
+    from .fem.blocks.network import BathMeshMotion, NetworkMechanics
+    from .fem.blocks.solvent import DarcySolvent, InstantSolvent
+
+    solvent = {"instant": Variant((InstantSolvent(),)), "darcy": Variant((DarcySolvent(),))}
+    return (
         Level(
             "chemo-electric",
             "gel+bath",
@@ -251,16 +259,23 @@ def _builtin() -> None:
             "gel+bath",
             (IonTransport(), Poisson(), NetworkMechanics(), BathMeshMotion()),
             description="the chemo-electric level coupled to the gel's displacement (and, with "
-            "mechanics.solvent = \"darcy\", the solvent's permeation)",
+            'mechanics.solvent = "darcy", the solvent\'s permeation)',
             answers=("equilibrium", "kinetics", "deformation", "double_layer"),
             cost=4,
             solvers=("lu", "iterative", "kronecker"),
             preconditioner="potential",
-            options=solvent,
+            options={"mechanics.solvent": solvent},
             swelling_theory=True,
             references=("statistical",),
             style={"ls": "--"},
         ),
+    )
+
+
+def _other_levels() -> tuple[Level, ...]:
+    from .scene import check_ask, check_charged_species
+
+    return (
         Level(
             "discrete-element",
             "gel",
@@ -295,8 +310,7 @@ def _builtin() -> None:
             auto_candidate=False,
             chooser=True,
         ),
-    ):
-        _LEVELS.setdefault(level.name, level)
+    )
 
 
 def _check_lattice_dimension(scene: Scene) -> None:

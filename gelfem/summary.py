@@ -72,25 +72,3 @@ def dolfinx_version() -> str | None:
         return metadata.version("fenics-dolfinx")
     except metadata.PackageNotFoundError:
         return None
-
-
-class Stopwatch:
-    """Adds the seconds spent in ``with watch("solve"):`` blocks to ``watch.timings``."""
-
-    def __init__(self) -> None:
-        self.timings = {k: 0.0 for k in TIMING_KEYS}
-
-    def __call__(self, key: str):
-        return _Lap(self.timings, key)
-
-
-class _Lap:
-    def __init__(self, timings: dict, key: str) -> None:
-        self.timings, self.key = timings, key
-
-    def __enter__(self):
-        self.t0 = time.perf_counter()
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.timings[self.key] += time.perf_counter() - self.t0

@@ -42,7 +42,7 @@ def disturbed(scene) -> Disturbed:
     from ..fem import problem as ce
     from ..fem.driver import points
     from ..fem.mesh import load_mesh
-    from ..fem.output.probes import NodeProbe
+    from ..fem.output.probes import FieldProbe
     from ..fem.solvers.build import equilibrium_solver
     from ..fem.stepping.staggered import charge_relaxation_time
 
@@ -54,7 +54,7 @@ def disturbed(scene) -> Disturbed:
     eq.destroy()
     if not res.converged:
         raise ce.SolverFailure(f"initial equilibrium did not converge (SNES reason {res.reason})")
-    probes = tuple(NodeProbe(prob.W1, p) for p in points(scene))
+    probes = tuple(FieldProbe(prob, p) for p in points(scene))
     return Disturbed(prob, prob.w1.x.array.copy(), charge_relaxation_time(prob), probes)
 
 
@@ -68,16 +68,14 @@ def _restart(d: Disturbed) -> None:
 
 def values(d: Disturbed) -> dict:
     p = d.prob
-    centre, face, far = (pr.values(p.w1, p.nf) for pr in d.probes)
+    centre, face, far = (pr.values() for pr in d.probes)
     k = next(a for a, z in enumerate(p.data.z) if z > 0)  # the first cation
-    u = centre[p.species_columns[k]]
-    c = np.exp(u) if p.data.variable == "log" else u
-    phi = p.layout.offset("phi")
+    c = np.exp(p.log_concentrations(centre)[k])
     psi = p.scales.potential
     return {
         "cation": float(c * p.scales.concentration),
-        "donnan_potential": float((centre[phi] - far[phi]) * psi),
-        "interface_potential": float((face[phi] - far[phi]) * psi),
+        "donnan_potential": float((centre["phi"] - far["phi"]) * psi),
+        "interface_potential": float((face["phi"] - far["phi"]) * psi),
     }
 
 

@@ -91,6 +91,38 @@ def beam_forces2(I, J, d0, ka, kb, kc, x, theta, rest):
 
 
 @njit(**_JIT)
+def _bending3(ax, ay, az, bx, by, bz, tix, tiy, tiz, tjx, tjy, tjz, kb2, kce):
+    """End moments of a 3D beam from its end rotations t_i, t_j minus the chord's rotation
+    b, projected off the axis a: (m_i, m_j, the projected rotations a_i, a_j)."""
+    pix, piy, piz = tix - bx, tiy - by, tiz - bz
+    pjx, pjy, pjz = tjx - bx, tjy - by, tjz - bz
+    si = pix * ax + piy * ay + piz * az
+    sj = pjx * ax + pjy * ay + pjz * az
+    aix, aiy, aiz = pix - si * ax, piy - si * ay, piz - si * az
+    ajx, ajy, ajz = pjx - sj * ax, pjy - sj * ay, pjz - sj * az
+    mi = (kb2 * aix + kce * ajx, kb2 * aiy + kce * ajy, kb2 * aiz + kce * ajz)
+    mj = (kce * aix + kb2 * ajx, kce * aiy + kb2 * ajy, kce * aiz + kb2 * ajz)
+    return mi, mj, (aix, aiy, aiz), (ajx, ajy, ajz)
+
+
+@njit(**_JIT)
+def _scatter3(F, M, i, j, f, t, mi, mj):
+    """The force f on j (its opposite on i), the twist moment t and the end moments."""
+    F[j, 0] += f[0]
+    F[j, 1] += f[1]
+    F[j, 2] += f[2]
+    F[i, 0] -= f[0]
+    F[i, 1] -= f[1]
+    F[i, 2] -= f[2]
+    M[i, 0] += t[0] - mi[0]
+    M[i, 1] += t[1] - mi[1]
+    M[i, 2] += t[2] - mi[2]
+    M[j, 0] -= mj[0] + t[0]
+    M[j, 1] -= mj[1] + t[1]
+    M[j, 2] -= mj[2] + t[2]
+
+
+@njit(**_JIT)
 def beam_forces3(I, J, n0, ka, kb, kc, kt, x, theta, rest):
     """3D corotational beams (beams3d.beam_forces3): forces (n, 3), moments (n, 3), energy."""
     n = x.shape[0]
@@ -98,84 +130,32 @@ def beam_forces3(I, J, n0, ka, kb, kc, kt, x, theta, rest):
     M = np.zeros((n, 3))
     energy = 0.0
     for e in range(I.shape[0]):
-        i = I[e]
-        j = J[e]
-        dx = x[j, 0] - x[i, 0]
-        dy = x[j, 1] - x[i, 1]
-        dz = x[j, 2] - x[i, 2]
+        i, j = I[e], J[e]
+        dx, dy, dz = x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2]
         l = math.sqrt(dx * dx + dy * dy + dz * dz)
         il = 1.0 / l
-        nx = dx * il
-        ny = dy * il
-        nz = dz * il
-        ax = n0[e, 0]
-        ay = n0[e, 1]
-        az = n0[e, 2]
+        nx, ny, nz = dx * il, dy * il, dz * il
+        ax, ay, az = n0[e, 0], n0[e, 1], n0[e, 2]
         # chord rotation beta = n0 x n, end rotations phi = theta - beta, bending parts P phi
-        bx = ay * nz - az * ny
-        by = az * nx - ax * nz
-        bz = ax * ny - ay * nx
-        tix = theta[i, 0]
-        tiy = theta[i, 1]
-        tiz = theta[i, 2]
-        tjx = theta[j, 0]
-        tjy = theta[j, 1]
-        tjz = theta[j, 2]
-        pix = tix - bx
-        piy = tiy - by
-        piz = tiz - bz
-        pjx = tjx - bx
-        pjy = tjy - by
-        pjz = tjz - bz
-        si = pix * ax + piy * ay + piz * az
-        sj = pjx * ax + pjy * ay + pjz * az
-        aix = pix - si * ax
-        aiy = piy - si * ay
-        aiz = piz - si * az
-        ajx = pjx - sj * ax
-        ajy = pjy - sj * ay
-        ajz = pjz - sj * az
-        kb2 = 2.0 * kb[e]
+        bx, by, bz = ay * nz - az * ny, az * nx - ax * nz, ax * ny - ay * nx
         kce = kc[e]
-        mix = kb2 * aix + kce * ajx
-        miy = kb2 * aiy + kce * ajy
-        miz = kb2 * aiz + kce * ajz
-        mjx = kce * aix + kb2 * ajx
-        mjy = kce * aiy + kb2 * ajy
-        mjz = kce * aiz + kb2 * ajz
+        tix, tiy, tiz = theta[i, 0], theta[i, 1], theta[i, 2]
+        tjx, tjy, tjz = theta[j, 0], theta[j, 1], theta[j, 2]
+        mi, mj, ai, aj = _bending3(ax, ay, az, bx, by, bz, tix, tiy, tiz, tjx, tjy, tjz, 2.0 * kb[e], kce)
         twist = (tjx - tix) * ax + (tjy - tiy) * ay + (tjz - tiz) * az
         tw = kt[e] * twist
-        tnx = tw * ax
-        tny = tw * ay
-        tnz = tw * az
-        sx = mix + mjx
-        sy = miy + mjy
-        sz = miz + mjz
-        wx = sy * az - sz * ay
-        wy = sz * ax - sx * az
-        wz = sx * ay - sy * ax
+        sx, sy, sz = mi[0] + mj[0], mi[1] + mj[1], mi[2] + mj[2]
+        wx, wy, wz = sy * az - sz * ay, sz * ax - sx * az, sx * ay - sy * ax
         wn = wx * nx + wy * ny + wz * nz
         stretch = l - rest[e]
         N = ka[e] * stretch
-        fx = (wx - wn * nx) * il - N * nx  # force on j; on i its opposite
-        fy = (wy - wn * ny) * il - N * ny
-        fz = (wz - wn * nz) * il - N * nz
-        F[j, 0] += fx
-        F[j, 1] += fy
-        F[j, 2] += fz
-        F[i, 0] -= fx
-        F[i, 1] -= fy
-        F[i, 2] -= fz
-        M[i, 0] += tnx - mix
-        M[i, 1] += tny - miy
-        M[i, 2] += tnz - miz
-        M[j, 0] -= mjx + tnx
-        M[j, 1] -= mjy + tny
-        M[j, 2] -= mjz + tnz
+        f = ((wx - wn * nx) * il - N * nx, (wy - wn * ny) * il - N * ny, (wz - wn * nz) * il - N * nz)
+        _scatter3(F, M, i, j, f, (tw * ax, tw * ay, tw * az), mi, mj)
+        aa = ai[0] * ai[0] + ai[1] * ai[1] + ai[2] * ai[2] + aj[0] * aj[0] + aj[1] * aj[1] + aj[2] * aj[2]
         energy += (
             0.5 * ka[e] * stretch * stretch
-            + kb[e] * (aix * aix + aiy * aiy + aiz * aiz + ajx * ajx + ajy * ajy + ajz * ajz)
-            + kce * (aix * ajx + aiy * ajy + aiz * ajz)
+            + kb[e] * aa
+            + kce * (ai[0] * aj[0] + ai[1] * aj[1] + ai[2] * aj[2])
             + 0.5 * kt[e] * twist * twist
         )
     return F, M, energy

@@ -103,6 +103,23 @@ def input_script(dim: int, dt: float, steps: int, skin: float, dump: str | None)
     return "\n".join(out) + "\n"
 
 
+def _lammps(exe: str, work: Path, timeout: float) -> str:
+    """Run LAMMPS on ``work``/in.lammps (one thread, MPI as root); its log."""
+    env = dict(
+        os.environ,
+        OMP_NUM_THREADS="1",
+        OMPI_ALLOW_RUN_AS_ROOT="1",
+        OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
+        OMPI_MCA_btl_tcp_if_include="lo",
+    )
+    cmd = [exe, "-in", "in.lammps", "-log", "log.lammps", "-screen", "none", "-nocite"]
+    p = subprocess.run(cmd, check=False, cwd=work, env=env, capture_output=True, text=True, timeout=timeout)
+    log = (work / "log.lammps").read_text() if (work / "log.lammps").exists() else ""
+    if p.returncode != 0:
+        raise RuntimeError(f"LAMMPS failed ({p.returncode}): {(log + p.stdout + p.stderr)[-1500:]}")
+    return log
+
+
 def run(
     t: TrussSet,
     x: np.ndarray,
@@ -131,25 +148,7 @@ def run(
     # the skin: larger than any displacement, so LAMMPS never rebuilds its bond lists
     skin = float(np.ptp(x, axis=0).max())
     (work / "in.lammps").write_text(input_script(t.dim, dt, steps, skin, "final.dump" if dump else None))
-    env = dict(
-        os.environ,
-        OMP_NUM_THREADS="1",
-        OMPI_ALLOW_RUN_AS_ROOT="1",
-        OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
-        OMPI_MCA_btl_tcp_if_include="lo",
-    )
-    p = subprocess.run(
-        [exe, "-in", "in.lammps", "-log", "log.lammps", "-screen", "none", "-nocite"],
-        check=False,
-        cwd=work,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-    )
-    log = (work / "log.lammps").read_text() if (work / "log.lammps").exists() else ""
-    if p.returncode != 0:
-        raise RuntimeError(f"LAMMPS failed ({p.returncode}): {(log + p.stdout + p.stderr)[-1500:]}")
+    log = _lammps(exe, work, timeout)
     loop = re.search(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps", log)
     thermo = re.findall(rf"^\s*{steps}\s+(\S+)\s+(\S+)\s*$", log, re.MULTILINE)
     cpu = re.search(r"([0-9.]+)% CPU use", log)  # CPU time / wall time of the loop

@@ -87,6 +87,16 @@ class Layout:
             pos += f.components
         raise KeyError(f"no field {name!r} in the layout {self.names}")
 
+    def unrolled(self, names, copies: int) -> list[int]:
+        """Unrolled component numbers (copy * size + offset + component) of the fields
+        ``names`` in every one of ``copies`` temporal copies (field splits name them so)."""
+        return [
+            j * self.size + self.offset(n) + i
+            for j in range(copies)
+            for n in names
+            for i in range(self.components(n))
+        ]
+
     def index(self, name: str) -> int:
         """Position of ``name`` among the fields."""
         return self.names.index(name)

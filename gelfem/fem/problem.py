@@ -142,11 +142,6 @@ class Problem:
         return tuple(f.name for f in self.transport.fields(self.scene))
 
     @property
-    def species_columns(self) -> list[int]:
-        """Positions of the transport fields in one copy (blocked layouts only)."""
-        return [self.layout.offset(f) for f in self.transport_fields]
-
-    @property
     def slab_dofs(self) -> int:
         return self.slabs.global_size
 

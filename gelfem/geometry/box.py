@@ -163,51 +163,51 @@ def mesh_spec(scene) -> MeshSpec:
 
 
 # ------------------------------------------------------------------ gmsh
-def build_gel_in_bath(spec: MeshSpec, gmsh, name: str = "gel_in_bath") -> None:
-    """Add the structured gel-in-bath model to an initialised ``gmsh`` and mesh it."""
-    gmsh.model.add(name)
-    geo = gmsh.model.geo
+def _step(idx: tuple, axis: int) -> tuple:
+    """The block index one step along ``axis``."""
+    return tuple(i + (1 if k == axis else 0) for k, i in enumerate(idx))
+
+
+def _blocks(shape: tuple, along: tuple = ()) -> product:
+    """Block corner indices of a grid of ``shape`` points, one fewer along the axes ``along``."""
+    return product(*(range(n - (1 if k in along else 0)) for k, n in enumerate(shape)))
+
+
+def _entities(spec: MeshSpec, geo) -> tuple[dict, dict, dict, dict, list]:
+    """Points, lines, faces and volumes of the block grid (by block index), and the grid's
+    coordinates per axis."""
     dim = spec.dim
     coords = [np.array([s.a for s in ax] + [ax[-1].b]) for ax in spec.axes]
     shape = tuple(len(c) for c in coords)
-    pts = {}
-    for idx in product(*(range(n) for n in shape)):
-        xyz = [coords[d][idx[d]] for d in range(dim)] + [0.0] * (3 - dim)
-        pts[idx] = geo.addPoint(*xyz)
-    # lines along each axis d between idx and idx + e_d
-    lines = {}
-    for d in range(dim):
-        for idx in product(*(range(n - (1 if k == d else 0)) for k, n in enumerate(shape))):
-            nxt = tuple(i + (1 if k == d else 0) for k, i in enumerate(idx))
-            lines[(d, idx)] = geo.addLine(pts[idx], pts[nxt])
+    pts = {
+        idx: geo.addPoint(*([coords[d][idx[d]] for d in range(dim)] + [0.0] * (3 - dim)))
+        for idx in _blocks(shape)
+    }
+    lines = {
+        (d, idx): geo.addLine(pts[idx], pts[_step(idx, d)])
+        for d in range(dim)
+        for idx in _blocks(shape, (d,))
+    }
     faces = {}
-    if dim >= 2:
-        for d1, d2 in [(0, 1), (0, 2), (1, 2)][: (1 if dim == 2 else 3)]:
-            for idx in product(*(range(n - (1 if k in (d1, d2) else 0)) for k, n in enumerate(shape))):
-                e1 = tuple(i + (1 if k == d1 else 0) for k, i in enumerate(idx))
-                e2 = tuple(i + (1 if k == d2 else 0) for k, i in enumerate(idx))
-                loop = geo.addCurveLoop(
-                    [lines[(d1, idx)], lines[(d2, e1)], -lines[(d1, e2)], -lines[(d2, idx)]]
-                )
-                faces[((d1, d2), idx)] = geo.addPlaneSurface([loop])
+    for d1, d2 in [(0, 1), (0, 2), (1, 2)][: (0 if dim == 1 else 1 if dim == 2 else 3)]:
+        for idx in _blocks(shape, (d1, d2)):
+            e1, e2 = _step(idx, d1), _step(idx, d2)
+            loop = geo.addCurveLoop([lines[(d1, idx)], lines[(d2, e1)], -lines[(d1, e2)], -lines[(d2, idx)]])
+            faces[((d1, d2), idx)] = geo.addPlaneSurface([loop])
     vols = {}
     if dim == 3:
-        for idx in product(*(range(n - 1) for n in shape)):
-
-            def up(k):
-                return tuple(i + (1 if j == k else 0) for j, i in enumerate(idx))
-
+        for idx in _blocks(shape, (0, 1, 2)):
             fs = [
-                faces[((0, 1), idx)],
-                faces[((0, 1), up(2))],
-                faces[((0, 2), idx)],
-                faces[((0, 2), up(1))],
-                faces[((1, 2), idx)],
-                faces[((1, 2), up(0))],
+                faces[(pair, i)]
+                for pair, k in (((0, 1), 2), ((0, 2), 1), ((1, 2), 0))
+                for i in (idx, _step(idx, k))
             ]
             vols[idx] = geo.addVolume([geo.addSurfaceLoop(fs)])
-    geo.synchronize()
-    mesh = gmsh.model.mesh
+    return pts, lines, faces, vols, coords
+
+
+def _transfinite(spec: MeshSpec, mesh, lines: dict, faces: dict, vols: dict) -> None:
+    """Every block structured: the axis segments' cells and progressions on its lines."""
     for (d, idx), tag in lines.items():
         seg = spec.axes[d][idx[d]]
         mesh.setTransfiniteCurve(tag, seg.cells + 1, "Progression", seg.ratio)
@@ -217,43 +217,50 @@ def build_gel_in_bath(spec: MeshSpec, gmsh, name: str = "gel_in_bath") -> None:
             mesh.setRecombine(2, tag)
     for tag in vols.values():
         mesh.setTransfiniteVolume(tag)
-    if dim == 3 and spec.cells_kind == "quad":
-        for tag in vols.values():
+        if spec.cells_kind == "quad":
             mesh.setRecombine(3, tag)
 
-    # physical groups
-    if dim == 1:
-        cells = {idx: t for (_, idx), t in lines.items()}
-    elif dim == 2:
-        cells = {idx: t for (_, idx), t in faces.items()}
-    else:
-        cells = vols
-    gel_cells, bath_cells = [], []
-    for idx, tag in cells.items():
-        inside = all(spec.axes[d][idx[d]].in_gel for d in range(dim))
-        (gel_cells if inside else bath_cells).append(tag)
-    facet_entities = _facet_entities(dim, shape, pts, lines, faces)
-    interface, outer, symmetry = [], [], []
-    for (normal, idx), tag in facet_entities.items():
+
+def _facet_groups(spec: MeshSpec, facets: dict, coords: list) -> dict[str, list]:
+    """The facets of the block grid by group: interface, outer, symmetry."""
+    groups: dict[str, list] = {"interface": [], "outer": [], "symmetry": []}
+    for (normal, idx), tag in facets.items():
         # the facet lies on the plane coords[normal][idx[normal]]; neighbouring blocks differ
         k = idx[normal]
         axis = spec.axes[normal]
         left = axis[k - 1] if k > 0 else None
         right = axis[k] if k < len(axis) else None
-        others_in_gel = all(spec.axes[d][idx[d]].in_gel for d in range(dim) if d != normal)
+        others_in_gel = all(spec.axes[d][idx[d]].in_gel for d in range(spec.dim) if d != normal)
         if left is None or right is None:
-            x = coords[normal][k]
-            (symmetry if abs(x) < 1e-300 else outer).append(tag)
+            groups["symmetry" if abs(coords[normal][k]) < 1e-300 else "outer"].append(tag)
         elif others_in_gel and left.in_gel != right.in_gel:
-            interface.append(tag)
-    gmsh.model.addPhysicalGroup(dim, gel_cells, GROUPS["gel"])
-    gmsh.model.setPhysicalName(dim, GROUPS["gel"], "gel")
-    gmsh.model.addPhysicalGroup(dim, bath_cells, GROUPS["bath"])
-    gmsh.model.setPhysicalName(dim, GROUPS["bath"], "bath")
-    for name_, tags in (("interface", interface), ("outer", outer), ("symmetry", symmetry)):
-        if tags:
-            gmsh.model.addPhysicalGroup(dim - 1, tags, GROUPS[name_])
-            gmsh.model.setPhysicalName(dim - 1, GROUPS[name_], name_)
+            groups["interface"].append(tag)
+    return groups
+
+
+def build_gel_in_bath(spec: MeshSpec, gmsh, name: str = "gel_in_bath") -> None:
+    """Add the structured gel-in-bath model to an initialised ``gmsh`` and mesh it."""
+    gmsh.model.add(name)
+    geo = gmsh.model.geo
+    dim = spec.dim
+    pts, lines, faces, vols, coords = _entities(spec, geo)
+    geo.synchronize()
+    _transfinite(spec, gmsh.model.mesh, lines, faces, vols)
+    cells = {
+        1: {idx: t for (_, idx), t in lines.items()},
+        2: {idx: t for (_, idx), t in faces.items()},
+        3: vols,
+    }[dim]
+    kinds: dict[str, list] = {"gel": [], "bath": []}
+    for idx, tag in cells.items():
+        kinds["gel" if all(spec.axes[d][idx[d]].in_gel for d in range(dim)) else "bath"].append(tag)
+    shape = tuple(len(c) for c in coords)
+    groups = _facet_groups(spec, _facet_entities(dim, shape, pts, lines, faces), coords)
+    for gdim, named in ((dim, kinds), (dim - 1, groups)):
+        for name_, tags in named.items():
+            if tags:
+                gmsh.model.addPhysicalGroup(gdim, tags, GROUPS[name_])
+                gmsh.model.setPhysicalName(gdim, GROUPS[name_], name_)
     gmsh.model.mesh.generate(dim)
 
 

@@ -105,3 +105,51 @@ class Block:
     def failure_hint(self, prob: Problem) -> str | None:
         """Why Newton may fail on this block's physics, for the failure message (or None)."""
         return None
+
+
+class BathHeldTransport(Block):
+    """A transport block whose species' variables take the bath's values on `outer` (none
+    in a closed domain): Constants per species, one per bath salt level. A subclass names
+    its fields (``field_names``) and says what a bath concentration c~ is in its variable
+    (``bath_value``)."""
+
+    provides_concentrations = True
+
+    def field_names(self, scene) -> tuple[str, ...]:
+        raise NotImplementedError
+
+    def bath_value(self, c: float, scene) -> float:
+        raise NotImplementedError
+
+    def fields(self, scene):
+        from ..layout import Field
+
+        return tuple(Field(f) for f in self.field_names(scene))
+
+    def _values(self, scene, salt: float, c_ref: float) -> list[float]:
+        from ...theory.donnan import bath_concentrations
+
+        return [self.bath_value(c / c_ref, scene) for c in bath_concentrations(scene.species, salt)]
+
+    def setup(self, scene, mesh, scales):
+        from dolfinx import fem
+        from petsc4py import PETSc
+
+        values = self._values(scene, scene.bath.salt_initial, scales.concentration)
+        return [fem.Constant(mesh, PETSc.ScalarType(v)) for v in values]
+
+    def dirichlet(self, prob, space, copies):
+        if prob.closed:
+            return []
+        from dolfinx import fem
+
+        bcs = []
+        for j in range(copies):
+            for f, value in zip(self.field_names(prob.scene), prob.parts[self.name]):
+                sub = space.sub(f, j)
+                bcs.append(fem.dirichletbc(value, prob.outer_dofs(sub), sub))
+        return bcs
+
+    def set_bath(self, prob, salt):
+        for const, v in zip(prob.parts[self.name], self._values(prob.scene, salt, prob.scales.concentration)):
+            const.value = v

@@ -8,7 +8,7 @@ potential's row is electroneutrality node by node (lumped),
 whose left side falls strictly with phi (derivative -J sum z^2 c): every node has one root.
 On the gel's surface mu_a is the bath's ln c~_a, so the nodal root there is the Donnan state
 of the bath and the local fixed charge (c_A0/J on a deforming gel); at equilibrium (mu
-uniform) every node is Donnan on any mesh. The forms are ``fem.forms.en``.
+uniform) every node is Donnan on any mesh.
 """
 
 from __future__ import annotations
@@ -18,37 +18,30 @@ import math
 import numpy as np
 
 from ..layout import Field
-from .base import Block
+from .base import BathHeldTransport, Block
 
 
 def mu_fields(scene) -> tuple[str, ...]:
     return tuple(f"mu_{sp.name}" for sp in scene.species)
 
 
-class ElectrochemicalTransport(Block):
+class ElectrochemicalTransport(BathHeldTransport):
     """Nernst-Planck transport of every mobile species in its electrochemical potential
     "mu_<name>" (needs the potential "phi" of ``Electroneutrality``); the bath's ln c~ on
     `outer`."""
 
     name = "electrochemical"
-    provides_concentrations = True
 
-    def fields(self, scene):
-        return tuple(Field(f) for f in mu_fields(scene))
+    def field_names(self, scene):
+        return mu_fields(scene)
 
-    def setup(self, scene, mesh, scales):
-        from dolfinx import fem
-        from petsc4py import PETSc
-
-        from ...theory.donnan import bath_concentrations
-
-        cb = bath_concentrations(scene.species, scene.bath.salt_initial)
-        return [fem.Constant(mesh, PETSc.ScalarType(math.log(c / scales.concentration))) for c in cb]
+    def bath_value(self, c, scene):
+        return math.log(c)
 
     def concentrations(self, prob, U):
-        from ..forms.en import concentration
+        import ufl
 
-        return [concentration(U[f], U["phi"], z) for f, z in zip(mu_fields(prob.scene), prob.data.z)]
+        return [ufl.exp(U[f] - z * U["phi"]) for f, z in zip(mu_fields(prob.scene), prob.data.z)]
 
     def log_concentrations(self, prob, values):
         phi = values["phi"]
@@ -79,22 +72,6 @@ class ElectrochemicalTransport(Block):
                 r += slab_mass(i, amounts, pb_old.amount(cs_old[a]), sl) * Vs[i][f] * m.dxl
                 r += dt * sl.weights[i] * self._flux(prob, Us[i], Vs[i], a, f, m)
         return r
-
-    def dirichlet(self, prob, space, copies):
-        from dolfinx import fem
-
-        bcs = []
-        for j in range(copies):
-            for f, mu in zip(mu_fields(prob.scene), prob.parts[self.name]):
-                sub = space.sub(f, j)
-                bcs.append(fem.dirichletbc(mu, prob.outer_dofs(sub), sub))
-        return bcs
-
-    def set_bath(self, prob, salt):
-        from ...theory.donnan import bath_concentrations
-
-        for mu, c in zip(prob.parts[self.name], bath_concentrations(prob.scene.species, salt)):
-            mu.value = math.log(c / prob.scales.concentration)
 
     def initial(self, prob, start):
         """Equilibrium: every electrochemical potential is the bath's, everywhere."""

@@ -9,7 +9,7 @@ import math
 import numpy as np
 
 from ..layout import Field
-from .base import Block
+from .base import BathHeldTransport, Block
 
 
 def _var(c: float, variable: str) -> float:
@@ -20,26 +20,18 @@ def ion_fields(scene) -> tuple[str, ...]:
     return tuple(f"ion_{sp.name}" for sp in scene.species)
 
 
-class IonTransport(Block):
+class IonTransport(BathHeldTransport):
     """Nernst-Planck transport of every mobile species (log or concentration variable), in
     the potential "phi" when the level has one, pulled back when it deforms. Bath values on
     `outer` (none in a closed domain)."""
 
     name = "ions"
-    provides_concentrations = True
 
-    def fields(self, scene):
-        return tuple(Field(f) for f in ion_fields(scene))
+    def field_names(self, scene):
+        return ion_fields(scene)
 
-    def setup(self, scene, mesh, scales):
-        from dolfinx import fem
-        from petsc4py import PETSc
-
-        from ...theory.donnan import bath_concentrations
-
-        cb = bath_concentrations(scene.species, scene.bath.salt_initial)
-        var = scene.numerics.variable
-        return [fem.Constant(mesh, PETSc.ScalarType(_var(c / scales.concentration, var))) for c in cb]
+    def bath_value(self, c, scene):
+        return _var(c, scene.numerics.variable)
 
     def concentrations(self, prob, U):
         from ..forms.npp import concentration
@@ -81,24 +73,6 @@ class IonTransport(Block):
                 if src is not None:
                     r -= dt * sl.weights[i] * src(i)[0][a] * v * m.dx
         return r
-
-    def dirichlet(self, prob, space, copies):
-        if prob.closed:
-            return []
-        from dolfinx import fem
-
-        bcs = []
-        for j in range(copies):
-            for f, value in zip(ion_fields(prob.scene), prob.parts[self.name]):
-                sub = space.sub(f, j)
-                bcs.append(fem.dirichletbc(value, prob.outer_dofs(sub), sub))
-        return bcs
-
-    def set_bath(self, prob, salt):
-        from ...theory.donnan import bath_concentrations
-
-        for const, c in zip(prob.parts[self.name], bath_concentrations(prob.scene.species, salt)):
-            const.value = _var(c / prob.scales.concentration, prob.data.variable)
 
     def exchange(self, prob, salt_old, salt_new):
         """The bath's nodes take the new salt: every concentration scales by new/old."""

@@ -9,71 +9,11 @@ from mpi4py import MPI
 from ... import compat
 
 
-class NodeProbe:
-    """Value of a P1/P2 blocked function at a mesh node (the node nearest a point)."""
+class NodePoint:
+    """The owned row nearest a point among node coordinates ``x`` (rows: nodes, the first
+    ``n_own`` owned), and the rank that owns it (collective)."""
 
-    def __init__(self, space, point, x=None):
-        comm = space.mesh.comm
-        x = compat.dof_coordinates(space) if x is None else x
-        n_own = space.dofmap.index_map.size_local
-        p = np.zeros(3)
-        p[: len(point)] = point
-        d = np.linalg.norm(x[:n_own] - p, axis=1) if n_own else np.array([np.inf])
-        i = int(np.argmin(d))
-        best = comm.allreduce((float(d[i]), comm.rank), op=MPI.MINLOC)
-        self.distance = best[0]
-        self.owner = best[1]
-        self.index = i if comm.rank == self.owner else -1
-        self.comm = comm
-
-    def values(self, function, bs: int) -> np.ndarray:
-        """The ``bs`` components at the node, on every rank (a buffer broadcast, no pickling)."""
-        arr = function.x.array.reshape(-1, bs)
-        return self.broadcast(arr[self.index] if self.comm.rank == self.owner else None, bs, arr.dtype)
-
-    def broadcast(self, local, n: int, dtype=float) -> np.ndarray:
-        if self.comm.size == 1:
-            return np.array(local, dtype=dtype).reshape(n)
-        v = np.array(local, dtype=dtype).reshape(n) if self.comm.rank == self.owner else np.empty(n, dtype)
-        self.comm.Bcast(v, root=self.owner)
-        return v
-
-
-class FieldProbe:
-    """The state's fields at the node (of each field's element) nearest a point."""
-
-    def __init__(self, prob, point):
-        self.prob = prob
-        self.probes = {}
-        for f in prob.layout.fields:
-            key = (f.family, f.degree)
-            if key not in self.probes:
-                x = prob.one.coordinates(f.name)
-                n_own = prob.one.owned_nodes(f.name)
-                self.probes[key] = _PointOfRows(prob.comm, x, n_own, point)
-
-    @property
-    def distance(self) -> float:
-        return max(p.distance for p in self.probes.values())
-
-    def values(self, w=None) -> dict:
-        """{field: value (scalar array of shape () or (components,))} of one copy of ``w``."""
-        prob = self.prob
-        w = prob.w1 if w is None else w
-        space = prob.space_of(w)
-        out = {}
-        for f in prob.layout.fields:
-            probe = self.probes[f.family, f.degree]
-            local = w.x.array[space.dofs(f.name)[probe.index]] if probe.mine else None
-            v = probe.broadcast(local, f.components, w.x.array.dtype)
-            out[f.name] = v if f.shape else v[0]
-        return out
-
-
-class _PointOfRows(NodeProbe):
-    """The owned row nearest a point among node coordinates ``x`` (rows: nodes)."""
-
-    def __init__(self, comm, x, n_own, point):
+    def __init__(self, comm, x, n_own: int, point):
         p = np.zeros(3)
         p[: len(point)] = point
         d = np.linalg.norm(x[:n_own] - p, axis=1) if n_own else np.array([np.inf])
@@ -85,6 +25,58 @@ class _PointOfRows(NodeProbe):
     @property
     def mine(self) -> bool:
         return self.comm.rank == self.owner
+
+    def broadcast(self, local, n: int, dtype=float) -> np.ndarray:
+        """The owner's ``n`` values on every rank (a buffer broadcast, no pickling)."""
+        if self.comm.size == 1:
+            return np.array(local, dtype=dtype).reshape(n)
+        v = np.array(local, dtype=dtype).reshape(n) if self.mine else np.empty(n, dtype)
+        self.comm.Bcast(v, root=self.owner)
+        return v
+
+
+class NodeProbe(NodePoint):
+    """Value of a P1/P2 blocked function at a mesh node (the node nearest a point)."""
+
+    def __init__(self, space, point):
+        super().__init__(
+            space.mesh.comm, compat.dof_coordinates(space), space.dofmap.index_map.size_local, point
+        )
+
+    def values(self, function, bs: int) -> np.ndarray:
+        """The ``bs`` components at the node, on every rank."""
+        arr = function.x.array.reshape(-1, bs)
+        return self.broadcast(arr[self.index] if self.mine else None, bs, arr.dtype)
+
+
+class FieldProbe:
+    """The state's fields at the node (of each field's element) nearest a point."""
+
+    def __init__(self, prob, point):
+        self.prob = prob
+        self.points = {}
+        for f in prob.layout.fields:
+            key = (f.family, f.degree)
+            if key not in self.points:
+                x, n_own = prob.one.coordinates(f.name), prob.one.owned_nodes(f.name)
+                self.points[key] = NodePoint(prob.comm, x, n_own, point)
+
+    @property
+    def distance(self) -> float:
+        return max(p.distance for p in self.points.values())
+
+    def values(self, w=None) -> dict:
+        """{field: value (shape () or (components,))} of one copy of ``w`` (default w1)."""
+        prob = self.prob
+        w = prob.w1 if w is None else w
+        space = prob.space_of(w)
+        out = {}
+        for f in prob.layout.fields:
+            point = self.points[f.family, f.degree]
+            local = w.x.array[space.dofs(f.name)[point.index]] if point.mine else None
+            v = point.broadcast(local, f.components, w.x.array.dtype)
+            out[f.name] = v if f.shape else v[0]
+        return out
 
 
 def gel_forms(prob):

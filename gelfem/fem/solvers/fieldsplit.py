@@ -49,21 +49,19 @@ def split_components(layout, copies: int) -> dict[str, list[int]] | None:
     there is no Schur complement to precondition)."""
     if POTENTIAL not in layout:
         return None
-    nf = layout.size
-    phi = [j * nf + layout.offset(POTENTIAL) for j in range(copies)]
-    rest = sorted(set(range(nf * copies)) - set(phi))
+    phi = layout.unrolled([POTENTIAL], copies)
+    rest = sorted(set(range(layout.size * copies)) - set(phi))
     return {"eliminated": rest, "potential": phi}
 
 
 def multiplier_split(layout, copies: int) -> dict[str, list[int]] | None:
     """{"potential": [...], "ions": [...]} over ``copies`` temporal copies of ``layout``;
     None unless every field is the potential or an ion's electrochemical potential ``mu_``."""
-    nf = layout.size
     names = layout.names
     if POTENTIAL not in names or any(n != POTENTIAL and not n.startswith("mu_") for n in names):
         return None
-    phi = [j * nf + layout.offset(POTENTIAL) for j in range(copies)]
-    return {"potential": phi, "ions": sorted(set(range(nf * copies)) - set(phi))}
+    phi = layout.unrolled([POTENTIAL], copies)
+    return {"potential": phi, "ions": sorted(set(range(layout.size * copies)) - set(phi))}
 
 
 def multiplier_options() -> dict:
@@ -291,16 +289,14 @@ def schur_pair(mats, scale, comm) -> PETSc.Mat:
 def porous_split(layout, copies: int) -> dict[str, list[int]]:
     """{"displacement": the d components, "chemistry": the potential, ions and solvent} over
     ``copies`` temporal copies of ``layout``."""
-    nf = layout.size
-    d0 = layout.offset("d")
-    d = [j * nf + d0 + i for j in range(copies) for i in range(layout.components("d"))]
-    return {"displacement": d, "chemistry": sorted(set(range(nf * copies)) - set(d))}
+    d = layout.unrolled(["d"], copies)
+    return {"displacement": d, "chemistry": sorted(set(range(layout.size * copies)) - set(d))}
 
 
 def porous_inner(layout, copies: int) -> dict[str, list[int]]:
     """The chemistry's own split: {"0": the potential's components, "1": the rest}."""
     chem = porous_split(layout, copies)["chemistry"]
-    phi = [c for c in chem if c % layout.size == layout.offset(POTENTIAL)]
+    phi = layout.unrolled([POTENTIAL], copies)
     return {"0": phi, "1": [c for c in chem if c not in phi]}
 
 

@@ -104,14 +104,41 @@ class NewtonSolver:
         self.b = fem.petsc.create_vector(self.F)
         self.x = compat.petsc_vec(w)
         self._bc_gap = self.b.duplicate()
-        comm = w.function_space.mesh.comm
         self.prefix = f"gelfem_{next(_COUNTER)}_"
         split = solver == "iterative" and bool(splits)
-        opts = dict({"lu": DEFAULTS_LU, "kronecker": DEFAULTS_KRONECKER}.get(solver, DEFAULTS_ITERATIVE))
-        if split:
-            opts = dict(split_options) if split_options else fieldsplit.options(splits)
+        opts = _options(solver, splits if split else None, split_options)
         opts.update({"snes_rtol": rtol, "snes_atol": atol, "snes_stol": stol, "snes_max_it": max_it})
         opts.update(options or {})
+        ksp = self._snes(w.function_space.mesh.comm, opts, python_pc if solver == "kronecker" else None)
+        # read again at set-up (a fieldsplit's sub-solvers, MUMPS's mat_mumps_* at the first
+        # factorisation): kept under this solver's own prefix until destroy()
+        self._options = list(opts)
+        self._split_setup(
+            ksp, space or w.function_space, splits if split else None, schur, split_options, inner_splits, jit
+        )
+        self._krylov: list[int] = []
+        self.snes.setMonitor(self._monitor)
+        self.linear_solves = 0  # Jacobian assemblies = LU factorisations with "lu"
+        self.reuse = False  # True: keep the last Jacobian (and its factorisation)
+        self._have_jacobian = False
+
+    def _split_setup(self, ksp, space, splits, schur, split_options, inner_splits, jit) -> None:
+        """The field split's index sets (``space``: a fem.layout.FieldSpace or a blocked
+        space), its Schur matrices (the potential's, or a matrix added to the last split's
+        block) and the nodal-volume row scaling (the Debye-graded potential's only)."""
+        self._sets = fieldsplit.set_splits(ksp.getPC(), space, splits) if splits else []
+        # splits of a split, as index sets of its sub-matrix (set once the outer PC is set up)
+        self._inner = (space, splits, inner_splits) if splits and inner_splits else None
+        self._inner_sets: list = []
+        self._P_forms = [None if a is None else compat.form(a, jit) for a in schur] if splits else []
+        self.P = [None if a is None else fem.petsc.create_matrix(a) for a in self._P_forms]
+        self._P_sub: list | None = None
+        self._Sp = None
+        self.row_scale = fieldsplit.row_scale(self.w.function_space) if splits and not split_options else None
+
+    def _snes(self, comm, opts: dict, python_pc=None):
+        """SNES (and its KSP) under this solver's prefix with the options ``opts``; options
+        PETSc refuses are removed from its database again. Returns the KSP."""
         db = PETSc.Options()
         for k, v in opts.items():
             db[self.prefix + k] = v
@@ -123,33 +150,14 @@ class NewtonSolver:
             self.snes.setFromOptions()
             ksp = self.snes.getKSP()
             ksp.setFromOptions()
-            if solver == "kronecker":
+            if python_pc is not None:
                 ksp.getPC().setPythonContext(python_pc)
             ksp.getPC().setFromOptions()
         except BaseException:  # options PETSc refused: none left behind in the database
             for k in opts:
                 db.delValue(self.prefix + k)
             raise
-        # read again at set-up (a fieldsplit's sub-solvers, MUMPS's mat_mumps_* at the first
-        # factorisation): kept under this solver's own prefix until destroy()
-        self._options = list(opts)
-        # ``space``: the unknown's fem.layout.FieldSpace (fields of several elements)
-        self._sets = fieldsplit.set_splits(ksp.getPC(), space or w.function_space, splits) if split else []
-        # splits of a split, as index sets of its sub-matrix (set once the outer PC is set up)
-        self._inner = (space, splits, inner_splits) if split and inner_splits else None
-        self._inner_sets: list = []
-        # matrices approximating the potential's Schur complement (the last split)
-        self._P_forms = [None if a is None else compat.form(a, jit) for a in schur] if split else []
-        self.P = [None if a is None else fem.petsc.create_matrix(a) for a in self._P_forms]
-        self._P_sub: list | None = None
-        self._Sp = None
-        # nodal-volume row scaling: for the Debye-graded potential Schur complement only
-        self.row_scale = fieldsplit.row_scale(w.function_space) if split and not split_options else None
-        self._krylov: list[int] = []
-        self.snes.setMonitor(self._monitor)
-        self.linear_solves = 0  # Jacobian assemblies = LU factorisations with "lu"
-        self.reuse = False  # True: keep the last Jacobian (and its factorisation)
-        self._have_jacobian = False
+        return ksp
 
     def _monitor(self, snes, its, norm):
         if its > 0:  # the linear solve of the Newton step just taken
@@ -309,6 +317,14 @@ class NewtonSolver:
         db = PETSc.Options()
         for k in self._options:
             db.delValue(self.prefix + k)
+
+
+def _options(solver: str, splits: dict | None, split_options: dict | None) -> dict:
+    """The solver's default PETSc options (without prefix): LU, Kronecker, a field split's
+    (its own ``split_options`` or ``fieldsplit.options``) or GMRES + ASM/ILU."""
+    if splits:
+        return dict(split_options) if split_options else fieldsplit.options(splits)
+    return dict({"lu": DEFAULTS_LU, "kronecker": DEFAULTS_KRONECKER}.get(solver, DEFAULTS_ITERATIVE))
 
 
 def krylov_summary(krylov) -> dict:

@@ -47,45 +47,64 @@ def march(
     checkpoints are written, so that a resumed run repeats the uninterrupted one exactly."""
     from ..solvers.build import slab_solver_kept
 
-    sc = prob.scales
-    sl = slab(prob.q)
     own = solver is None
-    solver, dt_const, t_const = slab_solver_kept(prob, sources_factory) if own else solver
-    dt_const.value = dt0 / sc.time
-    solver.reuse = reuse
+    solver = slab_solver_kept(prob, sources_factory) if own else solver
+    stepper = _Slabs(prob, solver, Rules.of(tol, dt0, reuse, fixed_dt), dt_max, fresh_every)
     t, dt, n = start if start is not None else (0.0, dt0, 0)
-    jacobian_dt = None
-    factor = prob.scene.time.dt_ratio
-    predictor = prob.scene.numerics.predictor
-    last = None  # (all copies, length) of the last accepted slab, for the predictor
-    guess = None  # what the predictor continues for this slab (None: the slab-start state)
-
-    def start_slab(step: float, first: bool) -> None:
-        dt_const.value = step / sc.time
-        t_const.value = t / sc.time
-        if first and guess is not None:
-            pr.predict(prob, sl, guess[0], step / guess[1])
-        else:  # a retry, the first slab, a checkpoint's slab (exact resumes)
-            pr.spread_start(prob)
-
-    rules = Rules.of(tol, dt0, reuse, fixed_dt)
     try:
         while t < t_end * (1 - 1e-12) and n < max_slabs:
-            checkpointed = fresh_every and n % fresh_every == 0
-            if checkpointed:
-                jacobian_dt = None  # a checkpoint was written here: fresh Jacobian
-            guess = last if predictor and not checkpointed else None
-            step = min(dt, t_end - t)
-            done = solve_slab(solver, t, step, jacobian_dt, start_slab, lambda: pr.slab_jump(prob, sl), rules)
-            step, jacobian_dt = done.step, done.jacobian_dt
-            if predictor:
-                last = (prob.w.x.array.copy(), step)
-            pr.take_end(prob)
+            step, done = stepper.solve(t, min(dt, t_end - t), n)
             t += step
             n += 1
             if not fixed_dt:
-                dt = next_length(step, done.jump, tol, prob.q + 1, dt0, dt_max, factor)
+                dt = next_length(step, done.jump, tol, prob.q + 1, dt0, dt_max, prob.scene.time.dt_ratio)
             yield pr.SlabResult.accepted(t, done, pr.min_concentration(prob), n, dt)
     finally:
         if own:
-            solver.destroy()
+            solver[0].destroy()
+
+
+class _Slabs:
+    """One slab after the other on a kept solver: its constants, Newton's first guess (the
+    predictor) and the kept Jacobian's length."""
+
+    def __init__(self, prob: Problem, solver: tuple, rules: Rules, dt_max: float, fresh_every: int):
+        self.prob, self.rules, self.fresh_every = prob, rules, fresh_every
+        self.newton, self.dt_const, self.t_const = solver
+        self.newton.reuse = rules.reuse
+        self.sl = slab(prob.q)
+        self.predictor = prob.scene.numerics.predictor
+        self.jacobian_dt = None
+        self.last = None  # (all copies, length) of the last accepted slab, for the predictor
+        self.guess = None  # what the predictor continues for this slab (None: the slab-start state)
+
+    def _start_slab(self, t: float, step: float, first: bool) -> None:
+        sc = self.prob.scales
+        self.dt_const.value = step / sc.time
+        self.t_const.value = t / sc.time
+        if first and self.guess is not None:
+            pr.predict(self.prob, self.sl, self.guess[0], step / self.guess[1])
+        else:  # a retry, the first slab, a checkpoint's slab (exact resumes)
+            pr.spread_start(self.prob)
+
+    def solve(self, t: float, step: float, n: int):
+        """(the accepted length, slab_retry.Solved) of the slab starting at t after n slabs."""
+        checkpointed = self.fresh_every and n % self.fresh_every == 0
+        if checkpointed:
+            self.jacobian_dt = None  # a checkpoint was written here: fresh Jacobian
+        self.guess = self.last if self.predictor and not checkpointed else None
+        prob, sl = self.prob, self.sl
+        done = solve_slab(
+            self.newton,
+            t,
+            step,
+            self.jacobian_dt,
+            lambda h, first: self._start_slab(t, h, first),
+            lambda: pr.slab_jump(prob, sl),
+            self.rules,
+        )
+        self.jacobian_dt = done.jacobian_dt
+        if self.predictor:
+            self.last = (prob.w.x.array.copy(), done.step)
+        pr.take_end(prob)
+        return done.step, done

@@ -26,15 +26,13 @@ def charge_relaxation_time(prob: ChemoElectric) -> float:
 
 def max_space_charge(prob: ChemoElectric) -> float:
     """max |sum z c + z_fix c_fix| / c_ref over owned nodes (charge of the nodal state)."""
-    arr = prob.w1.x.array.reshape(-1, prob.nf)
-    n_own = prob.W1.dofmap.index_map.size_local
-    c = arr[:n_own][:, prob.species_columns]
-    c = np.exp(c) if prob.data.variable == "log" else c
-    x = compat.dof_coordinates(prob.W1)[:n_own]
+    values = prob.values(owned=True)
+    c = np.exp(prob.log_concentrations(values))
+    x = prob.one.coordinates(prob.transport_fields[0])[: len(c)]
     half = np.array(prob.scene.geometry.gel) / 2
     inside = np.all(np.abs(x[:, : len(half)]) < half * (1 - 1e-12), axis=1)
     rho = c @ np.array(prob.data.z, float) - np.where(inside, prob.fixed.x.array.max(), 0.0)
-    local = float(np.abs(rho).max()) if n_own else 0.0
+    local = float(np.abs(rho).max()) if len(rho) else 0.0
     return prob.smesh.mesh.comm.allreduce(local, op=MPI.MAX)
 
 
@@ -76,7 +74,10 @@ def march(
         yield SlabResult(k * dt0, dt0, its, its, 0, min_concentration(prob), k, dt0, krylov)
 
 
-def _steps(prob: ChemoElectric, dt: float, steps: int, first: int = 1):
+def _solvers(prob: ChemoElectric, dt: float):
+    """(Poisson solver, Nernst-Planck solver, c, c_old, phi): Poisson with the old
+    concentrations, then backward-Euler Nernst-Planck with that potential, each a Newton
+    solver of its own on its own space."""
     mesh = prob.smesh.mesh
     cell = compat.cell_name(mesh)
     deg = prob.scene.numerics.degree
@@ -96,15 +97,9 @@ def _steps(prob: ChemoElectric, dt: float, steps: int, first: int = 1):
     r_p = scale * npp_forms.poisson(phi, cs_old, prob.fixed, vp, prob.data, dx, dxl)
     r_c = 0
     for a in range(ns):
-        ca = npp_forms.concentration(cu[a], var)
-        r_c += (ca - cs_old[a]) * vc[a] * dxl
-        r_c += (
-            dtc
-            * prob.data.D[a]
-            * ufl.inner(npp_forms.flux(cu[a], phi, prob.data.z[a], var, grad), grad(vc[a]))
-            * dx
-        )
-    r_c = scale * r_c
+        flux = npp_forms.flux(cu[a], phi, prob.data.z[a], var, grad)
+        r_c += (npp_forms.concentration(cu[a], var) - cs_old[a]) * vc[a] * dxl
+        r_c += dtc * prob.data.D[a] * ufl.inner(flux, grad(vc[a])) * dx
     fdim = mesh.topology.dim - 1
     facets = prob.smesh.facet_tags.find(prob.smesh.groups["outer"])
     bc_p = [fem.dirichletbc(PETSc.ScalarType(0.0), compat.locate_dofs_topological(Vp, fdim, facets), Vp)]
@@ -115,24 +110,28 @@ def _steps(prob: ChemoElectric, dt: float, steps: int, first: int = 1):
     ]
     n = prob.scene.numerics
     sp = NewtonSolver(r_p, phi, bc_p, n.solver, n.newton_rtol, n.newton_atol, 10)
-    sc = NewtonSolver(r_c, c, bc_c, n.solver, n.newton_rtol, n.newton_atol, n.newton_max_it)
-    cols, k_phi = prob.species_columns, prob.layout.offset("phi")
-    src = prob.w1.x.array.reshape(-1, prob.nf)
-    c.x.array.reshape(-1, ns)[:] = src[:, cols]
-    phi.x.array[:] = src[:, k_phi]
+    sc = NewtonSolver(scale * r_c, c, bc_c, n.solver, n.newton_rtol, n.newton_atol, n.newton_max_it)
+    return sp, sc, c, c_old, phi
+
+
+def _steps(prob: ChemoElectric, dt: float, steps: int, first: int = 1):
+    sp, sc, c, c_old, phi = _solvers(prob, dt)
+    ns, fields = prob.ns, prob.transport_fields
+    for a, f in enumerate(fields):  # the staggered spaces: the state's nodes, in order
+        c.x.array.reshape(-1, ns)[:, a] = prob.one.values(prob.w1, f)
+    phi.x.array[:] = prob.one.values(prob.w1, "phi")
     try:
         for k in range(first, steps + 1):
             c_old.x.array[:] = c.x.array
             rp = sp.solve()
             rc = sc.solve()
             ok = rp.converged and rc.converged
-            its = rp.iterations + rc.iterations
-            arr = prob.w1.x.array.reshape(-1, prob.nf)
-            arr[:, cols] = c.x.array.reshape(-1, ns)
-            arr[:, k_phi] = phi.x.array
-            finite = bool(np.all(np.isfinite(arr)))
+            for a, f in enumerate(fields):
+                prob.one.assign(prob.w1, f, c.x.array.reshape(-1, ns)[:, a])
+            prob.one.assign(prob.w1, "phi", phi.x.array)
+            finite = bool(np.all(np.isfinite(prob.w1.x.array)))
             rho = max_space_charge(prob) if finite else np.inf
-            yield k, rho, ok and finite, its, rp.krylov + rc.krylov
+            yield k, rho, ok and finite, rp.iterations + rc.iterations, rp.krylov + rc.krylov
             if not (ok and finite):
                 return
     finally:
