@@ -1,7 +1,8 @@
 #!/bin/bash
 # Run the test suite inside a Debian image of the *other* release (Debian 12 <-> 13),
-# built with podman from docker/Dockerfile (PLATFORM.md: no registry, base image made with
-# debootstrap, runc runtime). Proves the dolfinx 0.5.2 / 0.9.0 compatibility on one machine.
+# built with podman from docker/Dockerfile (no image registry: docker/base_image.sh makes the
+# base image with debootstrap and sets podman up with the runc runtime; docker/README.md).
+# Proves the dolfinx 0.5.2 / 0.9.0 compatibility on one machine.
 #   bash docker/cross_release.sh            # the other release
 #   bash docker/cross_release.sh trixie     # a given release
 # Without the tests marked heavy (tests/heavy.txt, the longest; they run on the host) and
@@ -11,31 +12,8 @@ cd "$(dirname "$0")/.."
 say() { echo "[gelfem cross-release] $*"; }
 here=$(. /etc/os-release && echo "$VERSION_CODENAME")
 rel="${1:-$([ "$here" = bookworm ] && echo trixie || echo bookworm)}"
-need=""
-for p in podman buildah runc debootstrap; do command -v "$p" >/dev/null || need="$need $p"; done
-if [ -n "$need" ]; then
-    say "apt-get install:$need"
-    export DEBIAN_FRONTEND=noninteractive
-    apt-get update -qq && apt-get install -y -qq podman buildah runc debootstrap >/dev/null
-fi
-conf=/var/tmp/gelfem-containers.conf
-cat > "$conf" <<'CONF'
-[engine]
-runtime = "runc"
-[containers]
-default_ulimits = ["nofile=20000:20000", "nproc=32768:32768"]
-CONF
-export CONTAINERS_CONF="$conf"
-if ! podman image exists "docker.io/library/debian:$rel"; then
-    root="/var/tmp/gelfem-rootfs-$rel"
-    if [ ! -x "$root/bin/bash" ]; then
-        say "debootstrap $rel (about a minute)"
-        rm -rf "$root"
-        debootstrap --variant=minbase "$rel" "$root" http://deb.debian.org/debian >/dev/null
-    fi
-    say "importing the $rel base image"
-    tar -C "$root" -c . | podman import - "docker.io/library/debian:$rel" >/dev/null
-fi
+conf_line=$(bash docker/base_image.sh "$rel")  # the local debian:$rel image (exit 2: what is missing)
+eval "$conf_line"                               # export CONTAINERS_CONF=...
 # a TLS-intercepting proxy on the host: hand its CA certificates to the build
 cp /usr/local/share/ca-certificates/*.crt docker/certs/ 2>/dev/null || true
 say "building gelfem:$rel from docker/Dockerfile"

@@ -4,6 +4,7 @@
 #   bash docker/install.sh test    # install (with ParaView, pvpython and xvfb), then run the whole test suite
 #   bash docker/install.sh none    # install only
 #   bash docker/install.sh apt     # only the Debian packages (container layer)
+#   bash docker/install.sh apt-test  # only the Debian packages, with the test suite's ParaView
 # Idempotent: a second run skips what is already there.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -11,12 +12,12 @@ what="${1:-none}"
 say() { echo "[gelfem setup] $*"; }
 
 APT_PKGS="python3-dolfinx-real python3-petsc4py python3-mpi4py python3-gmsh python3-meshio \
-python3-h5py python3-venv python3-dev python3-scipy python3-matplotlib libopenblas0-pthread openmpi-bin \
-git ca-certificates python3-numba lammps libegl1 libegl-mesa0 libosmesa6"
+python3-h5py python3-venv python3-dev python3-scipy python3-matplotlib python3-tqdm libopenblas0-pthread \
+openmpi-bin git ca-certificates python3-numba lammps libegl1 libegl-mesa0 libosmesa6"
 # the GL libraries: pip's vtk (gelfem view) renders off-screen through EGL or OSMesa (no X)
 # the tests also drive ParaView (pvpython under xvfb), the users' post-processor (~1 GB);
 # xauth (for xvfb-run) and the Mesa drivers are only recommended, so named here
-if [ "$what" = "test" ]; then APT_PKGS="$APT_PKGS paraview python3-paraview xvfb xauth libgl1-mesa-dri"; fi
+if [ "$what" = "test" ] || [ "$what" = "apt-test" ]; then APT_PKGS="$APT_PKGS paraview python3-paraview xvfb xauth libgl1-mesa-dri"; fi
 missing=""
 for p in $APT_PKGS; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"
@@ -30,7 +31,7 @@ else
     say "Debian packages present (dolfinx stack, OpenBLAS)"
 fi
 
-if [ "$what" = "apt" ]; then exit 0; fi
+if [ "$what" = "apt" ] || [ "$what" = "apt-test" ]; then exit 0; fi
 
 if [ ! -x .venv/bin/python ]; then
     say "creating .venv (with Debian's site packages)"
@@ -58,5 +59,5 @@ case "$what" in
         .venv/bin/python -m pytest -q -ra --durations=40 $slow tests
         ;;
     none) ;;
-    *) echo "usage: bash docker/install.sh [demo|test|none|apt]" >&2; exit 2 ;;
+    *) echo "usage: bash docker/install.sh [demo|test|none|apt|apt-test]" >&2; exit 2 ;;
 esac
