@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import logging
 import tempfile
+from contextlib import contextmanager
 from collections.abc import Callable
 from pathlib import Path
 
@@ -106,14 +107,19 @@ def _preflight(scene: Scene, out) -> None:
 
 
 def run(
-    path_or_scene: str | Path | Scene, out: str | Path | None = None, overrides: dict | None = None
+    path_or_scene: str | Path | Scene,
+    out: str | Path | None = None,
+    overrides: dict | None = None,
+    progress: bool | None = False,
 ) -> dict:
     """Run a scene (a TOML path or a ``Scene``) with ``overrides`` ({"bath.salt": 0.5, ...});
     write ``out/summary.json`` (strict JSON) and the level's files when ``out`` is given.
-    Returns the summary (fixed keys: ``gelfem.summary.FIXED_KEYS``)."""
+    ``progress=True`` shows the run's progress (``gelfem.progress``; None: as the caller set
+    it with ``gelfem.progress.shown``). Returns the summary (fixed keys:
+    ``gelfem.summary.FIXED_KEYS``)."""
     from .outdir import write_summary
 
-    summary = compute(path_or_scene, out, overrides)
+    summary = compute(path_or_scene, out, overrides, progress=progress)
     comm = _comm()
     if out is not None and (comm is None or comm.rank == 0):
         Path(out).mkdir(parents=True, exist_ok=True)
@@ -127,10 +133,19 @@ def compute(
     overrides: dict | None = None,
     resume: bool = False,
     checked: bool = False,
+    progress: bool | None = False,
 ) -> dict:
     """``run`` without writing summary.json (the command line adds the run's status);
     ``resume``: continue from ``out/checkpoint.npz`` (the levels with ``resumable``);
-    ``checked``: the start-up checks were made (the command line makes them itself)."""
+    ``checked``: the start-up checks were made (the command line makes them itself);
+    ``progress`` as in ``run``. The form compiler's build logs never get through."""
+    from . import progress as progress_
+
+    with progress_.shown(progress), compiler_logs_hidden():
+        return _compute(path_or_scene, out, overrides, resume, checked)
+
+
+def _compute(path_or_scene, out, overrides, resume: bool, checked: bool) -> dict:
     import time
 
     t0 = time.perf_counter()
@@ -174,6 +189,30 @@ def _numpy_run(runner: Callable, scene: Scene, out: Path | None, **kw) -> dict:
 class _BelowWarning(logging.Filter):
     def filter(self, record: logging.LogRecord) -> bool:
         return record.levelno >= logging.WARNING
+
+
+_COMPILER_LOGS = [False]  # True: let them through (``gelfem ... --verbose``)
+
+
+def show_compiler_logs() -> None:
+    """Let the form compiler's build logs through for the rest of the process."""
+    _COMPILER_LOGS[0] = True
+
+
+@contextmanager
+def compiler_logs_hidden():
+    """``hide_compiler_logs`` for the duration of a run (as it was before, after it)."""
+    root = logging.getLogger()
+    added = _BelowWarning()
+    if _COMPILER_LOGS[0] or any(isinstance(f, _BelowWarning) for f in root.filters):
+        added = None
+    else:
+        root.addFilter(added)
+    try:
+        yield
+    finally:
+        if added is not None:
+            root.removeFilter(added)
 
 
 def hide_compiler_logs() -> None:

@@ -105,7 +105,7 @@ def cmd_run(args, comm) -> int:
     stop.install()
     code, summary = 0, None
     try:
-        summary = api.compute(original, out, resume=args.resume, checked=True)
+        summary = api.compute(original, out, resume=args.resume, checked=True, progress=True)
         summary.setdefault("status", "complete")
         end = scene.time.end
         reached = summary.get("final_time")
@@ -317,10 +317,12 @@ def main(argv: list[str] | None = None) -> int:
         )
         c.set_defaults(func=func)
     args = p.parse_args(argv)
-    if not args.verbose:
-        from .api import hide_compiler_logs
+    from . import api
 
-        hide_compiler_logs()
+    api.show_compiler_logs() if args.verbose else api.hide_compiler_logs()
+    from . import progress
+
+    progress.show(True)  # runs started by a command show their progress (rank 0)
     comm = _world()
     try:
         return args.func(args, comm)

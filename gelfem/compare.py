@@ -134,7 +134,7 @@ def run_levels(scene: Scene, out: Path, names, quick: bool = False, log=print) -
         api.on_rank0(lambda: prepare(r.out, lock=False))
         try:
             log(f"gelfem compare: {name} -> {r.out}")
-            r.summary = api.run(r.scene, r.out)
+            r.summary = api.run(r.scene, r.out, progress=None)  # as the caller shows it
         except SceneError as err:
             r.reason = f"does not apply: {err}"
             log(f"gelfem compare: {name} skipped ({err})")

@@ -9,6 +9,7 @@ the uninterrupted run exactly (the model is rebuilt from the scene, the state ta
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import math
 import time
@@ -16,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import checkpoints, stop
+from .. import checkpoints, progress, stop
 from ..errors import RunFailure
 from ..geometry.build import write_msh
 from ..theory.donnan import donnan_state
@@ -111,7 +112,9 @@ def run(scene, out: Path, log=print, resume: bool = False) -> dict:
         first = saved.meta["steps"] + 1
         log(f"resuming from {out / checkpoints.NAME}: t = {saved.meta['t']:.6g} s after {first - 1} steps")
     schedule = checkpoints.Schedule(scene)
-    with open(out / "history.csv", "w", newline="") as fh:
+    bar = progress.bar()  # "slab": the chemical step; "Newton": its coupling iterations
+    bar.start(scene.time.end, times[1] if len(times) > 1 else None)
+    with open(out / "history.csv", "w", newline="") as fh, contextlib.closing(bar):
         w = csv.writer(fh)
         w.writerow(
             ["t [s]", "swelling_ratio"]
@@ -132,11 +135,9 @@ def run(scene, out: Path, log=print, resume: bool = False) -> dict:
             fh.flush()
             if k in keep:
                 snaps[k] = (t, st.x.copy(), ch.c.copy(), ch.c_fixed.copy())
-            if k % 10 == 0 or k == len(times) - 1:
-                log(
-                    f"  step {k:3d}  t = {t:9.4g} s  V/V0 = {Q:.5f}  c_{names[co]}(centre) = "
-                    f"{ch.c[co, centre]:.5f} mM"
-                )
+            if k > 0:
+                swell = f"V/V0 = {Q:.5f}  c_{names[co]}(centre) = {ch.c[co, centre]:.5f} mM"
+                bar.update(float(t), k, it, float(t - times[k - 1]), swell)
             sig = stop.requested()
             if sig or (k > 0 and schedule.due(None, k, float(t))):
                 counters = {"mechanical_steps": mech_steps, "coupling_iterations": coupling_its}

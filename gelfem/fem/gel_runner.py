@@ -21,7 +21,7 @@ from .. import summary as summaries
 from ..theory.donnan import bath_concentrations, donnan_state
 from ..theory.poisson_boltzmann import interface_potential
 from ..theory.swelling import BathIons, Material, swelling_ratio
-from .. import checkpoints, stop
+from .. import checkpoints, progress, stop
 from . import checkpoint
 from . import electroneutral as en
 from . import gel_output, probes
@@ -213,6 +213,8 @@ def run(scene, out: Path | None, comm=MPI.COMM_WORLD, hooks=(), resume: bool = F
         )
     schedule = checkpoint.Schedule(scene) if out is not None else None
     t_solve, out_before = time.perf_counter(), timings["output"]
+    bar = progress.bar()
+    bar.start(tm.end, tm.dt_initial)
     try:
         for st in en.march(
             prob,
@@ -234,13 +236,8 @@ def run(scene, out: Path | None, comm=MPI.COMM_WORLD, hooks=(), resume: bool = F
             record(st.t, st.dt, st.iterations, st.linear_solves, st.min_concentration)
             if writer and scene.output.every and st.slab % scene.output.every == 0:
                 write(st.t)
-            if comm.rank == 0 and (st.slab % 10 == 0 or st.t >= tm.end):
-                print(
-                    f"  slab {st.slab:4d}  t = {st.t:10.4g} s  dt = {st.dt:9.3g} s  "
-                    f"Newton {st.iterations}  min c = {st.min_concentration:.4g} mM"
-                    + (f"  V/V0 = {history.rows[-1][-1]:.6f}" if porous else ""),
-                    flush=True,
-                )
+            swell = f"  V/V0 = {history.rows[-1][-1]:.6f}" if porous else ""
+            bar.update(st.t, st.slab, st.iterations, st.dt, f"min c = {st.min_concentration:.4g} mM{swell}")
             for hook in hooks:
                 hook(prob, st)
             sig = stop.requested(comm)
@@ -253,6 +250,7 @@ def run(scene, out: Path | None, comm=MPI.COMM_WORLD, hooks=(), resume: bool = F
             if sig:
                 raise stop.Interrupted(sig, t, steps)
     finally:
+        bar.close()
         timings["solve"] = time.perf_counter() - t_solve - (timings["output"] - out_before)
         if writer:
             if not (scene.output.every and steps % max(scene.output.every, 1) == 0):

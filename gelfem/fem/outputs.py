@@ -115,7 +115,9 @@ class RunContext:
         self.timings["output"] += time.perf_counter() - t0
 
     def say(self, *args, file=sys.stdout) -> None:
-        if self.comm.rank == 0:
+        from .. import progress
+
+        if self.comm.rank == 0 and (file is sys.stderr or progress.is_shown()):
             print(*args, file=file, flush=True)
 
 
@@ -286,14 +288,20 @@ class Fields(Output):
 
 
 class Progress(Output):
-    """One line every 10 slabs and at the end (rank 0)."""
+    """The run's progress (``gelfem.progress``: a bar in a terminal, plain lines otherwise)."""
+
+    def start(self, run):
+        from .. import progress
+
+        self.bar = progress.bar()
+        self.bar.start(run.scene.time.end, run.scene.time.dt_initial)
 
     def slab(self, run, st):
-        if st.slab % 10 == 0 or st.t >= run.scene.time.end:
-            run.say(
-                f"  slab {st.slab:4d}  t = {st.t:10.4g} s  dt = {st.dt:9.3g} s  "
-                f"Newton {st.iterations}  min c = {st.min_concentration:.4g} mM"
-            )
+        self.bar.update(st.t, st.slab, st.iterations, st.dt, f"min c = {st.min_concentration:.4g} mM")
+
+    def finish(self, run):
+        if hasattr(self, "bar"):
+            self.bar.close()
 
 
 class Pictures(Output):

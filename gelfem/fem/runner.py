@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, TextIO
 import numpy as np
 from mpi4py import MPI
 
-from .. import stop
+from .. import progress, stop
 from .. import summary as summaries
 from . import checkpoint
 from . import chemo_electric as ce
@@ -34,7 +34,7 @@ STEPPERS = {"monolithic": ce.march, "staggered": staggered.march}
 
 
 def say(comm: MPI.Comm, *args: object, file: TextIO = sys.stdout) -> None:
-    if comm.rank == 0:
+    if comm.rank == 0 and (file is sys.stderr or progress.is_shown()):
         print(*args, file=file, flush=True)
 
 
