@@ -1,4 +1,4 @@
-"""Command line: ``gelfem run|mesh|curves|check SCENE.toml``.
+"""Command line: ``gelfem COMMAND ...`` (``gelfem --help`` lists the commands).
 
 Bad input exits with status 2 and one line naming the key; everything a run would reject is
 found at its start, before any mesh is built (``gelfem.guard``, ``gelfem.outdir``). A run
@@ -11,6 +11,7 @@ start are collective: an error on any rank ends every rank with the same line.
 from __future__ import annotations
 
 import argparse
+import difflib
 import sys
 import time
 import traceback
@@ -72,10 +73,33 @@ def _on_root(comm, func):
 
 # ---------------------------------------------------------------- run
 def cmd_run(args, comm) -> int:
-    from . import api
-
     scene, est = _start(args, comm, "run")
-    original = args.original
+    od = _run_directory(args, comm, scene)
+    out, t0 = Path(args.out), time.perf_counter()
+    _announce(args, scene, est, out)
+    stop.install()
+    code, summary = 0, None
+    try:
+        code, summary = _outcome(args, scene, out)
+    except SceneError:
+        raise
+    except Exception as err:  # a bug: the summary says so, the traceback follows (main)
+        summary = _failed(scene, f"internal error: {type(err).__name__}: {err}")
+        raise
+    finally:
+        stop.uninstall()
+        code = _write_summary(comm, out, summary, code, t0)
+        if od is not None:
+            od.release()
+    if code == 0:
+        _print(f"gelfem: wrote {out.resolve() / 'summary.json'}")
+        for k in ("gel_center", "donnan_potential", "interface_potential", "swelling_ratio"):
+            _print(f"  {k}: {summary.get(k)}")
+    return code
+
+
+def _run_directory(args, comm, scene):
+    """The locked output directory (rank 0), checked for --resume."""
     if args.resume and not _has_checkpoint(scene):
         raise SceneError(
             f"--resume: the {scene.model} model writes no checkpoints (it has no time steps "
@@ -91,83 +115,79 @@ def cmd_run(args, comm) -> int:
             if od is not None:
                 od.release()
             raise
-    out = Path(args.out)
-    t0 = time.perf_counter()
+    return od
+
+
+def _announce(args, scene, est, out: Path) -> None:
+    from .theory.donnan import bath_line
+
     _print(f"gelfem: model {scene.model!r} from {args.scene} -> {out.resolve()}")
     if est is not None:
         _print(est.line())
-    from .theory.donnan import bath_line
-
     _print(
         f"gelfem: bath ions before t = 0: {bath_line(scene.species, scene.bath.salt_initial)}; "
         f"after: {bath_line(scene.species, scene.bath.salt)}"
     )
-    stop.install()
-    code, summary = 0, None
+
+
+def _failed(scene, reason: str, status: str = "incomplete", **more) -> dict:
+    return {"model": scene.model, "status": status, "reason": reason, **more}
+
+
+def _outcome(args, scene, out: Path) -> tuple[int, dict]:
+    """(exit status, summary) of the run: 0 complete, 3 stopped early or failed, 130/143
+    interrupted (a checkpoint to resume from where the level writes them)."""
+    from . import api
+
     try:
-        summary = api.compute(original, out, resume=args.resume, checked=True, progress=True)
-        summary.setdefault("status", "complete")
-        end = scene.time.end
-        reached = summary.get("final_time")
-        if reached is not None and reached < end * (1 - 1e-12):
-            summary["status"] = "incomplete"
-            summary["reason"] = next(
-                (w for w in summary.get("warnings", ()) if "stopped" in w),
-                f"stopped at t = {reached:g} s before time.end = {end:g} s",
-            )
-            _print(f"gelfem: run stopped: {summary['reason']}", file=sys.stderr)
-            code = 3
+        summary = api.compute(args.original, out, resume=args.resume, checked=True, progress=True)
     except stop.Interrupted as err:
-        summary = {
-            "model": scene.model,
-            "status": "interrupted",
-            "final_time": err.t,
-            "steps": err.steps,
-            "reason": str(err),
-            "checkpoint": str(out / "checkpoint.npz") if _has_checkpoint(scene) else None,
-        }
+        resumable = _has_checkpoint(scene)
         how = (
             f"resume with gelfem run {args.scene} --out {args.out} --resume"
-            if _has_checkpoint(scene)
+            if resumable
             else "run it again to redo it"
         )
         _print(f"gelfem: interrupted at t = {err.t:.6g} s; {how}", file=sys.stderr)
-        code = err.exit_code
+        checkpoint = str(out / "checkpoint.npz") if resumable else None
+        summary = _failed(
+            scene, str(err), "interrupted", final_time=err.t, steps=err.steps, checkpoint=checkpoint
+        )
+        return err.exit_code, summary
     except RunFailure as err:
-        summary = {"model": scene.model, "status": "incomplete", "reason": str(err)}
         _print(f"gelfem: run stopped: {err}", file=sys.stderr)
-        code = 3
-    except SceneError:
-        raise
-    except Exception as err:  # a bug: the summary says so, the traceback follows (main)
-        summary = {
-            "model": scene.model,
-            "status": "incomplete",
-            "reason": f"internal error: {type(err).__name__}: {err}",
-        }
-        raise
-    finally:
-        stop.uninstall()
-        if comm.rank == 0 and summary is not None and summary.get("status") == "complete":
-            (out / "checkpoint.npz").unlink(missing_ok=True)  # nothing left to resume
-        if comm.rank == 0 and summary is not None:
-            summary.setdefault("dolfinx_version", dolfinx_version())
-            summary.setdefault("wall_time", time.perf_counter() - t0)
-            try:
-                outdir.write_summary(out / "summary.json", summary)
-            except OSError as err:  # checked at the start; gone since (disk full, removed)
-                print(
-                    f"gelfem: run stopped: cannot write {out / 'summary.json'} ({err.strerror})",
-                    file=sys.stderr,
-                    flush=True,
-                )
-                code = code or 3
-        if od is not None:
-            od.release()
-    if code == 0:
-        _print(f"gelfem: wrote {out.resolve() / 'summary.json'}")
-        for k in ("gel_center", "donnan_potential", "interface_potential", "swelling_ratio"):
-            _print(f"  {k}: {summary.get(k)}")
+        return 3, _failed(scene, str(err))
+    summary.setdefault("status", "complete")
+    end, reached = scene.time.end, summary.get("final_time")
+    if reached is None or reached >= end * (1 - 1e-12):
+        return 0, summary
+    summary["status"] = "incomplete"
+    summary["reason"] = next(
+        (w for w in summary.get("warnings", ()) if "stopped" in w),
+        f"stopped at t = {reached:g} s before time.end = {end:g} s",
+    )
+    _print(f"gelfem: run stopped: {summary['reason']}", file=sys.stderr)
+    return 3, summary
+
+
+def _write_summary(comm, out: Path, summary: dict | None, code: int, t0: float) -> int:
+    """summary.json on rank 0 (also of a run that stopped); exit status 3 if it cannot be
+    written. A complete run's checkpoint is removed (nothing left to resume)."""
+    if comm.rank != 0 or summary is None:
+        return code
+    if summary.get("status") == "complete":
+        (out / "checkpoint.npz").unlink(missing_ok=True)
+    summary.setdefault("dolfinx_version", dolfinx_version())
+    summary.setdefault("wall_time", time.perf_counter() - t0)
+    try:
+        outdir.write_summary(out / "summary.json", summary)
+    except OSError as err:  # checked at the start; gone since (disk full, removed)
+        print(
+            f"gelfem: run stopped: cannot write {out / 'summary.json'} ({err.strerror})",
+            file=sys.stderr,
+            flush=True,
+        )
+        return code or 3
     return code
 
 
@@ -182,7 +202,8 @@ def cmd_mesh(args, comm) -> int:
     from .geometry.build import write_msh
 
     scene, est = _start(args, comm, "mesh")
-    path = _on_root(comm, lambda: outdir.check_file_target(args.out, ".msh"))
+    target = args.out or f"out/{Path(args.scene).stem}.msh"  # not into the repository's meshes/
+    path = _on_root(comm, lambda: outdir.check_file_target(target, ".msh"))
     if est is not None:
         _print(est.line())
     if comm.rank == 0:
@@ -249,29 +270,98 @@ def cmd_bench(args, comm) -> int:
 
 def cmd_view(args, comm) -> int:
     from .api import on_rank0
-    from .view import check_time, render
+    from .view import check_time, picked_line, render
 
     check_time(args.time)
-    _on_root(comm, lambda: usable_path("RUN_DIR", args.scene))
+    _on_root(comm, lambda: usable_path("RUN_DIR", args.run_dir))
     _on_root(comm, lambda: outdir.check_file_target(args.out, ".png", also=".json"))
-    png = on_rank0(lambda: render(Path(args.scene), Path(args.out), field=args.field, time=args.time))
+    png = on_rank0(lambda: render(Path(args.run_dir), Path(args.out), field=args.field, time=args.time))
     _print(f"gelfem: wrote {png.resolve()}")
+    _print(picked_line(png, args.time))
     return 0
 
 
 def cmd_compare(args: argparse.Namespace, comm=None) -> int:
-    from .compare import compare, parse_levels
+    from .compare import compare, parse_levels, result_table
 
     names = parse_levels(args.levels)
     scene = load(args.scene)
     _start(args, comm, "check")
-    _stoppable(comm, args.out, lambda: compare(scene, Path(args.out), names, quick=args.quick, log=_print))
+    table = _stoppable(
+        comm, args.out, lambda: compare(scene, Path(args.out), names, quick=args.quick, log=_print)
+    )
+    _print(result_table(table, tuple(sp.name for sp in scene.species)))
     return 0
 
 
+EXAMPLES = {  # one per command, run by tests/test_cli_help.py (outputs under out/)
+    "run": "gelfem run demos/electroneutral.toml --out out/electroneutral",
+    "mesh": "gelfem mesh demos/fixed_domain.toml --out out/fixed_domain.msh",
+    "curves": "gelfem curves demos/statistical.toml --out out/curves",
+    "check": "gelfem check demos/swelling.toml",
+    "bench": "gelfem bench demos/bench_1d.toml --out out/bench --quick",
+    "view": "gelfem view out/electroneutral --out out/electroneutral.png --field c_Cl",
+    "compare": (
+        "gelfem compare demos/swelling.toml --out out/compare --quick --levels statistical,electroneutral"
+    ),
+}
+
+COMMANDS = {  # name: (function, one-line help, description, (--out metavar, help) or None)
+    "run": (
+        cmd_run,
+        "run a scene: fields, history and summary.json in a directory",
+        "Run the scene's model. Writes DIR/summary.json, history.csv, the fields (fields.xdmf\n"
+        "for ParaView), PNG pictures and a checkpoint to resume from; shows its progress.",
+        ("DIR", "the run directory (created; one run at a time)"),
+    ),
+    "mesh": (
+        cmd_mesh,
+        "write the scene's Gmsh mesh (.msh)",
+        "Build the scene's gel-in-bath (or gel-only) mesh and write it as a Gmsh .msh file.",
+        ("FILE.msh", "the mesh file (default: out/<scene file name>.msh)"),
+    ),
+    "curves": (
+        cmd_curves,
+        "statistical theory: swelling and Donnan curves (CSV + PNG)",
+        "Equilibrium swelling ratio, Donnan potential and osmotic pressure of the scene's gel\n"
+        "against bath salt and fixed charge: DIR/statistical_curves.png and two CSV files.",
+        ("DIR", "the directory for the PNG and CSV files"),
+    ),
+    "check": (
+        cmd_check,
+        "validate a scene file and estimate its size",
+        "Check a scene file as a run would (every key, the mesh size, the memory) without\n"
+        "running it, and print the size estimate. Exit 0: valid; 2: the line names what is wrong.",
+        None,
+    ),
+    "bench": (
+        cmd_bench,
+        "work-precision chart (and --stability map) of a scene",
+        "Run the scene with several methods and settings: error against wall time in\n"
+        "DIR/work_precision.png and .csv; with --stability also where each method converges.",
+        ("DIR", "the directory for the charts and CSV files"),
+    ),
+    "view": (
+        cmd_view,
+        "draw a run directory's fields off-screen to a PNG",
+        "Draw one field of a run directory with pyvista, off-screen: 2D/3D with axes in mm\n"
+        "and the gel warped by its displacement, 1D as a line plot. FILE.json says what was drawn.",
+        ("FILE.png", "the picture (FILE.json is written beside it)"),
+    ),
+    "compare": (
+        cmd_compare,
+        "every level on one scene: compare.csv, figure7.png, a result table",
+        "Run every level that applies (or --levels) on the scene's geometry into DIR/<level>/,\n"
+        "then compare them: compare.csv (also printed as a table), figure7.png, swelling.png\n"
+        "(when a level deforms) and compare.pvd for ParaView.",
+        ("DIR", "the directory for the levels' runs and the comparison"),
+    ),
+}
+
 EXTRA_ARGS = {
+    "run": [("--resume", {"action": "store_true", "help": "continue from DIR/checkpoint.npz (same scene)"})],
     "compare": [
-        ("--levels", {"default": None, "help": "comma-separated levels (default: all that apply)"}),
+        ("--levels", {"metavar": "L1,L2", "help": "comma-separated levels (default: all that apply)"}),
         ("--quick", {"action": "store_true", "help": "coarse cells and slabs (demo, tests)"}),
     ],
     "bench": [
@@ -279,43 +369,101 @@ EXTRA_ARGS = {
         ("--stability", {"action": "store_true", "help": "also the stability map"}),
     ],
     "view": [
-        ("--field", {"default": None, "help": "point field (default: the cation)"}),
-        ("--time", {"type": float, "default": None, "help": "time (default: the last)"}),
+        ("--field", {"metavar": "NAME", "help": "the field, e.g. c_Cl or psi (default: the cation)"}),
+        ("--time", {"type": float, "metavar": "T", "help": "time in s (default: the last saved)"}),
     ],
 }
 
+DESCRIPTION = """Chemically stimulated polyelectrolyte gels, from the statistical theory to finite
+elements and discrete elements. Every command reads a scene file (TOML; demos/ has
+examples), except view, which reads the directory a run wrote."""
+
+EPILOG = """examples:
+  gelfem check demos/swelling.toml
+  gelfem run demos/electroneutral.toml --out out/electroneutral
+  gelfem view out/electroneutral --out out/electroneutral.png --field c_Cl
+
+models: {models}
+exit status: 0 done; 2 bad input (one line names the key); 3 the run stopped early (the
+files so far stay readable); 130/143 interrupted (gelfem run ... --resume continues).
+"gelfem COMMAND --help" describes a command."""
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with "did you mean ...?" for a mistyped option (difflib)."""
+
+    options: tuple = ()
+
+    def error(self, message: str):
+        bad = message.split("unrecognized arguments: ", 1)
+        if len(bad) == 2:
+            hint = did_you_mean(bad[1].split()[0].split("=")[0], self.options)
+            message += f"; {hint.strip()}" if hint else ""
+        super().error(message)
+
+
+def did_you_mean(word: str, allowed) -> str:
+    """ "did you mean 'x'? " for the nearest of ``allowed`` (difflib), or ""."""
+    near = difflib.get_close_matches(word, list(allowed), n=1, cutoff=0.6)
+    return f"did you mean {near[0]!r}? " if near else ""
+
+
+def _subcommand(sub, name: str):
+    func, text, description, out = COMMANDS[name]
+    fmt = argparse.RawDescriptionHelpFormatter
+    example = f"example:\n  {EXAMPLES[name]}"
+    c = sub.add_parser(name, help=text, description=description, epilog=example, formatter_class=fmt)
+    if name == "view":
+        c.add_argument("run_dir", metavar="RUN_DIR", help="a directory that gelfem run wrote")
+    else:
+        c.add_argument("scene", metavar="SCENE", help="scene file (TOML), e.g. demos/swelling.toml")
+    if out is not None:
+        c.add_argument("--out", required=name != "mesh", metavar=out[0], help=out[1])
+    for flag, kw in EXTRA_ARGS.get(name, ()):
+        c.add_argument(flag, **kw)
+    c.add_argument("--verbose", action="store_true", help="also the form compiler's build logs (FFCx/cffi)")
+    c.set_defaults(func=func)
+    return c
+
+
+def parser() -> Parser:
+    from . import __version__, levels
+
+    p = Parser(
+        prog="gelfem",
+        description=DESCRIPTION,
+        epilog=EPILOG.format(models=", ".join(levels.names())),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--version", action="version", version=f"gelfem {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND", title="commands")
+    options = {"--help", "--version"}
+    for name in COMMANDS:
+        c = _subcommand(sub, name)
+        options |= {o for a in c._actions for o in a.option_strings}
+    p.options = tuple(sorted(options))
+    return p
+
+
+def _command_typo(argv: list[str]) -> None:
+    """A first word that is no command: one line with the nearest command (SceneError)."""
+    if argv and not argv[0].startswith("-") and argv[0] not in COMMANDS:
+        word = argv[0]
+        raise SceneError(
+            f"command: {word!r} is not a gelfem command; {did_you_mean(word, COMMANDS)}"
+            f"allowed: {', '.join(COMMANDS)}"
+        )
+
 
 def main(argv: list[str] | None = None) -> int:
-    from . import levels
-
-    p = argparse.ArgumentParser(
-        prog="gelfem", description=__doc__.splitlines()[0], epilog=f"models: {', '.join(levels.names())}"
-    )
-    sub = p.add_subparsers(dest="command", required=True)
-    commands = [
-        ("run", cmd_run, True, "run a scene, write DIR/summary.json and fields"),
-        ("mesh", cmd_mesh, True, "write the scene's Gmsh gel-in-bath mesh (.msh)"),
-        ("curves", cmd_curves, True, "statistical theory: swelling/Donnan curves (CSV + PNG)"),
-        ("check", cmd_check, False, "validate a scene file (and estimate its size)"),
-        ("bench", cmd_bench, True, "work-precision chart (and --stability map) of a scene"),
-        ("view", cmd_view, True, "render a run directory off-screen (pyvista) to a PNG"),
-        ("compare", cmd_compare, True, "every level on one geometry: compare.csv, figure7.png"),
-    ]
-    for name, func, has_out, text in commands:
-        c = sub.add_parser(name, help=text)
-        c.add_argument("scene")
-        if has_out:
-            c.add_argument("--out", required=True)
-        if name == "run":
-            c.add_argument(
-                "--resume", action="store_true", help="continue from DIR/checkpoint.npz (same scene)"
-            )
-        for flag, kw in EXTRA_ARGS.get(name, ()):
-            c.add_argument(flag, **kw)
-        c.add_argument(
-            "--verbose", action="store_true", help="also the form compiler's build logs (FFCx/cffi)"
-        )
-        c.set_defaults(func=func)
+    argv = sys.argv[1:] if argv is None else [str(a) for a in argv]
+    try:
+        _command_typo(argv)
+    except SceneError as err:
+        if _rank() == 0:
+            print(f"gelfem: error: {err}", file=sys.stderr, flush=True)
+        return 2
+    p = parser()
     args = p.parse_args(argv)
     from . import api
 

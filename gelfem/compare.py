@@ -236,6 +236,29 @@ def _cell(v) -> str:
     return str(v)
 
 
+def result_table(table: list[dict], species: tuple[str, ...]) -> str:
+    """compare.csv's main columns as aligned text: level, status, wall time, V/V0, the gel
+    centre's ions, the largest difference against the reference level, and why a level was
+    skipped or stopped."""
+    head = ["level", "status", "wall [s]", "V/V0"] + [f"{sp} [mM]" for sp in species]
+    head += ["vs", "max diff", "note"]
+
+    def num(v, fmt):
+        return "" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, fmt)
+
+    lines = []
+    for r in table:
+        diffs = [r.get(k) for k in ("diff_gel_center", "diff_fixed_charge", "diff_swelling_ratio")]
+        diffs = [d for d in diffs if d is not None and not math.isnan(d)]
+        cells = [r["level"], r["status"], num(r.get("wall_time"), ".3g"), num(r.get("swelling_ratio"), ".5g")]
+        cells += [num(r.get(f"gel_center_{sp}"), ".5g") for sp in species]
+        cells += [r.get("reference") or "", num(max(diffs), ".2g") if diffs else "", r.get("reason") or ""]
+        lines.append(cells)
+    widths = [max(len(str(c)) for c in col) for col in zip(head, *lines)]
+    rows = [head] + lines
+    return "\n".join("  ".join(str(c).ljust(w) for c, w in zip(row, widths)).rstrip() for row in rows)
+
+
 def compare(path_or_scene, out, names=None, quick: bool = False, log=print) -> list[dict]:
     """Run the levels ``names`` (default: all that apply) of a scene into ``out``; write the
     CSV, figures and the .pvd on rank 0; return the CSV rows."""

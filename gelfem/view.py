@@ -11,6 +11,7 @@ libosmesa6)."""
 
 from __future__ import annotations
 
+import difflib
 import json
 import math
 import subprocess
@@ -166,6 +167,50 @@ def _grid(snap: Snapshot, pv):
     return grid
 
 
+def gelfem_fields(names) -> list[str]:
+    """The point fields gelfem wrote (not VTK's own vtkOriginalPointIds, vtkGhostType)."""
+    return [n for n in names if not n.startswith("vtk")]
+
+
+def short_name(name: str) -> str:
+    """``c_Cl [mol/m^3]`` -> ``c_Cl``."""
+    return name.split(" [")[0]
+
+
+def pick_field(field: str, names, source: str) -> str:
+    """The field named ``field``: its full name or its short name (``c_Cl``, ``psi``), case
+    ignored; SceneError with the nearest name and the allowed short names otherwise."""
+    key = field.strip().lower()
+    for match in (lambda n: n == field, lambda n: n.lower() == key, lambda n: short_name(n).lower() == key):
+        found = [n for n in names if match(n)]
+        if len(found) == 1:
+            return found[0]
+    shorts = [short_name(n) for n in names]
+    near = difflib.get_close_matches(key, [n.lower() for n in shorts], n=1, cutoff=0.5)
+    hint = f"did you mean {shorts[[n.lower() for n in shorts].index(near[0])]!r}? " if near else ""
+    raise SceneError(f"--field: {field!r} is not in {source}; {hint}allowed: {', '.join(shorts)}")
+
+
+def uniform(values, rtol: float = 1e-7) -> bool:
+    """Equal to round-off: a spread below ``rtol`` of the largest magnitude (or all zero)."""
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v)]
+    return not len(v) or float(np.ptp(v)) <= rtol * max(float(np.abs(v).max()), 1e-300)
+
+
+def picked_line(png: Path, asked: float | None) -> str:
+    """What ``gelfem view`` drew, from PNG.json: the field and the time it picked."""
+    info = json.loads(Path(png).with_suffix(".json").read_text())
+    t, times = info["time"], info["times"]
+    if asked is None:
+        why = f"the last of {len(times)} saved times"
+    elif t == asked:
+        why = "a saved time"
+    else:
+        why = f"the saved time nearest --time {asked:g}"
+    return f"gelfem: drew {info['field']} at t = {t:.6g} s ({why})"
+
+
 def default_field(names) -> str:
     """The first cation concentration, else the first concentration, else the first field."""
     conc = [n for n in names if n.startswith("c_") and "fixed" not in n and not n.startswith("c_A ")]
@@ -176,18 +221,14 @@ def default_field(names) -> str:
 
 
 # ------------------------------------------------------------------ drawing
-def _draw(
-    run: Path, png: Path, field: str | None, time: float | None, camera_bounds=None, size=(900, 700)
-) -> dict:
-    pv = pyvista_module()
-    src = find_output(run)
+def _read(src: Path, time: float | None, pv):
+    """(grid, picked time, saved times, particles?) of a run's output file."""
     try:
         if src.suffix == ".pvd":
             grid, t, times = read_pvd(src, time, pv)
-            particles = False
-        else:
-            snap = read_xdmf(src, time)
-            grid, t, times, particles = _grid(snap, pv), snap.time, snap.times, snap.particles
+            return grid, t, times, False
+        snap = read_xdmf(src, time)
+        return _grid(snap, pv), snap.time, snap.times, snap.particles
     except SceneError:
         raise
     except Exception as err:  # a truncated or garbage file (a run killed while writing it)
@@ -196,58 +237,120 @@ def _draw(
             f"RUN_DIR: {src} (or the data it points to) cannot be read ({type(err).__name__}: {first}); "
             "was its run killed while writing it?"
         ) from None
-    names = list(grid.point_data.keys())
-    scalars = [n for n in names if grid.point_data[n].ndim == 1]
-    field = field or default_field(scalars)
-    if field not in scalars:
-        raise SceneError(f"--field: {field!r} is not in {src.name}; allowed: {', '.join(scalars)}")
-    warped = DISPLACEMENT in names
-    shown = grid.warp_by_vector(DISPLACEMENT, factor=1.0) if warped else grid
-    dim = 3 if np.ptp(grid.points[:, 2]) > 0 else 2 if np.ptp(grid.points[:, 1]) > 0 else 1
+
+
+def _title(run: Path, field: str, values, t: float, asked: float | None, warped: bool) -> str:
+    value = f" = {float(np.nanmean(values)):.6g} everywhere" if uniform(values) else ""
+    when = f"t = {t:.4g} s"
+    if asked is not None and t != asked:
+        when += f" (the saved time nearest {asked:g} s)"
+    return f"{run.name}: {field}{value}, {when}" + (", warped by the displacement" if warped else "")
+
+
+def _line_plot(shown, field: str, title: str, png: Path) -> None:
+    """A 1D run: the field against x (matplotlib)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    x = np.asarray(shown.points[:, 0]) * 1e3
+    v = np.asarray(shown.point_data[field], float)
+    order = np.argsort(x)
+    fig, ax = plt.subplots(figsize=(7.5, 4.2))
+    ax.plot(x[order], v[order], lw=1.8, color="C0")
+    if uniform(v):
+        ax.ticklabel_format(axis="y", useOffset=False)
+        ax.set_ylim(*_padded(float(np.nanmean(v))))
+    ax.set_xlabel("x [mm]")
+    ax.set_ylabel(field)
+    ax.set_title(title, fontsize=9, wrap=True)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+
+
+def _padded(v: float) -> tuple[float, float]:
+    d = abs(v) * 0.05 or 1.0
+    return v - d, v + d
+
+
+def _scale_bar(pl, mm, dim: int) -> None:
+    """A ruler of a round length (1, 2 or 5 x 10^k mm, about a third of the width) under the
+    body."""
+    x0, x1, y0, y1, z0, _ = mm.bounds
+    width = max(x1 - x0, 1e-12)
+    k = math.floor(math.log10(width / 3))
+    length = max(m * 10.0**k for m in (1, 2, 5) if m * 10.0**k <= width / 2.5 or m == 1)
+    below = y0 - 0.12 * max(y1 - y0, width)
+    pl.add_ruler(
+        [x0, below, z0], [x0 + length, below, z0], title=f"{length:g} mm", number_labels=2, label_format="%g"
+    )
+
+
+def _surface_plot(pv, shown, field, title, png, particles, dim, camera_bounds, size) -> None:
+    """2D/3D: the body in mm, coloured by the field (one colour when it is uniform), axes
+    in mm, a scale bar."""
+    mm = shown.scale(1e3, inplace=False)
+    values = np.asarray(mm.point_data[field], float)
+    flat = uniform(values)
     pl = pv.Plotter(off_screen=True, window_size=list(size))
     bar = {"title": field, "vertical": False, "position_x": 0.2, "position_y": 0.03, "width": 0.6}
-    if dim == 1:  # a profile: the field drawn as the height of the line, coloured by it
-        v = np.asarray(shown.point_data[field], float)
-        span = float(np.ptp(v)) or 1.0
-        shown = shown.copy()
-        shown.points[:, 1] = (v - v.min()) / span * 0.4 * float(np.ptp(shown.points[:, 0]))
-        pl.add_mesh(shown, scalars=field, line_width=5, scalar_bar_args=bar)
-    else:
-        pl.add_mesh(
-            shown,
-            scalars=field,
-            show_edges=particles,
-            edge_color="grey",
-            scalar_bar_args=bar,
-            opacity=0.6 if particles else 1.0,
-        )
+    look = {"color": "#21918c"} if flat else {"scalars": field, "scalar_bar_args": bar}
+    pl.add_mesh(mm, show_edges=particles, edge_color="grey", opacity=0.6 if particles else 1.0, **look)
     if particles:
-        cloud = pv.PolyData(np.asarray(shown.points))
-        cloud.point_data[field] = np.asarray(shown.point_data[field])
-        pl.add_mesh(
-            cloud,
-            scalars=field,
-            render_points_as_spheres=True,
-            point_size=int(np.clip(300 / np.sqrt(cloud.n_points), 4, 16)),
-            show_scalar_bar=False,
-        )
-    pl.add_text(
-        f"{run.name}: {field}, t = {t:.4g} s" + (" (warped by displacement)" if warped else ""), font_size=9
+        cloud = pv.PolyData(np.asarray(mm.points))
+        cloud.point_data[field] = values
+        look = {"color": "#21918c"} if flat else {"scalars": field, "show_scalar_bar": False}
+        size_px = int(np.clip(300 / np.sqrt(cloud.n_points), 4, 16))
+        pl.add_mesh(cloud, render_points_as_spheres=True, point_size=size_px, **look)
+    pl.add_text(title, font_size=9)
+    pl.show_bounds(
+        mesh=mm,
+        xtitle="x [mm]",
+        ytitle="y [mm]",
+        ztitle="z [mm]",
+        show_zaxis=dim == 3,
+        font_size=10,
+        fmt="%.3g",
     )
     if dim == 3:
         pl.view_isometric()
     else:
         pl.view_xy()
+        _scale_bar(pl, mm, dim)
     if camera_bounds is not None:
-        pl.reset_camera(bounds=camera_bounds)
+        pl.reset_camera(bounds=[1e3 * b for b in camera_bounds])
     png.parent.mkdir(parents=True, exist_ok=True)
     pl.screenshot(str(png))
     pl.close()
+
+
+def _draw(
+    run: Path, png: Path, field: str | None, time: float | None, camera_bounds=None, size=(900, 700)
+) -> dict:
+    pv = pyvista_module()
+    src = find_output(run)
+    grid, t, times, particles = _read(src, time, pv)
+    names = list(grid.point_data.keys())
+    scalars = gelfem_fields([n for n in names if grid.point_data[n].ndim == 1])
+    field = pick_field(field, scalars, src.name) if field else default_field(scalars)
+    warped = DISPLACEMENT in names
+    shown = grid.warp_by_vector(DISPLACEMENT, factor=1.0) if warped else grid
+    dim = 3 if np.ptp(grid.points[:, 2]) > 0 else 2 if np.ptp(grid.points[:, 1]) > 0 else 1
+    title = _title(run, field, shown.point_data[field], t, time, warped)
+    if dim == 1:
+        _line_plot(shown, field, title, png)
+    else:
+        _surface_plot(pv, shown, field, title, png, particles, dim, camera_bounds, size)
     gel = _gel_bounds(shown)
     return {
         "png": str(png),
         "source": src.name,
         "field": field,
+        "title": title,
         "time": t,
         "times": list(times),
         "warped": warped,
