@@ -282,10 +282,9 @@ def compare(path_or_scene, out, names=None, quick: bool = False, log=print) -> l
                 r.profiles = figures.axis_profiles(r)
         table = rows(runs, species)
         write_csv(out / "compare.csv", table, species)
-        figures.write_all(runs, scene, out)
-        say(
-            f"gelfem compare: wrote {(out / 'compare.csv').resolve()}, figure7.png, swelling.png, compare.pvd"
-        )
+        written = figures.write_all(runs, scene, out)
+        names = ", ".join(Path(p).name for p in written)
+        say(f"gelfem compare: wrote {(out / 'compare.csv').resolve()}, {names}")
     if comm is not None and comm.size > 1:
         table = comm.bcast(table, root=0)
     return table

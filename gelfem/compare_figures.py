@@ -131,14 +131,18 @@ def axis_profiles(run) -> dict:
     return out
 
 
-def write_all(runs, scene, out: Path) -> None:
+def write_all(runs, scene, out: Path) -> list[Path]:
+    """The figures, figure7.csv and compare.pvd; returns the files written (a picture with
+    nothing to show is left out)."""
     species = [sp.name for sp in scene.species]
     ran = [r for r in runs if r.summary is not None]
     write_profiles_csv(ran, species, out / "figure7.csv")
     stat = next((r.summary for r in ran if r.level == "statistical"), None)
-    figure7_png(ran, species, stat, out / "figure7.png")
-    swelling_png(ran, stat, out / "swelling.png")
-    write_pvd(ran, out)
+    salts = (scene.bath.salt_initial, scene.bath.salt)
+    written = [figure7_png(ran, species, stat, out / "figure7.png", salts)]
+    written.append(swelling_png(ran, stat, out / "swelling.png"))
+    written.append(write_pvd(ran, out))
+    return [p for p in written if p is not None]
 
 
 def write_profiles_csv(runs, species, path: Path) -> None:
@@ -162,61 +166,93 @@ def _panels(run) -> list:
     return [(0, "initial"), (steady, "steady")]
 
 
-def figure7_png(runs, species, stat: dict | None, path: Path) -> None:
+PANELS = (
+    ("initial (t = 0)", "x along the gel's axis [mm]"),
+    ("steady, fixed domain", "x along the gel's axis [mm]"),
+    ("steady, with deformation", "x along the gel's axis (deformed) [mm]"),
+)
+
+
+def figure7_png(runs, species, stat: dict | None, path: Path, salts=None) -> Path:
+    """The paper's figure 7: one panel per state, every level's profiles, the statistical
+    values over the (swollen) gel; ``salts``: the bath before and after t = 0 (mM)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.lines import Line2D
 
-    fig, axes = plt.subplots(1, 3, figsize=(14, 4.2), sharey=True)
-    titles = ("initial (t = 0)", "steady, fixed domain", "steady, with deformation")
-    quantities = ["c_A"] + species
+    fig, axes = plt.subplots(
+        1,
+        4,
+        figsize=(15, 4.8),
+        sharey=True,
+        layout="constrained",
+        gridspec_kw={"width_ratios": (1, 1, 1, 0.42)},
+    )
+    key, axes = axes[3], axes[:3]
+    quantities = ["c_A"] + list(species)
     colour = {q: ("k" if q == "c_A" else PALETTE[i % len(PALETTE)]) for i, q in enumerate(quantities)}
-    used = []
+    used = [r.level for r in runs if r.profiles]
     for r in runs:
-        if not r.profiles:
-            continue
-        used.append(r.level)
-        de = r.level == "discrete-element"
-        for panel, state in _panels(r):
-            p = r.profiles[state]
-            x = p["x"] * 1e3
-            for q in quantities:
-                y = p[q]
-                keep = y > 0 if q == "c_A" else np.ones(len(y), bool)
-                if de:
-                    axes[panel].plot(x[keep], y[keep], "o", ms=3.5, mfc="none", color=colour[q])
-                else:
-                    axes[panel].plot(x[keep], y[keep], STYLES.get(r.level, ":"), lw=1.3, color=colour[q])
+        for panel, state in _panels(r) if r.profiles else ():
+            _draw_profiles(axes[panel], r, r.profiles[state], quantities, colour)
     if stat is not None:
-        ref = dict(stat["gel_center"], c_A=stat.get("fixed_charge"))
-        for q in quantities:
-            if ref.get(q) is not None:
-                axes[2].axhline(ref[q], color=colour[q], ls=(0, (1, 3)), lw=0.8)
-    for ax, title in zip(axes, titles):
+        _statistical_lines(axes[2], runs, stat, quantities, colour)
+    for ax, (title, xlabel) in zip(axes, PANELS):
         ax.set_title(title, fontsize=10)
-        ax.set_xlabel("x along the gel's axis (deformed) [mm]")
+        ax.set_xlabel(xlabel)
     axes[0].set_ylabel("concentration [mM]")
-    handles = [Line2D([], [], color=colour[q], lw=2, label=q if q == "c_A" else f"c {q}") for q in quantities]
-    handles += [
-        Line2D(
-            [],
-            [],
-            color="0.3",
-            ls="none" if lv == "discrete-element" else STYLES.get(lv, ":"),
-            marker="o" if lv == "discrete-element" else None,
-            mfc="none",
-            label=lv,
-        )
-        for lv in used
-    ]
-    if stat is not None:
-        handles.append(Line2D([], [], color="0.3", ls=(0, (1, 3)), lw=0.8, label="statistical (gel)"))
-    axes[2].legend(handles=handles, fontsize=7, loc="center right")
-    fig.tight_layout()
+    key.axis("off")  # the legend beside the panels, clear of the data
+    key.legend(handles=_legend_handles(quantities, colour, used, stat), fontsize=8, loc="upper left")
+    if salts is not None:
+        fig.suptitle(f"bath salt {salts[0]:g} mM until t = 0, then {salts[1]:g} mM", fontsize=10)
     fig.savefig(path, dpi=90)
     plt.close(fig)
+    return path
+
+
+def _draw_profiles(ax, r, p, quantities, colour) -> None:
+    x = p["x"] * 1e3
+    de = r.level == "discrete-element"
+    for q in quantities:
+        y = p[q]
+        keep = y > 0 if q == "c_A" else np.ones(len(y), bool)
+        if de:
+            ax.plot(x[keep], y[keep], "o", ms=3.5, mfc="none", color=colour[q])
+        else:
+            ax.plot(x[keep], y[keep], STYLES.get(r.level, ":"), lw=1.3, color=colour[q])
+
+
+def _statistical_lines(ax, runs, stat: dict, quantities, colour) -> None:
+    """The statistical values from the centre to the swollen gel's surface (that of a
+    deforming level's steady profile, else the largest x of a c_A > 0)."""
+    ref = dict(stat["gel_center"], c_A=stat.get("fixed_charge"))
+    ends = [
+        float(np.max(r.profiles["steady"]["x"][r.profiles["steady"]["c_A"] > 0]))
+        for r in runs
+        if r.profiles and r.level not in FIXED_DOMAIN and (r.profiles["steady"]["c_A"] > 0).any()
+    ]
+    if not ends:
+        return
+    end = max(ends) * 1e3
+    for q in quantities:
+        if ref.get(q) is not None:
+            ax.plot(
+                [0.0, end], [ref[q], ref[q]], color=colour[q], ls=(0, (1, 3)), lw=1.2, label="statistical"
+            )
+
+
+def _legend_handles(quantities, colour, used, stat) -> list:
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], color=colour[q], lw=2, label=q if q == "c_A" else f"c {q}") for q in quantities]
+    for lv in used:
+        de = lv == "discrete-element"
+        style = {"ls": "none", "marker": "o"} if de else {"ls": STYLES.get(lv, ":")}
+        handles.append(Line2D([], [], color="0.3", mfc="none", label=lv, **style))
+    if stat is not None:
+        handles.append(Line2D([], [], color="0.3", ls=(0, (1, 3)), lw=1.2, label="statistical (gel)"))
+    return handles
 
 
 def _history(path: Path):
@@ -228,37 +264,41 @@ def _history(path: Path):
     return np.array(rows).reshape(-1, 2)
 
 
-def swelling_png(runs, stat: dict | None, path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+def swelling_png(runs, stat: dict | None, path: Path) -> Path | None:
+    """V/V0 of every deforming level against time (t = 0 at the left edge, marked); None and
+    no file when no level has a swelling history."""
+    histories = []
     for r in runs:
         hist = r.out / "history.csv" if r.out is not None else None
         if r.summary.get("swelling_ratio") is None or hist is None or not hist.exists():
             continue
         h = _history(hist)
-        h = h[h[:, 0] > 0]
         if len(h):
-            de = r.level == "discrete-element"
-            ax.semilogx(h[:, 0], h[:, 1], "o-" if de else "-", ms=3, mfc="none", label=r.level)
+            histories.append((r.level, h))
+    if not histories:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .plotting import log_times, zero_tick, zero_time
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.0), layout="constrained")
+    zero = zero_time(*(h[:, 0] for _, h in histories))
+    for level, h in histories:
+        de = level == "discrete-element"
+        ax.semilogx(log_times(h[:, 0], zero), h[:, 1], "o-" if de else "-", ms=3, mfc="none", label=level)
     if stat is not None:
-        ax.axhline(
-            stat["swelling_ratio"],
-            color="k",
-            ls="--",
-            lw=0.8,
-            label=f"statistical Q = {stat['swelling_ratio']:.4f}",
-        )
+        q = stat["swelling_ratio"]
+        ax.axhline(q, color="k", ls="--", lw=0.8, label=f"statistical Q = {q:.4f}")
+    zero_tick(ax, zero)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("V/V0")
-    if ax.get_legend_handles_labels()[0]:  # no deforming level ran: no empty legend's warning
-        ax.legend(fontsize=8)
-    fig.tight_layout()
+    ax.legend(fontsize=8, loc="best")
     fig.savefig(path, dpi=90)
     plt.close(fig)
+    return path
 
 
 def write_pvd(runs, out: Path) -> Path:

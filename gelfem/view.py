@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .plotting import uniform
 from .scene import SceneError
 
 XI = "{http://www.w3.org/2001/XInclude}"
@@ -189,13 +190,6 @@ def pick_field(field: str, names, source: str) -> str:
     near = difflib.get_close_matches(key, [n.lower() for n in shorts], n=1, cutoff=0.5)
     hint = f"did you mean {shorts[[n.lower() for n in shorts].index(near[0])]!r}? " if near else ""
     raise SceneError(f"--field: {field!r} is not in {source}; {hint}allowed: {', '.join(shorts)}")
-
-
-def uniform(values, rtol: float = 1e-7) -> bool:
-    """Equal to round-off: a spread below ``rtol`` of the largest magnitude (or all zero)."""
-    v = np.asarray(values, float)
-    v = v[np.isfinite(v)]
-    return not len(v) or float(np.ptp(v)) <= rtol * max(float(np.abs(v).max()), 1e-300)
 
 
 def picked_line(png: Path, asked: float | None) -> str:

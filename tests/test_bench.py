@@ -219,6 +219,6 @@ def test_pictures_without_curves_draw_without_warnings(tmp_path, caplog):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         work_precision_png(rows, tmp_path / "wp.png")
-        swelling_png([], None, tmp_path / "sw.png")
+        assert swelling_png([], None, tmp_path / "sw.png") is None  # nothing to show: no file
     assert not [r for r in caplog.records if "No artists" in r.getMessage()]  # matplotlib logs it
-    assert (tmp_path / "wp.png").stat().st_size > 0 and (tmp_path / "sw.png").stat().st_size > 0
+    assert (tmp_path / "wp.png").stat().st_size > 0 and not (tmp_path / "sw.png").exists()

@@ -55,6 +55,15 @@ def work_precision_png(rows, path: Path) -> Path:
     return path
 
 
+def _edges(values) -> np.ndarray:
+    """Cell edges around sorted positive values on a log axis."""
+    v = np.log(np.asarray(values, float))
+    if len(v) == 1:
+        return np.exp([v[0] - 0.5, v[0] + 0.5])
+    mid = (v[1:] + v[:-1]) / 2
+    return np.exp(np.concatenate([[2 * v[0] - mid[0]], mid, [2 * v[-1] - mid[-1]]]))
+
+
 def stability_png(rows, path: Path) -> Path:
     plt = _plt()
     from matplotlib.colors import ListedColormap
@@ -72,9 +81,11 @@ def stability_png(rows, path: Path) -> Path:
         img = np.full((len(ys), len(xs)), np.nan)
         for r in sel:
             img[ys.index(r["h_over_debye"]), xs.index(r["dt_over_tau"])] = OUTCOMES.index(r["outcome"])
-        ax.imshow(img, cmap=cmap, vmin=-0.5, vmax=len(OUTCOMES) - 0.5, origin="lower", aspect="auto")
-        ax.set_xticks(range(len(xs)), [f"{x:g}" for x in xs], rotation=60, fontsize=7)
-        ax.set_yticks(range(len(ys)), [f"{y:g}" for y in ys], fontsize=7)
+        # cells centred on the values on log axes (edges at the geometric midpoints)
+        ax.pcolormesh(_edges(xs), _edges(ys), img, cmap=cmap, vmin=-0.5, vmax=len(OUTCOMES) - 0.5)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.tick_params(labelsize=7)
         xl, yl = sel[0]["axes"].split(", ", 1)
         ax.set_xlabel(xl, fontsize=8)
         ax.set_ylabel(yl, fontsize=8)
@@ -87,7 +98,10 @@ def stability_png(rows, path: Path) -> Path:
         ncol=len(OUTCOMES),
         fontsize=8,
     )
-    fig.suptitle("stability map")
+    fig.suptitle(
+        "stability map; tau = lambda_D^2 / D, the charge-relaxation time (lambda_D the Debye length)",
+        fontsize=10,
+    )
     fig.tight_layout(rect=(0, 0.06, 1, 0.96))
     fig.savefig(path, dpi=110)
     plt.close(fig)

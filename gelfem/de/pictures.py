@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..plotting import log_times, uniform, zero_tick, zero_time
+
 
 def _outline(lat):
     """Boundary edges of the gel cells (edges of exactly one cell); in 3D the boundary edges
@@ -22,6 +24,31 @@ def _outline(lat):
     return u[cnt == 1]
 
 
+def _particles_panel(fig, a, x, values, title: str) -> None:
+    """Particles at their positions coloured by ``values`` (one colour, the value in the
+    title, when uniform)."""
+    uniform_ = uniform(values)
+    colour = np.zeros(len(values)) if uniform_ else values
+    sc = a.scatter(
+        x[:, 0] * 1e3,
+        x[:, 1] * 1e3,
+        c=colour,
+        s=6,
+        cmap="viridis",
+        vmin=-1 if uniform_ else None,
+        vmax=1 if uniform_ else None,
+    )
+    if uniform_:
+        title += f": {float(np.mean(values)):.6g} everywhere"
+    else:
+        cb = fig.colorbar(sc, ax=a, shrink=0.85)
+        cb.formatter.set_useOffset(False)
+        cb.update_ticks()
+    a.set_aspect("equal")
+    a.set_title(title, fontsize=9)
+    a.set_xlabel("x [mm]")
+
+
 def de_pictures(out, scene, lat, snaps, rows, co_name: str, co: int) -> None:
     """``co``: index of the species shown beside the fixed charge (the co-ion ``co_name``)."""
     import matplotlib
@@ -34,20 +61,15 @@ def de_pictures(out, scene, lat, snaps, rows, co_name: str, co: int) -> None:
     cut = (
         np.ones(lat.n, bool) if lat.dim == 2 else np.abs(lat.x0[:, 2]) < 1e-12 * np.abs(lat.x0).max()
     )  # 3D: the particles at z = 0
-    fig, ax = plt.subplots(2, len(keys), figsize=(4.3 * len(keys), 7.5))
+    fig, ax = plt.subplots(2, len(keys), figsize=(4.3 * len(keys), 8.2), layout="constrained", squeeze=False)
+    rows_of = ("fixed charge c_A [mM]", f"mobile co-ions c_{co_name} [mM]")
     for col, k in enumerate(keys):
         t, x, c, cA = snaps[k]
-        x, cm, cA = x[cut], c[co][cut], cA[cut]
-        for row, (val, name) in enumerate(
-            ((cA, "fixed charge c_A [mM]"), (cm, f"mobile co-ions c_{co_name} [mM]"))
-        ):
-            a = ax[row, col]
-            sc = a.scatter(x[:, 0] * 1e3, x[:, 1] * 1e3, c=val, s=6, cmap="viridis")
-            fig.colorbar(sc, ax=a, shrink=0.8)
-            a.set_aspect("equal")
-            a.set_title(f"{name}\nt = {t:.3g} s", fontsize=9)
-            a.set_xlabel("x [mm]")
-    fig.tight_layout()
+        for row, values in enumerate((cA[cut], c[co][cut])):
+            _particles_panel(fig, ax[row, col], x[cut], values, f"t = {t:.3g} s")
+    for row, name in enumerate(rows_of):
+        ax[row, 0].set_ylabel(f"{name}\ny [mm]")
+    fig.suptitle(f"particles (deformed positions){'; the plane z = 0' if lat.dim == 3 else ''}")
     fig.savefig(out / "particles.png", dpi=100)
     plt.close(fig)
 
@@ -70,7 +92,9 @@ def de_pictures(out, scene, lat, snaps, rows, co_name: str, co: int) -> None:
 
     r = np.array(rows)
     fig, a = plt.subplots(figsize=(6, 4))
-    a.semilogx(np.maximum(r[:, 0], r[1, 0] / 3), r[:, 1], "o-", ms=3)
+    zero = zero_time(r[:, 0])
+    a.semilogx(log_times(r[:, 0], zero), r[:, 1], "o-", ms=3)
+    zero_tick(a, zero)
     a.set_xlabel("t [s]")
     a.set_ylabel("swelling ratio V/V0")
     a.grid(alpha=0.3)

@@ -155,28 +155,14 @@ def pore_pressure(fields: GelFields) -> np.ndarray:
 
 
 def history_png(history: History, names, path, swelling: bool) -> None:
-    import matplotlib
+    from .pictures import history_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    t = np.maximum(history.column("t [s]"), 1e-4)
-    fig, axes = plt.subplots(1, 2 if swelling else 1, figsize=(11 if swelling else 6, 4))
-    ax = axes[0] if swelling else axes
+    series = {}
     for n in names:
-        ax.plot(t, history.column(f"gel_centre_{n} [mol/m^3]"), "o-", ms=3, label=f"{n} gel centre")
-        ax.plot(t, history.column(f"gel_mean_{n} [mol/m^3]"), "--", label=f"{n} gel mean")
-    ax.set_xscale("log")
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("concentration [mM]")
-    ax.legend(fontsize=8)
-    if swelling:
-        axes[1].semilogx(t, history.column("swelling_ratio"), "o-", ms=3)
-        axes[1].set_xlabel("t [s]")
-        axes[1].set_ylabel("V/V0 of the gel")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+        series[f"{n} gel centre"] = (history.column(f"gel_centre_{n} [mol/m^3]"), "o-")
+        series[f"{n} gel mean"] = (history.column(f"gel_mean_{n} [mol/m^3]"), "--")
+    ratio = history.column("swelling_ratio") if swelling else None
+    history_figure(history.column("t [s]"), series, path, ratio)
 
 
 def centre_values(prob, probe) -> tuple[np.ndarray, float]:
@@ -189,6 +175,8 @@ def centre_values(prob, probe) -> tuple[np.ndarray, float]:
 def final_fields_png(prob, path) -> None:
     """Final concentrations and potential on the nodes (reference configuration): lines in 1D,
     the z = 0 plane in 2D/3D. Rank 0 draws."""
+    from .pictures import fields_png
+
     comm = prob.smesh.mesh.comm
     n_own = prob.W1.dofmap.index_map.size_local
     x = prob.W1.tabulate_dof_coordinates()[:n_own]
@@ -198,30 +186,7 @@ def final_fields_png(prob, path) -> None:
     xs, vs = comm.gather(x, root=0), comm.gather(vals, root=0)
     if comm.rank != 0:
         return
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    x, v = np.concatenate(xs), np.concatenate(vs)
     names = [f"c {sp.name} [mM]" for sp in prob.scene.species] + ["psi [mV]"]
-    fig, axes = plt.subplots(1, len(names), figsize=(4.2 * len(names), 3.6))
-    if prob.scene.geometry.dim == 1:
-        order = np.argsort(x[:, 0])
-        for ax, k, name in zip(axes, range(len(names)), names):
-            ax.plot(x[order, 0] * 1e3, v[order, k], lw=1.5)
-            ax.set_xlabel("x [mm]")
-            ax.set_title(name)
-    else:
-        plane = np.abs(x[:, 2]) < 1e-12 * max(np.abs(x).max(), 1e-300)
-        for ax, k, name in zip(axes, range(len(names)), names):
-            tc = ax.tricontourf(x[plane, 0] * 1e3, x[plane, 1] * 1e3, v[plane, k], 20)
-            fig.colorbar(tc, ax=ax)
-            ax.set_aspect("equal")
-            ax.set_xlabel("x [mm]")
-            ax.set_ylabel("y [mm]")
-            ax.set_title(name)
-    fig.suptitle(f"{prob.scene.model}: final state (gel only, reference configuration)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    where = ", reference configuration" if prob.mech is not None else ""
+    title = f"{prob.scene.model}: final state (gel only{where})"
+    fields_png(np.concatenate(xs), np.concatenate(vs), names, prob.scene.geometry.dim, title, path)

@@ -108,32 +108,28 @@ def curves(scene, out: Path, n: int = 61) -> Path:
     import matplotlib.pyplot as plt
 
     rs, rc = np.array(rows_s), np.array(rows_c)
-    fig, ax = plt.subplots(2, 3, figsize=(13, 7))
+    fig, ax = plt.subplots(2, 3, figsize=(13, 7.4), layout="constrained")
     labels = ("swelling ratio Q = V/V0", "Donnan potential [mV]", "osmotic pressure [Pa]")
     scale = (1.0, 1e3, 1.0)
     for k in range(3):
         ax[0, k].semilogx(rs[:, 0], rs[:, 1 + k] * scale[k], lw=2)
         ax[0, k].set_xlabel("bath salt [mM]")
         ax[1, k].semilogx(rc[:, 0], rc[:, 1 + k] * scale[k], lw=2, color="C1")
-        ax[1, k].set_xlabel(
-            f"fixed charge c_A0 [mM] (bath {scene.bath.salt_initial:g} -> "
-            f"{scene.bath.salt:g} mM; no equilibrium beyond the curve's end)"
-        )
+        ax[1, k].set_xlabel(f"fixed charge c_A0 [mM] (bath {scene.bath.salt:g} mM)")
         for a in (ax[0, k], ax[1, k]):
             a.set_ylabel(labels[k])
             a.grid(alpha=0.3, which="both")
-    ax[0, 0].axhline(rs[-1, 1], color="0.5", ls=":", lw=1)
-    ax[0, 0].annotate(
-        "approaching the neutral gel", (rs[-8, 0], rs[-1, 1]), fontsize=8, va="bottom", ha="right"
-    )
+    ax[0, 0].axhline(rs[-1, 1], color="0.5", ls=":", lw=1, label="approaching the neutral gel")
+    ax[0, 0].legend(fontsize=8, loc="upper right")
     for k in range(2):
         ax[0, k].axvline(scene.bath.salt, color="0.6", ls="--", lw=0.8)
     fig.suptitle(
         f"Statistical theory (Flory-Rehner + Donnan), dim = {scene.geometry.dim}, "
-        f"G = {scene.gel.shear_modulus:g} Pa, chi = {scene.gel.chi:g}; "
-        f"reference: gel in {scene.bath.salt_initial:g} mM"
+        f"G = {scene.gel.shear_modulus:g} Pa, chi = {scene.gel.chi:g}; reference: gel in "
+        f"{scene.bath.salt_initial:g} mM\ntop: against the bath salt (dashed: the scene's "
+        f"{scene.bath.salt:g} mM); bottom: against the fixed charge (no equilibrium beyond a "
+        "curve's end)"
     )
-    fig.tight_layout()
     png = out / "statistical_curves.png"
     fig.savefig(png, dpi=110)
     plt.close(fig)
