@@ -118,7 +118,8 @@ class Bar(Quiet):
 
     def update(self, t: float, slab: int, newton: int, dt: float, extra: str = "") -> None:
         f = self._fraction(t, dt)
-        rest = f"Newton {newton}  dt = {dt:9.3g} s" + (f"  {extra}" if extra else "")
+        width = "" if self.tqdm is not None else "9"  # plain lines: aligned columns
+        rest = f"Newton {newton}  dt = {dt:{width}.3g} s" + (f"  {extra}" if extra else "")
         if self.tqdm is not None:
             of = f" of {self.end:.3g} s" if f is not None else ""
             self.tqdm.set_description_str(f"t = {t:.4g} s{of}  slab {slab}  {rest}", refresh=False)
