@@ -98,13 +98,24 @@ def test_fe_swelling_gel_warped_extent(tmp_path):
     assert v["gel_bounds"][1] == pytest.approx(0.0025 * math.sqrt(Q), rel=2e-3)  # measured 4e-4
     assert v["gel_bounds"][3] == pytest.approx(0.0025 * math.sqrt(Q), rel=2e-3)
     assert 0.8 < v["range"][0] < 1.0 and 2.3 < v["range"][1] < 2.6  # bath .. gel Na+
+    # the short name; a typo gets the nearest, and the list holds gelfem's fields only (the
+    # .pvd reader adds vtkOriginalPointIds and vtkGhostType)
+    assert _view(out, tmp_path / "cl.png", "--field", "c_Cl")["field"] == "c_Cl [mol/m^3]"
+    p = run_cli(["view", out, "--out", tmp_path / "x.png", "--field", "c_Cll"])
+    assert p.returncode == 2 and "did you mean 'c_Cl'?" in p.stderr and "vtk" not in p.stderr
+    allowed = p.stderr.split("allowed: ")[1].strip().split(", ")
+    assert {"c_Na", "c_Cl", "psi"} <= set(allowed) and all(" [" not in a for a in allowed)
 
 
 def test_1d_run_from_xdmf_and_bad_field(tmp_path):
     text = (ROOT / "demos" / "fixed_domain_1d.toml").read_text().replace("end = 3000.0", "end = 1.0")
     out, _ = _run(tmp_path, text, "fd1")
-    v = _view(out, tmp_path / "fd1.png", "--field", "psi [V]")
+    v = _view(out, tmp_path / "fd1.png", "--field", "psi")
     _not_flat(tmp_path / "fd1.png")
+    assert v["field"] == "psi [V]"
+    p = run_cli(["view", out, "--out", tmp_path / "t.png", "--time", "0.3"])  # saved: 0 .. 1 s
+    assert p.returncode == 0 and "(the saved time nearest --time 0.3)" in p.stdout
+    assert f"t = {json.loads((tmp_path / 't.json').read_text())['time']:.6g} s" in p.stdout
     assert v["source"] == "fields.xdmf" and v["dim"] == 1 and not v["warped"]
     assert v["range"][0] < -0.01 < v["range"][1] < 1e-6  # Donnan potential in the gel; bath 0
     p = run_cli(["view", out, "--out", tmp_path / "x.png", "--field", "nonsense"])
