@@ -6,7 +6,9 @@
         print(salt, s["gel_center"], s["timings"])
 
 ``overrides`` maps dotted scene keys to values and is checked like the file (SceneError
-naming the key). ``out = None`` writes no files. Runs in one process share a workspace:
+naming the key). ``out = None`` writes no files. A run prints nothing on stdout unless
+``progress=True`` (then its progress, ``gelfem.progress``, and what the command line
+shows); warnings go to stderr, the form compiler's build logs nowhere. Runs in one process share a workspace:
 an unchanged mesh is not rebuilt, and a scene that differs only in ``bath.salt``, the time
 stepping (besides the scheme) or ``[output]`` reuses the compiled forms and solvers; the
 last ``fem.runner.KEEP_PROBLEMS`` problems are kept.
