@@ -6,12 +6,12 @@
         print(salt, s["gel_center"], s["timings"])
 
 ``overrides`` maps dotted scene keys to values and is checked like the file (SceneError
-naming the key). ``out = None`` writes no files. A run prints nothing on stdout unless
-``progress=True`` (then its progress, ``gelfem.progress``, and what the command line
-shows); warnings go to stderr, the form compiler's build logs nowhere. Runs in one process share a workspace:
-an unchanged mesh is not rebuilt, and a scene that differs only in ``bath.salt``, the time
-stepping (besides the scheme) or ``[output]`` reuses the compiled forms and solvers; the
-last ``fem.runner.KEEP_PROBLEMS`` problems are kept.
+naming the key). ``out = None`` writes no files. A run shows its progress
+(``gelfem.progress``) and the finite-element levels' mesh and equilibrium lines only with
+``progress=True``; warnings go to stderr, the form compiler's build logs nowhere. Runs in
+one process share a workspace: an unchanged mesh is not rebuilt, and a scene that differs
+only in ``bath.salt``, the time stepping (besides the scheme) or ``[output]`` reuses the
+compiled forms and solvers; the last ``fem.runner.KEEP_PROBLEMS`` problems are kept.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from contextlib import contextmanager
 from collections.abc import Callable
 from pathlib import Path
 
-from . import levels, threads
+from . import levels, progress, threads
 from . import summary as summaries
 from .scene import Scene, SceneError, load, override, validate
 
@@ -141,10 +141,13 @@ def compute(
     ``resume``: continue from ``out/checkpoint.npz`` (the levels with ``resumable``);
     ``checked``: the start-up checks were made (the command line makes them itself);
     ``progress`` as in ``run``. The form compiler's build logs never get through."""
-    from . import progress as progress_
-
-    with progress_.shown(progress), compiler_logs_hidden():
+    with _progress_shown(progress), compiler_logs_hidden():
         return _compute(path_or_scene, out, overrides, resume, checked)
+
+
+def _progress_shown(flag: bool | None):
+    """``gelfem.progress.shown`` (the module, which ``compute``'s argument hides)."""
+    return progress.shown(flag)
 
 
 def _compute(path_or_scene, out, overrides, resume: bool, checked: bool) -> dict:
@@ -156,7 +159,7 @@ def _compute(path_or_scene, out, overrides, resume: bool, checked: bool) -> dict
     scene, choice = resolve(scene_of(path_or_scene, overrides))
     if not checked:
         _preflight(scene, out)
-    if choice and (_comm() is None or _comm().rank == 0):
+    if choice and progress.is_shown() and (_comm() is None or _comm().rank == 0):
         print(
             f"gelfem: auto chose {choice['chosen']!r}: {choice['reason']} "
             f"(estimated error {choice['estimated_error']:.2g})",
