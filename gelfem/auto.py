@@ -129,4 +129,4 @@ def run(scene, out, **kw) -> dict:
     """The registry's runner for "auto": ``gelfem.api.run`` resolves the level first."""
     from .api import run as api_run
 
-    return api_run(scene, out)
+    return api_run(scene, out, progress=None)  # as the caller shows it
