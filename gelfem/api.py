@@ -199,9 +199,20 @@ class _BelowWarning(logging.Filter):
 _COMPILER_LOGS = [False]  # True: let them through (``gelfem ... --verbose``)
 
 
-def show_compiler_logs() -> None:
-    """Let the form compiler's build logs through for the rest of the process."""
-    _COMPILER_LOGS[0] = True
+@contextmanager
+def compiler_logs(shown: bool):
+    """Inside, the form compiler's build logs are shown (``gelfem ... --verbose``, also in the
+    runs' ``compiler_logs_hidden``) or hidden."""
+    before = _COMPILER_LOGS[0]
+    _COMPILER_LOGS[0] = shown
+    try:
+        if shown:
+            yield
+        else:
+            with compiler_logs_hidden():
+                yield
+    finally:
+        _COMPILER_LOGS[0] = before
 
 
 @contextmanager

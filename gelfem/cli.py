@@ -465,13 +465,15 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     p = parser()
     args = p.parse_args(argv)
-    from . import api
+    from . import api, progress
 
-    api.show_compiler_logs() if args.verbose else api.hide_compiler_logs()
-    from . import progress
+    # runs started by a command show their progress (rank 0); the compiler's logs with --verbose
+    with progress.shown(True), api.compiler_logs(shown=args.verbose):
+        return _dispatch(args, _world())
 
-    progress.show(True)  # runs started by a command show their progress (rank 0)
-    comm = _world()
+
+def _dispatch(args, comm) -> int:
+    """The command, its errors as exit statuses (see the module docstring)."""
     try:
         return args.func(args, comm)
     except SceneError as err:
