@@ -6,19 +6,22 @@
         print(salt, s["gel_center"], s["timings"])
 
 ``overrides`` maps dotted scene keys to values and is checked like the file (SceneError
-naming the key). ``out = None`` writes no files. Runs in one process share a workspace:
-an unchanged mesh is not rebuilt, and a scene that differs only in ``bath.salt``, the time
-stepping (besides the scheme) or ``[output]`` reuses the compiled forms and solvers; the
-last ``fem.workspace.KEEP_PROBLEMS`` problems are kept.
+naming the key). ``out = None`` writes no files. A run shows its progress
+(``gelfem.progress``) and the finite-element levels' mesh and equilibrium lines only with
+``progress=True``; warnings go to stderr, the form compiler's build logs nowhere. Runs in
+one process share a workspace: an unchanged mesh is not rebuilt, and a scene that differs
+only in ``bath.salt``, the time stepping (besides the scheme) or ``[output]`` reuses the
+compiled forms and solvers; the last ``fem.workspace.KEEP_PROBLEMS`` problems are kept.
 """
 
 from __future__ import annotations
 
 import logging
+from contextlib import contextmanager
 from collections.abc import Callable
 from pathlib import Path
 
-from . import levels, threads
+from . import levels, progress, threads
 from . import summary as summaries
 from .scene import Scene, SceneError, load, override, validate
 
@@ -95,14 +98,19 @@ def _preflight(scene: Scene, out) -> None:
 
 
 def run(
-    path_or_scene: str | Path | Scene, out: str | Path | None = None, overrides: dict | None = None
+    path_or_scene: str | Path | Scene,
+    out: str | Path | None = None,
+    overrides: dict | None = None,
+    progress: bool | None = False,
 ) -> dict:
     """Run a scene (a TOML path or a ``Scene``) with ``overrides`` ({"bath.salt": 0.5, ...});
     write ``out/summary.json`` (strict JSON) and the level's files when ``out`` is given.
-    Returns the summary (fixed keys: ``gelfem.summary.FIXED_KEYS``)."""
+    ``progress=True`` shows the run's progress (``gelfem.progress``; None: as the caller set
+    it with ``gelfem.progress.shown``). Returns the summary (fixed keys:
+    ``gelfem.summary.FIXED_KEYS``)."""
     from .outdir import write_summary
 
-    summary = compute(path_or_scene, out, overrides)
+    summary = compute(path_or_scene, out, overrides, progress=progress)
     comm = _comm()
     if out is not None and (comm is None or comm.rank == 0):
         Path(out).mkdir(parents=True, exist_ok=True)
@@ -116,10 +124,22 @@ def compute(
     overrides: dict | None = None,
     resume: bool = False,
     checked: bool = False,
+    progress: bool | None = False,
 ) -> dict:
     """``run`` without writing summary.json (the command line adds the run's status);
     ``resume``: continue from ``out/checkpoint.npz`` (the levels with ``resumable``);
-    ``checked``: the start-up checks were made (the command line makes them itself)."""
+    ``checked``: the start-up checks were made (the command line makes them itself);
+    ``progress`` as in ``run``. The form compiler's build logs never get through."""
+    with _progress_shown(progress), compiler_logs_hidden():
+        return _compute(path_or_scene, out, overrides, resume, checked)
+
+
+def _progress_shown(flag: bool | None):
+    """``gelfem.progress.shown`` (the module, which ``compute``'s argument hides)."""
+    return progress.shown(flag)
+
+
+def _compute(path_or_scene, out, overrides, resume: bool, checked: bool) -> dict:
     import time
 
     t0 = time.perf_counter()
@@ -128,7 +148,7 @@ def compute(
     scene, choice = resolve(scene_of(path_or_scene, overrides))
     if not checked:
         _preflight(scene, out)
-    if choice and (_comm() is None or _comm().rank == 0):
+    if choice and progress.is_shown() and (_comm() is None or _comm().rank == 0):
         print(
             f"gelfem: auto chose {choice['chosen']!r}: {choice['reason']} "
             f"(estimated error {choice['estimated_error']:.2g})",
@@ -150,6 +170,41 @@ def compute(
 class _BelowWarning(logging.Filter):
     def filter(self, record: logging.LogRecord) -> bool:
         return record.levelno >= logging.WARNING
+
+
+_COMPILER_LOGS = [False]  # True: let them through (``gelfem ... --verbose``)
+
+
+@contextmanager
+def compiler_logs(shown: bool):
+    """Inside, the form compiler's build logs are shown (``gelfem ... --verbose``, also in the
+    runs' ``compiler_logs_hidden``) or hidden."""
+    before = _COMPILER_LOGS[0]
+    _COMPILER_LOGS[0] = shown
+    try:
+        if shown:
+            yield
+        else:
+            with compiler_logs_hidden():
+                yield
+    finally:
+        _COMPILER_LOGS[0] = before
+
+
+@contextmanager
+def compiler_logs_hidden():
+    """``hide_compiler_logs`` for the duration of a run (as it was before, after it)."""
+    root = logging.getLogger()
+    added = _BelowWarning()
+    if _COMPILER_LOGS[0] or any(isinstance(f, _BelowWarning) for f in root.filters):
+        added = None
+    else:
+        root.addFilter(added)
+    try:
+        yield
+    finally:
+        if added is not None:
+            root.removeFilter(added)
 
 
 def hide_compiler_logs() -> None:

@@ -121,7 +121,7 @@ def run_levels(scene: Scene, out: Path, names, quick: bool = False, log=print) -
         api.on_rank0(lambda: prepare(r.out, lock=False))
         try:
             log(f"gelfem compare: {name} -> {r.out}")
-            r.summary = api.run(r.scene, r.out)
+            r.summary = api.run(r.scene, r.out, progress=None)  # as the caller shows it
         except SceneError as err:
             r.reason = f"does not apply: {err}"
             log(f"gelfem compare: {name} skipped ({err})")
@@ -221,6 +221,29 @@ def _cell(v) -> str:
     return str(v)
 
 
+def result_table(table: list[dict], species: tuple[str, ...]) -> str:
+    """compare.csv's main columns as aligned text: level, status, wall time, V/V0, the gel
+    centre's ions, the largest difference against the reference level, and why a level was
+    skipped or stopped."""
+    head = ["level", "status", "wall [s]", "V/V0"] + [f"{sp} [mM]" for sp in species]
+    head += ["vs", "max diff", "note"]
+
+    def num(v, fmt):
+        return "" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, fmt)
+
+    lines = []
+    for r in table:
+        diffs = [r.get(k) for k in ("diff_gel_center", "diff_fixed_charge", "diff_swelling_ratio")]
+        diffs = [d for d in diffs if d is not None and not math.isnan(d)]
+        cells = [r["level"], r["status"], num(r.get("wall_time"), ".3g"), num(r.get("swelling_ratio"), ".5g")]
+        cells += [num(r.get(f"gel_center_{sp}"), ".5g") for sp in species]
+        cells += [r.get("reference") or "", num(max(diffs), ".2g") if diffs else "", r.get("reason") or ""]
+        lines.append(cells)
+    widths = [max(len(str(c)) for c in col) for col in zip(head, *lines)]
+    rows = [head] + lines
+    return "\n".join("  ".join(str(c).ljust(w) for c, w in zip(row, widths)).rstrip() for row in rows)
+
+
 def compare(path_or_scene, out, names=None, quick: bool = False, log=print) -> list[dict]:
     """Run the levels ``names`` (default: all that apply) of a scene into ``out``; write the
     CSV, figures and the .pvd on rank 0; return the CSV rows."""
@@ -244,10 +267,9 @@ def compare(path_or_scene, out, names=None, quick: bool = False, log=print) -> l
                 r.profiles = figures.axis_profiles(r)
         table = rows(runs, species)
         write_csv(out / "compare.csv", table, species)
-        figures.write_all(runs, scene, out)
-        say(
-            f"gelfem compare: wrote {(out / 'compare.csv').resolve()}, figure7.png, swelling.png, compare.pvd"
-        )
+        written = figures.write_all(runs, scene, out)
+        names = ", ".join(Path(p).name for p in written)
+        say(f"gelfem compare: wrote {(out / 'compare.csv').resolve()}, {names}")
     if comm is not None and comm.size > 1:
         table = comm.bcast(table, root=0)
     return table

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import checkpoints, drive
+from .. import checkpoints, drive, progress
 from ..drive import Output
 from ..errors import RunFailure
 from ..geometry.build import write_msh
@@ -53,6 +53,7 @@ class Step:
     swelling_ratio: float
     chem: object  # dem.ChemState
     state: object  # dynamics.State
+    passes: int = 0  # coupling passes of the step
 
 
 @dataclass
@@ -124,7 +125,7 @@ class Stepper:
                 self.mechanical_steps += n
                 self.coupling_iterations += it
                 self.timings["solve"] += time.perf_counter() - t0
-            yield Step(k, float(t), self.swelling_ratio(), self.chem, self.state)
+            yield Step(k, float(t), self.swelling_ratio(), self.chem, self.state, it if k > 0 else 0)
 
     def restore(self, saved) -> None:
         """The state of a checkpoint into the freshly built model (shapes checked)."""
@@ -237,16 +238,26 @@ class Snapshots(Output):
 
 
 class Progress(Output):
-    """One line every 10 chemical steps and at the end."""
+    """The run's progress (``gelfem.progress``): "slab" is the chemical step, "Newton" its
+    coupling passes."""
+
+    def start(self, run):
+        times = run.stepper.times
+        self.bar = progress.bar()
+        self.bar.start(run.scene.time.end, times[1] if len(times) > 1 else None)
 
     def slab(self, run, st):
+        if st.k == 0:
+            return
         sp = run.stepper
-        if st.k % 10 == 0 or st.k == len(sp.times) - 1:
-            co = int(np.argmin([s.z for s in run.scene.species]))
-            run.log(
-                f"  step {st.k:3d}  t = {st.t:9.4g} s  V/V0 = {st.swelling_ratio:.5f}  "
-                f"c_{sp.m.names[co]}(centre) = {st.chem.c[co, sp.centre]:.5f} mM"
-            )
+        co = int(np.argmin([s.z for s in run.scene.species]))  # the most negative: a co-ion shown
+        swell = (
+            f"V/V0 = {st.swelling_ratio:.5f}  c_{sp.m.names[co]}(centre) = {st.chem.c[co, sp.centre]:.5f} mM"
+        )
+        self.bar.update(st.t, st.k, st.passes, st.t - sp.times[st.k - 1], swell)
+
+    def finish(self, run):
+        self.bar.close()
 
 
 class Checkpoint(Output):

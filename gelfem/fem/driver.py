@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, TextIO
 import numpy as np
 from mpi4py import MPI
 
-from .. import drive
+from .. import drive, progress
 from .. import summary as summaries
 from . import problem as pr
 from .mesh import SceneMesh, load_mesh
@@ -38,7 +38,8 @@ STEPPERS = {"monolithic": march.march, "staggered": staggered.march}
 
 
 def say(comm: MPI.Comm, *args: object, file: TextIO = sys.stdout) -> None:
-    if comm.rank == 0:
+    """Rank 0 prints: warnings (stderr) always, other lines while progress is shown."""
+    if comm.rank == 0 and (file is sys.stderr or progress.is_shown()):
         print(*args, file=file, flush=True)
 
 
