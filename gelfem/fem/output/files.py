@@ -123,7 +123,7 @@ class FieldWriter:
         self.file = XDMFFile(mesh.comm, str(self.path), "a" if append else "w")
         if not append:
             self.file.write_mesh(mesh)
-        if self.prob.level.deforms:
+        if self.prob.level.is_deforming:
             # dolfinx's XDMF puts every function in its own grid (a ParaView block), so
             # "Warp By Vector" there cannot colour by a concentration: the .pvd has all
             # fields on one grid per time (a resumed run starts a second .pvd series)

@@ -73,7 +73,7 @@ class RunContext:
         self.min_concentration = min(self.min_concentration, st.min_concentration)
 
     def say(self, *args, file=sys.stdout) -> None:
-        from .. import progress
+        from ... import progress
 
         if self.comm.rank == 0 and (file is sys.stderr or progress.is_shown()):
             print(*args, file=file, flush=True)
@@ -287,7 +287,7 @@ class Progress(Output):
     """The run's progress (``gelfem.progress``: a bar in a terminal, plain lines otherwise)."""
 
     def start(self, run):
-        from .. import progress
+        from ... import progress
 
         self.bar = progress.bar()
         self.bar.start(run.scene.time.end, run.scene.time.dt_initial)
