@@ -128,10 +128,12 @@ class Level:
         return "darcy" in self.option_values("mechanics.solvent") or any(b.permeates for b in self.blocks)
 
     def composed(self, scene: Scene) -> Level:
-        """This level with the scene's choices of its options (blocks added, domain)."""
+        """This level with the scene's choices of its options (blocks added, domain); a
+        value None takes the option's first choice (the level's default)."""
         blocks, domain = self.blocks, self.domain
         for key, choices in self.options.items():
-            variant = choices.get(_value(scene, key))
+            value = _value(scene, key)
+            variant = choices.get(next(iter(choices)) if value is None else value)
             if variant is None:
                 continue
             blocks = blocks + tuple(variant.blocks)
@@ -143,7 +145,7 @@ class Level:
     def validate(self, scene: Scene) -> None:
         for key, choices in self.options.items():
             value = _value(scene, key)
-            if value not in choices:
+            if value is not None and value not in choices:
                 from .scene import SceneError
 
                 allowed = ", ".join(map(str, choices))
@@ -174,10 +176,17 @@ def _builtin() -> None:
 
 
 def _homogeneous_and_gel_levels() -> tuple[Level, ...]:
-    from .fem.blocks.electroneutral import ElectrochemicalTransport, Electroneutrality
-    from .fem.blocks.network import NetworkMechanics
+    from .fem.blocks.electroneutral import BathElectroneutrality, ElectrochemicalTransport, Electroneutrality
+    from .fem.blocks.network import BathMeshMotion, NetworkMechanics
     from .fem.blocks.solvent import DarcySolvent
     from .scene import check_charged_species, check_porous_media
+
+    either = {"bath.transport": {"stirred": Variant(), "diffusion": Variant()}}  # nothing moves
+    at_rest = {"stirred": Variant(), "diffusion": Variant((BathElectroneutrality(),), "gel+bath")}
+    moving = {
+        "stirred": Variant(),
+        "diffusion": Variant((BathElectroneutrality(), BathMeshMotion()), "gel+bath"),
+    }
 
     return (
         Level(
@@ -196,6 +205,7 @@ def _homogeneous_and_gel_levels() -> tuple[Level, ...]:
             solvers=("lu", "iterative", "kronecker"),
             swelling_theory=True,
             homogeneous=True,
+            options=either,
             style={"ls": "none", "marker": "s", "label": "statistical theory"},
         ),
         Level(
@@ -208,6 +218,7 @@ def _homogeneous_and_gel_levels() -> tuple[Level, ...]:
             leaves_out=("electroneutrality", "rigid_gel"),
             cost=1,
             preconditioner="multiplier",
+            options={"bath.transport": at_rest},
             references=("chemo-electric",),
             style={"ls": ":"},
         ),
@@ -226,6 +237,7 @@ def _homogeneous_and_gel_levels() -> tuple[Level, ...]:
             leaves_out=("electroneutrality",),
             cost=2,
             preconditioner="porous",
+            options={"bath.transport": moving},
             references=("statistical",),
             style={"ls": "-."},
         ),
@@ -238,6 +250,7 @@ def _gel_in_bath_levels() -> tuple[Level, ...]:
     from .fem.blocks.solvent import DarcySolvent, InstantSolvent
 
     solvent = {"instant": Variant((InstantSolvent(),)), "darcy": Variant((DarcySolvent(),))}
+    on_mesh = {"diffusion": Variant()}  # the bath at rest on the mesh, its double layer resolved
     return (
         Level(
             "chemo-electric",
@@ -251,6 +264,7 @@ def _gel_in_bath_levels() -> tuple[Level, ...]:
             solvers=("lu", "iterative", "kronecker"),
             preconditioner="potential",
             kronecker_low_rank=True,
+            options={"bath.transport": on_mesh},
             references=("electroneutral",),
             style={"ls": "-"},
         ),
@@ -264,7 +278,7 @@ def _gel_in_bath_levels() -> tuple[Level, ...]:
             cost=4,
             solvers=("lu", "iterative", "kronecker"),
             preconditioner="potential",
-            options={"mechanics.solvent": solvent},
+            options={"mechanics.solvent": solvent, "bath.transport": on_mesh},
             swelling_theory=True,
             references=("statistical",),
             style={"ls": "--"},
@@ -293,6 +307,7 @@ def _other_levels() -> tuple[Level, ...]:
             references=("statistical",),
             style={"ls": "none", "marker": "o", "label": "discrete elements"},
             compare_overrides=_lattice_overrides,
+            options={"bath.transport": {"stirred": Variant()}},  # Donnan values at the surface
             lattice=True,
             auto_candidate=False,
         ),
@@ -305,7 +320,10 @@ def _other_levels() -> tuple[Level, ...]:
             description="the cheapest level answering the scene's `ask` (gelfem.api resolves it)",
             resumable=False,  # resolved to a concrete level before it runs
             solvers=("lu", "iterative", "kronecker"),
-            options={"mechanics.solvent": {"instant": Variant(), "darcy": Variant()}},
+            options={
+                "mechanics.solvent": {"instant": Variant(), "darcy": Variant()},
+                "bath.transport": {"stirred": Variant(), "diffusion": Variant()},
+            },
             in_compare=False,
             auto_candidate=False,
             chooser=True,

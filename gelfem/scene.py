@@ -62,6 +62,10 @@ class Gel:
 class Bath:
     salt_initial: float = 2.0  # mol/m^3 of the salt's formula unit before t = 0 (1 mM CaCl2 =
     salt: float = 1.0  # 1 mM Ca2+ + 2 mM Cl-); after t = 0
+    # "stirred" (the bath's composition is the far value up to the gel's surface: Donnan
+    # values there) or "diffusion" (the bath at rest on the mesh, its ions diffusing); None:
+    # the level's own (the gel-only levels stirred, the gel + bath levels at rest)
+    transport: str | None = None
 
 
 @dataclass(frozen=True)
@@ -611,6 +615,8 @@ def validate(s: Scene) -> Scene:
 
     _within("bath.salt_initial", s.bath.salt_initial)
     _within("bath.salt", s.bath.salt)
+    if s.bath.transport is not None:
+        _choice("bath.transport", s.bath.transport, ("stirred", "diffusion"))
 
     names = [sp.name for sp in s.species]
     if len(set(names)) != len(names):

@@ -96,6 +96,7 @@ class Problem:
     w1: object  # steady / slab-start state (one copy)
     fixed: object  # DG0 nondimensional fixed charge
     D_field: object  # DG0 diffusivity multiplier (bath mixing)
+    in_gel: object  # DG0: 1 in the gel's cells, 0 in the bath's
     q: int
     closed: bool = False  # no bath values on `outer` (conservation tests)
     parts: dict = field(default_factory=dict)  # block name -> what its setup returned
@@ -188,6 +189,17 @@ class Problem:
         tol = 1e-9 * half.min()
         return np.all(np.abs(x[:, : len(half)]) <= half + tol, axis=1)
 
+    def dofs_off(self, sub, tag: int) -> np.ndarray:
+        """Dofs of the sub-space ``sub`` (parent numbering) at nodes that touch no cell of
+        ``tag`` on any rank (a lumped indicator assembled with its ghosts)."""
+        from .output.probes import assembled_array
+
+        V, parent = compat.sub_space_collapse(sub)
+        _, dxl, _ = npp.measures(self.smesh.mesh, self.smesh.cell_tags, self.data, True, 1)
+        chi = assembled_array(compat.form(ufl.TestFunction(V) * dxl(tag)))
+        parent = np.asarray(parent)
+        return parent[chi[: len(parent)] == 0].astype(np.int32)
+
     def outer_dofs(self, sub) -> np.ndarray:
         fdim = self.smesh.mesh.topology.dim - 1
         return compat.locate_dofs_topological(
@@ -235,9 +247,12 @@ def build(
     one, slabs = FieldSpace(mesh, layout, 1), FieldSpace(mesh, layout, q + 1)
     fixed = _dg0(mesh, smesh.cell_tags, scene.gel.fixed_charge / sc.concentration, 0.0)
     D_field = _dg0(mesh, smesh.cell_tags, 1.0, bath_mixing)
+    in_gel = _dg0(mesh, smesh.cell_tags, 1.0, 0.0)
     parts = {b.name: b.setup(scene, mesh, sc) for b in level.blocks}
     w, w1 = fem.Function(slabs.V), fem.Function(one.V)
-    return Problem(scene, level, smesh, sc, data, layout, one, slabs, w, w1, fixed, D_field, q, closed, parts)
+    return Problem(
+        scene, level, smesh, sc, data, layout, one, slabs, w, w1, fixed, D_field, in_gel, q, closed, parts
+    )
 
 
 def dirichlet(prob: Problem, space: FieldSpace, copies: int) -> list:

@@ -148,10 +148,22 @@ def smallest_debye(scene) -> float:
     return min(out)
 
 
+# the gel's surface in a bath whose double layer is a jump (not resolved): cells graded
+# from bulk_size / SURFACE_REFINEMENT there, for the diffusion layers on both sides
+SURFACE_REFINEMENT = 8
+
+
 def mesh_spec(scene) -> MeshSpec:
+    """The gel-in-bath blocks of a scene: graded towards the gel's surface from
+    ``geometry.interface_size`` (default: Debye/4 where the level resolves the double layer,
+    bulk_size / SURFACE_REFINEMENT where it does not)."""
+    from .. import levels
+
     g = scene.geometry
     debye = smallest_debye(scene)
-    h0 = g.interface_size if g.interface_size is not None else debye / 4
+    hmax0 = g.bulk_size if g.bulk_size is not None else min(g.gel) / 50
+    resolved = debye / 4 if levels.compose(scene).resolves_debye else hmax0 / SURFACE_REFINEMENT
+    h0 = g.interface_size if g.interface_size is not None else resolved
     hmax = g.bulk_size if g.bulk_size is not None else min(g.gel) / 50
     sym_axes = {"none": 0, "half": 1, "quarter": 2, "eighth": 3}[g.symmetry]
     axes = tuple(

@@ -88,6 +88,11 @@ class Block:
         """Nodal ln c~ (nodes, species) from nodal field values {name: array} of one copy."""
         raise NotImplementedError
 
+    def ion_forces(self, prob: Problem, U: dict) -> list:
+        """c~_a L Grad mu~_a of every species (mu~ = ln c~ + z phi): the electrochemical
+        force density the ions hand to the pore fluid (UFL vectors)."""
+        raise NotImplementedError
+
     def jump(self, prob: Problem, start: dict, old: dict) -> float:
         """Slab-control indicator of this block's fields (collective): the size of the jump
         between the slab-start state ``old`` and the new slab's start value ``start`` (nodal

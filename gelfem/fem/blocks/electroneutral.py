@@ -18,7 +18,7 @@ import math
 import numpy as np
 
 from ..layout import Field
-from .base import BathHeldTransport, Block
+from .base import BATH, GEL, BathHeldTransport, Block
 
 
 def mu_fields(scene) -> tuple[str, ...]:
@@ -35,24 +35,55 @@ class ElectrochemicalTransport(BathHeldTransport):
     def field_names(self, scene):
         return mu_fields(scene)
 
+    def concentrations(self, prob, U):
+        """c = exp(mu - z phi), in a bath on the mesh (``BathElectroneutrality``) with the
+        bath's side of the potential in the bath's cells."""
+        import ufl
+
+        zs = prob.data.z
+        gel = [ufl.exp(U[f] - z * U["phi"]) for f, z in zip(mu_fields(prob.scene), zs)]
+        if "phi_bath" not in U:
+            return gel
+        chi = prob.in_gel
+        return [
+            chi * c + (1 - chi) * ufl.exp(U[f] - z * U["phi_bath"])
+            for c, f, z in zip(gel, mu_fields(prob.scene), zs)
+        ]
+
+    def log_concentrations(self, prob, values):
+        """Nodal ln c~: the gel's side at the gel's nodes (its surface included), the bath's
+        elsewhere."""
+        phi = values["phi"]
+        if "phi_bath" in values:
+            gel = prob.inside("phi")[: np.shape(phi)[0]] if np.ndim(phi) else True
+            phi = np.where(gel, phi, values["phi_bath"])
+        return np.stack([values[f] - z * phi for f, z in zip(mu_fields(prob.scene), prob.data.z)], axis=-1)
+
     def bath_value(self, c, scene):
         return math.log(c)
 
-    def concentrations(self, prob, U):
+    def ion_forces(self, prob, U):
         import ufl
 
-        return [ufl.exp(U[f] - z * U["phi"]) for f, z in zip(mu_fields(prob.scene), prob.data.z)]
+        L = prob.data.length
+        return [c * L * ufl.grad(U[f]) for c, f in zip(prob.concentrations(U), mu_fields(prob.scene))]
 
-    def log_concentrations(self, prob, values):
-        phi = values["phi"]
-        return np.stack([values[f] - z * phi for f, z in zip(mu_fields(prob.scene), prob.data.z)], axis=-1)
+    def exchange(self, prob, salt_old, salt_new):
+        """A bath on the mesh takes the new salt at its nodes: every mu shifts by ln(new/old)."""
+        shift = math.log(salt_new / salt_old)
+        for f in mu_fields(prob.scene):
+            outside = ~prob.inside(f)
+            vals = prob.one.values(prob.w1, f)
+            vals[outside] += shift
+            prob.one.assign(prob.w1, f, vals)
+        prob.w1.x.scatter_forward()
 
     def _flux(self, prob, U, V, a, f, m):
         import ufl
 
         L = prob.data.length
         c = prob.concentrations(U)[a]
-        drive = prob.data.D[a] * c * L * ufl.grad(U[f])
+        drive = prob.data.D[a] * prob.D_field * c * L * ufl.grad(U[f])
         return ufl.inner(prob.pullback(U).flux(drive), L * ufl.grad(V[f])) * m.dx
 
     def steady(self, prob, U, V, m):
@@ -113,13 +144,24 @@ class Electroneutrality(Block):
     def _row(self, prob, U, V, m):
         from ..forms.npp import charge
 
-        return charge(prob.concentrations(U), prob.fixed, prob.data, prob.pullback(U)) * V["phi"] * m.dxl
+        cs = self._side(prob, U)
+        return charge(cs, prob.fixed, prob.data, prob.pullback(U)) * V["phi"] * m.dxl(GEL)
+
+    def _side(self, prob, U) -> list:
+        """The gel's side of the concentrations (in the gel's cells, where the row lives)."""
+        import ufl
+
+        return [ufl.exp(U[f] - z * U["phi"]) for f, z in zip(mu_fields(prob.scene), prob.data.z)]
 
     def steady(self, prob, U, V, m):
         return self._row(prob, U, V, m)
 
     def slab(self, prob, Us, Vs, old, sl, dt, m, src):
         return sum(self._row(prob, Us[i], Vs[i], m) for i in range(sl.q + 1))
+
+    def dirichlet(self, prob, space, copies):
+        """phi = 0 at the nodes of no gel cell (a bath on the mesh: its rows are the bath's)."""
+        return _off_side(prob, space, copies, "phi", GEL)
 
     def initial(self, prob, start):
         prob.one.assign(prob.w1, "phi", np.where(prob.inside("phi"), start.y, 0.0))
@@ -133,3 +175,52 @@ class Electroneutrality(Block):
         from ..output.hooks import SurfacePotentials
 
         return (SurfacePotentials(),)
+
+
+class BathElectroneutrality(Block):
+    """A bath at rest on the mesh, without its double layer (the thin-double-layer limit):
+    the bath's side of the potential, "phi_bath", the multiplier of the bath's
+    electroneutrality sum z c = 0 in its cells. The electrochemical potentials (and the ion
+    fluxes) are continuous across the gel's surface, the potential jumps there: at a
+    surface node phi - phi_bath is the Donnan potential of the local state."""
+
+    name = "bath_electroneutrality"
+
+    def fields(self, scene):
+        return (Field("phi_bath"),)
+
+    def _row(self, prob, U, V, m):
+        import ufl
+
+        cs = [ufl.exp(U[f] - z * U["phi_bath"]) for f, z in zip(mu_fields(prob.scene), prob.data.z)]
+        rho = sum(z * c for z, c in zip(prob.data.z, cs))
+        return prob.pullback(U).amount(rho) * V["phi_bath"] * m.dxl(BATH)
+
+    def steady(self, prob, U, V, m):
+        return self._row(prob, U, V, m)
+
+    def slab(self, prob, Us, Vs, old, sl, dt, m, src):
+        return sum(self._row(prob, Us[i], Vs[i], m) for i in range(sl.q + 1))
+
+    def dirichlet(self, prob, space, copies):
+        """phi_bath = 0 at the nodes of no bath cell."""
+        return _off_side(prob, space, copies, "phi_bath", BATH)
+
+    def initial(self, prob, start):
+        prob.one.assign(prob.w1, "phi_bath", 0.0)
+
+
+def _off_side(prob, space, copies: int, name: str, tag: int) -> list:
+    """``name`` = 0 at the nodes that touch no cell of ``tag`` (every copy); none on a
+    domain of one kind of cell."""
+    from dolfinx import fem
+    from petsc4py import PETSc
+
+    bcs = []
+    for j in range(copies):
+        sub = space.sub(name, j)
+        dofs = prob.dofs_off(sub, tag)
+        if prob.comm.allreduce(len(dofs)) == 0:
+            return []
+        bcs.append(fem.dirichletbc(PETSc.ScalarType(0.0), dofs, sub))
+    return bcs

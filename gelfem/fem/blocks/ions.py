@@ -43,6 +43,18 @@ class IonTransport(BathHeldTransport):
         arr = np.stack(cols, axis=-1)
         return arr if prob.data.variable == "log" else np.log(arr)
 
+    def ion_forces(self, prob, U):
+        import ufl
+
+        from ..forms import npp
+
+        grad = lambda f: prob.data.length * ufl.grad(f)  # noqa: E731
+        phi = U.get("phi")
+        return [
+            npp.flux(U[f], phi, z, prob.data.variable, grad)
+            for f, z in zip(ion_fields(prob.scene), prob.data.z)
+        ]
+
     def _D(self, prob, a):
         return prob.data.D[a] * prob.D_field
 

@@ -6,14 +6,19 @@ Field "m": the solvent's chemical potential relative to the bath's far field, pe
     m = (mu_w + R T sum_a c_a,bath) / p_ref,       mu_w = p - R T sum_a c_a,
 so that the pore pressure is p~ = m + sum_a (c~_a - c~_a,bath) = m + pi~. In the gel
 (reference configuration, K = J C^-1, nondimensional, k~ = k p_ref / D_ref):
-    d_t J + Div( -k~ K Grad m ) = 0                  incompressible network and solvent
-    the ions also carried by the solvent: their flux gains -c_a k~ K Grad m
+    d_t J + Div( w ) = 0,   w = -k~ K (Grad m + sum_a c~_a Grad mu~_a)
+    (Darcy with the electric body force on the pore fluid's net charge, rho_e Grad psi =
+    sum_a c_a Grad mu_a - Grad sum_a c_a: the streaming current and the electro-osmotic
+    flow share one coefficient, Onsager; the standard electrokinetic membrane model)
+    the ions also carried by the solvent: their flux gains c_a w
     the balance: Div( P_net - (m + pi) J F^-T ) = 0  (``NetworkMechanics`` holds P_net - pi
                                                       J F^-T; this block adds -m J F^-T)
-The bath's solvent is at rest, m = 0: on the gel's surface of a gel-only domain, on every
-node of a bath cell for a gel in its bath (the interface included: continuity of the
-solvent's chemical potential with the bath's). The steady state is m = 0: the statistical
-theory's equilibrium.
+The bath's solvent is at rest. On a gel-only domain (a stirred bath) m = 0 on the gel's
+surface. A bath on the mesh takes the same law without storage, many times more permeable
+(``BATH_PERMEABILITY``): its driving force vanishes, so mu_w follows the bath's local
+composition (mu_w = p_0 - R T sum c(x) where the bath is electroneutral, continuous across a
+resolved double layer), with m = 0 at its far boundary. The steady state is m = 0: the
+statistical theory's equilibrium.
 
 ``numerics.pressure_stabilisation = c`` adds d_t (c h^2 / M Grad m) . Grad q (Aguilar,
 Gaspar, Lisbona, Rodrigo 2008; M the drained constrained modulus): without it the P1-P1
@@ -39,6 +44,12 @@ class SolventData:
     carry_ions: bool  # ions carried by the solvent (False: with the network, tests only)
     displacement_scale: float  # nondimensional displacement of the statistical swelling
     stabilisation: float  # c of the pressure stabilisation (0: none)
+
+
+# a bath on the mesh: its solvent at rest as a medium this many times more permeable than the
+# gel (no storage): the interface's mu_w then deviates from the bath's by ~ (bath / gel
+# length) / BATH_PERMEABILITY of the driving difference (1e6 made MUMPS fail at k = 1e-8)
+BATH_PERMEABILITY = 1e4
 
 
 def swelling_displacement(scene, length: float) -> float:
@@ -74,23 +85,40 @@ class DarcySolvent(Block):
         c = scene.numerics.pressure_stabilisation
         return SolventData(k, self.carry_ions, swelling_displacement(scene, scales.length), c)
 
-    def _terms(self, prob, U, V, m) -> tuple:
-        """(transport: Darcy and ion convection, pore: the pore pressure in the balance) of
-        one temporal copy, integrated over the gel."""
+    def drive(self, prob, U):
+        """The pore fluid's driving force per k~: Grad m plus the ions' electrochemical forces
+        sum_a c_a Grad mu_a (the electric body force on its net charge; nondimensional)."""
         import ufl
 
-        from ..forms import mech
+        force = prob.data.length * ufl.grad(U["m"])
+        for f_a in prob.transport.ion_forces(prob, U):
+            force = force + f_a
+        return force
+
+    def _terms(self, prob, U, V, m) -> tuple:
+        """(transport: Darcy and ion convection, pore: the pore pressure in the balance) of
+        one temporal copy. In the gel: Darcy flow w = -k K (Grad m + sum c Grad mu), the ions
+        carried by it; in a bath on the mesh, the solvent at rest: the same law, at a
+        permeability BATH_PERMEABILITY times the gel's and without storage, so that its
+        driving force vanishes there (mu_w follows the bath's local composition)."""
+        import ufl
 
         sd, L = prob.parts[self.name], prob.data.length
-        gel = m.dx(GEL)
         pb = prob.pullback(U)
-        grad_m = L * ufl.grad(U["m"])
-        transport = sd.permeability * ufl.inner(pb.flux(grad_m), L * ufl.grad(V["m"])) * gel
+        w = pb.flux(self.drive(prob, U))  # -w / k~
+        transport = sd.permeability * ufl.inner(w, L * ufl.grad(V["m"])) * m.dx(GEL)
+        if prob.level.domain == "gel+bath":
+            k_bath = BATH_PERMEABILITY * sd.permeability
+            transport += k_bath * ufl.inner(w, L * ufl.grad(V["m"])) * m.dx(BATH)
         if sd.carry_ions:
             for f, c in zip(prob.transport_fields, prob.concentrations(U)):
-                transport += sd.permeability * ufl.inner(pb.flux(c * grad_m), L * ufl.grad(V[f])) * gel
+                transport += sd.permeability * ufl.inner(c * w, L * ufl.grad(V[f])) * m.dx(GEL)
+        if "d" not in U:  # a rigid network (a membrane): no balance to take the pore pressure
+            return transport, 0
+        from ..forms import mech
+
         F = mech.deformation_gradient(U["d"], L, prob.nd)
-        pore = -U["m"] * pb.J * ufl.inner(ufl.inv(F).T, L * ufl.grad(V["d"])) * gel
+        pore = -U["m"] * pb.J * ufl.inner(ufl.inv(F).T, L * ufl.grad(V["d"])) * m.dx(GEL)
         return transport, pore
 
     def steady(self, prob, U, V, m):
@@ -100,8 +128,8 @@ class DarcySolvent(Block):
     def slab(self, prob, Us, Vs, old, sl, dt, m, src):
         from ..forms.npp import slab_mass
 
-        volumes = [prob.pullback(U).J for U in Us]
-        volume_old = prob.pullback(old).J
+        volumes = [prob.pullback(U).amount(1.0) for U in Us]
+        volume_old = prob.pullback(old).amount(1.0)
         r = 0
         for i in range(sl.q + 1):
             transport, pore = self._terms(prob, Us[i], Vs[i], m)
@@ -129,25 +157,15 @@ class DarcySolvent(Block):
         return r
 
     def dirichlet(self, prob, space, copies):
-        """m = 0 where the bath's solvent is at rest: the gel's surface (gel alone) or every
-        node of a bath cell (gel in its bath)."""
+        """m = 0 on `outer`: the bath's far value (the gel's surface of a gel-only domain: the
+        stirred bath's composition reaches it)."""
         from dolfinx import fem
         from petsc4py import PETSc
 
-        from ... import compat
-
-        smesh = prob.smesh
-        tdim = smesh.mesh.topology.dim
-        if prob.level.domain == "gel":
-            dim, entities = tdim - 1, smesh.facet_tags.find(smesh.groups["outer"])
-        else:
-            smesh.mesh.topology.create_connectivity(tdim, tdim)  # dolfinx 0.9 asks for it (cells)
-            dim, entities = tdim, smesh.cell_tags.find(BATH)
         bcs = []
         for j in range(copies):
             sub = space.sub("m", j)
-            dofs = compat.locate_dofs_topological(sub, dim, entities)
-            bcs.append(fem.dirichletbc(PETSc.ScalarType(0.0), dofs, sub))
+            bcs.append(fem.dirichletbc(PETSc.ScalarType(0.0), prob.outer_dofs(sub), sub))
         return bcs
 
     def initial(self, prob, start):
