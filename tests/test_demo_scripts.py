@@ -1,0 +1,293 @@
+"""The documented demos (demos/demo_*.py) run as a user runs them, and their results are the
+physics they claim. Each script runs in serial in a fresh interpreter; the finite-element
+ones also under ``mpirun -n 2``, which must give the serial numbers. References are written
+here: the Donnan state of a 1:1 salt in closed form, its Poisson-Boltzmann interface
+potential, the Debye length, and the hand-written swelling balance of
+``swelling_reference``.
+
+The scripts run shortened (``CI=true``: 1D cuts and coarser lattices, a few minutes in all);
+``GELFEM_DEMOS_FULL=1`` runs them as written (the full 2D scenes, ~15 min)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import subprocess
+from pathlib import Path
+
+import pytest
+
+import swelling_reference as ref
+from conftest import PYTHON, ROOT, run_mpi
+
+DEMOS = ROOT / "demos"
+FULL = bool(os.environ.get("GELFEM_DEMOS_FULL"))
+RT_F = 8.314462618 * 293.0 / 96485.33212  # V
+C_A0, SALT0, SALT = 2.0, 2.0, 1.0  # mM: the paper's gel and baths
+FE = ("swelling", "fixed_domain", "electroneutral", "porous_media", "swelling_darcy", "auto")
+SCRIPTS = FE + ("statistical", "discrete_elements")
+
+
+def donnan_1to1(c_fixed: float, salt: float) -> tuple[float, float]:
+    """(c+, c-) in a gel of bound anions c_fixed against a 1:1 bath: c+ c- = salt^2,
+    c+ = c- + c_fixed."""
+    c_minus = (math.sqrt(c_fixed**2 + 4 * salt**2) - c_fixed) / 2
+    return c_minus + c_fixed, c_minus
+
+
+def donnan_potential(c_fixed: float, salt: float) -> float:
+    return -RT_F * math.asinh(c_fixed / (2 * salt))
+
+
+def interface_potential(c_fixed: float, salt: float) -> float:
+    """Poisson-Boltzmann first integral across the double layer of a 1:1 salt: the field
+    (dy/dx)^2 from the bath side, 2 K (cosh y - 1), equals the gel side's,
+    2 K (cosh y - cosh y_D) + 2 K b (y - y_D) (b = c_fixed / (2 salt)), at the interface."""
+    b = c_fixed / (2 * salt)
+    y_d = -math.asinh(b)
+    return RT_F * (y_d + (math.cosh(y_d) - 1) / b)
+
+
+def _env() -> dict:
+    env = dict(os.environ, PYTHONPATH=str(ROOT), MPLBACKEND="Agg")
+    if FULL:
+        env.pop("CI", None)
+    else:
+        env["CI"] = "true"
+    return env
+
+
+def run_script(name: str, cwd: Path, mpi: bool = False, monkeypatch=None) -> str:
+    """Run demos/demo_<name>.py with ``cwd`` as its working directory (it writes out/...);
+    return its standard output."""
+    script = DEMOS / f"demo_{name}.py"
+    cwd.mkdir(parents=True, exist_ok=True)
+    if mpi:  # conftest.run_mpi passes this process's environment on
+        env = _env()
+        for k in ("CI", "MPLBACKEND"):
+            if k in env:
+                monkeypatch.setenv(k, env[k])
+            else:
+                monkeypatch.delenv(k, raising=False)
+        return run_mpi([script], cwd=cwd, timeout=1800).stdout
+    p = subprocess.run(
+        [PYTHON, str(script)], cwd=cwd, env=_env(), capture_output=True, text=True, timeout=1800
+    )
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    return p.stdout
+
+
+@pytest.fixture(scope="module")
+def serial(tmp_path_factory):
+    """{script name: its working directory after a serial run} (each run once)."""
+    done: dict[str, Path] = {}
+
+    def get(name: str) -> Path:
+        if name not in done:
+            cwd = tmp_path_factory.mktemp(f"demo_{name}")
+            run_script(name, cwd)
+            done[name] = cwd
+        return done[name]
+
+    return get
+
+
+def _summary(path: Path) -> dict:
+    return json.loads(path.read_text())
+
+
+def _history(path: Path) -> dict:
+    with open(path, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    return {k: [float(r[k]) for r in rows] for k in rows[0]}
+
+
+def _figure(path: Path) -> None:
+    assert path.stat().st_size > 10000, path
+
+
+# --- what each demo shows -------------------------------------------------------------------
+
+
+def check_swelling(cwd: Path) -> None:
+    out = cwd / "out" / "demo_swelling"
+    with open(out / "compare.csv", newline="") as fh:
+        rows = {r["level"]: r for r in csv.DictReader(fh)}
+    dim = 2 if FULL else 1
+    Q, _ = ref.swelling("NaCl", SALT0, SALT, C_A0, dim=dim)
+    na, cl = donnan_1to1(C_A0, SALT)
+    for level in ("electroneutral", "chemo-electric"):  # fixed domain: the diluted bath's Donnan state
+        r = rows[level]
+        assert float(r["gel_center_Na"]) == pytest.approx(na, rel=1e-6), level
+        assert float(r["gel_center_Cl"]) == pytest.approx(cl, rel=1e-6), level
+        assert float(r["fixed_charge"]) == pytest.approx(C_A0, rel=1e-12), level
+    deforming = ["statistical", "porous-media", "chemo-electro-mechanical"]
+    deforming += ["discrete-element"] if FULL else []
+    for level in deforming:  # the charge diluted to c_A0 / Q, the ions at its Donnan state
+        r = rows[level]
+        q = float(r["swelling_ratio"])
+        assert q == pytest.approx(Q, rel=2e-6), level
+        assert float(r["fixed_charge"]) == pytest.approx(C_A0 / Q, rel=2e-6), level
+        na_q, cl_q = donnan_1to1(C_A0 / Q, SALT)
+        assert float(r["gel_center_Na"]) == pytest.approx(na_q, rel=2e-6), level
+        assert float(r["gel_center_Cl"]) == pytest.approx(cl_q, rel=5e-6), level
+    if not FULL:
+        assert rows["discrete-element"]["status"] == "skipped" and "dim" in rows["discrete-element"]["reason"]
+    _figure(out / "figure7.png")
+    _figure(out / "swelling.png")
+
+
+def check_fixed_domain(cwd: Path) -> None:
+    out = cwd / "out" / "demo_fixed_domain"
+    s = _summary(out / "summary.json")
+    na, cl = donnan_1to1(C_A0, SALT)
+    assert s["gel_center"]["Na"] == pytest.approx(na, abs=2e-6)
+    assert s["gel_center"]["Cl"] == pytest.approx(cl, abs=2e-6)
+    assert s["donnan_potential"] == pytest.approx(donnan_potential(C_A0, SALT), rel=1e-5)
+    assert s["interface_potential"] == pytest.approx(interface_potential(C_A0, SALT), rel=1e-3)  # 1.5e-4
+    assert s["mesh"]["h_min_over_debye"] <= 0.26
+    _figure(out / "debye_layer.png")
+
+
+def check_electroneutral(cwd: Path) -> None:
+    out = cwd / "out" / "demo_electroneutral"
+    s = _summary(out / "summary.json")
+    na, cl = donnan_1to1(C_A0, SALT)
+    assert s["gel_center"]["Na"] == pytest.approx(na, rel=1e-7)
+    assert s["gel_center"]["Cl"] == pytest.approx(cl, rel=1e-7)
+    assert s["gel_mean"]["Na"] == pytest.approx(na, rel=1e-5)
+    h = _history(out / "history.csv")  # electroneutral at the centre at every time
+    for c_na, c_cl in zip(h["gel_centre_Na [mol/m^3]"], h["gel_centre_Cl [mol/m^3]"]):
+        assert c_na - c_cl == pytest.approx(C_A0, rel=1e-8)
+    _figure(out / "electroneutral_history.png")
+
+
+def check_porous_media(cwd: Path) -> None:
+    out = cwd / "out" / "demo_porous_media"
+    s = _summary(out / "summary.json")
+    Q, _ = ref.swelling("NaCl", SALT0, SALT, C_A0, dim=2)
+    assert s["swelling_ratio"] == pytest.approx(Q, rel=1e-6)
+    na, _ = donnan_1to1(C_A0 / Q, SALT)
+    assert s["gel_center"]["Na"] == pytest.approx(na, rel=1e-6)
+    v = _history(out / "history.csv")["swelling_ratio"]
+    # swells at the solvent's pace, monotone and without overshoot, to 1e-5 of the swelling
+    # (measured: a late dip and overshoot of 2.5e-6, the slab control's tolerance)
+    assert all(b >= a - 1e-5 * (Q - 1) for a, b in zip(v, v[1:]))
+    assert min(v) >= 1 - 1e-9 and max(v) <= Q + 1e-5 * (Q - 1)
+    _figure(out / "porous_media_swelling.png")
+
+
+def check_swelling_darcy(cwd: Path) -> None:
+    out = cwd / "out" / "demo_swelling_darcy"
+    Q, _ = ref.swelling("NaCl", SALT0, SALT, C_A0, dim=2 if FULL else 1)
+    runs = {k: _summary(out / k / "summary.json") for k in ("instant", "darcy")}
+    for k, s in runs.items():
+        assert s["swelling_ratio"] == pytest.approx(Q, rel=1e-5), k
+        assert s["fixed_charge_change"] < 1e-10, k  # the bound charge is conserved
+        assert s["gel_center_fixed_charge"] == pytest.approx(C_A0 / Q, rel=1e-5), k
+    assert runs["darcy"]["swelling_monotone"] is True
+    # no overshoot beyond the slab control's tolerance (measured 3.2e-5 of the swelling, 1D)
+    assert runs["darcy"]["swelling_ratio_max"] <= Q + 1e-4 * (Q - 1)
+    assert runs["instant"]["swelling_ratio_max"] > 1 + 2 * (Q - 1)  # the trapped ions' jump
+    _figure(out / "swelling_darcy.png")
+
+
+def check_auto(cwd: Path) -> None:
+    out = cwd / "out" / "demo_auto"
+    chosen = {
+        "equilibrium": "statistical",
+        "kinetics": "porous-media",
+        "kinetics_tolerance_0.1": "electroneutral",
+        "double_layer_1d": "chemo-electro-mechanical",
+    }
+    eps = 80 * 8.8541878128e-12
+    for name, level in chosen.items():
+        s = _summary(out / name / "summary.json")
+        assert s["model"] == s["model_choice"]["chosen"] == level, name
+        # the Debye length of the gel in its initial bath, closed form: the ionic strength
+        # of the 2 mM Donnan state, c+ + c-
+        ionic = sum(donnan_1to1(C_A0, SALT0))
+        debye = math.sqrt(eps * 8.314462618 * 293.0 / (96485.33212**2 * ionic))
+        dim = 1 if name.endswith("1d") else 2
+        assert s["model_choice"]["estimates"]["electroneutrality"] == pytest.approx(
+            2 * debye * dim / 0.005, rel=1e-6
+        ), name
+        Q, _ = ref.swelling("NaCl", SALT0, SALT, C_A0, dim=dim)
+        assert s["model_choice"]["estimates"]["rigid_gel"] == pytest.approx(Q - 1, rel=1e-8), name
+    assert _summary(out / "equilibrium" / "summary.json")["swelling_ratio"] == pytest.approx(
+        ref.swelling("NaCl", SALT0, SALT, C_A0, dim=2)[0], rel=1e-10
+    )
+    _figure(out / "auto_choice.png")
+
+
+def check_statistical(cwd: Path) -> None:
+    out = cwd / "out" / "demo_statistical"
+    with open(out / "salt_curves.csv", newline="") as fh:
+        rows = [{k: (v if k == "salt" else float(v)) for k, v in r.items()} for r in csv.DictReader(fh)]
+    for salt in ("NaCl", "CaCl2"):
+        sel = [r for r in rows if r["salt"] == salt]
+        assert len(sel) == 31
+        qs = [r["Q"] for r in sel]
+        assert all(b < a for a, b in zip(qs, qs[1:])), salt  # more salt, less swelling
+        for r in sel:
+            assert r["c_A [mM]"] == pytest.approx(C_A0 / r["Q"], rel=1e-12)  # 3D: c_A0 / Q
+            (cat, an), _ = ref.donnan(salt, r["c_s [mM]"], r["c_A [mM]"])
+            assert r["cation [mM]"] == pytest.approx(cat, rel=1e-9)
+            assert r["anion [mM]"] == pytest.approx(an, rel=1e-9)
+        one = next(r for r in sel if abs(r["c_s [mM]"] - 1.0) < 1e-9)
+        assert one["Q"] == pytest.approx(ref.swelling(salt, SALT0, SALT, C_A0, dim=3)[0], rel=1e-9), salt
+    for r in rows:
+        if r["salt"] == "NaCl":
+            assert r["psi_D [V]"] == pytest.approx(donnan_potential(r["c_A [mM]"], r["c_s [mM]"]), rel=1e-8)
+            na, cl = donnan_1to1(r["c_A [mM]"], r["c_s [mM]"])
+            pi = 8.314462618 * 293.0 * (na + cl - 2 * r["c_s [mM]"])
+            assert r["pi [Pa]"] == pytest.approx(pi, rel=1e-8)
+    _figure(out / "salt_curves.png")
+
+
+def check_discrete_elements(cwd: Path) -> None:
+    out = cwd / "out" / "demo_discrete_elements"
+    for name, dim, particles in (("fiber", 2, 26**2), ("cube_de", 3, 11**3 if FULL else 6**3)):
+        s = _summary(out / name / "summary.json")
+        Q, _ = ref.swelling("NaCl", SALT0, SALT, C_A0, dim=dim)
+        assert s["swelling_ratio"] == pytest.approx(Q, rel=2e-5), name  # measured 5.7e-7, 8.9e-7
+        assert s["mesh"]["particles"] == particles
+        assert abs(s["fixed_charge_moles_change"]) < 1e-12, name
+        na, _ = donnan_1to1(C_A0 / Q, SALT)
+        assert s["gel_center"]["Na"] == pytest.approx(na, rel=1e-4), name
+    _figure(out / "de_swelling.png")
+
+
+CHECKS = {name: globals()[f"check_{name}"] for name in SCRIPTS}
+
+
+@pytest.mark.parametrize("name", SCRIPTS)
+def test_demo_script_serial(serial, name):
+    CHECKS[name](serial(name))
+
+
+def _numbers(cwd: Path) -> dict:
+    """Every summary.json the demo wrote: {relative path: (gel centre values, V/V0)}."""
+    found = {}
+    for p in sorted((cwd / "out").rglob("summary.json")):
+        s = _summary(p)
+        found[str(p.relative_to(cwd))] = (s["gel_center"], s["swelling_ratio"])
+    return found
+
+
+@pytest.mark.mpi
+@pytest.mark.parametrize("name", FE)
+def test_demo_script_two_ranks(serial, name, tmp_path, monkeypatch):
+    """Under mpirun -n 2 the demo prints once, shows the same physics and the serial numbers."""
+    stdout = run_script(name, tmp_path, mpi=True, monkeypatch=monkeypatch)
+    assert sum(ln.startswith("figure") for ln in stdout.splitlines()) == 1  # rank 0 prints
+    CHECKS[name](tmp_path)
+    ser, par = _numbers(serial(name)), _numbers(tmp_path)
+    assert list(ser) == list(par)
+    for key, ((gc_s, q_s), (gc_p, q_p)) in zip(ser, zip(ser.values(), par.values())):
+        for sp, v in gc_s.items():
+            assert gc_p[sp] == pytest.approx(v, rel=1e-7), (key, sp)
+        if q_s is not None:
+            assert q_p == pytest.approx(q_s, rel=1e-7), key
