@@ -100,7 +100,9 @@ print(f"figure: {OUT / 'de_swelling.png'}")
 # Both lattices swell as the ions leave (the ions' diffusion time L^2/D ~ 60 s) and settle at
 # the statistical theory's ratio (1.0793 in plane strain, 1.1127 in 3D), to ~1e-6: the
 # lattice's calibration and its Donnan chemistry reproduce the continuum. The fibre's
-# particles at the end, coloured by Na+ (`particles.png`; `particles.xdmf` opens in ParaView
-# with `displacement [m]` for Warp By Vector):
+# particles at t = 0, 8.9 s and 1000 s (`particles.png`), coloured by the fixed charge c_A
+# (diluted where the lattice has swollen) and the co-ions c_Cl (leaving through the surface
+# first); at the end both are uniform (the colour bars span 1e-6). `particles.xdmf` opens in
+# ParaView, with `displacement [m]` for Warp By Vector:
 #
-# ![the fibre's particles coloured by Na+](figures/de_particles.png)
+# ![the fibre's particles coloured by c_A and c_Cl](figures/de_particles.png)
