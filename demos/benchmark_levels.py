@@ -28,7 +28,7 @@ import numpy as np
 from mpi4py import MPI
 
 from gelfem import scene as scn
-from gelfem.fem import gel_runner, runner
+from gelfem.fem import driver as runner
 
 COMM = MPI.COMM_WORLD
 DEMOS = Path(__file__).resolve().parent
@@ -124,7 +124,7 @@ def main():
     case = f"{paper.geometry.dim}D paper case, transient to {paper.time.end:g} s"
     ce_sum, ce_wall = timed(runner.run, paper, out / "ce")
     en_scene = scn.validate(replace(paper, model="electroneutral"))
-    en_sum, en_wall = timed(gel_runner.run, en_scene, out / "en")
+    en_sum, en_wall = timed(runner.run, en_scene, out / "en")
     t_ce, na_ce = centre_na(out / "ce")
     t_en, na_en = centre_na(out / "en")
     err = history_gap(t_en, na_en, t_ce[1:], na_ce[1:])
@@ -176,7 +176,7 @@ def main():
                 "output": {"xdmf": False, "png": False, "checkpoint_every": 0},
             }
         )
-        summ, wall = timed(gel_runner.run, s, out / f"pm{dim}")
+        summ, wall = timed(runner.run, s, out / f"pm{dim}")
         Q = summ["statistical"]["swelling_ratio"]
         name = {1: "1D half", 2: "2D quarter", 3: "3D eighth"}[dim]
         rows.append(
