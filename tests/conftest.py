@@ -13,6 +13,8 @@ from pathlib import Path
 
 import pytest
 
+from closed_forms import terzaghi_degree  # noqa: F401  (tests import it from here too)
+
 ROOT = Path(__file__).resolve().parents[1]
 PYTHON = sys.executable
 
@@ -54,17 +56,6 @@ def scene_toml(d: dict) -> str:
     tables = [table(f"[{k}]", v) for k, v in d.items() if isinstance(v, dict)]
     tables += [table(f"[[{k}]]", t) for k, v in d.items() if tables_of(v) for t in v]
     return "\n".join(top) + "\n\n" + "\n\n".join(tables) + "\n"
-
-
-def terzaghi_degree(T: float, terms: int = 400) -> float:
-    """Terzaghi's degree of consolidation U(T) of a layer drained on one face, T = c_v t / H^2
-    (the Fourier series, written here, not taken from gelfem)."""
-    import numpy as np
-
-    m = np.arange(terms)
-    return float(
-        1 - np.sum(8 / ((2 * m + 1) ** 2 * np.pi**2) * np.exp(-((2 * m + 1) ** 2) * np.pi**2 * T / 4))
-    )
 
 
 def pytest_addoption(parser):

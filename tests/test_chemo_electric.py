@@ -98,12 +98,12 @@ def test_interface_potential_matches_poisson_boltzmann(dim):
 def test_multivalent_salt_in_formula_units_is_donnan(salt):
     """[bath] salt counts formula units: 1 mM CaCl2 is 1 mM Ca2+ + 2 mM Cl- on the outer
     boundary, and the gel plateau is the positive root of the salt's electroneutrality
-    polynomial (swelling_reference, independent of gelfem's Donnan solver)."""
-    import swelling_reference as ref
+    polynomial (closed_forms, independent of gelfem's Donnan solver)."""
+    import closed_forms as ref
 
     s = scene_1d(species=ref.species(salt))
     p = equilibrium(s, 1.0)
-    c_gel, c_bath = ref.donnan(salt, 1.0, 2.0)
+    c_gel, c_bath = ref.salt_donnan(salt, 1.0, 2.0)
     c, _ = node_values(p, [0.0])
     assert c == pytest.approx(c_gel, rel=1e-13)  # measured 9e-16 (log variable)
     c_far, y_far = node_values(p, [0.0075])

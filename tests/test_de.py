@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-import swelling_reference as ref
+import closed_forms as ref
 from conftest import ROOT, run_cli
 from de_checks import diffusion_errors, diffusion_rate, energy_and_blowup, patch_expansion
 from gelfem import scene as scn
@@ -86,7 +86,7 @@ def test_fiber_demo_swells_to_statistical_ratio(tmp_path):
     assert s["swelling_ratio"] == pytest.approx(Q, rel=7e-6)  # measured 7.1e-7
     assert s["fixed_charge_moles_change"] < 1e-12
     assert s["electroneutrality"] < 1e-12
-    c_gel, _ = ref.donnan("NaCl", 1.0, s["fixed_charge_center"])
+    c_gel, _ = ref.salt_donnan("NaCl", 1.0, s["fixed_charge_center"])
     assert [s["gel_center"]["Na"], s["gel_center"]["Cl"]] == pytest.approx(c_gel, rel=1e-5)
     assert s["mechanical_step"] < s["critical_step"]
     assert s["force_kernel"] == kernels.choose()
@@ -142,7 +142,7 @@ def test_free_swelling_any_salt_against_the_hand_balance(tmp_path, salt, network
     Q, _ = ref.swelling(salt, 2.0, 1.0, 2.0, dim=2, network=network)
     assert r["swelling_ratio"] == pytest.approx(Q, rel=tol_q)
     names = [n for n, _ in ref.SALTS[salt][0]]
-    c_gel, _ = ref.donnan(salt, 1.0, 2.0 / Q)  # the statistical state
+    c_gel, _ = ref.salt_donnan(salt, 1.0, 2.0 / Q)  # the statistical state
     assert [r["gel_center"][n] for n in names] == pytest.approx(c_gel, rel=tol_c)
     assert r["electroneutrality"] < 1e-12
     head = (tmp_path / "history.csv").read_text().splitlines()[0]
@@ -187,7 +187,7 @@ def test_particles_are_the_fe_gel_vertices(fiber):
 def test_steady_state_with_a_fixed_charge_gradient_is_the_local_donnan_state(salt):
     """c_A(x) = 2 + 1.5 cos(pi x) on a bar, Donnan values at x = 1, unequal D: the steady state
     of the lattice Nernst-Planck step is each particle's own Donnan state (the polynomial root
-    of swelling_reference), so the diffusion potential carries the gradient of c_A. For a 1:1
+    of closed_forms), so the diffusion potential carries the gradient of c_A. For a 1:1
     salt the edge flux vanishes exactly on Donnan states (round-off, measured 2e-12); for 2:1
     at second order (measured 3.4e-4, 8.5e-5, 2.1e-5)."""
     from gelfem.de.chemistry import nernst_planck_step
@@ -212,7 +212,7 @@ def test_steady_state_with_a_fixed_charge_gradient_is_the_local_donnan_state(sal
             c = new
             if done:
                 break
-        exact = np.array([ref.donnan(salt, 1.0, a)[0] for a in cA]).T
+        exact = np.array([ref.salt_donnan(salt, 1.0, a)[0] for a in cA]).T
         errs.append(np.abs(c - exact).max())
     if salt == "NaCl":
         assert max(errs) < 2e-11

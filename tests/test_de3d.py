@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-import swelling_reference as ref
+import closed_forms as ref
 from conftest import run_cli
 from de_checks import diffusion_rate, energy_and_blowup, patch_expansion
 from gelfem import scene as scn
@@ -113,7 +113,7 @@ FREE_3D = [
 
 @pytest.mark.parametrize("beam,salt,tol_q,tol_c", FREE_3D)
 def test_3d_free_swelling_is_the_statistical_ratio(tmp_path, cube, beam, salt, tol_q, tol_c):
-    """Against the stress balance written in the test (swelling_reference)."""
+    """Against the stress balance written in the test (closed_forms)."""
     s, f, _, _ = cube
     sp = [f'[[species]]\nname = "{d["name"]}"\nz = {d["z"]}\nD = 1e-7' for d in ref.species(salt)]
     text = "\n".join(
@@ -140,7 +140,7 @@ def test_3d_free_swelling_is_the_statistical_ratio(tmp_path, cube, beam, salt, t
     Q, _ = ref.swelling(salt, 2.0, 1.0, 2.0, dim=3)
     assert r["swelling_ratio"] == pytest.approx(Q, rel=tol_q)
     names = [n for n, _ in ref.SALTS[salt][0]]
-    c_gel, _ = ref.donnan(salt, 1.0, 2.0 / Q)  # the statistical state
+    c_gel, _ = ref.salt_donnan(salt, 1.0, 2.0 / Q)  # the statistical state
     assert [r["gel_center"][n] for n in names] == pytest.approx(c_gel, rel=tol_c)
     assert r["fixed_charge_moles_change"] < 1e-12
     assert r["mesh"]["particles"] == 216

@@ -261,7 +261,7 @@ CUBE_TOL = 1.8e-5  # measured 1.79e-6 (30 chemical steps)
 
 def test_cube_de_demo(tmp_path):
     """demos/cube_de.toml: the 3D discrete-element gel cube reaches the 3D statistical ratio."""
-    import swelling_reference as ref
+    import closed_forms as ref
 
     s = _run(DEMOS / "cube_de.toml", tmp_path)
     Q, _ = ref.swelling("NaCl", 2.0, 1.0, 2.0, dim=3)  # the hand-written balance

@@ -12,8 +12,9 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-import swelling_reference as ref
-from conftest import run_cli, run_mpi, terzaghi_degree
+import closed_forms as ref
+from closed_forms import terzaghi_degree
+from conftest import run_cli, run_mpi
 from gelfem import scene as scn
 from gelfem.theory import donnan_state
 from gelfem.theory.swelling import BathIons, Material, prestretch

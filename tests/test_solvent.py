@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-import swelling_reference as ref
-from conftest import run_cli, run_mpi, scene_toml, terzaghi_degree
+import closed_forms as ref
+from closed_forms import terzaghi_degree
+from conftest import run_cli, run_mpi, scene_toml
 from gelfem import scene as scn
 from gelfem.theory import donnan_state
 from gelfem.theory.swelling import BathIons, Material, prestretch
@@ -62,7 +63,7 @@ def test_steady_state_is_the_statistical_swelling(paper_1d):
     assert s["statistical"]["swelling_ratio"] == pytest.approx(Q_ref, rel=1e-11)
     # the instant model's transient test reaches 2.6e-7 (its bound 3e-6); measured 2.8e-7
     assert s["swelling_ratio"] == pytest.approx(Q_ref, rel=3e-6)
-    c_gel, _ = ref.donnan("NaCl", 1.0, 2.0 / s["swelling_ratio"])
+    c_gel, _ = ref.salt_donnan("NaCl", 1.0, 2.0 / s["swelling_ratio"])
     assert [s["gel_center"][n] for n in ("Na", "Cl")] == pytest.approx(c_gel, rel=3e-5)
     assert s["fixed_charge_change"] < 1e-10
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-import swelling_reference as ref
+import closed_forms as ref
 from conftest import run_cli, run_mpi, scene_toml
 from gelfem import scene as scn
 from gelfem.theory.swelling import BathIons, Material, prestretch
@@ -85,7 +85,7 @@ FREE = [
 @pytest.mark.parametrize("dim,salt,network,tol", FREE)
 def test_free_swelling_against_the_hand_stress_balance(dim, salt, network, tol):
     """The FE gel's equilibrium in the final bath against the stress balance and Donnan roots
-    written in the test (swelling_reference), not gelfem's free_stress or donnan_state."""
+    written in the test (closed_forms), not gelfem's free_stress or donnan_state."""
     s = scene(dim, species=ref.species(salt), gel={"network": network})
     Q_ref, _ = ref.swelling(salt, 2.0, 1.0, 2.0, dim, network=network)
     p = equilibrium(s, 1.0, Q_ref ** (1 / dim))
@@ -93,7 +93,7 @@ def test_free_swelling_against_the_hand_stress_balance(dim, salt, network, tol):
     Q = g["volume"] / g["volume0"]
     assert Q_ref > 1.009
     assert Q == pytest.approx(Q_ref, rel=tol)
-    c_gel, _ = ref.donnan(salt, 1.0, 2.0 / Q_ref)  # Donnan of the diluted charge
+    c_gel, _ = ref.salt_donnan(salt, 1.0, 2.0 / Q_ref)  # Donnan of the diluted charge
     assert centre(p) == pytest.approx(c_gel, rel=5e-7)  # measured <= 5e-8
     assert g["fixed_charge"] == pytest.approx(g["fixed_charge0"], rel=1e-12)
 
@@ -232,7 +232,7 @@ def test_instant_model_1d_jumps_then_settles_at_equilibrium_and_conserves_fixed_
     assert s["swelling_monotone"] is False
     assert s["fixed_charge_change"] < 1e-10
     names = [n for n, _ in ref.SALTS[salt][0]]
-    c_gel, _ = ref.donnan(salt, 1.0, 2.0 / s["swelling_ratio"])
+    c_gel, _ = ref.salt_donnan(salt, 1.0, 2.0 / s["swelling_ratio"])
     assert [s["gel_center"][n] for n in names] == pytest.approx(c_gel, rel=3e-5)  # <= 2.8e-6
     assert s["gel_center"][names[0]] < s["statistical"]["fixed_domain"][names[0]]
     assert s["species_totals_change"] != [0.0, 0.0]  # open bath: ions leave

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-import swelling_reference as ref
+import closed_forms as ref
 from gelfem.scene import SceneError, Species, parse
 from gelfem.theory import donnan_1to1, donnan_state, interface_potential, pb_profile
 from gelfem.theory.donnan import bath_concentrations, donnan_y_array
@@ -162,7 +162,7 @@ def test_vectorised_donnan_is_the_scalar_one():
 @pytest.mark.parametrize("salt", ["NaCl", "CaCl2", "Na2SO4"])
 def test_donnan_state_against_the_polynomial_root(salt):
     for s_, cA in ((2.0, 2.0), (1.0, 2.0), (0.1, 5.0)):
-        c_gel, c_bath = ref.donnan(salt, s_, cA)
+        c_gel, c_bath = ref.salt_donnan(salt, s_, cA)
         sc = parse({"model": "chemo-electric", "species": ref.species(salt)})
         st = donnan_state([sp.z for sp in sc.species], bath_concentrations(sc.species, s_), cA)
         assert st.c_bath == pytest.approx(c_bath, rel=1e-15)
@@ -189,7 +189,7 @@ def test_statistical_swelling_against_the_hand_stress_balance(salt, dim, network
     assert prestretch(Material.from_scene(sc), 2.0, BathIons.from_scene(sc)) == pytest.approx(
         l0_ref, rel=1e-11
     )
-    c_gel, _ = ref.donnan(salt, 1.0, 2.0 / Q_ref)  # the diluted charge's Donnan
+    c_gel, _ = ref.salt_donnan(salt, 1.0, 2.0 / Q_ref)  # the diluted charge's Donnan
     assert e["state"].c_gel == pytest.approx(c_gel, rel=1e-10)
     assert Q_ref > 1.009  # the test is not trivial
 
