@@ -57,8 +57,10 @@ def test_choice_follows_the_estimates(ask, geometry, over, level):
 
 def test_estimates_are_the_debye_fraction_and_the_swelling():
     """Debye length from its formula (eps RT / (2 F^2 I)) at the gel's ionic strength in the
-    initial bath (the smallest of the scene), the closed 1:1 Donnan form, times S/V."""
-    from gelfem.theory.swelling import Material, swelling_ratio
+    initial bath (the smallest of the scene), the closed 1:1 Donnan form, times S/V; the
+    rigid-gel estimate is the plane-strain swelling Q - 1 of the stress balance written in
+    closed_forms (not gelfem's swelling_ratio, which auto calls)."""
+    import closed_forms as ref
 
     s = auto(["kinetics"], {"dim": 2, "gel": [0.005, 0.004]})
     F, R, T, eps = 96485.33212, 8.314462618, 293.0, 80 * 8.8541878128e-12
@@ -67,8 +69,8 @@ def test_estimates_are_the_debye_fraction_and_the_swelling():
     debye = math.sqrt(eps * R * T / (2 * F**2 * strength))
     est = estimates(s)
     assert est["electroneutrality"] == pytest.approx(2 * debye * (1 / 0.005 + 1 / 0.004), rel=1e-9)
-    Q = swelling_ratio(Material.from_scene(s), 2.0, NACL, dim=2)
-    assert est["rigid_gel"] == pytest.approx(Q - 1, rel=1e-12)
+    Q, _ = ref.swelling("NaCl", 2.0, 1.0, 2.0, dim=2)
+    assert est["rigid_gel"] == pytest.approx(Q - 1, rel=4e-11)  # reached 4.0e-12 (of Q - 1 = 0.079)
 
 
 def test_measured_errors_against_the_estimates():

@@ -83,11 +83,14 @@ def test_fiber_demo_swells_to_statistical_ratio(tmp_path):
     assert "bath ions before t = 0: Na 2 mM, Cl 2 mM; after: Na 1 mM, Cl 1 mM" in p.stdout
     s = json.loads((tmp_path / "summary.json").read_text())
     Q, _ = ref.swelling("NaCl", 2.0, 1.0, 2.0, dim=2)
-    assert s["swelling_ratio"] == pytest.approx(Q, rel=7e-6)  # measured 7.1e-7
+    assert s["swelling_ratio"] == pytest.approx(Q, rel=5e-6)  # measured 5.7e-7
     assert s["fixed_charge_moles_change"] < 1e-12
     assert s["electroneutrality"] < 1e-12
-    c_gel, _ = ref.salt_donnan("NaCl", 1.0, s["fixed_charge_center"])
-    assert [s["gel_center"]["Na"], s["gel_center"]["Cl"]] == pytest.approx(c_gel, rel=1e-5)
+    # the statistical state: the fixed charge diluted to c_A0 / Q, its Donnan ions (not the
+    # run's own fixed_charge_center as the reference's input)
+    assert s["fixed_charge_center"] == pytest.approx(2.0 / Q, rel=1e-5)  # reached 1.5e-6
+    c_gel, _ = ref.salt_donnan("NaCl", 1.0, 2.0 / Q)
+    assert [s["gel_center"]["Na"], s["gel_center"]["Cl"]] == pytest.approx(c_gel, rel=1e-5)  # 1.4e-6
     assert s["mechanical_step"] < s["critical_step"]
     assert s["force_kernel"] == kernels.choose()
     for f in (

@@ -16,10 +16,6 @@ import closed_forms as ref
 from closed_forms import terzaghi_degree
 from conftest import run_cli, run_mpi
 from gelfem import scene as scn
-from gelfem.theory import donnan_state
-from gelfem.theory.swelling import BathIons, Material, prestretch
-
-NACL = BathIons((1, -1), (2.0, 2.0), (1.0, 1.0))
 
 GEO = {
     1: {"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "half", "bulk_size": 1e-4},
@@ -81,24 +77,36 @@ def test_steady_state_is_the_statistical_swelling(dim, boundary):
     assert ratio() == pytest.approx(Q, rel=1e-11)  # issue target 1e-4; measured <= 6e-13
     v = NodeProbe(p.W1, np.zeros(dim)).values(p.w1, p.nf)
     c = np.exp(en.log_concentrations(p, v[None, :])[0]) * p.scales.concentration
-    assert c == pytest.approx(donnan_state((1, -1), (1.0, 1.0), 2.0 / Q).c_gel, rel=1e-9)
+    assert c == pytest.approx(ref.salt_donnan("NaCl", 1.0, 2.0 / Q)[0], rel=1e-9)
 
 
-def _energy(I1, J, mat, l0):
-    """Flory-Rehner + Flory-Huggins energy per reference volume (invariants of F from the
-    reference, prestretch l0), written here from PHYSICS.md, independently of gel_energy."""
-    G, phip, chi = mat.shear_modulus, mat.polymer_fraction, mat.chi
-    rt_v = 8.314462618 * mat.temperature / mat.solvent_molar_volume
-    I1t, Jt = l0**2 * I1, l0**3 * J
-    return (
-        0.5 * G * (I1t - 3 - 2 * np.log(Jt))
-        + rt_v * ((Jt - phip) * np.log(1 - phip / Jt) + chi * phip * (1 - phip / Jt))
-    ) / l0**3
+def material(s) -> dict:
+    """The scene's gel as closed_forms' material keywords (read from the scene's input)."""
+    g = s.gel
+    return {
+        "G": g.shear_modulus,
+        "chi": g.chi,
+        "phi_p": g.polymer_fraction,
+        "v1": g.solvent_molar_volume,
+        "T": s.physics.temperature,
+        "network": g.network,
+    }
 
 
-def energy_1d(lam, mat, l0):
-    """The energy of a uniaxial stretch lam (the other directions held)."""
-    return _energy(lam**2 + 2, lam, mat, l0)
+def reference_stretch(s) -> float:
+    """lambda_0 of the scene's gel in its initial bath (NaCl, c_A0 = 2 mM): closed_forms."""
+    return ref.prestretch(ref.donnan_1to1(s.bath.salt_initial, 2.0)["pressure"], **material(s))
+
+
+def energy_1d(lam, s, l0):
+    """closed_forms' energy of a uniaxial stretch lam (the other directions held)."""
+    return ref.gel_energy(lam**2 + 2, lam, **material(s), l0=l0)
+
+
+def modulus_with_ions(s, c_s: float = 1.0) -> float:
+    """Constrained modulus of the paper's gel during its swelling (the ions in Donnan
+    equilibrium with the final bath c_s): the network's M plus the Donnan modulus."""
+    return ref.constrained_modulus(reference_stretch(s), **material(s)) + ref.donnan_modulus(c_s, 2.0)
 
 
 TERZAGHI_H, TERZAGHI_K = 0.0025, 1e-14  # m, m^4/(N s)
@@ -107,8 +115,8 @@ TERZAGHI_H, TERZAGHI_K = 0.0025, 1e-14  # m, m^4/(N s)
 def terzaghi_layer(cells: int, **over):
     """Terzaghi's 1D layer of ``cells`` cells, the osmotic pressure stepped by 0.1 % at t = 0:
     the scene, the initial and the stepped pressure, W'(lam) (complex step: exact to
-    rounding) and M = W''(1) (central difference of it)."""
-    pi0 = donnan_state((1, -1), (2.0, 2.0), 2.0).osmotic_pressure
+    rounding) and M = W''(1) (closed form), all from closed_forms."""
+    pi0 = ref.donnan_1to1(2.0, 2.0)["pressure"]
     pe = pi0 * 1.001
     s = scene(
         1,
@@ -118,13 +126,12 @@ def terzaghi_layer(cells: int, **over):
         mechanics={"couple_ions": False, "eigen_pressure": pe},
         **over,
     )
-    mat = Material.from_scene(s)
-    l0 = prestretch(mat, 2.0, NACL)
+    l0 = reference_stretch(s)
 
     def dW(lam):
-        return energy_1d(lam + 1e-30j, mat, l0).imag / 1e-30
+        return energy_1d(lam + 1e-30j, s, l0).imag / 1e-30
 
-    return s, pi0, pe, dW, (dW(1 + 1e-4) - dW(1 - 1e-4)) / 2e-4
+    return s, pi0, pe, dW, ref.constrained_modulus(l0, **material(s))
 
 
 def test_consolidation_follows_terzaghi():
@@ -149,10 +156,25 @@ def test_consolidation_follows_terzaghi():
         for st in en.march(p, 3 * tau, 1e-5 * tau, tau, 1e-3, 2000)
     ]
     t, d = np.array(rows).T
-    for T in (0.1, 0.5, 1.0, 2.0):
-        U = terzaghi_degree(T)
-        got = np.interp(T * tau, t, d) / settlement
-        assert got == pytest.approx(U, rel=4e-3)  # issue target 1%; measured <= 3.8e-4
+    errs = [np.interp(T * tau, t, d) / settlement / terzaghi_degree(T) - 1 for T in (0.1, 0.5, 1.0, 2.0)]
+    print("Terzaghi, relative errors at T = 0.1, 0.5, 1, 2:", errs)
+    assert np.abs(errs).max() < 1.2e-3, errs  # measured 3.8e-4 (0.5.2; x3 for 0.9.0, unmeasured)
+
+
+def linear_progress_bounds(s, k: float, t: float, a: float = 0.0025) -> tuple[float, float]:
+    """Bounds of linear theory on the swelling's progress (Q(t) - 1)/(Q - 1) of the free square
+    gel of half-width a at time t, with c_v = k M_eff (the network's M plus the Donnan
+    modulus): at most pure diffusion into the square, 1 - S^2 with S the slab's remaining
+    fraction (a free body's shear coupling only slows it: Tanaka-Fillmore's alpha < pi), at
+    least Terzaghi's laterally held layer of the same half-width (one drained face)."""
+    T = k * modulus_with_ions(s) * t / a**2
+    return ref.terzaghi_degree(T), 1 - ref.slab_remaining(1.0, 1.0, T) ** 2
+
+
+def half_time_bounds(s, k: float, a: float = 0.0025) -> tuple[float, float]:
+    """The times at which the bounds above reach half the swelling (fast, slow)."""
+    tau = a**2 / (k * modulus_with_ions(s))
+    return ref.terzaghi_time(1 - math.sqrt(0.5)) * tau, ref.terzaghi_time(0.5) * tau
 
 
 def test_paper_gel_swells_monotonically_at_a_realistic_permeability(tmp_path):
@@ -179,14 +201,17 @@ xdmf = false
     summ = json.loads((tmp_path / "o" / "summary.json").read_text())
     rows = np.loadtxt(tmp_path / "o" / "history.csv", delimiter=",", skiprows=1)
     q, t = rows[:, -1], rows[:, 0]
-    Q = summ["statistical"]["swelling_ratio"]
+    Q, _ = ref.swelling("NaCl", 2.0, 1.0, 2.0, dim=2)  # closed_forms, not the run's "statistical"
     assert summ["swelling_ratio"] == pytest.approx(Q, rel=1e-8)
     swell = Q - 1
     assert np.diff(q).min() > -1e-5 * swell  # measured -3e-7 (4e-6 of the swelling)
     assert summ["swelling_monotone"] is True
     assert q.max() - Q < 1e-5 * swell
     assert q[1] < 1 + 0.02 * swell  # no instant swelling (the first 1 ms)
-    assert np.interp(1 + swell / 2, q, t) > 1e3  # half the swelling after > 1e3 s (measured 5e3)
+    fast, slow = half_time_bounds(scene(2), 1e-14)
+    half = np.interp(1 + swell / 2, q, t)
+    print(f"half swelling at {half:.4g} s, linear theory's bounds {fast:.4g} .. {slow:.4g} s")
+    assert fast < half < slow  # measured 4.61e3 s in (1.99e3, 5.81e3)
 
 
 def test_large_permeability_reproduces_the_quasi_static_history():
@@ -279,7 +304,12 @@ png = false
     for k in ("Na", "Cl"):
         assert a["gel_center"][k] == pytest.approx(b["gel_center"][k], rel=1e-8)
     assert a["steps"] == b["steps"]
-    assert 1.01 < a["swelling_ratio"] < a["statistical"]["swelling_ratio"]  # under way
+    # under way, within linear theory's bounds (closed_forms' Q, not the run's "statistical")
+    Q, _ = ref.swelling("NaCl", 2.0, 1.0, 2.0, dim=2)
+    low, high = linear_progress_bounds(scene(2), 1e-13, 2000.0)
+    progress = (a["swelling_ratio"] - 1) / (Q - 1)
+    print(f"progress {progress:.4g}, linear theory's bounds {low:.4g} .. {high:.4g}")
+    assert low < progress < high  # measured 0.889 in (0.848, 0.977)
     xdmf = (tmp_path / "ser" / "fields.xdmf").read_text()
     assert "displacement [m]" in xdmf and "pressure [Pa]" in xdmf
     assert math.isclose(a["permeability"], 1e-13)
@@ -316,11 +346,10 @@ def test_sphere_relaxes_at_the_tanaka_fillmore_rate(tmp_path):
     M = W''(uniaxial), G = d^2 W/d gamma^2 (simple shear; the pore-pressure term drops out)."""
     from gelfem.fem import electroneutral as en
     from gelfem.fem import porous_media as pm
-    from gelfem.theory.swelling import free_stress
 
     a, k = 0.0025, 1e-14
     eighth_ball(tmp_path / "ball.msh", a, a / 6)
-    pi0 = donnan_state((1, -1), (2.0, 2.0), 2.0).osmotic_pressure
+    pi0 = ref.donnan_1to1(2.0, 2.0)["pressure"]
     pe = 1.001 * pi0
     s = scn.parse(
         {
@@ -338,16 +367,14 @@ def test_sphere_relaxes_at_the_tanaka_fillmore_rate(tmp_path):
             "time": {"scheme": "dG1"},
         }
     )
-    mat = Material.from_scene(s)
-    l0 = prestretch(mat, 2.0, NACL)
-    h = 1e-30
-    W = energy_1d  # uniaxial: I1 = lam^2 + 2, J = lam
-    M = (W(1 + 1e-4 + 1j * h, mat, l0).imag - W(1 - 1e-4 + 1j * h, mat, l0).imag) / h / 2e-4
-    shear = lambda g: _energy(3 + g**2, 1.0 + 0j, mat, l0)  # noqa: E731
-    G = (shear(1e-4 + 1j * h).imag - shear(-1e-4 + 1j * h).imag) / h / 2e-4
-    alpha = brentq(lambda x: x**2 / (4 - 4 * x / math.tan(x)) - G / M, 1e-6, math.pi - 1e-9)
+    l0 = reference_stretch(s)
+    M, G = ref.moduli(l0, **material(s))
+    alpha = ref.tanaka_fillmore_alpha(G / M)
     rate = alpha**2 * k * M / a**2
-    lam = brentq(lambda x: free_stress(x, 3, mat, l0) - pe, 0.99, 1.01, xtol=1e-16)
+    m = material(s)
+    kn = ref.NETWORK_K[m.pop("network")]
+    mat = [m[k] for k in ("G", "chi", "phi_p", "v1", "T")]
+    lam = brentq(lambda x: ref.stress(l0 * x, l0**3 * x**3, *mat, kn) - pe, 0.99, 1.01, xtol=1e-16)
     p = build(s)
     pm.switch_load(p)
     ratio = volume_ratio(p)
@@ -357,6 +384,7 @@ def test_sphere_relaxes_at_the_tanaka_fillmore_rate(tmp_path):
     assert abs(remaining[-1]) < 0.01  # it reaches the statistical ratio
     m = (remaining < 0.2) & (remaining > 0.005)
     fitted = -np.polyfit(t[m], np.log(remaining[m]), 1)[0]
+    print(f"Tanaka-Fillmore: fitted rate / theory - 1 = {fitted / rate - 1:.3g}")
     assert fitted == pytest.approx(rate, rel=0.04)  # measured 1.9 % (h = a/6)
     assert G / M > 0.3  # far from the G = 0 rate
 
@@ -403,16 +431,6 @@ def test_pressure_stabilisation_keeps_the_statistical_steady_state():
     assert ratio() == pytest.approx(Q, rel=1e-12)
 
 
-def constrained_modulus_closed_form(mat, l0):
-    """W''(1) of ``energy_1d`` by hand: the network G (l0^2 + 1) / l0^3 plus the mixing
-    RT/v l0^3 f''(l0^3), f(x) = (x - phi) ln(1 - phi/x) + chi phi (1 - phi/x)."""
-    G, phip, chi = mat.shear_modulus, mat.polymer_fraction, mat.chi
-    rt_v = 8.314462618 * mat.temperature / mat.solvent_molar_volume
-    x = l0**3
-    f2 = phip**2 / (x**2 * (x - phip)) - 2 * chi * phip**2 / x**3
-    return G * (l0**2 + 1) / l0**3 + rt_v * x * f2
-
-
 @pytest.mark.parametrize("dim,h_max", [(1, 1e-4), (2, math.sqrt(2) * 5e-4)])
 def test_constrained_modulus_and_stabilisation_time_are_the_closed_forms(dim, h_max):
     """M (the fixed stress's and the stabilisation's modulus) against its closed form, and
@@ -423,8 +441,7 @@ def test_constrained_modulus_and_stabilisation_time_are_the_closed_forms(dim, h_
 
     c, k = 0.25, 1e-14
     s = scene(dim, gel={"permeability": k}, numerics={"pressure_stabilisation": c})
-    mat = Material.from_scene(s)
-    M = constrained_modulus_closed_form(mat, prestretch(mat, 2.0, NACL))
+    M = ref.constrained_modulus(reference_stretch(s), **material(s))
     assert 1e4 < M < 1e5  # the paper's gel: 17.7 kPa
     p = build(s)
     assert pm.constrained_modulus(p) * p.mech.p_ref == pytest.approx(M, rel=1e-8)

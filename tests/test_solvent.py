@@ -15,9 +15,7 @@ import closed_forms as ref
 from closed_forms import terzaghi_degree
 from conftest import run_cli, run_mpi, scene_toml
 from gelfem import scene as scn
-from gelfem.theory import donnan_state
-from gelfem.theory.swelling import BathIons, Material, prestretch
-from test_porous_media import energy_1d
+from test_porous_media import energy_1d, material, modulus_with_ions, reference_stretch
 
 GEO = {"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "half", "growth": 1.3, "bulk_size": 2.5e-4}
 
@@ -79,9 +77,20 @@ def test_paper_gel_swells_monotonically_at_the_solvents_pace(paper_1d):
     assert s["swelling_monotone"] is True
     assert np.diff(q).min() > -1e-5 * swell  # measured -6.7e-7
     assert q.max() - Q < 1e-5 * swell  # measured -6.3e-6 (from below)
-    assert q[t <= 1.0].max() < 1 + 0.05 * swell  # measured 1.9e-2: consolidation layer sqrt(c_v t)
+    # the first second: the consolidation layer sqrt(c_v t), Terzaghi's early U = 2 sqrt(T/pi)
+    # = 6.6e-3 of the swelling; measured 1.9e-2 = 2.9x that: an artefact of the Darcy bath
+    # condition (the stagnant bath's solvent potential, issue 33), so bounded at 4x
+    H, k = 0.0025, 1e-14
+    tau = H**2 / (k * modulus_with_ions(scn.parse(scene_dict())))
+    early = terzaghi_degree(1.0 / tau)
+    print(f"first second: {(q[t <= 1.0].max() - 1) / swell:.3g} of the swelling, Terzaghi {early:.3g}")
+    assert q[t <= 1.0].max() - 1 < 4 * early * swell
+    # half the swelling at linear theory's Terzaghi time 0.197 H^2 / (k M_eff), M_eff the
+    # network's constrained modulus plus the Donnan one (5.81e3 s); measured 5.62e3 s (-3.2 %:
+    # the swelling is not small, 4 %)
     half = np.interp(1 + swell / 2, q, t)
-    assert 1e3 < half < 1e5  # the poroelastic time H^2/(k M); measured 5.6e3 s
+    print(f"half swelling at {half:.4g} s, linear theory {ref.terzaghi_time(0.5) * tau:.4g} s")
+    assert half == pytest.approx(ref.terzaghi_time(0.5) * tau, rel=0.1)
 
 
 def _cem(d, level=None, bath_mixing=1.0, closed=False):
@@ -163,7 +172,7 @@ def test_consolidation_follows_terzaghi():
     from gelfem.fem.probes import NodeProbe
 
     H, k = 0.0025, 1e-14
-    pi0 = donnan_state((1, -1), (2.0, 2.0), 2.0).osmotic_pressure
+    pi0 = ref.donnan_1to1(2.0, 2.0)["pressure"]
     pe = pi0 * 1.001
     d = scene_dict(
         geometry={"bulk_size": H / 100},
@@ -171,15 +180,14 @@ def test_consolidation_follows_terzaghi():
         mechanics={"couple_ions": False, "eigen_pressure": pi0},
     )
     p = _cem(d)  # the reference holds pi0
-    mat = Material.from_scene(p.scene)
-    l0 = prestretch(mat, 2.0, BathIons((1, -1), (2.0, 2.0), (2.0, 2.0)))
+    l0 = reference_stretch(p.scene)  # closed_forms, as the energy and M
     h = 1e-30
 
     def dW(lam):  # complex step: exact to rounding
-        return energy_1d(lam + 1j * h, mat, l0).imag / h
+        return energy_1d(lam + 1j * h, p.scene, l0).imag / h
 
     assert dW(1.0) == pytest.approx(pi0, rel=1e-9)
-    M = (dW(1 + 1e-4) - dW(1 - 1e-4)) / 2e-4
+    M = ref.constrained_modulus(l0, **material(p.scene))
     tau = H**2 / (k * M)
     settlement = (brentq(lambda x: dW(x) - pe, 0.99, 1.01, xtol=1e-16) - 1) * H
     p.mech.eigen_pressure.value = pe / p.mech.p_ref  # the load at t = 0
@@ -190,10 +198,9 @@ def test_consolidation_follows_terzaghi():
         for st in ce.march(p, 3 * tau, 1e-5 * tau, tau, 1e-3, 2000)
     ]
     t, u = np.array(rows).T
-    for T in (0.1, 0.5, 1.0, 2.0):
-        U = terzaghi_degree(T)
-        got = np.interp(T * tau, t, u) / settlement
-        assert got == pytest.approx(U, rel=4e-3), T  # issue target 1 %; measured <= 3.8e-4
+    errs = [np.interp(T * tau, t, u) / settlement / terzaghi_degree(T) - 1 for T in (0.1, 0.5, 1.0, 2.0)]
+    print("Terzaghi, relative errors at T = 0.1, 0.5, 1, 2:", errs)
+    assert np.abs(errs).max() < 1.2e-3, errs  # measured 3.8e-4 (0.5.2; x3 for 0.9.0, unmeasured)
 
 
 def test_porous_media_level_gives_the_same_swelling_history():

@@ -151,12 +151,23 @@ def test_explicit_stoichiometry_and_its_checks():
         )
 
 
-def test_vectorised_donnan_is_the_scalar_one():
+def test_vectorised_donnan_is_the_closed_form():
+    """donnan_y_array (the DE boundary values) against the closed forms over seven decades of
+    fixed charge: -asinh(c_A / 2 c_s) for 1:1, the positive root of the electroneutrality
+    polynomial for 2:1 and 1:2 (closed_forms; from c_A = 0.7 on: at 1e-3 the log of a root
+    near 1 loses digits), and the bracketed root written in closed_forms for all of them."""
     fixed = np.array([0.0, 1e-3, 0.7, 2.0, 50.0, 1e4])
-    for z, cb in (((1, -1), (1.0, 1.0)), ((2, -1), (1.0, 2.0)), ((1, -2), (2.0, 1.0))):
+    salts = (("NaCl", (1, -1), (1.0, 1.0)), ("CaCl2", (2, -1), (1.0, 2.0)), ("Na2SO4", (1, -2), (2.0, 1.0)))
+    for salt, z, cb in salts:
         y = donnan_y_array(z, cb, fixed)
-        ys = [donnan_state(z, cb, f).y for f in fixed]
-        assert y == pytest.approx(ys, rel=1e-14, abs=1e-15)
+        if salt == "NaCl":
+            assert y == pytest.approx(-np.arcsinh(fixed / 2.0), rel=5e-14, abs=1e-15)  # reached 6.7e-15
+        else:
+            poly = [-math.log(ref.salt_donnan(salt, 1.0, f)[0][0] / cb[0]) / z[0] for f in fixed[2:]]
+            assert y[2:] == pytest.approx(poly, rel=1e-13)  # reached 1.3e-14 (np.roots)
+        root = [ref.donnan_y(z, cb, f) for f in fixed]
+        assert y == pytest.approx(root, rel=1e-14, abs=1e-15)  # reached 8.9e-16
+        assert abs(y[0]) < 1e-15 and np.all(np.diff(y) < 0)  # more fixed anions, lower potential
 
 
 @pytest.mark.parametrize("salt", ["NaCl", "CaCl2", "Na2SO4"])
@@ -219,7 +230,7 @@ def test_no_equilibrium_is_a_scene_error_naming_the_keys():
 def test_swelling_moderate_and_monotone_in_salt():
     m = _mat()
     Q = swelling_ratio(m, 2.0, NACL, 3)
-    assert 1.02 < Q < 1.4  # a few to a few tens of percent
+    assert Q == pytest.approx(ref.swelling("NaCl", 2.0, 1.0, 2.0, 3)[0], rel=2e-13)  # reached 1.9e-14
     salts = np.logspace(-3, 3, 25)
     Qs = [swelling_ratio(m, 2.0, BathIons((1, -1), (2.0, 2.0), (s, s)), 3) for s in salts]
     assert np.all(np.diff(Qs) < 0)  # swelling falls as salt rises (Ricka & Tanaka)
