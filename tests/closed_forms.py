@@ -267,6 +267,17 @@ def slab_remaining(D: float, a: float, t: float, terms: int = 400) -> float:
     return 1.0 - terzaghi_degree(D * t / a**2, terms)
 
 
+def slab_profile(xi, T: float, terms: int = 400):
+    """Remaining fraction theta(x, t) in a slab -a < x < a (value held on both faces from
+    t = 0, 1 inside before), xi = x / a, T = D t / a^2 (Crank eq. 4.17):
+    sum 4 (-1)^k / ((2k+1) pi) cos((2k+1) pi xi / 2) exp(-(2k+1)^2 pi^2 T / 4)."""
+    k = np.arange(terms)[:, None]
+    lam = (2 * k + 1) * np.pi / 2
+    xi = np.atleast_1d(np.asarray(xi, float))[None, :]
+    theta = np.sum(4 * (-1.0) ** k / ((2 * k + 1) * np.pi) * np.cos(lam * xi) * np.exp(-(lam**2) * T), axis=0)
+    return theta if theta.size > 1 else float(theta[0])
+
+
 def sphere_remaining(t_over_tau: float, terms: int = 2000) -> float:
     """Tanaka-Fillmore (1979), G = 0: remaining fraction of a sphere's volume change
     (6/pi^2) sum n^-2 exp(-n^2 t/tau), tau = a^2/(pi^2 D); Crank's sphere series (The

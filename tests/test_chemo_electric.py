@@ -2,14 +2,19 @@
 the electroneutral diffusion series, serial = parallel."""
 
 import json
-import math
 
 import numpy as np
 import pytest
 
+import closed_forms as ref
 from conftest import ROOT, run_cli, run_mpi
 from gelfem import scene as scn
-from gelfem.theory import donnan_state, interface_potential
+
+
+def donnan(c_s, c_A=2.0):
+    """(c_gel, y) of the 1:1 Donnan state (closed_forms' closed form, not gelfem's solver)."""
+    d = ref.donnan_1to1(c_s, c_A)
+    return [d["c_plus"], d["c_minus"]], d["y"]
 
 
 def scene_1d(**over):
@@ -64,9 +69,9 @@ def test_equilibrium_is_donnan(D):
     s = scene_1d(species=[{"name": "Na", "z": 1, "D": D[0]}, {"name": "Cl", "z": -1, "D": D[1]}])
     p = equilibrium(s, 2.0)
     c, y = node_values(p, [0.0])
-    st = donnan_state((1, -1), (2.0, 2.0), 2.0)
-    assert c == pytest.approx(st.c_gel, rel=1e-6)
-    assert y == pytest.approx(st.y, rel=1e-6)
+    c_gel, y_D = donnan(2.0)
+    assert c == pytest.approx(c_gel, rel=1e-6)
+    assert y == pytest.approx(y_D, rel=1e-6)
 
 
 @pytest.mark.parametrize("dim", [1, 2])
@@ -88,8 +93,9 @@ def test_interface_potential_matches_poisson_boltzmann(dim):
     face = np.zeros(dim)
     face[0] = 0.0025
     _, y0 = node_values(p, face)
-    _, y0_exact = interface_potential((1, -1), (1.0, 1.0), 2.0)
-    assert y0 == pytest.approx(y0_exact, rel=1.5e-3)  # measured 1.6e-4 (1D and 2D)
+    _, y0_exact = ref.interface_potential((1, -1), (1.0, 1.0), 2.0)
+    print(f"interface potential, relative error {y0 / y0_exact - 1:.3g}")
+    assert y0 == pytest.approx(y0_exact, rel=5e-4)  # measured 1.6e-4 (1D and 2D)
     # and the resolution is what the mesh reports
     assert p.smesh.h_min_over_debye == pytest.approx(0.25, rel=0.02)
 
@@ -99,7 +105,6 @@ def test_multivalent_salt_in_formula_units_is_donnan(salt):
     """[bath] salt counts formula units: 1 mM CaCl2 is 1 mM Ca2+ + 2 mM Cl- on the outer
     boundary, and the gel plateau is the positive root of the salt's electroneutrality
     polynomial (closed_forms, independent of gelfem's Donnan solver)."""
-    import closed_forms as ref
 
     s = scene_1d(species=ref.species(salt))
     p = equilibrium(s, 1.0)
@@ -121,9 +126,9 @@ def test_steady_state_after_dilution_unequal_diffusivities():
     for st in ce.march(p, 2e6, 1e-2, 2e5, 5e-3, 300):
         pass
     c, y = node_values(p, [0.0])
-    ref = donnan_state((1, -1), (1.0, 1.0), 2.0)
-    assert c == pytest.approx(ref.c_gel, rel=1e-6)
-    assert y == pytest.approx(ref.y, rel=1e-6)
+    c_gel, y_D = donnan(1.0)
+    assert c == pytest.approx(c_gel, rel=1e-6)
+    assert y == pytest.approx(y_D, rel=1e-6)
     assert st.t == pytest.approx(2e6)
 
 
@@ -152,12 +157,6 @@ def test_closed_domain_conserves_ions_and_charge():
     assert abs(gel_after[1] - gel_before[1]) > 0.05  # the test is not trivial: ions moved
 
 
-def _slab_series(D, a, t, terms=200):
-    n = np.arange(terms)
-    k = (2 * n + 1) * math.pi / (2 * a)
-    return float(np.sum(8 / ((2 * n + 1) ** 2 * math.pi**2) * np.exp(-(k**2) * D * t)))
-
-
 def test_electroneutral_transient_matches_series():
     """Equal D, well-mixed bath: gel-mean Cl- follows plain diffusion into a slab with the
     Donnan value on its face (the fixed charge makes grad(psi) vanish in the gel)."""
@@ -174,8 +173,8 @@ def test_electroneutral_transient_matches_series():
     sol = ce.equilibrium_solver(p)
     assert sol.solve().converged
     sol.destroy()
-    c0 = donnan_state((1, -1), (2.0, 2.0), 2.0).c_gel[1]
-    c1 = donnan_state((1, -1), (1.0, 1.0), 2.0).c_gel[1]
+    c0 = donnan(2.0)[0][1]
+    c1 = donnan(1.0)[0][1]
     ce.set_bath(p, 1.0)
     ce.replace_bath(p, 2.0, 1.0)
     worst = 0.0
@@ -183,9 +182,12 @@ def test_electroneutral_transient_matches_series():
         if st.t < 5.0:
             continue
         mean = probes.gel_average(p, forms)[1]
-        exact = c1 + (c0 - c1) * _slab_series(1e-7, 0.0025, st.t)
+        exact = c1 + (c0 - c1) * ref.slab_remaining(1e-7, 0.0025, st.t)
         worst = max(worst, abs(mean - exact) / (c0 - c1))
-    assert worst < 0.01
+    print(f"gel-mean Cl against the slab series: worst {worst:.3g} of the change")
+    # measured 7.5e-4 (the issue's 2.5e-5 is the electroneutral level's, test_electroneutral:
+    # here the bath is mixed by D x 1e3 and the gel mesh is coarse; 9.2e-4 with D x 1e4)
+    assert worst < 2.5e-3
 
 
 def test_serial_and_two_ranks_agree(tmp_path):
@@ -220,9 +222,11 @@ def test_three_dimensional_equilibrium_donnan_and_interface():
     )
     p = equilibrium(s, 2.0)
     c, _ = node_values(p, [0.0, 0.0, 0.0])
-    assert c == pytest.approx(donnan_state((1, -1), (2.0, 2.0), 2.0).c_gel, rel=1e-6)
+    assert c == pytest.approx(donnan(2.0)[0], rel=1e-6)
     _, y0 = node_values(p, [0.0025, 0.0, 0.0])
-    assert y0 == pytest.approx(interface_potential((1, -1), (2.0, 2.0), 2.0)[1], rel=1.3e-3)  # 1.3e-4
+    y0_exact = ref.interface_potential((1, -1), (2.0, 2.0), 2.0)[1]
+    print(f"3D interface potential, relative error {y0 / y0_exact - 1:.3g}")
+    assert y0 == pytest.approx(y0_exact, rel=4e-4)  # measured 1.3e-4
     assert p.smesh.h_min_over_debye == pytest.approx(0.25, rel=0.05)
 
 
@@ -230,4 +234,4 @@ def test_iterative_solver_option_reaches_donnan():
     s = scene_1d(numerics={"solver": "iterative"})
     p = equilibrium(s, 2.0)
     c, _ = node_values(p, [0.0])
-    assert c == pytest.approx(donnan_state((1, -1), (2.0, 2.0), 2.0).c_gel, rel=1e-6)
+    assert c == pytest.approx(donnan(2.0)[0], rel=1e-6)

@@ -5,14 +5,13 @@ with unequal D, a 2:1 salt, and 2D), the chemo-electric outputs, serial = 2 rank
 import csv
 import dataclasses
 import json
-import math
 
 import numpy as np
 import pytest
 
+import closed_forms as ref
 from conftest import run_cli, run_mpi
 from gelfem import scene as scn
-from gelfem.theory import donnan_state
 
 UNEQUAL = [{"name": "Na", "z": 1, "D": 6.65e-8}, {"name": "Cl", "z": -1, "D": 1.015e-7}]
 TWO_ONE = [{"name": "Ca", "z": 2, "D": 7.9e-8}, {"name": "Cl", "z": -1, "D": 1.015e-7}]
@@ -135,28 +134,21 @@ def test_histories_match_the_chemo_electric_level(dim, species, end, tol, limit)
     assert a[-1, 2] < 0.5 * a[0, 2]
 
 
-def _slab_series(D, a, t, terms=200):
-    n = np.arange(terms)
-    k = (2 * n + 1) * math.pi / (2 * a)
-    return float(np.sum(8 / ((2 * n + 1) ** 2 * math.pi**2) * np.exp(-(k**2) * D * t)))
-
-
 def test_gel_mean_follows_the_slab_diffusion_series():
     """Equal D: with the fixed charge uniform, electroneutrality makes grad psi ~ grad c
     coupled so that Cl- obeys plain diffusion with the Donnan value on the face."""
     s = scene("electroneutral", geometry={"bulk_size": 2.5e-5})
     a = electroneutral_history(s, 400.0, 1e-3, 10.0)
-    c0 = donnan_state((1, -1), (2.0, 2.0), 2.0).c_gel[1]
-    c1 = donnan_state((1, -1), (1.0, 1.0), 2.0).c_gel[1]
+    c0 = ref.donnan_1to1(2.0, 2.0)["c_minus"]
+    c1 = ref.donnan_1to1(1.0, 2.0)["c_minus"]
     m = a[:, 0] > 5.0
-    exact = np.array([c1 + (c0 - c1) * _slab_series(1e-7, 0.0025, t) for t in a[m, 0]])
+    exact = np.array([c1 + (c0 - c1) * ref.slab_remaining(1e-7, 0.0025, t) for t in a[m, 0]])
     assert np.max(np.abs(a[m, 2] - exact)) / (c0 - c1) < 2.5e-4  # measured 2.5e-5
 
 
 def test_steady_state_is_donnan_for_a_two_one_salt_everywhere():
     from gelfem.fem import electroneutral as en
     from gelfem.fem.gel_mesh import load_gel_mesh
-    from gelfem.theory.donnan import bath_concentrations
 
     s = scene("electroneutral", 2, TWO_ONE, geometry={"bulk_size": 5e-4})
     p = en.build(s, load_gel_mesh(s))
@@ -164,10 +156,9 @@ def test_steady_state_is_donnan_for_a_two_one_salt_everywhere():
     en.set_bath(p, 1.0)
     for st in en.march(p, 1e5, 1e-3, 2e4, 1e-2, 300):
         pass
-    cb = bath_concentrations(s.species, 1.0)
-    ref = donnan_state((2, -1), cb, 2.0)
+    c_gel, _ = ref.salt_donnan("CaCl2", 1.0, 2.0)  # the polynomial root, not gelfem's solver
     c = np.exp(en.log_concentrations(p, p.w1.x.array.reshape(-1, p.nf))) * p.scales.concentration
-    assert np.abs(c / np.array(ref.c_gel) - 1).max() < 1e-9
+    assert np.abs(c / np.array(c_gel) - 1).max() < 1e-9
     assert st.t == pytest.approx(1e5)
 
 
@@ -192,7 +183,13 @@ png = false
 """
 
 
-def test_outputs_match_the_chemo_electric_level(tmp_path):
+def test_outputs_have_the_chemo_electric_keys_and_the_physical_values(tmp_path):
+    """The electroneutral run's summary has every key of the chemo-electric one and the same
+    history columns; its values are the physics', from closed_forms: after 5 s (equal D) the
+    gel-mean and centre Cl- follow the slab's diffusion series with the Donnan value of the new
+    bath on the face, the centre is electroneutral, the surface is at the new bath's Donnan
+    potential and the interface estimate is Ohshima's; the chemo-electric run's centre is
+    still the initial Donnan state after 10 ms (diffusion reaches 30 um of 2.5 mm)."""
     f = _write(tmp_path, EN_1D.format(end=5.0), "en.toml")
     p = run_cli(["run", f, "--out", tmp_path / "en"])
     assert p.returncode == 0, p.stderr[-2000:]
@@ -211,12 +208,22 @@ def test_outputs_match_the_chemo_electric_level(tmp_path):
     assert a["model"] == "electroneutral" and a["interface_potential_estimated"] is True
     heads = [next(csv.reader(open(tmp_path / d / "history.csv"))) for d in ("en", "ce")]
     assert heads[0] == heads[1]
-    # the estimate: Donnan minus the first-integral correction, for the surface state
-    from gelfem.theory import interface_potential
-    from gelfem.units import thermal_voltage
-
-    y0 = interface_potential((1, -1), (1.0, 1.0), 2.0)[1] * thermal_voltage(293.0)
-    assert a["interface_potential"] == pytest.approx(y0, rel=1e-9)
+    rt_f = ref.R * 293.0 / ref.F
+    old, new = ref.donnan_1to1(2.0, 2.0), ref.donnan_1to1(1.0, 2.0)
+    change = old["c_minus"] - new["c_minus"]
+    T = 1e-7 * 5.0 / 0.0025**2
+    mean = new["c_minus"] + change * ref.slab_remaining(1.0, 1.0, T)
+    centre = new["c_minus"] + change * ref.slab_profile(0.0, T)
+    errs = (a["gel_mean"]["Cl"] - mean) / change, (a["gel_center"]["Cl"] - centre) / change
+    print("electroneutral at 5 s against the slab series (of the change):", errs)
+    assert np.abs(errs).max() < 1.2e-3  # measured 4.0e-4, 3.8e-4 (0.5.2; x3 for 0.9.0)
+    assert a["gel_center"]["Na"] - a["gel_center"]["Cl"] == pytest.approx(2.0, rel=1e-12)
+    assert a["surface_donnan_potential"] == pytest.approx(new["psi"], rel=1e-12)  # reached 2e-16
+    y0 = ref.interface_potential((1, -1), (1.0, 1.0), 2.0)[1]
+    assert a["interface_potential"] == pytest.approx(y0 * rt_f, rel=1e-12)  # reached 3e-16
+    assert [b["gel_center"]["Na"], b["gel_center"]["Cl"]] == pytest.approx(
+        [old["c_plus"], old["c_minus"]], rel=1e-12
+    )  # reached 4e-16
     assert (tmp_path / "en" / "fields.xdmf").is_file()
 
 

@@ -23,9 +23,11 @@ def g_time(t, m, steady):
     return 1.0 + 0.0 * t if steady else 1.0 + 0.5 * m.sin(2.0 * t)
 
 
-def exact(X, t, m, steady=False):
-    """(u_Na, u_Cl, phi) with u = ln c (nondimensional)."""
-    s = m.sin(math.pi * X / 2) * g_time(t, m, steady)
+def exact(X, t, m, steady=False, shape="sine"):
+    """(u_Na, u_Cl, phi) with u = ln c (nondimensional); ``shape`` "sine" (sin(pi X/2)) or
+    "parabola" (X (2 - X), in the P2 space: no spatial error), both 0 at X = 0 and 2."""
+    p = m.sin(math.pi * X / 2) if shape == "sine" else X * (2 - X)
+    s = p * g_time(t, m, steady)
     return A[0] * s, A[1] * s, B * s
 
 
@@ -62,7 +64,7 @@ def _unit_mesh(n):
     return SceneMesh(m, ct, ft, debye=1.0, h_min=1.0 / n, cells=n)
 
 
-def _sources_factory(prob, steady):
+def _sources_factory(prob, steady, shape="sine"):
     from gelfem.fem.dg_time import slab
 
     L = prob.scales.length
@@ -75,7 +77,7 @@ def _sources_factory(prob, steady):
     def factory(t_const, dt_const):
         def sources(i):
             T = ufl.variable(t_const + sl.nodes[i] * dt_const)
-            u1, u2, phi = exact(X, T, ufl, steady)
+            u1, u2, phi = exact(X, T, ufl, steady, shape)
             us = (u1, u2)
             cs = [ufl.exp(u) for u in us]
             gradn = lambda f: L * ufl.grad(f)  # noqa: E731
@@ -92,20 +94,20 @@ def _sources_factory(prob, steady):
     return factory
 
 
-def _set_exact(prob, t, steady):
+def _set_exact(prob, t, steady, shape="sine"):
     X = prob.W1.tabulate_dof_coordinates()[:, 0] / prob.scales.length
     arr = prob.w1.x.array.reshape(-1, 3)
-    for k, v in enumerate(exact(X, t, np, steady)):
+    for k, v in enumerate(exact(X, t, np, steady, shape)):
         arr[:, k] = v
     prob.w1.x.scatter_forward()
 
 
-def _solve(n, degree, scheme, steps, T, steady):
+def _solve(n, degree, scheme, steps, T, steady, shape="sine"):
     from gelfem.fem import chemo_electric as ce
 
     s = _scene(degree, scheme)
     prob = ce.build(s, _unit_mesh(n))
-    _set_exact(prob, 0.0, steady)
+    _set_exact(prob, 0.0, steady, shape)
     dt = T / steps * prob.scales.time
     for st in ce.march(
         prob,
@@ -114,7 +116,7 @@ def _solve(n, degree, scheme, steps, T, steady):
         dt,
         1.0,
         steps + 1,
-        sources_factory=_sources_factory(prob, steady),
+        sources_factory=_sources_factory(prob, steady, shape),
         fixed_dt=True,
         reuse=False,
     ):
@@ -149,7 +151,9 @@ def _end_values(prob):
     return prob.w1.x.array.reshape(-1, 3).copy()
 
 
-@pytest.mark.parametrize("scheme,expected", [("dG0", 1.0), ("dG1", 3.0)])
+# a self-convergence check (against a dG(2) run of the same code) on the sine solution, whose
+# spatial error is not zero; dG(0) is checked against the exact solution only (below)
+@pytest.mark.parametrize("scheme,expected", [("dG1", 3.0)])
 def test_temporal_rate_at_slab_ends(scheme, expected):
     n, T = 24, 1.0
     ref = _end_values(_solve(n, 2, "dG2", 128, T, steady=False))
@@ -161,3 +165,31 @@ def test_temporal_rate_at_slab_ends(scheme, expected):
     # and the converged solution is the exact one (spatial error only)
     prob = _solve(n, 2, "dG2", 32, T, steady=False)
     assert _l2_error(prob, T, steady=False) < 1e-4
+
+
+def _nodal_error(prob, T, shape):
+    """Largest slab-end nodal error against the exact solution (every field, every dof)."""
+    from mpi4py import MPI
+
+    X = prob.W1.tabulate_dof_coordinates()[:, 0] / prob.scales.length
+    ex = np.column_stack(exact(X, T, np, False, shape))
+    err = float(np.abs(_end_values(prob) - ex).max())
+    return prob.smesh.mesh.comm.allreduce(err, op=MPI.MAX)
+
+
+@pytest.mark.parametrize(
+    "scheme,steps,expected", [("dG0", (8, 16, 32, 64), 1.0), ("dG1", (32, 64, 128), 3.0)]
+)
+def test_temporal_rate_against_the_exact_solution(scheme, steps, expected):
+    """The exact solution X (2 - X) g(t) lies in the P2 space at every time, so the Galerkin
+    solution has no spatial error (up to quadrature: 3.6e-8 here, 5e-6 on 4 cells) and its
+    slab-end error against the exact solution is the time discretisation's alone: dG(0)
+    (backward Euler) first order, dG(1) third (Radau IIA: the Radau nodes and weights of
+    dg_time; its error ratios per halving, 7.28, 7.64, 7.82, approach 8 from below)."""
+    n, T = 32, 1.0
+    errs = [
+        _nodal_error(_solve(n, 2, scheme, k, T, steady=False, shape="parabola"), T, "parabola") for k in steps
+    ]
+    rate = -np.polyfit(np.log(steps), np.log(errs), 1)[0]
+    print(f"{scheme}: slab-end errors against the exact solution {errs}, fitted rate {rate:.3f}")
+    assert rate == pytest.approx(expected, abs=0.1), (errs, rate)  # measured 1.004, 2.950
