@@ -9,6 +9,7 @@ dolfinx here; PETSc is imported only inside :func:`check_petsc_options`.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -63,7 +64,15 @@ def _gb(b: float) -> str:
 
 
 def available_memory() -> float:
-    """MemAvailable of this machine (bytes); every rank of a run shares it."""
+    """MemAvailable of this machine (bytes); every rank of a run shares it. The environment
+    variable GELFEM_AVAILABLE_MEMORY (bytes, e.g. 8e9) stands in for it when it is a positive
+    number: the tests of this guard set the memory they assume instead of the machine's."""
+    given = os.environ.get("GELFEM_AVAILABLE_MEMORY", "")
+    try:
+        if float(given) > 0:
+            return float(given)
+    except ValueError:  # unset or not a number: the machine's
+        pass
     try:
         for line in Path("/proc/meminfo").read_text().splitlines():
             if line.startswith("MemAvailable:"):

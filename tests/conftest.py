@@ -106,18 +106,28 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(pytest.mark.skip(reason="slow: use --runslow"))
         if "benchmark" in item.keywords and not config.getoption("--benchmark"):
             item.add_marker(pytest.mark.skip(reason="benchmark: use --benchmark"))
-    # a "background" test (the suite in the other Debian release, ~25 min in a container)
-    # starts its process now and is checked last: the two suites share the cores instead of
-    # running one after the other (CI's wall time: the longer of the two, not their sum)
+    # a "background" test (the suite in the other Debian release, ~25 min in a container) is
+    # checked last; its process starts with the first test (``_start_background``), so that
+    # the two suites share the cores instead of running one after the other (CI's wall time:
+    # the longer of the two, not their sum). Nothing starts at collection (--collect-only,
+    # a collection error or an empty selection start nothing).
     later = [i for i in items if "background" in i.keywords and not i.get_closest_marker("skip")]
     for item in later:
         items.remove(item)
         items.append(item)
-        if not config.option.collectonly:
-            BACKGROUND[item.nodeid] = (item.module, item.module.start_in_background())
+    SELECTED_BACKGROUND[:] = later
 
 
+SELECTED_BACKGROUND: list = []  # the selected "background" tests, not yet started
 BACKGROUND: dict = {}  # node id -> (module, what its start_in_background() returned)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _start_background():
+    """Start the processes of the selected "background" tests when the first test sets up."""
+    for item in SELECTED_BACKGROUND:
+        BACKGROUND.setdefault(item.nodeid, (item.module, item.module.start_in_background()))
+    yield
 
 
 def pytest_sessionfinish(session, exitstatus):

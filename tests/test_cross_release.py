@@ -1,7 +1,7 @@
 """The whole suite inside a podman image of the other Debian release (dolfinx 0.5.2 <-> 0.9.0).
 Slow (a container build): runs with --runslow, which CI sets (docker/install.sh test). Its
-process starts when the test is collected (``conftest``: marker "background") and runs beside
-the host's suite; the test, collected last, waits for it."""
+process starts with the session's first test (``conftest``: marker "background"), not at
+collection, and runs beside the host's suite; the test, ordered last, waits for it."""
 
 import os
 import re
@@ -46,5 +46,5 @@ def test_suite_passes_in_the_other_debian_release(request):
     assert rc == 0, tail
     assert "dolfinx 0.9.0" in out or "dolfinx 0.5.2" in out
     summary = [ln for ln in out.splitlines() if " passed" in ln and " in " in ln]
-    # "2 xfailed" (strict, known defects) is fine; "1 failed" or "1 error" is not
+    # "1 failed" or "1 error" in pytest's last summary line is not fine
     assert summary and not re.search(r"\b\d+ (failed|errors?)\b", summary[-1]), tail

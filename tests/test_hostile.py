@@ -178,8 +178,32 @@ def _estimate_gb(out: str) -> float:
     return float(out.split("memory ~")[1].split(" GB")[0])
 
 
+@pytest.fixture
+def memory_64gb(monkeypatch):
+    """The memory guard's view of a 64 GB machine (GELFEM_AVAILABLE_MEMORY, read by
+    gelfem.guard.available_memory): these tests are about the estimate, not this machine's
+    free memory (a 14 GB estimate failed at 13.2 GB available, issue 37)."""
+    monkeypatch.setenv("GELFEM_AVAILABLE_MEMORY", "64e9")
+
+
+def test_guard_refuses_above_the_available_memory_it_is_given(tmp_path, monkeypatch):
+    """The 2D paper case (~0.76 GB with MUMPS): refused with exit 2 naming the size keys and
+    the 0.5 GB given, accepted with 1 GB, and check prints the memory it assumed."""
+    f = tmp_path / "s.toml"
+    f.write_text(BASE_2D)
+    monkeypatch.setenv("GELFEM_AVAILABLE_MEMORY", "0.5e9")
+    rc, _, err = cli("check", f)
+    line = one_error_line(err)
+    assert rc == 2 and "geometry.interface_size" in line, line
+    assert "more than the 0.5 GB of memory available" in line, line
+    monkeypatch.setenv("GELFEM_AVAILABLE_MEMORY", "1e9")
+    rc, out, err = cli("check", f)
+    assert rc == 0, err
+    assert "(available 1 GB)" in out and 0.63 <= _estimate_gb(out) <= 2 * 0.63
+
+
 @pytest.mark.mpi
-def test_check_counts_the_kronecker_solvers_3d_mechanical_run(tmp_path):
+def test_check_counts_the_kronecker_solvers_3d_mechanical_run(tmp_path, memory_64gb):
     """The 3D paper case with the gel's displacement (324k slab unknowns), refused with LU
     (~43 GB), ran two 1 ms slabs with numerics.solver = "kronecker" on 2 ranks at 5.6 + 8.4 =
     14.1 GB: the 2-rank estimate covers it, within 2x."""
@@ -195,7 +219,7 @@ def test_check_counts_the_kronecker_solvers_3d_mechanical_run(tmp_path):
 
 @pytest.mark.mpi
 @pytest.mark.parametrize("solver", ["lu", "iterative", "kronecker"])
-def test_check_counts_the_ranks_of_a_3d_run(tmp_path, solver):
+def test_check_counts_the_ranks_of_a_3d_run(tmp_path, solver, memory_64gb):
     """The 3D paper case (eighth cube, growth 3, 162k slab unknowns) measured 8.4 GB serial
     and 12.7 GB on 2 ranks together with LU (README), 6.1 GB on 2 ranks with the iterative
     solver, 3.6 GB with "kronecker" (its first 14 slabs, to 0.05 s; LU 7.9 GB there): the
@@ -213,7 +237,7 @@ def test_check_counts_the_ranks_of_a_3d_run(tmp_path, solver):
 
 
 @pytest.mark.parametrize("package,measured", [("mumps", 0.63), ("superlu_dist", 1.45)])
-def test_check_counts_the_lu_package(tmp_path, package, measured):
+def test_check_counts_the_lu_package(tmp_path, package, measured, memory_64gb):
     """The 2D paper case (82k slab unknowns) measured 0.63 GB serial with MUMPS and 1.45 GB
     with SuperLU_DIST (README, demos/benchmark_scaling.py --backends): the estimate covers
     each, within 2x."""
@@ -395,8 +419,8 @@ TOO_LARGE = {  # 1D: 2.5e9 cells; 2D: 6e8 gel cells (DE: 2e10 Gmsh cells with th
 
 
 @pytest.mark.parametrize("level", list(GEL_SCENES))
-def test_gel_only_levels_and_de_refuse_too_large(level, tmp_path):
-    """check, run and mesh refuse at once with exit 2 naming the size keys."""
+def test_gel_only_levels_and_de_refuse_too_large(level, tmp_path, memory_64gb):
+    """check, run and mesh refuse at once with exit 2 naming the size keys (even with 64 GB)."""
     text = GEL_SCENES[level]
     for old, new in TOO_LARGE[level]:
         text = replace(text, old, new)
