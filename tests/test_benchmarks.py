@@ -25,10 +25,29 @@ def _run(script, out, *extra, timeout=3000):
     return p.stdout
 
 
+def lattice_counts(dim: int, particles: int) -> int:
+    """Beams of the regular Hrennikoff lattice of n^dim cells with (n + 1)^dim particles:
+    2D every square's 4 sides once and both diagonals, 2n(n+1) + 2n^2; 3D every cube's 12
+    edges once and both diagonals of every face, 3n(n+1)^2 + 6n^2(n+1)."""
+    n = round(particles ** (1 / dim)) - 1
+    assert (n + 1) ** dim == particles
+    return 2 * n * (n + 1) + 2 * n**2 if dim == 2 else 3 * n * (n + 1) ** 2 + 6 * n**2 * (n + 1)
+
+
 def test_de_throughput_demo_writes_csv(tmp_path):
+    """The throughput rows are of the lattices they name: the beam count of a regular
+    Hrennikoff lattice (the DE neighbour list), every kernel on the same lattices, and the
+    rate is the beams over the measured time (no timing is asserted)."""
     out = _run("benchmark_de.py", tmp_path)
     rows = list(csv.DictReader(open(tmp_path / "de_throughput.csv")))
-    assert len(rows) >= 4 and all(float(r["beam_evals_per_s"]) > 0 for r in rows)
+    assert {r["dim"] for r in rows} == {"2", "3"} and len(rows) >= 4
+    for r in rows:
+        assert int(r["beams"]) == lattice_counts(int(r["dim"]), int(r["particles"])), r
+        rate = int(r["beams"]) / float(r["force_eval_s"])
+        assert float(r["beam_evals_per_s"]) == pytest.approx(rate, rel=1e-12)
+    kernels = {r["kernel"] for r in rows}
+    lattices = {(r["dim"], r["beams"]) for r in rows}
+    assert len(rows) == len(kernels) * len(lattices)
     assert "beam evaluations/s" in out
 
 
@@ -41,7 +60,9 @@ def test_de_side_by_side_with_lammps_writes_csv(tmp_path):
 
     out = _run("benchmark_de.py", tmp_path, "--lammps", "--repeat", "2")
     rows = list(csv.DictReader(open(tmp_path / "de_lammps.csv")))
-    assert {r["dim"] for r in rows} == {"2", "3"} and all(float(r["gelfem_steps_per_s"]) > 0 for r in rows)
+    assert {r["dim"] for r in rows} == {"2", "3"}
+    for r in rows:  # the truss of the regular lattice: one spring per beam
+        assert int(r["bonds"]) == lattice_counts(int(r["dim"]), int(r["particles"])), r
     if lammps.binary() is None:
         assert all(r["lammps_steps_per_s"] == "" for r in rows) and "LAMMPS is not installed" in out
     else:

@@ -70,6 +70,29 @@ def test_salt_diffuses_with_the_ambipolar_coefficient(z, D):
     assert charge < 1e-12
 
 
+def test_lattice_is_the_hrennikoff_framework(fiber):
+    """The beams are every cell edge once plus both diagonals of every quadrilateral (the
+    neighbour list): on the fibre's quad mesh of the quarter gel (a disc: Euler's V - E + F =
+    1) the edges number particles + cells - 1 and the diagonals 2 per cell; on a regular
+    n x m block 2nm + n + m edges of length 1 and 2nm diagonals of length sqrt 2; in 3D
+    (n^3 cubes) 3n(n+1)^2 edges and 6n^2(n+1) face diagonals."""
+    _, _, lat, _ = fiber
+    nc = len(lat.cells)
+    assert int((~lat.diagonal).sum()) == lat.n + nc - 1
+    assert int(lat.diagonal.sum()) == 2 * nc
+    assert len(np.unique(np.sort(lat.beams, axis=1), axis=0)) == len(lat.beams)  # each once
+    for n, m in ((3, 5), (8, 8)):
+        x, _, beams, diag = regular_block(n, m)
+        L = np.linalg.norm(x[beams[:, 1]] - x[beams[:, 0]], axis=1)
+        assert (~diag).sum() == 2 * n * m + n + m and np.allclose(L[~diag], 1.0)
+        assert diag.sum() == 2 * n * m and np.allclose(L[diag], np.sqrt(2))
+    n = 3
+    x, _, beams, diag = regular_block(n, n, n)
+    L = np.linalg.norm(x[beams[:, 1]] - x[beams[:, 0]], axis=1)
+    assert (~diag).sum() == 3 * n * (n + 1) ** 2 and np.allclose(L[~diag], 1.0)
+    assert diag.sum() == 6 * n**2 * (n + 1) and np.allclose(L[diag], np.sqrt(2))
+
+
 def test_conductance_conserves():
     x, cells, _, _ = regular_block(5, 4)
     G = conductance(x, cells, 2.0)
