@@ -216,6 +216,30 @@ def swelling(salt: str, s0: float, s1: float, cA0: float, dim: int, **material):
     return swelling_general([zi for _, zi in ions], stoich, s0, s1, cA0, dim, **material)
 
 
+def trapped_swelling(c_s0: float, c_s1: float, cA0: float, dim: int, **material) -> float:
+    """Q of the instant jump at t = 0+ (1:1 salt): the bath drops from c_s0 to c_s1 while the
+    gel's ions are still trapped (their amounts fixed, c = c_gel0 / Q, as the quasi-static
+    level's ions that move with the network); the network then holds
+    RT ((c+_0 + c-_0) / Q - 2 c_s1), the osmotic pressure of the trapped ions."""
+    net = material.get("network", "neo-hookean")
+    mat = [
+        material.get(k, d)
+        for k, d in (("G", 1e4), ("chi", 0.5), ("phi_p", 0.02), ("v1", 1.8e-5), ("T", 293.0))
+    ]
+    d0 = donnan_1to1(c_s0, cA0, mat[-1])
+    l0 = prestretch(d0["pressure"], *mat, network=net)
+    trapped = d0["c_plus"] + d0["c_minus"]
+
+    def balance(a):
+        lam = math.exp(a)
+        return stress(l0 * lam, l0**3 * lam**dim, *mat, NETWORK_K[net]) - R * mat[-1] * (
+            trapped / lam**dim - 2 * c_s1
+        )
+
+    lo, hi = _expand_bracket(lambda a: -balance(a), step=0.05, limit=8.0)
+    return math.exp(brentq(balance, lo, hi, xtol=1e-15, rtol=1e-15)) ** dim
+
+
 def moduli(l0: float, G=1e4, chi=0.5, phi_p=0.02, v1=1.8e-5, T=293.0, network="neo-hookean"):
     """(M, G_inc): constrained (uniaxial) and shear moduli of the prestressed reference,
     second derivatives of ``gel_energy`` (complex step of a central difference): M = W''(1) of
@@ -300,3 +324,69 @@ def ambipolar(z, D) -> float:
     z+ c+ = -z- c- give D+ D- (z+ - z-) / (z+ D+ - z- D-)."""
     (zp, zm), (Dp, Dm) = z, D
     return Dp * Dm * (zp - zm) / (zp * Dp - zm * Dm)
+
+
+# ------------------------------------------- gel + bath without the double layer (1:1)
+def interface_cl(c_bath: float, c_A: float) -> float:
+    """Gel-side Cl- in Donnan equilibrium with a 1:1 bath c_bath (no cancellation)."""
+    return 2 * c_bath**2 / (math.sqrt(c_A**2 + 4 * c_bath**2) + c_A)
+
+
+def planar_interface(c_gel0: float, c_bath1: float, c_A: float) -> tuple[float, float]:
+    """Early times of a gel (Cl- c_gel0) put into a bath c_bath1, equal D, planar: the
+    self-similar solution (erf profiles in x / sqrt(D t) on both sides) keeps the interface at
+    constant (gel Cl-, bath salt) = (f(c_b), c_b) with equal fluxes, c_gel0 - f(c_b) = c_b -
+    c_bath1 (the gel's Cl- flux is plain diffusion, the bath's salt diffuses at the ambipolar
+    D = D), f the Donnan relation. Returns (gel-side Cl-, bath-side salt)."""
+    c_b = brentq(lambda c: c_gel0 - interface_cl(c, c_A) - (c - c_bath1), 0.0, c_gel0 + c_bath1 + c_A)
+    return interface_cl(c_b, c_A), c_b
+
+
+def gel_bath_1d(
+    c_gel0: float,
+    c_bath0: float,
+    c_far: float,
+    c_A: float,
+    D: float,
+    a: float,
+    L: float,
+    t_end: float,
+    n: int = 100,
+):
+    """A small reference solver (finite volumes + scipy's BDF): the 1D half gel 0 < x < a
+    (symmetry at 0) in a bath a < x < L held at c_far on x = L, 1:1 salt of equal D, the
+    double layer a jump (thin-layer limit, PHYSICS.md): in the gel Cl- diffuses plainly (the
+    uniform fixed charge leaves no field), in the bath the salt diffuses at the ambipolar D,
+    and on the interface the gel's Cl- g is the Donnan value of the bath's salt c, with the
+    Cl- flux continuous. Cells of one size h on both sides, so the interface conditions
+    (c_g - g) = (c - c_b) (equal half-cell fluxes) and g (g + c_A) = c^2 give, with
+    A = c_g + c_b, c = A (A + c_A) / (2 A + c_A). Starts from gel Cl- c_gel0 and bath salt
+    c_bath0. Returns (x of the gel cells, their Cl-, the gel-mean Cl-) at t_end."""
+    from scipy.integrate import solve_ivp
+
+    h = a / n
+    nb = int(round((L - a) / h))
+    assert abs(nb * h - (L - a)) < 1e-9 * L, "choose n so that the bath is a whole number of cells"
+
+    def rhs(_, u):
+        cg, cb = u[:n], u[n:]
+        A = cg[-1] + cb[0]
+        c_bi = A * (A + c_A) / (2 * A + c_A)
+        q = D * (c_bi - cb[0]) / (h / 2)  # Cl- flux from the interface into the bath
+        f = np.zeros(n + nb + 1)  # fluxes at the cell faces, gel then bath
+        f[1:n] = -D * np.diff(cg) / h
+        f[n] = q
+        f[n + 1 : n + nb] = -D * np.diff(cb) / h
+        f[n + nb] = -D * (c_far - cb[-1]) / (h / 2)
+        return -np.diff(f) / h
+
+    from scipy.sparse import diags
+
+    u0 = np.concatenate([np.full(n, c_gel0), np.full(nb, c_bath0)])
+    m = n + nb
+    sparsity = diags([np.ones(m - 1), np.ones(m), np.ones(m - 1)], [-1, 0, 1]).tolil()
+    sparsity[n - 1, n] = sparsity[n, n - 1] = 1  # the interface couples the two sides
+    sol = solve_ivp(rhs, (0.0, t_end), u0, method="BDF", rtol=1e-9, atol=1e-12, jac_sparsity=sparsity)
+    assert sol.success, sol.message
+    cg = sol.y[:n, -1]
+    return (np.arange(n) + 0.5) * h, cg, float(cg.mean())

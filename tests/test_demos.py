@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import closed_forms as ref
 from conftest import ROOT, run_cli, run_mpi
 
 DEMOS = ROOT / "demos"
@@ -66,6 +67,61 @@ OWN_TESTS = {
     "swelling.toml",
     "swelling_darcy.toml",
     "cube_de.toml",
+    "fiber.toml",  # test_de.py::test_fiber_demo_swells_to_statistical_ratio
+}
+
+# the paper's gel (c_A0 = 2 mM, bath 2 -> 1 mM NaCl) by closed_forms, not by gelfem
+Q_PLANE = ref.swelling("NaCl", 2.0, 1.0, 2.0, 2)[0]
+Q_3D = ref.swelling("NaCl", 2.0, 1.0, 2.0, 3)[0]
+INITIAL, FINAL = ref.donnan_1to1(2.0, 2.0), ref.donnan_1to1(1.0, 2.0)
+
+
+def _ions(s, key="gel_center"):
+    return [s[key]["Na"], s[key]["Cl"]]
+
+
+def _donnan(c_s, c_A):
+    d = ref.donnan_1to1(c_s, c_A)
+    return [d["c_plus"], d["c_minus"]]
+
+
+def _swollen(s, Q, tol_q, tol_c):
+    """The statistical state: Q, and at the centre the Donnan ions of the diluted c_A0 / Q."""
+    assert s["swelling_ratio"] == pytest.approx(Q, rel=tol_q)
+    assert _ions(s) == pytest.approx(_donnan(1.0, 2.0 / Q), rel=tol_c)
+
+
+def _check_auto(s):  # ask equilibrium, plane: the statistical level (reached 2.9e-13, 2e-13)
+    assert s["model"] == "statistical"
+    _swollen(s, Q_PLANE, 3e-12, 2e-12)
+
+
+def _check_bench_1d(s):
+    """200 s of the paper's 1D case: against the thin-double-layer limit solved in the test
+    (closed_forms.gel_bath_1d: finite volumes, scipy BDF; its own mesh error 1e-7), the
+    double layer being 1e-6 of the gel (reached 3.7e-5 at the centre, 7.9e-5 for the mean)."""
+    x, cl, mean = ref.gel_bath_1d(INITIAL["c_minus"], 1.0, 1.0, 2.0, 1e-7, 0.0025, 0.0075, 200.0, n=50)
+    centre = cl[0] - (cl[1] - cl[0]) / 8  # the cell centres' parabola at x = 0
+    assert s["gel_center"]["Cl"] == pytest.approx(centre, rel=3e-4)
+    assert s["gel_mean"]["Cl"] == pytest.approx(mean, rel=5e-4)
+    assert s["gel_center"]["Na"] - s["gel_center"]["Cl"] == pytest.approx(2.0, rel=1e-12)
+
+
+def _check_electroneutral(s):  # 3000 s = 48 diffusion times: the new Donnan state (2e-12)
+    assert _ions(s) == pytest.approx(_donnan(1.0, 2.0), rel=2e-11)
+    assert _ions(s, "gel_mean") == pytest.approx(_donnan(1.0, 2.0), rel=2e-11)
+
+
+def _check_porous_media(s):  # 1e6 s: the plane-strain statistical state (1.4e-12, 1.2e-12)
+    _swollen(s, Q_PLANE, 1e-11, 1e-11)
+    assert s["swelling_monotone"] is True
+
+
+CHECKS = {
+    "auto.toml": _check_auto,
+    "bench_1d.toml": _check_bench_1d,
+    "electroneutral.toml": _check_electroneutral,
+    "porous_media.toml": _check_porous_media,
 }
 
 
@@ -73,16 +129,18 @@ OWN_TESTS = {
     "scene", [p for p in sorted(DEMOS.glob("*.toml")) if p.name not in OWN_TESTS], ids=lambda p: p.name
 )
 def test_every_other_demo(tmp_path, scene):
+    """Each demo ends where theory puts it (CHECKS: a new demo adds its physical check)."""
+    assert scene.name in CHECKS, f"add a physical check of demos/{scene.name} to CHECKS"
     s = _run(scene, tmp_path, overrides=_short(scene.name))
     assert FIXED_KEYS <= set(s)
-    assert s["gel_center"] and all(v > 0 for v in s["gel_center"].values())
+    CHECKS[scene.name](s)
 
 
 def test_statistical_demo(tmp_path):
     s = _run(DEMOS / "statistical.toml", tmp_path)
     assert FIXED_KEYS <= set(s)
     assert s["mesh"] is None and s["steps"] is None
-    assert 1.02 < s["swelling_ratio"] < 1.4
+    _swollen(s, Q_3D, 2e-13, 2e-13)  # reached 1.9e-14, 1.3e-14
     assert s["gel_center"]["Na"] == pytest.approx(s["gel_center"]["Cl"] + s["fixed_charge"], rel=1e-12)
     p = run_cli(["curves", DEMOS / "statistical.toml", "--out", tmp_path / "curves"])
     assert p.returncode == 0, p.stderr
@@ -124,14 +182,34 @@ def test_fixed_domain_1d_reaches_paper_values(tmp_path):
     _check_outputs(tmp_path, 1)
 
 
+def _early_fixed_domain_bounds(s, t=2.0, a=0.0025, D=1e-7):
+    """The first seconds (CI's short run; its 0.25 mm cells do not resolve sqrt(D t) =
+    0.45 mm, so no reference to a few digits): the gel's Cl- is a Dirichlet problem whose
+    surface value lies between the Donnan value of the new bath (a stirred bath: the most
+    loss) and the planar self-similar value f(c_b) (closed_forms.planar_interface: a bath
+    that takes the ions from a plane face; a convex gel's bath dilutes faster), so by the
+    comparison principle the gel-mean Cl- lies between g + (c0 - g) S^2, S the slab's
+    remaining fraction, for those two values g; and the centre's potential between the
+    Donnan potentials of the new bath and of the planar interface's bath c_b."""
+    c0, c1 = INITIAL["c_minus"], FINAL["c_minus"]
+    g, c_b = ref.planar_interface(c0, 1.0, 2.0)
+    S2 = ref.slab_remaining(D, a, t) ** 2
+    most, least = c1 + (c0 - c1) * S2, g + (c0 - g) * S2
+    print(f"gel-mean Cl- {s['gel_mean']['Cl']:.5g} in ({most:.5g}, {least:.5g})")
+    assert most < s["gel_mean"]["Cl"] < least  # measured 1.0587 in (0.9378, 1.0678)
+    psi_b = ref.donnan_1to1(c_b, 2.0)["psi"]
+    assert FINAL["psi"] < s["donnan_potential"] < psi_b  # measured -16.58 mV in (-22.25, -16.07)
+
+
 def test_fixed_domain_2d_paper_case(tmp_path):
     """The paper's test case 1 in 2D (quarter, Debye-resolved). Full run unless CI shortens it."""
     scene = DEMOS / "fixed_domain.toml"
     short = bool(_short(scene.name))
     s = _run(scene, tmp_path / "out", overrides=_short(scene.name))
     assert s["mesh"]["h_min_over_debye"] <= 0.26
+    assert s["gel_center"]["Na"] - s["gel_center"]["Cl"] == pytest.approx(2.0, rel=1e-12)  # neutral
     if short:
-        assert s["gel_center"]["Na"] < 3.2361 and s["gel_center"]["Cl"] < 1.2361
+        _early_fixed_domain_bounds(s)
     else:
         assert s["gel_center"]["Na"] == pytest.approx(2.414214, abs=1e-5)
         assert s["gel_center"]["Cl"] == pytest.approx(0.414214, abs=1e-5)
@@ -206,14 +284,24 @@ def test_swelling_demo_darcy(tmp_path):
     s = _run(scene, tmp_path / "out", overrides=_short(scene.name))
     assert FIXED_KEYS <= set(s) and s["solvent"] == "darcy" and s["permeability"] == 1e-14
     assert s["fixed_charge_change"] < 1e-10
-    Q = s["statistical"]["swelling_ratio"]
+    Q = Q_PLANE  # closed_forms, not the run's "statistical"
+    assert s["swelling_monotone"] is True
     if short:  # 50 ms: the consolidation layer only (the instant model is at 1.34 by then)
-        assert 1.0 <= s["swelling_ratio_max"] < 1 + 0.05 * (Q - 1)
+        # linear theory: Terzaghi's early degree on both drained faces, c_v = k M_eff (the
+        # network's M plus the Donnan modulus): 2.9e-3 of the swelling; measured 1.6x that
+        # (the Darcy bath condition's artefact, issue 33; 2.9x in 1D at 1 s), bounded at 4x
+        l0 = ref.prestretch(INITIAL["pressure"])
+        M = ref.constrained_modulus(l0) + ref.donnan_modulus(1.0, 2.0)
+        U = 1 - (1 - ref.terzaghi_degree(1e-14 * M * 0.05 / 0.0025**2)) ** 2
+        print(f"50 ms: {(s['swelling_ratio_max'] - 1) / (Q - 1):.3g} of the swelling, linear theory {U:.3g}")
+        assert 0 < s["swelling_ratio_max"] - 1 < 4 * U * (Q - 1)
+        # 2.5 mm from the surface nothing has moved yet (reached 1.5e-8, 4.8e-8)
+        assert _ions(s) == pytest.approx([INITIAL["c_plus"], INITIAL["c_minus"]], rel=2e-7)
+        assert s["gel_center_fixed_charge"] == pytest.approx(2.0, rel=5e-7)
     else:
-        assert s["swelling_monotone"] is True
         assert s["swelling_ratio"] == pytest.approx(Q, rel=1e-4)
         assert s["swelling_ratio_max"] - Q < 1e-3 * (Q - 1)
-        assert s["gel_center_fixed_charge"] == pytest.approx(2.0 / s["swelling_ratio"], rel=1e-4)
+        assert s["gel_center_fixed_charge"] == pytest.approx(2.0 / Q_PLANE, rel=1e-4)
     _check_outputs(tmp_path / "out", 2)
     import xml.etree.ElementTree as ET
 
@@ -230,13 +318,18 @@ def test_swelling_demo_instant_model(tmp_path):
     out = tmp_path / "out"
     assert FIXED_KEYS <= set(s) and s["mesh"]["h_min_over_debye"] <= 0.26
     assert s["fixed_charge_change"] < 1e-10 and s["solvent"] == "instant"
-    assert s["swelling_ratio_max"] > 1.3  # trapped ions at t = 0+
+    # the trapped ions at t = 0+: the stress balance with the gel's ions diluted by the
+    # swelling and the new bath (closed_forms.trapped_swelling, 1.3392); measured 8.7e-4
+    # below it in the short run (the ions start to leave in the first slab)
+    jump = ref.trapped_swelling(2.0, 1.0, 2.0, 2)
+    print(f"swelling_ratio_max {s['swelling_ratio_max']:.6g}, trapped-ion jump {jump:.6g}")
+    assert s["swelling_ratio_max"] == pytest.approx(jump, rel=3e-3)
     if short:
-        assert s["swelling_ratio"] > s["statistical"]["swelling_ratio"]
+        assert Q_PLANE < s["swelling_ratio"] < s["swelling_ratio_max"]  # settling from the jump
     else:
-        assert s["swelling_ratio"] == pytest.approx(s["statistical"]["swelling_ratio"], rel=1e-4)
+        assert s["swelling_ratio"] == pytest.approx(Q_PLANE, rel=1e-4)
         assert s["gel_center"]["Na"] < 2.414214  # below the fixed domain (fig. 7)
-        assert s["gel_center_fixed_charge"] == pytest.approx(2.0 / s["swelling_ratio"], rel=1e-4)
+        assert s["gel_center_fixed_charge"] == pytest.approx(2.0 / Q_PLANE, rel=1e-4)
     _check_outputs(out, 2)
     for png in ("profiles.png", "swelling.png"):
         assert (out / png).stat().st_size > 10000
