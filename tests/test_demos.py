@@ -257,6 +257,10 @@ def test_fixed_domain_2d_two_ranks_short(tmp_path):
         },
     )
     c = _run(scene, tmp_path / "tight", overrides=tight)
+    for k in ("interface_potential", "donnan_potential"):
+        print(
+            f"{k}: 2 ranks / serial - 1 = {b[k] / a[k] - 1:.3g}, serial / tight - 1 = {a[k] / c[k] - 1:.3g}"
+        )
     assert a["interface_potential"] == pytest.approx(c["interface_potential"], rel=1.5e-3)
     assert a["donnan_potential"] == pytest.approx(c["donnan_potential"], rel=1e-3)
     assert a["steps"] == b["steps"] == 20
