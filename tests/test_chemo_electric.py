@@ -115,6 +115,27 @@ def test_multivalent_salt_in_formula_units_is_donnan(salt):
     assert c_far == pytest.approx(c_bath, rel=1e-12) and y_far == 0.0
 
 
+def test_lumped_charge_keeps_the_maximum_principle_on_a_coarse_mesh():
+    """Poisson-Boltzmann's maximum principle: at equilibrium the potential lies between the
+    Donnan potential y_D (deep gel) and the bath's 0, falls monotonically through the double
+    layer, and no ion drops below its Donnan value. The lumped (vertex-quadrature) charge keeps
+    this on a mesh 4x coarser than the Debye length (reached 6e-17); the consistent charge
+    term overshoots there (measured 0.056 beyond y_D and 0.060 above 0, as PLATFORM.md warned:
+    9-18 % at the interface nodes), so dropping the lumping fails this test."""
+    y_D = donnan(1.0)[1]
+    out = {}
+    for lumped in (True, False):
+        s = scene_1d(geometry={"interface_size": 4 * ref.debye_length(1.0)}, numerics={"lumped": lumped})
+        p = equilibrium(s, 1.0)
+        order = np.argsort(p.W1.tabulate_dof_coordinates()[:, 0])
+        arr = p.w1.x.array.reshape(-1, p.nf)[order]
+        phi, cl = arr[:, p.ns], np.exp(arr[:, 1]) * p.scales.concentration
+        out[lumped] = max(y_D - phi.min(), phi.max(), -np.diff(phi).min(), donnan(1.0)[0][1] - cl.min())
+    print("maximum-principle violation, lumped / consistent:", out)
+    assert out[True] < 1e-12  # reached 5.6e-17
+    assert out[False] > 1e-2  # the consistent charge: 0.070
+
+
 def test_steady_state_after_dilution_unequal_diffusivities():
     """Transient with D_Na != D_Cl ends in the Donnan state of the new bath."""
     from gelfem.fem import chemo_electric as ce

@@ -146,6 +146,27 @@ def test_gel_mean_follows_the_slab_diffusion_series():
     assert np.max(np.abs(a[m, 2] - exact)) / (c0 - c1) < 2.5e-4  # measured 2.5e-5
 
 
+def test_every_node_is_electroneutral_during_the_transient():
+    """The level's potential row is electroneutrality node by node (lumped): while a 2:1 salt
+    leaves the 1D gel (steep profiles at 1 s), every node holds 2 c_Ca - c_Cl = c_A to
+    Newton's tolerance (reached 4.5e-9 of c_A); a consistent (unlumped) charge row smears it over
+    neighbouring nodes."""
+    from gelfem.fem import electroneutral as en
+    from gelfem.fem.gel_mesh import load_gel_mesh
+
+    s = scene("electroneutral", 1, TWO_ONE, geometry={"bulk_size": 1e-4})
+    p = en.build(s, load_gel_mesh(s))
+    en.reference_state(p)
+    en.set_bath(p, 1.0)
+    worst = 0.0
+    for st in en.march(p, 1.0, 1e-3, 0.5, 2e-3, 200):
+        c = np.exp(en.log_concentrations(p, p.w1.x.array.reshape(-1, p.nf))) * p.scales.concentration
+        worst = max(worst, float(np.abs(2 * c[:, 0] - c[:, 1] - 2.0).max()) / 2.0)
+    print(f"worst nodal charge: {worst:.3g} of c_A")
+    assert st.t == pytest.approx(1.0) and worst < 5e-8
+    assert c[:, 1].min() < 0.9 * c[:, 1].max()  # not trivial: a steep profile
+
+
 def test_steady_state_is_donnan_for_a_two_one_salt_everywhere():
     from gelfem.fem import electroneutral as en
     from gelfem.fem.gel_mesh import load_gel_mesh
