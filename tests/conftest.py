@@ -63,36 +63,41 @@ def pytest_addoption(parser):
     parser.addoption("--benchmark", action="store_true", help="run benchmarks")
 
 
-def _heavy() -> tuple[str, ...]:
-    lines = (ln.split("#")[0].strip() for ln in (ROOT / "tests" / "heavy.txt").read_text().splitlines())
+def _listed(name: str) -> tuple[str, ...]:
+    """The entries of tests/<name> (node ids or files, '#' comments)."""
+    lines = (ln.split("#")[0].strip() for ln in (ROOT / "tests" / name).read_text().splitlines())
     return tuple(ln for ln in lines if ln)
 
 
-HEAVY = _heavy()
-
-
-HEAVY_SEEN: set = set()  # entries of tests/heavy.txt that named a collected test
+# marker -> the entries of its list: "heavy" (the longest: the container run leaves them out)
+# and "quick" (the development subset, pytest -m quick: under 3 min on 2 cores, tests/README.md)
+LISTS = {"heavy": _listed("heavy.txt"), "quick": _listed("quick.txt")}
+HEAVY = LISTS["heavy"]
+SEEN: set = set()  # (marker, entry) pairs that named a collected test
 FILES_SEEN: set = set()
 
 
 def pytest_itemcollected(item):
-    """Marker "heavy" from tests/heavy.txt (a node id, or a file for its whole module), before
-    -m selects: the cross-release container run leaves them out."""
+    """Markers "heavy" and "quick" from tests/heavy.txt and tests/quick.txt (a node id, a test
+    with all its parameters, or a file for its whole module), before -m selects."""
     FILES_SEEN.add(item.nodeid.split("::")[0])
-    for h in HEAVY:
-        if item.nodeid == h or item.nodeid.startswith(h + "::"):
-            item.add_marker(pytest.mark.heavy)
-            HEAVY_SEEN.add(h)
+    for marker, entries in LISTS.items():
+        for h in entries:
+            if item.nodeid == h or item.nodeid.startswith(h + "::") or item.nodeid.startswith(h + "["):
+                item.add_marker(getattr(pytest.mark, marker))
+                SEEN.add((marker, h))
 
 
 def pytest_collection_finish(session):
-    """A tests/heavy.txt entry of a collected file that names no test is a typo (or a renamed
-    test), not a silent no-op (checked unless single tests were asked for)."""
+    """An entry of tests/heavy.txt or tests/quick.txt in a collected file that names no test
+    is a typo (or a renamed test), not a silent no-op (checked unless single tests were asked
+    for)."""
     if any("::" in a for a in session.config.args):
         return
-    stale = [h for h in HEAVY if h.split("::")[0] in FILES_SEEN and h not in HEAVY_SEEN]
-    if stale:
-        raise pytest.UsageError(f"tests/heavy.txt names no collected test: {', '.join(stale)}")
+    for marker, entries in LISTS.items():
+        stale = [h for h in entries if h.split("::")[0] in FILES_SEEN and (marker, h) not in SEEN]
+        if stale:
+            raise pytest.UsageError(f"tests/{marker}.txt names no collected test: {', '.join(stale)}")
 
 
 @pytest.hookimpl(trylast=True)  # after -k / -m deselection
