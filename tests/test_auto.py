@@ -11,9 +11,6 @@ import pytest
 from conftest import run_cli
 from gelfem import scene as scn
 from gelfem.auto import choose, estimates
-from gelfem.theory.swelling import BathIons
-
-NACL = BathIons((1, -1), (2.0, 2.0), (1.0, 1.0))
 
 PAPER_1D = {"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "half"}
 NANO_1D = {"dim": 1, "bath": [4e-7], "gel": [2e-7], "symmetry": "half", "growth": 1.3, "bulk_size": 4e-9}
@@ -85,14 +82,14 @@ def test_measured_errors_against_the_estimates():
     from gelfem.fem import mechanics, npp_forms, probes
     from gelfem.fem.mesh import load_mesh
     from gelfem.geometry.box import smallest_debye
-    from gelfem.theory.swelling import Material, equilibrium_stretch
+    import closed_forms as ref
     from test_electroneutral import chemo_electric_history, electroneutral_history, worst_relative
 
     s = auto(["equilibrium"], dict(PAPER_1D, growth=1.3, bulk_size=2.5e-4))
     level, info = choose(s)
     assert level == "statistical"
     full = scn.validate(dataclasses.replace(s, model="chemo-electro-mechanical"))
-    lam = equilibrium_stretch(Material.from_scene(s), 2.0, NACL, 1)
+    lam, _ = ref.swelling("NaCl", 2.0, 1.0, 2.0, 1)  # 1D: Q = lambda (closed_forms)
     p = ce.build(full, load_mesh(full))
     ce.set_bath(p, 1.0)
     ce.donnan_guess(p, 1.0, lam)
