@@ -162,11 +162,13 @@ def test_consolidation_follows_terzaghi():
 
 
 def linear_progress_bounds(s, k: float, t: float, a: float = 0.0025) -> tuple[float, float]:
-    """Bounds of linear theory on the swelling's progress (Q(t) - 1)/(Q - 1) of the free square
+    """Linear theory's window for the swelling's progress (Q(t) - 1)/(Q - 1) of the free square
     gel of half-width a at time t, with c_v = k M_eff (the network's M plus the Donnan
     modulus): at most pure diffusion into the square, 1 - S^2 with S the slab's remaining
-    fraction (a free body's shear coupling only slows it: Tanaka-Fillmore's alpha < pi), at
-    least Terzaghi's laterally held layer of the same half-width (one drained face)."""
+    fraction (a bound: a free body's shear coupling only slows it, Tanaka-Fillmore's
+    alpha < pi); at least, as an estimate, Terzaghi's laterally held layer of the same
+    half-width (one drained face per direction; not a bound at late times, where the coupled
+    square's slowest rate may fall below the layer's)."""
     T = k * modulus_with_ions(s) * t / a**2
     return ref.terzaghi_degree(T), 1 - ref.slab_remaining(1.0, 1.0, T) ** 2
 
