@@ -293,7 +293,7 @@ def slab_remaining(D: float, a: float, t: float, terms: int = 400) -> float:
 
 def slab_profile(xi, T: float, terms: int = 400):
     """Remaining fraction theta(x, t) in a slab -a < x < a (value held on both faces from
-    t = 0, 1 inside before), xi = x / a, T = D t / a^2 (Crank eq. 4.17):
+    t = 0, 1 inside before), xi = x / a, T = D t / a^2 (Crank, ch. 4, the plane sheet):
     sum 4 (-1)^k / ((2k+1) pi) cos((2k+1) pi xi / 2) exp(-(2k+1)^2 pi^2 T / 4)."""
     k = np.arange(terms)[:, None]
     lam = (2 * k + 1) * np.pi / 2
@@ -305,7 +305,7 @@ def slab_profile(xi, T: float, terms: int = 400):
 def sphere_remaining(t_over_tau: float, terms: int = 2000) -> float:
     """Tanaka-Fillmore (1979), G = 0: remaining fraction of a sphere's volume change
     (6/pi^2) sum n^-2 exp(-n^2 t/tau), tau = a^2/(pi^2 D); Crank's sphere series (The
-    Mathematics of Diffusion, eq. 6.20)."""
+    Mathematics of Diffusion, ch. 6: the sphere with a constant surface concentration)."""
     n = np.arange(1, terms + 1)
     return float(6 / np.pi**2 * np.sum(np.exp(-(n**2) * t_over_tau) / n**2))
 

@@ -62,7 +62,7 @@ def test_terzaghi_textbook_values():
 
 
 def test_sphere_series_is_cranks_short_time_form_and_half_time():
-    """Crank (The Mathematics of Diffusion, eq. 6.20 and its short-time form): the sphere's
+    """Crank (The Mathematics of Diffusion, ch. 6: the sphere, and its short-time form): the sphere's
     uptake M_t/M_inf = 6 sqrt(Dt/(pi a^2)) - 3 Dt/a^2 (up to exp(-a^2/Dt)), half at
     Dt/a^2 = 0.0305. With t/tau = pi^2 D t / a^2 (Tanaka-Fillmore's tau)."""
     for x in (1e-4, 1e-3, 1e-2):  # x = D t / a^2
