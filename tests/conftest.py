@@ -13,6 +13,8 @@ from pathlib import Path
 
 import pytest
 
+from closed_forms import terzaghi_degree  # noqa: F401  (tests import it from here too)
+
 ROOT = Path(__file__).resolve().parents[1]
 PYTHON = sys.executable
 
@@ -56,52 +58,46 @@ def scene_toml(d: dict) -> str:
     return "\n".join(top) + "\n\n" + "\n\n".join(tables) + "\n"
 
 
-def terzaghi_degree(T: float, terms: int = 400) -> float:
-    """Terzaghi's degree of consolidation U(T) of a layer drained on one face, T = c_v t / H^2
-    (the Fourier series, written here, not taken from gelfem)."""
-    import numpy as np
-
-    m = np.arange(terms)
-    return float(
-        1 - np.sum(8 / ((2 * m + 1) ** 2 * np.pi**2) * np.exp(-((2 * m + 1) ** 2) * np.pi**2 * T / 4))
-    )
-
-
 def pytest_addoption(parser):
     parser.addoption("--runslow", action="store_true", help="run tests marked slow")
     parser.addoption("--benchmark", action="store_true", help="run benchmarks")
 
 
-def _heavy() -> tuple[str, ...]:
-    lines = (ln.split("#")[0].strip() for ln in (ROOT / "tests" / "heavy.txt").read_text().splitlines())
+def _listed(name: str) -> tuple[str, ...]:
+    """The entries of tests/<name> (node ids or files, '#' comments)."""
+    lines = (ln.split("#")[0].strip() for ln in (ROOT / "tests" / name).read_text().splitlines())
     return tuple(ln for ln in lines if ln)
 
 
-HEAVY = _heavy()
-
-
-HEAVY_SEEN: set = set()  # entries of tests/heavy.txt that named a collected test
+# marker -> the entries of its list: "heavy" (the longest: the container run leaves them out)
+# and "quick" (the development subset, pytest -m quick: under 3 min on 2 cores, tests/README.md)
+LISTS = {"heavy": _listed("heavy.txt"), "quick": _listed("quick.txt")}
+HEAVY = LISTS["heavy"]
+SEEN: set = set()  # (marker, entry) pairs that named a collected test
 FILES_SEEN: set = set()
 
 
 def pytest_itemcollected(item):
-    """Marker "heavy" from tests/heavy.txt (a node id, or a file for its whole module), before
-    -m selects: the cross-release container run leaves them out."""
+    """Markers "heavy" and "quick" from tests/heavy.txt and tests/quick.txt (a node id, a test
+    with all its parameters, or a file for its whole module), before -m selects."""
     FILES_SEEN.add(item.nodeid.split("::")[0])
-    for h in HEAVY:
-        if item.nodeid == h or item.nodeid.startswith(h + "::"):
-            item.add_marker(pytest.mark.heavy)
-            HEAVY_SEEN.add(h)
+    for marker, entries in LISTS.items():
+        for h in entries:
+            if item.nodeid == h or item.nodeid.startswith(h + "::") or item.nodeid.startswith(h + "["):
+                item.add_marker(getattr(pytest.mark, marker))
+                SEEN.add((marker, h))
 
 
 def pytest_collection_finish(session):
-    """A tests/heavy.txt entry of a collected file that names no test is a typo (or a renamed
-    test), not a silent no-op (checked unless single tests were asked for)."""
+    """An entry of tests/heavy.txt or tests/quick.txt in a collected file that names no test
+    is a typo (or a renamed test), not a silent no-op (checked unless single tests were asked
+    for)."""
     if any("::" in a for a in session.config.args):
         return
-    stale = [h for h in HEAVY if h.split("::")[0] in FILES_SEEN and h not in HEAVY_SEEN]
-    if stale:
-        raise pytest.UsageError(f"tests/heavy.txt names no collected test: {', '.join(stale)}")
+    for marker, entries in LISTS.items():
+        stale = [h for h in entries if h.split("::")[0] in FILES_SEEN and (marker, h) not in SEEN]
+        if stale:
+            raise pytest.UsageError(f"tests/{marker}.txt names no collected test: {', '.join(stale)}")
 
 
 @pytest.hookimpl(trylast=True)  # after -k / -m deselection
@@ -115,18 +111,28 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(pytest.mark.skip(reason="slow: use --runslow"))
         if "benchmark" in item.keywords and not config.getoption("--benchmark"):
             item.add_marker(pytest.mark.skip(reason="benchmark: use --benchmark"))
-    # a "background" test (the suite in the other Debian release, ~25 min in a container)
-    # starts its process now and is checked last: the two suites share the cores instead of
-    # running one after the other (CI's wall time: the longer of the two, not their sum)
+    # a "background" test (the suite in the other Debian release, ~25 min in a container) is
+    # checked last; its process starts with the first test (``_start_background``), so that
+    # the two suites share the cores instead of running one after the other (CI's wall time:
+    # the longer of the two, not their sum). Nothing starts at collection (--collect-only,
+    # a collection error or an empty selection start nothing).
     later = [i for i in items if "background" in i.keywords and not i.get_closest_marker("skip")]
     for item in later:
         items.remove(item)
         items.append(item)
-        if not config.option.collectonly:
-            BACKGROUND[item.nodeid] = (item.module, item.module.start_in_background())
+    SELECTED_BACKGROUND[:] = later
 
 
+SELECTED_BACKGROUND: list = []  # the selected "background" tests, not yet started
 BACKGROUND: dict = {}  # node id -> (module, what its start_in_background() returned)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _start_background():
+    """Start the processes of the selected "background" tests when the first test sets up."""
+    for item in SELECTED_BACKGROUND:
+        BACKGROUND.setdefault(item.nodeid, (item.module, item.module.start_in_background()))
+    yield
 
 
 def pytest_sessionfinish(session, exitstatus):

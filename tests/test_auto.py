@@ -11,9 +11,6 @@ import pytest
 from conftest import run_cli
 from gelfem import scene as scn
 from gelfem.auto import choose, estimates
-from gelfem.theory.swelling import BathIons
-
-NACL = BathIons((1, -1), (2.0, 2.0), (1.0, 1.0))
 
 PAPER_1D = {"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "half"}
 NANO_1D = {"dim": 1, "bath": [4e-7], "gel": [2e-7], "symmetry": "half", "growth": 1.3, "bulk_size": 4e-9}
@@ -57,8 +54,10 @@ def test_choice_follows_the_estimates(ask, geometry, over, level):
 
 def test_estimates_are_the_debye_fraction_and_the_swelling():
     """Debye length from its formula (eps RT / (2 F^2 I)) at the gel's ionic strength in the
-    initial bath (the smallest of the scene), the closed 1:1 Donnan form, times S/V."""
-    from gelfem.theory.swelling import Material, swelling_ratio
+    initial bath (the smallest of the scene), the closed 1:1 Donnan form, times S/V; the
+    rigid-gel estimate is the plane-strain swelling Q - 1 of the stress balance written in
+    closed_forms (not gelfem's swelling_ratio, which auto calls)."""
+    import closed_forms as ref
 
     s = auto(["kinetics"], {"dim": 2, "gel": [0.005, 0.004]})
     F, R, T, eps = 96485.33212, 8.314462618, 293.0, 80 * 8.8541878128e-12
@@ -67,8 +66,8 @@ def test_estimates_are_the_debye_fraction_and_the_swelling():
     debye = math.sqrt(eps * R * T / (2 * F**2 * strength))
     est = estimates(s)
     assert est["electroneutrality"] == pytest.approx(2 * debye * (1 / 0.005 + 1 / 0.004), rel=1e-9)
-    Q = swelling_ratio(Material.from_scene(s), 2.0, NACL, dim=2)
-    assert est["rigid_gel"] == pytest.approx(Q - 1, rel=1e-12)
+    Q, _ = ref.swelling("NaCl", 2.0, 1.0, 2.0, dim=2)
+    assert est["rigid_gel"] == pytest.approx(Q - 1, rel=4e-11)  # reached 4.0e-12 (of Q - 1 = 0.079)
 
 
 def test_measured_errors_against_the_estimates():
@@ -87,14 +86,14 @@ def test_measured_errors_against_the_estimates():
     from gelfem.fem.output import probes
     from gelfem.fem.mesh import load_mesh
     from gelfem.geometry.box import smallest_debye
-    from gelfem.theory.swelling import Material, equilibrium_stretch
+    import closed_forms as ref
     from test_electroneutral import chemo_electric_history, electroneutral_history, worst_relative
 
     s = auto(["equilibrium"], dict(PAPER_1D, growth=1.3, bulk_size=2.5e-4))
     level, info = choose(s)
     assert level == "statistical"
     full = scn.validate(dataclasses.replace(s, model="chemo-electro-mechanical"))
-    lam = equilibrium_stretch(Material.from_scene(s), 2.0, NACL, 1)
+    lam, _ = ref.swelling("NaCl", 2.0, 1.0, 2.0, 1)  # 1D: Q = lambda (closed_forms)
     p = ce.build(full, load_mesh(full))
     ce.set_bath(p, 1.0)
     ce.donnan_guess(p, 1.0, lam)

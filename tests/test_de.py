@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-import swelling_reference as ref
+import closed_forms as ref
 from conftest import ROOT, run_cli
 from de_checks import diffusion_errors, diffusion_rate, energy_and_blowup, patch_expansion
 from gelfem import scene as scn
@@ -70,6 +70,29 @@ def test_salt_diffuses_with_the_ambipolar_coefficient(z, D):
     assert charge < 1e-12
 
 
+def test_lattice_is_the_hrennikoff_framework(fiber):
+    """The beams are every cell edge once plus both diagonals of every quadrilateral (the
+    neighbour list): on the fibre's quad mesh of the quarter gel (a disc: Euler's V - E + F =
+    1) the edges number particles + cells - 1 and the diagonals 2 per cell; on a regular
+    n x m block 2nm + n + m edges of length 1 and 2nm diagonals of length sqrt 2; in 3D
+    (n^3 cubes) 3n(n+1)^2 edges and 6n^2(n+1) face diagonals."""
+    _, _, lat, _ = fiber
+    nc = len(lat.cells)
+    assert int((~lat.diagonal).sum()) == lat.n + nc - 1
+    assert int(lat.diagonal.sum()) == 2 * nc
+    assert len(np.unique(np.sort(lat.beams, axis=1), axis=0)) == len(lat.beams)  # each once
+    for n, m in ((3, 5), (8, 8)):
+        x, _, beams, diag = regular_block(n, m)
+        L = np.linalg.norm(x[beams[:, 1]] - x[beams[:, 0]], axis=1)
+        assert (~diag).sum() == 2 * n * m + n + m and np.allclose(L[~diag], 1.0)
+        assert diag.sum() == 2 * n * m and np.allclose(L[diag], np.sqrt(2))
+    n = 3
+    x, _, beams, diag = regular_block(n, n, n)
+    L = np.linalg.norm(x[beams[:, 1]] - x[beams[:, 0]], axis=1)
+    assert (~diag).sum() == 3 * n * (n + 1) ** 2 and np.allclose(L[~diag], 1.0)
+    assert diag.sum() == 6 * n**2 * (n + 1) and np.allclose(L[diag], np.sqrt(2))
+
+
 def test_conductance_conserves():
     x, cells, _, _ = regular_block(5, 4)
     G = conductance(x, cells, 2.0)
@@ -83,11 +106,14 @@ def test_fiber_demo_swells_to_statistical_ratio(tmp_path):
     assert "bath ions before t = 0: Na 2 mM, Cl 2 mM; after: Na 1 mM, Cl 1 mM" in p.stdout
     s = json.loads((tmp_path / "summary.json").read_text())
     Q, _ = ref.swelling("NaCl", 2.0, 1.0, 2.0, dim=2)
-    assert s["swelling_ratio"] == pytest.approx(Q, rel=7e-6)  # measured 7.1e-7
+    assert s["swelling_ratio"] == pytest.approx(Q, rel=5e-6)  # measured 5.7e-7
     assert s["fixed_charge_moles_change"] < 1e-12
     assert s["electroneutrality"] < 1e-12
-    c_gel, _ = ref.donnan("NaCl", 1.0, s["fixed_charge_center"])
-    assert [s["gel_center"]["Na"], s["gel_center"]["Cl"]] == pytest.approx(c_gel, rel=1e-5)
+    # the statistical state: the fixed charge diluted to c_A0 / Q, its Donnan ions (not the
+    # run's own fixed_charge_center as the reference's input)
+    assert s["fixed_charge_center"] == pytest.approx(2.0 / Q, rel=1e-5)  # reached 1.5e-6
+    c_gel, _ = ref.salt_donnan("NaCl", 1.0, 2.0 / Q)
+    assert [s["gel_center"]["Na"], s["gel_center"]["Cl"]] == pytest.approx(c_gel, rel=1e-5)  # 1.4e-6
     assert s["mechanical_step"] < s["critical_step"]
     assert s["force_kernel"] == kernels.choose()
     for f in (
@@ -142,7 +168,7 @@ def test_free_swelling_any_salt_against_the_hand_balance(tmp_path, salt, network
     Q, _ = ref.swelling(salt, 2.0, 1.0, 2.0, dim=2, network=network)
     assert r["swelling_ratio"] == pytest.approx(Q, rel=tol_q)
     names = [n for n, _ in ref.SALTS[salt][0]]
-    c_gel, _ = ref.donnan(salt, 1.0, 2.0 / Q)  # the statistical state
+    c_gel, _ = ref.salt_donnan(salt, 1.0, 2.0 / Q)  # the statistical state
     assert [r["gel_center"][n] for n in names] == pytest.approx(c_gel, rel=tol_c)
     assert r["electroneutrality"] < 1e-12
     head = (tmp_path / "history.csv").read_text().splitlines()[0]
@@ -187,7 +213,7 @@ def test_particles_are_the_fe_gel_vertices(fiber):
 def test_steady_state_with_a_fixed_charge_gradient_is_the_local_donnan_state(salt):
     """c_A(x) = 2 + 1.5 cos(pi x) on a bar, Donnan values at x = 1, unequal D: the steady state
     of the lattice Nernst-Planck step is each particle's own Donnan state (the polynomial root
-    of swelling_reference), so the diffusion potential carries the gradient of c_A. For a 1:1
+    of closed_forms), so the diffusion potential carries the gradient of c_A. For a 1:1
     salt the edge flux vanishes exactly on Donnan states (round-off, measured 2e-12); for 2:1
     at second order (measured 3.4e-4, 8.5e-5, 2.1e-5)."""
     from gelfem.de.chemistry import nernst_planck_step
@@ -212,7 +238,7 @@ def test_steady_state_with_a_fixed_charge_gradient_is_the_local_donnan_state(sal
             c = new
             if done:
                 break
-        exact = np.array([ref.donnan(salt, 1.0, a)[0] for a in cA]).T
+        exact = np.array([ref.salt_donnan(salt, 1.0, a)[0] for a in cA]).T
         errs.append(np.abs(c - exact).max())
     if salt == "NaCl":
         assert max(errs) < 2e-11
