@@ -575,7 +575,7 @@ def minimum_slabs(t, equal: bool = False) -> int:
     return n_ramp + max(1, math.ceil((t.end - t_ramp) / t.dt_max * (1 - 1e-12)))
 
 
-def validate(s: Scene) -> Scene:
+def _validate_geometry(s: Scene) -> None:
     g = s.geometry
     _choice("geometry.dim", g.dim, (1, 2, 3))
     for key, sides in (("geometry.bath", g.bath), ("geometry.gel", g.gel)):
@@ -591,15 +591,16 @@ def validate(s: Scene) -> Scene:
             )
     _choice("geometry.symmetry", g.symmetry, SYMMETRIES[g.dim])
     _choice("geometry.cells", g.cells, ("simplex", "quad", "hex"))
-    if g.interface_size is not None:
-        _within("geometry.interface_size", g.interface_size)
-    if g.bulk_size is not None:
-        _within("geometry.bulk_size", g.bulk_size)
+    for key in ("interface_size", "bulk_size"):
+        if getattr(g, key) is not None:
+            _within(f"geometry.{key}", getattr(g, key))
     if not (1.0 < g.growth <= 3.0):
         raise SceneError(f"geometry.growth: must be in (1, 3], got {g.growth}")
     if g.mesh is not None and not g.mesh.strip():
         raise SceneError("geometry.mesh: must name a .msh file, got an empty string")
 
+
+def _validate_gel(s: Scene) -> None:
     gel = s.gel
     for key in ("fixed_charge", "shear_modulus", "chi", "solvent_molar_volume", "permeability"):
         _within(f"gel.{key}", getattr(gel, key))
@@ -608,6 +609,10 @@ def validate(s: Scene) -> Scene:
     _choice("gel.network", gel.network, ("neo-hookean", "flory-rehner"))
     if not (-1.0 < gel.poisson_ratio < 0.5):
         raise SceneError(f"gel.poisson_ratio: must be in (-1, 0.5), got {gel.poisson_ratio}")
+
+
+def _validate_auto(s: Scene) -> None:
+    """``ask`` (what model = "auto" answers) and ``[auto]``."""
     if s.ask is not None:
         for item in s.ask:
             _choice("ask", item, ASK_ITEMS)
@@ -617,9 +622,13 @@ def validate(s: Scene) -> Scene:
         raise SceneError(f"ask: missing; model = \"auto\" needs a list from {', '.join(ASK_ITEMS)}")
     _positive("auto.tolerance", s.auto.tolerance)
 
+
+def _validate_bath(s: Scene) -> None:
     _within("bath.salt_initial", s.bath.salt_initial)
     _within("bath.salt", s.bath.salt)
 
+
+def _validate_species(s: Scene) -> None:
     names = [sp.name for sp in s.species]
     if len(set(names)) != len(names):
         raise SceneError(f"species.name: names must be unique, got {names}")
@@ -633,30 +642,41 @@ def validate(s: Scene) -> Scene:
         _int_within(f"species[{i}].z", sp.z, "species.z")
     if len(s.species) > 8:
         raise SceneError(f"species: at most 8 mobile species, got {len(s.species)}")
+
+
+def _validate_level(s: Scene) -> None:
+    """The level's checks and its blocks' (e.g. charged species)."""
     from . import levels
 
-    level = levels.get(s.model)
-    level.validate(s)  # the level's checks and its blocks' (e.g. charged species)
+    levels.get(s.model).validate(s)
 
-    p = s.physics
+
+def _validate_physics(s: Scene) -> None:
     for key in ("temperature", "relative_permittivity", "permittivity_scaling"):
-        _within(f"physics.{key}", getattr(p, key))
+        _within(f"physics.{key}", getattr(s.physics, key))
 
+
+def _validate_time(s: Scene) -> None:
     t = s.time
     for key in ("end", "dt_initial", "dt_max", "tolerance"):
         _within(f"time.{key}", getattr(t, key))
     _choice("time.scheme", t.scheme, ("dG0", "dG1", "dG2"))
     _int_within("time.max_slabs", t.max_slabs)
     _int_within("time.dt_ratio", t.dt_ratio)
-    n = s.numerics
+
+
+def _validate_numerics(s: Scene) -> None:
+    from . import levels
+
+    n, t = s.numerics, s.time
     _choice("numerics.variable", n.variable, ("log", "concentration"))
     _choice("numerics.degree", n.degree, (1, 2))
     _choice("numerics.solver", n.solver, ("lu", "iterative", "kronecker"))
     _choice("numerics.coupling", n.coupling, ("monolithic", "staggered"))
-    if n.coupling not in level.couplings:
+    couplings = levels.get(s.model).couplings
+    if n.coupling not in couplings:
         raise SceneError(
-            f"numerics.coupling: the {s.model} model is {' or '.join(level.couplings)} "
-            f"only, got {n.coupling!r}"
+            f"numerics.coupling: the {s.model} model is {' or '.join(couplings)} only, got {n.coupling!r}"
         )
     models = (*KRONECKER_MODELS, "auto")  # auto: "lu" unless it picks one of them
     if n.solver == "kronecker" and (t.scheme != "dG1" or s.model not in models or n.coupling != "monolithic"):
@@ -674,34 +694,48 @@ def validate(s: Scene) -> Scene:
             "numerics.pressure_stabilisation: only the porous-media model has it (its P1-P1 "
             f"displacement and solvent); model = {s.model!r} takes 0"
         )
-    if level.finite_element:
-        equal = s.numerics.coupling == "staggered"
-        need = minimum_slabs(t, equal)
-        if need > t.max_slabs:
-            step = (
-                f"equal slabs of time.dt_initial = {t.dt_initial:g} s"
-                if equal or not t.adaptive
-                else f"time.dt_max = {t.dt_max:g} s"
-            )
-            raise SceneError(
-                f"time.end / time.max_slabs: reaching time.end = {t.end:g} s takes at "
-                f"least {need} slabs at {step}, more than time.max_slabs = "
-                f"{t.max_slabs}; raise time.dt_max or time.max_slabs, or lower time.end"
-            )
 
-    _choice("mechanics.boundary", s.mechanics.boundary, ("free", "walls", "clamped"))
-    _choice("mechanics.solvent", s.mechanics.solvent, SOLVENT_MODELS)
-    if s.mechanics.solvent == "darcy" and s.model not in DARCY_MODELS:
+
+def _validate_slab_count(s: Scene) -> None:
+    """A finite element run must be able to reach time.end within time.max_slabs."""
+    from . import levels
+
+    t = s.time
+    if not levels.get(s.model).finite_element:
+        return
+    equal = s.numerics.coupling == "staggered"
+    need = minimum_slabs(t, equal)
+    if need > t.max_slabs:
+        step = (
+            f"equal slabs of time.dt_initial = {t.dt_initial:g} s"
+            if equal or not t.adaptive
+            else f"time.dt_max = {t.dt_max:g} s"
+        )
+        raise SceneError(
+            f"time.end / time.max_slabs: reaching time.end = {t.end:g} s takes at "
+            f"least {need} slabs at {step}, more than time.max_slabs = "
+            f"{t.max_slabs}; raise time.dt_max or time.max_slabs, or lower time.end"
+        )
+
+
+def _validate_mechanics(s: Scene) -> None:
+    m = s.mechanics
+    _choice("mechanics.boundary", m.boundary, ("free", "walls", "clamped"))
+    _choice("mechanics.solvent", m.solvent, SOLVENT_MODELS)
+    if m.solvent == "darcy" and s.model not in DARCY_MODELS:
         raise SceneError(
             f"mechanics.solvent: \"darcy\" is for model = {' or '.join(DARCY_MODELS)}, "
             f"got model = {s.model!r} (no deforming gel)"
         )
-    _within("mechanics.eigen_pressure", s.mechanics.eigen_pressure)
-    if s.mechanics.eigen_pressure != 0.0 and s.mechanics.couple_ions:
+    _within("mechanics.eigen_pressure", m.eigen_pressure)
+    if m.eigen_pressure != 0.0 and m.couple_ions:
         raise SceneError(
             "mechanics.eigen_pressure: only used with mechanics.couple_ions = false "
-            f"(got {s.mechanics.eigen_pressure} Pa with the ions coupled)"
+            f"(got {m.eigen_pressure} Pa with the ions coupled)"
         )
+
+
+def _validate_discrete(s: Scene) -> None:
     d = s.discrete
     _choice("discrete.beam", d.beam, ("euler-bernoulli", "timoshenko"))
     if not (0.0 < d.dt_factor < 1.0):
@@ -715,20 +749,53 @@ def validate(s: Scene) -> Scene:
         raise SceneError(
             f"discrete.coupling_passes: must be an integer from 1 to 1000, got {d.coupling_passes}"
         )
-    if s.model == "discrete-element" and g.dim == 1:
+    if s.model == "discrete-element" and s.geometry.dim == 1:
         raise SceneError(
             "geometry.dim: the discrete-element model needs dim = 2 or 3 (a lattice of particles), got 1"
         )
+
+
+def _validate_output(s: Scene) -> None:
     _int_within("output.every", s.output.every)
     _int_within("output.checkpoint_every", s.output.checkpoint_every)
     _within("output.checkpoint_seconds", s.output.checkpoint_seconds)
-    if s.model in SWELLING_MODELS:
-        from .theory.swelling import NoEquilibrium, check_equilibrium
 
-        try:
-            check_equilibrium(s)
-        except NoEquilibrium as err:
-            raise SceneError(str(err)) from None
+
+def _validate_equilibrium(s: Scene) -> None:
+    """The levels that swell need a swelling equilibrium (the statistical theory)."""
+    if s.model not in SWELLING_MODELS:
+        return
+    from .theory.swelling import NoEquilibrium, check_equilibrium
+
+    try:
+        check_equilibrium(s)
+    except NoEquilibrium as err:
+        raise SceneError(str(err)) from None
+
+
+# one validator per section, in the order their messages take precedence
+VALIDATORS = (
+    _validate_geometry,
+    _validate_gel,
+    _validate_auto,
+    _validate_bath,
+    _validate_species,
+    _validate_level,
+    _validate_physics,
+    _validate_time,
+    _validate_numerics,
+    _validate_slab_count,
+    _validate_mechanics,
+    _validate_discrete,
+    _validate_output,
+    _validate_equilibrium,
+)
+
+
+def validate(s: Scene) -> Scene:
+    """Check every value of a scene (each section's validator in turn); the scene itself."""
+    for check in VALIDATORS:
+        check(s)
     return s
 
 
