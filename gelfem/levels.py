@@ -191,7 +191,8 @@ def get(name: str) -> Level:
     """The level of a model name; SceneError naming ``model`` when it is not registered."""
     lv = levels().get(name)
     if lv is None:
-        from .scene import SceneError
+        from .scene import SceneError, did_you_mean
 
-        raise SceneError(f"model: {name!r} is not known; allowed: {', '.join(names())}")
+        hint = did_you_mean(name, names())
+        raise SceneError(f"model: {name!r} is not known{hint}; allowed: {', '.join(names())}")
     return lv

@@ -6,13 +6,37 @@ and what is allowed; the command line turns it into exit status 2.
 
 from __future__ import annotations
 
+import difflib
 import math
 import os
 import re
 import tomllib
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import MISSING, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
+
+from .scene_spec import (  # noqa: F401 (the scene's definitions, used as scene.X)
+    ASK_ITEMS,
+    BOUNDS,
+    INT_BOUNDS,
+    KRONECKER_MODELS,
+    SECTIONS as _SECTIONS,
+    SOLVENT_MODELS,
+    SYMMETRIES,
+    Auto,
+    Bath,
+    Discrete,
+    Gel,
+    Geometry,
+    Mechanics,
+    Numerics,
+    Output,
+    Physics,
+    SceneError,
+    Species,
+    Time,
+    choices,
+)
 
 MODELS = (
     "statistical",
@@ -24,151 +48,7 @@ MODELS = (
     "auto",
 )
 # (the built-in levels; ``gelfem.levels`` is the registry that validation reads)
-ASK_ITEMS = ("equilibrium", "kinetics", "deformation", "double_layer")
-SYMMETRIES = {1: ("none", "half"), 2: ("none", "half", "quarter"), 3: ("none", "half", "quarter", "eighth")}
-
-
 MAX_SCENE_BYTES = 1 << 20
-
-
-class SceneError(ValueError):
-    """A scene value that is not allowed; the message names the key."""
-
-
-@dataclass(frozen=True)
-class Species:
-    name: str
-    z: int  # valence
-    D: float  # diffusivity, m^2/s
-    stoichiometry: float | None = None  # ions per formula unit of the bath salt (None: binary salt)
-
-
-@dataclass(frozen=True)
-class Geometry:
-    dim: int = 2
-    bath: tuple[float, ...] = (0.015, 0.015)  # side lengths, m
-    gel: tuple[float, ...] = (0.005, 0.005)  # side lengths, m, centred in the bath
-    symmetry: str = "quarter"
-    interface_size: float | None = None  # first cell at the interface, m (None: Debye/4)
-    bulk_size: float | None = None  # largest cell, m (None: smallest gel side / 25)
-    growth: float = 1.15  # geometric growth of cells away from the interface
-    cells: str = "quad"  # "quad" (hex in 3D; tensor product) or "simplex"
-    mesh: str | None = None  # an existing .msh file instead of building one
-
-
-@dataclass(frozen=True)
-class Gel:
-    fixed_charge: float = 2.0  # mol/m^3 of bound anions (valence -1) in the initial bath state
-    shear_modulus: float = 1.0e4  # Pa, network shear modulus G of the prepared state
-    network: str = "neo-hookean"  # "neo-hookean" G/2 (I1-3-2 ln J) | "flory-rehner" G/2 (I1-3-ln J)
-    chi: float = 0.5  # Flory-Huggins interaction parameter
-    polymer_fraction: float = 0.02  # polymer volume fraction of the prepared (stress-free) state
-    solvent_molar_volume: float = 1.8e-5  # m^3/mol (water)
-    poisson_ratio: float = 0.3  # small-strain nu of the drained network (DE lattice, mechanics)
-    permeability: float = 1.0e-14  # m^4/(N s), Darcy k of the solvent (porous-media level)
-
-
-@dataclass(frozen=True)
-class Bath:
-    salt_initial: float = 2.0  # mol/m^3 of the salt's formula unit before t = 0 (1 mM CaCl2 =
-    salt: float = 1.0  # 1 mM Ca2+ + 2 mM Cl-); after t = 0
-
-
-@dataclass(frozen=True)
-class Physics:
-    temperature: float = 293.0
-    relative_permittivity: float = 80.0
-    permittivity_scaling: float = 1.0  # >1 widens the Debye layer by sqrt(scaling): reported, never silent
-    swell_fixed_charge: bool = True  # statistical model: dilute c_A by swelling (False: hold c_A0)
-
-
-@dataclass(frozen=True)
-class Time:
-    end: float = 500.0
-    scheme: str = "dG1"
-    dt_initial: float = 1e-3
-    dt_max: float = 100.0
-    tolerance: float = 2e-3  # target jump of log c (or c~) at a slab start (local error)
-    max_slabs: int = 400
-    adaptive: bool = True  # false: equal slabs of dt_initial (reproducible sequences)
-    # slab lengths are dt_initial * dt_ratio^k: every new length costs an LU factorisation,
-    # so a larger factor means fewer of them and more slabs shorter than the ideal length
-    # (measured, 2D Darcy swelling gel: 4 against 2, 20 against 35 factorisations, 97
-    # against 70 slabs, 12 % less time; the runs' histories agree to 7.5e-4 of their change)
-    dt_ratio: int = 2
-
-
-KRONECKER_MODELS = ("chemo-electric", "chemo-electro-mechanical")
-
-
-@dataclass(frozen=True)
-class Numerics:
-    variable: str = "log"  # "log" (positivity) or "concentration"
-    degree: int = 1
-    solver: str = "lu"  # "lu" (MUMPS), "iterative" (FGMRES + fieldsplit, fem.fieldsplit) or
-    # "kronecker" (dG(1) Debye-resolved levels: GMRES + one spatial LU, fem.slab_kronecker)
-    coupling: str = "monolithic"  # "staggered" only as a demonstration of failure
-    lumped: bool = True  # vertex quadrature for mass and charge terms
-    reuse_factorisation: bool = True  # modified Newton: keep the LU (slabs and the equilibrium)
-    predictor: bool = True  # gel + bath levels: Newton starts from the last slab continued
-    # Newton stops (PETSc SNES: any one suffices). The residual norm is not uniform across the
-    # Debye-layer rows (tiny cells): for slabs far below 1 ms (the double layer relaxing right
-    # after the bath exchange) 1e-11 stops far from the solution; use 1e-14 / 1e-12 / 1e-12
-    # there (the runner warns). Adaptive runs from 1 ms on are converged with the defaults.
-    newton_rtol: float = 1e-10
-    newton_atol: float = 1e-11
-    newton_stol: float = 1e-9  # relative size of the last Newton update
-    newton_max_it: int = 25
-    # porous-media level: c of the pressure stabilisation d_t (c h^2/M Grad m) . Grad q of its
-    # P1-P1 pair (0: off; 1/4 is Aguilar et al.'s monotone value in 1D). It makes the
-    # iterative solver's counts bounded under refinement and costs the early transient an
-    # O(c h) solvent volume (fem.porous_media.stabilisation, README)
-    pressure_stabilisation: float = 0.0
-    petsc: tuple[tuple[str, Any], ...] = ()  # extra PETSc options, applied after the defaults
-
-    @property
-    def factor_package(self) -> str:
-        """The LU package asked of PETSc: MUMPS unless ``petsc`` names another (in lower case:
-        ``_petsc_options`` writes it so)."""
-        return str(dict(self.petsc).get("pc_factor_mat_solver_type", "mumps"))
-
-
-@dataclass(frozen=True)
-class Mechanics:
-    boundary: str = "free"  # "free" (symmetry planes only), "walls" (gel faces x = +-gel/2 on
-    # frictionless walls) or "clamped" (those faces glued)
-    couple_ions: bool = True
-    eigen_pressure: float = 0.0  # Pa, prescribed pressure (for verification with couple_ions = false)
-    # chemo-electro-mechanical level: "instant" (quasi-static, the solvent follows at once:
-    # trapped ions swell the gel at t = 0+) or "darcy" (the solvent permeates the gel with
-    # gel.permeability, fem.solvent.SolventFlow; the bath's solvent at rest)
-    solvent: str = "instant"
-
-
-@dataclass(frozen=True)
-class Discrete:
-    beam: str = "euler-bernoulli"
-    damping: float = 0.9  # fraction of the lowest mode's critical damping (relaxation)
-    chem_steps: int = 40
-    coupling_tolerance: float = 1e-9  # relative volume change that ends the chemo-mechanical passes
-    coupling_passes: int = 1  # most passes per chemical step (1: staggered, the geometry lags
-    # a step; more passes converge the coupling, ~0.2 s each)
-    dt_factor: float = 0.5  # mechanical step as a fraction of the critical step
-
-
-@dataclass(frozen=True)
-class Auto:
-    tolerance: float = 1e-2  # relative error that model = "auto" may leave out
-
-
-@dataclass(frozen=True)
-class Output:
-    xdmf: bool = True
-    png: bool = True
-    every: int = 1  # write fields every n-th slab (0: only first and last)
-    checkpoint_every: int = 25  # checkpoint (for --resume) every n-th slab (0: only when stopped)
-    checkpoint_seconds: float = 0.0  # also after this much wall time since the last one (0: off;
-    # such a resume repeats the run only to the Newton tolerance)
 
 
 @dataclass(frozen=True)
@@ -189,27 +69,21 @@ class Scene:
     source: str = "<scene>"
 
     def with_(self, **sections) -> "Scene":
-        """A copy with whole sections or sub-keys replaced: ``scene.with_(time={"end": 1.0})``."""
+        """A copy with whole sections or sub-keys replaced: ``scene.with_(time={"end": 1.0})``;
+        the keys and values are checked like a file's (SceneError naming the key)."""
+        known = [f.name for f in fields(Scene)]
         new = {}
         for key, value in sections.items():
-            old = getattr(self, key)
-            new[key] = replace(old, **value) if isinstance(value, dict) else value
+            if key not in known:
+                raise _unknown(_name(key), key, known)
+            if key in _SECTIONS and isinstance(value, dict):
+                checked = _section(key, _SECTIONS[key], value)  # names and types, like the file
+                value = replace(getattr(self, key), **{k: getattr(checked, k) for k in value})
+            new[key] = value
         return validate(replace(self, **new))
 
 
 # ---------------------------------------------------------------- parsing
-_SECTIONS = {
-    "geometry": Geometry,
-    "gel": Gel,
-    "bath": Bath,
-    "physics": Physics,
-    "time": Time,
-    "numerics": Numerics,
-    "mechanics": Mechanics,
-    "discrete": Discrete,
-    "output": Output,
-    "auto": Auto,
-}
 
 
 def _type_name(t) -> str:
@@ -218,8 +92,10 @@ def _type_name(t) -> str:
 
 def _coerce(key: str, value, default, annotation: str):
     """Check one value against the type of its default / annotation."""
+    if value is None and "None" in annotation:
+        return None  # (a Scene built in Python; TOML has no null)
     if "tuple[float" in annotation:
-        if not isinstance(value, list) or not all(
+        if not isinstance(value, (list, tuple)) or not all(
             isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
         ):
             raise SceneError(f"{key}: must be a list of numbers (m), got {_short(value)}")
@@ -237,22 +113,52 @@ def _coerce(key: str, value, default, annotation: str):
     if annotation.startswith("int"):
         if isinstance(value, bool) or not isinstance(value, int):
             raise SceneError(f"{key}: must be an integer, got {_short(value)}")
+        if abs(value) >= 2**63:
+            raise SceneError(f"{key}: must be a 64-bit integer, got {_short(value)}")
         return value
     if annotation.startswith("str"):
         if not isinstance(value, str):
             raise SceneError(f"{key}: must be a string, got {_short(value)}")
+        if "\x00" in value:
+            raise SceneError(f"{key}: must not contain a NUL byte, got {_short(value)}")
         return value
     return value
 
 
 def _short(value) -> str:
-    text = repr(value)
+    if isinstance(value, int) and abs(value) > 10**40:
+        return f"an integer of about {int(abs(value).bit_length() * math.log10(2)) + 1} digits"
+    try:
+        text = repr(value)
+    except ValueError:  # it holds an integer beyond Python's 4300 digits
+        return "a value holding an integer of over 4300 digits"
     return text if len(text) <= 60 else text[:57] + "..."
 
 
 def _name(key) -> str:
     """A key as typed when it is a plain name, else quoted and cut."""
     return key if isinstance(key, str) and re.fullmatch(r"[A-Za-z0-9_-]{1,40}", key) else _short(key)
+
+
+def did_you_mean(word, allowed) -> str:
+    """ " (did you mean 'x'?)" for the closest of ``allowed`` to a mistyped ``word`` (difflib),
+    or "" when none is close."""
+    if not isinstance(word, str):
+        return ""
+    close = difflib.get_close_matches(word, [str(c) for c in allowed], n=1, cutoff=0.6)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def _unknown(shown: str, word, allowed) -> SceneError:
+    """The error of an unknown key ``shown`` (``word``: its last part, matched against
+    ``allowed``)."""
+    allowed = list(allowed)
+    return SceneError(f"{shown}: unknown key{did_you_mean(word, allowed)}; allowed: {', '.join(allowed)}")
+
+
+def _dotted(key) -> str:
+    """A dotted key as typed when it is plain, else quoted and cut."""
+    return key if isinstance(key, str) and re.fullmatch(r"[A-Za-z0-9_.-]{1,80}", key) else _short(key)
 
 
 def _float(key: str, value) -> float:
@@ -268,6 +174,8 @@ _PETSC_KEY = re.compile(r"[a-z][a-z0-9_]{0,79}")
 def _petsc_options(key: str, value) -> tuple[tuple[str, Any], ...]:
     """[numerics.petsc]: option names (without the leading dash or prefix) and scalar values;
     whether PETSc accepts the values is checked before the run (``gelfem.guard``)."""
+    if isinstance(value, tuple) and all(isinstance(p, tuple) and len(p) == 2 for p in value):
+        value = dict(value)  # a Scene built in Python holds the sorted pairs
     if not isinstance(value, dict):
         raise SceneError(f"{key}: must be a table of PETSc options, got {_short(value)}")
     out = []
@@ -301,7 +209,7 @@ def _section(name: str, cls, table) -> Any:
     kwargs = {}
     for key, value in table.items():
         if key not in known:
-            raise SceneError(f"{name}.{_name(key)}: unknown key; allowed: {', '.join(known)}")
+            raise _unknown(f"{name}.{_name(key)}", key, known)
         f = known[key]
         default = f.default if f.default is not f.default_factory else None
         kwargs[key] = _coerce(f"{name}.{key}", value, default, str(f.type))
@@ -317,9 +225,7 @@ def _species(table) -> tuple[Species, ...]:
             raise SceneError(f"species[{i}]: must be a table with name, z, D")
         for key in sp:
             if key not in ("name", "z", "D", "stoichiometry"):
-                raise SceneError(
-                    f"species[{i}].{_name(key)}: unknown key; allowed: name, z, D, stoichiometry"
-                )
+                raise _unknown(f"species[{i}].{_name(key)}", key, ("name", "z", "D", "stoichiometry"))
         for key in ("name", "z", "D"):
             if key not in sp:
                 raise SceneError(f"species[{i}].{key}: missing; each species needs name, z, D")
@@ -359,9 +265,7 @@ def parse(data: dict, source: str = "<scene>") -> Scene:
         elif key in _SECTIONS:
             kwargs[key] = _section(key, _SECTIONS[key], value)
         else:
-            raise SceneError(
-                f"{_name(key)}: unknown key; allowed: model, species, ask, {', '.join(_SECTIONS)}"
-            )
+            raise _unknown(_name(key), key, ("model", "species", "ask", *_SECTIONS))
     geometry = kwargs.get("geometry")
     if geometry is not None and "dim" in data["geometry"]:
         dim = geometry.dim
@@ -386,6 +290,8 @@ def usable_path(key: str, path: str | Path) -> None:
         return
     except OSError as err:
         raise SceneError(f"{key}: {path} cannot be used ({err.strerror})") from None
+    except ValueError:  # a NUL byte in the name
+        raise SceneError(f"{key}: {_short(str(path))} cannot be used (it contains a NUL byte)") from None
 
 
 def load(path: str | Path) -> Scene:
@@ -410,11 +316,32 @@ def load(path: str | Path) -> Scene:
         raise SceneError(f"scene file: {path} is not valid TOML ({err})") from None
     except RecursionError:
         raise SceneError(f"scene file: {path} is nested too deeply to be a scene") from None
+    except ValueError:  # Python's 4300-digit limit on an integer (not a TOMLDecodeError)
+        raise SceneError(
+            f"{_huge_integer_key(text)}: an integer of over 4300 digits is not a scene value"
+        ) from None
     scene = parse(data, source=str(path.resolve()))
     if scene.geometry.mesh is not None and not Path(scene.geometry.mesh).is_absolute():
         mesh = (path.parent / scene.geometry.mesh).resolve()
         scene = replace(scene, geometry=replace(scene.geometry, mesh=str(mesh)))
     return scene
+
+
+def _huge_integer_key(text: str) -> str:
+    """The dotted key (``section.key``) of the first integer of over 4300 digits in TOML text:
+    the last ``key =`` at or before it under the last ``[table]`` header."""
+    table, key = "", "scene file"
+    for line in text.splitlines():
+        head = re.match(r"\s*\[+\s*([A-Za-z0-9_.-]+)\s*\]+", line)
+        if head:
+            table = head.group(1)
+            continue
+        assign = re.match(r"\s*([A-Za-z0-9_.-]+)\s*=", line)
+        if assign:
+            key = f"{table}.{assign.group(1)}" if table else assign.group(1)
+        if re.search(r"\d{4301}", line.replace("_", "")):
+            return key
+    return key
 
 
 # ---------------------------------------------------------------- overrides
@@ -438,20 +365,16 @@ def override(scene: Scene, overrides: dict | None) -> Scene:
                 top["species"] = _species(value)
             elif head == "ask":
                 top["ask"] = _ask(value)
-            elif head in _SECTIONS and isinstance(value, dict):
+            elif head in _SECTIONS:
+                if not isinstance(value, dict):
+                    raise SceneError(f"{head}: must be a dict of {head} keys, got {_short(value)}")
                 sections.setdefault(head, {}).update(value)
             else:
-                raise SceneError(
-                    f"{key}: unknown key; allowed: model, species, ask, "
-                    f"{', '.join(f'{s}.<key>' for s in _SECTIONS)}"
-                )
+                raise _unknown_override(key)
         elif head in _SECTIONS:
             sections.setdefault(head, {})[rest] = value
         else:
-            raise SceneError(
-                f"{key}: unknown key; allowed: model, species, ask, "
-                f"{', '.join(f'{s}.<key>' for s in _SECTIONS)}"
-            )
+            raise _unknown_override(key)
     new = dict(top)
     if "model" in new:
         from . import levels
@@ -464,48 +387,63 @@ def override(scene: Scene, overrides: dict | None) -> Scene:
     return validate(replace(scene, **new))
 
 
+def _unknown_override(key) -> SceneError:
+    """An override key that names no section: the closest dotted key, the sections allowed."""
+    dotted = ["model", "species", "ask"]
+    dotted += [f"{name}.{f.name}" for name, cls in _SECTIONS.items() for f in fields(cls)]
+    hint = did_you_mean(str(key), dotted)
+    return SceneError(
+        f"{_dotted(key)}: unknown key{hint}; allowed: model, species, ask, "
+        f"{', '.join(f'{s}.<key>' for s in _SECTIONS)}"
+    )
+
+
+# ---------------------------------------------------------------- types (a Scene built in Python)
+def _typed_section(name: str, cls, value):
+    """A section object with every value checked (and converted) as the file's would be."""
+    if not isinstance(value, cls):
+        raise SceneError(
+            f"{name}: must be a gelfem.scene.{cls.__name__} (or, in Scene.with_ and overrides, "
+            f"a dict of {name} keys), got {_short(value)}"
+        )
+    changes = {}
+    for f in fields(cls):
+        v = getattr(value, f.name)
+        default = f.default if f.default is not MISSING else None
+        checked = _coerce(f"{name}.{f.name}", v, default, str(f.type))
+        if checked is not v:
+            changes[f.name] = checked
+    return replace(value, **changes) if changes else value
+
+
+def _typed_species(value) -> tuple[Species, ...]:
+    if not isinstance(value, (tuple, list)) or not value:
+        raise SceneError(f"species: must be a non-empty tuple of gelfem.scene.Species, got {_short(value)}")
+    out = []
+    for i, sp in enumerate(value):
+        if not isinstance(sp, Species):
+            raise SceneError(f"species[{i}]: must be a gelfem.scene.Species(name, z, D), got {_short(sp)}")
+        out.append(_typed_section(f"species[{i}]", Species, sp))
+    return tuple(out)
+
+
+def _typed(s: Scene) -> Scene:
+    """The scene with every field's type checked as a file's would be (lists of numbers
+    become tuples, a dict of PETSc options its sorted pairs); SceneError naming the key."""
+    if not isinstance(s, Scene):
+        raise SceneError(f"scene: must be a gelfem.scene.Scene, got {type(s).__name__}")
+    if not isinstance(s.model, str):
+        raise SceneError(f"model: must be a string, got {_short(s.model)}")
+    if not isinstance(s.source, str):
+        raise SceneError(f"source: must be a string, got {_short(s.source)}")
+    changes: dict[str, Any] = {n: _typed_section(n, cls, getattr(s, n)) for n, cls in _SECTIONS.items()}
+    changes["species"] = _typed_species(s.species)
+    if s.ask is not None:
+        changes["ask"] = _ask(s.ask)
+    return replace(s, **changes)
+
+
 # ---------------------------------------------------------------- validation
-# Physical bounds: beyond them the numbers overflow (Debye lengths of 0, infinite cells) or
-# describe no gel in water; each message names the key and the allowed range.
-BOUNDS = {
-    "geometry.bath": (1e-9, 10.0, "m"),
-    "geometry.interface_size": (1e-12, 10.0, "m"),
-    "geometry.bulk_size": (1e-12, 10.0, "m"),
-    "gel.fixed_charge": (0.0, 1e5, "mol/m^3 (pure water is 5.5e4 mol/m^3)"),
-    "gel.shear_modulus": (1e-6, 1e11, "Pa"),
-    "gel.chi": (-10.0, 10.0, "(Flory-Huggins parameter)"),
-    "gel.solvent_molar_volume": (1e-7, 1e-1, "m^3/mol"),
-    "gel.permeability": (1e-30, 1.0, "m^4/(N s) (Darcy k = intrinsic permeability / viscosity)"),
-    "bath.salt_initial": (1e-6, 1e5, "mol/m^3"),
-    "bath.salt": (1e-6, 1e5, "mol/m^3"),
-    "species.D": (1e-30, 1.0, "m^2/s"),
-    "species.stoichiometry": (1e-6, 100.0, "(ions per formula unit of the bath salt)"),
-    "physics.temperature": (1.0, 1e4, "K"),
-    "physics.relative_permittivity": (1.0, 1e4, ""),
-    "physics.permittivity_scaling": (1e-6, 1e20, "(Debye length widened by its square root)"),
-    "time.end": (1e-15, 1e12, "s"),
-    "time.dt_initial": (1e-18, 1e12, "s"),
-    "time.dt_max": (1e-18, 1e12, "s"),
-    "time.tolerance": (1e-12, 10.0, ""),
-    "numerics.newton_rtol": (1e-300, 1.0, ""),
-    "numerics.newton_atol": (1e-300, 1.0, ""),
-    "numerics.newton_stol": (1e-300, 1.0, ""),
-    "numerics.pressure_stabilisation": (0.0, 100.0, "(c of c h^2 / M; 1/4 is the monotone value)"),
-    "mechanics.eigen_pressure": (-1e9, 1e9, "Pa"),
-    "discrete.damping": (1e-6, 10.0, "(fraction of the critical damping; 1 is critical)"),
-    "output.checkpoint_seconds": (0.0, 1e9, "s"),
-}
-INT_BOUNDS = {
-    "species.z": (-8, 8),
-    "time.max_slabs": (1, 10**7),
-    "time.dt_ratio": (2, 16),
-    "numerics.newton_max_it": (1, 1000),
-    "discrete.chem_steps": (1, 10**5),
-    "output.every": (0, 10**9),
-    "output.checkpoint_every": (0, 10**9),
-}
-
-
 def check_charged_species(s: Scene) -> None:
     """Charged mobile species with both signs (Donnan, Poisson, electroneutrality)."""
     for i, sp in enumerate(s.species):
@@ -517,7 +455,6 @@ def check_charged_species(s: Scene) -> None:
     _bath_ions(s.species)
 
 
-SOLVENT_MODELS = ("instant", "darcy")
 DARCY_MODELS = ("chemo-electro-mechanical", "porous-media", "auto")
 
 
@@ -577,7 +514,7 @@ def minimum_slabs(t, equal: bool = False) -> int:
 
 def _validate_geometry(s: Scene) -> None:
     g = s.geometry
-    _choice("geometry.dim", g.dim, (1, 2, 3))
+    _choice("geometry.dim", g.dim, choices("geometry.dim"))
     for key, sides in (("geometry.bath", g.bath), ("geometry.gel", g.gel)):
         if len(sides) != g.dim:
             raise SceneError(f"{key}: needs {g.dim} side lengths for dim = {g.dim}, got {len(sides)}")
@@ -590,7 +527,7 @@ def _validate_geometry(s: Scene) -> None:
                 "the gel sits inside the bath"
             )
     _choice("geometry.symmetry", g.symmetry, SYMMETRIES[g.dim])
-    _choice("geometry.cells", g.cells, ("simplex", "quad", "hex"))
+    _choice("geometry.cells", g.cells, choices("geometry.cells"))
     for key in ("interface_size", "bulk_size"):
         if getattr(g, key) is not None:
             _within(f"geometry.{key}", getattr(g, key))
@@ -606,7 +543,7 @@ def _validate_gel(s: Scene) -> None:
         _within(f"gel.{key}", getattr(gel, key))
     if not (0.0 < gel.polymer_fraction < 1.0):
         raise SceneError(f"gel.polymer_fraction: must be in (0, 1), got {gel.polymer_fraction}")
-    _choice("gel.network", gel.network, ("neo-hookean", "flory-rehner"))
+    _choice("gel.network", gel.network, choices("gel.network"))
     if not (-1.0 < gel.poisson_ratio < 0.5):
         raise SceneError(f"gel.poisson_ratio: must be in (-1, 0.5), got {gel.poisson_ratio}")
 
@@ -660,7 +597,7 @@ def _validate_time(s: Scene) -> None:
     t = s.time
     for key in ("end", "dt_initial", "dt_max", "tolerance"):
         _within(f"time.{key}", getattr(t, key))
-    _choice("time.scheme", t.scheme, ("dG0", "dG1", "dG2"))
+    _choice("time.scheme", t.scheme, choices("time.scheme"))
     _int_within("time.max_slabs", t.max_slabs)
     _int_within("time.dt_ratio", t.dt_ratio)
 
@@ -669,10 +606,10 @@ def _validate_numerics(s: Scene) -> None:
     from . import levels
 
     n, t = s.numerics, s.time
-    _choice("numerics.variable", n.variable, ("log", "concentration"))
-    _choice("numerics.degree", n.degree, (1, 2))
-    _choice("numerics.solver", n.solver, ("lu", "iterative", "kronecker"))
-    _choice("numerics.coupling", n.coupling, ("monolithic", "staggered"))
+    _choice("numerics.variable", n.variable, choices("numerics.variable"))
+    _choice("numerics.degree", n.degree, choices("numerics.degree"))
+    _choice("numerics.solver", n.solver, choices("numerics.solver"))
+    _choice("numerics.coupling", n.coupling, choices("numerics.coupling"))
     couplings = levels.get(s.model).couplings
     if n.coupling not in couplings:
         raise SceneError(
@@ -720,8 +657,8 @@ def _validate_slab_count(s: Scene) -> None:
 
 def _validate_mechanics(s: Scene) -> None:
     m = s.mechanics
-    _choice("mechanics.boundary", m.boundary, ("free", "walls", "clamped"))
-    _choice("mechanics.solvent", m.solvent, SOLVENT_MODELS)
+    _choice("mechanics.boundary", m.boundary, choices("mechanics.boundary"))
+    _choice("mechanics.solvent", m.solvent, choices("mechanics.solvent"))
     if m.solvent == "darcy" and s.model not in DARCY_MODELS:
         raise SceneError(
             f"mechanics.solvent: \"darcy\" is for model = {' or '.join(DARCY_MODELS)}, "
@@ -737,7 +674,7 @@ def _validate_mechanics(s: Scene) -> None:
 
 def _validate_discrete(s: Scene) -> None:
     d = s.discrete
-    _choice("discrete.beam", d.beam, ("euler-bernoulli", "timoshenko"))
+    _choice("discrete.beam", d.beam, choices("discrete.beam"))
     if not (0.0 < d.dt_factor < 1.0):
         raise SceneError(
             f"discrete.dt_factor: must be in (0, 1) (fraction of the critical step), got {d.dt_factor}"
@@ -793,7 +730,10 @@ VALIDATORS = (
 
 
 def validate(s: Scene) -> Scene:
-    """Check every value of a scene (each section's validator in turn); the scene itself."""
+    """Check the types and then every value of a scene (each section's validator in turn);
+    the scene, its values in the types a file gives (a Scene built in Python is checked as
+    a file is)."""
+    s = _typed(s)
     for check in VALIDATORS:
         check(s)
     return s

@@ -137,7 +137,7 @@ def test_api_refuses_what_the_command_line_refuses(tmp_path):
         ((SCENE, SCENE, quick), "out: .* is not a directory"),
         ((SCENE, None, [("bath.salt", 0.5)]), "overrides: must be"),
         ((dataclasses.replace(base, time=dataclasses.replace(base.time, end=-1.0)),), "time.end"),
-        ((scn.Scene("statistical", bath=scn.Bath(salt="1")),), "scene: not a valid Scene"),
+        ((scn.Scene("statistical", bath=scn.Bath(salt="1")),), "bath.salt: must be a number"),
     ]
     before = set(PETSc.Options().getAll())
     for args, match in cases:

@@ -1,0 +1,339 @@
+"""What a scene file may say: every section and key with its default, meaning, unit and
+allowed values, in one place. ``gelfem.scene`` parses and validates against it (its bounds
+and choices), ``gelfem.reference`` prints it as the scene reference (`gelfem
+scene-reference`). No dolfinx here.
+
+Each key is a frozen-dataclass field whose ``metadata`` holds ``doc`` (what it means),
+``unit``, and where they apply ``bounds`` (lo, hi: finite and inside; a lower bound of 0
+allows 0), ``note`` (said after the unit when a value is out of bounds), ``choices`` (the
+values allowed) or ``allowed`` (the rule in words, checked by a validator of ``scene``),
+``default_text`` (the default in words where it is not a value).
+"""
+
+from __future__ import annotations
+
+from dataclasses import MISSING, dataclass, field, fields
+from typing import Any
+
+
+class SceneError(ValueError):
+    """A scene value that is not allowed; the message names the key."""
+
+
+def key(default=MISSING, doc: str = "", unit: str = "", **meta):
+    """A scene key: its default, meaning and unit (``meta``: bounds, note, choices, allowed)."""
+    return field(default=default, metadata={"doc": doc, "unit": unit, **meta})
+
+
+@dataclass(frozen=True)
+class Species:
+    name: str = key(doc="name of the mobile ion (1-16 letters, digits, _ + -), e.g. Na", allowed="a name")
+    z: int = key(doc="valence", bounds=(-8, 8))
+    D: float = key(doc="diffusivity", unit="m^2/s", bounds=(1e-30, 1.0))
+    stoichiometry: float | None = key(
+        None,
+        "ions per formula unit of the bath salt; needed for every species unless they are one "
+        "binary salt (the formula unit must be electroneutral)",
+        bounds=(1e-6, 100.0),
+        note="(ions per formula unit of the bath salt)",
+    )
+
+
+SYMMETRIES = {1: ("none", "half"), 2: ("none", "half", "quarter"), 3: ("none", "half", "quarter", "eighth")}
+
+
+@dataclass(frozen=True)
+class Geometry:
+    dim: int = key(2, "space dimension", choices=(1, 2, 3))
+    bath: tuple[float, ...] = key(
+        (0.015, 0.015), "bath side lengths, one per dimension", "m", bounds=(1e-9, 10.0)
+    )
+    gel: tuple[float, ...] = key(
+        (0.005, 0.005),
+        "gel side lengths, centred in the bath, each smaller than the bath's",
+        "m",
+        bounds=(1e-9, 10.0),
+    )
+    symmetry: str = key(
+        "quarter",
+        "the part of the box that is meshed (symmetry planes through the centre)",
+        choices=("none", "half", "quarter", "eighth"),
+        allowed="none, half (every dim), quarter (dim 2, 3), eighth (dim 3)",
+    )
+    interface_size: float | None = key(
+        None,
+        "first cell at the gel/bath interface (default: the smallest Debye length / 4)",
+        "m",
+        bounds=(1e-12, 10.0),
+    )
+    bulk_size: float | None = key(
+        None,
+        "largest cell (default: the smallest gel side / 25; gel-only mesh / 50)",
+        "m",
+        bounds=(1e-12, 10.0),
+    )
+    growth: float = key(1.15, "geometric growth of the cells away from the interface", allowed="(1, 3]")
+    cells: str = key(
+        "quad", "quad (hex in 3D; tensor product) or simplex cells", choices=("simplex", "quad", "hex")
+    )
+    mesh: str | None = key(
+        None,
+        "an existing Gmsh .msh file instead of building the box (cells in physical groups gel 1 and "
+        "bath 2); relative to the scene file",
+        allowed="a .msh file",
+        default_text="(none: the box is built)",
+    )
+
+
+@dataclass(frozen=True)
+class Gel:
+    fixed_charge: float = key(
+        2.0,
+        "bound anions (valence -1) of the gel equilibrated in the initial bath; 0: an uncharged gel",
+        "mol/m^3",
+        bounds=(0.0, 1e5),
+        note="(pure water is 5.5e4 mol/m^3)",
+    )
+    shear_modulus: float = key(
+        1.0e4, "network shear modulus G of the prepared state", "Pa", bounds=(1e-6, 1e11)
+    )
+    network: str = key(
+        "neo-hookean",
+        "network energy: neo-hookean G/2 (I1 - 3 - 2 ln J) or flory-rehner G/2 (I1 - 3 - ln J)",
+        choices=("neo-hookean", "flory-rehner"),
+    )
+    chi: float = key(
+        0.5, "Flory-Huggins interaction parameter", bounds=(-10.0, 10.0), note="(Flory-Huggins parameter)"
+    )
+    polymer_fraction: float = key(
+        0.02, "polymer volume fraction of the prepared (stress-free) state", allowed="(0, 1)"
+    )
+    solvent_molar_volume: float = key(
+        1.8e-5, "molar volume of the solvent (water)", "m^3/mol", bounds=(1e-7, 1e-1)
+    )
+    poisson_ratio: float = key(
+        0.3, "small-strain Poisson ratio of the drained network (DE lattice, mechanics)", allowed="(-1, 0.5)"
+    )
+    permeability: float = key(
+        1.0e-14,
+        "Darcy permeability k of the solvent in the gel (porous-media level, mechanics.solvent = darcy)",
+        "m^4/(N s)",
+        bounds=(1e-30, 1.0),
+        note="(Darcy k = intrinsic permeability / viscosity)",
+    )
+
+
+@dataclass(frozen=True)
+class Bath:
+    salt_initial: float = key(
+        2.0,
+        "salt before t = 0, per formula unit (1 mM CaCl2 = 1 mM Ca2+ + 2 mM Cl-)",
+        "mol/m^3",
+        bounds=(1e-6, 1e5),
+    )
+    salt: float = key(1.0, "salt after t = 0, per formula unit", "mol/m^3", bounds=(1e-6, 1e5))
+
+
+@dataclass(frozen=True)
+class Physics:
+    temperature: float = key(293.0, "temperature", "K", bounds=(1.0, 1e4))
+    relative_permittivity: float = key(80.0, "relative permittivity of the solvent", bounds=(1.0, 1e4))
+    permittivity_scaling: float = key(
+        1.0,
+        "> 1 widens the Debye layer by its square root on purpose (reported, never silent)",
+        bounds=(1e-6, 1e20),
+        note="(Debye length widened by its square root)",
+    )
+    swell_fixed_charge: bool = key(True, "statistical model: dilute c_A by swelling (false: hold c_A0)")
+
+
+@dataclass(frozen=True)
+class Time:
+    end: float = key(500.0, "end time", "s", bounds=(1e-15, 1e12))
+    scheme: str = key(
+        "dG1",
+        "space-time scheme: dG0 (backward Euler), dG1 (3rd order at slab ends), dG2",
+        choices=("dG0", "dG1", "dG2"),
+    )
+    dt_initial: float = key(
+        1e-3, "first slab length (every slab's with adaptive = false)", "s", bounds=(1e-18, 1e12)
+    )
+    dt_max: float = key(100.0, "longest slab", "s", bounds=(1e-18, 1e12))
+    tolerance: float = key(
+        2e-3, "target jump of ln c (or c~) at a slab start: the local error indicator", bounds=(1e-12, 10.0)
+    )
+    max_slabs: int = key(400, "most slabs of a run (a run stopped there exits 3)", bounds=(1, 10**7))
+    adaptive: bool = key(True, "false: equal slabs of dt_initial (reproducible sequences)")
+    # every new slab length costs an LU factorisation: a larger factor means fewer of them and
+    # more slabs shorter than the ideal length (measured, 2D Darcy swelling gel: 4 against 2,
+    # 20 against 35 factorisations, 97 against 70 slabs, 12 % less time; the runs' histories
+    # agree to 7.5e-4 of their change)
+    dt_ratio: int = key(
+        2, "slab lengths are dt_initial * dt_ratio^k (4 suits long consolidations)", bounds=(2, 16)
+    )
+
+
+KRONECKER_MODELS = ("chemo-electric", "chemo-electro-mechanical")
+
+
+@dataclass(frozen=True)
+class Numerics:
+    variable: str = key(
+        "log",
+        "unknown of the ions: log (positive by construction) or concentration",
+        choices=("log", "concentration"),
+    )
+    degree: int = key(1, "polynomial degree of the fields (P1 or P2)", choices=(1, 2))
+    solver: str = key(
+        "lu",
+        "lu (MUMPS), iterative (FGMRES + fieldsplit) or kronecker (dG1 Debye-resolved levels: "
+        "GMRES + one spatial LU)",
+        choices=("lu", "iterative", "kronecker"),
+    )
+    coupling: str = key(
+        "monolithic",
+        "monolithic, or staggered (chemo-electric only: Poisson then Nernst-Planck, a demonstration "
+        "of failure)",
+        choices=("monolithic", "staggered"),
+    )
+    lumped: bool = key(True, "vertex quadrature for the mass and charge terms")
+    reuse_factorisation: bool = key(True, "modified Newton: keep the LU factors (slabs and the equilibrium)")
+    predictor: bool = key(True, "gel + bath levels: Newton starts from the last slab continued")
+    # Newton stops (PETSc SNES: any one suffices). The residual norm is not uniform across the
+    # Debye-layer rows (tiny cells): for slabs far below 1 ms (the double layer relaxing right
+    # after the bath exchange) 1e-11 stops far from the solution; use 1e-14 / 1e-12 / 1e-12
+    # there (the runner warns). Adaptive runs from 1 ms on are converged with the defaults.
+    newton_rtol: float = key(1e-10, "Newton stop: relative residual", bounds=(1e-300, 1.0))
+    newton_atol: float = key(1e-11, "Newton stop: absolute residual", bounds=(1e-300, 1.0))
+    newton_stol: float = key(1e-9, "Newton stop: relative size of the last update", bounds=(1e-300, 1.0))
+    newton_max_it: int = key(25, "most Newton iterations of one solve", bounds=(1, 1000))
+    # porous-media level: c of the pressure stabilisation d_t (c h^2/M Grad m) . Grad q of its
+    # P1-P1 pair (1/4 is Aguilar et al.'s monotone value in 1D). It bounds the iterative
+    # solver's counts under refinement and costs the early transient an O(c h) solvent volume
+    pressure_stabilisation: float = key(
+        0.0,
+        "porous-media: c of the pressure stabilisation d_t (c h^2/M Grad m) (0: off)",
+        bounds=(0.0, 100.0),
+        note="(c of c h^2 / M; 1/4 is the monotone value)",
+    )
+    petsc: tuple[tuple[str, Any], ...] = key(
+        (), "table [numerics.petsc] of extra PETSc options (no dash, no prefix), merged over the defaults"
+    )
+
+    @property
+    def factor_package(self) -> str:
+        """The LU package asked of PETSc: MUMPS unless ``petsc`` names another (in lower case:
+        the parser writes it so)."""
+        return str(dict(self.petsc).get("pc_factor_mat_solver_type", "mumps"))
+
+
+SOLVENT_MODELS = ("instant", "darcy")
+
+
+@dataclass(frozen=True)
+class Mechanics:
+    boundary: str = key(
+        "free",
+        "free (symmetry planes only), walls (gel faces x = +-gel/2 on frictionless walls) or clamped (glued)",
+        choices=("free", "walls", "clamped"),
+    )
+    couple_ions: bool = key(True, "false: only eigen_pressure loads the gel (verification)")
+    eigen_pressure: float = key(
+        0.0, "prescribed pressure, with couple_ions = false", "Pa", bounds=(-1e9, 1e9)
+    )
+    solvent: str = key(
+        "instant",
+        "instant (quasi-static: trapped ions swell the gel at t = 0+) or darcy (the solvent permeates "
+        "the gel with gel.permeability)",
+        choices=SOLVENT_MODELS,
+    )
+
+
+@dataclass(frozen=True)
+class Discrete:
+    beam: str = key(
+        "euler-bernoulli", "beam theory of the lattice", choices=("euler-bernoulli", "timoshenko")
+    )
+    damping: float = key(
+        0.9,
+        "fraction of the lowest mode's critical damping (relaxation)",
+        bounds=(1e-6, 10.0),
+        note="(fraction of the critical damping; 1 is critical)",
+    )
+    chem_steps: int = key(40, "chemical steps from t = 0 to time.end (log spaced)", bounds=(1, 10**5))
+    coupling_tolerance: float = key(
+        1e-9, "relative volume change that ends the chemo-mechanical passes of a step", allowed="> 0"
+    )
+    coupling_passes: int = key(
+        1,
+        "most chemo-mechanical passes per step (1: staggered, the geometry lags a step)",
+        allowed="1 to 1000",
+    )
+    dt_factor: float = key(0.5, "mechanical step as a fraction of the critical step", allowed="(0, 1)")
+
+
+@dataclass(frozen=True)
+class Auto:
+    tolerance: float = key(1e-2, 'relative error that model = "auto" may leave out', allowed="> 0")
+
+
+@dataclass(frozen=True)
+class Output:
+    xdmf: bool = key(True, "write the fields (fields.xdmf/.h5; particles.xdmf for the DE level)")
+    png: bool = key(True, "write the pictures (fields.png, history.png, ...)")
+    every: int = key(
+        1, "write the fields every n-th slab (0: only the first and the last)", bounds=(0, 10**9)
+    )
+    checkpoint_every: int = key(
+        25, "checkpoint (for --resume) every n-th slab or step (0: only when stopped)", bounds=(0, 10**9)
+    )
+    checkpoint_seconds: float = key(
+        0.0,
+        "also checkpoint after this much wall time (0: off; such a resume repeats the run only to "
+        "the Newton tolerance)",
+        "s",
+        bounds=(0.0, 1e9),
+    )
+
+
+SECTIONS = {
+    "geometry": Geometry,
+    "gel": Gel,
+    "bath": Bath,
+    "physics": Physics,
+    "time": Time,
+    "numerics": Numerics,
+    "mechanics": Mechanics,
+    "discrete": Discrete,
+    "output": Output,
+    "auto": Auto,
+}
+ASK_ITEMS = ("equilibrium", "kinetics", "deformation", "double_layer")
+
+
+def _bounds() -> tuple[dict, dict]:
+    """(BOUNDS, INT_BOUNDS) from the keys' metadata: "section.key" -> (lo, hi, unit and note)
+    for numbers, (lo, hi) for integers."""
+    real, whole = {}, {}
+    for section, cls in (*SECTIONS.items(), ("species", Species)):
+        for f in fields(cls):
+            lo_hi = f.metadata.get("bounds")
+            if lo_hi is None:
+                continue
+            if str(f.type) == "int":
+                whole[f"{section}.{f.name}"] = lo_hi
+            else:
+                text = f"{f.metadata['unit']} {f.metadata.get('note', '')}".strip()
+                real[f"{section}.{f.name}"] = (*lo_hi, text)
+    return real, whole
+
+
+# Physical bounds: beyond them the numbers overflow (Debye lengths of 0, infinite cells) or
+# describe no gel in water; each message names the key and the allowed range.
+BOUNDS, INT_BOUNDS = _bounds()
+
+
+def choices(dotted: str) -> tuple:
+    """The values allowed for "section.key" (its metadata)."""
+    section, _, name = dotted.partition(".")
+    return next(f.metadata["choices"] for f in fields(SECTIONS[section]) if f.name == name)
