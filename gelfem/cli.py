@@ -316,6 +316,12 @@ def main(argv: list[str] | None = None) -> int:
             "--verbose", action="store_true", help="also the form compiler's build logs (FFCx/cffi)"
         )
         c.set_defaults(func=func)
+    from .reference import cmd_reference
+
+    ref = sub.add_parser(
+        "scene-reference", help="print every scene key (default, unit, allowed values) as Markdown"
+    )
+    ref.set_defaults(func=cmd_reference, verbose=True)
     args = p.parse_args(argv)
     if not args.verbose:
         from .api import hide_compiler_logs
