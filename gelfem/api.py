@@ -16,10 +16,11 @@ from __future__ import annotations
 
 import logging
 import tempfile
+import time
 from collections.abc import Callable
 from pathlib import Path
 
-from . import levels, threads
+from . import levels, outfile, threads
 from . import summary as summaries
 from .scene import Scene, SceneError, load, override, validate
 
@@ -89,36 +90,35 @@ def _checked(scene: Scene) -> Scene:
         ) from None
 
 
-def _preflight(scene: Scene, out) -> None:
-    """What `gelfem run` checks at its start (the mesh file, the swelling equilibrium, the
-    size, PETSc's verdict on [numerics.petsc], a usable ``out``), on every rank together."""
+def _preflight(scene: Scene, out, resume: bool = False):
+    """What `gelfem run` checks and takes at its start (the mesh file, the swelling
+    equilibrium, the size, PETSc's verdict on [numerics.petsc]; ``out`` usable, room for
+    the output, locked against other runs as the command line locks it), on every rank
+    together. Returns the locked ``outdir.OutDir`` (rank 0; None elsewhere or without out)."""
     from . import guard, outdir
     from .collective import Serial, agree
 
     comm = _comm() or Serial()
-    agree(comm, lambda: guard.preflight(scene, "run", comm.size))
+    est = agree(comm, lambda: guard.preflight(scene, "run", comm.size))
     agree(comm, lambda: guard.check_petsc_options(scene, None if isinstance(comm, Serial) else comm))
-    if out is not None:
-        if not isinstance(out, (str, Path)):
-            kind = type(out).__name__
-            raise SceneError(f"out: must be a directory path (str or pathlib.Path) or None, got {kind}")
-        agree(comm, lambda: outdir.creatable(out, "out") if comm.rank == 0 else None)
+    if out is None:
+        return None
+    if not isinstance(out, (str, Path)):
+        kind = type(out).__name__
+        raise SceneError(f"out: must be a directory path (str or pathlib.Path) or None, got {kind}")
+    need = 0.0 if resume else guard.output_bytes(scene, est)
+    outfile.expect(need)
+    return agree(comm, lambda: outdir.prepare(out, resume, key="out", need=need) if comm.rank == 0 else None)
 
 
 def run(
     path_or_scene: str | Path | Scene, out: str | Path | None = None, overrides: dict | None = None
 ) -> dict:
     """Run a scene (a TOML path or a ``Scene``) with ``overrides`` ({"bath.salt": 0.5, ...});
-    write ``out/summary.json`` (strict JSON) and the level's files when ``out`` is given.
+    write ``out/summary.json`` (strict JSON) and the level's files when ``out`` is given
+    (locked against other runs, as `gelfem run` locks it, until summary.json is written).
     Returns the summary (fixed keys: ``gelfem.summary.FIXED_KEYS``)."""
-    from .outdir import write_summary
-
-    summary = compute(path_or_scene, out, overrides)
-    comm = _comm()
-    if out is not None and (comm is None or comm.rank == 0):
-        Path(out).mkdir(parents=True, exist_ok=True)
-        write_summary(Path(out) / "summary.json", summary)
-    return summary
+    return compute(path_or_scene, out, overrides, summary_file=True)
 
 
 def compute(
@@ -127,18 +127,30 @@ def compute(
     overrides: dict | None = None,
     resume: bool = False,
     checked: bool = False,
+    summary_file: bool = False,
 ) -> dict:
     """``run`` without writing summary.json (the command line adds the run's status);
     ``resume``: continue from ``out/checkpoint.npz`` (the levels with ``resumable``);
-    ``checked``: the start-up checks were made (the command line makes them itself)."""
-    import time
+    ``checked``: the start-up checks were made and ``out`` is locked (the command line does
+    that itself); ``summary_file``: write ``out/summary.json`` (``run``)."""
+    from .auto import resolve
+    from .outdir import write_summary
 
     t0 = time.perf_counter()
-    from .auto import resolve
-
     scene, choice = resolve(scene_of(path_or_scene, overrides))
-    if not checked:
-        _preflight(scene, out)
+    held = None if checked else _preflight(scene, out, resume)
+    try:
+        summary = _compute(scene, choice, out, resume, t0)
+        comm = _comm()
+        if summary_file and out is not None and (comm is None or comm.rank == 0):
+            write_summary(Path(out) / "summary.json", summary)
+    finally:
+        if held is not None:
+            held.release()
+    return summary
+
+
+def _compute(scene: Scene, choice, out, resume: bool, t0: float) -> dict:
     if choice and (_comm() is None or _comm().rank == 0):
         print(
             f"gelfem: auto chose {choice['chosen']!r}: {choice['reason']} "
@@ -150,12 +162,14 @@ def compute(
     out = None if out is None else Path(out)
     runner = level.load_runner()
     kw = {"resume": True} if resume else {}
+    outfile.clear_pending()
     if level.finite_element:
         summary = runner(scene, out, comm=_comm(), workspace=_workspace(), **kw)
     elif not level.serial:  # a parallel runner of its own (the gel-only levels)
         summary = runner(scene, out, comm=_comm(), **kw)
     else:
         summary = on_rank0(lambda: _numpy_run(runner, scene, out, **kw))
+    outfile.raise_pending(_comm())  # a picture that could not be written (full disk)
     if choice:
         summary["model_choice"] = choice
     if summary.get("memory_peak") is None:  # a level whose runner does not measure it

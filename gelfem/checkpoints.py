@@ -12,7 +12,9 @@ complete checkpoint.
 from __future__ import annotations
 
 import dataclasses
+import io
 import json
+import math
 import os
 import time
 import zipfile
@@ -86,16 +88,26 @@ def header(scene, kind: str, ranks: int = 1) -> dict:
 
 
 def write(out: Path, meta: dict, arrays: dict) -> Path:
-    """Write ``out/checkpoint.npz`` atomically (one process: rank 0 of a parallel run)."""
+    """Write ``out/checkpoint.npz`` atomically (one process: rank 0 of a parallel run); a
+    write that fails (full disk: ``outfile.OutputFailure``) leaves the last checkpoint as it
+    was and no temporary file."""
+    from .outfile import writing
+
     path = Path(out) / NAME
     tmp = path.with_name(f"checkpoint.tmp{os.getpid()}")
     payload = dict(arrays)
     payload["meta"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
-    with open(tmp, "wb") as fh:
-        np.savez(fh, **payload)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    buf = io.BytesIO()  # (numpy's zip writer, failing half way, would complain when collected)
+    np.savez(buf, **payload)
+    try:
+        with writing(path):
+            with open(tmp, "wb") as fh:
+                fh.write(buf.getbuffer())
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
     return path
 
 
@@ -144,9 +156,107 @@ def load(out: Path) -> Saved:
 
 
 def verify(saved: Saved, scene) -> Saved:
-    """The checkpoint belongs to ``scene`` (exit 2 naming the first key that differs)."""
+    """The checkpoint is whole (``check_meta``) and belongs to ``scene`` (exit 2 naming the
+    first key that differs)."""
+    check_meta(saved, scene)
     compare_scenes(saved.meta["scene"], scene)
     return saved
+
+
+# what each kind of checkpoint holds besides version, kind, ranks, scene, t, steps and rows:
+# meta keys -> "count" (integer >= 0), "positive" (finite > 0), "number" (not NaN), "names"
+# (a list of strings), "times" (a table of numbers); arrays (2D, finite) by name
+KINDS = {
+    "field": (
+        {
+            "dt": "positive",
+            "newton": "count",
+            "linear_solves": "count",
+            "min_concentration": "number",
+            "header": "names",
+        },
+        ("x", "w"),
+    ),
+    "gel-only": (
+        {"dt": "positive", "newton": "count", "linear_solves": "count", "min_concentration": "number"},
+        ("x", "w"),
+    ),
+    "discrete-element": (
+        {"energy": "number", "mechanical_steps": "count", "coupling_iterations": "count", "snaps": "times"},
+        tuple(f"chem_{n}" for n in ("c", "phi", "c_fixed", "volume"))
+        + tuple(f"state_{n}" for n in ("x", "theta", "v", "w", "F", "M")),
+    ),
+}
+
+
+DESCRIBE = {
+    "count": "an integer >= 0",
+    "positive": "a finite number > 0",
+    "number": "a number",
+    "names": "a list of names",
+    "times": "a table of times",
+}
+
+
+def _bad(what: str) -> SceneError:
+    return SceneError(f"--resume: {NAME} is damaged: {what}; run again without --resume")
+
+
+def _number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _check_value(key: str, v, kind: str) -> None:
+    ok = {
+        "count": lambda: isinstance(v, int) and not isinstance(v, bool) and v >= 0,
+        "positive": lambda: _number(v) and math.isfinite(v) and v > 0,
+        "number": lambda: _number(v) and not math.isnan(v),
+        "names": lambda: isinstance(v, list) and all(isinstance(x, str) for x in v),
+        "times": lambda: isinstance(v, dict) and all(k.isdigit() and _number(x) for k, x in v.items()),
+    }[kind]()
+    if not ok:
+        raise _bad(f"{key} = {str(v)[:40]} is not {DESCRIBE[kind]}")
+
+
+def _check_rows(meta: dict) -> None:
+    rows, steps = meta.get("rows"), meta.get("steps")
+    _check_value("steps", steps, "count")
+    if not isinstance(rows, list) or not all(
+        isinstance(r, list) and r and all(map(_number, r)) for r in rows
+    ):
+        raise _bad("rows are not a table of numbers")
+    if len(rows) != steps + 1 or len({len(r) for r in rows}) > 1:
+        raise _bad(f"{len(rows)} history rows of unequal or wrong length for {steps} steps")
+    if "header" in meta and isinstance(meta["header"], list) and len(meta["header"]) != len(rows[0]):
+        raise _bad(f"{len(meta['header'])} history columns named for rows of {len(rows[0])}")
+    if rows[-1][0] != meta["t"]:
+        raise _bad(f"t = {meta['t']!r} is not the last history row's time ({rows[-1][0]!r})")
+
+
+def check_meta(saved: Saved, scene) -> None:
+    """Every field of a checkpoint's metadata of the right type and range (t finite and in
+    [0, time.end]: a signal after the last step saves t = end), its history rows numeric
+    and one per step, its arrays present, 2D and finite: exit 2 naming what is wrong."""
+    meta = saved.meta
+    if not isinstance(meta.get("kind"), str) or meta["kind"] not in KINDS:
+        raise _bad(f"kind {str(meta.get('kind'))[:30]!r} is not one of {', '.join(KINDS)}")
+    if not isinstance(meta.get("scene"), dict):
+        raise _bad("its scene is missing or not a table")
+    _check_value("ranks", meta.get("ranks"), "count")
+    t, end = meta.get("t"), scene.time.end
+    if not (_number(t) and math.isfinite(t) and 0 <= t <= end):
+        raise _bad(f"t = {str(t)[:30]} is not a time in [0, time.end = {end:g} s]")
+    _check_rows(meta)
+    keys, arrays = KINDS[meta["kind"]]
+    for key, what in keys.items():
+        _check_value(key, meta.get(key), what)
+    snaps = (
+        [f"snap{j}_{n}" for j in meta.get("snaps", {}) for n in ("x", "c", "cA")] if "snaps" in keys else []
+    )
+    for name in (*arrays, *snaps):
+        a = saved.arrays.get(name)
+        if a is None or a.ndim not in (1, 2) or a.dtype.kind not in "fiu" or not np.all(np.isfinite(a)):
+            raise _bad(f"array {name} is missing or not finite numbers")
 
 
 def check(out: Path, scene) -> None:

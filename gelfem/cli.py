@@ -10,18 +10,23 @@ start are collective: an error on any rank ends every rank with the same line.
 
 from __future__ import annotations
 
-import argparse
 import sys
-import time
-import traceback
 from pathlib import Path
 
-from . import guard, outdir, stop
-from .collective import Serial
-from .collective import agree
-from .errors import RunFailure, is_run_failure
-from .scene import SceneError, load, usable_path
-from .summary import dolfinx_version
+from . import stop
+
+if __name__ == "__main__" or Path(sys.argv[0]).name == "gelfem":  # the program, not an import
+    stop.early()  # a signal while the rest imports: exit 130/143 and one line
+
+import argparse  # noqa: E402
+import time  # noqa: E402
+import traceback  # noqa: E402
+
+from . import faults, guard, outdir, outfile  # noqa: E402
+from .collective import Serial, agree, leave  # noqa: E402
+from .errors import RunFailure, is_run_failure  # noqa: E402
+from .scene import SceneError, load, usable_path  # noqa: E402
+from .summary import dolfinx_version  # noqa: E402
 
 
 def _world():
@@ -81,7 +86,9 @@ def cmd_run(args, comm) -> int:
             f"--resume: the {scene.model} model writes no checkpoints (it has no time steps "
             "to continue); run it again without --resume"
         )
-    od = _on_root(comm, lambda: outdir.prepare(args.out, resume=args.resume))
+    need = guard.output_bytes(scene, est)
+    outfile.expect(need)
+    od = _on_root(comm, lambda: outdir.prepare(args.out, resume=args.resume, need=0 if args.resume else need))
     if args.resume:
         from . import checkpoints
 
@@ -148,19 +155,18 @@ def cmd_run(args, comm) -> int:
         raise
     finally:
         stop.uninstall()
-        if comm.rank == 0 and summary is not None and summary.get("status") == "complete":
-            (out / "checkpoint.npz").unlink(missing_ok=True)  # nothing left to resume
         if comm.rank == 0 and summary is not None:
             summary.setdefault("dolfinx_version", dolfinx_version())
             summary.setdefault("wall_time", time.perf_counter() - t0)
             try:
                 outdir.write_summary(out / "summary.json", summary)
-            except OSError as err:  # checked at the start; gone since (disk full, removed)
-                print(
-                    f"gelfem: run stopped: cannot write {out / 'summary.json'} ({err.strerror})",
-                    file=sys.stderr,
-                    flush=True,
-                )
+                if summary.get("status") == "complete":
+                    (out / "checkpoint.npz").unlink(missing_ok=True)  # nothing left to resume
+            except (OSError, RunFailure) as err:  # checked at the start; gone since (disk full)
+                if code == 0:  # (a run that stopped has said why in its one line)
+                    print(
+                        f"gelfem: run stopped: {outfile.describe(out / 'summary.json', err)}", file=sys.stderr
+                    )
                 code = code or 3
         if od is not None:
             od.release()
@@ -286,6 +292,17 @@ EXTRA_ARGS = {
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The command line: exit status 0, 2 (bad input), 3 (the run cannot go on), 130/143
+    (SIGINT/SIGTERM); a signal before or after the time loop ends it at once (one line)."""
+    saved = stop.early()
+    faults.reset()  # (a test's injected faults count from this command's start)
+    try:
+        return _main(argv)
+    finally:
+        stop.restore(saved)
+
+
+def _main(argv: list[str] | None) -> int:
     from . import levels
 
     p = argparse.ArgumentParser(
@@ -328,6 +345,21 @@ def main(argv: list[str] | None = None) -> int:
 
         hide_compiler_logs()
     comm = _world()
+    ending = comm.Dup() if comm.size > 1 else None  # (for leave: its own, unmatched barrier)
+    code = 1
+    try:
+        code = _command(args, comm)
+        return code
+    finally:
+        if ending is not None:
+            leave(ending, code, _UNSAID.pop("line", None))
+
+
+_UNSAID: dict = {}  # the line of a failure on a rank that does not print (said if it ends all)
+
+
+def _command(args, comm) -> int:
+    """``args.func``, its errors turned into exit status and one line (rank 0)."""
     try:
         return args.func(args, comm)
     except SceneError as err:
@@ -344,12 +376,17 @@ def main(argv: list[str] | None = None) -> int:
             )
         return err.exit_code
     except KeyboardInterrupt:
-        print("gelfem: interrupted (stopped at once, files may be incomplete)", file=sys.stderr, flush=True)
+        if comm.rank == 0:
+            print(
+                "gelfem: interrupted (stopped at once, files may be incomplete)", file=sys.stderr, flush=True
+            )
         return 130
     except Exception as err:  # solver failures: clear message, files so far stay readable
         if is_run_failure(err):
             if comm.rank == 0:
                 print(f"gelfem: run stopped: {err}", file=sys.stderr, flush=True)
+            else:
+                _UNSAID["line"] = f"gelfem: run stopped on rank {comm.rank}: {err}"
             return 3
         if comm.size > 1:
             # a fault on one rank only: end every rank rather than leave them at a barrier

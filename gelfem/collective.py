@@ -1,10 +1,18 @@
 """Checks made on every rank together: a SceneError on any rank ends all of them with one
 message (no rank left waiting at a later barrier); ``Serial`` stands in for a communicator
-where mpi4py is missing or no communicator is given."""
+where mpi4py is missing or no communicator is given. The collectives of gelfem's own
+agreements go through :func:`allgather` / :func:`allreduce_max`: an MPI error there (or one
+injected by ``gelfem.faults``) becomes a :class:`CollectiveFailure`, a run failure (exit 3)."""
 
 from __future__ import annotations
 
+from . import faults
+from .errors import RunFailure
 from .scene import SceneError
+
+
+class CollectiveFailure(RunFailure):
+    """An MPI collective operation failed (the run cannot go on)."""
 
 
 class Serial:
@@ -13,11 +21,49 @@ class Serial:
     def allgather(self, value):
         return [value]
 
+    def allreduce(self, value, op=None):
+        return value
+
     def bcast(self, value, root=0):
         return value
 
+    def barrier(self):
+        pass
+
     def Abort(self, code):  # pragma: no cover
         raise SystemExit(code)
+
+
+def _mpi_errors() -> tuple:
+    try:
+        from mpi4py import MPI
+
+        return (MPI.Exception, faults.InjectedMPIError)
+    except ImportError:  # pragma: no cover
+        return (faults.InjectedMPIError,)
+
+
+def _collective(label: str, call):
+    try:
+        faults.collective(label)
+        return call()
+    except _mpi_errors() as err:
+        raise CollectiveFailure(f"{label}: {err}") from None
+
+
+def allgather(comm, value, label: str = "allgather"):
+    """``comm.allgather(value)``; an MPI error becomes CollectiveFailure."""
+    return _collective(label, lambda: comm.allgather(value))
+
+
+def allreduce_max(comm, value, label: str = "allreduce"):
+    """The largest ``value`` of every rank of ``comm`` (None or one rank: ``value``, the
+    point still counted by ``gelfem.faults``); an MPI error becomes CollectiveFailure."""
+    if comm is None or comm.size == 1:
+        return _collective(label, lambda: value)
+    from mpi4py import MPI
+
+    return _collective(label, lambda: comm.allreduce(value, op=MPI.MAX))
 
 
 def agree(comm, func):
@@ -29,8 +75,31 @@ def agree(comm, func):
     except SceneError as e:
         err = str(e)
     if comm.size > 1:
-        errors = comm.allgather(err)
+        errors = allgather(comm, err, "agree")
         err = next((e for e in errors if e), None)
     if err:
         raise SceneError(err)
     return result
+
+
+LEAVE_SECONDS = 10.0  # how long a failed rank waits for the others before ending them all
+
+
+def leave(comm, code: int, line: str | None = None) -> None:
+    """Every rank meets here before the program exits (``comm``: a duplicate of the world
+    made for this alone, so that no other collective matches). A rank that failed
+    (``code`` != 0) waits up to LEAVE_SECONDS for the others, then says ``line`` (its
+    failure, unsaid so far on a rank other than 0) and ends every rank with MPI_Abort(code)
+    rather than leave them waiting in a collective it will never join (a failure on one
+    rank only); ranks that succeeded wait for all."""
+    import sys
+    import time
+
+    req = comm.Ibarrier()
+    t0 = time.monotonic()
+    while not req.Test():
+        if code and time.monotonic() - t0 > LEAVE_SECONDS:
+            if line:
+                print(line, file=sys.stderr, flush=True)
+            comm.Abort(code)
+        time.sleep(0.01)

@@ -70,20 +70,29 @@ def write_vtk_functions(vtkfile, functions, t: float, base, count: int) -> None:
     entry per piece."""
     vtkfile.write_function(list(functions), t)
     comm = functions[0].function_space.mesh.comm
+    failed = None
     if LEGACY and comm.rank == 0:
         from pathlib import Path
 
-        pvtu = Path(f"{base}{count:06d}.pvtu")
-        lines = pvtu.read_text().splitlines(keepends=True)
-        seen, kept = set(), []
-        for line in lines:
-            if line.strip().startswith("<Piece "):
-                if line in seen:
-                    continue
-                seen.add(line)
-            kept.append(line)
-        pvtu.write_text("".join(kept))
+        try:
+            _one_piece_each(Path(f"{base}{count:06d}.pvtu"))
+        except OSError as err:  # (a full disk) raised after the barrier: no rank left there
+            failed = err
     comm.barrier()
+    if failed is not None:
+        raise failed
+
+
+def _one_piece_each(pvtu) -> None:
+    lines = pvtu.read_text().splitlines(keepends=True)
+    seen, kept = set(), []
+    for line in lines:
+        if line.strip().startswith("<Piece "):
+            if line in seen:
+                continue
+            seen.add(line)
+        kept.append(line)
+    pvtu.write_text("".join(kept))
 
 
 def fields_element(cell: str, degree: int, n: int):

@@ -384,3 +384,33 @@ def preflight(scene, command: str, ranks: int = 1) -> SizeEstimate | None:
     if est is not None and command in ("run", "mesh"):
         refuse_if_too_big(est, command)
     return est
+
+
+# ---------------------------------------------------------------- output size
+DATASET_BYTES = 1.5e3  # HDF5 dataset header and XDMF entry (twice: the XML's good copy)
+PICTURE_BYTES = 3.0e4  # a PNG, at least (measured 35-200 kB)
+
+
+def output_bytes(scene, est: SizeEstimate | None) -> float:
+    """A lower bound of the bytes a run writes: field snapshots (every ``output.every``
+    slabs of the fewest slabs that reach time.end), the checkpoint, the history, pictures.
+    Measured on the 1D demo (85 slabs, 18 snapshots): 0.31 MB written, 0.16 MB estimated."""
+    from .scene import minimum_slabs
+
+    o, level = scene.output, _level(scene)
+    pictures = 2 * PICTURE_BYTES if o.png else 0.0
+    if est is None:
+        return pictures
+    if scene.model == "discrete-element":
+        per = (len(scene.species) + 4) * est.nodes * 8.0
+        return 3 * per * o.xdmf + 150.0 * est.cells + 2 * pictures
+    nf = est.dofs // max(est.nodes, 1)
+    deforms = nf > len(scene.species) + 1 + (1 if level.domain == "gel+bath" else 0)
+    functions = len(scene.species) + 2 + (2 + scene.geometry.dim if deforms else 0)
+    slabs = minimum_slabs(scene.time, scene.numerics.coupling == "staggered") if level.finite_element else 1
+    snapshots = (slabs // o.every if o.every else 0) + 2
+    per = functions * (est.nodes * 8.0 + DATASET_BYTES) * (2 if deforms else 1)
+    checkpoint = (
+        8.0 * est.nodes * (nf + scene.geometry.dim) if o.checkpoint_every or o.checkpoint_seconds else 0.0
+    )
+    return snapshots * per * o.xdmf + checkpoint + 100.0 * slabs + pictures

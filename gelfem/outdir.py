@@ -11,6 +11,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+from .outfile import writing
 from .scene import SceneError, usable_path
 
 LOCK = ".gelfem.lock"
@@ -67,7 +68,17 @@ def _blocking_ancestor(path: Path) -> Path | None:
     return None
 
 
+def _pid_max() -> int:
+    try:
+        return int(Path("/proc/sys/kernel/pid_max").read_text())
+    except (OSError, ValueError):  # pragma: no cover - not Linux
+        return 2**22
+
+
 def _alive(pid: int) -> bool:
+    """Whether process ``pid`` exists (a pid beyond the system's largest cannot)."""
+    if not 0 < pid <= _pid_max():
+        return False
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -122,54 +133,123 @@ def creatable(out: str, key: str = "--out") -> Path:
     return path
 
 
-def prepare(out: str, resume: bool = False, lock: bool = True) -> OutDir:
-    """Make ``out`` a usable, locked run directory (rank 0 only). Exit 2 (SceneError) when it
-    is a file, under a file, cannot be created or written, or is in use by another run."""
-    path = creatable(out)
+# names written per output step (VTK pieces of a deforming level's fields.pvd series): a
+# directory of such a name is refused like one at an exact name
+STEP_PATTERNS = ("fields*.vtu", "fields*.pvtu")
+
+
+def prepare(
+    out: str, resume: bool = False, lock: bool = True, key: str = "--out", need: float = 0.0
+) -> OutDir:
+    """Make ``out`` a usable, locked run directory (rank 0 only; the command line and the
+    API alike). Exit 2 (SceneError naming ``key``) when it is a file, under a file, cannot be
+    created or written, has a directory where the run writes a file, is in use by another
+    run, or has clearly less free space than the run's ``need`` (bytes)."""
+    path = creatable(out, key)
     od = OutDir(path)
     if lock:
-        od.lock = _take_lock(path)
+        od.lock = _take_lock(path, key)
     try:
-        for p in (path / n for n in RUN_FILES):  # exact names: a user's fields.old/ stays
-            if p.is_dir():
-                raise SceneError(f"--out: {p} is a directory; {p.name} cannot be written there")
+        _no_directories_at_output_names(path, key)
         if resume:
             if not (path / "checkpoint.npz").is_file():
                 raise SceneError(f"--resume: {path} holds no checkpoint.npz to continue from")
         else:
             clear_run_files(path)
+        _room_for(path, need, key)
     except BaseException:
         od.release()
         raise
     return od
 
 
-def _take_lock(path: Path) -> Path:
+def _no_directories_at_output_names(path: Path, key: str) -> None:
+    for p in (path / n for n in RUN_FILES):  # exact names: a user's fields.old/ stays
+        if p.is_dir():
+            raise SceneError(f"{key}: {p} is a directory; {p.name} cannot be written there")
+    for pattern in STEP_PATTERNS:
+        for p in sorted(path.glob(pattern)):
+            if p.is_dir():
+                raise SceneError(
+                    f"{key}: {p} is a directory; the run writes files named {pattern} there (remove it)"
+                )
+
+
+def _room_for(path: Path, need: float, key: str) -> None:
+    """Refuse a run whose output clearly does not fit (the estimate is rough: refused only
+    beyond twice the free space)."""
+    from .outfile import free_bytes
+
+    free = free_bytes(path)
+    if need and free is not None and need > 2 * free:
+        raise SceneError(
+            f"{key}: {path} has {free / 1e6:.3g} MB free, the run's output needs ~{need / 1e6:.3g} MB "
+            "(output.every, output.xdmf, the mesh size); free space or choose another directory"
+        )
+
+
+def _lock_holder(lock: Path, key: str) -> int:
+    """The pid in an existing lock file (0: none written yet, or provably not a process);
+    exit 2 naming the file when it is not gelfem's lock (a directory, other text)."""
+    if lock.is_symlink() or (lock.exists() and not lock.is_file()):
+        raise SceneError(f"{key}: {lock} is not gelfem's lock file (a directory or other kind); remove it")
+    try:
+        with open(lock, "rb") as fh:
+            text = fh.read(64).decode(errors="replace").strip()
+    except FileNotFoundError:
+        return 0  # released meanwhile
+    except OSError as err:
+        raise SceneError(f"{key}: {lock} cannot be read ({err.strerror}); remove it") from None
+    if not text.isdigit():  # (gelfem writes its pid whole: an empty lock is not gelfem's either)
+        raise SceneError(
+            f"{key}: {lock} holds {text[:20]!r}, not a gelfem run's pid; remove it if no run uses it"
+        )
+    return int(text)  # beyond the largest pid: provably stale (_alive)
+
+
+def _take_lock(path: Path, key: str = "--out") -> Path:
     lock = path / LOCK
     for _ in range(2):
         try:
-            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            _create_lock(lock)
         except FileExistsError:
-            try:
-                pid = int(lock.read_text().strip() or 0)
-            except (OSError, ValueError):
-                pid = 0
+            pid = _lock_holder(lock, key)
             if pid and pid != os.getpid() and _alive(pid):
                 raise SceneError(
-                    f"--out: {path} is in use by pid {pid} (another gelfem run); "
+                    f"{key}: {path} is in use by pid {pid} (another gelfem run); "
                     "wait for it or choose another directory"
                 ) from None
             try:
-                lock.unlink()  # stale: its run is gone
+                lock.unlink()  # stale: its run is gone (or its pid cannot be a process)
             except FileNotFoundError:
                 pass
+            except OSError as err:
+                raise SceneError(f"{key}: the stale lock {lock} cannot be removed ({err.strerror})") from None
             continue
         except OSError as err:
-            raise SceneError(f"--out: {path} is not writable ({err.strerror})") from None
+            raise SceneError(f"{key}: {path} is not writable ({err.strerror})") from None
+        return lock
+    raise SceneError(f"{key}: {path}: could not take the lock {lock}")
+
+
+def _create_lock(lock: Path) -> None:
+    """The lock file holding this pid, made whole at once (a hard link of a file written
+    beside it; FileExistsError when another run holds it), never seen empty."""
+    tmp = lock.with_name(f"{lock.name}.{os.getpid()}")
+    try:
+        tmp.write_text(f"{os.getpid()}\n")
+        try:
+            os.link(tmp, lock)
+            return
+        except FileExistsError:
+            raise
+        except OSError:  # a file system without hard links: create it exclusively
+            pass
+        fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
         with os.fdopen(fd, "w") as fh:
             fh.write(f"{os.getpid()}\n")
-        return lock
-    raise SceneError(f"--out: {path}: could not take the lock {lock}")
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def clear_run_files(path: Path) -> list[str]:
@@ -244,5 +324,9 @@ def write_summary(path: Path, summary: dict) -> None:
     if reasons:
         clean["null_reasons"] = reasons
     tmp = path.with_name(path.name + f".tmp{os.getpid()}")
-    tmp.write_text(json.dumps(clean, indent=2, allow_nan=False) + "\n")
-    os.replace(tmp, path)
+    try:
+        with writing(path):
+            tmp.write_text(json.dumps(clean, indent=2, allow_nan=False) + "\n")
+            os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)

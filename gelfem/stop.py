@@ -4,6 +4,7 @@ A second signal stops at once (KeyboardInterrupt, caught by the command line).""
 
 from __future__ import annotations
 
+import os
 import signal
 from contextlib import contextmanager
 
@@ -32,6 +33,24 @@ def _handler(signum, frame):
     if _STATE["signal"]:
         raise KeyboardInterrupt
     _STATE["signal"] = signum
+    if signum == signal.SIGINT:
+        _acknowledge()
+
+
+def _acknowledge() -> None:
+    """Ctrl-C at a terminal: say at once that the run stops at the end of its slab (rank 0;
+    where stderr is a log file or a pipe the one line at the end says it all)."""
+    from .faults import env_rank
+
+    try:
+        if env_rank() == 0 and os.isatty(2):
+            t = _STATE.get("t", 0.0)
+            os.write(
+                2,
+                f"gelfem: stopping at the end of this slab (t = {t:.6g} s); Ctrl-C again to abort\n".encode(),
+            )
+    except OSError:
+        pass
 
 
 def install() -> None:
@@ -45,11 +64,55 @@ def install() -> None:
 
 
 def uninstall() -> None:
+    """Back to the handlers outside a run: the start-up ones of the command line
+    (:func:`early`), else Python's defaults."""
     if _STATE["installed"]:
         for s in EXIT:
-            signal.signal(s, signal.SIG_DFL if s == signal.SIGTERM else signal.default_int_handler)
+            if _STATE.get("early"):
+                signal.signal(s, _at_once)
+            else:
+                signal.signal(s, signal.SIG_DFL if s == signal.SIGTERM else signal.default_int_handler)
         _STATE["installed"] = False
     _STATE["signal"] = 0
+    _STATE["t"] = 0.0
+
+
+class StoppedAtOnce(SystemExit):
+    """A signal outside the time loop (start-up, the end): exit 130/143 at once."""
+
+
+def _at_once(signum, frame):
+    from .faults import env_rank
+
+    if env_rank() == 0:
+        try:
+            os.write(2, f"gelfem: interrupted by {signal.Signals(signum).name} (stopped at once)\n".encode())
+        except OSError:
+            pass
+    raise StoppedAtOnce(EXIT.get(signum, 128 + signum))
+
+
+def early() -> dict:
+    """The command line, from its first line on: SIGINT/SIGTERM before the run's time loop
+    (importing mpi4py, meshing, compiling) or after it end the program at once with exit
+    130/143 and one line, not a KeyboardInterrupt traceback. Returns the handlers it
+    replaced (for :func:`restore`)."""
+    saved = {}
+    try:
+        for s in EXIT:
+            saved[s] = signal.signal(s, _at_once)
+        _STATE["early"] = True
+    except ValueError:  # not the main thread
+        pass
+    return saved
+
+
+def restore(saved: dict) -> None:
+    """The handlers from before :func:`early`."""
+    _STATE["early"] = False
+    for s, h in saved.items():
+        if h is not None:
+            signal.signal(s, h)
 
 
 @contextmanager
@@ -73,19 +136,20 @@ def handlers_kept():
                     pass
 
 
-def requested(comm=None) -> int:
+def requested(comm=None, t: float | None = None) -> int:
     """The signal received on any rank (0: none). Collective when ``comm`` has several ranks:
-    call it at the same point on every rank."""
-    sig = _STATE["signal"]
-    if comm is not None and comm.size > 1:
-        sig = comm.allreduce(sig, op=_max_op())
-    return sig
+    call it at the same point on every rank. ``t``: the time the run has reached (s), said
+    when Ctrl-C is pressed. A write failure kept by ``outfile.defer`` on any rank is raised
+    here on every rank (``outfile.OutputFailure``)."""
+    from . import outfile
+    from .collective import allreduce_max
 
-
-def _max_op():
-    from mpi4py import MPI
-
-    return MPI.MAX
+    if t is not None:
+        _STATE["t"] = t
+    both = allreduce_max(comm, _STATE["signal"] + (256 if outfile.pending() else 0), "stop.requested")
+    if both >= 256:  # a write only one rank made failed (history rows): every rank stops
+        outfile.raise_pending(comm)
+    return both % 256
 
 
 def check(comm, t: float, steps: int) -> None:

@@ -18,7 +18,7 @@ from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 from gelfem import scene as scn  # noqa: E402
-from conftest import toml_key, toml_value  # noqa: E402
+from conftest import ROOT, toml_key, toml_value  # noqa: E402
 from hostile import cli  # noqa: E402
 
 CI = bool(os.environ.get("CI"))
@@ -141,6 +141,7 @@ def _value(f: dataclasses.Field):
 
 
 SECTIONS = {name: cls for name, cls in scn._SECTIONS.items()}
+DEMOS_1D = ROOT / "demos" / "fixed_domain_1d.toml"
 
 
 @st.composite
@@ -282,3 +283,148 @@ def test_toml_writer_round_trips():
     d = {"model": "x", "gel": {"chi": math.inf, "a": [1, 2.5]}, "numerics": {"petsc": {"k": "v"}}}
     assert tomllib.loads(to_toml(d))["numerics"]["petsc"] == {"k": "v"}
     assert tomllib.loads(to_toml(d))["gel"]["chi"] == math.inf
+
+
+# ---------------------------------------------------------------- hand-built Scenes (issue 38)
+PY_JUNK = st.one_of(
+    JUNK,
+    st.none(),
+    st.floats(allow_nan=True),
+    st.integers(-(2**70), 2**70),
+    st.tuples(st.floats(), st.floats()),
+    st.just(10**5000),
+    st.sampled_from(["a\x00.msh", (("ksp_type", "gmres"),), ((1, 2, 3),), object()]),
+)
+
+
+@st.composite
+def built_scene(draw):
+    """A valid scene changed in Python: some fields replaced by values of any type, maybe a
+    whole section by junk, maybe through Scene.with_."""
+    base = scn.load(DEMOS_1D)
+    how = draw(st.sampled_from(["replace", "with_", "section"]))
+    name = draw(st.sampled_from(sorted(SECTIONS)))
+    section = getattr(base, name)
+    fields = {f.name: f for f in dataclasses.fields(section)}
+    chosen = draw(st.lists(st.sampled_from(sorted(fields)), min_size=1, max_size=3, unique=True))
+    values = {k: draw(st.one_of(_value(fields[k]), PY_JUNK)) for k in chosen}
+    if how == "with_":
+        if draw(_rarely()):
+            values[draw(st.text("xyz", min_size=1, max_size=3))] = 1
+        return lambda: base.with_(**{name: values})
+    if how == "section":
+        junk = draw(PY_JUNK)
+        return lambda: dataclasses.replace(base, **{name: junk})
+    return lambda: dataclasses.replace(base, **{name: dataclasses.replace(section, **values)})
+
+
+@pytest.mark.timeout(170)
+@settings(max_examples=N_CHECK, deadline=None, derandomize=CI, suppress_health_check=[HealthCheck.too_slow])
+@given(make=built_scene())
+def test_fuzz_hand_built_scenes(make):
+    """A Scene built or changed in Python is checked as a file is: SceneError naming a key,
+    or a scene whose start-up checks pass, never another exception (issue 38 item 4)."""
+    from gelfem import api, guard
+
+    try:
+        s = api.scene_of(make())
+    except scn.SceneError as err:
+        hypothesis.event(f"SceneError: {str(err).split(':')[0]}")
+        return
+    hypothesis.event("valid")
+    try:
+        guard.preflight(s, "check")
+    except scn.SceneError:
+        pass
+
+
+# ---------------------------------------------------------------- edited checkpoints (issue 38)
+def _valid_checkpoint(kind: str):
+    """A whole checkpoint (meta and arrays) of each kind, for the 1D demo scene."""
+    import numpy as np
+
+    from gelfem import checkpoints
+
+    s = scn.load(DEMOS_1D)
+    meta = checkpoints.header(s, kind)
+    rows = [[0.0, 0.0, 0, 0], [0.5, 0.5, 3, 1], [1.0, 0.5, 2, 0]]
+    meta.update(t=1.0, steps=2, rows=rows)
+    arrays = {}
+    if kind == "discrete-element":
+        meta.update(energy=0.0, mechanical_steps=10, coupling_iterations=2, snaps={"0": 0.0})
+        names = [f"chem_{n}" for n in ("c", "phi", "c_fixed", "volume")]
+        names += [f"state_{n}" for n in ("x", "theta", "v", "w", "F", "M")] + [
+            "snap0_x",
+            "snap0_c",
+            "snap0_cA",
+        ]
+        arrays = {n: np.ones((4, 2)) for n in names}
+    else:
+        meta.update(dt=0.5, newton=5, linear_solves=1, min_concentration=0.4)
+        if kind == "field":
+            meta["header"] = ["t [s]", "dt [s]", "newton_iterations", "jacobians"]
+        arrays = {"x": np.zeros((5, 3)), "w": np.ones((5, 3))}
+    return s, checkpoints.Saved(meta, arrays)
+
+
+JSONISH = st.recursive(
+    st.one_of(
+        st.none(), st.booleans(), st.integers(-(2**70), 2**70), st.floats(allow_nan=True), st.text(max_size=6)
+    ),
+    lambda inner: st.one_of(
+        st.lists(inner, max_size=3), st.dictionaries(st.text(max_size=3), inner, max_size=3)
+    ),
+    max_leaves=6,
+)
+
+
+@pytest.mark.timeout(170)
+@settings(max_examples=N_CHECK, deadline=None, derandomize=CI, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    kind=st.sampled_from(["field", "gel-only", "discrete-element"]),
+    edits=st.lists(
+        st.tuples(
+            st.sampled_from(
+                [
+                    "t",
+                    "steps",
+                    "rows",
+                    "scene",
+                    "kind",
+                    "dt",
+                    "newton",
+                    "energy",
+                    "snaps",
+                    "header",
+                    "ranks",
+                    "new",
+                ]
+            ),
+            st.one_of(JSONISH, st.just(float("nan")), st.just(-5.0), st.just(1e300)),
+        ),
+        min_size=1,
+        max_size=3,
+    ),
+    drop=st.lists(st.sampled_from(["x", "w", "chem_c", "state_v", "snap0_x", "meta"]), max_size=2),
+)
+def test_fuzz_edited_checkpoints(kind, edits, drop):
+    """A checkpoint's meta edited (any JSON value at any key) or its arrays dropped: --resume's
+    check passes it whole or refuses it with SceneError, never another exception; what
+    passes holds a time in [0, end] and one numeric row per step (issue 38 item 6)."""
+    import math as m
+
+    from gelfem import checkpoints
+
+    s, saved = _valid_checkpoint(kind)
+    for key, value in edits:
+        saved.meta[key] = value
+    for name in drop:
+        saved.arrays.pop(name, None)
+    try:
+        checkpoints.verify(saved, s)
+    except scn.SceneError as err:
+        hypothesis.event(f"refused: {str(err).split(': ', 2)[-1][:30]}")
+        return
+    t = saved.meta["t"]
+    assert m.isfinite(t) and 0 <= t <= s.time.end
+    assert len(saved.meta["rows"]) == saved.meta["steps"] + 1

@@ -4,6 +4,7 @@ before and after (figure 6), and the swelling ratio over time."""
 from __future__ import annotations
 
 import numpy as np
+from .. import outfile
 
 
 def _outline(lat):
@@ -48,7 +49,7 @@ def de_pictures(out, scene, lat, snaps, rows, co_name: str, co: int) -> None:
             a.set_title(f"{name}\nt = {t:.3g} s", fontsize=9)
             a.set_xlabel("x [mm]")
     fig.tight_layout()
-    fig.savefig(out / "particles.png", dpi=100)
+    outfile.savefig(fig, out / "particles.png", dpi=100)
     plt.close(fig)
 
     edges = _outline(lat)
@@ -65,7 +66,7 @@ def de_pictures(out, scene, lat, snaps, rows, co_name: str, co: int) -> None:
     a.set_ylabel("y [mm]")
     a.set_title(f"gel outline, V/V0 = {rows[-1][1]:.4f}")
     fig.tight_layout()
-    fig.savefig(out / "outline.png", dpi=110)
+    outfile.savefig(fig, out / "outline.png")
     plt.close(fig)
 
     r = np.array(rows)
@@ -75,7 +76,7 @@ def de_pictures(out, scene, lat, snaps, rows, co_name: str, co: int) -> None:
     a.set_ylabel("swelling ratio V/V0")
     a.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(out / "swelling.png", dpi=110)
+    outfile.savefig(fig, out / "swelling.png")
     plt.close(fig)
     if lat.dim == 3:  # the whole lattice, warped, particles coloured (pyvista)
         from ..view import picture_3d

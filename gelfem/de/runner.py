@@ -9,14 +9,13 @@ the uninterrupted run exactly (the model is rebuilt from the scene, the state ta
 
 from __future__ import annotations
 
-import csv
 import math
 import time
 from pathlib import Path
 
 import numpy as np
 
-from .. import checkpoints, stop
+from .. import checkpoints, outfile, stop
 from ..errors import RunFailure
 from ..geometry.build import write_msh
 from ..theory.donnan import donnan_state
@@ -111,15 +110,15 @@ def run(scene, out: Path, log=print, resume: bool = False) -> dict:
         first = saved.meta["steps"] + 1
         log(f"resuming from {out / checkpoints.NAME}: t = {saved.meta['t']:.6g} s after {first - 1} steps")
     schedule = checkpoints.Schedule(scene)
-    with open(out / "history.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(
-            ["t [s]", "swelling_ratio"]
-            + [f"gel_centre_{a} [mol/m^3]" for a in names]
-            + ["gel_centre_fixed [mol/m^3]", "mechanical_steps"]
-        )
-        for row in rows:  # resumed: the rows up to the checkpoint
-            w.writerow([f"{v:.10g}" for v in row])
+    history = outfile.CsvLog(
+        out / "history.csv",
+        ["t [s]", "swelling_ratio"]
+        + [f"gel_centre_{a} [mol/m^3]" for a in names]
+        + ["gel_centre_fixed [mol/m^3]", "mechanical_steps"],
+        fmt=lambda v: f"{v:.10g}",
+    )
+    history.rows(rows)  # resumed: the rows up to the checkpoint
+    try:
         for k in range(first, len(times)):
             t = times[k]
             if k > 0:
@@ -128,8 +127,7 @@ def run(scene, out: Path, log=print, resume: bool = False) -> dict:
                 coupling_its += it
             Q = float(dem.dual_volumes(st.x, lat.cells, lat.n).sum() / V0)
             rows.append((t, Q, *ch.c[:, centre], ch.c_fixed[centre], mech_steps))
-            w.writerow([f"{v:.10g}" for v in rows[-1]])
-            fh.flush()
+            history.add(rows[-1])
             if k in keep:
                 snaps[k] = (t, st.x.copy(), ch.c.copy(), ch.c_fixed.copy())
             if k % 10 == 0 or k == len(times) - 1:
@@ -137,13 +135,15 @@ def run(scene, out: Path, log=print, resume: bool = False) -> dict:
                     f"  step {k:3d}  t = {t:9.4g} s  V/V0 = {Q:.5f}  c_{names[co]}(centre) = "
                     f"{ch.c[co, centre]:.5f} mM"
                 )
-            sig = stop.requested()
+            sig = stop.requested(None, float(t))
             if sig or (k > 0 and schedule.due(None, k, float(t))):
                 counters = {"mechanical_steps": mech_steps, "coupling_iterations": coupling_its}
                 _save(out, scene, k, float(t), ch, st, rows, snaps, counters)
                 schedule.saved()
             if sig:
                 raise stop.Interrupted(sig, float(t), k)
+    finally:
+        history.close()
     t_solve = time.perf_counter()
     _write_fields(out, lat, snaps, names)
     if scene.output.png:
@@ -235,10 +235,11 @@ def _write_fields(out: Path, lat, snaps, names) -> None:
     pts = _pad3(lat.x0)
     kind = {3: "triangle", 4: "quad", 8: "hexahedron"}[lat.cells.shape[1]]
     cells = [(kind, lat.cells)]
-    here = os.getcwd()
+    here, target = os.getcwd(), Path(out).resolve() / "particles.xdmf"
     os.chdir(out)  # meshio writes the .h5 beside the working directory, not the .xdmf
     try:
-        _write_series(lat, snaps, pts, cells, names)
+        with outfile.writing(target):
+            _write_series(lat, snaps, pts, cells, names)
     finally:
         os.chdir(here)
 

@@ -57,10 +57,13 @@ def restore_nodes(prob, comm, arrays: dict, length: float) -> None:
 
 
 def write_collective(out: Path, comm, meta: dict, arrays: dict | None) -> None:
-    """Rank 0 writes the checkpoint atomically; every rank waits for it."""
-    if comm.rank == 0:
-        files.write(out, meta, arrays)
-    comm.barrier()
+    """Rank 0 writes the checkpoint atomically; every rank waits for it (and raises with it
+    when it cannot be written: ``outfile.OutputFailure``)."""
+    from .. import outfile
+
+    with outfile.writing(Path(out) / NAME, comm):
+        if comm.rank == 0:
+            files.write(out, meta, arrays)
 
 
 def read(out: Path, scene, comm=MPI.COMM_WORLD) -> Saved:

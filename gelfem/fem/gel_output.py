@@ -3,14 +3,13 @@ history.csv with the chemo-electric level's columns, a history picture. Rank 0 w
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
 import numpy as np
 from dolfinx import fem
 from dolfinx.io import VTKFile, XDMFFile
 
-from .. import compat
+from .. import compat, outfile
 from ..units import FARADAY
 from . import electroneutral as en
 from .output import SLAB_COLUMNS
@@ -28,26 +27,19 @@ def history_header(names, extra=()) -> list[str]:
 
 class History:
     def __init__(self, path: Path | None, header, comm):
-        self.header, self.rows, self.fh = list(header), [], None
-        if comm.rank == 0 and path is not None:
-            self.fh = open(path, "w", newline="")
-            self.w = csv.writer(self.fh)
-            self.w.writerow(self.header)
+        self.header, self.rows = list(header), []
+        self.log = outfile.CsvLog(path, self.header, comm)
 
     def add(self, row) -> None:
         self.rows.append(list(row))
-        if self.fh is not None:
-            self.w.writerow([f"{v:.10g}" if isinstance(v, float) else v for v in row])
-            self.fh.flush()
+        self.log.add(row)
 
     def column(self, name: str) -> np.ndarray:
         k = self.header.index(name)
         return np.array([r[k] for r in self.rows], dtype=float)
 
     def close(self) -> None:
-        if self.fh is not None:
-            self.fh.close()
-            self.fh = None
+        self.log.close()
 
 
 class GelFields:
@@ -79,16 +71,27 @@ class GelFields:
         # checkpoint are not written again (HDF5 refuses a second dataset at one time)
         append = append and self.path.is_file()
         self.t_done = -np.inf
+        self.broken = False  # a write failed (on every rank alike): no more writes
         if append:
             from .output import series_time
 
             self.t_done = series_time(self.path, mesh.comm)
-        self.file = XDMFFile(mesh.comm, str(self.path), "a" if append else "w")
+        with self._writing(self.path):
+            self.file = XDMFFile(mesh.comm, str(self.path), "a" if append else "w")
         if not append:
-            self.file.write_mesh(mesh)
+            with self._writing(self.path):
+                self.file.write_mesh(mesh)
         self.pvd_path = self.path.with_name(pvd_name or self.path.stem + ".pvd")
-        self.pvd = VTKFile(mesh.comm, str(self.pvd_path), "w") if self.u else None
+        self.pvd = None
+        if self.u:
+            with self._writing(self.pvd_path):
+                self.pvd = VTKFile(mesh.comm, str(self.pvd_path), "w")
         self._count = 0
+
+    def _writing(self, path):
+        from .output import guarded
+
+        return guarded(self, path, self.prob.smesh.mesh.comm)
 
     def _function(self, name):
         f = fem.Function(self.V)
@@ -104,7 +107,7 @@ class GelFields:
         return g.x.array
 
     def write(self, t: float) -> None:
-        if t <= self.t_done:
+        if t <= self.t_done or self.broken:
             return
         p, sc = self.prob, self.prob.scales
         ix = p.index
@@ -124,21 +127,25 @@ class GelFields:
             fixed = self.c_fix.x.array
             self.p.x.array[:] = self.pressure_of(self)
         self.rho.x.array[:] = FARADAY * (rho - fixed)
-        for f in self.fields:
-            self.file.write_function(f, t)
+        for f in self.fields:  # one collective HDF5 write at a time, each agreed
+            with self._writing(self.path):
+                self.file.write_function(f, t)
         if self.pvd is not None:
-            compat.write_vtk_functions(self.pvd, self.fields, t, self.pvd_path.with_suffix(""), self._count)
+            with self._writing(self.pvd_path):
+                compat.write_vtk_functions(
+                    self.pvd, self.fields, t, self.pvd_path.with_suffix(""), self._count
+                )
             self._count += 1
         # close and reopen (append): HDF5 data and XML complete on disk after every output
         # step, so a killed run leaves readable fields
         from .output import reopen
 
-        self.file = reopen(self.file, self.path, self.prob.smesh.mesh.comm)
+        self.file = reopen(self.file, self.path, self.prob.smesh.mesh.comm, self._writing)
 
     def close(self) -> None:
-        for f in (self.file, self.pvd):
-            if f is not None:
-                f.close()
+        from .output import close_series
+
+        close_series(self, (self.file, self.pvd))
 
 
 def pore_pressure(fields: GelFields) -> np.ndarray:
@@ -175,7 +182,7 @@ def history_png(history: History, names, path, swelling: bool) -> None:
         axes[1].set_xlabel("t [s]")
         axes[1].set_ylabel("V/V0 of the gel")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    outfile.savefig(fig, path)
     plt.close(fig)
 
 
@@ -223,5 +230,5 @@ def final_fields_png(prob, path) -> None:
             ax.set_title(name)
     fig.suptitle(f"{prob.scene.model}: final state (gel only, reference configuration)")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    outfile.savefig(fig, path)
     plt.close(fig)

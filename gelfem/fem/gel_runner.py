@@ -243,7 +243,7 @@ def run(scene, out: Path | None, comm=MPI.COMM_WORLD, hooks=(), resume: bool = F
                 )
             for hook in hooks:
                 hook(prob, st)
-            sig = stop.requested(comm)
+            sig = stop.requested(comm, st.t)
             if schedule is not None and (sig or schedule.due(comm, st.slab, st.t)):
                 counters = {"newton": newton, "linear_solves": lin, "min_concentration": cmin}
                 t1 = time.perf_counter()

@@ -24,7 +24,7 @@ import ufl
 from dolfinx import fem
 from petsc4py import PETSc
 
-from .. import compat
+from .. import compat, faults
 from . import fieldsplit
 
 _COUNTER = itertools.count()
@@ -244,6 +244,8 @@ class NewtonSolver:
     def solve(self) -> NewtonResult:
         before = self.linear_solves
         self._krylov = []
+        if faults.newton():  # a divergence injected by the test switch (gelfem.faults)
+            return NewtonResult(False, 0, -100, 1, ())
         try:
             self.snes.solve(None, self.x)
         except PETSc.Error:

@@ -3,14 +3,14 @@ text. The hooks that use them are in ``fem.outputs``."""
 
 from __future__ import annotations
 
-import csv
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 from dolfinx import fem
 from dolfinx.io import VTKFile, XDMFFile
 
-from .. import compat
+from .. import compat, outfile
 from ..units import FARADAY
 
 
@@ -60,21 +60,28 @@ class FieldWriter:
         self.file = self.pvd = None
         self._pvd_count = 0
         self.t_done = -np.inf
+        self.broken = False  # a write failed (on every rank alike): no more writes
         if self.path is not None:
             # append: a resumed run continues the series (mesh already written); times the
             # killed run had already written after its checkpoint are not written again
             append = append and self.path.is_file()
             if append:
                 self.t_done = series_time(self.path, mesh.comm)
-            self.file = XDMFFile(mesh.comm, str(self.path), "a" if append else "w")
+            with self._writing(self.path):
+                self.file = XDMFFile(mesh.comm, str(self.path), "a" if append else "w")
             if not append:
-                self.file.write_mesh(mesh)
+                with self._writing(self.path):
+                    self.file.write_mesh(mesh)
             if "d" in prob.layout:
                 # dolfinx's XDMF puts every function in its own grid (a ParaView block), so
                 # "Warp By Vector" there cannot colour by a concentration: the .pvd has all
                 # fields on one grid per time (a resumed run starts a second .pvd series)
                 self.pvd_path = self.path.with_name(pvd_name or self.path.stem + ".pvd")
-                self.pvd = VTKFile(mesh.comm, str(self.pvd_path), "w")
+                with self._writing(self.pvd_path):
+                    self.pvd = VTKFile(mesh.comm, str(self.pvd_path), "w")
+
+    def _writing(self, path):
+        return guarded(self, path, self.prob.smesh.mesh.comm)
 
     def _nodal(self, name: str, i: int = 0):
         Vk, dofs = self._sub[self.prob.layout.offset(name) + i]
@@ -107,27 +114,28 @@ class FieldWriter:
 
     def write(self, t: float) -> None:
         self.update()
-        if self.file is not None and t > self.t_done:
+        if self.file is not None and t > self.t_done and not self.broken:
             fields = [*self.funcs, *([self.psi] if self.psi is not None else []), self.rho, *self.extra]
-            for f in fields:
-                self.file.write_function(f, t)
+            for f in fields:  # one collective HDF5 write at a time, each agreed
+                with self._writing(self.path):
+                    self.file.write_function(f, t)
             if self.pvd is not None:
-                compat.write_vtk_functions(
-                    self.pvd, fields, t, self.pvd_path.with_suffix(""), self._pvd_count
-                )
+                with self._writing(self.pvd_path):
+                    compat.write_vtk_functions(
+                        self.pvd, fields, t, self.pvd_path.with_suffix(""), self._pvd_count
+                    )
                 self._pvd_count += 1
             self.flush()
 
     def flush(self) -> None:
         """Close and reopen the XDMF file (append): its HDF5 data and XML are complete on
         disk after every output step, so a killed run leaves readable fields."""
-        if self.file is not None:
-            self.file = reopen(self.file, self.path, self.prob.smesh.mesh.comm)
+        if self.file is not None and not self.broken:
+            comm = self.prob.smesh.mesh.comm
+            self.file = reopen(self.file, self.path, comm, lambda p: self._writing(p))
 
     def close(self) -> None:
-        for f in (self.file, self.pvd):
-            if f is not None:
-                f.close()
+        close_series(self, (self.file, self.pvd))
 
 
 def series_time(path: Path, comm) -> float:
@@ -145,14 +153,43 @@ def series_time(path: Path, comm) -> float:
     return t
 
 
-def reopen(file, path: Path, comm):
+def reopen(file, path: Path, comm, writing=None):
     """Close the XDMF file (HDF5 data and XML complete on disk), keep a good copy of its XML,
-    and open it again to append."""
-    file.close()
-    if comm.rank == 0:
-        _keep_good_copy(path)
-    comm.barrier()
-    return XDMFFile(comm, str(path), "a")
+    and open it again to append. ``writing(path)``: the guard of each step (default
+    ``outfile.writing(path, comm)``: a failure ends every rank together)."""
+    writing = writing or (lambda p: outfile.writing(p, comm))
+    with writing(path):
+        file.close()
+    with writing(_good_copy(path)):
+        if comm.rank == 0:
+            _keep_good_copy(path)
+    with writing(path):
+        return XDMFFile(comm, str(path), "a")
+
+
+@contextmanager
+def guarded(writer, path: Path, comm):
+    """``outfile.writing(path, comm)`` that marks ``writer`` broken when it fails."""
+    try:
+        with outfile.writing(path, comm):
+            yield
+    except outfile.OutputFailure:
+        writer.broken = True
+        raise
+
+
+def close_series(writer, files) -> None:
+    """Close a field writer's files; after a failed write (the XML then names what was
+    written whole: dolfinx writes it after each function's data) errors on closing are left
+    unsaid. A resumed run appends after the last time the XML names."""
+    for f in files:
+        if f is None:
+            continue
+        try:
+            f.close()
+        except RuntimeError:
+            if not writer.broken:
+                raise
 
 
 def _good_copy(path: Path) -> Path:
@@ -162,12 +199,7 @@ def _good_copy(path: Path) -> Path:
 def _keep_good_copy(path: Path) -> None:
     """A copy of the complete XML beside it (written whole, then renamed): dolfinx rewrites
     the XML in place, so a run killed during that leaves it empty or cut."""
-    import os
-    import shutil
-
-    tmp = path.with_name(path.name + ".tmp")
-    shutil.copyfile(path, tmp)
-    os.replace(tmp, _good_copy(path))
+    outfile.copy_whole(path, _good_copy(path))
 
 
 def _restore_if_broken(path: Path) -> str | None:
@@ -177,6 +209,12 @@ def _restore_if_broken(path: Path) -> str | None:
     import shutil
     import xml.etree.ElementTree as ET
 
+    h5 = path.with_suffix(".h5")
+    if h5.is_file() and outfile.hdf5_cut_short(h5):
+        return (
+            f"--resume: {h5} is cut short (killed or out of space while it was written); run "
+            "again without --resume, or move fields.xdmf and fields.h5 away to go on without them"
+        )
     try:
         ok = ET.parse(path).getroot().find("Domain") is not None
     except (ET.ParseError, OSError):
@@ -242,23 +280,7 @@ def _nodal_ratio(num_form, den_form) -> np.ndarray:
 SLAB_COLUMNS = ("t [s]", "dt [s]", "newton_iterations", "jacobians")
 
 
-class HistoryFile:
+class HistoryFile(outfile.CsvLog):
     """history.csv: one row per slab, written by rank 0 and flushed each row so that a
-    stopped run leaves a readable file; ``path = None`` writes nothing."""
-
-    def __init__(self, path: Path | None, header, comm):
-        self.fh = None
-        if comm.rank == 0 and path is not None:
-            self.fh = open(path, "w", newline="")
-            self.w = csv.writer(self.fh)
-            self.w.writerow(header)
-
-    def add(self, row) -> None:
-        if self.fh is not None:
-            self.w.writerow([f"{v:.10g}" if isinstance(v, float) else v for v in row])
-            self.fh.flush()
-
-    def close(self) -> None:
-        if self.fh is not None:
-            self.fh.close()
-            self.fh = None
+    stopped run leaves a readable file; ``path = None`` writes nothing; a row that cannot be
+    written (full disk) ends every rank together (``outfile.CsvLog``)."""

@@ -24,6 +24,8 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import RunFailure
+
 
 class Output:
     """Null output: every hook does nothing."""
@@ -108,11 +110,22 @@ class RunContext:
         return np.array([float(r[k]) for r in self.rows])
 
     def call(self, hook: str, *args) -> None:
+        """``hook`` of every output in turn. "finish" (also while the run stops on an error)
+        reaches every output even when one fails (every rank alike: failures are agreed);
+        the first failure is raised after them, unless another error is on its way."""
         t0 = time.perf_counter()
         hooks = reversed(self.hooks) if hook == "finish" else self.hooks
+        failed = None
         for h in hooks:
-            getattr(h, hook)(self, *args)
+            try:
+                getattr(h, hook)(self, *args)
+            except RunFailure as err:
+                if hook != "finish":
+                    raise
+                failed = failed or err
         self.timings["output"] += time.perf_counter() - t0
+        if failed is not None and sys.exc_info()[1] is None:
+            raise failed
 
     def say(self, *args, file=sys.stdout) -> None:
         if self.comm.rank == 0:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import compat
+from .. import compat, outfile
 
 
 def _gather_nodes(prob):
@@ -79,7 +79,7 @@ def final_fields_png(prob, path) -> None:
         f"{prob.scene.model}: final state ({prob.scene.time.scheme}, {compat.cell_name(prob.smesh.mesh)})"
     )
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    outfile.savefig(fig, path)
     plt.close(fig)
 
 
@@ -107,5 +107,5 @@ def history_png(run, path) -> None:
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    outfile.savefig(fig, path)
     plt.close(fig)

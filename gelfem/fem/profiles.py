@@ -5,11 +5,11 @@ paper's figure 7, with the fixed-domain (undiluted) Donnan values for comparison
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
 import numpy as np
 from mpi4py import MPI
+from .. import outfile
 
 
 class AxisProfile:
@@ -27,13 +27,8 @@ class AxisProfile:
         self.X = x[self.idx, 0]
         self.names = [sp.name for sp in prob.scene.species]
         self.snapshots = []
-        self.fh = None
-        if comm.rank == 0 and path is not None:
-            self.fh = open(path, "w", newline="")
-            self.w = csv.writer(self.fh)
-            self.w.writerow(
-                ["t [s]", "X [m]", "x [m]", "c_A [mol/m^3]"] + [f"c_{n} [mol/m^3]" for n in self.names]
-            )
+        head = ["t [s]", "X [m]", "x [m]", "c_A [mol/m^3]"] + [f"c_{n} [mol/m^3]" for n in self.names]
+        self.log = outfile.CsvLog(path, head, comm, fmt=lambda v: f"{v:.10g}")
 
     def add(self, t: float) -> None:
         """Sample the writer's nodal fields (call after ``writer.update()``)."""
@@ -42,30 +37,25 @@ class AxisProfile:
         cols = [self.X, self.X + ux, wr.c_fix.x.array[self.idx] if wr.prob.nd else 0.0 * self.X]
         cols += [f.x.array[self.idx] for f in wr.funcs]
         parts = self.comm.gather(np.column_stack(cols), root=0)
-        if self.comm.rank != 0:
-            return
-        arr = np.concatenate(parts)
-        arr = arr[np.argsort(arr[:, 0])]
-        self.snapshots.append((t, arr))
-        if self.fh is None:
-            return
-        for row in arr:
-            self.w.writerow([f"{t:.10g}"] + [f"{v:.10g}" for v in row])
-        self.fh.flush()
+        rows = []
+        if self.comm.rank == 0:
+            arr = np.concatenate(parts)
+            arr = arr[np.argsort(arr[:, 0])]
+            self.snapshots.append((t, arr))
+            rows = [[t, *row] for row in arr]
+        self.log.rows(rows)  # every rank (a failure ends them together)
 
     def restore(self, snapshots) -> None:
         """Snapshots of an earlier part of the run (rank 0 keeps them, as ``add`` does)."""
-        if self.comm.rank != 0:
-            return
-        for t, arr in snapshots:
-            self.snapshots.append((t, arr))
-            for row in arr:
-                self.w.writerow([f"{t:.10g}"] + [f"{v:.10g}" for v in row])
-        self.fh.flush()
+        rows = []
+        if self.comm.rank == 0:
+            for t, arr in snapshots:
+                self.snapshots.append((t, arr))
+                rows += [[t, *row] for row in arr]
+        self.log.rows(rows)
 
     def close(self) -> None:
-        if self.fh is not None:
-            self.fh.close()
+        self.log.close()
 
 
 def pick_times(snapshots, times, mean) -> list[int]:
@@ -110,5 +100,5 @@ def figure7_png(snapshots, picks, names, gel_half: float, reference: dict, path)
     axes[0].set_ylabel("concentration [mM]")
     axes[0].legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    outfile.savefig(fig, path)
     plt.close(fig)

@@ -299,7 +299,7 @@ def run(
             krylov += st.krylov
             run_.min_concentration = min(run_.min_concentration, st.min_concentration)
             run_.call("slab", st)
-            sig = stop.requested(comm)
+            sig = stop.requested(comm, st.t)
             if sig:
                 if ckpt is not None:
                     ckpt.save(run_, st)

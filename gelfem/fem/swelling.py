@@ -12,6 +12,7 @@ from ..theory.swelling import BathIons, Material, swelling_ratio
 from . import mechanics, probes
 from .outputs import Output
 from .profiles import AxisProfile, figure7_png, pick_times
+from .. import outfile
 
 
 class Recorder(Output):
@@ -141,7 +142,7 @@ class Recorder(Output):
         ax.set_ylabel("V/V0 of the gel")
         ax.legend(fontsize=8)
         fig.tight_layout()
-        fig.savefig(self.out / "swelling.png", dpi=110)
+        outfile.savefig(fig, self.out / "swelling.png")
         plt.close(fig)
 
     def finish(self, run) -> None:

@@ -56,16 +56,38 @@ def gmsh_session():
 
 def write_msh(scene, path: str | Path) -> MeshReport:
     """Build the scene's gel-in-bath mesh with Gmsh and write it as .msh (4.1)."""
+    from .. import outfile
+
     spec = mesh_spec(scene)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     with gmsh_session() as gmsh:
         build_gel_in_bath(spec, gmsh)
         gmsh.option.setNumber("Mesh.MshFileVersion", 4.1)
-        gmsh.write(str(path))
+        with outfile.writing(path):
+            _write_whole(gmsh, path)
         cells, h_min = _measure(gmsh, spec.dim)
         gmsh.model.remove()
     return MeshReport(cells, h_min, spec.debye)
+
+
+def _write_whole(gmsh, path: Path) -> None:
+    """gmsh.write to a file beside ``path``, renamed when complete: Gmsh does not report a
+    write that a full disk cut short (it then ends without its closing "$End..." line)."""
+    import errno
+    import os
+
+    tmp = path.with_name(path.name + ".tmp.msh")
+    try:
+        gmsh.write(str(tmp))
+        with open(tmp, "rb") as fh:
+            fh.seek(max(0, os.path.getsize(tmp) - 64))
+            last = fh.read().rstrip().splitlines()[-1:]
+        if not (last and last[0].startswith(b"$End")):
+            raise OSError(errno.ENOSPC, "Gmsh's file was cut short (is the disk full?)", str(path))
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def _measure(gmsh, dim: int) -> tuple[int, float]:

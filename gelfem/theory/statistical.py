@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import time
 from pathlib import Path
 
@@ -12,6 +11,7 @@ from ..units import thermal_voltage
 from .donnan import donnan_state
 from .poisson_boltzmann import interface_potential
 from .swelling import BathIons, Material, swelling_ratio
+from .. import outfile
 
 
 def equilibrium(scene, salt: float | None = None, fixed_charge: float | None = None) -> dict:
@@ -98,10 +98,9 @@ def curves(scene, out: Path, n: int = 61) -> Path:
         ("salt_curve.csv", "bath_salt [mol/m^3]", rows_s),
         ("fixed_charge_curve.csv", "fixed_charge [mol/m^3]", rows_c),
     ):
-        with open(out / name, "w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow([first] + head)
-            w.writerows([[f"{v:.10g}" for v in r] for r in rows])
+        log = outfile.CsvLog(out / name, [first] + head, fmt=lambda v: f"{v:.10g}")
+        log.rows(rows)
+        log.close()
     import matplotlib
 
     matplotlib.use("Agg")
@@ -135,6 +134,7 @@ def curves(scene, out: Path, n: int = 61) -> Path:
     )
     fig.tight_layout()
     png = out / "statistical_curves.png"
-    fig.savefig(png, dpi=110)
+    outfile.savefig(fig, png)
     plt.close(fig)
+    outfile.raise_pending()  # (the picture, if the disk was full)
     return png
