@@ -26,7 +26,8 @@ from .lattice import from_msh
 
 
 def _times(end: float, n: int) -> np.ndarray:
-    return np.concatenate([[0.0], np.geomspace(end * 1e-4, end, n)])
+    """t = 0 and ``n`` chemical steps log-spaced from end/1e4 to ``end`` (one step: end)."""
+    return np.concatenate([[0.0], np.geomspace(end * 1e-4, end, n) if n > 1 else [end]])
 
 
 MAX_RELAX_STEPS = 200000
@@ -193,8 +194,9 @@ def run(scene, out: Path, log=print, resume: bool = False) -> dict:
         youngs_modulus=m.youngs,
         poisson_ratio=m.poisson,
         fixed_charge_moles_change=abs(float((ch.c_fixed * ch.volume).sum() - m.n_fixed.sum()))
-        / float(m.n_fixed.sum()),
-        electroneutrality=float(np.abs(np.asarray(z, float) @ ch.c - ch.c_fixed).max() / ch.c_fixed.max()),
+        / (float(m.n_fixed.sum()) or 1.0),  # (an uncharged gel: the absolute change, 0)
+        electroneutrality=float(np.abs(np.asarray(z, float) @ ch.c - ch.c_fixed).max())
+        / (float(ch.c_fixed.max()) or float(np.abs(ch.c).max())),
         wall_time=time.perf_counter() - t_wall,
         mesh_report=None if rep is None else rep.line(),
     )

@@ -38,7 +38,8 @@ class Recorder(Output):
         return self._integral("volume") / self.volume0
 
     def fixed_charge_change(self) -> float:
-        return abs(self._integral("fixed_charge") - self.fixed0) / abs(self.fixed0)
+        change = abs(self._integral("fixed_charge") - self.fixed0)
+        return change / abs(self.fixed0) if self.fixed0 else change  # (0 for an uncharged gel)
 
     def values(self, run) -> list[float]:
         return [self.swelling_ratio(), self.fixed_charge_change()]
