@@ -95,34 +95,52 @@ def _coerce(key: str, value, default, annotation: str):
     if value is None and "None" in annotation:
         return None  # (a Scene built in Python; TOML has no null)
     if "tuple[float" in annotation:
-        if not isinstance(value, (list, tuple)) or not all(
-            isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
-        ):
-            raise SceneError(f"{key}: must be a list of numbers (m), got {_short(value)}")
-        return tuple(_float(key, v) for v in value)
+        return _sides(key, value)
     if "tuple[tuple" in annotation:
         return _petsc_options(key, value)
     if annotation.startswith("float") or isinstance(default, float):
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise SceneError(f"{key}: must be a number, got {_short(value)}")
-        return _float(key, value)
-    if annotation.startswith("bool"):
-        if not isinstance(value, bool):
-            raise SceneError(f"{key}: must be true or false, got {_short(value)}")
-        return value
-    if annotation.startswith("int"):
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise SceneError(f"{key}: must be an integer, got {_short(value)}")
-        if abs(value) >= 2**63:
-            raise SceneError(f"{key}: must be a 64-bit integer, got {_short(value)}")
-        return value
-    if annotation.startswith("str"):
-        if not isinstance(value, str):
-            raise SceneError(f"{key}: must be a string, got {_short(value)}")
-        if "\x00" in value:
-            raise SceneError(f"{key}: must not contain a NUL byte, got {_short(value)}")
-        return value
+        return _real(key, value)
+    kind = next((k for k in ("bool", "int", "str") if annotation.startswith(k)), None)
+    return _SCALARS[kind](key, value) if kind else value
+
+
+def _sides(key: str, value) -> tuple[float, ...]:
+    if not isinstance(value, (list, tuple)) or not all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
+    ):
+        raise SceneError(f"{key}: must be a list of numbers (m), got {_short(value)}")
+    return tuple(_float(key, v) for v in value)
+
+
+def _real(key: str, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise SceneError(f"{key}: must be a number, got {_short(value)}")
+    return _float(key, value)
+
+
+def _bool(key: str, value) -> bool:
+    if not isinstance(value, bool):
+        raise SceneError(f"{key}: must be true or false, got {_short(value)}")
     return value
+
+
+def _int(key: str, value) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise SceneError(f"{key}: must be an integer, got {_short(value)}")
+    if abs(value) >= 2**63:
+        raise SceneError(f"{key}: must be a 64-bit integer, got {_short(value)}")
+    return value
+
+
+def _str(key: str, value) -> str:
+    if not isinstance(value, str):
+        raise SceneError(f"{key}: must be a string, got {_short(value)}")
+    if "\x00" in value:
+        raise SceneError(f"{key}: must not contain a NUL byte, got {_short(value)}")
+    return value
+
+
+_SCALARS = {"bool": _bool, "int": _int, "str": _str}
 
 
 def _short(value) -> str:
