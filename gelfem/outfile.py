@@ -174,19 +174,20 @@ class CsvLog:
         self.broken = False
         if path is None or (comm is not None and comm.rank != 0):
             return
-        with self._writing():
-            self.fh = open(path, "w", newline="")
-            self.w = csv.writer(self.fh)
-            self.w.writerow(header)
-            self.fh.flush()
+        self._write(lambda: self._open(header))
 
-    @contextmanager
-    def _writing(self):
+    def _open(self, header) -> None:
+        self.fh = open(self.path, "w", newline="")
+        self.w = csv.writer(self.fh)
+        self.w.writerow(header)
+        self.fh.flush()
+
+    def _write(self, action) -> None:
         """One process writes: a failure is raised at once when it runs alone, else kept for
         every rank (``defer``); the file is then written no more."""
         try:
             with writing(self.path):
-                yield
+                action()
         except OutputFailure as err:
             self.broken = True
             if self.comm is None or self.comm.size == 1:
@@ -199,9 +200,11 @@ class CsvLog:
     def rows(self, rows) -> None:
         if self.fh is None or self.broken:
             return
-        with self._writing():
-            self.w.writerows([[self.fmt(v) for v in row] for row in rows])
-            self.fh.flush()
+        self._write(lambda: self._rows(rows))
+
+    def _rows(self, rows) -> None:
+        self.w.writerows([[self.fmt(v) for v in row] for row in rows])
+        self.fh.flush()
 
     def close(self) -> None:
         """Close (a file whose last write failed loses only that unwritten row)."""

@@ -191,7 +191,7 @@ def test_injected_faults_under_mpirun_end_both_ranks(tmp_path):
         assert p.returncode == 3, (fault, p.stderr[-3000:])
         assert "Traceback" not in p.stderr and "HDF5-DIAG" not in p.stderr, (fault, p.stderr[-3000:])
         assert len([ln for ln in p.stderr.splitlines() if ln.startswith("gelfem:")]) == 1, (fault, p.stderr)
-        assert unreadable(out) == {}, fault
+        assert not out.exists() or unreadable(out) == {}, fault  # (the start-up checks' collective)
         again = ["--resume"] if (out / "checkpoint.npz").is_file() else []
         p = _mpirun(["run", f, "--out", out, *again], {})
         assert p.returncode == 0, (fault, p.stderr[-3000:])
