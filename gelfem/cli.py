@@ -295,7 +295,12 @@ def main(argv: list[str] | None = None) -> int:
     """The command line: exit status 0, 2 (bad input), 3 (the run cannot go on), 130/143
     (SIGINT/SIGTERM); a signal before or after the time loop ends it at once (one line)."""
     saved = stop.early()
-    faults.reset()  # (a test's injected faults count from this command's start)
+    try:
+        faults.reset()  # (a test's injected faults count from this command's start)
+    except ValueError as err:  # a malformed GELFEM_FAULTS
+        stop.restore(saved)
+        print(f"gelfem: error: {err}", file=sys.stderr, flush=True)
+        return 2
     try:
         return _main(argv)
     finally:

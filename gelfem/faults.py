@@ -120,5 +120,7 @@ def newton(label: str = "newton") -> bool:
 
 
 def reset() -> None:
-    """Start counting again (a new run in the same process)."""
+    """Start counting again (a new run in the same process); ValueError when the variable is
+    malformed."""
     _STATE.update(spec=None, faults=(), counts={})
+    _faults()

@@ -231,3 +231,20 @@ def test_a_failure_on_one_rank_alone_ends_both_within_seconds(tmp_path):
     assert p.returncode == 3, p.stderr[-3000:]
     assert "gelfem: run stopped on rank 1: (its failure)" in p.stderr
     assert LEAVE_SECONDS <= time.time() - t0 < 120 + LEAVE_SECONDS
+
+
+def test_the_switch_reads_its_faults_and_refuses_malformed_ones(tmp_path, monkeypatch):
+    from gelfem import faults
+
+    assert faults.parse("write:5:EIO@1, collective:7,newton:2:once") == (
+        faults.Fault("write", 5, "EIO", 1),
+        faults.Fault("collective", 7, "", None),
+        faults.Fault("newton", 2, "once", None),
+    )
+    for bad in ("write:0", "disk:3", "write:2:ENOPE", "newton:2@1", "collective:x"):
+        with pytest.raises(ValueError, match="GELFEM_FAULTS"):
+            faults.parse(bad)
+    f = tmp_path / "s.toml"
+    f.write_text(SCENES["statistical"])
+    rc, _, err = _run(monkeypatch, "check", f, fault="write:zero")
+    assert rc == 2 and err.startswith("gelfem: error: GELFEM_FAULTS: 'write:zero'")
