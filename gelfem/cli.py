@@ -10,19 +10,24 @@ start are collective: an error on any rank ends every rank with the same line.
 
 from __future__ import annotations
 
-import argparse
-import difflib
 import sys
-import time
-import traceback
 from pathlib import Path
 
-from . import guard, outdir, stop
-from .collective import Serial
-from .collective import agree
-from .errors import RunFailure, is_run_failure
-from .scene import SceneError, load, usable_path
-from .summary import dolfinx_version
+from . import stop
+
+if __name__ == "__main__" or Path(sys.argv[0]).name == "gelfem":  # the program, not an import
+    stop.early()  # a signal while the rest imports: exit 130/143 and one line
+
+import argparse  # noqa: E402
+import difflib  # noqa: E402
+import time  # noqa: E402
+import traceback  # noqa: E402
+
+from . import faults, guard, outdir, outfile  # noqa: E402
+from .collective import Serial, agree, leave  # noqa: E402
+from .errors import RunFailure, is_run_failure  # noqa: E402
+from .scene import SceneError, load, usable_path  # noqa: E402
+from .summary import dolfinx_version  # noqa: E402
 
 
 def _world():
@@ -74,7 +79,7 @@ def _on_root(comm, func):
 # ---------------------------------------------------------------- run
 def cmd_run(args, comm) -> int:
     scene, est = _start(args, comm, "run")
-    od = _run_directory(args, comm, scene)
+    od = _run_directory(args, comm, scene, est)
     out, t0 = Path(args.out), time.perf_counter()
     _announce(args, scene, est, out)
     stop.install()
@@ -98,14 +103,16 @@ def cmd_run(args, comm) -> int:
     return code
 
 
-def _run_directory(args, comm, scene):
-    """The locked output directory (rank 0), checked for --resume."""
+def _run_directory(args, comm, scene, est):
+    """The locked output directory (rank 0), checked for --resume and for room on its disk."""
     if args.resume and not _has_checkpoint(scene):
         raise SceneError(
             f"--resume: the {scene.model} model writes no checkpoints (it has no time steps "
             "to continue); run it again without --resume"
         )
-    od = _on_root(comm, lambda: outdir.prepare(args.out, resume=args.resume))
+    need = guard.output_bytes(scene, est)
+    outfile.expect(need)
+    od = _on_root(comm, lambda: outdir.prepare(args.out, resume=args.resume, need=0 if args.resume else need))
     if args.resume:
         from . import checkpoints
 
@@ -175,18 +182,15 @@ def _write_summary(comm, out: Path, summary: dict | None, code: int, t0: float) 
     written. A complete run's checkpoint is removed (nothing left to resume)."""
     if comm.rank != 0 or summary is None:
         return code
-    if summary.get("status") == "complete":
-        (out / "checkpoint.npz").unlink(missing_ok=True)
     summary.setdefault("dolfinx_version", dolfinx_version())
     summary.setdefault("wall_time", time.perf_counter() - t0)
     try:
         outdir.write_summary(out / "summary.json", summary)
-    except OSError as err:  # checked at the start; gone since (disk full, removed)
-        print(
-            f"gelfem: run stopped: cannot write {out / 'summary.json'} ({err.strerror})",
-            file=sys.stderr,
-            flush=True,
-        )
+        if summary.get("status") == "complete":
+            (out / "checkpoint.npz").unlink(missing_ok=True)  # nothing left to resume
+    except (OSError, RunFailure) as err:  # checked at the start; gone since (disk full)
+        if code == 0:  # (a run that stopped has said why in its one line)
+            print(f"gelfem: run stopped: {outfile.describe(out / 'summary.json', err)}", file=sys.stderr)
         return code or 3
     return code
 
@@ -441,21 +445,46 @@ def parser() -> Parser:
     for name in COMMANDS:
         c = _subcommand(sub, name)
         options |= {o for a in c._actions for o in a.option_strings}
+    from .reference import cmd_reference
+
+    ref = sub.add_parser(
+        "scene-reference",
+        help="print every scene key (default, unit, allowed values) as Markdown",
+        description="Print the scene reference (demos/scene-reference.md) as Markdown.",
+    )
+    ref.set_defaults(func=cmd_reference, verbose=True)
     p.options = tuple(sorted(options))
     return p
 
 
 def _command_typo(argv: list[str]) -> None:
     """A first word that is no command: one line with the nearest command (SceneError)."""
-    if argv and not argv[0].startswith("-") and argv[0] not in COMMANDS:
+    names = [*COMMANDS, "scene-reference"]
+    if argv and not argv[0].startswith("-") and argv[0] not in names:
         word = argv[0]
         raise SceneError(
-            f"command: {word!r} is not a gelfem command; {did_you_mean(word, COMMANDS)}"
-            f"allowed: {', '.join(COMMANDS)}"
+            f"command: {word!r} is not a gelfem command; {did_you_mean(word, names)}"
+            f"allowed: {', '.join(names)}"
         )
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The command line: exit status 0, 2 (bad input), 3 (the run cannot go on), 130/143
+    (SIGINT/SIGTERM); a signal before or after the time loop ends it at once (one line)."""
+    saved = stop.early()
+    try:
+        faults.reset()  # (a test's injected faults count from this command's start)
+    except ValueError as err:  # a malformed GELFEM_FAULTS
+        stop.restore(saved)
+        print(f"gelfem: error: {err}", file=sys.stderr, flush=True)
+        return 2
+    try:
+        return _main(argv)
+    finally:
+        stop.restore(saved)
+
+
+def _main(argv: list[str] | None) -> int:
     argv = sys.argv[1:] if argv is None else [str(a) for a in argv]
     try:
         _command_typo(argv)
@@ -473,6 +502,21 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _dispatch(args, comm) -> int:
+    """The command under ``leave``: every rank ends together."""
+    ending = comm.Dup() if comm.size > 1 else None  # (for leave: its own, unmatched barrier)
+    code = 1
+    try:
+        code = _command(args, comm)
+        return code
+    finally:
+        if ending is not None:
+            leave(ending, code, _UNSAID.pop("line", None))
+
+
+_UNSAID: dict = {}  # the line of a failure on a rank that does not print (said if it ends all)
+
+
+def _command(args, comm) -> int:
     """The command, its errors as exit statuses (see the module docstring)."""
     try:
         return args.func(args, comm)
@@ -490,12 +534,17 @@ def _dispatch(args, comm) -> int:
             )
         return err.exit_code
     except KeyboardInterrupt:
-        print("gelfem: interrupted (stopped at once, files may be incomplete)", file=sys.stderr, flush=True)
+        if comm.rank == 0:
+            print(
+                "gelfem: interrupted (stopped at once, files may be incomplete)", file=sys.stderr, flush=True
+            )
         return 130
     except Exception as err:  # solver failures: clear message, files so far stay readable
         if is_run_failure(err):
             if comm.rank == 0:
                 print(f"gelfem: run stopped: {err}", file=sys.stderr, flush=True)
+            else:
+                _UNSAID["line"] = f"gelfem: run stopped on rank {comm.rank}: {err}"
             return 3
         if comm.size > 1:
             # a fault on one rank only: end every rank rather than leave them at a barrier

@@ -30,6 +30,7 @@ from collections.abc import Iterable
 from typing import Any
 
 from . import stop
+from .errors import RunFailure
 
 
 class Output:
@@ -74,12 +75,24 @@ class Output:
 
 def call(hooks: list, hook: str, run, *args, timings: dict | None = None) -> None:
     """Call ``hook`` on every output (``finish`` in reverse order); its time into
-    ``timings["output"]``."""
+    ``timings["output"]``. "finish" (also while the run stops on an error) reaches every
+    output even when one fails (every rank alike: failures are agreed); the first failure
+    is raised after them, unless another error is on its way."""
+    import sys
+
     t0 = time.perf_counter()
+    failed = None
     for h in reversed(hooks) if hook == "finish" else hooks:
-        getattr(h, hook)(run, *args)
+        try:
+            getattr(h, hook)(run, *args)
+        except RunFailure as err:
+            if hook != "finish":
+                raise
+            failed = failed or err
     if timings is not None:
         timings["output"] += time.perf_counter() - t0
+    if failed is not None and sys.exc_info()[1] is None:
+        raise failed
 
 
 def drive(run, steps: Iterable) -> None:
@@ -90,7 +103,7 @@ def drive(run, steps: Iterable) -> None:
         for st in steps:
             run.advance(st)
             run.call("slab", st)
-            sig = stop.requested(run.comm)
+            sig = stop.requested(run.comm, run.t)
             if sig:
                 run.call("interrupted", st)
                 raise stop.Interrupted(sig, run.t, run.steps)

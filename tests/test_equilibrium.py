@@ -1,4 +1,4 @@
-"""The initial equilibrium's Newton (``fem.runner``): with ``numerics.reuse_factorisation``
+"""The initial equilibrium's Newton (``fem.driver``): with ``numerics.reuse_factorisation``
 modified Newton on one Jacobian and its factors, and full Newton from the Donnan start if
 that fails; the state equals full Newton's."""
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import outfile
 from ..plotting import log_times, uniform, zero_tick, zero_time
 
 
@@ -70,7 +71,7 @@ def de_pictures(out, scene, lat, snaps, rows, co_name: str, co: int) -> None:
     for row, name in enumerate(rows_of):
         ax[row, 0].set_ylabel(f"{name}\ny [mm]")
     fig.suptitle(f"particles (deformed positions){'; the plane z = 0' if lat.dim == 3 else ''}")
-    fig.savefig(out / "particles.png", dpi=100)
+    outfile.savefig(fig, out / "particles.png", dpi=100)
     plt.close(fig)
 
     edges = _outline(lat)
@@ -87,7 +88,7 @@ def de_pictures(out, scene, lat, snaps, rows, co_name: str, co: int) -> None:
     a.set_ylabel("y [mm]")
     a.set_title(f"gel outline, V/V0 = {rows[-1][1]:.4f}")
     fig.tight_layout()
-    fig.savefig(out / "outline.png", dpi=110)
+    outfile.savefig(fig, out / "outline.png")
     plt.close(fig)
 
     r = np.array(rows)
@@ -99,7 +100,7 @@ def de_pictures(out, scene, lat, snaps, rows, co_name: str, co: int) -> None:
     a.set_ylabel("swelling ratio V/V0")
     a.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(out / "swelling.png", dpi=110)
+    outfile.savefig(fig, out / "swelling.png")
     plt.close(fig)
     if lat.dim == 3:  # the whole lattice, warped, particles coloured (pyvista)
         from ..view import picture_3d

@@ -13,7 +13,6 @@ the uninterrupted run exactly (the model is rebuilt from the scene, the state ta
 
 from __future__ import annotations
 
-import csv
 import math
 import time
 from dataclasses import dataclass, field
@@ -21,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import checkpoints, drive, progress
+from .. import checkpoints, drive, outfile, progress
 from ..drive import Output
 from ..errors import RunFailure
 from ..geometry.build import write_msh
@@ -179,25 +178,23 @@ class History(Output):
     def start(self, run):
         sp = run.stepper
         self.rows = [tuple(r) for r in run.resumed.meta["rows"]] if run.resumed else []
-        self.fh = open(run.out / "history.csv", "w", newline="")
-        self.w = csv.writer(self.fh)
-        self.w.writerow(
+        self.log = outfile.CsvLog(
+            run.out / "history.csv",
             ["t [s]", "swelling_ratio"]
             + [f"gel_centre_{a} [mol/m^3]" for a in sp.m.names]
-            + ["gel_centre_fixed [mol/m^3]", "mechanical_steps"]
+            + ["gel_centre_fixed [mol/m^3]", "mechanical_steps"],
+            fmt=lambda v: f"{v:.10g}",
         )
-        for row in self.rows:  # resumed: the rows up to the checkpoint
-            self.w.writerow([f"{v:.10g}" for v in row])
+        self.log.rows(self.rows)  # resumed: the rows up to the checkpoint
 
     def slab(self, run, st):
         sp, c = run.stepper, st.chem
         row = (st.t, st.swelling_ratio, *c.c[:, sp.centre], c.c_fixed[sp.centre], sp.mechanical_steps)
         self.rows.append(row)
-        self.w.writerow([f"{v:.10g}" for v in row])
-        self.fh.flush()
+        self.log.add(row)
 
     def finish(self, run):
-        self.fh.close()
+        self.log.close()
 
 
 class Snapshots(Output):
@@ -367,9 +364,8 @@ def _summary(sp: Stepper, ctx: Run) -> dict:
         poisson_ratio=m.poisson,
         # relative to the bound charge's moles (absolute for an uncharged gel)
         fixed_charge_moles_change=moles_change / n_fixed if n_fixed > 0 else moles_change,
-        electroneutrality=float(
-            np.abs(np.asarray(z, float) @ ch.c - ch.c_fixed).max() / max(ch.c_fixed.max(), 1e-300)
-        ),
+        electroneutrality=float(np.abs(np.asarray(z, float) @ ch.c - ch.c_fixed).max())
+        / (float(ch.c_fixed.max()) or float(np.abs(ch.c).max())),  # (an uncharged gel: of c)
         mesh_report=None if sp.mesh_report is None else sp.mesh_report.line(),
     )
 
@@ -382,10 +378,11 @@ def _write_fields(out: Path, lat, snaps, names) -> None:
     pts = _pad3(lat.x0)
     kind = {3: "triangle", 4: "quad", 8: "hexahedron"}[lat.cells.shape[1]]
     cells = [(kind, lat.cells)]
-    here = os.getcwd()
+    here, target = os.getcwd(), Path(out).resolve() / "particles.xdmf"
     os.chdir(out)  # meshio writes the .h5 beside the working directory, not the .xdmf
     try:
-        _write_series(lat, snaps, pts, cells, names)
+        with outfile.writing(target):
+            _write_series(lat, snaps, pts, cells, names)
     finally:
         os.chdir(here)
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ... import compat
+from ... import compat, outfile
 from ...plotting import log_times, panel_title, uniform, zero_tick, zero_time
 
 
@@ -77,7 +77,7 @@ def fields_png(x, v, names, dim: int, title: str, path, gel_half=None, debye=Non
     else:
         _maps(fig, axes, x, v, names)
     fig.suptitle(title)
-    fig.savefig(path, dpi=110)
+    outfile.savefig(fig, path)
     plt.close(fig)
 
 
@@ -165,5 +165,5 @@ def history_figure(t, series: dict, path, swelling=None) -> None:
         ax.grid(alpha=0.3)
         ax.yaxis.get_major_formatter().set_useOffset(False)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    outfile.savefig(fig, path)
     plt.close(fig)

@@ -1,4 +1,4 @@
-"""Outputs of the network-mechanics block, as an output hook (``fem.outputs``): swelling ratio
+"""Outputs of the network-mechanics block, as an output hook (``fem.output.hooks``): swelling ratio
 V/V0 and fixed-charge conservation per slab (history columns), x-axis profiles, the figure-7
 PNG, the swelling history PNG, and the summary values compared with the statistical theory."""
 
@@ -12,6 +12,7 @@ from ...theory.swelling import BathIons, Material, swelling_ratio
 from . import probes
 from .hooks import Output
 from .profiles import AxisProfile, figure7_png, pick_times
+from ... import outfile
 
 
 class Recorder(Output):
@@ -39,8 +40,8 @@ class Recorder(Output):
         return self._integral("volume") / self.volume0
 
     def fixed_charge_change(self) -> float:
-        """Relative change of the bound charge's moles (absolute for an uncharged gel)."""
-        return abs(self._integral("fixed_charge") - self.fixed0) / max(abs(self.fixed0), 1e-300)
+        change = abs(self._integral("fixed_charge") - self.fixed0)
+        return change / abs(self.fixed0) if self.fixed0 else change  # (0 for an uncharged gel)
 
     def values(self, run) -> list[float]:
         return [self.swelling_ratio(), self.fixed_charge_change()]
@@ -150,7 +151,7 @@ class Recorder(Output):
         ax.set_ylabel("V/V0 of the gel")
         ax.legend(fontsize=8)
         fig.tight_layout()
-        fig.savefig(self.out / "swelling.png", dpi=110)
+        outfile.savefig(fig, self.out / "swelling.png")
         plt.close(fig)
 
     def finish(self, run) -> None:
