@@ -175,11 +175,35 @@ def _builtin() -> None:
         _LEVELS.setdefault(level.name, level)
 
 
+def _statistical_level(options) -> Level:
+    from .scene import check_charged_species
+
+    return Level(
+        "statistical",
+        "gel",
+        (),
+        "gelfem.theory.statistical:run",
+        serial=True,
+        checks=(check_charged_species,),
+        description="Flory-Rehner + Donnan equilibrium swelling (numpy/scipy)",
+        resumable=False,  # no time: nothing to continue
+        answers=("equilibrium",),
+        leaves_out=("electroneutrality",),
+        cost=0,
+        deforms=False,
+        solvers=("lu", "iterative", "kronecker"),
+        swelling_theory=True,
+        homogeneous=True,
+        options=options,
+        style={"ls": "none", "marker": "s", "label": "statistical theory"},
+    )
+
+
 def _homogeneous_and_gel_levels() -> tuple[Level, ...]:
     from .fem.blocks.electroneutral import BathElectroneutrality, ElectrochemicalTransport, Electroneutrality
     from .fem.blocks.network import BathMeshMotion, NetworkMechanics
     from .fem.blocks.solvent import DarcySolvent
-    from .scene import check_charged_species, check_porous_media
+    from .scene import check_porous_media
 
     either = {"bath.transport": {"stirred": Variant(), "diffusion": Variant()}}  # nothing moves
     at_rest = {"stirred": Variant(), "diffusion": Variant((BathElectroneutrality(),), "gel+bath")}
@@ -189,25 +213,7 @@ def _homogeneous_and_gel_levels() -> tuple[Level, ...]:
     }
 
     return (
-        Level(
-            "statistical",
-            "gel",
-            (),
-            "gelfem.theory.statistical:run",
-            serial=True,
-            checks=(check_charged_species,),
-            description="Flory-Rehner + Donnan equilibrium swelling (numpy/scipy)",
-            resumable=False,  # no time: nothing to continue
-            answers=("equilibrium",),
-            leaves_out=("electroneutrality",),
-            cost=0,
-            deforms=False,
-            solvers=("lu", "iterative", "kronecker"),
-            swelling_theory=True,
-            homogeneous=True,
-            options=either,
-            style={"ls": "none", "marker": "s", "label": "statistical theory"},
-        ),
+        _statistical_level(either),
         Level(
             "electroneutral",
             "gel",

@@ -74,27 +74,11 @@ def curves(scene, out: Path, n: int = 61) -> Path:
     and against fixed charge, as CSV and one PNG."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    salts = np.logspace(-3, 3, n)
-    charges = np.logspace(-2, 1, n) * scene.gel.fixed_charge
-    rows_s, rows_c = [], []
-    for s in salts:
-        try:
-            e = equilibrium(scene, salt=float(s))
-        except ValueError:  # no equilibrium at this salt (too soft a network)
-            rows_s.append((s, np.nan, np.nan, np.nan, np.nan))
-            continue
-        rows_s.append(
-            (s, e["swelling_ratio"], e["state"].potential, e["state"].osmotic_pressure, e["fixed_charge"])
-        )
-    for c in charges:
-        try:
-            e = equilibrium(scene.with_(gel={"fixed_charge": float(c)}), salt=scene.bath.salt)
-        except ValueError:  # SceneError: no equilibrium, the network cannot hold that pressure
-            rows_c.append((c, np.nan, np.nan, np.nan, np.nan))
-            continue
-        rows_c.append(
-            (c, e["swelling_ratio"], e["state"].potential, e["state"].osmotic_pressure, e["fixed_charge"])
-        )
+    rows_s = [_curve_row(s, lambda s: equilibrium(scene, salt=s)) for s in np.logspace(-3, 3, n)]
+    rows_c = [
+        _curve_row(c, lambda c: equilibrium(scene.with_(gel={"fixed_charge": c}), salt=scene.bath.salt))
+        for c in np.logspace(-2, 1, n) * scene.gel.fixed_charge
+    ]
     head = [
         "swelling_ratio",
         "donnan_potential [V]",
@@ -108,12 +92,28 @@ def curves(scene, out: Path, n: int = 61) -> Path:
         log = outfile.CsvLog(out / name, [first] + head, fmt=lambda v: f"{v:.10g}")
         log.rows(rows)
         log.close()
+    png = out / "statistical_curves.png"
+    _curves_png(scene, np.array(rows_s), np.array(rows_c), png)
+    outfile.raise_pending()  # (the picture, if the disk was full)
+    return png
+
+
+def _curve_row(x, solve) -> tuple:
+    """(x, Q, Donnan potential, osmotic pressure, swollen fixed charge); NaN where there is
+    no equilibrium (too soft a network for that salt or charge)."""
+    try:
+        e = solve(float(x))
+    except ValueError:  # SceneError: no equilibrium, the network cannot hold that pressure
+        return (x, np.nan, np.nan, np.nan, np.nan)
+    return (x, e["swelling_ratio"], e["state"].potential, e["state"].osmotic_pressure, e["fixed_charge"])
+
+
+def _curves_png(scene, rs: np.ndarray, rc: np.ndarray, png: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    rs, rc = np.array(rows_s), np.array(rows_c)
     fig, ax = plt.subplots(2, 3, figsize=(13, 7.4), layout="constrained")
     labels = ("swelling ratio Q = V/V0", "Donnan potential [mV]", "osmotic pressure [Pa]")
     scale = (1.0, 1e3, 1.0)
@@ -136,8 +136,5 @@ def curves(scene, out: Path, n: int = 61) -> Path:
         f"{scene.bath.salt:g} mM); bottom: against the fixed charge (no equilibrium beyond a "
         "curve's end)"
     )
-    png = out / "statistical_curves.png"
     outfile.savefig(fig, png)
     plt.close(fig)
-    outfile.raise_pending()  # (the picture, if the disk was full)
-    return png
