@@ -1,0 +1,102 @@
+"""The bath at rest without its Debye layer (issue 33): the gel-only electroneutral level with
+``bath.transport = "diffusion"`` (the bath on the mesh, electroneutral Nernst-Planck there,
+the Donnan jump at the interface) against the Debye-resolved chemo-electric level of the same
+scene, and against the stirred bath (a comparison principle: a bath at rest can only slow the
+exchange)."""
+
+import numpy as np
+import pytest
+
+import gelfem
+from gelfem import scene as scn
+
+UNEQUAL = [{"name": "Na", "z": 1, "D": 6.65e-8}, {"name": "Cl", "z": -1, "D": 1.015e-7}]
+COLUMNS = ("gel_mean_Na_molm3", "gel_mean_Cl_molm3", "gel_centre_Na_molm3", "gel_centre_Cl_molm3")
+
+
+def scene(model, end=1e4, **over):
+    """The paper's 1D cut: a stiff 5 mm gel (G = 1 MPa: it barely deforms) in 15 mm of bath."""
+    d = {
+        "model": model,
+        "geometry": {"dim": 1, "bath": [0.015], "gel": [0.005], "symmetry": "half", "bulk_size": 5e-5},
+        "gel": {"shear_modulus": 1e6},
+        "species": UNEQUAL,
+        "time": {"end": end, "tolerance": 1e-3, "dt_max": end / 20, "max_slabs": 100000},
+        "output": {"png": False, "xdmf": False},
+    }
+    for k, v in over.items():
+        d.setdefault(k, {}).update(v)
+    return scn.parse(d)
+
+
+def history(s, out):
+    gelfem.run(s, out)
+    return np.genfromtxt(out / "history.csv", delimiter=",", names=True)
+
+
+def test_diffusion_bath_is_the_debye_resolved_stagnant_bath_in_1d(tmp_path):
+    """Gel-mean and gel-centre ions of both species, 1 s .. 1e4 s: the electroneutral level on
+    its diffusion bath against the chemo-electric level (Poisson resolved, first cell Debye/4)
+    to 1e-3 (issue target; reached 6.4e-4, gel-mean Cl- at 45 s)."""
+    en = history(scene("electroneutral", bath={"transport": "diffusion"}), tmp_path / "en")
+    ce = history(scene("chemo-electric", geometry={"growth": 1.3}), tmp_path / "ce")
+    m = en["t_s"] >= 1.0
+    worst = {}
+    for col in COLUMNS:
+        ref = np.interp(np.log(en["t_s"][m]), np.log(ce["t_s"][1:]), ce[col][1:])
+        worst[col] = float(np.abs(en[col][m] / ref - 1).max())
+    print("stagnant bath, electroneutral vs chemo-electric:", worst)
+    assert max(worst.values()) < 1e-3, worst
+    # not trivial: the gel lost a third of its co-ions by then (Cl- 1.0 -> ~0.6 of 2 mM's)
+    assert en["gel_mean_Cl_molm3"][-1] < 0.8 * en["gel_mean_Cl_molm3"][0]
+
+
+def test_a_bath_at_rest_exchanges_no_faster_than_a_stirred_one(tmp_path):
+    """At every time the gel's ions have moved no further towards the new bath in the
+    stagnant bath than in the stirred one (the stirred bath is the stagnant one's limit of
+    infinite bath diffusivity). Reached: the stagnant change is 0.52 .. 1.0 of the stirred."""
+    end = 3e3
+    stirred = history(scene("electroneutral", end, bath={"transport": "stirred"}), tmp_path / "stirred")
+    rest = history(scene("electroneutral", end, bath={"transport": "diffusion"}), tmp_path / "rest")
+    t = np.geomspace(0.1, end, 60)
+    for col in ("gel_mean_Na_molm3", "gel_mean_Cl_molm3"):
+        c0 = stirred[col][0]
+        assert rest[col][0] == pytest.approx(c0, rel=1e-9)  # the same Donnan start
+        d_stirred = np.abs(np.interp(t, stirred["t_s"], stirred[col]) - c0)
+        d_rest = np.abs(np.interp(t, rest["t_s"], rest[col]) - c0)
+        ratio = d_rest / d_stirred
+        print(col, "stagnant / stirred change:", ratio.min(), ratio.max())
+        assert np.all(ratio <= 1 + 1e-3), ratio
+        assert ratio.min() < 0.9  # and the bath at rest does slow it
+
+
+PERMEABILITIES = (1e-16, 1e-14, 1e-12, 1e-10, 1e-9)  # m^4/(N s)
+
+
+def test_darcy_solvent_converges_from_the_start_over_seven_decades_of_permeability(tmp_path):
+    """The chemo-electro-mechanical level with its Darcy solvent (the bath's solvent at rest,
+    electro-osmosis in Darcy's law) on the paper's 1D gel: Newton converges from t = 0+ for
+    k = 1e-16 .. 1e-9 (k >= 1e-9 failed in the first slab without the electro-osmotic
+    back-flow), and the swelling is what permeation gives: V/V0 rises monotonically, stays
+    below the statistical ratio, and grows with k at every time."""
+    t = np.geomspace(1e-3, 1.0, 25)
+    curves = []
+    for k in PERMEABILITIES:
+        s = scene(
+            "chemo-electro-mechanical",
+            1.0,
+            geometry={"growth": 1.3, "bulk_size": 2.5e-4},
+            gel={"permeability": k, "shear_modulus": 1e4},
+            mechanics={"solvent": "darcy"},
+            time={"dt_max": 0.1},
+        )
+        summary = gelfem.run(s, tmp_path / f"k{k:g}")
+        h = np.genfromtxt(tmp_path / f"k{k:g}" / "history.csv", delimiter=",", names=True)
+        assert summary["final_time"] == pytest.approx(1.0)
+        q = h["swelling_ratio"]
+        assert np.all(np.diff(q) >= -1e-9 * q[:-1]), k  # monotone (to round-off)
+        assert q[-1] < summary["statistical"]["swelling_ratio"]
+        curves.append(np.interp(t, h["t_s"], q))
+    curves = np.array(curves)
+    print("V/V0 at 1 s per k:", dict(zip(PERMEABILITIES, curves[:, -1])))
+    assert np.all(np.diff(curves, axis=0) > 0)  # more permeable, more swollen, at every time
