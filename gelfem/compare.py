@@ -82,12 +82,12 @@ def level_overrides(scene: Scene, name: str) -> dict:
     lv = levels.get(name)
     if lv.compare_overrides is not None:
         ov.update(lv.compare_overrides(scene))
-    if not lv.takes_darcy:
-        if scene.mechanics.solvent == "darcy":
-            ov["mechanics.solvent"] = "instant"  # a level without a deforming gel has no solvent
-        if scene.numerics.pressure_stabilisation > 0:
-            ov["numerics.pressure_stabilisation"] = 0.0  # a Darcy solvent's P1-P1 pair only
-    if any(b.permeates for b in lv.composed(scene).blocks):  # the solvent's pace
+    if not lv.takes_darcy and scene.mechanics.solvent == "darcy":
+        ov["mechanics.solvent"] = "instant"  # a level without a deforming gel has no solvent
+    permeates = lv.takes_darcy and any(b.permeates for b in lv.composed(scene).blocks)
+    if not permeates and scene.numerics.pressure_stabilisation > 0:
+        ov["numerics.pressure_stabilisation"] = 0.0  # a Darcy solvent's P1-P1 pair only
+    if permeates:  # the solvent's pace
         half = min(g.gel) / 2
         M = 2 * scene.gel.shear_modulus * (1 - scene.gel.poisson_ratio) / (1 - 2 * scene.gel.poisson_ratio)
         end = max(scene.time.end, SOLVENT_TIMES * half**2 / (scene.gel.permeability * M))

@@ -184,6 +184,7 @@ def test_de_refused_above_critical_step(stab):
 def test_levels_enter_when_the_scene_accepts_them():
     """The electroneutral and porous-media entries run exactly when gelfem.scene knows the
     model, and are skipped with a reason otherwise."""
+    from gelfem import levels as levels_
     from gelfem import scene as scn
     from gelfem.bench import methods as mt
 
@@ -192,7 +193,7 @@ def test_levels_enter_when_the_scene_accepts_them():
     assert len(levels) == 2
     for m in levels:
         reason = mt.skip_reason(m, s)
-        assert (reason is None) == (m.model in scn.MODELS)
+        assert (reason is None) == (m.model in levels_.names())
         if reason:
             assert m.model in reason and "not accepted" in reason
 

@@ -17,6 +17,7 @@ hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
+from gelfem import levels  # noqa: E402
 from gelfem import scene as scn  # noqa: E402
 from conftest import ROOT, toml_key, toml_value  # noqa: E402
 from hostile import cli  # noqa: E402
@@ -146,7 +147,7 @@ DEMOS_1D = ROOT / "demos" / "fixed_domain_1d.toml"
 
 @st.composite
 def scene_data(draw):
-    data = {"model": draw(_mostly(st.sampled_from(scn.MODELS), JUNK, p_bad=0.05))}
+    data = {"model": draw(_mostly(st.sampled_from(levels.names()), JUNK, p_bad=0.05))}
     for name, cls in SECTIONS.items():
         if draw(st.booleans()):
             fields = [f for f in dataclasses.fields(cls)]
