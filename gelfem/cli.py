@@ -166,7 +166,7 @@ def _outcome(args, scene, out: Path) -> tuple[int, dict]:
         return 3, _failed(scene, str(err))
     summary.setdefault("status", "complete")
     end, reached = scene.time.end, summary.get("final_time")
-    if reached is None or reached >= end * (1 - 1e-12):
+    if reached is None or reached >= end * (1 - 1e-12) or summary.get("steady_state"):
         return 0, summary
     summary["status"] = "incomplete"
     summary["reason"] = next(
@@ -237,9 +237,28 @@ def cmd_check(args, comm) -> int:
     if est is not None:
         _print(est.line())
         guard.refuse_if_too_big(est, "run")
+    line = _time_line(scene)
+    if line:
+        _print(line)
     choice = getattr(args, "choice", None)
     _print(f"{args.scene}: valid {scene.model} scene" + (f" (auto: {choice['reason']})" if choice else ""))
     return 0
+
+
+def _time_line(scene) -> str | None:
+    """The slabs a finite element run takes at least, against its guard time.max_slabs."""
+    from . import levels
+    from .scene import minimum_slabs
+
+    if not levels.get(scene.model).finite_element:
+        return None
+    t = scene.time
+    fewest = minimum_slabs(t, scene.numerics.coupling == "staggered")
+    until = f"the steady state (at most t = {t.end:g} s)" if t.steady else f"t = {t.end:g} s"
+    return (
+        f"time: slabs from {t.dt_initial:g} s up to {t.longest:g} s until {until}: at least "
+        f"{fewest} (time.max_slabs = {t.max_slabs})"
+    )
 
 
 def _stoppable(comm, out: str, work):

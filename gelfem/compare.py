@@ -91,7 +91,7 @@ def level_overrides(scene: Scene, name: str) -> dict:
         half = min(g.gel) / 2
         M = 2 * scene.gel.shear_modulus * (1 - scene.gel.poisson_ratio) / (1 - 2 * scene.gel.poisson_ratio)
         end = max(scene.time.end, SOLVENT_TIMES * half**2 / (scene.gel.permeability * M))
-        ov.update({"time.end": end, "time.dt_max": max(scene.time.dt_max, end / 5)})
+        ov.update({"time.end": end, "time.dt_max": max(scene.time.longest, end / 5)})
     return ov
 
 

@@ -6,7 +6,8 @@ slabs, DE chemical steps) and output hooks. No dolfinx here.
         for hook in run.hooks:
             hook.slab(run, result)
 
-A signal (``gelfem.stop``) stops the loop at the end of a step: the hooks' ``interrupted``
+A hook that sets ``run.finished`` (a reason) ends the loop after that step (a steady
+state). A signal (``gelfem.stop``) stops the loop at the end of a step: the hooks' ``interrupted``
 (checkpoints) first, then ``stop.Interrupted``; ``finish`` is called always (files stay
 readable).
 
@@ -107,6 +108,8 @@ def drive(run, steps: Iterable) -> None:
             if sig:
                 run.call("interrupted", st)
                 raise stop.Interrupted(sig, run.t, run.steps)
+            if getattr(run, "finished", None):  # a hook ended the run (a steady state)
+                break
     finally:
         run.call("finish")
 

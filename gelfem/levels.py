@@ -302,7 +302,7 @@ def _other_levels() -> tuple[Level, ...]:
             (),
             "gelfem.de.runner:run",
             serial=True,
-            checks=(check_charged_species, _check_lattice_dimension),
+            checks=(check_charged_species, _check_lattice_dimension, _check_chemical_times),
             description="particles and Hrennikoff beams (numpy/scipy)",
             answers=("equilibrium", "kinetics", "deformation"),
             leaves_out=("electroneutrality",),
@@ -397,3 +397,14 @@ def get(name: str) -> Level:
 def compose(scene: Scene) -> Level:
     """The scene's level composed with the scene's choices (``Level.composed``)."""
     return get(scene.model).composed(scene)
+
+
+def _check_chemical_times(scene: Scene) -> None:
+    """The DE chemical steps are spaced in advance up to time.end: no steady-state stop."""
+    if scene.time.steady:
+        from .scene import SceneError
+
+        raise SceneError(
+            'time.end: "steady" is for the finite element levels; the discrete-element model '
+            "spaces its chemical steps up to a given end time: give time.end in s"
+        )

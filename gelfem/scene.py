@@ -21,6 +21,7 @@ from .scene_spec import (  # noqa: F401 (the scene's definitions, used as scene.
     INT_BOUNDS,
     SECTIONS as _SECTIONS,
     SOLVENT_MODELS,
+    STEADY_LIMIT,
     SYMMETRIES,
     Auto,
     Bath,
@@ -209,9 +210,25 @@ def _petsc_options(key: str, value) -> tuple[tuple[str, Any], ...]:
     return tuple(sorted(out))
 
 
+def _time_table(table: dict) -> dict:
+    """``end = "steady"``: the time cap (``steady_limit``) as the end, and ``steady`` set; a
+    numeric end given alone means that time (``steady`` off unless it is given too)."""
+    if "end" not in table:
+        return table
+    out = dict(table)
+    if table["end"] == "steady":
+        limit = table.get("steady_limit", STEADY_LIMIT)
+        out.update(end=limit, steady=True, steady_limit=limit)
+    else:
+        out.setdefault("steady", False)
+    return out
+
+
 def _section(name: str, cls, table) -> Any:
     if not isinstance(table, dict):
         raise SceneError(f"[{name}]: must be a table")
+    if name == "time":
+        table = _time_table(table)
     known = {f.name: f for f in fields(cls)}
     kwargs = {}
     for key, value in table.items():
@@ -389,6 +406,7 @@ def override(scene: Scene, overrides: dict | None) -> Scene:
         levels.get(new["model"])
     for name, table in sections.items():
         cls = _SECTIONS[name]
+        table = _time_table(table) if name == "time" else table
         checked = _section(name, cls, table)  # names and types, like the file
         new[name] = replace(getattr(scene, name), **{k: getattr(checked, k) for k in table})
     return validate(replace(scene, **new))
@@ -513,15 +531,15 @@ def minimum_slabs(t, equal: bool = False) -> int:
     """Fewest slabs that reach time.end: equal slabs of dt_initial (``equal``: the staggered
     stepper), or (adaptive) growing from dt_initial by time.dt_ratio f per slab (the
     controller's largest growth) to dt_max and then dt_max."""
-    if equal or not t.adaptive or t.dt_max <= t.dt_initial:
-        dt = t.dt_initial if (equal or not t.adaptive) else min(t.dt_initial, t.dt_max)
+    if equal or not t.adaptive or t.longest <= t.dt_initial:
+        dt = t.dt_initial if (equal or not t.adaptive) else min(t.dt_initial, t.longest)
         return max(1, math.ceil(t.end / dt * (1 - 1e-12)))
     f = t.dt_ratio
-    n_ramp = math.ceil(math.log2(t.dt_max / t.dt_initial) / math.log2(f) - 1e-12)
+    n_ramp = math.ceil(math.log2(t.longest / t.dt_initial) / math.log2(f) - 1e-12)
     t_ramp = t.dt_initial * (f**n_ramp - 1.0) / (f - 1)
     if t_ramp >= t.end:
         return max(1, math.ceil(math.log2(t.end / t.dt_initial * (f - 1) + 1.0) / math.log2(f) - 1e-12))
-    return n_ramp + max(1, math.ceil((t.end - t_ramp) / t.dt_max * (1 - 1e-12)))
+    return n_ramp + max(1, math.ceil((t.end - t_ramp) / t.longest * (1 - 1e-12)))
 
 
 def _validate_geometry(s: Scene) -> None:
@@ -604,8 +622,9 @@ def _validate_physics(s: Scene) -> None:
 
 def _validate_time(s: Scene) -> None:
     t = s.time
-    for key in ("end", "dt_initial", "dt_max", "tolerance"):
-        _within(f"time.{key}", getattr(t, key))
+    for key in ("end", "dt_initial", "dt_max", "tolerance", "steady_tolerance", "steady_limit"):
+        if getattr(t, key) is not None:
+            _within(f"time.{key}", getattr(t, key))
     _choice("time.scheme", t.scheme, choices("time.scheme"))
     _int_within("time.max_slabs", t.max_slabs)
     _int_within("time.dt_ratio", t.dt_ratio)
@@ -684,7 +703,7 @@ def _validate_slab_count(s: Scene) -> None:
         step = (
             f"equal slabs of time.dt_initial = {t.dt_initial:g} s"
             if equal or not t.adaptive
-            else f"time.dt_max = {t.dt_max:g} s"
+            else f"time.dt_max = {t.longest:g} s"
         )
         raise SceneError(
             f"time.end / time.max_slabs: reaching time.end = {t.end:g} s takes at "

@@ -154,9 +154,18 @@ class Physics:
     swell_fixed_charge: bool = key(True, "statistical model: dilute c_A by swelling (false: hold c_A0)")
 
 
+STEADY_LIMIT = 1e7  # s: time.end = "steady" runs at most this long by default
+
+
 @dataclass(frozen=True)
 class Time:
-    end: float = key(500.0, "end time", "s", bounds=(1e-15, 1e12))
+    end: float = key(
+        500.0,
+        'end time; "steady": until every history quantity of the gel changes by less than '
+        "steady_tolerance per e-folding of time (at most steady_limit)",
+        "s",
+        bounds=(1e-15, 1e12),
+    )
     scheme: str = key(
         "dG1",
         "space-time scheme: dG0 (backward Euler), dG1 (3rd order at slab ends), dG2",
@@ -165,11 +174,15 @@ class Time:
     dt_initial: float = key(
         1e-3, "first slab length (every slab's with adaptive = false)", "s", bounds=(1e-18, 1e12)
     )
-    dt_max: float = key(100.0, "longest slab", "s", bounds=(1e-18, 1e12))
+    dt_max: float | None = key(
+        None, "longest slab", "s", bounds=(1e-18, 1e12), default_text="the larger of 100 s and time.end / 10"
+    )
     tolerance: float = key(
         2e-3, "target jump of ln c (or c~) at a slab start: the local error indicator", bounds=(1e-12, 10.0)
     )
-    max_slabs: int = key(400, "most slabs of a run (a run stopped there exits 3)", bounds=(1, 10**7))
+    max_slabs: int = key(
+        2000, "most slabs of a run: a guard (a run stopped there exits 3)", bounds=(1, 10**7)
+    )
     adaptive: bool = key(True, "false: equal slabs of dt_initial (reproducible sequences)")
     # every new slab length costs an LU factorisation: a larger factor means fewer of them and
     # more slabs shorter than the ideal length (measured, 2D Darcy swelling gel: 4 against 2,
@@ -178,6 +191,19 @@ class Time:
     dt_ratio: int = key(
         2, "slab lengths are dt_initial * dt_ratio^k (4 suits long consolidations)", bounds=(2, 16)
     )
+    steady: bool = key(False, 'run until the steady state (what end = "steady" sets), at most to end')
+    steady_tolerance: float = key(
+        1e-3,
+        'end = "steady": the largest change per e-folding of time, relative to its change so far, '
+        "of every gel quantity in history.csv",
+        bounds=(1e-9, 0.5),
+    )
+    steady_limit: float = key(STEADY_LIMIT, 'end = "steady": the time cap', "s", bounds=(1e-15, 1e12))
+
+    @property
+    def longest(self) -> float:
+        """The longest slab: ``dt_max``, or by default the larger of 100 s and end / 10."""
+        return self.dt_max if self.dt_max is not None else max(100.0, self.end / 10)
 
 
 @dataclass(frozen=True)

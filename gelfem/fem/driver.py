@@ -210,7 +210,7 @@ def _stepper(run: RunContext, start):
         prob,
         tm.end,
         tm.dt_initial,
-        tm.dt_max,
+        tm.longest,
         tm.tolerance,
         tm.max_slabs,
         fixed_dt=not tm.adaptive,
@@ -240,7 +240,13 @@ def _march(run: RunContext, start) -> None:
 
 def _summary(run: RunContext, t_wall: float) -> dict:
     prob, scene, smesh, tm = run.prob, run.scene, run.prob.smesh, run.scene.time
-    if run.t < tm.end * (1 - 1e-12):
+    if run.finished:
+        run.say(f"gelfem: {run.finished}")
+    elif tm.steady and run.t >= tm.end * (1 - 1e-12):
+        w = f"WARNING: no steady state by t = {tm.end:g} s (time.steady_limit); the run ends there"
+        run.say(w, file=sys.stderr)
+        run.warnings.append(w)
+    elif run.t < tm.end * (1 - 1e-12):
         w = (
             f"WARNING: stopped at time.max_slabs = {tm.max_slabs} at t = {run.t:.4g} s, before "
             f"time.end = {tm.end:g} s; raise time.max_slabs or time.tolerance"
@@ -271,6 +277,7 @@ def _summary(run: RunContext, t_wall: float) -> dict:
         variable=scene.numerics.variable,
         coupling=scene.numerics.coupling,
         permittivity_scaling=scene.physics.permittivity_scaling,
+        steady_state=run.finished,
     )
     summary.update(values)
     summary["warnings"] = run.warnings

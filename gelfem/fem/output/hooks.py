@@ -40,6 +40,7 @@ class RunContext:
     resumed: object = None  # checkpoints.Saved of a resumed run
     krylov: list = field(default_factory=list)  # Krylov iterations of every Newton step
     timings: dict = field(default_factory=lambda: {"mesh": 0.0, "setup": 0.0, "solve": 0.0, "output": 0.0})
+    finished: str | None = None  # why the run ended before time.end (a steady state), if it did
 
     @property
     def scene(self):
@@ -323,6 +324,8 @@ def outputs_for(prob: Any, out: Path | None) -> list[Output]:
     if (o.xdmf and out is not None) or any(h.needs_fields for h in hooks):
         hooks.append(Fields(o.xdmf and out is not None))
     hooks.append(Progress())
+    if prob.scene.time.steady:
+        hooks.append(SteadyState())
     if o.png and out is not None:
         hooks.append(Pictures())
     if out is not None:
@@ -330,3 +333,38 @@ def outputs_for(prob: Any, out: Path | None) -> list[Output]:
 
         hooks.append(Checkpoint())
     return hooks
+
+
+STEADY_PREFIXES = ("gel_mean_", "gel_centre_", "swelling_ratio")  # the gel's quantities
+STEADY_FLOOR = 1e-6  # of a quantity's size: a change below it counts as none
+
+
+class SteadyState(Output):
+    """``time.end = "steady"``: the run ends after the slab at which every gel quantity of
+    history.csv (``STEADY_PREFIXES``) changed, per e-folding of time, by less than
+    ``time.steady_tolerance`` of its change since t = 0 (or of 1e-6 of its size, for one that
+    has hardly changed). Decided on every rank alike (the rows are the same everywhere)."""
+
+    order = 1000  # no columns
+
+    def slab(self, run, st):
+        if len(run.rows) < 4 or run.rows[-2][0] <= 0.0:
+            return
+        tol = run.scene.time.steady_tolerance
+        (t0, t1), ln = (run.rows[-2][0], run.rows[-1][0]), 0.0
+        ln = np.log(t1 / t0)
+        worst, name = 0.0, ""
+        for k, col in enumerate(run.header):
+            if not col.startswith(STEADY_PREFIXES):
+                continue
+            q = np.array([float(r[k]) for r in run.rows])
+            scale = max(abs(q[-1] - q[0]), STEADY_FLOOR * np.abs(q).max(), 1e-300)
+            rate = abs(q[-1] - q[-2]) / ln / scale
+            if rate > worst:
+                worst, name = rate, col
+        if worst < tol:
+            run.finished = (
+                f"steady state at t = {t1:.6g} s: every gel quantity changes by less than "
+                f"time.steady_tolerance = {tol:g} of its change per e-folding of time "
+                f"(the most, {worst:.2g}, {name})"
+            )
