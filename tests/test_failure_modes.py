@@ -28,7 +28,8 @@ def test_staggered_diverges_above_charge_relaxation_time(factor, diverges, varia
     tau = charge_relaxation_time(p)
     rho0 = max_space_charge(p)
     hist = list(staggered_run(p, factor * tau, 12))
-    blew_up = (not hist[-1][2]) or max(h[1] for h in hist) > 20 * rho0
+    rho = np.array([h[1] for h in hist])  # NaN once it has overflowed
+    blew_up = (not hist[-1][2]) or not np.all(np.isfinite(rho)) or rho.max() > 20 * rho0
     assert blew_up == diverges, hist
     # the monolithic slab converges at the same step
     q = _disturbed(numerics={"variable": variable})

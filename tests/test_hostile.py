@@ -317,7 +317,7 @@ def test_internal_error_still_leaves_an_incomplete_summary(tmp_path, monkeypatch
     run is incomplete and why, and the output directory is unlocked."""
     import gelfem.theory.statistical as stat
 
-    def broken(scene, out):
+    def broken(scene, out, **_):  # (every runner takes comm, workspace, resume)
         raise ZeroDivisionError("planted")
 
     monkeypatch.setattr(stat, "run", broken)
