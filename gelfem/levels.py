@@ -235,7 +235,9 @@ def _homogeneous_and_gel_levels() -> tuple[Level, ...]:
                 ElectrochemicalTransport(),
                 Electroneutrality(),
                 NetworkMechanics(switch_at_exchange=True),
-                DarcySolvent(),
+                # Darcy without the electric body force: its k -> infinity limit is the
+                # instant solvent's (tested); the electro-osmotic coupling is the full model's
+                DarcySolvent(electro_osmosis=False),
             ),
             checks=(check_porous_media,),
             description="electroneutral gel + network + Darcy solvent (TPM), swelling kinetics",

@@ -74,8 +74,10 @@ class DarcySolvent(Block):
     name = "solvent"
     permeates = True
 
-    def __init__(self, carry_ions: bool = True) -> None:
+    def __init__(self, carry_ions: bool = True, electro_osmosis: bool = True) -> None:
         self.carry_ions = carry_ions  # False only to compare with the instant solvent
+        # False: Darcy's law without the electric body force (Grad m alone drives the solvent)
+        self.electro_osmosis = electro_osmosis
 
     def fields(self, scene):
         return (Field("m"),)
@@ -91,6 +93,8 @@ class DarcySolvent(Block):
         import ufl
 
         force = prob.data.length * ufl.grad(U["m"])
+        if not self.electro_osmosis:
+            return force
         for f_a in prob.transport.ion_forces(prob, U):
             force = force + f_a
         return force
