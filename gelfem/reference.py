@@ -5,6 +5,7 @@ kept equal to it by the test suite."""
 
 from __future__ import annotations
 
+import re
 from dataclasses import MISSING, fields
 
 from . import scene_spec as spec
@@ -81,9 +82,23 @@ def _groups() -> list[str]:
     return rows
 
 
+def _anchor(heading: str) -> str:
+    """GitHub's anchor of a heading: lower case, punctuation dropped, spaces as dashes."""
+    return re.sub(r"[^\w\- ]", "", heading.strip().lower()).replace(" ", "-")
+
+
 def markdown() -> str:
     """The whole reference page."""
-    parts = [HEAD, "## Top level", "", "| key | default | allowed | meaning |", "|---|---|---|---|"]
+    heads = ["Top level", *(f"[{n}]" for n in spec.SECTIONS), "[[species]]", "Mesh physical groups"]
+    contents = ["Contents", *(f"- [{h}](#{_anchor(h)})" for h in heads), ""]
+    parts = [
+        HEAD,
+        *contents,
+        "## Top level",
+        "",
+        "| key | default | allowed | meaning |",
+        "|---|---|---|---|",
+    ]
     parts.append("| `model` | (required) | a model below | the level that runs the scene |")
     parts.append(
         f"| `ask` | (none) | a list of {', '.join(spec.ASK_ITEMS)} | what model = \"auto\" must "

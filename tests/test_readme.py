@@ -174,7 +174,8 @@ def test_readme_toml_example_passes_check_and_runs(work):
 
 def test_every_command_has_an_example():
     p = subprocess.run([PYTHON, "-m", "gelfem.cli", "--help"], env=_env(), capture_output=True, text=True)
-    listed = re.search(r"\{([a-z,-]+)\}", p.stdout).group(1).split(",")
+    listed = re.findall(r"^    ([a-z][a-z-]+)", p.stdout.split("commands:")[1].split("examples:")[0], re.M)
+    assert "run" in listed and "scene-reference" in listed, p.stdout
     shown = {c.split()[1] for c in commands() if c.startswith(".venv/bin/gelfem ")}
     missing = [c for c in listed if c not in shown]
     assert not missing, f"gelfem --help lists commands the README shows no example of: {missing}"
