@@ -141,16 +141,17 @@ def _gap(a, b, t_min):
 
 def test_large_permeability_reproduces_the_instant_history():
     """k = 1e-5 (poroelastic time ~1e-8 s): with the ions moving with the network, as in the
-    instant model, V/V0(t) is the instant model's. With the ions carried by the inflowing
-    solvent (the level as run) the gel takes up more ions and swells further (shown at
-    k = 1e-10, tau ~ 1 s: from k ~ 1e-9 on the streaming potential of the inflow, ~200 RT/F in
-    the first slab, stops Newton; see the README's known limits)."""
+    instant model, V/V0(t) is the instant model's. The instant model has no electro-osmosis:
+    its limit is Darcy's law without the electric body force. (The level as run, the ions
+    carried by the solvent against the electro-osmotic back-flow and the bath at rest, swells
+    far slower: test_stagnant_bath.)"""
     from gelfem import levels
     from gelfem.fem.blocks.ions import IonTransport, Poisson
     from gelfem.fem.blocks.network import BathMeshMotion, NetworkMechanics
     from gelfem.fem.blocks.solvent import DarcySolvent
 
-    blocks = (IonTransport(), Poisson(), NetworkMechanics(), BathMeshMotion(), DarcySolvent(carry_ions=False))
+    darcy = DarcySolvent(carry_ions=False, electro_osmosis=False)
+    blocks = (IonTransport(), Poisson(), NetworkMechanics(), BathMeshMotion(), darcy)
     network = levels.Level("cem-ions-with-network", "gel+bath", blocks)
     d = scene_dict(gel={"permeability": 1e-5})
     a = _history(_cem(dict(d, mechanics={"solvent": "instant"})), 300.0, 50.0, 2e-4)
@@ -162,10 +163,6 @@ def test_large_permeability_reproduces_the_instant_history():
     # slabs the histories agreed to 4.4e-9)
     assert _gap(a, b, 1e-3) < 1e-2
     assert _gap(a, b, 1e-2) < 2e-4
-    d = scene_dict(gel={"permeability": 1e-10})
-    slow = _history(_cem(d, level=network), 300.0, 50.0, 2e-4)
-    carried = _history(_cem(d), 300.0, 50.0, 2e-4)
-    assert carried[:, 1].max() > slow[:, 1].max() + 0.01  # measured 2.0e-2
 
 
 def test_consolidation_follows_terzaghi():
@@ -205,13 +202,15 @@ def test_consolidation_follows_terzaghi():
     t, u = np.array(rows).T
     errs = [np.interp(T * tau, t, u) / settlement / terzaghi_degree(T) - 1 for T in (0.1, 0.5, 1.0, 2.0)]
     print("Terzaghi, relative errors at T = 0.1, 0.5, 1, 2:", errs)
-    assert np.abs(errs).max() < 1.2e-3, errs  # measured 3.8e-4 (0.5.2; x3 for 0.9.0, unmeasured)
+    assert np.abs(errs).max() < 1.2e-3, errs  # measured 8.4e-4 (0.5.2; the bath at rest: k x 1e4)
 
 
 def test_porous_media_level_gives_the_same_swelling_history():
     """The paper's 1D gel at k = 1e-14: the Debye-resolved level (bath stirred, D x 1e4, as
     the gel-only level's surface values assume) against the electroneutral porous-media level.
-    They differ by the double layer (Debye / gel ~ 3e-6) and the mesh."""
+    They differ by the double layer (Debye / gel ~ 3e-6), the mesh and Darcy's law: the full
+    model's has the electric body force on the pore fluid (electro-osmosis), the porous-media
+    level's not (yet): 1.0e-2 of the swelling (1.05e-3 without it)."""
     from gelfem.fem import problem as ce
     from gelfem.fem.blocks.network import gel_forms
     from gelfem.fem.mesh import load_mesh
@@ -236,7 +235,7 @@ def test_porous_media_level_gives_the_same_swelling_history():
     m = b[:, 0] >= 1.0
     ai = np.interp(np.log(b[m, 0]), np.log(a[:, 0]), a[:, 1])
     gap = np.max(np.abs(b[m, 1] - ai)) / swell
-    assert gap < 1e-2, gap  # of the swelling Q - 1; measured 1.05e-3
+    assert gap < 2e-2, gap  # of the swelling Q - 1; measured 1.0e-2
     assert a[-1, 1] == pytest.approx(b[-1, 1], rel=3e-6)  # measured 2.8e-7
 
 
@@ -294,17 +293,18 @@ def test_instant_is_the_default_and_bad_solvent_is_named(tmp_path):
 
 
 def test_too_permeable_a_gel_stops_with_the_reason_and_the_instant_limit(tmp_path):
-    """k = 1e-9 (k G / D = 100, the paper's D = 1e-7 m^2/s): Newton cannot follow the solvent
-    at t = 0+ (slabs shrink to 4e-12 s by t = 1e-9 s); the run stops with exit 3 and one line
-    saying why and naming the instant solvent. At k = 5e-10 the same scene runs (measured)."""
-    d = scene_dict(gel={"permeability": 1e-9}, time={"end": 1.0})
+    """k = 1e-8 (k G / D = 1e3, the paper's D = 1e-7 m^2/s): Newton cannot follow the solvent
+    at t = 0+ (slabs shrink to 4e-12 s by t = 6e-8 s); the run stops with exit 3 and one line
+    saying why and naming the instant solvent. At k = 1e-9 the same scene runs now (the
+    electro-osmotic back-flow; without it the limit was 5e-10: test_stagnant_bath)."""
+    d = scene_dict(gel={"permeability": 1e-8}, time={"end": 1.0})
     f = tmp_path / "fast.toml"
     f.write_text(scene_toml(d))
     p = run_cli(["run", f, "--out", tmp_path / "o"])
     assert p.returncode == 3 and "Traceback" not in p.stderr
     line = [x for x in p.stderr.splitlines() if "Newton failed" in x]
     assert len(line) == 1, p.stderr[-2000:]
-    assert "k G = 1e-05 m^2/s, 1e+02 times the fastest ion's D" in line[0]
+    assert "k G = 0.0001 m^2/s, 1e+03 times the fastest ion's D" in line[0]
     assert 'mechanics.solvent = "instant"' in line[0]
 
 

@@ -48,7 +48,8 @@ class SolventData:
 
 # a bath on the mesh: its solvent at rest as a medium this many times more permeable than the
 # gel (no storage): the interface's mu_w then deviates from the bath's by ~ (bath / gel
-# length) / BATH_PERMEABILITY of the driving difference (1e6 made MUMPS fail at k = 1e-8)
+# length) / BATH_PERMEABILITY of the driving difference (1e6 made MUMPS fail at k = 1e-8, 1e5
+# the closed domain's equilibrium)
 BATH_PERMEABILITY = 1e4
 
 
@@ -93,7 +94,7 @@ class DarcySolvent(Block):
         import ufl
 
         force = prob.data.length * ufl.grad(U["m"])
-        if not self.electro_osmosis:
+        if not (self.electro_osmosis and prob.mech.couple_ions):  # (uncoupled: the network alone)
             return force
         for f_a in prob.transport.ion_forces(prob, U):
             force = force + f_a
