@@ -53,10 +53,14 @@ case "$what" in
         .venv/bin/gelfem compare demos/swelling.toml --out out/compare --quick
         ;;
     test)
-        # CI (CI=true) also runs the slow tests: the suite inside the other Debian release
+        # CI (CI=true) also runs the slow tests: the suite inside the other Debian release.
+        # The heavy tests (tests/heavy.txt, ~50 min more on 2 cores) only with GELFEM_HEAVY=1,
+        # so that a run with the container beside it stays under an hour.
         slow=""; [ -n "${CI:-}" ] && slow="--runslow"
-        say "running the test suite ${slow:+(with the slow cross-release container test)}"
-        .venv/bin/python -m pytest -q -ra --durations=40 $slow tests
+        sel=(-m "not heavy"); [ -n "${GELFEM_HEAVY:-}" ] && sel=()
+        say "running the test suite ${slow:+(with the slow cross-release container test)}" \
+            "${GELFEM_HEAVY:+(with the heavy tests)}"
+        .venv/bin/python -m pytest -q -ra --durations=40 $slow "${sel[@]}" tests
         ;;
     none) ;;
     *) echo "usage: bash docker/install.sh [demo|test|none|apt|apt-test]" >&2; exit 2 ;;
