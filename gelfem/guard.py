@@ -403,7 +403,7 @@ def output_bytes(scene, est: SizeEstimate | None) -> float:
     pictures = 2 * PICTURE_BYTES if o.png else 0.0
     if est is None:
         return pictures
-    if scene.model == "discrete-element":
+    if level.lattice:  # particle fields at three times
         per = (len(scene.species) + 4) * est.nodes * 8.0
         return 3 * per * o.xdmf + 150.0 * est.cells + 2 * pictures
     nf = est.dofs // max(est.nodes, 1)
