@@ -4,9 +4,12 @@ the Donnan jump at the interface) against the Debye-resolved chemo-electric leve
 scene, and against the stirred bath (a comparison principle: a bath at rest can only slow the
 exchange)."""
 
+import json
+
 import numpy as np
 import pytest
 
+import closed_forms as ref
 import gelfem
 from gelfem import scene as scn
 
@@ -100,3 +103,29 @@ def test_darcy_solvent_converges_from_the_start_over_seven_decades_of_permeabili
     curves = np.array(curves)
     print("V/V0 at 1 s per k:", dict(zip(PERMEABILITIES, curves[:, -1])))
     assert np.all(np.diff(curves, axis=0) > 0)  # more permeable, more swollen, at every time
+
+
+@pytest.mark.mpi
+def test_diffusion_bath_serial_equals_two_ranks(tmp_path):
+    """The 2D quarter gel in its bath at rest: one rank and two give the same run (the gel's
+    centre and mean to 1e-8, the same slabs), while the exchange is under way."""
+    from conftest import run_cli, run_mpi, scene_toml
+
+    d = {
+        "model": "electroneutral",
+        "geometry": {"dim": 2, "bath": [0.015, 0.015], "gel": [0.005, 0.005], "bulk_size": 5e-4},
+        "bath": {"transport": "diffusion"},
+        "time": {"end": 20.0},
+        "output": {"png": False, "xdmf": False},
+    }
+    f = tmp_path / "rest.toml"
+    f.write_text(scene_toml(d))
+    p = run_cli(["run", f, "--out", tmp_path / "ser"])
+    assert p.returncode == 0, p.stderr[-2000:]
+    run_mpi(["-m", "gelfem.cli", "run", f, "--out", tmp_path / "par"])
+    a, b = (json.loads((tmp_path / k / "summary.json").read_text()) for k in ("ser", "par"))
+    assert a["steps"] == b["steps"]
+    for k in ("Na", "Cl"):
+        assert a["gel_center"][k] == pytest.approx(b["gel_center"][k], rel=1e-8)
+        assert a["gel_mean"][k] == pytest.approx(b["gel_mean"][k], rel=1e-8)
+    assert a["gel_mean"]["Cl"] < 0.97 * ref.donnan_1to1(2.0, 2.0)["c_minus"]  # the co-ions leave
