@@ -469,7 +469,10 @@ def parser() -> Parser:
     ref = sub.add_parser(
         "scene-reference",
         help="print every scene key (default, unit, allowed values) as Markdown",
-        description="Print the scene reference (demos/scene-reference.md) as Markdown.",
+        description="Print the scene reference (demos/scene-reference.md) as Markdown: every key\n"
+        "of a scene file with its default, unit and allowed values, the models, the mesh groups.",
+        epilog="example:\n  gelfem scene-reference > scene-reference.md",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     ref.set_defaults(func=cmd_reference, verbose=True)
     p.options = tuple(sorted(options))
