@@ -167,7 +167,13 @@ def _compute(scene: Scene, choice, out, resume: bool, t0: float) -> dict:
     out = None if out is None else Path(out)
     runner = level.load_runner()
     outfile.clear_pending()
-    summary = runner(scene, out, comm=_comm(), workspace=_workspace(), resume=resume)
+    workspace = _workspace()
+    try:
+        summary = runner(scene, out, comm=_comm(), workspace=workspace, resume=resume)
+    except BaseException:
+        if hasattr(workspace, "set_aside_last"):
+            workspace.set_aside_last()
+        raise
     outfile.raise_pending(_comm())  # a picture that could not be written (full disk)
     if choice:
         summary["model_choice"] = choice

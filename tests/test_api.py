@@ -157,3 +157,31 @@ def test_ask_and_auto_can_be_overridden():
     assert s.model == "auto" and s.ask == ("equilibrium",)
     with pytest.raises(scn.SceneError, match="ask"):
         api.scene_of(SCENE, {"model": "auto", "ask": "equilibrium"})
+
+
+def test_runs_that_fail_leave_nothing_in_petscs_options_and_the_process_goes_on(monkeypatch):
+    """A run whose Newton diverges (injected: GELFEM_FAULTS) raises RunFailure; repeated, its
+    solvers' options do not pile up in PETSc's database (512 entries at most on Debian 12: the
+    suite's process once filled it, and a later set-up aborted), and its problem is not
+    reused: the next run is the fault-free one."""
+    import gc
+
+    from petsc4py import PETSc
+
+    from gelfem import faults
+
+    quick = {**COARSE, "time.end": 0.01, "output.xdmf": False}
+    reference = gelfem.run(SCENE, overrides=quick)
+    gc.collect()
+    before = len(PETSc.Options().getAll())
+    monkeypatch.setenv("GELFEM_FAULTS", "newton:2")
+    for _ in range(4):
+        faults.reset()
+        with pytest.raises(RunFailure):
+            gelfem.run(SCENE, overrides=quick)
+    gc.collect()
+    assert len(PETSc.Options().getAll()) <= before
+    monkeypatch.delenv("GELFEM_FAULTS")
+    faults.reset()
+    again = gelfem.run(SCENE, overrides=quick)
+    assert again["gel_center"] == pytest.approx(reference["gel_center"], rel=1e-12)

@@ -31,10 +31,27 @@ def release(memo: dict) -> None:
     memo.clear()
 
 
+# problems of runs that stopped on an error: kept alive and never reused or destroyed (a solve
+# that an exception left mid-way may hold PETSc objects in a state their destroy aborts on)
+_SET_ASIDE: list = []
+
+
 class Workspace:
     def __init__(self) -> None:
         self.meshes: dict = {}
         self.problems: dict = {}
+        self.last = None  # the key of the problem handed out last
+
+    def set_aside_last(self) -> None:
+        """The last run stopped on an error: its problem is not reused (nor destroyed)."""
+        if self.last in self.problems:
+            prob, memo = self.problems.pop(self.last)
+            for v in memo.values():
+                obj = v[0] if isinstance(v, tuple) else v
+                if hasattr(obj, "forget_options"):
+                    obj.forget_options()
+            _SET_ASIDE.append((prob, memo))
+        self.last = None
 
     def mesh(self, scene: Scene, comm, domain: str) -> SceneMesh:
         key = (comm.size, mesh_key(scene, domain))
@@ -71,6 +88,7 @@ class Workspace:
             while len(self.problems) >= KEEP_PROBLEMS:
                 self._evict(next(iter(self.problems)), id(smesh))
             self.problems[key] = (pr.build(scene, smesh), {})
+        self.last = key
         prob, memo = self.problems[key]
         if prob.scene is not scene:  # same forms, other salt/time/output: a new record
             prob = replace(prob, scene=scene)

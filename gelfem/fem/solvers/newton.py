@@ -17,6 +17,7 @@ A failed solve is reported, not raised, so the caller can retry with a smaller s
 from __future__ import annotations
 
 import itertools
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -105,6 +106,10 @@ class NewtonSolver:
         self.x = compat.petsc_vec(w)
         self._bc_gap = self.b.duplicate()
         self.prefix = f"gelfem_{next(_COUNTER)}_"
+        # its options leave PETSc's database (512 entries at most on Debian 12) when it is
+        # destroyed, or else when it is collected (a run that stopped on an error)
+        self._forget = weakref.finalize(self, _forget_prefix, self.prefix)
+        self._forget.atexit = False
         split = solver == "iterative" and bool(splits)
         opts = _options(solver, splits if split else None, split_options)
         opts.update({"snes_rtol": rtol, "snes_atol": atol, "snes_stol": stol, "snes_max_it": max_it})
@@ -316,9 +321,18 @@ class NewtonSolver:
         ]:
             if obj is not None:
                 obj.destroy()
-        db = PETSc.Options()
-        for k in self._options:
-            db.delValue(self.prefix + k)
+        self.forget_options()
+
+    def forget_options(self) -> None:
+        """Take this solver's entries out of PETSc's options database (bounded in size)."""
+        self._forget()
+
+
+def _forget_prefix(prefix: str) -> None:
+    """Every entry of PETSc's options database under ``prefix``."""
+    db = PETSc.Options()
+    for k in [k for k in db.getAll() if k.startswith(prefix)]:
+        db.delValue(k)
 
 
 def _options(solver: str, splits: dict | None, split_options: dict | None) -> dict:
