@@ -89,3 +89,19 @@ def test_the_discrete_elements_refuse_steady(tmp_path):
     r = run_cli(["check", path])
     assert r.returncode == 2
     assert 'time.end: "steady" is for the finite element levels' in r.stderr
+
+
+@pytest.mark.mpi
+def test_steady_stop_is_the_same_on_two_ranks(tmp_path):
+    """Every rank decides the steady state from the same history rows: one rank and two stop
+    after the same slab with the same gel centre (1e-8)."""
+    from conftest import run_mpi
+
+    path = write(tmp_path, {"model": "electroneutral", "geometry": {"dim": 1}, "time": {"end": "steady"}})
+    r = run_cli(["run", path, "--out", tmp_path / "ser"])
+    assert r.returncode == 0, r.stderr
+    run_mpi(["-m", "gelfem.cli", "run", path, "--out", tmp_path / "par"])
+    a, b = (json.loads((tmp_path / k / "summary.json").read_text()) for k in ("ser", "par"))
+    assert a["steps"] == b["steps"] and a["final_time"] == pytest.approx(b["final_time"], rel=1e-12)
+    for k in ("Na", "Cl"):
+        assert a["gel_center"][k] == pytest.approx(b["gel_center"][k], rel=1e-8)

@@ -351,7 +351,7 @@ class SteadyState(Output):
         if len(run.rows) < 4 or run.rows[-2][0] <= 0.0:
             return
         tol = run.scene.time.steady_tolerance
-        (t0, t1), ln = (run.rows[-2][0], run.rows[-1][0]), 0.0
+        t0, t1 = run.rows[-2][0], run.rows[-1][0]
         ln = np.log(t1 / t0)
         worst, name = 0.0, ""
         for k, col in enumerate(run.header):
