@@ -15,7 +15,8 @@ from pathlib import Path
 
 from . import stop
 
-if __name__ == "__main__" or Path(sys.argv[0]).name == "gelfem":  # the program, not an import
+PROGRAM = __name__ == "__main__" or Path(sys.argv[0]).name == "gelfem"  # not an import
+if PROGRAM:
     stop.early()  # a signal while the rest imports: exit 130/143 and one line
 
 import argparse  # noqa: E402
@@ -34,6 +35,7 @@ def _world():
     try:
         from mpi4py import MPI
 
+        stop.honour()  # (a signal while mpi4py imported: its exception may be lost there)
         return MPI.COMM_WORLD
     except ImportError:  # pragma: no cover
         return Serial()
@@ -500,10 +502,17 @@ def main(argv: list[str] | None = None) -> int:
         stop.restore(saved)
         print(f"gelfem: error: {err}", file=sys.stderr, flush=True)
         return 2
+    code = 1
     try:
-        return _main(argv)
+        code = _main(argv)
+        return code
+    except stop.StoppedAtOnce as err:
+        code = err.code
+        raise
     finally:
         stop.restore(saved)
+        if PROGRAM:  # (not in a test's process: its Ctrl-C stays)
+            stop.quiet_exit(stop.said_exit() or code)
 
 
 def _main(argv: list[str] | None) -> int:

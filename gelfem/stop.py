@@ -54,7 +54,9 @@ def _acknowledge() -> None:
 
 
 def install() -> None:
-    """Catch SIGINT/SIGTERM from now on (main thread only; a no-op elsewhere)."""
+    """Catch SIGINT/SIGTERM from now on (main thread only; a no-op elsewhere). A start-up
+    signal whose exit an extension module swallowed ends the program here (:func:`honour`)."""
+    honour()
     try:
         for s in EXIT:
             signal.signal(s, _handler)
@@ -84,12 +86,43 @@ class StoppedAtOnce(SystemExit):
 def _at_once(signum, frame):
     from .faults import env_rank
 
-    if env_rank() == 0:
+    code = EXIT.get(signum, 128 + signum)
+    said, _STATE["at_once"] = _STATE.get("at_once"), code
+    if env_rank() == 0 and not said:
         try:
             os.write(2, f"gelfem: interrupted by {signal.Signals(signum).name} (stopped at once)\n".encode())
         except OSError:
             pass
-    raise StoppedAtOnce(EXIT.get(signum, 128 + signum))
+    raise StoppedAtOnce(code)
+
+
+def honour() -> None:
+    """Raise the exit of a signal :func:`_at_once` already said (its one line) if it has not
+    ended the program: an extension module that checks for signals itself may swallow the
+    exception raised in the handler. mpi4py 3.1's import does, while MPI_Init starts the
+    singleton's orted: 4 of 30 SIGINTs sent while libmpi loaded let the run go on to exit 0
+    after the line (measured on Debian 12, 2026-12-24)."""
+    code = _STATE.get("at_once")
+    if code:
+        raise StoppedAtOnce(code)
+
+
+def said_exit() -> int | None:
+    """The exit status of a signal :func:`_at_once` said, if any (None)."""
+    return _STATE.get("at_once")
+
+
+def quiet_exit(code: int) -> None:
+    """The program ends on a signal (``code`` 130/143): further SIGINT/SIGTERM are ignored
+    while it exits. Python resets its handlers to the default action when it finalises, so a
+    second Ctrl-C while MPI finalises would kill the process (status -2) instead of letting it
+    end with ``code``; an ignored signal is left ignored."""
+    if code in EXIT.values():
+        for s in EXIT:
+            try:
+                signal.signal(s, signal.SIG_IGN)
+            except ValueError:  # not the main thread
+                pass
 
 
 def early() -> dict:

@@ -72,21 +72,23 @@ def _read_until(fd, proc, text: str, timeout: float = 120.0) -> str:
     return seen
 
 
-@pytest.mark.parametrize("twice", [False, True])
-def test_ctrl_c_at_a_terminal_is_acknowledged_at_once(twice, tmp_path):
+def _run_at_a_terminal(tmp_path):
+    """A long 1D run with its stderr on a pseudo-terminal, 30 history rows in: (proc, master, out)."""
     f = tmp_path / "s.toml"
     f.write_text(LONG_1D)
     out = tmp_path / "o"
     master, slave = pty.openpty()
     proc = _start(["run", f, "--out", out], stderr=slave)
     os.close(slave)
+    _wait_rows(out, 30, proc)
+    return proc, master, out
+
+
+def test_ctrl_c_at_a_terminal_is_acknowledged_at_once(tmp_path):
+    proc, master, out = _run_at_a_terminal(tmp_path)
     try:
-        _wait_rows(out, 30, proc)
         t0 = time.time()
         proc.send_signal(signal.SIGINT)
-        if twice:  # at once: a slab here lasts milliseconds
-            time.sleep(0.02)
-            proc.send_signal(signal.SIGINT)
         seen = _read_until(master, proc, "Ctrl-C again to abort")
         assert "gelfem: stopping at the end of this slab (t = " in seen, seen
         assert time.time() - t0 < 30
@@ -96,7 +98,45 @@ def test_ctrl_c_at_a_terminal_is_acknowledged_at_once(twice, tmp_path):
         os.close(master)
     assert proc.returncode == 130, seen
     assert "Traceback" not in seen
-    if twice:
-        assert "stopped at once" in seen
-    else:
-        assert "gelfem: interrupted at t = " in seen and (out / "checkpoint.npz").is_file()
+    assert "gelfem: interrupted at t = " in seen and (out / "checkpoint.npz").is_file()
+
+
+def test_a_second_signal_during_the_slab_stops_at_once(tmp_path):
+    """Two signals reach the handlers one after the other while the slab runs: the process is
+    stopped while both are sent (two SIGINTs would merge into one pending signal, so the
+    second is a SIGTERM) and continued; the first asks for the end of the slab, the second
+    stops at once."""
+    proc, master, out = _run_at_a_terminal(tmp_path)
+    try:
+        proc.send_signal(signal.SIGSTOP)
+        proc.send_signal(signal.SIGINT)
+        proc.send_signal(signal.SIGTERM)
+        proc.send_signal(signal.SIGCONT)
+        proc.wait(timeout=300)
+        seen = _read_until(master, proc, "stopped at once", timeout=5)
+    finally:
+        os.close(master)
+    assert proc.returncode == 130, seen
+    assert "Traceback" not in seen
+    assert "Ctrl-C again to abort" in seen and "stopped at once" in seen, seen
+
+
+def test_ctrl_c_held_down_ends_with_130_and_no_traceback(tmp_path):
+    """SIGINT every 5 ms from the run's middle until it has ended, the window of its exit
+    (MPI finalising, Python resetting its handlers) included: exit 130, no traceback."""
+    proc, master, _ = _run_at_a_terminal(tmp_path)
+    seen, t0 = "", time.time()
+    try:
+        while proc.poll() is None and time.time() - t0 < 120:
+            try:
+                proc.send_signal(signal.SIGINT)
+            except ProcessLookupError:
+                break
+            seen += _read_until(master, proc, "\0", timeout=0.005)
+        proc.wait(timeout=300)
+        seen += _read_until(master, proc, "\0", timeout=1)
+    finally:
+        os.close(master)
+    assert proc.returncode == 130, seen
+    assert "Traceback" not in seen and "KeyboardInterrupt" not in seen, seen
+    assert seen.lstrip().startswith("gelfem: stopping at the end of this slab"), seen
