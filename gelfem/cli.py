@@ -35,7 +35,6 @@ def _world():
     try:
         from mpi4py import MPI
 
-        stop.honour()  # (a signal while mpi4py imported: its exception may be lost there)
         return MPI.COMM_WORLD
     except ImportError:  # pragma: no cover
         return Serial()
@@ -495,7 +494,7 @@ def _command_typo(argv: list[str]) -> None:
 def main(argv: list[str] | None = None) -> int:
     """The command line: exit status 0, 2 (bad input), 3 (the run cannot go on), 130/143
     (SIGINT/SIGTERM); a signal before or after the time loop ends it at once (one line)."""
-    saved = stop.early()
+    saved = stop.early() if PROGRAM else {}  # (a test's process keeps its own Ctrl-C)
     try:
         faults.reset()  # (a test's injected faults count from this command's start)
     except ValueError as err:  # a malformed GELFEM_FAULTS
@@ -506,13 +505,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         code = _main(argv)
         return code
-    except stop.StoppedAtOnce as err:
-        code = err.code
-        raise
     finally:
         stop.restore(saved)
-        if PROGRAM:  # (not in a test's process: its Ctrl-C stays)
-            stop.quiet_exit(stop.said_exit() or code)
+        if PROGRAM:
+            stop.quiet_exit(code)
 
 
 def _main(argv: list[str] | None) -> int:

@@ -1,11 +1,12 @@
 """SIGINT/SIGTERM during a run: a flag that the time loops check at slab (or chemistry-step)
 boundaries, so that a run stops between steps with every file closed and a summary written.
-A second signal stops at once (KeyboardInterrupt, caught by the command line)."""
+A second signal stops at once (:func:`_abort`)."""
 
 from __future__ import annotations
 
 import os
 import signal
+import sys
 from contextlib import contextmanager
 
 from .errors import RunFailure
@@ -31,7 +32,7 @@ class Interrupted(RunFailure):
 
 def _handler(signum, frame):
     if _STATE["signal"]:
-        raise KeyboardInterrupt
+        _abort(signum)
     _STATE["signal"] = signum
     if signum == signal.SIGINT:
         _acknowledge()
@@ -54,9 +55,7 @@ def _acknowledge() -> None:
 
 
 def install() -> None:
-    """Catch SIGINT/SIGTERM from now on (main thread only; a no-op elsewhere). A start-up
-    signal whose exit an extension module swallowed ends the program here (:func:`honour`)."""
-    honour()
+    """Catch SIGINT/SIGTERM from now on (main thread only; a no-op elsewhere)."""
     try:
         for s in EXIT:
             signal.signal(s, _handler)
@@ -79,44 +78,39 @@ def uninstall() -> None:
     _STATE["t"] = 0.0
 
 
-class StoppedAtOnce(SystemExit):
-    """A signal outside the time loop (start-up, the end): exit 130/143 at once."""
-
-
-def _at_once(signum, frame):
+def _abort(signum) -> None:
+    """Stop at once: one line (rank 0), exit 130/143 without unwinding the stack. An exception
+    raised in a handler lands in whatever frame runs: in a ``__del__`` Python prints it as
+    "Exception ignored" with a traceback and goes on (a held-down Ctrl-C in the Debian 13
+    image), and an extension module that checks signals itself may swallow it (mpi4py 3.1's
+    import did: 4 of 30 SIGINTs sent while libmpi loaded let the run go on to exit 0, Debian
+    12, 2026-12-24). The files are left as a SIGKILL leaves them, which every writer allows
+    for: files replaced atomically, a cut XDMF read back to its last good step, a lock of a
+    dead process replaced."""
     from .faults import env_rank
 
-    code = EXIT.get(signum, 128 + signum)
-    said, _STATE["at_once"] = _STATE.get("at_once"), code
-    if env_rank() == 0 and not said:
+    if env_rank() == 0:
         try:
             os.write(2, f"gelfem: interrupted by {signal.Signals(signum).name} (stopped at once)\n".encode())
         except OSError:
             pass
-    raise StoppedAtOnce(code)
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except Exception:  # (a flush the signal interrupted: what it held is lost, as on a kill)
+            pass
+    os._exit(EXIT.get(signum, 128 + signum))
 
 
-def honour() -> None:
-    """Raise the exit of a signal :func:`_at_once` already said (its one line) if it has not
-    ended the program: an extension module that checks for signals itself may swallow the
-    exception raised in the handler. mpi4py 3.1's import does, while MPI_Init starts the
-    singleton's orted: 4 of 30 SIGINTs sent while libmpi loaded let the run go on to exit 0
-    after the line (measured on Debian 12, 2026-12-24)."""
-    code = _STATE.get("at_once")
-    if code:
-        raise StoppedAtOnce(code)
-
-
-def said_exit() -> int | None:
-    """The exit status of a signal :func:`_at_once` said, if any (None)."""
-    return _STATE.get("at_once")
+def _at_once(signum, frame):
+    _abort(signum)
 
 
 def quiet_exit(code: int) -> None:
     """The program ends on a signal (``code`` 130/143): further SIGINT/SIGTERM are ignored
     while it exits. Python resets its handlers to the default action when it finalises, so a
     second Ctrl-C while MPI finalises would kill the process (status -2) instead of letting it
-    end with ``code``; an ignored signal is left ignored."""
+    end with ``code``; an ignored signal stays ignored."""
     if code in EXIT.values():
         for s in EXIT:
             try:

@@ -2,7 +2,7 @@
 (while mpi4py imports, while dolfinx loads), ends the command with exit 130/143 and at most
 one line, never a KeyboardInterrupt traceback; Ctrl-C at a terminal is acknowledged at once
 ("stopping at the end of this slab (t = ...); Ctrl-C again to abort"), a second one stops
-at once with exit 130."""
+at once (exit 130, or 143 when it is a SIGTERM)."""
 
 from __future__ import annotations
 
@@ -105,7 +105,7 @@ def test_a_second_signal_during_the_slab_stops_at_once(tmp_path):
     """Two signals reach the handlers one after the other while the slab runs: the process is
     stopped while both are sent (two SIGINTs would merge into one pending signal, so the
     second is a SIGTERM) and continued; the first asks for the end of the slab, the second
-    stops at once."""
+    stops at once with its own status (143)."""
     proc, master, out = _run_at_a_terminal(tmp_path)
     try:
         proc.send_signal(signal.SIGSTOP)
@@ -116,7 +116,7 @@ def test_a_second_signal_during_the_slab_stops_at_once(tmp_path):
         seen = _read_until(master, proc, "stopped at once", timeout=5)
     finally:
         os.close(master)
-    assert proc.returncode == 130, seen
+    assert proc.returncode == 143, seen
     assert "Traceback" not in seen
     assert "Ctrl-C again to abort" in seen and "stopped at once" in seen, seen
 
