@@ -289,3 +289,37 @@ def test_run_prints_the_bath_ions_it_derived(tmp_path):
     p = run_cli(["run", f, "--out", tmp_path / "out"])
     assert p.returncode == 0, p.stderr
     assert "bath ions before t = 0: Ca 2 mM, Cl 4 mM; after: Ca 1 mM, Cl 2 mM" in p.stdout
+
+
+def _first_stable_root(f, lo: float, hi: float, n: int = 150_001) -> float:
+    """The first sign change of f from below on a dense grid of [lo, hi], refined by brentq."""
+    from scipy.optimize import brentq
+
+    s = np.linspace(lo, hi, n)
+    v = np.array([f(a) for a in s])
+    k = int(np.flatnonzero((v[:-1] < 0) & (v[1:] >= 0))[0])
+    return brentq(f, s[k], s[k + 1], xtol=1e-15, rtol=1e-15)
+
+
+def test_stretch_solver_finds_the_stable_root_of_a_soft_gel():
+    """Issue 34 item 6: at G = 3 kPa the stress of the prepared gel peaks 2 Pa above the initial
+    bath's Donnan pressure between two roots 0.07 apart in ln lambda (the stable one first). A
+    bracket doubled from lambda = 1 stepped over both and reported no equilibrium (exit 2).
+    The reference: the stress balance by hand (closed_forms.stress) scanned at 1e-5 in ln lambda."""
+    G, p0 = 3e3, ref.donnan([1, -1], [2.0, 2.0], 2.0)["pressure"]
+
+    def hand(a, l0=1.0, dim=3, p=p0):
+        return ref.stress(l0 * math.exp(a), l0**3 * math.exp(dim * a), G, 0.5, 0.02, 1.8e-5, 293.0, 2.0) - p
+
+    l0_ref = math.exp(_first_stable_root(hand, 0.0, 1.5))
+    assert l0_ref == pytest.approx(1.68706, abs=1e-5)  # the root the issue found by a scan
+    mat = Material(G, 0.5, 0.02, 1.8e-5, 293.0)
+    assert prestretch(mat, 2.0, NACL) == pytest.approx(l0_ref, rel=1e-10)  # measured 2e-14
+
+    def final(a):  # the 1 mM bath, the charge diluted
+        return hand(a, l0_ref, 3, ref.donnan([1, -1], [1.0, 1.0], 2.0 / math.exp(3 * a))["pressure"])
+
+    Q_ref = math.exp(3 * _first_stable_root(final, 0.0, 1.5, n=15_001))
+    assert swelling_ratio(mat, 2.0, NACL) == pytest.approx(Q_ref, rel=1e-10)
+    sc = parse({"model": "statistical", "gel": {"shear_modulus": G}, "geometry": {"dim": 3}})
+    assert equilibrium(sc)["swelling_ratio"] == pytest.approx(Q_ref, rel=1e-10)

@@ -108,21 +108,50 @@ def free_stress(lam: float, dim: int, mat: Material, prestretch: float) -> float
     return lam * dW / (dim * lam**dim)
 
 
-def _solve_stretch(residual, what: str) -> float:
-    """Root of residual(ln lam) bracketed by expansion from 0 (lam = 1)."""
+def _solve_stretch(residual, what: str, step: float = 0.05, limit: float = 8.0) -> float:
+    """The first root of residual(ln lam) met going from lam = 1 towards it, the stable one
+    (the stress rises with stretch through it). A gel with a loop in its stress (small G,
+    near its volume transition) has two roots close together, the stable and the unstable
+    one: a bracket doubled from lam = 1 stepped over both (G = 3 kPa: the roots at ln lam =
+    0.523 and 0.590, the residual's peak 2 Pa). So the residual is scanned at ``step`` in
+    ln lam and, where it peaks below zero between scan points, its maximum is found before
+    the scan goes on."""
     f0 = residual(0.0)
     if f0 == 0.0:
         return 1.0
-    step = 0.05 if f0 < 0 else -0.05  # stress rises with stretch on the stable branch
-    a, b = 0.0, step
-    while residual(b) * f0 > 0:
-        a, b = b, 2 * b
-        if abs(b) > 8:
-            raise NoEquilibrium(
-                f"{what}: no swelling equilibrium (the network cannot hold the osmotic pressure)"
+    d = 1.0 if f0 < 0 else -1.0  # the way to the stable root
+
+    def h(u):  # negative before the root, at least 0 from it on
+        value = residual(d * u) * (-1.0 if f0 > 0 else 1.0)
+        return value if math.isfinite(value) else -math.inf
+
+    lo, hi = _bracket_first_root(h, step, limit)
+    if hi is None:
+        raise NoEquilibrium(f"{what}: no swelling equilibrium (the network cannot hold the osmotic pressure)")
+    a, b = sorted((d * lo, d * hi))
+    return math.exp(brentq(residual, a, b, xtol=1e-15, rtol=1e-15, maxiter=300))
+
+
+def _bracket_first_root(h, step: float, limit: float) -> tuple[float, float | None]:
+    """(u_lo, u_hi) with h(u_lo) < 0 <= h(u_hi), the first sign change of h on u >= 0 (h(0) <
+    0), with a peak between scan points searched for its maximum; (u, None) when there is none
+    up to ``limit`` or h leaves its domain (-inf)."""
+    from scipy.optimize import minimize_scalar
+
+    u = [0.0, step]
+    f = [h(0.0), h(step)]
+    while f[-1] < 0:
+        if f[-1] == -math.inf or u[-1] > limit:
+            return u[-1], None
+        if len(f) >= 3 and f[-2] > max(f[-3], f[-1]):  # a peak in (u[-3], u[-1])
+            peak = minimize_scalar(
+                lambda x: -h(x), bounds=(u[-3], u[-1]), method="bounded", options={"xatol": 1e-12}
             )
-    lo, hi = sorted((a, b))
-    return math.exp(brentq(residual, lo, hi, xtol=1e-15, rtol=1e-15, maxiter=300))
+            if -peak.fun >= 0:
+                return u[-3], float(peak.x)
+        u.append(u[-1] + step)
+        f.append(h(u[-1]))
+    return u[-2], u[-1]
 
 
 def ionic_pressure(z, c_bath, fixed_charge: float, temperature: float) -> float:
