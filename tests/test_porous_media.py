@@ -32,7 +32,10 @@ def scene(dim, **over):
         "output": {"xdmf": False, "png": False},
     }
     for k, v in over.items():
-        d.setdefault(k, {}).update(v)
+        if isinstance(v, list):  # [[species]]
+            d[k] = v
+        else:
+            d.setdefault(k, {}).update(v)
     return scn.parse(d)
 
 
@@ -174,6 +177,47 @@ def test_consolidation_follows_terzaghi():
     errs = [np.interp(T * tau, t, d) / settlement / terzaghi_degree(T) - 1 for T in (0.1, 0.5, 1.0, 2.0)]
     print("Terzaghi, relative errors at T = 0.1, 0.5, 1, 2:", errs)
     assert np.abs(errs).max() < 1.2e-3, errs  # measured 3.8e-4 (0.5.2; x3 for 0.9.0, unmeasured)
+
+
+def test_coupled_consolidation_follows_terzaghi_with_the_donnan_modulus():
+    """Issue 33: the same layer with the ions coupled, fast (D = 1e-3 m^2/s: their diffusion
+    time H^2/D = 6 ms against ~1e4 s), and the bath salt stepped by -0.1 % (2 -> 1.998 mM).
+    The ions stay in Donnan equilibrium, so the osmotic (Donnan) modulus RT c_A^2 /
+    sqrt(c_A^2 + 4 c_s^2) adds to the network's M: Terzaghi with c_v = k M_eff (PHYSICS.md;
+    +12 % at 2 mM). The settlement: the stress balance of the energy with the final bath's
+    Donnan pressure of the diluted charge 2 mM / lambda (closed forms, not gelfem's)."""
+    from gelfem.fem.output.probes import FieldProbe
+
+    H, k, c1 = TERZAGHI_H, TERZAGHI_K, 1.998
+    s = scene(
+        1,
+        geometry={"bulk_size": H / 100},
+        gel={"permeability": k},
+        bath={"salt": c1},
+        species=ref.species("NaCl", D=1e-3),
+    )
+    l0 = reference_stretch(s)
+
+    def dW(lam):
+        return energy_1d(lam + 1e-30j, s, l0).imag / 1e-30
+
+    def balance(lam):
+        return dW(lam) - ref.donnan_1to1(c1, 2.0 / lam)["pressure"]
+
+    M_eff = ref.constrained_modulus(l0, **material(s)) + ref.donnan_modulus(2.0, 2.0)
+    tau = H**2 / (k * M_eff)
+    settlement = (brentq(balance, 0.99, 1.01, xtol=1e-16) - 1) * H
+    p = build(s)
+    start(p)
+    top = FieldProbe(p, [H])
+    rows = [
+        (st.t, top.values()["d"][0] * p.data.length) for st in march(p, 3 * tau, 1e-6 * tau, tau, 1e-4, 2000)
+    ]
+    t, d = np.array(rows).T
+    Ts = (0.01, 0.03, 0.1, 0.3, 1.0, 3.0)
+    errs = [np.interp(T * tau, t, d) / settlement / terzaghi_degree(T) - 1 for T in Ts]
+    print("coupled Terzaghi, relative errors at T =", Ts, ":", errs)
+    assert np.abs(errs).max() < 1e-3, errs  # issue target; measured 1.3e-4 (0.5.2); c_v = k M alone: 5 %
 
 
 def linear_progress_bounds(s, k: float, t: float, a: float = 0.0025) -> tuple[float, float]:
