@@ -73,6 +73,41 @@ def test_a_bath_at_rest_exchanges_no_faster_than_a_stirred_one(tmp_path):
         assert ratio.min() < 0.9  # and the bath at rest does slow it
 
 
+def test_porous_medium_in_a_bath_at_rest_is_the_full_model_with_darcy(tmp_path):
+    """The paper's 1D gel (G = 10 kPa, k = 1e-14 m^4/(N s)) in its 15 mm bath at rest, to 2e4
+    s (~ its consolidation time): the porous-media level on the diffusion bath (no Debye
+    layer, Darcy without the electro-osmotic body force) against the chemo-electro-mechanical
+    level with its Darcy solvent (Debye-resolved, electro-osmosis: beta = k RT c_A^2 / sum z^2
+    D c ~ 2e-4 here), V/V0 and the gel-centre ions from 1 s, to 2e-3 (issue target; reached
+    4.1e-4 and 7.3e-4). And the bath at rest swells the gel no faster than a stirred one: with
+    the bath's solvent driven by Grad m alone (m = 0 through the bath) the gel drew solvent
+    against the far bath's composition, not the local one: 2.4 % of its swelling by 1 s
+    against 0.38 % now, faster than in the stirred bath."""
+    soft = {"shear_modulus": 1e4, "permeability": 1e-14}
+    end = 2e4
+    pm = history(scene("porous-media", end, gel=soft, bath={"transport": "diffusion"}), tmp_path / "pm")
+    darcy = {"solvent": "darcy"}
+    full = history(
+        scene("chemo-electro-mechanical", end, gel=soft, mechanics=darcy, geometry={"growth": 1.3}),
+        tmp_path / "full",
+    )
+    m = pm["t_s"] >= 1.0
+    worst = {}
+    for col in ("swelling_ratio", "gel_centre_Na_molm3", "gel_centre_Cl_molm3"):
+        ref = np.interp(np.log(pm["t_s"][m]), np.log(full["t_s"][1:]), full[col][1:])
+        worst[col] = float(np.abs(pm[col][m] / ref - 1).max())
+    print("porous medium, bath at rest, against the full model:", worst)
+    assert max(worst.values()) < 2e-3, worst
+    assert pm["swelling_ratio"][-1] > 1.03  # not trivial: most of the swelling (1D Q = 1.042)
+    stirred = history(scene("porous-media", end, gel=soft, bath={"transport": "stirred"}), tmp_path / "st")
+    t = np.geomspace(1e-2, end, 50)
+    ratio = (np.interp(t, pm["t_s"], pm["swelling_ratio"]) - 1) / (
+        np.interp(t, stirred["t_s"], stirred["swelling_ratio"]) - 1
+    )
+    print("swelling, bath at rest / stirred:", ratio.min(), ratio.max())
+    assert np.all(ratio <= 1 + 1e-3), ratio
+
+
 PERMEABILITIES = (1e-16, 1e-14, 1e-12, 1e-10, 1e-9)  # m^4/(N s)
 
 

@@ -88,13 +88,18 @@ class DarcySolvent(Block):
         c = scene.numerics.pressure_stabilisation
         return SolventData(k, self.carry_ions, swelling_displacement(scene, scales.length), c)
 
-    def drive(self, prob, U):
+    def drive(self, prob, U, bath: bool = False):
         """The pore fluid's driving force per k~: Grad m plus the ions' electrochemical forces
-        sum_a c_a Grad mu_a (the electric body force on its net charge; nondimensional)."""
+        sum_a c_a Grad mu_a (the electric body force on its net charge; nondimensional). In a
+        bath on the mesh (``bath``) always both: there they sum to the pressure gradient of
+        an electroneutral solution, Grad m + Grad sum c~_a, which vanishes in a bath at rest
+        whether or not the gel's law has the body force (without the ions' forces there, m
+        would be 0 through the bath and the gel would take in solvent against the bath's far
+        composition instead of its local one)."""
         import ufl
 
         force = prob.data.length * ufl.grad(U["m"])
-        if not (self.electro_osmosis and prob.mech.couple_ions):  # (uncoupled: the network alone)
+        if not ((self.electro_osmosis or bath) and prob.mech.couple_ions):  # (uncoupled: no ions)
             return force
         for f_a in prob.transport.ion_forces(prob, U):
             force = force + f_a
@@ -114,7 +119,8 @@ class DarcySolvent(Block):
         transport = sd.permeability * ufl.inner(w, L * ufl.grad(V["m"])) * m.dx(GEL)
         if prob.level.domain == "gel+bath":
             k_bath = BATH_PERMEABILITY * sd.permeability
-            transport += k_bath * ufl.inner(w, L * ufl.grad(V["m"])) * m.dx(BATH)
+            w_bath = pb.flux(self.drive(prob, U, bath=True)) if not self.electro_osmosis else w
+            transport += k_bath * ufl.inner(w_bath, L * ufl.grad(V["m"])) * m.dx(BATH)
         if sd.carry_ions:
             for f, c in zip(prob.transport_fields, prob.concentrations(U)):
                 transport += sd.permeability * ufl.inner(c * w, L * ufl.grad(V[f])) * m.dx(GEL)
