@@ -78,16 +78,17 @@ def test_paper_gel_swells_monotonically_at_the_solvents_pace(paper_1d):
     assert np.diff(q).min() > -1e-5 * swell  # measured -6.7e-7
     assert q.max() - Q < 1e-5 * swell  # measured -6.3e-6 (from below)
     # the first second: the consolidation layer sqrt(c_v t), Terzaghi's early U = 2 sqrt(T/pi)
-    # = 6.6e-3 of the swelling; measured 1.9e-2 = 2.9x that: an artefact of the Darcy bath
-    # condition (the stagnant bath's solvent potential, issue 33), so bounded at 4x
+    # = 6.6e-3 of the swelling where the surface is drained into the far bath's composition (a
+    # stirred bath); the bath at rest here can only slow it (comparison principle), so that is
+    # an upper bound: measured 2.4e-3 (the bath's ions leave the surface slowly)
     H, k = 0.0025, 1e-14
     tau = H**2 / (k * modulus_with_ions(scn.parse(scene_dict())))
     early = terzaghi_degree(1.0 / tau)
     print(f"first second: {(q[t <= 1.0].max() - 1) / swell:.3g} of the swelling, Terzaghi {early:.3g}")
-    assert q[t <= 1.0].max() - 1 < 4 * early * swell
+    assert q[t <= 1.0].max() - 1 < early * swell
     # half the swelling at linear theory's Terzaghi time 0.197 H^2 / (k M_eff), M_eff the
-    # network's constrained modulus plus the Donnan one (5.81e3 s); measured 5.62e3 s (-3.2 %:
-    # the swelling is not small, 4 %)
+    # network's constrained modulus plus the Donnan one (5.81e3 s); measured 6.32e3 s (+8.8 %:
+    # the bath at rest slows the start, and the swelling is not small, 4 %)
     half = np.interp(1 + swell / 2, q, t)
     print(f"half swelling at {half:.4g} s, linear theory {ref.terzaghi_time(0.5) * tau:.4g} s")
     assert half == pytest.approx(ref.terzaghi_time(0.5) * tau, rel=0.1)
