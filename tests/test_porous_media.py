@@ -155,26 +155,30 @@ def terzaghi_layer(cells: int, **over):
     return s, pi0, pe, dW, ref.constrained_modulus(l0, **material(s))
 
 
+def terzaghi_errors(s, tau: float, settlement: float, Ts, dt0: float, tol: float) -> list:
+    """The layer's top displacement over 3 tau (slabs from dt0 tau, tolerance tol), as a
+    fraction of the settlement, against Terzaghi's U(T) at the time factors Ts: relative errors."""
+    from gelfem.fem.output.probes import FieldProbe
+
+    p = build(s)
+    start(p)
+    top = FieldProbe(p, [TERZAGHI_H])
+    slabs = march(p, 3 * tau, dt0 * tau, tau, tol, 2000)
+    t, d = np.array([(st.t, top.values()["d"][0] * p.data.length) for st in slabs]).T
+    return [np.interp(T * tau, t, d) / settlement / terzaghi_degree(T) - 1 for T in Ts]
+
+
 def test_consolidation_follows_terzaghi():
     """1D layer (thickness H on the symmetry plane: impermeable, fixed), drained top; the
     osmotic pressure steps by 0.1 % at t = 0 (couple_ions = false). Settlement fraction
     against U(T) = 1 - sum 8/((2m+1)^2 pi^2) exp(-(2m+1)^2 pi^2 T/4), T = c_v t/H^2,
     c_v = k M with M = W''(1) of the energy above."""
-    from gelfem.fem.output.probes import FieldProbe
-
     H, k = TERZAGHI_H, TERZAGHI_K
     s, pi0, pe, dW, M = terzaghi_layer(100)
     assert dW(1.0) == pytest.approx(pi0, rel=1e-9)  # the reference holds the initial pressure
     tau = H**2 / (k * M)
     settlement = (brentq(lambda x: dW(x) - pe, 0.99, 1.01, xtol=1e-16) - 1) * H
-    p = build(s)
-    start(p)
-    top = FieldProbe(p, [H])
-    rows = [
-        (st.t, top.values()["d"][0] * p.data.length) for st in march(p, 3 * tau, 1e-5 * tau, tau, 1e-3, 2000)
-    ]
-    t, d = np.array(rows).T
-    errs = [np.interp(T * tau, t, d) / settlement / terzaghi_degree(T) - 1 for T in (0.1, 0.5, 1.0, 2.0)]
+    errs = terzaghi_errors(s, tau, settlement, (0.1, 0.5, 1.0, 2.0), 1e-5, 1e-3)
     print("Terzaghi, relative errors at T = 0.1, 0.5, 1, 2:", errs)
     assert np.abs(errs).max() < 1.2e-3, errs  # measured 3.8e-4 (0.5.2; x3 for 0.9.0, unmeasured)
 
@@ -186,8 +190,6 @@ def test_coupled_consolidation_follows_terzaghi_with_the_donnan_modulus():
     sqrt(c_A^2 + 4 c_s^2) adds to the network's M: Terzaghi with c_v = k M_eff (PHYSICS.md;
     +12 % at 2 mM). The settlement: the stress balance of the energy with the final bath's
     Donnan pressure of the diluted charge 2 mM / lambda (closed forms, not gelfem's)."""
-    from gelfem.fem.output.probes import FieldProbe
-
     H, k, c1 = TERZAGHI_H, TERZAGHI_K, 1.998
     s = scene(
         1,
@@ -207,15 +209,8 @@ def test_coupled_consolidation_follows_terzaghi_with_the_donnan_modulus():
     M_eff = ref.constrained_modulus(l0, **material(s)) + ref.donnan_modulus(2.0, 2.0)
     tau = H**2 / (k * M_eff)
     settlement = (brentq(balance, 0.99, 1.01, xtol=1e-16) - 1) * H
-    p = build(s)
-    start(p)
-    top = FieldProbe(p, [H])
-    rows = [
-        (st.t, top.values()["d"][0] * p.data.length) for st in march(p, 3 * tau, 1e-6 * tau, tau, 1e-4, 2000)
-    ]
-    t, d = np.array(rows).T
     Ts = (0.01, 0.03, 0.1, 0.3, 1.0, 3.0)
-    errs = [np.interp(T * tau, t, d) / settlement / terzaghi_degree(T) - 1 for T in Ts]
+    errs = terzaghi_errors(s, tau, settlement, Ts, 1e-6, 1e-4)
     print("coupled Terzaghi, relative errors at T =", Ts, ":", errs)
     assert np.abs(errs).max() < 1e-3, errs  # issue target; measured 1.3e-4 (0.5.2); c_v = k M alone: 5 %
 
