@@ -12,6 +12,7 @@ keeps the total amount of every ion exact for any nonlinear c(U) (log variables 
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -67,8 +68,18 @@ def scheme_degree(scheme: str) -> int:
 
 def extrapolation(sl: Slab, ratio: float) -> np.ndarray:
     """E[j, i] = l_i(1 + ratio tau_j): the last slab's polynomial continued to the next slab's
-    nodes, ``ratio`` = next length / last length (Newton's first guess: a predictor)."""
-    return np.array([li(1.0 + ratio * sl.nodes) for li in _lagrange(sl.nodes)]).T
+    nodes, ``ratio`` = next length / last length (Newton's first guess: a predictor). Kept per
+    (nodes, ratio): the slab lengths take few ratios, and building the polynomials cost ~1 ms a
+    slab (read-only array)."""
+    return _extrapolation(tuple(float(t) for t in sl.nodes), float(ratio))
+
+
+@functools.lru_cache(maxsize=256)
+def _extrapolation(nodes: tuple, ratio: float) -> np.ndarray:
+    tau = np.array(nodes)
+    E = np.array([li(1.0 + ratio * tau) for li in _lagrange(tau)]).T
+    E.setflags(write=False)
+    return E
 
 
 def next_length(
