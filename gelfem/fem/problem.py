@@ -100,6 +100,7 @@ class Problem:
     q: int
     closed: bool = False  # no bath values on `outer` (conservation tests)
     parts: dict = field(default_factory=dict)  # block name -> what its setup returned
+    node_sets: dict = field(default_factory=dict)  # (field, cell tag) -> its nodes (``nodes_of``)
 
     @property
     def W1(self):
@@ -183,11 +184,28 @@ class Problem:
         return self.transport.log_concentrations(self, values)
 
     def inside(self, name: str) -> np.ndarray:
-        """Nodes of field ``name`` (rows of ``one.dofs``) inside the closed gel box."""
-        x = self.one.coordinates(name)
-        half = np.array(self.scene.geometry.gel) / 2
-        tol = 1e-9 * half.min()
-        return np.all(np.abs(x[:, : len(half)]) <= half + tol, axis=1)
+        """Nodes of field ``name`` (rows of ``one.dofs``) of the closed gel: the nodes of its
+        cells, whatever its shape (the closed gel box's nodes on a box)."""
+        return self.nodes_of(name, GEL)
+
+    def nodes_of(self, name: str, tag: int) -> np.ndarray:
+        """Nodes of field ``name`` (rows of ``one.dofs``, incl. ghosts) of the cells ``tag``."""
+        if (name, tag) not in self.node_sets:
+            self.node_sets[name, tag] = self._cell_nodes(name, tag)
+        return self.node_sets[name, tag]
+
+    def _cell_nodes(self, name: str, tag: int) -> np.ndarray:
+        from .output.probes import assembled_array
+
+        V, parent = compat.sub_space_collapse(self.one.sub(name))
+        _, dxl, _ = npp.measures(self.smesh.mesh, self.smesh.cell_tags, self.data, True, 1)
+        chi = assembled_array(compat.form(ufl.TestFunction(V) * dxl(tag)))
+        parent = np.asarray(parent)
+        blocked = self.one.layout.blocked
+        node = parent // self.one.V.dofmap.index_map_bs if blocked else np.arange(len(parent))
+        mask = np.zeros(len(self.one.coordinates(name)), dtype=bool)
+        mask[node] = chi[: len(parent)] > 0
+        return mask
 
     def dofs_off(self, sub, tag: int) -> np.ndarray:
         """Dofs of the sub-space ``sub`` (parent numbering) at nodes that touch no cell of

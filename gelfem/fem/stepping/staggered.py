@@ -14,6 +14,7 @@ from mpi4py import MPI
 from petsc4py import PETSc
 
 from ... import compat
+from ..blocks.base import BATH
 from ..forms import npp as npp_forms
 from ..problem import Problem as ChemoElectric
 from ..solvers.newton import NewtonSolver
@@ -28,9 +29,9 @@ def max_space_charge(prob: ChemoElectric) -> float:
     """max |sum z c + z_fix c_fix| / c_ref over owned nodes (charge of the nodal state)."""
     values = prob.values(owned=True)
     c = np.exp(prob.log_concentrations(values))
-    x = prob.one.coordinates(prob.transport_fields[0])[: len(c)]
-    half = np.array(prob.scene.geometry.gel) / 2
-    inside = np.all(np.abs(x[:, : len(half)]) < half * (1 - 1e-12), axis=1)
+    # the open gel: its nodes off the interface (where the fixed charge is half the cells')
+    field = prob.transport_fields[0]
+    inside = (prob.inside(field) & ~prob.nodes_of(field, BATH))[: len(c)]
     rho = c @ np.array(prob.data.z, float) - np.where(inside, prob.fixed.x.array.max(), 0.0)
     local = float(np.abs(rho).max()) if len(rho) else 0.0
     return prob.smesh.mesh.comm.allreduce(local, op=MPI.MAX)
