@@ -301,7 +301,29 @@ def parse(data: dict, source: str = "<scene>") -> Scene:
             gel=geometry.gel if "gel" in g else Geometry.gel[:1] * dim if dim != 2 else Geometry.gel,
             symmetry=geometry.symmetry if "symmetry" in g else ("half" if dim == 1 else "quarter"),
         )
+    if geometry is not None:
+        kwargs["geometry"] = _shape_defaults(kwargs["geometry"], data["geometry"])
     return validate(Scene(**kwargs))
+
+
+# geometry.gel of a shape when not given (the box's is Geometry.gel cut to the dimension)
+SHAPE_GELS = {"sphere": (0.005,), "cylinder": (0.005, 0.005), "strip": (0.005, 0.0005, 0.0025)}
+
+
+def _shape_defaults(geometry: Geometry, given: dict) -> Geometry:
+    """A shape's default extents; simplex cells (a shape's cells are simplices: quad or hex
+    given for one is an error)."""
+    if geometry.shape not in SHAPE_GELS:
+        return geometry
+    if given.get("cells", "simplex") != "simplex":
+        raise SceneError(
+            f"geometry.cells: the {geometry.shape} is meshed with simplex cells; allowed: simplex"
+        )
+    gel = geometry.gel
+    if "gel" not in given:
+        gel = SHAPE_GELS[geometry.shape]
+        gel = gel[: geometry.dim] if geometry.shape == "strip" else gel
+    return replace(geometry, gel=gel, cells="simplex")
 
 
 def usable_path(key: str, path: str | Path) -> None:
@@ -345,9 +367,11 @@ def load(path: str | Path) -> Scene:
             f"{_huge_integer_key(text)}: an integer of over 4300 digits is not a scene value"
         ) from None
     scene = parse(data, source=str(path.resolve()))
-    if scene.geometry.mesh is not None and not Path(scene.geometry.mesh).is_absolute():
-        mesh = (path.parent / scene.geometry.mesh).resolve()
-        scene = replace(scene, geometry=replace(scene.geometry, mesh=str(mesh)))
+    for key in ("mesh", "geo"):
+        given = getattr(scene.geometry, key)
+        if given is not None and not Path(given).is_absolute():
+            resolved = str((path.parent / given).resolve())
+            scene = replace(scene, geometry=replace(scene.geometry, **{key: resolved}))
     return scene
 
 
@@ -543,18 +567,19 @@ def minimum_slabs(t, equal: bool = False) -> int:
 
 
 def _validate_geometry(s: Scene) -> None:
+    from .geometry.shapes import extents
+
     g = s.geometry
     _choice("geometry.dim", g.dim, choices("geometry.dim"))
+    _validate_shape(g)
     for key, sides in (("geometry.bath", g.bath), ("geometry.gel", g.gel)):
-        if len(sides) != g.dim:
-            raise SceneError(f"{key}: needs {g.dim} side lengths for dim = {g.dim}, got {len(sides)}")
         for v in sides:
             _within(key, v, "geometry.bath")
-    for i, (b, gl) in enumerate(zip(g.bath, g.gel)):
+    for i, (b, gl) in enumerate(zip(g.bath, extents(g.shape, g.dim, g.gel))):
         if not gl < b:
             raise SceneError(
-                f"geometry.gel: side {i} ({gl} m) must be smaller than the bath side ({b} m), "
-                "the gel sits inside the bath"
+                f"geometry.gel: the gel's extent along axis {i} ({gl} m) must be smaller than the "
+                f"bath side ({b} m), the gel sits inside the bath"
             )
     _choice("geometry.symmetry", g.symmetry, SYMMETRIES[g.dim])
     _choice("geometry.cells", g.cells, choices("geometry.cells"))
@@ -565,6 +590,43 @@ def _validate_geometry(s: Scene) -> None:
         raise SceneError(f"geometry.growth: must be in (1, 3], got {g.growth}")
     if g.mesh is not None and not g.mesh.strip():
         raise SceneError("geometry.mesh: must name a .msh file, got an empty string")
+    _validate_script(g)
+
+
+EXTENTS = {"box": "side lengths", "sphere": "[diameter]", "cylinder": "[diameter, length]"}
+
+
+def _validate_shape(g: Geometry) -> None:
+    """geometry.shape and the number of its extents in geometry.gel; the bath's sides."""
+    from .geometry.shapes import extent_counts
+
+    _choice("geometry.shape", g.shape, choices("geometry.shape"))
+    if g.shape != "box" and g.dim == 1:
+        raise SceneError(f"geometry.shape: {g.shape!r} needs geometry.dim = 2 or 3; allowed in 1D: box")
+    if len(g.bath) != g.dim:
+        raise SceneError(f"geometry.bath: needs {g.dim} side lengths for dim = {g.dim}, got {len(g.bath)}")
+    counts = extent_counts(g.shape, g.dim)
+    if len(g.gel) not in counts:
+        strip = "[length, thickness]" if g.dim == 2 else "[length, thickness, width]"
+        what = {**EXTENTS, "strip": strip}[g.shape]
+        if g.shape == "box":
+            what = f"{g.dim} side lengths"
+        raise SceneError(
+            f"geometry.gel: the {g.shape} (dim = {g.dim}) needs {' or '.join(map(str, counts))} "
+            f"numbers ({what}), got {len(g.gel)}"
+        )
+
+
+def _validate_script(g: Geometry) -> None:
+    """geometry.geo: a .geo file, not beside geometry.mesh or a shape."""
+    if g.geo is None:
+        return
+    if not g.geo.strip() or not g.geo.endswith(".geo"):
+        raise SceneError(f"geometry.geo: must name a Gmsh .geo script, got {_short(g.geo)}")
+    if g.mesh is not None:
+        raise SceneError("geometry.geo: give geometry.geo or geometry.mesh, not both")
+    if g.shape != "box":
+        raise SceneError(f"geometry.geo: the script is the shape; drop geometry.shape = {g.shape!r}")
 
 
 def _validate_gel(s: Scene) -> None:
@@ -717,6 +779,11 @@ def _validate_mechanics(s: Scene) -> None:
 
     m = s.mechanics
     _choice("mechanics.boundary", m.boundary, choices("mechanics.boundary"))
+    if m.boundary == "clamped-end" and s.geometry.symmetry != "none":
+        raise SceneError(
+            f"mechanics.boundary: \"clamped-end\" holds the face x = -gel/2 of the whole gel; "
+            f"it needs geometry.symmetry = \"none\", got {s.geometry.symmetry!r}"
+        )
     _choice("mechanics.solvent", m.solvent, choices("mechanics.solvent"))
     if m.solvent == "darcy" and not levels.get(s.model).takes_darcy:
         darcy = [lv.name for lv in levels.by_cost(lambda lv: lv.takes_darcy)]

@@ -39,6 +39,7 @@ class Species:
     )
 
 
+SHAPES = ("box", "sphere", "cylinder", "strip")
 SYMMETRIES = {1: ("none", "half"), 2: ("none", "half", "quarter"), 3: ("none", "half", "quarter", "eighth")}
 
 
@@ -48,15 +49,25 @@ class Geometry:
     bath: tuple[float, ...] = key(
         (0.015, 0.015), "bath side lengths, one per dimension", "m", bounds=(1e-9, 10.0)
     )
+    shape: str = key(
+        "box",
+        "the gel's shape, centred in the bath: box, sphere (a disk in 2D), cylinder (axis z; its "
+        "cross-section, a disk, in 2D) or strip (a thin plate, length along x, thickness along y)",
+        choices=SHAPES,
+    )
     gel: tuple[float, ...] = key(
         (0.005, 0.005),
-        "gel side lengths, centred in the bath, each smaller than the bath's",
+        "the gel's extents (each smaller than the bath's side along it): box: side lengths, one per "
+        "dimension; sphere: [diameter]; cylinder: [diameter, length] (2D: [diameter] or both); "
+        "strip: [length, thickness] (2D) or [length, thickness, width] (3D)",
         "m",
         bounds=(1e-9, 10.0),
+        default_text="box [0.005, 0.005]; sphere [0.005]; cylinder [0.005, 0.005]; strip [0.005, "
+        "0.0005] (3D [0.005, 0.0005, 0.0025])",
     )
     symmetry: str = key(
         "quarter",
-        "the part of the box that is meshed (symmetry planes through the centre)",
+        "the part of the domain that is meshed (symmetry planes x = 0, then y = 0, then z = 0)",
         choices=("none", "half", "quarter", "eighth"),
         allowed="none, half (every dim), quarter (dim 2, 3), eighth (dim 3)",
     )
@@ -74,15 +85,46 @@ class Geometry:
     )
     growth: float = key(1.15, "geometric growth of the cells away from the interface", allowed="(1, 3]")
     cells: str = key(
-        "quad", "quad (hex in 3D; tensor product) or simplex cells", choices=("simplex", "quad", "hex")
+        "quad",
+        "quad (hex in 3D; tensor product) or simplex cells of the box; the other shapes and "
+        "geometry.geo are meshed with simplices",
+        choices=("simplex", "quad", "hex"),
     )
     mesh: str | None = key(
         None,
-        "an existing Gmsh .msh file instead of building the box (cells in physical groups gel 1 and "
-        "bath 2); relative to the scene file",
+        "an existing Gmsh .msh file instead of building the shape (its physical groups named or "
+        "numbered as in the mesh physical groups below; at least gel and bath); relative to the "
+        "scene file",
         allowed="a .msh file",
-        default_text="(none: the box is built)",
+        default_text="(none: the shape is built)",
     )
+    geo: str | None = key(
+        None,
+        "the user's own Gmsh script (.geo) instead of the shape, meshed by gelfem: physical groups "
+        "named gel, bath, interface, outer (and symmetry where it has symmetry planes; further names "
+        "are kept); the Debye grading (interface_size, bulk_size, growth) is added as its background "
+        "field unless the script sets its own; relative to the scene file",
+        allowed="a .geo file",
+        default_text="(none: the shape is built)",
+    )
+
+
+# Physical groups of the meshes: name -> (tag, meaning). `gelfem mesh` writes them with both;
+# geometry.mesh files may carry either (a name wins), geometry.geo scripts name them.
+MESH_GROUPS = {
+    "gel": (1, "cells of the gel"),
+    "bath": (2, "cells of the bath"),
+    "interface": (11, "facets between gel and bath"),
+    "outer": (12, "facets of the bath's outer boundary (the far bath values are held there)"),
+    "symmetry": (13, "facets on the symmetry planes (geometry.symmetry)"),
+}
+GEL_ONLY_GROUPS = {
+    "gel": MESH_GROUPS["gel"],
+    "surface": (12, "facets of the gel in contact with the bath (its Donnan values are held there)"),
+    "symmetry": MESH_GROUPS["symmetry"],
+}
+REQUIRED_GROUPS = ("gel", "bath", "interface", "outer")  # a geometry.geo script's (symmetry if cut)
+FURTHER_GROUPS_FROM = 101  # tags given to a script's further named groups (electrodes, ...)
 
 
 @dataclass(frozen=True)
@@ -271,8 +313,10 @@ SOLVENT_MODELS = ("instant", "darcy")
 class Mechanics:
     boundary: str = key(
         "free",
-        "free (symmetry planes only), walls (gel faces x = +-gel/2 on frictionless walls) or clamped (glued)",
-        choices=("free", "walls", "clamped"),
+        "free (symmetry planes only), walls (gel faces x = +-gel/2 on frictionless walls), clamped "
+        "(both glued) or clamped-end (the face x = -gel/2 glued, e.g. a strip's end; geometry.symmetry "
+        "none)",
+        choices=("free", "walls", "clamped", "clamped-end"),
     )
     couple_ions: bool = key(True, "false: only eigen_pressure loads the gel (verification)")
     eigen_pressure: float = key(

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -25,6 +25,7 @@ class SceneMesh:
     h_min: float
     cells: int
     domain: str = "gel+bath"  # "gel+bath": the gel in its bath; "gel": the gel alone
+    named: dict = field(default_factory=dict)  # {name: tag} of the mesh's named groups
 
     @property
     def h_min_over_debye(self) -> float:
@@ -35,44 +36,45 @@ class SceneMesh:
         """Physical group tags by name; ``outer`` bounds the domain (the bath's far side, or
         the gel's surface on a gel-only domain), ``gel_surface`` is the gel's surface."""
         surface = GROUPS["interface"] if self.domain == "gel+bath" else GROUPS["outer"]
-        return {**GROUPS, "gel_surface": surface}
+        return {**self.named, **GROUPS, "gel_surface": surface}
 
 
 def mesh_key(scene: Scene, domain: str):
     """What identifies the mesh of a scene on a domain (the Python API caches by it)."""
+    from ..geometry.build import shape_spec, structured
     from ..geometry.gel_only import gel_mesh_spec
 
     g = scene.geometry
     if g.mesh is not None:
         return (domain, g.mesh)
+    if not structured(scene):
+        return (domain, g.geo, shape_spec(scene, domain))
     return (domain, mesh_spec(scene) if domain == "gel+bath" else gel_mesh_spec(scene))
 
 
 def load_mesh(scene: Scene, comm: MPI.Comm = MPI.COMM_WORLD, domain: str | None = None) -> SceneMesh:
     """The scene's mesh on ``domain`` (default: its level's): the gel in its bath (Debye
-    graded) or the gel alone (``geometry.gel_only``); or ``geometry.mesh`` (a .msh with the
-    groups of ``geometry.box.GROUPS``). Built by Gmsh on rank 0 and distributed."""
-    from ..geometry.box import build_gel_in_bath
-    from ..geometry.gel_only import build_gel_only, gel_mesh_spec
+    graded) or the gel alone; the box's blocks, a shape, ``geometry.geo`` or ``geometry.mesh``
+    (``geometry.build.build_model``). Built by Gmsh on rank 0 and distributed."""
+    from ..geometry.build import build_model
+    from ..geometry.named import group_names
 
     if domain is None:
         from .. import levels
 
         domain = levels.compose(scene).domain
     g = scene.geometry
+    named = {}
     with gmsh_session() as gmsh:
         if comm.rank == 0:
-            if g.mesh is not None:
-                gmsh.open(g.mesh)
-            elif domain == "gel+bath":
-                build_gel_in_bath(mesh_spec(scene), gmsh)
-            else:
-                build_gel_only(gel_mesh_spec(scene), gmsh)
+            build_model(scene, gmsh, domain)
+            named = group_names(gmsh)
         mesh, ct, ft = compat.model_to_mesh(gmsh.model, comm, 0, g.dim)
         if comm.rank == 0:
             gmsh.model.remove()
     cells = compat.num_cells_global(mesh)
-    return SceneMesh(mesh, ct, ft, smallest_debye(scene), global_h_min(mesh), cells, domain)
+    named = comm.bcast(named, root=0)
+    return SceneMesh(mesh, ct, ft, smallest_debye(scene), global_h_min(mesh), cells, domain, named)
 
 
 def _vertex_distances(mesh) -> np.ndarray:

@@ -20,14 +20,10 @@ import numpy as np
 from ..theory.donnan import bath_concentrations, donnan_state
 from ..units import debye_length
 
-GROUPS = {"gel": 1, "bath": 2, "interface": 11, "outer": 12, "symmetry": 13}
-MEANING = {  # (the scene reference prints them)
-    "gel": "cells of the gel",
-    "bath": "cells of the bath",
-    "interface": "facets between gel and bath",
-    "outer": "facets of the bath's outer boundary (the far bath values are held there)",
-    "symmetry": "facets on the symmetry planes (geometry.symmetry)",
-}
+from ..scene_spec import MESH_GROUPS
+
+GROUPS = {name: tag for name, (tag, _) in MESH_GROUPS.items()}
+MEANING = {name: meaning for name, (_, meaning) in MESH_GROUPS.items()}
 
 
 @dataclass(frozen=True)

@@ -58,17 +58,18 @@ def write_msh(scene, path: str | Path) -> MeshReport:
     """Build the scene's gel-in-bath mesh with Gmsh and write it as .msh (4.1)."""
     from .. import outfile
 
-    spec = mesh_spec(scene)
+    from .box import smallest_debye
+
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     with gmsh_session() as gmsh:
-        build_gel_in_bath(spec, gmsh)
+        build_model(scene, gmsh, "gel+bath")
         gmsh.option.setNumber("Mesh.MshFileVersion", 4.1)
         with outfile.writing(path):
             _write_whole(gmsh, path)
-        cells, h_min = _measure(gmsh, spec.dim)
+        cells, h_min = _measure(gmsh, scene.geometry.dim)
         gmsh.model.remove()
-    return MeshReport(cells, h_min, spec.debye)
+    return MeshReport(cells, h_min, smallest_debye(scene))
 
 
 def _write_whole(gmsh, path: Path) -> None:
@@ -114,6 +115,56 @@ def gmsh_model(scene, gmsh) -> MeshSpec:
     return spec
 
 
+def shape_spec(scene, domain: str = "gel+bath"):
+    """The sizes of a shape's (or a script's) graded simplex mesh on ``domain``, as the box's:
+    ``interface_size`` default Debye/4 where the level resolves the double layer (bulk_size /
+    SURFACE_REFINEMENT where it does not; bulk_size on the gel alone), ``bulk_size`` default
+    the smallest extent / 50."""
+    from .. import levels
+    from .box import SURFACE_REFINEMENT, smallest_debye
+    from .shapes import SYMMETRIC_AXES, ShapeSpec
+
+    g = scene.geometry
+    debye = smallest_debye(scene)
+    hmax = g.bulk_size if g.bulk_size is not None else min(g.gel) / 50
+    if domain == "gel":
+        resolved = hmax
+    else:
+        resolved = debye / 4 if levels.compose(scene).resolves_debye else hmax / SURFACE_REFINEMENT
+    h0 = min(g.interface_size if g.interface_size is not None else resolved, hmax)
+    bath = tuple(g.bath) if domain == "gel+bath" else None
+    return ShapeSpec(
+        g.shape, g.dim, tuple(g.gel), bath, SYMMETRIC_AXES[g.symmetry], h0, hmax, g.growth, debye
+    )
+
+
+def structured(scene) -> bool:
+    """Whether the scene's mesh is the box's structured blocks (else a graded simplex mesh of a
+    shape, a script or a file)."""
+    g = scene.geometry
+    return g.shape == "box" and g.geo is None and g.mesh is None
+
+
+def build_model(scene, gmsh, domain: str = "gel+bath") -> None:
+    """Build and mesh the scene's geometry on ``domain`` in an initialised ``gmsh``: the box's
+    blocks, a shape, the user's script (``geometry.geo``) or mesh (``geometry.mesh``), with the
+    physical groups' standard tags and names."""
+    from . import named, shapes
+    from .gel_only import build_gel_only, gel_mesh_spec
+
+    g = scene.geometry
+    if g.mesh is not None:
+        named.open_mesh(gmsh, scene, domain)
+    elif g.geo is not None:
+        named.build_script(gmsh, scene, shape_spec(scene, domain), domain)
+    elif g.shape != "box":
+        shapes.build(shape_spec(scene, domain), gmsh)
+    elif domain == "gel+bath":
+        build_gel_in_bath(mesh_spec(scene), gmsh)
+    else:
+        build_gel_only(gel_mesh_spec(scene), gmsh)
+
+
 def read_meshio(path: str | Path):
     """Read a .msh with meshio: (points[:, :dim], cells of the top dimension, dict group -> mask
     over those cells, dict facet group -> array of facet vertex lists)."""
@@ -134,7 +185,8 @@ def read_meshio(path: str | Path):
                 facets.setdefault(names.get(int(tag), str(tag)), []).append(block.data[tags == tag])
     cells = np.concatenate(cells)
     gtags = np.concatenate(groups_cell)
-    cell_groups = {"gel": gtags == GROUPS["gel"], "bath": gtags == GROUPS["bath"]}
+    tag_of = {k: int(v[0]) for k, v in m.field_data.items()}  # a named group's own tag
+    cell_groups = {k: gtags == tag_of.get(k, GROUPS[k]) for k in ("gel", "bath")}
     facets = {k: np.concatenate(v) for k, v in facets.items()}
     return m.points[:, :tdim], cells, cell_groups, facets
 

@@ -13,14 +13,11 @@ surface, renamed here.
 
 from __future__ import annotations
 
-from .box import GROUPS as BOX_GROUPS, MeshSpec, Segment, _graded, smallest_debye
+from ..scene_spec import GEL_ONLY_GROUPS
+from .box import MeshSpec, Segment, _graded, smallest_debye
 
-GROUPS = {"gel": BOX_GROUPS["gel"], "surface": BOX_GROUPS["outer"], "symmetry": BOX_GROUPS["symmetry"]}
-MEANING = {  # (the scene reference prints them)
-    "gel": "cells of the gel",
-    "surface": "facets of the gel in contact with the bath (its Donnan values are held there)",
-    "symmetry": "facets on the symmetry planes (geometry.symmetry)",
-}
+GROUPS = {name: tag for name, (tag, _) in GEL_ONLY_GROUPS.items()}
+MEANING = {name: meaning for name, (_, meaning) in GEL_ONLY_GROUPS.items()}
 
 
 def gel_axis(half_gel: float, symmetric: bool, h0: float, r: float, hmax: float):

@@ -41,10 +41,22 @@ class MechData:
     boundary: str
 
 
+# mechanics.boundary -> the gel faces x = s gel/2 it holds (walls: the normal component,
+# clamped and clamped-end: every component)
+HELD_FACES = {"walls": (1, -1), "clamped": (1, -1), "clamped-end": (-1,)}
+
+
+def gel_extents(g) -> tuple:
+    from ...geometry.shapes import extents
+
+    return extents(g.shape, g.dim, g.gel)
+
+
 class NetworkMechanics(Block):
     """The gel's displacement "d" (dim components), balance in the gel's cells. Symmetry
     planes hold the normal component; ``mechanics.boundary`` "walls" / "clamped" hold the
-    normal / every component on the gel faces x = +-gel/2. ``mechanics.couple_ions = false``
+    normal / every component on the gel faces x = +-gel/2 ("clamped-end": every component on
+    x = -gel/2). ``mechanics.couple_ions = false``
     replaces the osmotic pressure by ``mechanics.eigen_pressure``: from the start
     (``switch_at_exchange = False``: the equilibrium already holds it) or from t = 0 (a
     load switched on at the bath exchange, which the solvent must follow: consolidation)."""
@@ -119,11 +131,12 @@ class NetworkMechanics(Block):
         smesh = prob.smesh
         every = range(prob.nd)
         groups = [(facets_at(smesh, smesh.groups["symmetry"], i, 0.0), [i]) for i in every]
-        if prob.scene.mechanics.boundary in ("walls", "clamped"):
-            half = prob.scene.geometry.gel[0] / 2
+        boundary = prob.scene.mechanics.boundary
+        if boundary in HELD_FACES:
+            half = gel_extents(prob.scene.geometry)[0] / 2
             tag = smesh.groups["gel_surface"]
-            faces = np.concatenate([facets_at(smesh, tag, 0, s * half) for s in (1, -1)])
-            groups.append((faces, every if prob.scene.mechanics.boundary == "clamped" else [0]))
+            faces = np.concatenate([facets_at(smesh, tag, 0, s * half) for s in HELD_FACES[boundary]])
+            groups.append((faces, [0] if boundary == "walls" else every))
         return displacement_conditions(prob, space, copies, groups)
 
     def set_bath(self, prob, salt):
@@ -255,7 +268,7 @@ def homogeneous_guess(prob, stretch: float) -> None:
     factors that fall linearly to zero at the outer boundary: the statistical theory's state
     as Newton's start (exact in the gel, zero on `outer`)."""
     x = prob.one.coordinates("d")[:, : prob.nd]
-    a = np.array(prob.scene.geometry.gel) / 2
+    a = np.array(gel_extents(prob.scene.geometry)) / 2
     b = np.array(prob.scene.geometry.bath) / 2
     fall = np.clip((b - np.abs(x)) / (b - a), 0.0, 1.0)  # 1 over the gel's span
     d = np.empty((len(x), prob.nd))
