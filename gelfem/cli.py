@@ -238,6 +238,9 @@ def cmd_check(args, comm) -> int:
     if est is not None:
         _print(est.line())
         guard.refuse_if_too_big(est, "run")
+    surface = guard.surface_resolution(scene)
+    if surface:
+        _print(surface)
     line = _time_line(scene)
     if line:
         _print(line)

@@ -130,6 +130,27 @@ def _slab_bytes(dim: int, slab: int, per_node: int, ranks: int = 1) -> float:
     return per * slab
 
 
+SIMPLICES_PER_NODE = {1: 1, 2: 2, 3: 5}  # of an unstructured Gmsh mesh (cells / nodes)
+
+
+def _mesh_counts(scene, gel_only: bool, mesh_cells, mesh_nodes) -> tuple:
+    """(cells, nodes of the fields' degree, the box's MeshSpec or None) of the scene's mesh:
+    the box's blocks, a shape's or a script's estimate, or a mesh file's counts."""
+    from .geometry.box import mesh_spec
+    from .geometry.build import shape_spec, structured
+    from .geometry.gel_only import gel_mesh_spec
+
+    g, k = scene.geometry, scene.numerics.degree
+    if mesh_cells is not None:
+        return mesh_cells, mesh_nodes * k**g.dim, None
+    if not structured(scene):  # a shape or a script: graded simplices
+        cells = shape_spec(scene, "gel" if gel_only else "gel+bath").estimated_cells()
+        return cells, cells // SIMPLICES_PER_NODE[g.dim] * k**g.dim, None
+    spec = gel_mesh_spec(scene) if gel_only else mesh_spec(scene)
+    per_axis = [sum(s.cells for s in axis) for axis in spec.axes]
+    return spec.cells, math.prod(k * n + 1 for n in per_axis), spec
+
+
 def estimate(
     scene, mesh_cells: int | None = None, mesh_nodes: int | None = None, ranks: int = 1
 ) -> SizeEstimate:
@@ -137,24 +158,13 @@ def estimate(
     structured block counts of ``geometry.box``, or ``geometry.gel_only`` for the levels
     meshing the gel alone), or from a mesh file's counts. None: no mesh (statistical).
     ``ranks``: the run's MPI ranks on this machine (all of them share its memory)."""
-    from .geometry.box import mesh_spec
-    from .geometry.gel_only import gel_mesh_spec
-
     g = scene.geometry
     level = _level(scene)
     lattice = level.lattice  # the discrete elements' particles
     if not level.meshed:
         return None  # no mesh (statistical theory)
     gel_only = level.finite_element and level.domain == "gel"
-    spec = None
-    if mesh_cells is None:
-        spec = gel_mesh_spec(scene) if gel_only else mesh_spec(scene)
-        per_axis = [sum(s.cells for s in axis) for axis in spec.axes]
-        cells = spec.cells
-        k = scene.numerics.degree
-        nodes = math.prod(k * n + 1 for n in per_axis)
-    else:
-        cells, nodes = mesh_cells, mesh_nodes * (scene.numerics.degree**g.dim)
+    cells, nodes, spec = _mesh_counts(scene, gel_only, mesh_cells, mesh_nodes)
     mesh_bytes = BASE_BYTES + BYTES_PER_GMSH_CELL * cells
     if lattice:
         # Gmsh meshes gel and bath; the lattice (reported) has a particle at every gel vertex
@@ -251,12 +261,74 @@ def check_mesh_file(scene) -> MeshFileInfo:
         if dims.get(block.type, 0) == tdim:
             ncells += len(block.data)
             tags.update(int(v) for v in set(t.tolist()))
+    names = {k: int(v[0]) for k, v in m.field_data.items()}
+    tags |= {GROUPS[k] for k in ("gel", "bath") if names.get(k) in tags}
     if not {GROUPS["gel"], GROUPS["bath"]} <= tags:
         raise SceneError(
-            f"{key}: {path} needs its cells in physical groups gel ({GROUPS['gel']}) "
-            f"and bath ({GROUPS['bath']}) as `gelfem mesh` writes them"
+            f"{key}: {path} needs its cells in physical groups named gel and bath (or numbered "
+            f"{GROUPS['gel']} and {GROUPS['bath']}) as `gelfem mesh` writes them"
         )
     return MeshFileInfo(ncells, len(m.points), tdim)
+
+
+def check_script(scene) -> None:
+    """geometry.geo: a script Gmsh reads, of the scene's dimension, with the named groups
+    (not meshed here)."""
+    from .geometry import named
+    from .geometry.build import gmsh_session
+    from .geometry.shapes import SYMMETRIC_AXES
+
+    key, path, g = "geometry.geo", Path(scene.geometry.geo), scene.geometry
+    usable_path(key, path)
+    if not path.is_file():
+        raise SceneError(f"{key}: {path} does not exist or is not a file")
+    with gmsh_session() as gmsh:
+        try:
+            named.open_file(gmsh, key, str(path))
+            named.standard_tags(gmsh, key)
+            named.check_script_groups(gmsh, key, str(path), SYMMETRIC_AXES[g.symmetry] > 0)
+            if gmsh.model.getDimension() != g.dim:
+                raise SceneError(
+                    f"{key}: {path} is a {gmsh.model.getDimension()}D geometry, but geometry.dim = {g.dim}"
+                )
+        finally:
+            gmsh.clear()
+
+
+def gel_in_bath_cells(scene) -> int:
+    """The cells of the scene's gel-in-bath mesh (estimated for a shape or a script)."""
+    from .geometry.box import mesh_spec
+    from .geometry.build import shape_spec, structured
+
+    return mesh_spec(scene).cells if structured(scene) else shape_spec(scene).estimated_cells()
+
+
+def surface_resolution(scene) -> str | None:
+    """The line of `gelfem check` on the gel's surface: its first cell against the Debye
+    length (the cells per Debye length there), for every shape (on a curved surface too)."""
+    from .geometry.box import mesh_spec
+    from .geometry.build import shape_spec, structured
+
+    level = _level(scene)
+    if not (level.meshed and level.finite_element) or scene.geometry.mesh is not None:
+        return None
+    domain = level.composed(scene).domain
+    g = scene.geometry
+    h0 = (
+        mesh_spec(scene).h_min
+        if structured(scene) and domain == "gel+bath"
+        else shape_spec(scene, domain).interface_size
+    )
+    what = (
+        "the script's interface"
+        if g.geo
+        else f"the {g.shape}'s surface" + ("" if g.shape in ("box", "strip") else " (curved)")
+    )
+    debye = shape_spec(scene, domain).debye
+    return (
+        f"mesh: first cell on {what} {h0:.3e} m: {debye / h0:.3g} cells per Debye length "
+        f"(Debye length {debye:.3e} m)"
+    )
 
 
 # ---------------------------------------------------------------- PETSc options
@@ -372,16 +444,16 @@ def preflight(scene, command: str, ranks: int = 1) -> SizeEstimate | None:
     info = None
     if scene.geometry.mesh is not None and _level(scene).meshed:
         info = check_mesh_file(scene)
+    if scene.geometry.geo is not None and (_level(scene).meshed or command == "mesh"):
+        check_script(scene)
     if command in ("run", "check"):
         check_equilibrium(scene)
     counts = (info.cells, info.nodes) if info else (None, None)
     est = estimate(scene, *counts, ranks=ranks)
     gel_only = _level(scene).domain == "gel" and _level(scene).finite_element
     if command == "mesh" and (est is None or (gel_only and info is None)):
-        # `gelfem mesh` builds the gel-in-bath blocks, whatever the level
-        from .geometry.box import mesh_spec
-
-        cells = mesh_spec(scene).cells
+        # `gelfem mesh` builds the gel in its bath, whatever the level
+        cells = gel_in_bath_cells(scene)
         est = SizeEstimate(cells, 0, 0, 0, BASE_BYTES, BASE_BYTES + BYTES_PER_GMSH_CELL * cells)
     if est is not None and command in ("run", "mesh"):
         refuse_if_too_big(est, command)
