@@ -74,11 +74,9 @@ def _models() -> list[str]:
 
 
 def _groups() -> list[str]:
-    from .geometry import box, gel_only
-
     rows = ["| mesh | group | tag | what |", "|---|---|---|---|"]
-    for mesh, mod in (("gel in bath (`geometry.box`)", box), ("gel only (`geometry.gel_only`)", gel_only)):
-        rows += [f"| {mesh} | {name} | {tag} | {mod.MEANING[name]} |" for name, tag in mod.GROUPS.items()]
+    for mesh, groups in (("gel in bath", spec.MESH_GROUPS), ("gel only", spec.GEL_ONLY_GROUPS)):
+        rows += [f"| {mesh} | {name} | {tag} | {what} |" for name, (tag, what) in groups.items()]
     return rows
 
 
@@ -120,7 +118,12 @@ def markdown() -> str:
         "",
         "## Mesh physical groups",
         "",
-        "What `gelfem mesh` writes and `geometry.mesh` must hold (at least the cells of gel and bath).",
+        "What `gelfem mesh` writes (each group with its name and tag), what `geometry.mesh` must "
+        "hold (at least the cells of gel and bath, by name or by tag) and what a `geometry.geo` "
+        "script names (gel, bath, interface, outer, and symmetry where `geometry.symmetry` cuts "
+        "the domain; see [box_named.geo](box_named.geo)). Further named groups (electrodes, ...) "
+        f"are kept, with tags from {spec.FURTHER_GROUPS_FROM} on. The levels of the gel alone "
+        "take the gel part of a gel-in-bath mesh, its interface as their surface.",
         "",
         *_groups(),
     ]
