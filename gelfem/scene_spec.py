@@ -86,8 +86,8 @@ class Geometry:
     growth: float = key(1.15, "geometric growth of the cells away from the interface", allowed="(1, 3]")
     cells: str = key(
         "quad",
-        "quad (hex in 3D; tensor product) or simplex cells of the box; the other shapes and "
-        "geometry.geo are meshed with simplices",
+        "quad (hex in 3D; tensor product) or simplex cells of the box; the other shapes are "
+        "meshed with simplices, a geometry.geo script chooses its own",
         choices=("simplex", "quad", "hex"),
     )
     mesh: str | None = key(
@@ -103,7 +103,8 @@ class Geometry:
         "the user's own Gmsh script (.geo) instead of the shape, meshed by gelfem: physical groups "
         "named gel, bath, interface, outer (and symmetry where it has symmetry planes; further names "
         "are kept); the Debye grading (interface_size, bulk_size, growth) is added as its background "
-        "field unless the script sets its own; relative to the scene file",
+        "field unless the script sets its own; geometry.gel are then the sides of the box around "
+        "the script's gel (probe points, length scale); relative to the scene file",
         allowed="a .geo file",
         default_text="(none: the shape is built)",
     )
