@@ -4,13 +4,14 @@ shapes, the shapes' surfaces where the geometry puts them, the statistical swell
 closed_forms (not gelfem's theory), the box's own results for a script that rebuilds it, and
 the exit 2 of every bad input."""
 
+import json
 import math
 
 import numpy as np
 import pytest
 
 import closed_forms as ref
-from conftest import ROOT, run_cli, scene_toml
+from conftest import ROOT, run_cli, run_mpi, scene_toml
 from gelfem import scene as scn
 from hostile import cli, one_error_line
 
@@ -88,8 +89,10 @@ def test_shape_volumes_groups_and_surfaces(shape, dim, gel, sym, volume, radius,
     x = facet_points(sm, sm.groups[surface])
     if shape in ("sphere", "cylinder"):
         r = np.linalg.norm(x[:, : 2 if shape == "cylinder" else dim], axis=1)
-        top = np.abs(x[:, 2]) > gel[1] / 2 - 1e-9 if dim == 3 and shape == "cylinder" else False
-        assert np.allclose(r[~top], D / 2, rtol=1e-9)
+        cap = np.zeros(len(r), dtype=bool)  # a cylinder's flat ends
+        if dim == 3 and shape == "cylinder":
+            cap = np.abs(x[:, 2]) > gel[1] / 2 - 1e-9
+        assert np.allclose(r[~cap], D / 2, rtol=1e-9)
     if sym != "none":
         y = facet_points(sm, sm.groups["symmetry"])
         cut = {"half": 1, "quarter": 2, "eighth": 3}[sym]
@@ -299,6 +302,29 @@ def test_users_disk_script_keeps_further_groups_and_its_own_field(own_field, tmp
     assert 0 < 1 - gel_volume(sm) / (math.pi * 2.5e-3**2 / 4) < 2 * (h / 2.5e-3) ** 2
     h_max = global_h_max(sm.mesh)
     assert (h_max < 1.6 * 2e-4) if own_field else (h_max > 5e-4)
+
+
+@pytest.mark.mpi
+def test_disk_in_its_bath_serial_equals_two_ranks(tmp_path):
+    """The electroneutral disk with its bath on the mesh (the gel's nodes found from its
+    cells, with ghosts): one rank and two give the same summary."""
+    d = {
+        "model": "electroneutral",
+        "geometry": {"dim": 2, "shape": "sphere", "gel": [D], "interface_size": 2.5e-4, "bulk_size": 1e-3},
+        "bath": {"transport": "diffusion"},
+        "time": {"end": 20.0},
+        "output": {"xdmf": False, "png": False},
+    }
+    f = tmp_path / "disk.toml"
+    f.write_text(scene_toml(d))
+    p = run_cli(["run", f, "--out", tmp_path / "ser"])
+    assert p.returncode == 0, p.stderr[-2000:]
+    run_mpi(["-m", "gelfem.cli", "run", f, "--out", tmp_path / "par"])
+    a, b = (json.loads((tmp_path / k / "summary.json").read_text()) for k in ("ser", "par"))
+    assert a["mesh"]["cells"] == b["mesh"]["cells"] and a["steps"] == b["steps"]
+    for key in RESULTS:
+        assert np.allclose(flat(a[key]), flat(b[key]), rtol=1e-8, atol=1e-12), key
+    assert a["gel_center"]["Na"] > a["gel_center"]["Cl"] + 1.9  # the gel's charge: Na - Cl = 2 mM
 
 
 def test_check_reports_cells_per_debye_length_on_the_curved_surface(tmp_path):
