@@ -89,8 +89,8 @@ def gel_part(gmsh, dim: int) -> None:
     renamed the gel's ``surface``."""
     model = gmsh.model
     gel = [(dim, t) for t in model.getEntitiesForPhysicalGroup(dim, TAGS["gel"])]
-    keep = set(gel) | set(model.getBoundary(gel, combined=False, oriented=False, recursive=True))
-    for d in range(dim - 1, 0, -1):  # the boundaries of the boundaries (corner points, edges)
+    keep = set(gel)
+    for d in range(dim, 0, -1):  # the gel's closure: its facets, their edges, their corners
         keep |= set(model.getBoundary([e for e in keep if e[0] == d], False, False, False))
     interface = list(model.getEntitiesForPhysicalGroup(dim - 1, TAGS["interface"]))
     model.removePhysicalGroups([(dim, TAGS["bath"]), (dim - 1, TAGS["outer"]), (dim - 1, TAGS["interface"])])
