@@ -2,8 +2,9 @@
 
 Decided before any solve, from two estimates (numpy/scipy only, no dolfinx):
   * electroneutrality: the Debye length over the gel's size, as the volume fraction of the
-    gel within one Debye length of its surface, lambda S/V = 2 lambda sum_i 1/side_i (2 d
-    lambda/side for a cube): the double layer that the gel-only levels leave out;
+    gel within one Debye length of its surface, lambda S/V (a box: 2 lambda sum_i 1/side_i,
+    2 d lambda/side for a cube; a sphere 6 lambda/d, a disk 4 lambda/d, a cylinder lambda
+    (4/d + 2/L)): the double layer that the gel-only levels leave out;
   * rigid gel: |Q - 1| from the statistical theory, what a fixed domain misses of the gel's
     volume (and so of its fixed-charge concentration).
 A level answers an item or not (the double layer needs the gel + bath levels, deformation a
@@ -40,9 +41,19 @@ def estimates(scene) -> dict:
             f"finds no swelling equilibrium for this gel ({err})"
         ) from None
     return {
-        "electroneutrality": 2.0 * debye * sum(1.0 / side for side in scene.geometry.gel),
+        "electroneutrality": debye * _surface_per_volume(scene.geometry),
         "rigid_gel": abs(eq["swelling_ratio"] - 1.0),
     }
+
+
+def _surface_per_volume(geometry) -> float:
+    """S/V of the whole gel (perimeter / area in 2D; 2/L in 1D) from its shape and extents (a
+    mesh file or script: the box around its gel)."""
+    from .geometry.shapes import volume_and_surface
+
+    shape = geometry.shape if geometry.mesh is None and geometry.geo is None else "box"
+    volume, surface = volume_and_surface(shape, geometry.dim, tuple(geometry.gel))
+    return surface / volume
 
 
 def _applicable(scene, level) -> str | None:

@@ -70,6 +70,26 @@ def test_estimates_are_the_debye_fraction_and_the_swelling():
     assert est["rigid_gel"] == pytest.approx(Q - 1, rel=4e-11)  # reached 4.0e-12 (of Q - 1 = 0.079)
 
 
+@pytest.mark.parametrize(
+    "geometry,surface_per_volume",
+    [
+        ({"dim": 3, "shape": "sphere", "gel": [0.004], "bath": [0.015] * 3, "symmetry": "eighth"}, 6 / 0.004),
+        ({"dim": 2, "shape": "sphere", "gel": [0.004]}, 4 / 0.004),  # a disk
+        ({"dim": 3, "shape": "cylinder", "gel": [0.004, 0.01], "bath": [0.015] * 3}, 4 / 0.004 + 2 / 0.01),
+        ({"dim": 2, "shape": "strip", "gel": [0.01, 0.001], "bath": [0.02, 0.015], "symmetry": "none"}, 2200),
+    ],
+)
+def test_the_double_layer_estimate_knows_the_gel_shape(geometry, surface_per_volume):
+    """lambda S/V with the shape's own S/V (pi d^2 / (pi d^3/6) = 6/d for a sphere, 4/d a disk,
+    4/d + 2/L a cylinder, 2/L + 2/t a strip), the Debye length of the gel in the initial bath
+    from its formula (as above)."""
+    s = auto(["kinetics"], geometry)
+    F, R, T, eps = 96485.33212, 8.314462618, 293.0, 80 * 8.8541878128e-12
+    c_minus = (math.sqrt(2.0**2 + 4 * 2.0**2) - 2.0) / 2
+    debye = math.sqrt(eps * R * T / (2 * F**2 * (c_minus + 1.0)))
+    assert estimates(s)["electroneutrality"] == pytest.approx(debye * surface_per_volume, rel=1e-9)
+
+
 def test_measured_errors_against_the_estimates():
     """Paper gel (1D), ask equilibrium: the statistical level's error against the full level
     (chemo-electro-mechanical equilibrium, Debye resolved) is below its estimate. A 200 nm
