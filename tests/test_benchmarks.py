@@ -74,10 +74,11 @@ def test_de_side_by_side_with_lammps_writes_csv(tmp_path):
 def test_chemo_electric_benchmark_writes_csv(tmp_path):
     _run("benchmark_chemo_electric.py", tmp_path)
     rows = list(csv.DictReader(open(tmp_path / "chemo_electric_np1.csv")))
-    # dG(0) rows stop at the 400-slab cap before the end (its first-order error; the row
-    # shows it), so only the runs that reached time.end are at the Donnan state
-    reached = [r for r in rows if int(r["slabs"]) < 400]
-    assert {r["scheme"] for r in reached} >= {"dG1"}
+    # every scheme reaches time.end within the default cap of 2000 slabs (dG(0) in ~1200 since
+    # the cap rose from 400: donnan_err 6e-6, measured 2026-12-25); a row at the cap would not
+    # be at the Donnan state
+    reached = [r for r in rows if int(r["slabs"]) < 2000]
+    assert {r["scheme"] for r in reached} >= {"dG0", "dG1"}
     assert all(float(r["donnan_err"]) < 1e-4 for r in reached)
 
 
