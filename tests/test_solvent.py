@@ -143,7 +143,8 @@ def _gap(a, b, t_min):
 def test_large_permeability_reproduces_the_instant_history():
     """k = 1e-5 (poroelastic time ~1e-8 s): with the ions moving with the network, as in the
     instant model, V/V0(t) is the instant model's. The instant model has no electro-osmosis:
-    its limit is Darcy's law without the electric body force. (The level as run, the ions
+    its limit is Darcy's law without the electric body force, with the far bath's solvent
+    potential at the gel's surface (m = 0 through the bath). (The level as run, the ions
     carried by the solvent against the electro-osmotic back-flow and the bath at rest, swells
     far slower: test_stagnant_bath.)"""
     from gelfem import levels
@@ -151,7 +152,7 @@ def test_large_permeability_reproduces_the_instant_history():
     from gelfem.fem.blocks.network import BathMeshMotion, NetworkMechanics
     from gelfem.fem.blocks.solvent import DarcySolvent
 
-    darcy = DarcySolvent(carry_ions=False, electro_osmosis=False)
+    darcy = DarcySolvent(carry_ions=False, electro_osmosis=False, bath_at_rest=False)
     blocks = (IonTransport(), Poisson(), NetworkMechanics(), BathMeshMotion(), darcy)
     network = levels.Level("cem-ions-with-network", "gel+bath", blocks)
     d = scene_dict(gel={"permeability": 1e-5})

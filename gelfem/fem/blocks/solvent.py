@@ -75,10 +75,13 @@ class DarcySolvent(Block):
     name = "solvent"
     permeates = True
 
-    def __init__(self, carry_ions: bool = True, electro_osmosis: bool = True) -> None:
+    def __init__(self, carry_ions: bool = True, electro_osmosis: bool = True, bath_at_rest: bool = True):
         self.carry_ions = carry_ions  # False only to compare with the instant solvent
         # False: Darcy's law without the electric body force (Grad m alone drives the solvent)
         self.electro_osmosis = electro_osmosis
+        # a bath on the mesh: its solvent at rest (False, tests only: m = 0 through the bath,
+        # the far bath's solvent potential at the gel's surface, as the instant solvent assumes)
+        self.bath_at_rest = bath_at_rest
 
     def fields(self, scene):
         return (Field("m"),)
@@ -119,7 +122,8 @@ class DarcySolvent(Block):
         transport = sd.permeability * ufl.inner(w, L * ufl.grad(V["m"])) * m.dx(GEL)
         if prob.level.domain == "gel+bath":
             k_bath = BATH_PERMEABILITY * sd.permeability
-            w_bath = pb.flux(self.drive(prob, U, bath=True)) if not self.electro_osmosis else w
+            rest = self.bath_at_rest and not self.electro_osmosis  # (with it, w is the bath's too)
+            w_bath = pb.flux(self.drive(prob, U, bath=True)) if rest else w
             transport += k_bath * ufl.inner(w_bath, L * ufl.grad(V["m"])) * m.dx(BATH)
         if sd.carry_ions:
             for f, c in zip(prob.transport_fields, prob.concentrations(U)):
