@@ -216,6 +216,17 @@ def swelling(salt: str, s0: float, s1: float, cA0: float, dim: int, **material):
     return swelling_general([zi for _, zi in ions], stoich, s0, s1, cA0, dim, **material)
 
 
+def eigen_stretch_plane_strain(p_e: float) -> tuple[float, float]:
+    """(lambda, lambda_0): the in-plane stretch (plane strain, ions decoupled) that holds a
+    prescribed osmotic pressure p_e (Pa) in the paper's gel (G = 10 kPa, chi = 0.5, phi_p =
+    0.02, 18 cm^3/mol, 293 K, neo-Hookean) from its NaCl 2 mM reference state lambda_0."""
+    _, l0 = swelling("NaCl", 2.0, 2.0, 2.0, 3)
+    lam = brentq(
+        lambda x: stress(l0 * x, l0**3 * x**2, 1e4, 0.5, 0.02, 1.8e-5, 293.0, 2.0) - p_e, 0.5, 2.0, xtol=1e-14
+    )
+    return lam, l0
+
+
 def trapped_swelling(c_s0: float, c_s1: float, cA0: float, dim: int, **material) -> float:
     """Q of the instant jump at t = 0+ (1:1 salt): the bath drops from c_s0 to c_s1 while the
     gel's ions are still trapped (their amounts fixed, c = c_gel0 / Q, as the quasi-static

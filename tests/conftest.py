@@ -196,6 +196,19 @@ def run_cli(args, timeout: int = 900, cwd=None) -> subprocess.CompletedProcess:
 X_SERVER_FAILURES = ("CreateAWindow", "cannot open display", "bad X server connection")
 
 
+def summaries_serial_and_two_ranks(tmp_path, d: dict, name: str = "scene") -> tuple[dict, dict]:
+    """The summary.json of the scene dict ``d`` run by the command line on one rank and under
+    ``mpirun -n 2`` (directories ser/ and par/ of tmp_path)."""
+    import json
+
+    f = tmp_path / f"{name}.toml"
+    f.write_text(scene_toml(d))
+    p = run_cli(["run", f, "--out", tmp_path / "ser"])
+    assert p.returncode == 0, p.stderr[-2000:]
+    run_mpi(["-m", "gelfem.cli", "run", f, "--out", tmp_path / "par"])
+    return tuple(json.loads((tmp_path / k / "summary.json").read_text()) for k in ("ser", "par"))
+
+
 def run_pvpython(args, attempts: int = 5) -> subprocess.CompletedProcess:
     """pvpython under a fresh xvfb-run X server; a run whose X server gave it no window is
     repeated after a pause (2, 4, 8, 16 s; up to ``attempts`` in all), any other failure is

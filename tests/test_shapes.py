@@ -4,14 +4,13 @@ shapes, the shapes' surfaces where the geometry puts them, the statistical swell
 closed_forms (not gelfem's theory), the box's own results for a script that rebuilds it, and
 the exit 2 of every bad input."""
 
-import json
 import math
 
 import numpy as np
 import pytest
 
 import closed_forms as ref
-from conftest import ROOT, run_cli, run_mpi, scene_toml
+from conftest import ROOT, run_cli, scene_toml, summaries_serial_and_two_ranks
 from gelfem import scene as scn
 from hostile import cli, one_error_line
 
@@ -315,12 +314,7 @@ def test_disk_in_its_bath_serial_equals_two_ranks(tmp_path):
         "time": {"end": 20.0},
         "output": {"xdmf": False, "png": False},
     }
-    f = tmp_path / "disk.toml"
-    f.write_text(scene_toml(d))
-    p = run_cli(["run", f, "--out", tmp_path / "ser"])
-    assert p.returncode == 0, p.stderr[-2000:]
-    run_mpi(["-m", "gelfem.cli", "run", f, "--out", tmp_path / "par"])
-    a, b = (json.loads((tmp_path / k / "summary.json").read_text()) for k in ("ser", "par"))
+    a, b = summaries_serial_and_two_ranks(tmp_path, d, "disk")
     assert a["mesh"]["cells"] == b["mesh"]["cells"] and a["steps"] == b["steps"]
     for key in RESULTS:
         assert np.allclose(flat(a[key]), flat(b[key]), rtol=1e-8, atol=1e-12), key
@@ -412,7 +406,6 @@ def test_strip_clamped_at_one_end_expands_freely_far_from_it():
     the glued end does not move, and ten thicknesses away from it (Saint-Venant)
     the strip has the free homogeneous stretch lambda of the hand-written stress balance:
     its free end is (lambda - 1) t thicker and not bent."""
-    from scipy.optimize import brentq
 
     from gelfem.fem import problem as ce
     from gelfem.fem.mesh import load_mesh
@@ -435,13 +428,7 @@ def test_strip_clamped_at_one_end_expands_freely_far_from_it():
             "output": {"xdmf": False, "png": False},
         }
     )
-    _, l0 = ref.swelling("NaCl", 2.0, 2.0, 2.0, 3)
-    lam = brentq(
-        lambda x: ref.stress(l0 * x, l0**3 * x**2, 1e4, 0.5, 0.02, 1.8e-5, 293.0, 2.0) - p_e,
-        0.5,
-        2.0,
-        xtol=1e-14,
-    )
+    lam, l0 = ref.eigen_stretch_plane_strain(p_e)
     p = ce.build(s, load_mesh(s))
     ce.set_bath(p, 2.0)
     ce.donnan_guess(p, 2.0, lam)

@@ -4,8 +4,6 @@ the Donnan jump at the interface) against the Debye-resolved chemo-electric leve
 scene, and against the stirred bath (a comparison principle: a bath at rest can only slow the
 exchange)."""
 
-import json
-
 import numpy as np
 import pytest
 
@@ -144,7 +142,7 @@ def test_darcy_solvent_converges_from_the_start_over_seven_decades_of_permeabili
 def test_diffusion_bath_serial_equals_two_ranks(tmp_path):
     """The 2D quarter gel in its bath at rest: one rank and two give the same run (the gel's
     centre and mean to 1e-8, the same slabs), while the exchange is under way."""
-    from conftest import run_cli, run_mpi, scene_toml
+    from conftest import summaries_serial_and_two_ranks
 
     d = {
         "model": "electroneutral",
@@ -153,12 +151,7 @@ def test_diffusion_bath_serial_equals_two_ranks(tmp_path):
         "time": {"end": 20.0},
         "output": {"png": False, "xdmf": False},
     }
-    f = tmp_path / "rest.toml"
-    f.write_text(scene_toml(d))
-    p = run_cli(["run", f, "--out", tmp_path / "ser"])
-    assert p.returncode == 0, p.stderr[-2000:]
-    run_mpi(["-m", "gelfem.cli", "run", f, "--out", tmp_path / "par"])
-    a, b = (json.loads((tmp_path / k / "summary.json").read_text()) for k in ("ser", "par"))
+    a, b = summaries_serial_and_two_ranks(tmp_path, d, "rest")
     assert a["steps"] == b["steps"]
     for k in ("Na", "Cl"):
         assert a["gel_center"][k] == pytest.approx(b["gel_center"][k], rel=1e-8)

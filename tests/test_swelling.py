@@ -8,7 +8,6 @@ import math
 
 import numpy as np
 import pytest
-from scipy.optimize import brentq
 
 import closed_forms as ref
 from conftest import run_cli, run_mpi, scene_toml
@@ -120,13 +119,7 @@ def test_eigen_pressure_gives_the_homogeneous_expansion():
     the hand-written stress balance gives (plane strain, NaCl reference state)."""
     p_e = 3000.0
     s = scene(2, mechanics={"couple_ions": False, "eigen_pressure": p_e})
-    _, l0 = ref.swelling("NaCl", 2.0, 2.0, 2.0, 3)
-    lam = brentq(
-        lambda x: ref.stress(l0 * x, l0**3 * x**2, 1e4, 0.5, 0.02, 1.8e-5, 293.0, 2.0) - p_e,
-        0.5,
-        2.0,
-        xtol=1e-14,
-    )
+    lam, l0 = ref.eigen_stretch_plane_strain(p_e)
     p = equilibrium(s, 2.0)
     g = gel_integrals(p)
     assert g["volume"] / g["volume0"] == pytest.approx(lam**2, rel=1e-5)
