@@ -110,3 +110,40 @@ def test_mesh_loads_the_same_on_two_ranks(tmp_path):
     line = [ln for ln in out.splitlines() if ln.startswith("CELLS")][0].split()
     assert int(line[1]) == spec.cells
     assert float(line[2]) == pytest.approx(spec.h_min, rel=1e-2)
+
+
+@pytest.mark.parametrize("dim, symmetry", [(1, "none"), (2, "quarter"), (2, "none")])
+def test_outer_faces_by_axis(dim, symmetry):
+    """face_facets("x+") etc.: the outer facets on one face of the bath's box. Their total
+    length is the face's side (a point in 1D); a face that is a symmetry plane has none."""
+    import dolfinx
+    import ufl
+    from mpi4py import MPI
+
+    from gelfem import compat
+    from gelfem.fem import mesh as fem_mesh
+    from gelfem.fem import problem as fem_problem
+
+    bath = 0.015
+    sc = scn.parse(
+        {
+            "model": "electroneutral",
+            "geometry": {"dim": dim, "symmetry": symmetry, "bath": [bath] * dim, "gel": [0.005] * dim},
+            "bath": {"transport": "diffusion"},
+            "time": {"end": 1.0},
+        }
+    )
+    prob = fem_problem.build(sc, fem_mesh.load_mesh(sc, MPI.COMM_WORLD))
+    mesh = prob.smesh.mesh
+    for face in ("x-", "x+", "y-", "y+")[: 2 * dim]:
+        facets = prob.face_facets(face)
+        tags = dolfinx.mesh.meshtags(mesh, dim - 1, np.sort(facets), np.ones(len(facets), dtype=np.int32))
+        ds = ufl.Measure("ds", domain=mesh, subdomain_data=tags)
+        size = MPI.COMM_WORLD.allreduce(
+            dolfinx.fem.assemble_scalar(compat.form(1.0 * ds(1, domain=mesh) + 0 * ufl.dx(domain=mesh))),
+            op=MPI.SUM,
+        )
+        on_symmetry = symmetry == "quarter" and face.endswith("-")
+        side = bath / 2 if symmetry == "quarter" else bath  # the mesh is in metres
+        expected = 0.0 if on_symmetry else side ** (dim - 1)
+        assert size == pytest.approx(expected, rel=1e-12, abs=1e-12), face

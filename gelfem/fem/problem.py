@@ -224,12 +224,46 @@ class Problem:
             sub, fdim, self.smesh.facet_tags.find(self.smesh.groups["outer"])
         )
 
+    def face_facets(self, face: str) -> np.ndarray:
+        """Local facets of a boundary by name: a named group of the mesh (``gel``,
+        ``outer``, a ``.geo`` group such as an electrode), or an outer face of the bath's
+        box, "x-", "x+", "y-", "y+", "z-", "z+" (the `outer` facets on the domain's
+        lowest/highest coordinate along that axis, over every rank)."""
+        if face in self.smesh.groups:
+            return self.smesh.facet_tags.find(self.smesh.groups[face])
+        from mpi4py import MPI
+
+        axis, side = FACES[face]
+        outer = self.smesh.facet_tags.find(self.smesh.groups["outer"])
+        x = self.smesh.mesh.geometry.x[:, axis]
+        lo = self.comm.allreduce(float(x.min(initial=np.inf)), op=MPI.MIN)
+        hi = self.comm.allreduce(float(x.max(initial=-np.inf)), op=MPI.MAX)
+        mid = _midpoints(self.smesh.mesh, outer)[:, axis]
+        target = hi if side > 0 else lo
+        return outer[np.abs(mid - target) <= 1e-9 * max(hi - lo, 1e-300)].astype(np.int32)
+
+    def face_dofs(self, sub, face: str) -> np.ndarray:
+        """Dofs of the sub-space ``sub`` on the boundary ``face`` (``face_facets``)."""
+        fdim = self.smesh.mesh.topology.dim - 1
+        return compat.locate_dofs_topological(sub, fdim, self.face_facets(face))
+
     def measures(self) -> Measures:
         n = self.scene.numerics
         highest = max(f.degree for f in self.layout.fields)
         return Measures(
             *npp.measures(self.smesh.mesh, self.smesh.cell_tags, self.data, n.lumped, n.degree, highest)
         )
+
+
+def _midpoints(mesh, facets):
+    from dolfinx.mesh import compute_midpoints
+
+    fdim = mesh.topology.dim - 1
+    mesh.topology.create_connectivity(fdim, 0)
+    return compute_midpoints(mesh, fdim, np.asarray(facets, dtype=np.int32))
+
+
+FACES = {f"{a}{s}": (i, 1 if s == "+" else -1) for i, a in enumerate("xyz") for s in "-+"}
 
 
 def _dg0(mesh, cell_tags, gel_value: float, other_value: float):
