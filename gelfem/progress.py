@@ -53,10 +53,11 @@ def is_shown() -> bool:
     return _SHOWN[0]
 
 
-def bar(stream=None):
+def bar(stream=None, step: str = "slab", iterations: str = "Newton"):
     """A progress display for one run: ``Bar`` on rank 0 when progress is shown, else a
-    ``Quiet`` one whose calls do nothing."""
-    return Bar(stream) if _SHOWN[0] and _rank() == 0 else Quiet()
+    ``Quiet`` one whose calls do nothing. ``step`` and ``iterations`` name what a step and
+    its iterations are (a dG slab and Newton; a chemical step and its coupling passes)."""
+    return Bar(stream, step, iterations) if _SHOWN[0] and _rank() == 0 else Quiet()
 
 
 def _rank() -> int:
@@ -86,8 +87,9 @@ class Quiet:
 class Bar(Quiet):
     """tqdm's bar in a terminal, plain lines elsewhere (see the module docstring)."""
 
-    def __init__(self, stream=None):
+    def __init__(self, stream=None, step: str = "slab", iterations: str = "Newton"):
         self.stream = stream or sys.stdout
+        self.step, self.iterations = step, iterations
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self.tqdm = None
 
@@ -119,10 +121,10 @@ class Bar(Quiet):
     def update(self, t: float, slab: int, newton: int, dt: float, extra: str = "") -> None:
         f = self._fraction(t, dt)
         width = "" if self.tqdm is not None else "9"  # plain lines: aligned columns
-        rest = f"Newton {newton}  dt = {dt:{width}.3g} s" + (f"  {extra}" if extra else "")
+        rest = f"{self.iterations} {newton}  dt = {dt:{width}.3g} s" + (f"  {extra}" if extra else "")
         if self.tqdm is not None:
             of = f" of {self.end:.3g} s" if f is not None else ""
-            self.tqdm.set_description_str(f"t = {t:.4g} s{of}  slab {slab}  {rest}", refresh=False)
+            self.tqdm.set_description_str(f"t = {t:.4g} s{of}  {self.step} {slab}  {rest}", refresh=False)
             self.tqdm.update((f if f is not None else 1) - (self.tqdm.n if f is not None else 0))
             return
         now = time.perf_counter()
@@ -133,7 +135,7 @@ class Bar(Quiet):
         share = "" if f is None else f" ({100 * f:.0f}% of {self.end:g} s, log scale)"
         eta = self.eta(f)
         left = "" if eta is None or final else f"  ETA {_interval(eta)}"
-        print(f"  slab {slab:4d}  t = {t:10.4g} s{share}  {rest}{left}", file=self.stream)
+        print(f"  {self.step} {slab:4d}  t = {t:10.4g} s{share}  {rest}{left}", file=self.stream)
         self.stream.flush()
 
     def close(self) -> None:

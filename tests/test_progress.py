@@ -59,6 +59,18 @@ def test_plain_lines_in_a_log_file(monkeypatch):
     assert all("ETA" in ln for ln in lines[:-1]) and "ETA" not in lines[-1]
 
 
+def test_a_step_and_its_iterations_are_named_by_the_runner(monkeypatch):
+    """The discrete elements' bar counts chemical steps and their coupling passes, not slabs
+    and Newton iterations."""
+    monkeypatch.setattr(progress, "SECONDS", 1e9)
+    out = io.StringIO()
+    with progress.shown(True):
+        _geometric_run(progress.bar(out, step="step", iterations="passes"))
+    lines = out.getvalue().splitlines()
+    assert lines and all(re.match(r"\s+step\s+\d+\s+t =", ln) and "passes 3" in ln for ln in lines)
+    assert "slab" not in out.getvalue() and "Newton" not in out.getvalue()
+
+
 def test_one_updating_line_in_a_terminal():
     out = Terminal()
     with progress.shown(True):
@@ -115,8 +127,8 @@ def test_api_is_quiet_by_default_and_shows_every_level_when_asked(tmp_path):
     assert "build_ext" not in p.stderr + p.stdout and "gcc" not in p.stderr + p.stdout
     assert any(f.suffix == ".so" for f in (tmp_path / "cache").rglob("*"))  # compiled here
     quiet, fe, gel, de = re.split(r"(?:QUIET|FE|GEL)-END\n", p.stdout)
-    assert "slab" not in quiet and "mesh" not in quiet
-    for part in (fe, gel, de):
-        last = [ln for ln in part.splitlines() if "slab" in ln][-1]
+    assert "slab" not in quiet and "step" not in quiet and "mesh" not in quiet
+    for part, word in ((fe, "slab"), (gel, "slab"), (de, "step")):  # DE: chemical steps
+        last = [ln for ln in part.splitlines() if re.match(rf"\s+{word}\s+\d+", ln)][-1]
         assert "(100% of" in last, part
-    assert "V/V0 =" in de
+    assert "V/V0 =" in de and "passes" in de

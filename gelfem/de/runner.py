@@ -235,12 +235,11 @@ class Snapshots(Output):
 
 
 class Progress(Output):
-    """The run's progress (``gelfem.progress``): "slab" is the chemical step, "Newton" its
-    coupling passes."""
+    """The run's progress (``gelfem.progress``): per chemical step, its coupling passes."""
 
     def start(self, run):
         times = run.stepper.times
-        self.bar = progress.bar()
+        self.bar = progress.bar(step="step", iterations="passes")
         self.bar.start(run.scene.time.end, times[1] if len(times) > 1 else None)
 
     def slab(self, run, st):
