@@ -201,12 +201,16 @@ def _statistical_level(options) -> Level:
 
 def _homogeneous_and_gel_levels() -> tuple[Level, ...]:
     from .fem.blocks.electroneutral import BathElectroneutrality, ElectrochemicalTransport, Electroneutrality
+    from .fem.blocks.membrane import ReservoirFace
     from .fem.blocks.network import BathMeshMotion, NetworkMechanics
     from .fem.blocks.solvent import DarcySolvent
     from .scene import check_porous_media
 
     either = {"bath.transport": {"stirred": Variant(), "diffusion": Variant()}}  # nothing moves
-    at_rest = {"stirred": Variant(), "diffusion": Variant((BathElectroneutrality(),), "gel+bath")}
+    at_rest = {
+        "stirred": Variant(),
+        "diffusion": Variant((BathElectroneutrality(), ReservoirFace()), "gel+bath"),
+    }
     moving = {
         "stirred": Variant(),
         "diffusion": Variant((BathElectroneutrality(), BathMeshMotion()), "gel+bath"),
@@ -254,6 +258,7 @@ def _homogeneous_and_gel_levels() -> tuple[Level, ...]:
 
 def _gel_in_bath_levels() -> tuple[Level, ...]:
     from .fem.blocks.ions import IonTransport, Poisson
+    from .fem.blocks.membrane import FloatingFace
     from .fem.blocks.network import BathMeshMotion, NetworkMechanics
     from .fem.blocks.solvent import DarcySolvent, InstantSolvent
 
@@ -263,7 +268,7 @@ def _gel_in_bath_levels() -> tuple[Level, ...]:
         Level(
             "chemo-electric",
             "gel+bath",
-            (IonTransport(), Poisson()),
+            (IonTransport(), Poisson(), FloatingFace()),
             couplings=("monolithic", "staggered"),
             description="Nernst-Planck + Poisson, space-time dG(q)",
             answers=("equilibrium", "kinetics", "double_layer"),

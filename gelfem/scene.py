@@ -652,6 +652,48 @@ def _validate_bath(s: Scene) -> None:
     _within("bath.salt", s.bath.salt)
     if s.bath.transport is not None:
         _choice("bath.transport", s.bath.transport, choices("bath.transport"))
+    _validate_other_bath(s)
+
+
+def _validate_other_bath(s: Scene) -> None:
+    """A second bath: its face and its salt together, a face of the whole bath's box."""
+    b, g = s.bath, s.geometry
+    if (b.other_face is None) != (b.other_salt is None):
+        given, missing = (
+            ("other_face", "other_salt") if b.other_salt is None else ("other_salt", "other_face")
+        )
+        raise SceneError(f"bath.{missing}: a second bath needs both; bath.{given} is given without it")
+    if b.other_face is None:
+        return
+    _choice("bath.other_face", b.other_face, choices("bath.other_face")[: 2 * g.dim])
+    _within("bath.other_salt", b.other_salt)
+    if g.symmetry != "none":
+        raise SceneError(
+            f"bath.other_face: a second bath needs the whole domain, geometry.symmetry = \"none\" "
+            f"(got {g.symmetry!r}: a symmetry plane is no bath)"
+        )
+
+
+def _validate_two_baths(s: Scene) -> None:
+    """A second bath needs a level whose every block holds it (a bath on the mesh that does
+    not move: its transport, potential and their face conditions), monolithic, LU."""
+    from . import levels
+
+    if s.bath.other_face is None:
+        return
+    lv = levels.compose(s)
+    if lv.domain != "gel+bath" or not lv.finite_element or not all(b.two_baths for b in lv.blocks):
+        takes = 'chemo-electric, or electroneutral with bath.transport = "diffusion"'
+        raise SceneError(
+            f"bath.other_face: a second bath is for a fixed gel between baths on the mesh ({takes}); "
+            f"model = {s.model!r}{' with its bath stirred' if lv.domain == 'gel' else ''} cannot take it"
+        )
+    n = s.numerics
+    if n.coupling != "monolithic" or n.solver != "lu":
+        raise SceneError(
+            "bath.other_face: a second bath's face condition (zero net current) is solved monolithic "
+            f"with LU; got numerics.coupling = {n.coupling!r}, numerics.solver = {n.solver!r}"
+        )
 
 
 def _validate_species(s: Scene) -> None:
@@ -792,6 +834,12 @@ def _validate_mechanics(s: Scene) -> None:
             f"got model = {s.model!r} (no deforming gel)"
         )
     _within("mechanics.eigen_pressure", m.eigen_pressure)
+    lv = levels.compose(s)
+    if m.maxwell_stress and not (lv.is_deforming and lv.resolves_debye and lv.domain == "gel+bath"):
+        raise SceneError(
+            "mechanics.maxwell_stress: the electric stress needs a resolved potential (its double "
+            f"layer) and a deforming gel + bath: model = chemo-electro-mechanical; got model = {s.model!r}"
+        )
     if m.eigen_pressure != 0.0 and m.couple_ions:
         raise SceneError(
             "mechanics.eigen_pressure: only used with mechanics.couple_ions = false "
@@ -845,6 +893,7 @@ VALIDATORS = (
     _validate_bath,
     _validate_species,
     _validate_level,
+    _validate_two_baths,
     _validate_physics,
     _validate_time,
     _validate_numerics,

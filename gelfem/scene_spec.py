@@ -182,6 +182,22 @@ class Bath:
         choices=("stirred", "diffusion"),
         default_text="the level's own: stirred on the gel-only levels, diffusion on the gel + bath ones",
     )
+    other_face: str | None = key(
+        None,
+        "a second bath on this outer face of the bath's box (geometry.symmetry = none): a "
+        "membrane between two baths; the bath's far values (salt_initial, salt) hold on the "
+        "other outer faces, this face holds other_salt at zero net current (its potential "
+        "floats: the membrane potential)",
+        choices=("x-", "x+", "y-", "y+", "z-", "z+"),
+        default_text="none (one bath)",
+    )
+    other_salt: float | None = key(
+        None,
+        "salt of the second bath (on other_face), per formula unit, before and after t = 0",
+        "mol/m^3",
+        bounds=(1e-6, 1e5),
+        default_text="none (one bath)",
+    )
 
 
 @dataclass(frozen=True)
@@ -328,6 +344,11 @@ class Mechanics:
         "instant (quasi-static: trapped ions swell the gel at t = 0+) or darcy (the solvent permeates "
         "the gel with gel.permeability)",
         choices=SOLVENT_MODELS,
+    )
+    maxwell_stress: bool = key(
+        False,
+        "true: the electric (Maxwell) stress eps (E E - |E|^2 I / 2) of the resolved potential "
+        "joins the momentum balance (chemo-electro-mechanical)",
     )
 
 

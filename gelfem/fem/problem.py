@@ -101,6 +101,7 @@ class Problem:
     closed: bool = False  # no bath values on `outer` (conservation tests)
     parts: dict = field(default_factory=dict)  # block name -> what its setup returned
     node_sets: dict = field(default_factory=dict)  # (field, cell tag) -> its nodes (``nodes_of``)
+    face_tags: dict = field(default_factory=dict)  # face -> its facets tagged 1 (``face_measure``)
 
     @property
     def W1(self):
@@ -223,6 +224,28 @@ class Problem:
         return compat.locate_dofs_topological(
             sub, fdim, self.smesh.facet_tags.find(self.smesh.groups["outer"])
         )
+
+    def bath_dofs(self, sub) -> np.ndarray:
+        """Dofs of ``sub`` where the (first) bath's far values hold: `outer`, without the
+        second bath's face (``bath.other_face``) when there is one."""
+        other = self.scene.bath.other_face
+        if other is None:
+            return self.outer_dofs(sub)
+        fdim = self.smesh.mesh.topology.dim - 1
+        outer = self.smesh.facet_tags.find(self.smesh.groups["outer"])
+        facets = np.setdiff1d(outer, self.face_facets(other)).astype(np.int32)
+        return compat.locate_dofs_topological(sub, fdim, facets)
+
+    def face_measure(self, face: str):
+        """The surface measure ``ds`` of the boundary ``face`` alone (``face_facets``)."""
+        from dolfinx.mesh import meshtags
+
+        mesh = self.smesh.mesh
+        if face not in self.face_tags:  # one tag object: a form's integrals share it
+            facets = np.sort(self.face_facets(face)).astype(np.int32)
+            ones = np.ones(len(facets), dtype=np.int32)
+            self.face_tags[face] = meshtags(mesh, mesh.topology.dim - 1, facets, ones)
+        return ufl.Measure("ds", domain=mesh, subdomain_data=self.face_tags[face])(1)
 
     def face_facets(self, face: str) -> np.ndarray:
         """Local facets of a boundary by name: a named group of the mesh (``gel``,

@@ -45,6 +45,7 @@ class Block:
     provides_concentrations = False  # True: ``concentrations`` and ``log_concentrations``
     deforms = False  # True: owns the displacement "d" (the level deforms)
     permeates = False  # True: the solvent flows (Darcy)
+    two_baths = False  # True: takes a second bath on ``bath.other_face`` (a membrane)
 
     def fields(self, scene: Scene) -> tuple:
         """``fem.layout.Field`` s of this block, in the mixed space's order."""
@@ -152,7 +153,7 @@ class BathHeldTransport(Block):
         for j in range(copies):
             for f, value in zip(self.field_names(prob.scene), prob.parts[self.name]):
                 sub = space.sub(f, j)
-                bcs.append(fem.dirichletbc(value, prob.outer_dofs(sub), sub))
+                bcs.append(fem.dirichletbc(value, prob.bath_dofs(sub), sub))
         return bcs
 
     def set_bath(self, prob, salt):

@@ -31,6 +31,7 @@ class ElectrochemicalTransport(BathHeldTransport):
     `outer`."""
 
     name = "electrochemical"
+    two_baths = True
 
     def field_names(self, scene):
         return mu_fields(scene)
@@ -131,6 +132,7 @@ class Electroneutrality(Block):
     temporal node); no boundary condition (the surface's Donnan jump follows from mu)."""
 
     name = "electroneutrality"
+    two_baths = True
     sets_potential = True
 
     def fields(self, scene):
@@ -185,6 +187,7 @@ class BathElectroneutrality(Block):
     surface node phi - phi_bath is the Donnan potential of the local state."""
 
     name = "bath_electroneutrality"
+    two_baths = True
 
     def fields(self, scene):
         return (Field("phi_bath"),)

@@ -26,6 +26,7 @@ class IonTransport(BathHeldTransport):
     `outer` (none in a closed domain)."""
 
     name = "ions"
+    two_baths = True
 
     def field_names(self, scene):
         return ion_fields(scene)
@@ -123,11 +124,13 @@ class IonTransport(BathHeldTransport):
 
 class Poisson(Block):
     """Poisson's equation for the potential "phi" (nondimensional, RT/F) with the charge of
-    the mobile species and the fixed charge; phi = 0 on `outer` (the bath's far field)."""
+    the mobile species and the fixed charge; phi = 0 on `outer` (the bath's far field;
+    with a second bath, on the first bath's faces)."""
 
     name = "poisson"
     sets_potential = True
     resolves_debye = True
+    two_baths = True  # phi = 0 on the first bath's faces only (``FloatingFace`` on the other)
 
     def fields(self, scene):
         return (Field("phi"),)
@@ -161,7 +164,7 @@ class Poisson(Block):
         bcs = []
         for j in range(copies):
             sub = space.sub("phi", j)
-            bcs.append(fem.dirichletbc(PETSc.ScalarType(0.0), prob.outer_dofs(sub), sub))
+            bcs.append(fem.dirichletbc(PETSc.ScalarType(0.0), prob.bath_dofs(sub), sub))
         return bcs
 
     def initial(self, prob, start):
