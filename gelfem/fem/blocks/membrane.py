@@ -49,8 +49,9 @@ def other_concentrations(scene, c_ref: float) -> list[float]:
     return [c / c_ref for c in bath_concentrations(scene.species, scene.bath.other_salt)]
 
 
-def beyond_gel(prob, name: str) -> np.ndarray:
-    """Nodes of ``name`` between the gel and the second bath's face (the guess's second bath)."""
+def towards_other(prob, name: str) -> np.ndarray:
+    """Where each node of ``name`` lies between the gel's face towards the first bath (0) and
+    its face towards the second (1), along the second face's axis; > 1 beyond the gel."""
     from ...geometry.shapes import extents
     from ..problem import FACES
 
@@ -58,7 +59,19 @@ def beyond_gel(prob, name: str) -> np.ndarray:
     axis, side = FACES[prob.scene.bath.other_face]
     half = extents(g.shape, g.dim, g.gel)[axis] / 2
     x = np.asarray(prob.one.coordinates(name))[:, axis]
-    return side * x > half * (1 + 1e-9)
+    return (side * x + half) / (2 * half)
+
+
+def beyond_gel(prob, name: str) -> np.ndarray:
+    """Nodes of ``name`` between the gel and the second bath's face (the guess's second bath)."""
+    return towards_other(prob, name) > 1 + 1e-9
+
+
+def _guess(prob, name: str, first, second) -> np.ndarray:
+    """A start for the solve between two baths: ``first`` (arrays over the nodes or numbers)
+    up to the gel, ``second`` beyond it, linear across the gel."""
+    s = np.clip(towards_other(prob, name), 0.0, 1.0)
+    return np.where(beyond_gel(prob, name), second, (1 - s) * first + s * second)
 
 
 def _constants(mesh, values):
@@ -123,12 +136,26 @@ class FloatingFace(Block):
         return bcs
 
     def initial(self, prob, start):
+        """The first bath's start up to the gel, the second's beyond it, the gel's ions
+        between their Donnan states with either (the potential: the gel's Donnan potential
+        with the first bath, the second bath below it by the other Donnan potential)."""
         if not _active(prob.scene):
             return
-        for f, value in zip(prob.transport_fields, prob.parts[self.name]):
-            vals = prob.one.values(prob.w1, f)
-            vals[beyond_gel(prob, f)] = float(value.value)
-            prob.one.assign(prob.w1, f, vals)
+        from ...theory.donnan import donnan_state
+
+        c_ref, log = prob.scales.concentration, prob.scene.numerics.variable == "log"
+        other = [c * c_ref for c in other_concentrations(prob.scene, c_ref)]
+        scene = prob.scene
+        st = donnan_state(prob.data.z, other, scene.gel.fixed_charge, temperature=scene.physics.temperature)
+        for f, cb1, cg1, cb2, cg2 in zip(prob.transport_fields, start.c_bath, start.c_gel, other, st.c_gel):
+            gel_nodes = prob.inside(f)
+            first = np.log(np.where(gel_nodes, cg1, cb1) / c_ref)
+            second = np.log(np.where(gel_nodes, cg2, cb2) / c_ref)
+            ln_c = _guess(prob, f, first, second)
+            prob.one.assign(prob.w1, f, ln_c if log else np.exp(ln_c))
+        phi = prob.one.values(prob.w1, "phi")
+        phi[beyond_gel(prob, "phi")] = start.y - st.y
+        prob.one.assign(prob.w1, "phi", phi)
         prob.one.assign(prob.w1, "sigma_face", 0.0)
 
     def outputs(self, prob):
@@ -166,10 +193,9 @@ class ReservoirFace(Block):
         """The second bath beyond the gel: its ln c~ (phi_bath = 0 there)."""
         if not _active(prob.scene):
             return
-        for f, c in zip(prob.transport_fields, prob.parts[self.name]):
-            vals = prob.one.values(prob.w1, f)
-            vals[beyond_gel(prob, f)] = math.log(float(c.value))
-            prob.one.assign(prob.w1, f, vals)
+        for f, cb, c in zip(prob.transport_fields, start.c_bath, prob.parts[self.name]):
+            first = math.log(cb / prob.scales.concentration)
+            prob.one.assign(prob.w1, f, _guess(prob, f, first, math.log(float(c.value))))
 
     def outputs(self, prob):
         return (MembranePotential("phi_bath"),) if _active(prob.scene) else ()

@@ -1,0 +1,208 @@
+"""A charged gel membrane between two baths of one salt (issue 36): ``bath.other_face`` holds
+a second bath's salt on one outer face at zero net current. The steady membrane potential
+against Teorell-Meyer-Sievers (TMS), on the Debye-resolved chemo-electric level and on the
+stagnant-bath rung (electroneutral, ``bath.transport = "diffusion"``).
+
+The reference, written here from the theory and not from gelfem: at steady state and zero
+current every ion flux J_a is uniform, z+ J+ + z- J- = 0, and the solution is electroneutral
+on each side of the two interfaces (sum z c = c_A in the gel, 0 in the baths), which carry the
+Donnan jumps (ln c_a + z_a phi continuous). The baths between the far faces and the gel are at
+rest (the model's own), so the reference crosses them too: bath | gel | bath, the far faces at
+c1 (x-) and c2 (x+). For a 1:1 salt every piece is closed form:
+  bath: c linear (J = -D_amb c', D_amb = 2 D+ D- / (D+ + D-)), phi' = -t c'/c, t = (D+ - D-)/(D+ + D-);
+  gel:  c+ = c- + X, J (c-/D+ + c+/D-) = -(c+ c-)' integrates to J G = -int (2u + X)/(a u + b) du
+        (u = c-, a = 1/D+ + 1/D-, b = X/D-), and phi' = (c-' + J/D-)/c- to
+        Delta phi = ln(uR/uL) - (1/D-) [ (X/b) ln(uR/uL) + ((2 - a X/b)/a) ln((a uR + b)/(a uL + b)) ];
+  one scalar equation for J (brentq). For a 2:1 salt the same problem is integrated with scipy
+(solve_ivp across the three pieces, the Donnan roots by brentq, shooting on J); that solver
+is checked against the 1:1 closed form below.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
+
+import gelfem
+from conftest import run_cli, scene_toml, summaries_serial_and_two_ranks
+from gelfem import scene as scn
+
+RT_F = 8.314462618 * 293.0 / 96485.33212  # V
+GEL, BATH, X = 1e-3, 1.2e-3, 5.0  # m, m, mol/m^3: a 1 mm membrane, 0.1 mm of bath at rest each side
+LAYER = (BATH - GEL) / 2
+NACL = [{"name": "Na", "z": 1, "D": 1.33e-9}, {"name": "Cl", "z": -1, "D": 2.03e-9}]
+CACL2 = [{"name": "Ca", "z": 2, "D": 0.79e-9}, {"name": "Cl", "z": -1, "D": 2.03e-9}]
+LEVELS = {"chemo-electric": {}, "electroneutral": {"transport": "diffusion"}}
+
+
+def tms_1to1(c1, c2, Dp, Dm):
+    """Membrane potential phi(x+) - phi(x-) (RT/F) of a 1:1 salt, closed form (docstring)."""
+    a, b = 1 / Dp + 1 / Dm, X / Dm
+    d_amb, t = 2 * Dp * Dm / (Dp + Dm), (Dp - Dm) / (Dp + Dm)
+
+    def u(c):  # the gel's co-ion in Donnan equilibrium with c
+        return (math.sqrt(X * X + 4 * c * c) - X) / 2
+
+    def faces(J):
+        return c1 - J * LAYER / d_amb, c2 + J * LAYER / d_amb
+
+    def mismatch(J):
+        uL, uR = map(u, faces(J))
+        return -((2 / a) * (uR - uL) + (X - 2 * b / a) / a * math.log((a * uR + b) / (a * uL + b))) / GEL - J
+
+    bound = 0.999 * min(c1, c2) * d_amb / LAYER
+    J = brentq(mismatch, -bound, bound, xtol=1e-30, rtol=1e-15)
+    cL, cR = faces(J)
+    uL, uR = u(cL), u(cR)
+    log_ratio = math.log((a * uR + b) / (a * uL + b))
+    gel = math.log(uR / uL) - ((X / b) * math.log(uR / uL) + ((2 - a * X / b) / a) * log_ratio) / Dm
+    donnan_left, donnan_right = math.log(cL / (uL + X)), math.log(cR / (uR + X))
+    return -t * math.log(cL / c1) + donnan_left + gel - donnan_right - t * math.log(c2 / cR)
+
+
+def tms_binary(species, c1, c2):
+    """Membrane potential (RT/F) of a binary salt z+ : z- by shooting on the cation flux J."""
+    (zp, Dp), (zm, Dm) = ((sp["z"], sp["D"]) for sp in species)
+    nu_p = -zm if (zp, zm) != (1, -1) else 1  # ions per formula unit (CaCl2: 1 Ca, 2 Cl)
+
+    def slopes(x, s, J, fixed):
+        cp, _ = s
+        cm = (zp * cp - fixed) / -zm
+        A = np.array([[1.0, zp * cp], [zp / -zm, zm * cm]])
+        return np.linalg.solve(A, [-J / Dp, zp * J / (zm * Dm)])
+
+    def jump(cp, fixed_new, fixed_old):
+        """The other side's cation and the potential step to it (Donnan: c e^{-z y})."""
+        cm = (zp * cp - fixed_old) / -zm
+        y = brentq(lambda y: zp * cp * math.exp(-zp * y) + zm * cm * math.exp(-zm * y) - fixed_new, -60, 60)
+        return cp * math.exp(-zp * y), y
+
+    def across(cp, phi, length, J, fixed):
+        sol = solve_ivp(
+            slopes, (0, length), [cp, phi], args=(J, fixed), rtol=1e-12, atol=1e-14, method="LSODA"
+        )
+        cp, phi = sol.y[:, -1]
+        if not sol.success or cp <= 0 or zp * cp - fixed <= 0:
+            raise ValueError("the flux empties a piece")
+        return cp, phi
+
+    def shoot(J):
+        try:
+            cp, phi = across(nu_p * c1, 0.0, LAYER, J, 0.0)
+            cp, y = jump(cp, X, 0.0)
+            cp, phi = across(cp, phi + y, GEL, J, X)
+            cp, y = jump(cp, 0.0, X)
+            return across(cp, phi + y, LAYER, J, 0.0)
+        except ValueError:
+            return -1.0, 0.0  # too large a flux
+
+    bound = 0.999 * min(c1, c2) * min(Dp, Dm) / LAYER
+    J = brentq(lambda J: shoot(J)[0] - nu_p * c2, -bound, bound, xtol=1e-30, rtol=1e-14)
+    return shoot(J)[1]
+
+
+def test_the_binary_reference_is_the_closed_form_for_a_1to1_salt():
+    for c2 in (0.2, 3.0, 10.0):
+        assert tms_binary(NACL, 1.0, c2) == pytest.approx(tms_1to1(1.0, c2, 1.33e-9, 2.03e-9), rel=1e-9)
+
+
+def membrane(model, species, c2, **over):
+    d = {
+        "model": model,
+        "geometry": {"dim": 1, "bath": [BATH], "gel": [GEL], "symmetry": "none", "bulk_size": 2e-5},
+        "gel": {"fixed_charge": X},
+        "bath": {"salt_initial": 1.0, "salt": 1.0, "other_face": "x+", "other_salt": c2, **LEVELS[model]},
+        "species": species,
+        # the steady state is the t < 0 solve (both baths held then); one slab keeps it
+        "time": {"end": 1e-3, "adaptive": False, "dt_initial": 1e-3},
+        "output": {"png": False, "xdmf": False},
+    }
+    for k, v in over.items():
+        d.setdefault(k, {}).update(v)
+    return d
+
+
+CASES = [
+    ("NaCl", NACL, 0.2, lambda: tms_1to1(1.0, 0.2, 1.33e-9, 2.03e-9)),
+    ("NaCl", NACL, 3.0, lambda: tms_1to1(1.0, 3.0, 1.33e-9, 2.03e-9)),
+    ("NaCl", NACL, 10.0, lambda: tms_1to1(1.0, 10.0, 1.33e-9, 2.03e-9)),
+    ("CaCl2", CACL2, 5.0, lambda: tms_binary(CACL2, 1.0, 5.0)),
+]
+
+
+@pytest.mark.parametrize("model", LEVELS)
+@pytest.mark.parametrize("salt,species,c2,reference", CASES, ids=[f"{c[0]}-{c[2]:g}" for c in CASES])
+def test_membrane_potential_is_teorell_meyer_sievers(model, salt, species, c2, reference, tmp_path):
+    """Steady, zero-current membrane potential against TMS to 1e-4 relative (reached: NaCl
+    up to 2e-5, CaCl2 3e-5; the Debye-resolved level also carries its double layers)."""
+    s = scn.parse(membrane(model, species, c2))
+    summary = gelfem.run(s, tmp_path)
+    expected = reference() * RT_F
+    got = summary["membrane_potential"]
+    print(model, salt, c2, got, expected, got / expected - 1)
+    assert got == pytest.approx(expected, rel=1e-4)
+    assert abs(expected) > 5e-4  # not trivial: a potential of some mV
+    hist = np.genfromtxt(tmp_path / "history.csv", delimiter=",", names=True)
+    assert hist["membrane_potential_V"][-1] == pytest.approx(got, rel=1e-9)  # 10 digits in the csv
+
+
+def test_membrane_potential_two_ranks_equal_serial(tmp_path):
+    """One TMS case under ``mpirun -n 2`` gives the serial summary (to 1e-7)."""
+    ser, par = summaries_serial_and_two_ranks(tmp_path, membrane("chemo-electric", NACL, 3.0))
+    assert par["membrane_potential"] == pytest.approx(ser["membrane_potential"], rel=1e-7)
+    for a in ("Na", "Cl"):
+        assert par["gel_mean"][a] == pytest.approx(ser["gel_mean"][a], rel=1e-7)
+
+
+def test_one_bath_is_unchanged_by_the_new_keys():
+    """Without the keys the levels' fields are today's (no multiplier field)."""
+    from gelfem import levels
+
+    s = scn.parse({**membrane("chemo-electric", NACL, 3.0), "bath": {}})
+    lv = levels.compose(s)
+    assert [f.name for b in lv.blocks for f in b.fields(s)] == ["ion_Na", "ion_Cl", "phi"]
+
+
+BAD = [
+    ({"bath": {"other_face": "x*"}}, "bath.other_face"),  # unknown face
+    ({"bath": {"other_face": "y+"}}, "bath.other_face"),  # no such face in 1D
+    ({"bath": {"other_salt": None}}, "bath.other_salt"),  # a face without its salt
+    ({"geometry": {"symmetry": "half"}}, "bath.other_face"),
+    ({"model": "electroneutral", "bath": {"transport": "stirred"}}, "bath.other_face"),  # gel only
+    ({"model": "statistical"}, "bath.other_face"),
+    ({"model": "chemo-electro-mechanical"}, "bath.other_face"),
+    ({"numerics": {"coupling": "staggered"}, "time": {"adaptive": False}}, "bath.other_face"),
+]
+
+
+@pytest.mark.parametrize("change,key", BAD, ids=[f"{k}-{i}" for i, (_, k) in enumerate(BAD)])
+def test_scene_errors_name_the_key(change, key):
+    d = membrane("chemo-electric", NACL, 3.0)
+    d["model"] = change.get("model", d["model"])
+    for section, values in change.items():
+        if section != "model":
+            d.setdefault(section, {}).update(values)
+            d[section] = {k: v for k, v in d[section].items() if v is not None}
+    if d["model"] == "electroneutral":
+        d["bath"].setdefault("transport", "diffusion")
+    with pytest.raises(scn.SceneError, match=key.replace(".", r"\.")):
+        scn.parse(d)
+
+
+def test_bad_input_exits_2_naming_the_key(tmp_path):
+    """The command line: a second bath on the stirred gel-only level, maxwell_stress on a level
+    without a deforming gel + bath (exit 2, the key named, no traceback, no run)."""
+    stirred = membrane("chemo-electric", NACL, 3.0)
+    stirred["model"], stirred["bath"]["transport"] = "electroneutral", "stirred"
+    maxwell = membrane("chemo-electric", NACL, 3.0, mechanics={"maxwell_stress": True})
+    for name, d, key in (
+        ("stirred", stirred, "bath.other_face"),
+        ("maxwell", maxwell, "mechanics.maxwell_stress"),
+    ):
+        f = tmp_path / f"{name}.toml"
+        f.write_text(scene_toml(d))
+        p = run_cli(["run", f, "--out", tmp_path / name], timeout=120)
+        assert p.returncode == 2 and key in p.stderr and "Traceback" not in p.stderr, p.stderr
+        assert not (tmp_path / name / "summary.json").exists()
