@@ -1,4 +1,6 @@
-"""A charged gel membrane between two baths of one salt (issue 36): ``bath.other_face`` holds
+"""Issue 36: a membrane between two baths, and the Maxwell stress (at the end of the file).
+
+A charged gel membrane between two baths of one salt: ``bath.other_face`` holds
 a second bath's salt on one outer face at zero net current. The steady membrane potential
 against Teorell-Meyer-Sievers (TMS), on the Debye-resolved chemo-electric level and on the
 stagnant-bath rung (electroneutral, ``bath.transport = "diffusion"``).
@@ -18,11 +20,12 @@ c1 (x-) and c2 (x+). For a 1:1 salt every piece is closed form:
 is checked against the 1:1 closed form below.
 """
 
+import cmath
 import math
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
+from scipy.integrate import quad, solve_ivp
 from scipy.optimize import brentq
 
 import gelfem
@@ -206,3 +209,113 @@ def test_bad_input_exits_2_naming_the_key(tmp_path):
         p = run_cli(["run", f, "--out", tmp_path / name], timeout=120)
         assert p.returncode == 2 and key in p.stderr and "Traceback" not in p.stderr, p.stderr
         assert not (tmp_path / name / "summary.json").exists()
+
+
+# ---------------------------------------------------------------- the Maxwell stress
+EPS0 = 8.8541878128e-12
+SCALING = 1e6  # physics.permittivity_scaling: the Debye length 9.6 um (x 1e3), 2e-2 of the half gel
+SHEAR, CHI, PHI_P, V_W = 1e7, 0.5, 0.02, 1.8e-5  # a stiff gel: the electric stress strains it linearly
+
+
+def double_layer(cb=1.0, ca=2.0):
+    """The gel's side of the planar double layer of a 1:1 salt (Poisson-Boltzmann):
+    (surface traction eps E_s^2 / 2 in Pa, integral of eps E^2 / 2 over the gel in Pa m)."""
+    rt, eps = RT_F * 96485.33212, 80 * SCALING * EPS0
+    cm = (math.sqrt(ca * ca + 4 * cb * cb) - ca) / 2
+    cp = cm + ca
+    y_d = math.log(cb / cp)
+    y_s = y_d + (cp + cm - 2 * cb) / ca  # the two first integrals meet at the surface
+
+    def first_integral(y):  # eps E^2 / 2 in the gel at potential y (RT/F, against the bath)
+        return rt * (cp * (math.exp(-(y - y_d)) - 1) + cm * (math.exp(y - y_d) - 1) + ca * (y - y_d))
+
+    traction = rt * cb * (math.exp(-y_s) + math.exp(y_s) - 2)  # the bath's first integral there
+    assert traction == pytest.approx(first_integral(y_s), rel=1e-12)
+    # int eps E^2/2 dx = int f (RT/F) dy / |E| = (RT/F) sqrt(eps/2) int sqrt(f) dy
+    root = quad(lambda y: math.sqrt(max(first_integral(y), 0.0)), y_d, y_s, epsabs=0, epsrel=1e-13)[0]
+    return traction, RT_F * math.sqrt(eps / 2) * root, (cp + cm - 2 * cb) * rt
+
+
+def uniaxial_modulus(osmotic):
+    """d sigma / d F at F = 1 of the gel's 1D (uniaxial, laterally held) network + mixing stress
+    in its reference state (prestretch lambda_0: free swelling under ``osmotic``): Flory-Rehner,
+    neo-Hookean network W = G/2 (I1 - 3 - 2 ln J) + RT/v_w ((J - phi) ln(1 - phi/J) + chi phi (1 -
+    phi/J)) in the prepared state's measures, per its volume."""
+    rt = RT_F * 96485.33212
+
+    def energy(i1, j, l0):
+        i1t, jt = l0**2 * i1, l0**3 * j
+        network = 0.5 * SHEAR * (i1t - 3 - 2 * cmath.log(jt))
+        mixing = rt / V_W * ((jt - PHI_P) * cmath.log(1 - PHI_P / jt) + CHI * PHI_P * (1 - PHI_P / jt))
+        return (network + mixing) / l0**3
+
+    h = 1e-30  # complex-step derivatives
+
+    def free(lam):  # Cauchy stress of a free isotropic stretch of the prepared gel
+        return lam * energy(3 * (lam + 1j * h) ** 2, (lam + 1j * h) ** 3, 1.0).imag / h / (3 * lam**3)
+
+    l0 = math.exp(brentq(lambda s: free(math.exp(s)) - osmotic, 0.0, 3.0, xtol=1e-15))
+
+    def stress(f):
+        return energy((f + 1j * h) ** 2 + 2, f + 1j * h, l0).imag / h
+
+    assert stress(1.0) == pytest.approx(osmotic, rel=1e-9)  # the reference state holds pi_D
+    return (stress(1 + 1e-4) - stress(1 - 1e-4)) / 2e-4
+
+
+def free_gel(maxwell):
+    return {
+        "model": "chemo-electro-mechanical",
+        "geometry": {
+            "dim": 1,
+            "bath": [BATH],
+            "gel": [GEL],
+            "symmetry": "half",
+            "bulk_size": 2e-5,
+            "interface_size": 4.8e-7,  # Debye / 20
+            "growth": 1.05,
+        },
+        "gel": {"fixed_charge": 2.0, "shear_modulus": SHEAR, "chi": CHI, "polymer_fraction": PHI_P},
+        "bath": {"salt_initial": 1.0, "salt": 1.0},
+        "physics": {"permittivity_scaling": SCALING},
+        "mechanics": {"maxwell_stress": maxwell},
+        "numerics": {"newton_rtol": 1e-14, "newton_atol": 1e-15},
+        "species": NACL,
+        "time": {"end": 1e-3, "adaptive": False, "dt_initial": 1e-3},
+        "output": {"png": False, "xdmf": False},
+    }
+
+
+def test_maxwell_stress_of_the_double_layer_on_a_free_1d_gel():
+    """A free 1D gel (half, its surface at x = gel/2) in equilibrium with its bath: the
+    electric stress of its double layer, and what it does to the swelling.
+
+    Derivation. 1D, equilibrium, the ions Boltzmann-distributed (c_a = c_a,b e^{-z_a y}, y =
+    F psi / RT against the bath). The momentum balance of the whole mixture is d/dx (sigma_net
+    - p + T) = 0, T = eps E^2 / 2 the xx Maxwell stress (d T / dx = rho E by Poisson), and the
+    solvent's equilibrium makes p - p_bath = pi = RT sum (c_a - c_a,b). Far in the bath all
+    three vanish, so sigma_net = pi - T in the gel: without the electric stress (the model
+    before) sigma_net = pi. Poisson's first integral: in the bath T = RT sum c_a,b (e^{-z y} -
+    1), in the gel T = RT [sum c_a,D (e^{-z (y - y_D)} - 1) + c_A (y - y_D)] (c_a,D, y_D its
+    Donnan state); both hold at the surface: y_s = y_D + Delta pi / (RT c_A), and the surface
+    traction is T_s = RT sum c_a,b (e^{-z y_s} - 1). Over the gel's side of the layer,
+    int T dx = int T dy / |dy/dx| = (RT/F) sqrt(eps/2) int_{y_D}^{y_s} sqrt(T(y)) dy. The
+    stiff gel strains linearly: the electric stress changes the stretch by -T / M, M = d
+    sigma_net / dF of the uniaxial (laterally held, as the 1D model is) network + mixing
+    stress at the reference state, so the swelling ratio of the half gel (length l0) changes
+    by Delta Q = -int T dX / (M l0). Left out: the ions' response to that strain (c_A0 / J; ~
+    RT c_A / M = 2e-4 of it) and the strain's effect on the field (~ T / M = 3e-5).
+    Reached: traction 1.2e-4, the integral 2.5e-4, Delta Q 3.0e-4; asserted 1e-3."""
+    traction, integral, osmotic = double_layer()
+    M = uniaxial_modulus(osmotic)
+    without = gelfem.run(scn.parse(free_gel(False)), None)
+    with_ = gelfem.run(scn.parse(free_gel(True)), None)
+    dq = with_["swelling_ratio"] - without["swelling_ratio"]
+    expected = -integral / (M * GEL / 2)
+    print("traction", with_["electric_traction"], traction, "integral", with_["electric_stress_integral"])
+    print("integral", integral, "dQ", dq, expected, dq / expected - 1)
+    assert with_["electric_traction"] == pytest.approx(traction, rel=1e-3)
+    assert with_["electric_stress_integral"] == pytest.approx(integral, rel=1e-3)
+    assert dq == pytest.approx(expected, rel=1e-3)
+    assert "electric_traction" not in without  # opt in
+    assert traction / osmotic > 0.2  # not small against the osmotic pressure it offsets

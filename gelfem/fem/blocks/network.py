@@ -114,6 +114,8 @@ class NetworkMechanics(Block):
         md, L = prob.parts[self.name], prob.data.length
         F = mech.deformation_gradient(U["d"], L, prob.nd)
         P_net = mech.network_stress(F, md.material, md.prestretch, md.p_ref, prob.nd)
+        if prob.scene.mechanics.maxwell_stress:
+            P_net = P_net + mech.maxwell_piola(F, U["phi"], prob.data.ell2, L)
         return mech.gel_balance(F, P_net, self.pressure(prob, U), V["d"], L, m.dx(GEL))
 
     def steady(self, prob, U, V, m):
@@ -170,9 +172,9 @@ class NetworkMechanics(Block):
         return deformation_fields(prob)
 
     def outputs(self, prob):
-        from ..output.swelling import Recorder
+        from ..output.swelling import ElectricTraction, Recorder
 
-        return (Recorder(),)
+        return (Recorder(), ElectricTraction()) if prob.scene.mechanics.maxwell_stress else (Recorder(),)
 
 
 class BathMeshMotion(Block):

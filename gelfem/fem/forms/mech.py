@@ -5,6 +5,8 @@ bath), stresses scaled by p_ref = R T c_ref, displacement by the reference lengt
 
     Div P = 0 in the gel,   P = dW/dF - pi J F^-T,   pi = sum_a (c_a - c_a,bath)
 
+(``mechanics.maxwell_stress``: P gains J T F^-T, T = eps (E E - |E|^2 I/2) the electric stress)
+
 with W the gel's free energy (``theory.swelling.gel_energy``: Flory-Rehner network + Flory-
 Huggins mixing, finite strain), differentiated by ``ufl.diff``. Plane problems are plane
 strain (F_zz = 1), 1D is uniaxial. In the bath the displacement is only a mesh motion: a
@@ -36,6 +38,16 @@ def network_stress(F, mat, prestretch: float, p_ref: float, dim: int):
     I1 = ufl.tr(Fv.T * Fv) + (3 - dim)
     W = gel_energy(I1, ufl.det(Fv), mat, prestretch, log=ufl.ln) / p_ref
     return ufl.diff(W, Fv)
+
+
+def maxwell_piola(F, phi, ell2: float, length: float):
+    """First Piola stress of the electric (Maxwell) stress, per p_ref: J T F^-T with the
+    Cauchy T = eps (E E - |E|^2 I / 2) and E = -F^-T Grad psi the current field; per
+    p_ref = R T c_ref with psi in R T / F this is ell^2 (e e - |e|^2 I / 2), e = -F^-T L Grad phi."""
+    Finv = ufl.inv(F)
+    e = -ufl.dot(Finv.T, length * ufl.grad(phi))
+    T = ell2 * (ufl.outer(e, e) - 0.5 * ufl.inner(e, e) * ufl.Identity(len(e)))
+    return ufl.det(F) * ufl.dot(T, Finv.T)
 
 
 def gel_balance(F, P_net, pressure, v, length: float, dx_gel):

@@ -182,3 +182,42 @@ class SolventSummary(Output):
         out = {"solvent": "darcy", "permeability": s.gel.permeability, "stabilisation_time": self.t_stab}
         out["mechanics_pore_pressure"] = "Pa, relative to the bath"
         return out
+
+
+class ElectricTraction(Output):
+    """``mechanics.maxwell_stress``: the size of the electric stress on the gel (summary):
+    ``electric_traction`` (Pa), eps E^2 / 2 at the gel's surface from the bath's side of
+    the Poisson-Boltzmann first integral, R T sum_a (c_a - c_a,bath) at the surface node
+    (exact in equilibrium); ``electric_stress_integral`` (Pa m^dim), the integral of eps
+    |E|^2 / 2 over the gel's current volume (what the momentum balance carries: in 1D the
+    network's stress falls by it locally)."""
+
+    order = 45
+
+    def summary(self, run) -> dict:
+        import ufl
+
+        from ...theory.donnan import bath_concentrations
+        from ..blocks.base import GEL
+        from ..forms import mech
+
+        prob = run.prob
+        face = run.at("face")
+        lnc = prob.log_concentrations({k: np.asarray(v) for k, v in face.items()})
+        cb = bath_concentrations(prob.scene.species, prob.scene.bath.salt)
+        excess = float(np.sum(np.exp(lnc) * prob.scales.concentration - np.asarray(cb)))
+        U, L = prob.split(prob.w1), prob.data.length
+        F = mech.deformation_gradient(U["d"], L, prob.nd)
+        e = -ufl.dot(ufl.inv(F).T, L * ufl.grad(U["phi"]))
+        dx = prob.measures().dx(GEL)
+
+        def integral():
+            from ... import compat
+
+            return compat.form(0.5 * prob.data.ell2 * ufl.inner(e, e) * ufl.det(F) * dx)
+
+        form = run.cached("electric_stress_form", integral)
+        return {
+            "electric_traction": excess * prob.scales.pressure / prob.scales.concentration,
+            "electric_stress_integral": probes.integrate(form, run.comm) * prob.scales.pressure,
+        }
