@@ -71,13 +71,19 @@ def tolerance_warning(scene: Scene) -> str | None:
 
 def points(scene: Scene, domain: str = "gel+bath") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Probe points: gel centre, gel face (x axis), far field (the bath corner; the gel
-    face on a gel-only domain)."""
+    face on a gel-only domain; with a second bath, the first bath's corner opposite its
+    face, where psi = 0)."""
+    from .problem import FACES
+
     g = scene.geometry
     d = g.dim
     centre = np.zeros(d)
     face = np.zeros(d)
     face[0] = g.gel[0] / 2
     far = np.array(g.bath) / 2 if domain == "gel+bath" else face.copy()
+    if scene.bath.other_face is not None and domain == "gel+bath":
+        axis, side = FACES[scene.bath.other_face]
+        far[axis] = -side * g.bath[axis] / 2
     return centre, face, far
 
 
