@@ -151,6 +151,22 @@ def test_membrane_potential_is_teorell_meyer_sievers(model, salt, species, c2, r
     assert hist["membrane_potential_V"][-1] == pytest.approx(got, rel=1e-9)  # 10 digits in the csv
 
 
+@pytest.mark.parametrize("model", LEVELS)
+def test_after_a_salt_step_the_potential_settles_at_tms(model, tmp_path):
+    """The first bath steps from 2 to 1 mM at t = 0 (the second holds 3 mM): the t = 0 row is
+    TMS of (2, 3) and the slabs (the face conditions in time) settle at TMS of (1, 3), both to
+    1e-4 (reached as the steady cases)."""
+    steps = {"end": 1e4, "adaptive": True, "dt_initial": 1e-2, "tolerance": 1e-2, "max_slabs": 400}
+    d = membrane(model, NACL, 3.0, bath={"salt_initial": 2.0, "salt": 1.0}, time=steps)
+    gelfem.run(scn.parse(d), tmp_path)
+    hist = np.genfromtxt(tmp_path / "history.csv", delimiter=",", names=True)
+    before, after = (tms_1to1(c1, 3.0, 1.33e-9, 2.03e-9) * RT_F for c1 in (2.0, 1.0))
+    print(model, hist["membrane_potential_V"][[0, -1]], before, after)
+    assert hist["membrane_potential_V"][0] == pytest.approx(before, rel=1e-4)
+    assert hist["membrane_potential_V"][-1] == pytest.approx(after, rel=1e-4)
+    assert abs(after - before) > 0.5 * abs(after)  # the step changes it
+
+
 def test_membrane_potential_two_ranks_equal_serial(tmp_path):
     """One TMS case under ``mpirun -n 2`` gives the serial summary (to 1e-7)."""
     ser, par = summaries_serial_and_two_ranks(tmp_path, membrane("chemo-electric", NACL, 3.0))
