@@ -208,6 +208,26 @@ class Problem:
         mask[node] = chi[: len(parent)] > 0
         return mask
 
+    def towards_other(self, name: str) -> np.ndarray:
+        """Where each node of ``name`` lies between the gel's face towards the first bath (0)
+        and its face towards the second bath's face ``bath.other_face`` (1), along that
+        face's axis; > 1 between the gel and the second bath's face."""
+        from ..geometry.shapes import extents
+
+        g = self.scene.geometry
+        axis, side = FACES[self.scene.bath.other_face]
+        half = extents(g.shape, g.dim, g.gel)[axis] / 2
+        x = np.asarray(self.one.coordinates(name))[:, axis]
+        return (side * x + half) / (2 * half)
+
+    def first_bath(self, name: str) -> np.ndarray:
+        """Nodes of ``name`` in the (first) bath: outside the gel, and with a second bath not
+        between the gel and its face (the bath exchanged at t = 0)."""
+        outside = ~self.inside(name)
+        if self.scene.bath.other_face is None:
+            return outside
+        return outside & ~(self.towards_other(name) > 1 + 1e-9)
+
     def dofs_off(self, sub, tag: int) -> np.ndarray:
         """Dofs of the sub-space ``sub`` (parent numbering) at nodes that touch no cell of
         ``tag`` on any rank (a lumped indicator assembled with its ghosts)."""

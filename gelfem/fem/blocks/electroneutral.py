@@ -73,7 +73,7 @@ class ElectrochemicalTransport(BathHeldTransport):
         """A bath on the mesh takes the new salt at its nodes: every mu shifts by ln(new/old)."""
         shift = math.log(salt_new / salt_old)
         for f in mu_fields(prob.scene):
-            outside = ~prob.inside(f)
+            outside = prob.first_bath(f)
             vals = prob.one.values(prob.w1, f)
             vals[outside] += shift
             prob.one.assign(prob.w1, f, vals)

@@ -91,7 +91,7 @@ class IonTransport(BathHeldTransport):
         """The bath's nodes take the new salt: every concentration scales by new/old."""
         ratio = salt_new / salt_old
         for f in ion_fields(prob.scene):
-            outside = ~prob.inside(f)
+            outside = prob.first_bath(f)
             vals = prob.one.values(prob.w1, f)
             vals[outside] = (
                 vals[outside] + math.log(ratio) if prob.data.variable == "log" else vals[outside] * ratio

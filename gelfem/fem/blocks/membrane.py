@@ -49,28 +49,16 @@ def other_concentrations(scene, c_ref: float) -> list[float]:
     return [c / c_ref for c in bath_concentrations(scene.species, scene.bath.other_salt)]
 
 
-def towards_other(prob, name: str) -> np.ndarray:
-    """Where each node of ``name`` lies between the gel's face towards the first bath (0) and
-    its face towards the second (1), along the second face's axis; > 1 beyond the gel."""
-    from ...geometry.shapes import extents
-    from ..problem import FACES
-
-    g = prob.scene.geometry
-    axis, side = FACES[prob.scene.bath.other_face]
-    half = extents(g.shape, g.dim, g.gel)[axis] / 2
-    x = np.asarray(prob.one.coordinates(name))[:, axis]
-    return (side * x + half) / (2 * half)
-
-
 def beyond_gel(prob, name: str) -> np.ndarray:
-    """Nodes of ``name`` between the gel and the second bath's face (the guess's second bath)."""
-    return towards_other(prob, name) > 1 + 1e-9
+    """Nodes of ``name`` between the gel and the second bath's face (the second bath on the
+    mesh: its start, and not exchanged at t = 0)."""
+    return prob.towards_other(name) > 1 + 1e-9
 
 
 def _guess(prob, name: str, first, second) -> np.ndarray:
     """A start for the solve between two baths: ``first`` (arrays over the nodes or numbers)
     up to the gel, ``second`` beyond it, linear across the gel."""
-    s = np.clip(towards_other(prob, name), 0.0, 1.0)
+    s = np.clip(prob.towards_other(name), 0.0, 1.0)
     return np.where(beyond_gel(prob, name), second, (1 - s) * first + s * second)
 
 
