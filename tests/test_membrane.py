@@ -170,6 +170,7 @@ def test_after_a_salt_step_the_potential_settles_at_tms(model, tmp_path):
 def test_membrane_potential_two_ranks_equal_serial(tmp_path):
     """One TMS case under ``mpirun -n 2`` gives the serial summary (to 1e-7)."""
     ser, par = summaries_serial_and_two_ranks(tmp_path, membrane("chemo-electric", NACL, 3.0))
+    print("two ranks / serial - 1:", par["membrane_potential"] / ser["membrane_potential"] - 1)
     assert par["membrane_potential"] == pytest.approx(ser["membrane_potential"], rel=1e-7)
     for a in ("Na", "Cl"):
         assert par["gel_mean"][a] == pytest.approx(ser["gel_mean"][a], rel=1e-7)
