@@ -253,6 +253,7 @@ def _homogeneous_and_gel_levels() -> tuple[Level, ...]:
 
 
 def _gel_in_bath_levels() -> tuple[Level, ...]:
+    from .fem.blocks.electrodes import Electrodes
     from .fem.blocks.ions import IonTransport, Poisson
     from .fem.blocks.network import BathMeshMotion, NetworkMechanics
     from .fem.blocks.solvent import DarcySolvent, InstantSolvent
@@ -263,7 +264,7 @@ def _gel_in_bath_levels() -> tuple[Level, ...]:
         Level(
             "chemo-electric",
             "gel+bath",
-            (IonTransport(), Poisson()),
+            (IonTransport(), Poisson(), Electrodes()),
             couplings=("monolithic", "staggered"),
             description="Nernst-Planck + Poisson, space-time dG(q)",
             answers=("equilibrium", "kinetics", "double_layer"),
@@ -279,7 +280,7 @@ def _gel_in_bath_levels() -> tuple[Level, ...]:
         Level(
             "chemo-electro-mechanical",
             "gel+bath",
-            (IonTransport(), Poisson(), NetworkMechanics(), BathMeshMotion()),
+            (IonTransport(), Poisson(), NetworkMechanics(), BathMeshMotion(), Electrodes()),
             description="the chemo-electric level coupled to the gel's displacement (and, with "
             'mechanics.solvent = "darcy", the solvent\'s permeation)',
             answers=("equilibrium", "kinetics", "deformation", "double_layer"),

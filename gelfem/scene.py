@@ -26,6 +26,7 @@ from .scene_spec import (  # noqa: F401 (the scene's definitions, used as scene.
     Auto,
     Bath,
     Discrete,
+    Electrode,
     Gel,
     Geometry,
     Mechanics,
@@ -56,6 +57,7 @@ class Scene:
     output: Output = field(default_factory=Output)
     auto: Auto = field(default_factory=Auto)
     ask: tuple[str, ...] | None = None  # what the user wants answered (model = "auto")
+    electrodes: tuple[Electrode, ...] = ()  # [[electrodes]] (gelfem.electrodes)
     source: str = "<scene>"
 
     def with_(self, **sections) -> "Scene":
@@ -84,6 +86,10 @@ def _coerce(key: str, value, default, annotation: str):
     """Check one value against the type of its default / annotation."""
     if value is None and "None" in annotation:
         return None  # (a Scene built in Python; TOML has no null)
+    if "tuple[tuple[float" in annotation:
+        from .electrodes import table_points
+
+        return table_points(key, value)
     if "tuple[float" in annotation:
         return _sides(key, value)
     if "tuple[tuple" in annotation:
@@ -262,6 +268,12 @@ def _species(table) -> tuple[Species, ...]:
     return tuple(out)
 
 
+def _electrodes(value) -> tuple[Electrode, ...]:
+    from .electrodes import parse_electrodes
+
+    return parse_electrodes(value, _section)
+
+
 def _ask(value) -> tuple[str, ...]:
     if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
         raise SceneError(f"ask: must be a list of names from {', '.join(ASK_ITEMS)}, got {_short(value)}")
@@ -286,10 +298,12 @@ def parse(data: dict, source: str = "<scene>") -> Scene:
             kwargs["species"] = _species(value)
         elif key == "ask":
             kwargs["ask"] = _ask(value)
+        elif key == "electrodes":
+            kwargs["electrodes"] = _electrodes(value)
         elif key in _SECTIONS:
             kwargs[key] = _section(key, _SECTIONS[key], value)
         else:
-            raise _unknown(_name(key), key, ("model", "species", "ask", *_SECTIONS))
+            raise _unknown(_name(key), key, ("model", "species", "ask", "electrodes", *_SECTIONS))
     geometry = kwargs.get("geometry")
     if geometry is not None and "dim" in data["geometry"]:
         dim = geometry.dim
@@ -413,6 +427,8 @@ def override(scene: Scene, overrides: dict | None) -> Scene:
                 top["species"] = _species(value)
             elif head == "ask":
                 top["ask"] = _ask(value)
+            elif head == "electrodes":
+                top["electrodes"] = _electrodes(value)
             elif head in _SECTIONS:
                 if not isinstance(value, dict):
                     raise SceneError(f"{head}: must be a dict of {head} keys, got {_short(value)}")
@@ -476,6 +492,19 @@ def _typed_species(value) -> tuple[Species, ...]:
     return tuple(out)
 
 
+def _typed_electrodes(value) -> tuple[Electrode, ...]:
+    if not isinstance(value, (tuple, list)):
+        raise SceneError(f"electrodes: must be a tuple of gelfem.scene.Electrode, got {_short(value)}")
+    out = []
+    for i, e in enumerate(value):
+        if not isinstance(e, Electrode):
+            raise SceneError(
+                f"electrodes[{i}]: must be a gelfem.scene.Electrode(boundary, kind), got {_short(e)}"
+            )
+        out.append(_typed_section(f"electrodes[{i}]", Electrode, e))
+    return tuple(out)
+
+
 def _typed(s: Scene) -> Scene:
     """The scene with every field's type checked as a file's would be (lists of numbers
     become tuples, a dict of PETSc options its sorted pairs); SceneError naming the key."""
@@ -487,6 +516,7 @@ def _typed(s: Scene) -> Scene:
         raise SceneError(f"source: must be a string, got {_short(s.source)}")
     changes: dict[str, Any] = {n: _typed_section(n, cls, getattr(s, n)) for n, cls in _SECTIONS.items()}
     changes["species"] = _typed_species(s.species)
+    changes["electrodes"] = _typed_electrodes(s.electrodes)
     if s.ask is not None:
         changes["ask"] = _ask(s.ask)
     return replace(s, **changes)
@@ -670,6 +700,12 @@ def _validate_species(s: Scene) -> None:
         raise SceneError(f"species: at most 8 mobile species, got {len(s.species)}")
 
 
+def _validate_electrodes(s: Scene) -> None:
+    from .electrodes import validate_electrodes
+
+    validate_electrodes(s)
+
+
 def _validate_level(s: Scene) -> None:
     """The level's checks and its blocks' (e.g. charged species)."""
     from . import levels
@@ -844,6 +880,7 @@ VALIDATORS = (
     _validate_auto,
     _validate_bath,
     _validate_species,
+    _validate_electrodes,
     _validate_level,
     _validate_physics,
     _validate_time,

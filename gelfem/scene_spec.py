@@ -15,6 +15,8 @@ from __future__ import annotations
 from dataclasses import MISSING, dataclass, field, fields
 from typing import Any
 
+from .waveforms import WAVEFORMS
+
 
 class SceneError(ValueError):
     """A scene value that is not allowed; the message names the key."""
@@ -378,6 +380,53 @@ class Output:
     )
 
 
+ELECTRODE_KINDS = ("blocking", "reversible")
+
+
+@dataclass(frozen=True)
+class Electrode:
+    boundary: str = key(
+        doc="where it is: an outer face of the bath's box, x-, x+, y-, y+, z-, z+ (not a symmetry "
+        "plane), or a named group of a geometry.geo script / geometry.mesh file; it then takes "
+        "none of the far-field bath values that `outer` holds",
+        allowed="an outer face or a mesh group",
+    )
+    kind: str = key(
+        doc="blocking: the potential psi = V(t) is held, no ion passes (its double layer forms "
+        "in the bath); reversible: the current density i(t) flows in, carried by the ions, the "
+        "bath's composition is held there and the potential is free",
+        choices=ELECTRODE_KINDS,
+    )
+    waveform: str = key("step", "its programme: step, ramp, sine or table", choices=WAVEFORMS)
+    amplitude: float = key(
+        0.0,
+        "step/ramp: the change, sine: the amplitude; volts (blocking) or A/m^2 into the cell (reversible)",
+        "V or A/m^2",
+        bounds=(-1e6, 1e6),
+    )
+    offset: float = key(0.0, "the value before start (and the sine's mean)", "V or A/m^2", bounds=(-1e6, 1e6))
+    start: float = key(0.0, "when the step, ramp or sine begins", "s", bounds=(0.0, 1e12))
+    ramp_time: float | None = key(
+        None, "ramp: how long it rises (required with waveform = ramp)", "s", bounds=(1e-18, 1e12)
+    )
+    frequency: float | None = key(
+        None, "sine: the frequency (required with waveform = sine)", "Hz", bounds=(1e-12, 1e15)
+    )
+    table: tuple[tuple[float, float], ...] = key(
+        (),
+        "table: [[t, value], ...], times increasing from t >= 0, linear between the points and "
+        "constant beyond them (required with waveform = table)",
+        "s, V or A/m^2",
+        allowed="at least 2 points [t, value]",
+    )
+    name: str | None = key(
+        None,
+        "its name in history.csv and summary.json",
+        allowed="1-16 letters, digits, _ or -",
+        default_text="electrode<k> (k its place in the list)",
+    )
+
+
 SECTIONS = {
     "geometry": Geometry,
     "gel": Gel,
@@ -397,7 +446,7 @@ def _bounds() -> tuple[dict, dict]:
     """(BOUNDS, INT_BOUNDS) from the keys' metadata: "section.key" -> (lo, hi, unit and note)
     for numbers, (lo, hi) for integers."""
     real, whole = {}, {}
-    for section, cls in (*SECTIONS.items(), ("species", Species)):
+    for section, cls in (*SECTIONS.items(), ("species", Species), ("electrodes", Electrode)):
         for f in fields(cls):
             lo_hi = f.metadata.get("bounds")
             if lo_hi is None:

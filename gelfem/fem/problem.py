@@ -218,11 +218,20 @@ class Problem:
         parent = np.asarray(parent)
         return parent[chi[: len(parent)] == 0].astype(np.int32)
 
-    def outer_dofs(self, sub) -> np.ndarray:
+    def outer_dofs(self, sub, name: str | None = None, steady: bool = False) -> np.ndarray:
+        """Dofs of ``sub`` on `outer`; with the field's ``name``: without those on the
+        boundaries a block sets that field on itself (``Block.boundaries``: an electrode)."""
         fdim = self.smesh.mesh.topology.dim - 1
-        return compat.locate_dofs_topological(
+        dofs = compat.locate_dofs_topological(
             sub, fdim, self.smesh.facet_tags.find(self.smesh.groups["outer"])
         )
+        taken = (
+            [] if name is None else [f for b in self.level.blocks for f in b.boundaries(self, name, steady)]
+        )
+        if not taken:
+            return dofs
+        off = np.concatenate([self.face_dofs(sub, f) for f in taken])
+        return np.setdiff1d(dofs, off).astype(dofs.dtype)
 
     def face_facets(self, face: str) -> np.ndarray:
         """Local facets of a boundary by name: a named group of the mesh (``gel``,
@@ -398,6 +407,22 @@ def slab_start_values(prob: Problem, sl) -> dict:
         n: sum(sl.start_values[j] * S.values(prob.w, n, j, owned=True) for j in range(prob.q + 1))
         for n in prob.layout.names
     }
+
+
+def breakpoints(prob: Problem) -> tuple:
+    """Every block's breakpoints (``waveforms.Breakpoint``), by time."""
+    return tuple(sorted((bp for b in prob.level.blocks for bp in b.breakpoints(prob)), key=lambda bp: bp.t))
+
+
+def longest_slab(prob: Problem) -> float:
+    """s: the longest slab every block's boundary programme allows."""
+    return min(b.longest_slab(prob) for b in prob.level.blocks)
+
+
+def slab_start(prob: Problem, t: float, dt: float) -> None:
+    """Every block's time-dependent boundary values of the slab (t, t + dt]."""
+    for b in prob.level.blocks:
+        b.slab_start(prob, t, dt)
 
 
 def slab_jump(prob: Problem, sl) -> float:

@@ -45,6 +45,7 @@ class Block:
     provides_concentrations = False  # True: ``concentrations`` and ``log_concentrations``
     deforms = False  # True: owns the displacement "d" (the level deforms)
     permeates = False  # True: the solvent flows (Darcy)
+    takes_electrodes = False  # True: the scene's [[electrodes]] are its (scene validation)
 
     def fields(self, scene: Scene) -> tuple:
         """``fem.layout.Field`` s of this block, in the mixed space's order."""
@@ -69,6 +70,23 @@ class Block:
         """Dirichlet conditions of this block's fields on ``space`` (a ``FieldSpace`` of
         ``copies`` temporal copies)."""
         return []
+
+    def boundaries(self, prob: Problem, field: str, steady: bool) -> tuple[str, ...]:
+        """Boundaries (``Problem.face_facets`` names) where this block sets field ``field``
+        itself: they take no far-field value on `outer` (``Problem.outer_dofs``); ``steady``:
+        for the equilibrium problem."""
+        return ()
+
+    def slab_start(self, prob: Problem, t: float, dt: float) -> None:
+        """The slab (t, t + dt] (s) is about to be solved: time-dependent boundary values."""
+
+    def breakpoints(self, prob: Problem) -> tuple:
+        """``waveforms.Breakpoint`` s: times (s) a slab must end at (a step: restart there)."""
+        return ()
+
+    def longest_slab(self, prob: Problem) -> float:
+        """s: the longest slab this block's boundary programme allows."""
+        return float("inf")
 
     def set_bath(self, prob: Problem, salt: float) -> None:
         """Boundary values for the bath salt level ``salt`` (mol/m^3)."""
@@ -152,7 +170,8 @@ class BathHeldTransport(Block):
         for j in range(copies):
             for f, value in zip(self.field_names(prob.scene), prob.parts[self.name]):
                 sub = space.sub(f, j)
-                bcs.append(fem.dirichletbc(value, prob.outer_dofs(sub), sub))
+                dofs = prob.outer_dofs(sub, f, steady=space is prob.one)
+                bcs.append(fem.dirichletbc(value, dofs, sub))
         return bcs
 
     def set_bath(self, prob, salt):

@@ -123,7 +123,8 @@ class IonTransport(BathHeldTransport):
 
 class Poisson(Block):
     """Poisson's equation for the potential "phi" (nondimensional, RT/F) with the charge of
-    the mobile species and the fixed charge; phi = 0 on `outer` (the bath's far field)."""
+    the mobile species and the fixed charge; phi = 0 on `outer` (the bath's far field)
+    where no other block sets it (an electrode)."""
 
     name = "poisson"
     sets_potential = True
@@ -161,7 +162,8 @@ class Poisson(Block):
         bcs = []
         for j in range(copies):
             sub = space.sub("phi", j)
-            bcs.append(fem.dirichletbc(PETSc.ScalarType(0.0), prob.outer_dofs(sub), sub))
+            dofs = prob.outer_dofs(sub, "phi", steady=space is prob.one)
+            bcs.append(fem.dirichletbc(PETSc.ScalarType(0.0), dofs, sub))
         return bcs
 
     def initial(self, prob, start):

@@ -51,17 +51,44 @@ def march(
     solver = slab_solver_kept(prob, sources_factory) if own else solver
     stepper = _Slabs(prob, solver, Rules.of(tol, dt0, reuse, fixed_dt), dt_max, fresh_every)
     t, dt, n = start if start is not None else (0.0, dt0, 0)
+    ends = _Ends(prob, dt0, dt_max)
     try:
         while t < t_end * (1 - 1e-12) and n < max_slabs:
-            step, done = stepper.solve(t, min(dt, t_end - t), n)
-            t += step
+            length, bp = ends.next(t, min(dt, t_end - t))
+            step, done = stepper.solve(t, length, n)
+            hit = bp is not None and step == length  # the slab ends exactly at the breakpoint
+            t = bp.t if hit else t + step
             n += 1
             if not fixed_dt:
-                dt = next_length(step, done.jump, tol, prob.q + 1, dt0, dt_max, prob.scene.time.dt_ratio)
+                dt = next_length(
+                    step, done.jump, tol, prob.q + 1, dt0, ends.longest, prob.scene.time.dt_ratio
+                )
+            if hit and bp.restart:
+                dt = dt0
             yield pr.SlabResult.accepted(t, done, pr.min_concentration(prob), n, dt)
     finally:
         if own:
             solver[0].destroy()
+
+
+class _Ends:
+    """Where slabs end: the blocks' breakpoints (a waveform's step, corners; a slab ends
+    exactly there, after a step the length starts again at dt0) and their longest slab (a
+    sine's period / ``waveforms.SLABS_PER_PERIOD``), besides ``dt_max``."""
+
+    def __init__(self, prob: Problem, dt0: float, dt_max: float):
+        self.points = pr.breakpoints(prob)
+        self.cap = pr.longest_slab(prob)  # inf without such a block
+        self.longest = min(dt_max, self.cap)
+        self.eps = 1e-9 * dt0  # breakpoints closer than this to a slab's start are passed
+
+    def next(self, t: float, length: float):
+        """(the slab's length, the breakpoint it ends at or None) for a slab starting at t."""
+        length = min(length, self.cap)
+        bp = next((b for b in self.points if b.t > t + self.eps), None)
+        if bp is None or bp.t - t > length:
+            return length, None
+        return bp.t - t, bp
 
 
 class _Slabs:
@@ -82,6 +109,7 @@ class _Slabs:
         sc = self.prob.scales
         self.dt_const.value = step / sc.time
         self.t_const.value = t / sc.time
+        pr.slab_start(self.prob, t, step)
         if first and self.guess is not None:
             pr.predict(self.prob, self.sl, self.guess[0], step / self.guess[1])
         else:  # a retry, the first slab, a checkpoint's slab (exact resumes)
