@@ -23,6 +23,20 @@ number.
 """
 
 
+ELECTRODES = (
+    "Electrodes on the bath's boundary, one table each (none by default), on the levels that "
+    "resolve the Debye layer (chemo-electric, chemo-electro-mechanical; the others exit 2). "
+    "Blocking: the potential V(t) is held and no ion passes; reversible: the current density "
+    "i(t) flows into the cell, the bath's composition is held and the potential is free (see "
+    "[levels.md](levels.md)). The potential needs a reference: a face left to the far bath "
+    "(psi = 0) or a blocking electrode. Each electrode adds history columns "
+    "`<name>_current_density` (A/m^2), `<name>_current` (A; A/m in 2D, A/m^2 in 1D), "
+    "`<name>_potential` (V) and `<name>_charge` (C passed since t = 0; C/m, C/m^2). The slabs "
+    "end at a waveform's steps, corners and table points; a sine's slabs are at most 1/20 of "
+    "its period."
+)
+
+
 def _toml(value) -> str:
     if value is None:
         return "(computed)"
@@ -87,7 +101,8 @@ def _anchor(heading: str) -> str:
 
 def markdown() -> str:
     """The whole reference page."""
-    heads = ["Top level", *(f"[{n}]" for n in spec.SECTIONS), "[[species]]", "Mesh physical groups"]
+    heads = ["Top level", *(f"[{n}]" for n in spec.SECTIONS), "[[species]]", "[[electrodes]]"]
+    heads.append("Mesh physical groups")
     contents = ["Contents", *(f"- [{h}](#{_anchor(h)})" for h in heads), ""]
     parts = [
         HEAD,
@@ -102,6 +117,10 @@ def markdown() -> str:
         f"| `ask` | (none) | a list of {', '.join(spec.ASK_ITEMS)} | what model = \"auto\" must "
         "answer (required with it) |"
     )
+    parts.append(
+        "| `electrodes` | (none) | [[electrodes]] tables | electrodes on the bath's boundary "
+        "([[[electrodes]]](#electrodes)) |"
+    )
     parts += ["", "### Models", "", *_models()]
     for name, cls in spec.SECTIONS.items():
         parts += ["", f"## [{name}]", "", *_table(cls)]
@@ -114,6 +133,7 @@ def markdown() -> str:
         "",
         *_table(spec.Species),
     ]
+    parts += ["", "## [[electrodes]]", "", ELECTRODES, "", *_table(spec.Electrode)]
     parts += [
         "",
         "## Mesh physical groups",

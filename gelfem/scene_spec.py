@@ -407,10 +407,18 @@ class Electrode:
     offset: float = key(0.0, "the value before start (and the sine's mean)", "V or A/m^2", bounds=(-1e6, 1e6))
     start: float = key(0.0, "when the step, ramp or sine begins", "s", bounds=(0.0, 1e12))
     ramp_time: float | None = key(
-        None, "ramp: how long it rises (required with waveform = ramp)", "s", bounds=(1e-18, 1e12)
+        None,
+        "ramp: how long it rises (required with waveform = ramp)",
+        "s",
+        bounds=(1e-18, 1e12),
+        default_text="(none)",
     )
     frequency: float | None = key(
-        None, "sine: the frequency (required with waveform = sine)", "Hz", bounds=(1e-12, 1e15)
+        None,
+        "sine: the frequency (required with waveform = sine)",
+        "Hz",
+        bounds=(1e-12, 1e15),
+        default_text="(none)",
     )
     table: tuple[tuple[float, float], ...] = key(
         (),
@@ -418,6 +426,7 @@ class Electrode:
         "constant beyond them (required with waveform = table)",
         "s, V or A/m^2",
         allowed="at least 2 points [t, value]",
+        default_text="(none)",
     )
     name: str | None = key(
         None,

@@ -141,6 +141,20 @@ def test_ohmic_limit_of_a_gel_between_reversible_electrodes(tmp_path):
     assert h["electrode0_potential"][0] == pytest.approx(0.0, abs=1e-12)  # no current before t = 0
 
 
+def test_the_deforming_level_takes_the_electrode_too(tmp_path):
+    """chemo-electro-mechanical (its small slabs fail, on main too: 10 ms slabs here, where the
+    gel's concentration polarisation adds 0.7 % to the Ohmic drop): the fixed domain's drop."""
+    drops = {}
+    for model in ("chemo-electro-mechanical", "chemo-electric"):
+        d = ohmic_cell(end=1e-2)
+        d["model"] = model
+        d["time"]["dt_initial"] = 1e-3
+        summary, _ = run(d, tmp_path / model)
+        drops[model] = summary["electrodes"]["electrode0"]["potential"]
+    assert drops["chemo-electro-mechanical"] == pytest.approx(drops["chemo-electric"], rel=1e-3)  # 2.6e-4
+    assert drops["chemo-electric"] == pytest.approx(0.1 * series_resistance(), rel=1.5e-2)  # 7.4e-3
+
+
 @pytest.fixture(scope="module")
 def blocking(tmp_path_factory):
     out = tmp_path_factory.mktemp("blocking")
@@ -174,8 +188,8 @@ def test_blocking_cell_conserves_charge(blocking):
     q0, q1 = h["electrode0_charge"], h["electrode1_charge"]
     scale = np.abs(q0).max()
     # closed cell: the ions' net charge stays zero, so the two electrodes carry opposite charges
-    assert abs(summary["domain_charge"]) <= 1e-10 * scale
-    assert np.abs(q0 + q1).max() <= 1e-10 * scale
+    assert abs(summary["domain_charge"]) <= 1e-12 * scale  # measured 1.4e-13
+    assert np.abs(q0 + q1).max() <= 1e-12 * scale
     # the charge passed is the time integral of the current (slab means)
     dt = np.diff(h["t"])
     assert np.cumsum(h["electrode0_current"][1:] * dt) == pytest.approx(q0[1:], rel=1e-9, abs=1e-12 * scale)
@@ -218,6 +232,10 @@ def test_electrodes_serial_equals_two_ranks(tmp_path, case):
     d = ohmic_cell(end=5e-7) if case == "ohmic" else blocking_cell(h=5e-6, end=0.1)
     ser, par = summaries_serial_and_two_ranks(tmp_path, d)
     assert ser["steps"] == par["steps"]
+    h_ser, h_par = history(tmp_path / "ser"), history(tmp_path / "par")
+    for col, v in h_ser.items():
+        if col.startswith("electrode"):
+            assert h_par[col] == pytest.approx(v, rel=1e-7, abs=1e-14 + 1e-7 * np.abs(v).max()), col
     for name, e in ser["electrodes"].items():
         for key in ("current_density", "current", "potential", "charge"):
             assert par["electrodes"][name][key] == pytest.approx(e[key], rel=1e-7, abs=1e-14)
