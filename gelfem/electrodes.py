@@ -113,11 +113,12 @@ def _check_level(s) -> None:
         lv.name
         for lv in levels.by_cost(lambda lv: any(getattr(b, "takes_electrodes", False) for b in lv.blocks))
     ]
-    why = (
-        "its domain is the gel alone, without the bath they sit in"
-        if level.domain == "gel"
-        else "no block of it does"
-    )
+    if level.chooser:
+        why = "it does not choose a level for them yet: name the model"
+    elif level.domain == "gel":
+        why = "its domain is the gel alone, without the bath they sit in"
+    else:
+        why = "no block of it does"
     raise SceneError(
         f"electrodes: model = {s.model!r} cannot take electrodes ({why}); the levels that take "
         f"them resolve the Debye layer: {', '.join(takes)}"
