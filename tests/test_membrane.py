@@ -194,6 +194,7 @@ BAD = [
     ({"model": "statistical"}, "bath.other_face"),
     ({"model": "chemo-electro-mechanical"}, "bath.other_face"),
     ({"numerics": {"coupling": "staggered"}, "time": {"adaptive": False}}, "bath.other_face"),
+    ({"electrodes": [{"boundary": "x-", "kind": "blocking", "amplitude": 0.01}]}, "bath.other_face"),
 ]
 
 
@@ -202,7 +203,9 @@ def test_scene_errors_name_the_key(change, key):
     d = membrane("chemo-electric", NACL, 3.0)
     d["model"] = change.get("model", d["model"])
     for section, values in change.items():
-        if section != "model":
+        if section == "electrodes":
+            d[section] = values
+        elif section != "model":
             d.setdefault(section, {}).update(values)
             d[section] = {k: v for k, v in d[section].items() if v is not None}
     if d["model"] == "electroneutral":

@@ -245,16 +245,24 @@ class Problem:
             sub, fdim, self.smesh.facet_tags.find(self.smesh.groups["outer"])
         )
 
-    def bath_dofs(self, sub) -> np.ndarray:
+    def bath_dofs(self, sub, name: str | None = None, steady: bool = False) -> np.ndarray:
         """Dofs of ``sub`` where the (first) bath's far values hold: `outer`, without the
-        second bath's face (``bath.other_face``) when there is one."""
-        other = self.scene.bath.other_face
-        if other is None:
-            return self.outer_dofs(sub)
+        second bath's face (``bath.other_face``) when there is one, and, given the field's
+        ``name``, without the boundaries a block sets that field on itself
+        (``Block.boundaries``: an electrode)."""
         fdim = self.smesh.mesh.topology.dim - 1
-        outer = self.smesh.facet_tags.find(self.smesh.groups["outer"])
-        facets = np.setdiff1d(outer, self.face_facets(other)).astype(np.int32)
-        return compat.locate_dofs_topological(sub, fdim, facets)
+        facets = self.smesh.facet_tags.find(self.smesh.groups["outer"])
+        other = self.scene.bath.other_face
+        if other is not None:
+            facets = np.setdiff1d(facets, self.face_facets(other)).astype(np.int32)
+        dofs = compat.locate_dofs_topological(sub, fdim, facets)
+        taken = (
+            [] if name is None else [f for b in self.level.blocks for f in b.boundaries(self, name, steady)]
+        )
+        if not taken:
+            return dofs
+        off = np.concatenate([self.face_dofs(sub, f) for f in taken])
+        return np.setdiff1d(dofs, off).astype(dofs.dtype)
 
     def face_measure(self, face: str):
         """The surface measure ``ds`` of the boundary ``face`` alone (``face_facets``)."""
@@ -441,6 +449,22 @@ def slab_start_values(prob: Problem, sl) -> dict:
         n: sum(sl.start_values[j] * S.values(prob.w, n, j, owned=True) for j in range(prob.q + 1))
         for n in prob.layout.names
     }
+
+
+def breakpoints(prob: Problem) -> tuple:
+    """Every block's breakpoints (``waveforms.Breakpoint``), by time."""
+    return tuple(sorted((bp for b in prob.level.blocks for bp in b.breakpoints(prob)), key=lambda bp: bp.t))
+
+
+def longest_slab(prob: Problem) -> float:
+    """s: the longest slab every block's boundary programme allows."""
+    return min(b.longest_slab(prob) for b in prob.level.blocks)
+
+
+def slab_start(prob: Problem, t: float, dt: float) -> None:
+    """Every block's time-dependent boundary values of the slab (t, t + dt]."""
+    for b in prob.level.blocks:
+        b.slab_start(prob, t, dt)
 
 
 def slab_jump(prob: Problem, sl) -> float:
