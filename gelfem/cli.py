@@ -301,10 +301,35 @@ def cmd_view(args, comm) -> int:
 
     check_time(args.time)
     _on_root(comm, lambda: usable_path("RUN_DIR", args.run_dir))
+    if args.animate or args.times is not None:
+        return _view_times(args, comm)
     _on_root(comm, lambda: outdir.check_file_target(args.out, ".png", also=".json"))
     png = on_rank0(lambda: render(Path(args.run_dir), Path(args.out), field=args.field, time=args.time))
     _print(f"gelfem: wrote {png.resolve()}")
     _print(picked_line(png, args.time))
+    return 0
+
+
+def _view_times(args, comm) -> int:
+    """``view --animate`` (a GIF of every saved time) or ``view --times`` (a panel PNG)."""
+    import json
+
+    from .animate import parse_times, write
+    from .api import on_rank0
+
+    if args.animate and args.times is not None:
+        raise SceneError("--times: a panel picture (--out FILE.png); --animate draws every saved time")
+    if args.time is not None:
+        raise SceneError("--time: one picture only; --animate and --times draw several times")
+    times = parse_times(args.times)
+    suffix = ".gif" if args.animate else ".png"
+    _on_root(comm, lambda: outdir.check_file_target(args.out, suffix, also=".json"))
+    out = on_rank0(lambda: write(Path(args.run_dir), Path(args.out), args.field, times, args.animate))
+    info = json.loads(out.with_suffix(".json").read_text())
+    n = len(info["times"])
+    _print(f"gelfem: wrote {out.resolve()} ({n} times of {info['field']})")
+    if args.animate:
+        _print(f"gelfem: wrote {info['mp4']}" if info["mp4"] else f"gelfem: {info['mp4_note']}")
     return 0
 
 
@@ -398,6 +423,14 @@ EXTRA_ARGS = {
     "view": [
         ("--field", {"metavar": "NAME", "help": "the field, e.g. c_Cl or psi (default: the cation)"}),
         ("--time", {"type": float, "metavar": "T", "help": "time in s (default: the last saved)"}),
+        (
+            "--times",
+            {"metavar": "T1,T2", "help": "a panel PNG of the saved times nearest these (s)"},
+        ),
+        (
+            "--animate",
+            {"action": "store_true", "help": "every saved time as a GIF (--out FILE.gif)"},
+        ),
     ],
 }
 

@@ -2,8 +2,12 @@
 from fields.xdmf, DE particles from particles.xdmf): not one flat colour, and the drawn gel
 has the extent its swelling ratio says."""
 
+import importlib.util
 import json
 import math
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -120,3 +124,93 @@ def test_1d_run_from_xdmf_and_bad_field(tmp_path):
     assert v["range"][0] < -0.01 < v["range"][1] < 1e-6  # Donnan potential in the gel; bath 0
     p = run_cli(["view", out, "--out", tmp_path / "x.png", "--field", "nonsense"])
     assert p.returncode == 2 and "--field" in p.stderr and "Traceback" not in p.stderr
+
+
+DISK_SCENE = """model = "porous-media"
+[geometry]
+dim = 2
+shape = "sphere"
+gel = [0.005]
+bath = [0.015, 0.015]
+symmetry = "quarter"
+bulk_size = 1.0e-3
+[gel]
+permeability = 1.0e-12
+[time]
+end = 1.0e3
+scheme = "dG1"
+dt_initial = 1.0e-1
+tolerance = 5.0e-2
+[output]
+every = 2
+"""
+
+PANEL_CHECK = """import json, sys
+from pathlib import Path
+import pyvista  # before dolfinx (PLATFORM.md)
+from matplotlib.figure import Figure
+import picture_checks
+from gelfem import animate
+
+found = {}
+original = Figure.savefig
+def savefig(fig, fname, *a, **kw):
+    found["problems"] = picture_checks.problems(fig)
+    found["axes"] = len(fig.axes)
+    return original(fig, fname, *a, **kw)
+Figure.savefig = savefig
+info = animate.panels(Path(sys.argv[1]), Path(sys.argv[2]), [0.0, 30.0, 1e3], "c_Cl")
+print(json.dumps({**found, **info}))
+"""
+
+
+def _pvd_times(pvd):
+    import xml.etree.ElementTree as ET
+
+    return sorted(float(d.get("timestep")) for d in ET.parse(pvd).getroot().iter("DataSet"))
+
+
+def test_animation_has_a_frame_per_saved_time_and_panels_read(tmp_path):
+    """A quarter disk swelling on the porous-media level: ``view --animate`` writes one GIF
+    frame per time step listed in fields.pvd (read here with ElementTree), each frame
+    different from the one before (the body grows, its colours change, its time label
+    moves); the MP4 beside it only with imageio-ffmpeg. ``--times`` draws one panel per
+    asked time (the saved times nearest them), not blank, with no overlapping or cut-off
+    text (picture_checks on the matplotlib figure)."""
+    from PIL import Image
+
+    out, summary = _run(tmp_path, DISK_SCENE, "disk")
+    saved = _pvd_times(out / "fields.pvd")
+    assert len(saved) >= 5 and summary["swelling_ratio"] > 1.01
+    p = run_cli(["view", out, "--animate", "--out", tmp_path / "disk.gif"])
+    assert p.returncode == 0, p.stderr[-3000:]
+    info = json.loads((tmp_path / "disk.json").read_text())
+    gif = Image.open(tmp_path / "disk.gif")
+    assert gif.n_frames == len(saved) == info["frames"]
+    assert info["times"] == pytest.approx(saved) and info["warped"]
+    frames = []
+    for k in range(gif.n_frames):
+        gif.seek(k)
+        frames.append(np.asarray(gif.convert("RGB"), float))
+    for a, b in zip(frames, frames[1:]):
+        assert np.abs(a - b).max() > 0
+    first, last = (np.any(f < 250, axis=2).sum() for f in (frames[0], frames[-1]))
+    assert last > first  # more drawn pixels: the body swelled (and nothing else changed size)
+    has_ffmpeg = all(importlib.util.find_spec(m) for m in ("imageio", "imageio_ffmpeg"))
+    assert (tmp_path / "disk.mp4").is_file() == has_ffmpeg == (info["mp4"] is not None)
+    if not has_ffmpeg:
+        assert "no MP4" in p.stdout
+    script = tmp_path / "panel_check.py"
+    script.write_text(PANEL_CHECK)
+    env = dict(os.environ, PYTHONPATH=f"{ROOT}{os.pathsep}{ROOT / 'tests'}")
+    r = subprocess.run(
+        [sys.executable, script, out, tmp_path / "panels.png"], capture_output=True, text=True, env=env
+    )
+    assert r.returncode == 0, r.stderr[-3000:]
+    panel = json.loads(r.stdout.strip().splitlines()[-1])
+    assert panel["problems"] == [] and panel["field"] == "c_Cl [mol/m^3]"
+    assert len(panel["times"]) == 3 and panel["times"][0] == 0.0 and panel["times"][-1] == 1e3
+    assert panel["times"][1] == min(saved, key=lambda t: abs(t - 30.0))
+    _not_flat(tmp_path / "panels.png")
+    p = run_cli(["view", out, "--times", "0,soon", "--out", tmp_path / "x.png"])
+    assert p.returncode == 2 and "--times" in p.stderr and "Traceback" not in p.stderr
