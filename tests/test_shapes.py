@@ -454,3 +454,102 @@ def test_strip_clamped_at_one_end_expands_freely_far_from_it():
     assert top[1] - bottom[1] == pytest.approx((lam - 1) * t, rel=1e-4)  # measured 5.8e-6
     assert top[0] == pytest.approx(bottom[0], rel=1e-3)  # not bent
     assert top[0] > 0.9 * (lam - 1) * L  # the rest of the strip expands, less near the clamp
+
+
+# --------------------------------------------------------------------- the curved Debye layer
+def cylindrical_pb(R_over_debye: float, c_s: float, c_A: float) -> float:
+    """The interface potential y(R) = F psi(R) / RT of a charged disk (fixed charge c_A,
+    valence -1) of radius R in a 1:1 bath c_s: the cylindrical Poisson-Boltzmann equation in
+    units of the bath's Debye length, y'' + y'/x = sinh y + (c_A / 2 c_s) [x < R], y' = 0
+    deep in the gel, y = 0 far in the bath, y and y' continuous at x = R: two regions mapped
+    onto s in [0, 1] (gel x = R - W (1 - s), bath x = R + W s), solved by solve_bvp."""
+    from scipy.integrate import solve_bvp
+
+    W = 15.0  # Debye lengths either side of the surface (the disk is flat deeper in)
+    yD = -math.asinh(c_A / (2 * c_s))
+    R = R_over_debye
+
+    def rhs(s, u):
+        y1, p1, y2, p2 = u
+        x1, x2 = R - W * (1 - s), R + W * s  # gel: x1 from R - W to R; bath: R to R + W
+        return np.vstack(
+            [
+                W * p1,
+                W * (np.sinh(y1) + c_A / (2 * c_s) - p1 / x1),
+                W * p2,
+                W * (np.sinh(y2) - p2 / x2),
+            ]
+        )
+
+    def bc(a, b):
+        return np.array([a[1], b[0] - a[2], b[1] - a[3], b[2]])
+
+    s = np.linspace(0, 1, 401)
+    guess = np.vstack([yD + 0 * s, 0 * s, yD * np.exp(-W * s) / 2, 0 * s])
+    sol = solve_bvp(rhs, bc, s, guess, tol=1e-10, max_nodes=200000)
+    assert sol.success, sol.message
+    return float(sol.sol(1.0)[0])
+
+
+def test_curved_debye_layer_is_the_cylindrical_poisson_boltzmann_solution():
+    """The chemo-electric disk (quarter, 2D) in its bath at equilibrium (the Donnan state):
+    its Debye length stretched by the permittivity scaling to R / 20, so that the curvature
+    moves the interface potential by 2.2 % from the planar value; the potential on the arc
+    (its mean over the arc's nodes, and each node) against the cylindrical Poisson-Boltzmann
+    solution solved here (scipy solve_bvp), and the centre at Donnan."""
+    from gelfem.fem import problem as ce
+    from gelfem.fem.mesh import load_mesh
+    from gelfem.fem.output.probes import NodeProbe
+    from gelfem.fem.solvers.build import equilibrium_solver
+
+    c_s, c_A, R = 1.0, 2.0, D / 2
+    debye0 = ref.debye_length(c_s)  # the bath's, at the true permittivity
+    debye = R / 20
+    k = (debye / debye0) ** 2
+    s = scn.parse(
+        {
+            "model": "chemo-electric",
+            "geometry": {
+                "dim": 2,
+                "shape": "sphere",
+                "gel": [D],
+                "bath": [0.012, 0.012],
+                "symmetry": "quarter",
+                "interface_size": debye / 8,
+                "bulk_size": 1e-3,
+                "growth": 1.1,
+            },
+            "physics": {"permittivity_scaling": k},
+            "gel": {"fixed_charge": c_A},
+            "bath": {"salt_initial": c_s, "salt": c_s},
+            "output": {"xdmf": False, "png": False},
+        }
+    )
+    p = ce.build(s, load_mesh(s))
+    ce.set_bath(p, c_s)
+    ce.donnan_guess(p, c_s)
+    sol = equilibrium_solver(p)
+    res = sol.solve()
+    sol.destroy()
+    assert res.converged
+
+    def y_at(point):
+        pr = NodeProbe(p.W1, point)
+        assert pr.distance < 1e-12
+        return pr.values(p.w1, p.nf)[p.ns] * p.scales.potential / (ref.R * 293.0 / ref.F)
+
+    x = p.one.coordinates("phi")[:, :2]
+    on = np.abs(np.hypot(x[:, 0], x[:, 1]) / R - 1) < 1e-9  # the nodes on the arc
+    ys = p.one.values(p.w1, "phi")[on] * p.scales.potential / (ref.R * 293.0 / ref.F)
+    y_cyl = cylindrical_pb(R / debye, c_s, c_A)
+    yD, y_flat = ref.interface_potential((1, -1), (c_s, c_s), c_A)
+    err = ys / y_cyl - 1
+    worst = np.abs(err).max()
+    print(f"{on.sum()} arc nodes: mean error {ys.mean() / y_cyl - 1:.2e}, each within {worst:.2e}")
+    print(f"cylindrical PB {y_cyl:.6f}, planar {y_flat:.6f}")
+    assert y_at([0.0, 0.0]) == pytest.approx(yD, rel=1e-6)  # the centre at Donnan
+    assert abs(y_cyl / y_flat - 1) > 2e-2  # the curvature matters here (2.2 %)
+    assert cylindrical_pb(1e6, c_s, c_A) == pytest.approx(y_flat, rel=2e-6)  # flat: Ohshima (W: 4.5e-7)
+    assert on.sum() > 200
+    assert ys.mean() == pytest.approx(y_cyl, rel=5e-4)  # measured 8.0e-5
+    assert worst < 2e-3  # each node: measured 7.2e-4 (P1 on triangles in the layer)
