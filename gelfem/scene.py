@@ -311,19 +311,27 @@ SHAPE_GELS = {"sphere": (0.005,), "cylinder": (0.005, 0.005), "strip": (0.005, 0
 
 
 def _shape_defaults(geometry: Geometry, given: dict) -> Geometry:
-    """A shape's default extents; simplex cells (a shape's cells are simplices: quad or hex
-    given for one is an error)."""
+    """A shape's default extents; simplex cells unless quad is given in 2D (Gmsh recombines
+    the graded triangles: the discrete elements' Hrennikoff cells); hex is an error."""
     if geometry.shape not in SHAPE_GELS:
         return geometry
-    if given.get("cells", "simplex") != "simplex":
-        raise SceneError(
-            f"geometry.cells: the {geometry.shape} is meshed with simplex cells; allowed: simplex"
-        )
+    cells = given.get("cells", "simplex")
+    _check_shape_cells(geometry, cells)
     gel = geometry.gel
     if "gel" not in given:
         gel = SHAPE_GELS[geometry.shape]
         gel = gel[: geometry.dim] if geometry.shape == "strip" else gel
-    return replace(geometry, gel=gel, cells="simplex")
+    return replace(geometry, gel=gel, cells=cells)
+
+
+def _check_shape_cells(geometry: Geometry, cells: str) -> None:
+    if cells == "simplex" or (cells == "quad" and geometry.dim == 2):
+        return
+    raise SceneError(
+        f"geometry.cells: the {geometry.shape} (dim = {geometry.dim}) is meshed with simplex cells"
+        f"{' or quadrilaterals' if geometry.dim == 2 else ''}; allowed: simplex"
+        f"{', quad' if geometry.dim == 2 else ''}"
+    )
 
 
 def usable_path(key: str, path: str | Path) -> None:
@@ -601,6 +609,8 @@ def _validate_shape(g: Geometry) -> None:
     from .geometry.shapes import extent_counts
 
     _choice("geometry.shape", g.shape, choices("geometry.shape"))
+    if g.shape != "box":
+        _check_shape_cells(g, g.cells)
     if g.shape != "box" and g.dim == 1:
         raise SceneError(f"geometry.shape: {g.shape!r} needs geometry.dim = 2 or 3; allowed in 1D: box")
     if len(g.bath) != g.dim:

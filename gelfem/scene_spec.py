@@ -87,7 +87,8 @@ class Geometry:
     cells: str = key(
         "quad",
         "quad (hex in 3D; tensor product) or simplex cells of the box; the other shapes are "
-        "meshed with simplices, a geometry.geo script chooses its own",
+        "meshed with simplices (in 2D quad: Gmsh recombines them), a geometry.geo script "
+        "chooses its own",
         choices=("simplex", "quad", "hex"),
     )
     mesh: str | None = key(

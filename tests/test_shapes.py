@@ -358,7 +358,13 @@ BAD = [
     ({"shape": "strip", "gel": [D]}, None, "geometry.gel", "[length, thickness]"),
     ({"shape": "sphere", "dim": 1, "gel": [D], "bath": [0.015]}, None, "geometry.shape", "dim = 2 or 3"),
     ({"shape": "sphere", "gel": [0.02]}, None, "geometry.gel", "smaller than the bath"),
-    ({"shape": "sphere", "gel": [D], "cells": "quad"}, None, "geometry.cells", "allowed: simplex"),
+    (
+        {"shape": "sphere", "dim": 3, "gel": [D], "bath": [0.015] * 3, "cells": "quad"},
+        None,
+        "geometry.cells",
+        "allowed: simplex",
+    ),
+    ({"shape": "sphere", "gel": [D], "cells": "hex"}, None, "geometry.cells", "allowed: simplex, quad"),
     ({"geo": "box.msh"}, None, "geometry.geo", "a Gmsh .geo script"),
     ({"geo": "x.geo", "shape": "sphere", "gel": [D]}, None, "geometry.geo", "drop geometry.shape"),
     ({"shape": "strip", "gel": [0.01, 0.001]}, {"boundary": "clamped-end"}, "mechanics.boundary", "none"),
@@ -553,3 +559,64 @@ def test_curved_debye_layer_is_the_cylindrical_poisson_boltzmann_solution():
     assert on.sum() > 200
     assert ys.mean() == pytest.approx(y_cyl, rel=5e-4)  # measured 8.0e-5
     assert worst < 2e-3  # each node: measured 7.2e-4 (P1 on triangles in the layer)
+
+
+# --------------------------------------------------------------------- discrete elements
+DE_SHAPES = [
+    ("sphere", [D], "quarter", 5e-4),  # a quarter disk
+    ("strip", [0.006, 0.001], "quarter", 2.5e-4),
+]
+
+
+@pytest.mark.parametrize("shape,gel,sym,bulk", DE_SHAPES)
+def test_discrete_elements_on_a_disk_and_a_strip_swell_to_the_statistical_ratio(
+    shape, gel, sym, bulk, tmp_path
+):
+    """The discrete elements on the gel part of a disk and of a strip (2D, quadrilaterals
+    recombined by Gmsh from the graded triangles: irregular Hrennikoff cells), the bath
+    changed 2 -> 1 mM and marched to the steady state: V/V0 is the statistical Q written in
+    closed_forms, the centre's ions the Donnan state of the diluted charge."""
+    import meshio
+
+    from gelfem.de.runner import run
+
+    s = scn.parse(
+        {
+            "model": "discrete-element",
+            "geometry": {
+                "dim": 2,
+                "shape": shape,
+                "gel": gel,
+                "bath": [0.015] * 2,
+                "symmetry": sym,
+                "bulk_size": bulk,
+                "cells": "quad",
+            },
+            "time": {"end": 3.0e4},
+            "discrete": {"chem_steps": 16},
+            "output": {"png": False},
+        }
+    )
+    r = run(s, tmp_path, log=lambda *a: None)
+    Q, _ = ref.swelling("NaCl", 2.0, 1.0, 2.0, dim=2)
+    print(
+        f"{shape}: {r['mesh']['particles']} particles, Q = {r['swelling_ratio']:.10f}, error "
+        f"{r['swelling_ratio'] / Q - 1:.2e}"
+    )
+    assert Q > 1.07
+    assert r["swelling_ratio"] == pytest.approx(Q, rel=3e-7)  # issue target 1e-3; measured 3.0e-8, 1.4e-8
+    c_gel, _ = ref.salt_donnan("NaCl", 1.0, 2.0 / Q)
+    assert [r["gel_center"]["Na"], r["gel_center"]["Cl"]] == pytest.approx(c_gel, rel=1e-5)
+    with meshio.xdmf.TimeSeriesReader(str(tmp_path / "particles.xdmf")) as rd:
+        x0, cells = rd.read_points_cells()
+        _, pd, _ = rd.read_data(rd.num_steps - 1)
+    assert [c.type for c in cells] == ["quad"]
+    x = x0[:, :2] + pd["displacement [m]"][:, :2]
+    if shape == "sphere":  # the arc's particles on the swollen circle R sqrt(Q)
+        arc = np.abs(np.hypot(x0[:, 0], x0[:, 1]) / (D / 2) - 1) < 1e-9
+        assert arc.sum() > 5
+        assert np.hypot(x[arc, 0], x[arc, 1]) == pytest.approx(D / 2 * math.sqrt(Q), rel=1e-6)
+    else:  # the strip's corner at (L/2, t/2) sqrt(Q)
+        k = np.argmax(x0[:, 0] + x0[:, 1])
+        assert x0[k, :2] == pytest.approx([gel[0] / 2, gel[1] / 2], rel=1e-12)
+        assert x[k] == pytest.approx(x0[k, :2] * math.sqrt(Q), rel=1e-6)

@@ -3,9 +3,10 @@
 x, thickness along y, width along z), centred in the bath box.
 
 The symmetry planes of ``geometry.symmetry`` (x = 0, then y = 0, then z = 0) cut the gel and the
-bath; the cells are simplices, graded by a Distance field from the gel's surface
-(:func:`grade_from`): h0 = ``interface_size`` on it, growing by ``growth`` per cell (a linear
-size h0 + (growth - 1) d at distance d, Gmsh's Threshold field) up to ``bulk_size``.
+bath; the cells are simplices (in 2D optionally recombined into quadrilaterals, :func:`recombine`),
+graded by a Distance field from the gel's surface (:func:`grade_from`): h0 = ``interface_size``
+on it, growing by ``growth`` per cell (a linear size h0 + (growth - 1) d at distance d, Gmsh's
+Threshold field) up to ``bulk_size``.
 
 Physical groups as ``scene_spec.MESH_GROUPS`` (gel in bath) or ``GEL_ONLY_GROUPS`` (the gel
 alone), each with its tag and name.
@@ -63,6 +64,7 @@ class ShapeSpec:
     bulk_size: float
     growth: float
     debye: float
+    quads: bool = False  # 2D: the triangles recombined into quadrilaterals (all of them)
 
     @property
     def groups(self) -> dict:
@@ -101,7 +103,20 @@ def build(spec: ShapeSpec, gmsh, name: str = "shape") -> None:
     add_groups(gmsh, dim, cells, facets, spec.groups)
     surface = facets["interface" if spec.bath is not None else "surface"]
     grade_from(gmsh, dim, surface, spec.interface_size, spec.bulk_size, spec.growth)
+    if spec.quads:
+        recombine(gmsh)
     gmsh.model.mesh.generate(dim)
+
+
+def recombine(gmsh) -> None:
+    """Quadrilaterals only (2D): Frontal-Delaunay triangles, then Blossom's full-quad
+    recombination (every cell split into quads, which halves the sizes: the field's sizes
+    are doubled first). Gmsh 4.8's Frontal-Delaunay for quads (algorithm 8) kills the
+    process on these shapes."""
+    gmsh.option.setNumber("Mesh.Algorithm", 6)
+    gmsh.option.setNumber("Mesh.RecombineAll", 1)
+    gmsh.option.setNumber("Mesh.RecombinationAlgorithm", 3)
+    gmsh.option.setNumber("Mesh.MeshSizeFactor", 2.0)
 
 
 def _box(occ, dim: int, sides: tuple) -> int:
