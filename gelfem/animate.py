@@ -90,6 +90,10 @@ def _image(pv, grid, field, clim, bounds, dim, size, text=None) -> np.ndarray:
     else:
         pl.view_xy()
     pl.reset_camera(bounds=bounds)
+    if dim == 2:  # fill the window: a parallel view that just holds the frame
+        pl.enable_parallel_projection()
+        half = max(bounds[3] - bounds[2], (bounds[1] - bounds[0]) * size[1] / size[0]) / 2
+        pl.camera.parallel_scale = 1.15 * half
     img = pl.screenshot(return_img=True)
     pl.close()
     return np.asarray(img)[..., :3]
@@ -137,8 +141,18 @@ def _mp4(frames, path: Path) -> dict:
     return {"path": str(path), "note": ""}
 
 
-def panels(run: Path, png: Path, times, field: str | None = None, size=(520, 460)) -> dict:
-    """The body at the saved times nearest ``times``, side by side, on one colour scale."""
+def _layout(bounds, dim: int, n: int) -> tuple[tuple, tuple, tuple]:
+    """(rows, columns), the figure's inches and each image's pixels: side by side, or one
+    above the other for a body much wider than tall (a strip)."""
+    aspect = (bounds[3] - bounds[2]) / max(bounds[1] - bounds[0], 1e-300)
+    if dim == 2 and aspect < 0.4:
+        px = (900, int(900 * max(min(3 * aspect, 0.6), 0.12)))
+        return (n, 1), (8.0, 1.2 + n * (0.35 + 7.6 * px[1] / px[0])), px
+    return (1, n), (3.0 * n + 0.6, 3.6), (520, 460)
+
+
+def panels(run: Path, png: Path, times, field: str | None = None) -> dict:
+    """The body at the saved times nearest ``times`` on one colour scale, in one frame."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -149,15 +163,15 @@ def panels(run: Path, png: Path, times, field: str | None = None, size=(520, 460
     field, states, warped = _states(Path(run), field, times)
     bounds, dim = _frame_of(states)
     clim = _clim(states, field)
-    n = len(states)
-    fig, axes = plt.subplots(1, n, figsize=(3.0 * n + 0.6, 3.6), squeeze=False, layout="constrained")
-    for ax, (t, g) in zip(axes[0], states):
-        ax.imshow(_image(pv, g, field, clim, bounds, dim, size))
+    grid, inches, px = _layout(bounds, dim, len(states))
+    fig, axes = plt.subplots(*grid, figsize=inches, squeeze=False, layout="constrained")
+    for ax, (t, g) in zip(axes.ravel(), states):
+        ax.imshow(_image(pv, g, field, clim, bounds, dim, px))
         ax.set_xticks([])
         ax.set_yticks([])
         ax.set_title(f"t = {t:.3g} s", fontsize=10)
     sm = cm.ScalarMappable(norm=colors.Normalize(*clim), cmap=CMAP)
-    bar = fig.colorbar(sm, ax=list(axes[0]), orientation="horizontal", fraction=0.08, aspect=40)
+    bar = fig.colorbar(sm, ax=list(axes.ravel()), orientation="horizontal", fraction=0.08, aspect=40)
     bar.set_label(field)
     how = ", warped by the displacement" if warped else ""
     fig.suptitle(f"{Path(run).name}: {field.split(' [')[0]}{how}", fontsize=10)

@@ -521,8 +521,12 @@ def check_ask(s: Scene) -> None:
 
 
 def check_porous_media(s: Scene) -> None:
-    """The porous-media level: symmetry planes hold the gel in place; free or walls."""
+    """The porous-media level: symmetry planes hold the gel in place (or the clamped end of a
+    whole strip: the clamp passes solvent and ions like the other faces); free, walls or
+    clamped-end."""
     g = s.geometry
+    if s.mechanics.boundary == "clamped-end":
+        return  # geometry checks it: a strip without symmetry planes
     full = {1: "half", 2: "quarter", 3: "eighth"}[g.dim]
     if g.symmetry != full:
         raise SceneError(

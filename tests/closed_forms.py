@@ -401,3 +401,26 @@ def gel_bath_1d(
     assert sol.success, sol.message
     cg = sol.y[:n, -1]
     return (np.arange(n) + 0.5) * h, cg, float(cg.mean())
+
+
+def tanaka_fillmore_remaining(T, G_over_M: float, terms: int = 400) -> np.ndarray:
+    """Remaining fraction of a sphere's volume change at T = D t / a^2 (D = k M), with a
+    shear modulus: linear poroelasticity, incompressible constituents, a free drained
+    surface. The volumetric strain diffuses, de/dt = D lap e, and the surface's sigma_rr = 0
+    ties e(a) to the mean strain: M e(a) - 4G/3 e_mean = K e_inf (K = M - 4G/3). The residues
+    of its Laplace transform give R = sum B_n exp(-alpha_n^2 T) with
+    alpha^2 sin alpha = 4 (G/M) S, S = sin alpha - alpha cos alpha, and
+    B_n = -6 (K/M) S / (alpha^3 [cos alpha - 4 (G/M) (sin alpha / alpha - 2 S / alpha^3)])
+    (G = 0: Crank's 6 / (n pi)^2, alpha_n = n pi; alpha_1 as ``tanaka_fillmore_alpha``)."""
+    g = G_over_M
+
+    def f(a):
+        return a**2 * np.sin(a) - 4 * g * (np.sin(a) - a * np.cos(a))
+
+    x = np.linspace(1e-3, (terms + 1) * math.pi, 200 * (terms + 1))
+    fx = f(x)
+    al = np.array([brentq(f, a, b, xtol=1e-14) for a, b, fa, fb in zip(x, x[1:], fx, fx[1:]) if fa * fb < 0])
+    al = al[:terms]
+    S = np.sin(al) - al * np.cos(al)
+    B = -6 * (1 - 4 * g / 3) * S / (al**3 * (np.cos(al) - 4 * g * (np.sin(al) / al - 2 * S / al**3)))
+    return np.array([float(np.sum(B * np.exp(-(al**2) * t))) for t in np.atleast_1d(T)])

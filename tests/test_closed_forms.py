@@ -189,3 +189,15 @@ def test_swelling_ratio_by_both_donnan_routes(salt):
         assert Q[1] == pytest.approx(1.0793, abs=5e-5)  # demos/porous_media.toml, swelling.toml
         assert Q[2] == pytest.approx(1.1127, abs=5e-5)  # demos/cube_de.toml
     assert cf.swelling(salt, 2.0, 2.0, 2.0, 3)[0] == pytest.approx(1.0, abs=1e-12)  # reached 1.2e-13
+
+
+def test_tanaka_fillmore_series_with_shear():
+    """The full series: G = 0 is Crank's sphere; with G its slowest rate is the one of
+    tanaka_fillmore_alpha, and at T = 0 the coefficients sum to 1 (to the tail, ~1/terms)."""
+    T = np.array([1e-3, 1e-2, 0.1, 0.5])
+    crank = [cf.sphere_remaining(t * math.pi**2) for t in T]  # its time is t / tau = pi^2 T
+    assert cf.tanaka_fillmore_remaining(T, 0.0) == pytest.approx(crank, rel=1e-10)
+    g = 0.52
+    R = cf.tanaka_fillmore_remaining([2.0, 3.0], g)
+    assert math.log(R[0] / R[1]) == pytest.approx(cf.tanaka_fillmore_alpha(g) ** 2, rel=1e-9)
+    assert cf.tanaka_fillmore_remaining([0.0], g, terms=2000)[0] == pytest.approx(1.0, abs=2e-4)

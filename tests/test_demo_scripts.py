@@ -17,8 +17,10 @@ import os
 import subprocess
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+import closed_forms as cf
 import swelling_reference as ref
 from conftest import PYTHON, ROOT, run_mpi
 
@@ -26,7 +28,7 @@ DEMOS = ROOT / "demos"
 FULL = bool(os.environ.get("GELFEM_DEMOS_FULL"))
 RT_F = 8.314462618 * 293.0 / 96485.33212  # V
 C_A0, SALT0, SALT = 2.0, 2.0, 1.0  # mM: the paper's gel and baths
-FE = ("swelling", "fixed_domain", "electroneutral", "porous_media", "swelling_darcy", "auto")
+FE = ("swelling", "fixed_domain", "electroneutral", "porous_media", "swelling_darcy", "auto", "bead", "strip")
 SCRIPTS = FE + ("statistical", "discrete_elements")
 
 
@@ -259,6 +261,65 @@ def check_discrete_elements(cwd: Path) -> None:
         na, _ = donnan_1to1(C_A0 / Q, SALT)
         assert s["gel_center"]["Na"] == pytest.approx(na, rel=1e-4), name
     _figure(out / "de_swelling.png")
+
+
+def _gif_frames(gif: Path, pvd: Path) -> None:
+    """The animation has a frame per time step of fields.pvd (read here), frames differ."""
+    import xml.etree.ElementTree as ET
+
+    from PIL import Image
+
+    im = Image.open(gif)
+    assert im.n_frames == len(list(ET.parse(pvd).getroot().iter("DataSet"))) >= 3
+    first = np.asarray(im.convert("RGB"), float)
+    im.seek(im.n_frames - 1)
+    assert np.abs(np.asarray(im.convert("RGB"), float) - first).max() > 0
+
+
+def check_bead(cwd: Path) -> None:
+    """The bead's final V/V0 against the stress balance (closed_forms), its history against
+    Tanaka-Fillmore's series with the shear modulus (closed_forms), over t/tau = 0.01..3."""
+    from scipy.optimize import brentq
+
+    out = cwd / "out" / "demo_bead"
+    s = _summary(out / "summary.json")
+    pi0 = cf.donnan_1to1(C_A0, SALT0)["pressure"]
+    pe = 1151.3383  # the scene's eigen_pressure, 1.001 pi0
+    assert pe == pytest.approx(1.001 * pi0, rel=1e-7)
+    l0 = cf.prestretch(pi0)
+    mat = (1.0e4, 0.5, 0.02, 1.8e-5, 293.0, cf.NETWORK_K["neo-hookean"])
+    lam = brentq(lambda x: cf.stress(l0 * x, l0**3 * x**3, *mat) - pe, 0.99, 1.01, xtol=1e-16)
+    assert s["swelling_ratio"] == pytest.approx(lam**3, rel=1e-7)  # measured 4.5e-9 (a/4)
+    M, G = cf.moduli(l0)
+    a, D = 0.0025, 1e-14 * M
+    tau = a**2 / (math.pi**2 * D)
+    h = _history(out / "history.csv")
+    t, v = np.array(h["t [s]"]), np.array(h["swelling_ratio"])
+    remaining = 1 - (v - 1) / (lam**3 - 1)
+    window = (t / tau >= 0.01) & (t / tau <= 3)
+    assert window.sum() >= 20
+    err = np.abs(remaining - cf.tanaka_fillmore_remaining(D * t / a**2, G / M))[window].max()
+    print(f"bead: Tanaka-Fillmore over t/tau = 0.01..3 to {err:.4f} of the change")
+    assert err < (0.01 if FULL else 0.03)  # measured 0.0086 (a/4), CI_ERR (a/2.5)
+    _gif_frames(out / "bead.gif", out / "fields.pvd")
+    _figure(out / "bead_kinetics.png")
+    _figure(out / "bead_panels.png")
+
+
+def check_strip(cwd: Path) -> None:
+    """The strip held at one end: its free end as thick as the free strip's lambda T, with
+    lambda^2 the plane-strain Q of the hand-written balance; the clamped end does not move."""
+    out = cwd / "out" / "demo_strip"
+    r = _summary(out / "strip_result.json")
+    Q, _ = ref.swelling("NaCl", SALT0, SALT, C_A0, dim=2)
+    lam, T, L = math.sqrt(Q), 0.001, 0.01
+    assert lam > 1.03
+    assert r["free_end_thickness"] - T == pytest.approx((lam - 1) * T, rel=1e-5)  # measured STRIP_ERR
+    assert r["clamped_end_displacement"] < 1e-15
+    assert 0.9 * (lam - 1) * L < r["free_end_axial_displacement"] < 1.1 * (lam - 1) * L
+    assert 1 < _summary(out / "summary.json")["swelling_ratio"] < Q  # held at the clamp
+    _gif_frames(out / "strip.gif", out / "fields.pvd")
+    _figure(out / "strip_panels.png")
 
 
 CHECKS = {name: globals()[f"check_{name}"] for name in SCRIPTS}
