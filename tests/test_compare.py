@@ -281,3 +281,59 @@ def test_pressure_stabilisation_is_the_porous_media_row_only():
     assert "numerics.pressure_stabilisation" not in level_overrides(s, "porous-media")
     for name in ("electroneutral", "chemo-electric", "chemo-electro-mechanical", "discrete-element"):
         assert level_overrides(s, name)["numerics.pressure_stabilisation"] == 0.0
+
+
+DISK = """model = "electroneutral"
+[geometry]
+dim = 2
+shape = "sphere"
+gel = [0.005]
+bath = [0.01, 0.01]
+symmetry = "quarter"
+bulk_size = 5e-4
+[physics]
+permittivity_scaling = 1.0e8
+[gel]
+permeability = 1.0e-12
+[bath]
+salt_initial = 2.0
+salt = 1.0
+[time]
+end = 1.0e4
+"""
+
+
+@pytest.mark.heavy
+def test_compare_runs_every_level_on_a_disk(tmp_path):
+    """`gelfem compare --quick` on a quarter disk (its Debye length widened to 64 um by the
+    permittivity scaling, so that the Debye-resolved levels' mesh stays small): every level
+    runs, the discrete elements on the disk's recombined quadrilaterals. The fixed-domain
+    levels reach the Donnan state of the diluted bath and the gel-only deforming levels the
+    statistical Q of the balance written above (plane strain); the chemo-electro-mechanical
+    gel swells less than Q, its wide double layer (2 Debye lengths / R = 5 % of the disk)
+    holding less osmotic pressure than the Donnan bulk."""
+    (tmp_path / "disk.toml").write_text(DISK)
+    p = run_cli(["compare", tmp_path / "disk.toml", "--out", tmp_path / "cmp", "--quick"])
+    assert p.returncode == 0, p.stderr[-3000:]
+    rows = _rows(tmp_path / "cmp" / "compare.csv")
+    assert set(rows) == {
+        "statistical",
+        "electroneutral",
+        "porous-media",
+        "chemo-electric",
+        "chemo-electro-mechanical",
+        "discrete-element",
+    }
+    assert all(r["status"] == "ran" for r in rows.values()), {k: r["reason"] for k, r in rows.items()}
+    na, cl = donnan_1to1(C_A0, SALT)
+    for level in ("electroneutral", "chemo-electric"):
+        assert float(rows[level]["gel_center_Na"]) == pytest.approx(na, rel=1e-6), level
+        assert float(rows[level]["gel_center_Cl"]) == pytest.approx(cl, rel=1e-6), level
+    Q = swelling_ratio_by_hand(dim=2)
+    for level in ("statistical", "porous-media", "discrete-element"):
+        assert float(rows[level]["swelling_ratio"]) == pytest.approx(Q, rel=1e-6), level  # 1.6e-10 (CSV)
+        na_q, _ = donnan_1to1(C_A0 / Q, SALT)
+        assert float(rows[level]["gel_center_Na"]) == pytest.approx(na_q, rel=1e-6), level
+    q_cem = float(rows["chemo-electro-mechanical"]["swelling_ratio"])
+    assert 1 + 0.8 * (Q - 1) < q_cem < Q  # measured 1.0684: (Q - 1) short by 13 %
+    assert int(rows["discrete-element"]["particles"]) > 10

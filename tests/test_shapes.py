@@ -620,3 +620,38 @@ def test_discrete_elements_on_a_disk_and_a_strip_swell_to_the_statistical_ratio(
         k = np.argmax(x0[:, 0] + x0[:, 1])
         assert x0[k, :2] == pytest.approx([gel[0] / 2, gel[1] / 2], rel=1e-12)
         assert x[k] == pytest.approx(x0[k, :2] * math.sqrt(Q), rel=1e-6)
+
+
+# --------------------------------------------------------------------- Tanaka-Fillmore, full series
+@pytest.mark.heavy
+def test_bead_follows_the_full_tanaka_fillmore_series(tmp_path):
+    """demos/bead.toml (a 3D eighth sphere on the porous-media level, tetrahedra of a/4, the
+    osmotic pressure stepped by 0.1 %, the ions held): the remaining fraction of its volume
+    change within 1 % of the change of Tanaka-Fillmore's full series with the shear modulus
+    (closed_forms, M and G of the prestretched gel from closed_forms' energy) over
+    t/tau = 0.01 .. 3, tau = a^2 / (pi^2 k M); the end at the stress balance's Q."""
+    import csv
+
+    from scipy.optimize import brentq
+
+    from gelfem import api
+
+    s = api.run(ROOT / "demos" / "bead.toml", tmp_path, {"output.xdmf": False, "output.png": False})
+    pi0 = ref.donnan_1to1(2.0, 2.0)["pressure"]
+    l0 = ref.prestretch(pi0)
+    mat = (1.0e4, 0.5, 0.02, 1.8e-5, 293.0, ref.NETWORK_K["neo-hookean"])
+    lam = brentq(lambda x: ref.stress(l0 * x, l0**3 * x**3, *mat) - 1.001 * pi0, 0.99, 1.01, xtol=1e-16)
+    M, G = ref.moduli(l0)
+    a, Dc = D / 2, 1e-14 * M  # the bead's radius; D = k M, its diffusivity
+    tau = a**2 / (math.pi**2 * Dc)
+    with open(tmp_path / "history.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    t = np.array([float(r["t [s]"]) for r in rows])
+    q = np.array([float(r["swelling_ratio"]) for r in rows])
+    remaining = 1 - (q - 1) / (lam**3 - 1)
+    window = (t / tau >= 0.01) & (t / tau <= 3)
+    err = np.abs(remaining - ref.tanaka_fillmore_remaining(Dc * t / a**2, G / M))[window]
+    print(f"bead: {window.sum()} times, largest error {err.max():.4f} of the change")
+    assert window.sum() >= 30
+    assert s["swelling_ratio"] == pytest.approx(lam**3, rel=1e-7)  # measured 4.5e-9
+    assert err.max() < 0.01  # the issue's 1 %; measured 0.0086
