@@ -300,7 +300,7 @@ def check_bead(cwd: Path) -> None:
     assert window.sum() >= 20
     err = np.abs(remaining - cf.tanaka_fillmore_remaining(D * t / a**2, G / M))[window].max()
     print(f"bead: Tanaka-Fillmore over t/tau = 0.01..3 to {err:.4f} of the change")
-    assert err < (0.01 if FULL else 0.03)  # measured 0.0086 (a/4), CI_ERR (a/2.5)
+    assert err < (0.01 if FULL else 0.03)  # measured 0.0086 (a/4), 0.022 (a/2.5)
     _gif_frames(out / "bead.gif", out / "fields.pvd")
     _figure(out / "bead_kinetics.png")
     _figure(out / "bead_panels.png")
@@ -314,7 +314,7 @@ def check_strip(cwd: Path) -> None:
     Q, _ = ref.swelling("NaCl", SALT0, SALT, C_A0, dim=2)
     lam, T, L = math.sqrt(Q), 0.001, 0.01
     assert lam > 1.03
-    assert r["free_end_thickness"] - T == pytest.approx((lam - 1) * T, rel=1e-5)  # measured STRIP_ERR
+    assert r["free_end_thickness"] - T == pytest.approx((lam - 1) * T, rel=1e-5)  # 5e-6 (CI), 6e-7
     assert r["clamped_end_displacement"] < 1e-15
     assert 0.9 * (lam - 1) * L < r["free_end_axial_displacement"] < 1.1 * (lam - 1) * L
     assert 1 < _summary(out / "summary.json")["swelling_ratio"] < Q  # held at the clamp
