@@ -303,7 +303,6 @@ end = 1.0e4
 """
 
 
-@pytest.mark.heavy
 def test_compare_runs_every_level_on_a_disk(tmp_path):
     """`gelfem compare --quick` on a quarter disk (its Debye length widened to 64 um by the
     permittivity scaling, so that the Debye-resolved levels' mesh stays small): every level
@@ -311,7 +310,7 @@ def test_compare_runs_every_level_on_a_disk(tmp_path):
     levels reach the Donnan state of the diluted bath and the gel-only deforming levels the
     statistical Q of the balance written above (plane strain); the chemo-electro-mechanical
     gel swells less than Q, its wide double layer (2 Debye lengths / R = 5 % of the disk)
-    holding less osmotic pressure than the Donnan bulk."""
+    holding less osmotic pressure than the Donnan bulk. Heavy (tests/heavy.txt): 96 s."""
     (tmp_path / "disk.toml").write_text(DISK)
     p = run_cli(["compare", tmp_path / "disk.toml", "--out", tmp_path / "cmp", "--quick"])
     assert p.returncode == 0, p.stderr[-3000:]

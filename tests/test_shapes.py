@@ -623,13 +623,13 @@ def test_discrete_elements_on_a_disk_and_a_strip_swell_to_the_statistical_ratio(
 
 
 # --------------------------------------------------------------------- Tanaka-Fillmore, full series
-@pytest.mark.heavy
 def test_bead_follows_the_full_tanaka_fillmore_series(tmp_path):
     """demos/bead.toml (a 3D eighth sphere on the porous-media level, tetrahedra of a/4, the
     osmotic pressure stepped by 0.1 %, the ions held): the remaining fraction of its volume
     change within 1 % of the change of Tanaka-Fillmore's full series with the shear modulus
     (closed_forms, M and G of the prestretched gel from closed_forms' energy) over
-    t/tau = 0.01 .. 3, tau = a^2 / (pi^2 k M); the end at the stress balance's Q."""
+    t/tau = 0.01 .. 3, tau = a^2 / (pi^2 k M); the end at the stress balance's Q (24 s at
+    load 9 on 2 cores)."""
     import csv
 
     from scipy.optimize import brentq
