@@ -358,7 +358,13 @@ BAD = [
     ({"shape": "strip", "gel": [D]}, None, "geometry.gel", "[length, thickness]"),
     ({"shape": "sphere", "dim": 1, "gel": [D], "bath": [0.015]}, None, "geometry.shape", "dim = 2 or 3"),
     ({"shape": "sphere", "gel": [0.02]}, None, "geometry.gel", "smaller than the bath"),
-    ({"shape": "sphere", "gel": [D], "cells": "quad"}, None, "geometry.cells", "allowed: simplex"),
+    (
+        {"shape": "sphere", "dim": 3, "gel": [D], "bath": [0.015] * 3, "cells": "quad"},
+        None,
+        "geometry.cells",
+        "allowed: simplex",
+    ),
+    ({"shape": "sphere", "gel": [D], "cells": "hex"}, None, "geometry.cells", "allowed: simplex, quad"),
     ({"geo": "box.msh"}, None, "geometry.geo", "a Gmsh .geo script"),
     ({"geo": "x.geo", "shape": "sphere", "gel": [D]}, None, "geometry.geo", "drop geometry.shape"),
     ({"shape": "strip", "gel": [0.01, 0.001]}, {"boundary": "clamped-end"}, "mechanics.boundary", "none"),
@@ -454,3 +460,198 @@ def test_strip_clamped_at_one_end_expands_freely_far_from_it():
     assert top[1] - bottom[1] == pytest.approx((lam - 1) * t, rel=1e-4)  # measured 5.8e-6
     assert top[0] == pytest.approx(bottom[0], rel=1e-3)  # not bent
     assert top[0] > 0.9 * (lam - 1) * L  # the rest of the strip expands, less near the clamp
+
+
+# --------------------------------------------------------------------- the curved Debye layer
+def cylindrical_pb(R_over_debye: float, c_s: float, c_A: float) -> float:
+    """The interface potential y(R) = F psi(R) / RT of a charged disk (fixed charge c_A,
+    valence -1) of radius R in a 1:1 bath c_s: the cylindrical Poisson-Boltzmann equation in
+    units of the bath's Debye length, y'' + y'/x = sinh y + (c_A / 2 c_s) [x < R], y' = 0
+    deep in the gel, y = 0 far in the bath, y and y' continuous at x = R: two regions mapped
+    onto s in [0, 1] (gel x = R - W (1 - s), bath x = R + W s), solved by solve_bvp."""
+    from scipy.integrate import solve_bvp
+
+    W = 15.0  # Debye lengths either side of the surface (the disk is flat deeper in)
+    yD = -math.asinh(c_A / (2 * c_s))
+    R = R_over_debye
+
+    def rhs(s, u):
+        y1, p1, y2, p2 = u
+        x1, x2 = R - W * (1 - s), R + W * s  # gel: x1 from R - W to R; bath: R to R + W
+        return np.vstack(
+            [
+                W * p1,
+                W * (np.sinh(y1) + c_A / (2 * c_s) - p1 / x1),
+                W * p2,
+                W * (np.sinh(y2) - p2 / x2),
+            ]
+        )
+
+    def bc(a, b):
+        return np.array([a[1], b[0] - a[2], b[1] - a[3], b[2]])
+
+    s = np.linspace(0, 1, 401)
+    guess = np.vstack([yD + 0 * s, 0 * s, yD * np.exp(-W * s) / 2, 0 * s])
+    sol = solve_bvp(rhs, bc, s, guess, tol=1e-10, max_nodes=200000)
+    assert sol.success, sol.message
+    return float(sol.sol(1.0)[0])
+
+
+def test_curved_debye_layer_is_the_cylindrical_poisson_boltzmann_solution():
+    """The chemo-electric disk (quarter, 2D) in its bath at equilibrium (the Donnan state):
+    its Debye length stretched by the permittivity scaling to R / 20, so that the curvature
+    moves the interface potential by 2.2 % from the planar value; the potential on the arc
+    (its mean over the arc's nodes, and each node) against the cylindrical Poisson-Boltzmann
+    solution solved here (scipy solve_bvp), and the centre at Donnan."""
+    from gelfem.fem import problem as ce
+    from gelfem.fem.mesh import load_mesh
+    from gelfem.fem.output.probes import NodeProbe
+    from gelfem.fem.solvers.build import equilibrium_solver
+
+    c_s, c_A, R = 1.0, 2.0, D / 2
+    debye0 = ref.debye_length(c_s)  # the bath's, at the true permittivity
+    debye = R / 20
+    k = (debye / debye0) ** 2
+    s = scn.parse(
+        {
+            "model": "chemo-electric",
+            "geometry": {
+                "dim": 2,
+                "shape": "sphere",
+                "gel": [D],
+                "bath": [0.012, 0.012],
+                "symmetry": "quarter",
+                "interface_size": debye / 8,
+                "bulk_size": 1e-3,
+                "growth": 1.1,
+            },
+            "physics": {"permittivity_scaling": k},
+            "gel": {"fixed_charge": c_A},
+            "bath": {"salt_initial": c_s, "salt": c_s},
+            "output": {"xdmf": False, "png": False},
+        }
+    )
+    p = ce.build(s, load_mesh(s))
+    ce.set_bath(p, c_s)
+    ce.donnan_guess(p, c_s)
+    sol = equilibrium_solver(p)
+    res = sol.solve()
+    sol.destroy()
+    assert res.converged
+
+    def y_at(point):
+        pr = NodeProbe(p.W1, point)
+        assert pr.distance < 1e-12
+        return pr.values(p.w1, p.nf)[p.ns] * p.scales.potential / (ref.R * 293.0 / ref.F)
+
+    x = p.one.coordinates("phi")[:, :2]
+    on = np.abs(np.hypot(x[:, 0], x[:, 1]) / R - 1) < 1e-9  # the nodes on the arc
+    ys = p.one.values(p.w1, "phi")[on] * p.scales.potential / (ref.R * 293.0 / ref.F)
+    y_cyl = cylindrical_pb(R / debye, c_s, c_A)
+    yD, y_flat = ref.interface_potential((1, -1), (c_s, c_s), c_A)
+    err = ys / y_cyl - 1
+    worst = np.abs(err).max()
+    print(f"{on.sum()} arc nodes: mean error {ys.mean() / y_cyl - 1:.2e}, each within {worst:.2e}")
+    print(f"cylindrical PB {y_cyl:.6f}, planar {y_flat:.6f}")
+    assert y_at([0.0, 0.0]) == pytest.approx(yD, rel=1e-6)  # the centre at Donnan
+    assert abs(y_cyl / y_flat - 1) > 2e-2  # the curvature matters here (2.2 %)
+    assert cylindrical_pb(1e6, c_s, c_A) == pytest.approx(y_flat, rel=2e-6)  # flat: Ohshima (W: 4.5e-7)
+    assert on.sum() > 200
+    assert ys.mean() == pytest.approx(y_cyl, rel=5e-4)  # measured 8.0e-5
+    assert worst < 2e-3  # each node: measured 7.2e-4 (P1 on triangles in the layer)
+
+
+# --------------------------------------------------------------------- discrete elements
+DE_SHAPES = [
+    ("sphere", [D], "quarter", 5e-4),  # a quarter disk
+    ("strip", [0.006, 0.001], "quarter", 2.5e-4),
+]
+
+
+@pytest.mark.parametrize("shape,gel,sym,bulk", DE_SHAPES)
+def test_discrete_elements_on_a_disk_and_a_strip_swell_to_the_statistical_ratio(
+    shape, gel, sym, bulk, tmp_path
+):
+    """The discrete elements on the gel part of a disk and of a strip (2D, quadrilaterals
+    recombined by Gmsh from the graded triangles: irregular Hrennikoff cells), the bath
+    changed 2 -> 1 mM and marched to the steady state: V/V0 is the statistical Q written in
+    closed_forms, the centre's ions the Donnan state of the diluted charge."""
+    import meshio
+
+    from gelfem.de.runner import run
+
+    s = scn.parse(
+        {
+            "model": "discrete-element",
+            "geometry": {
+                "dim": 2,
+                "shape": shape,
+                "gel": gel,
+                "bath": [0.015] * 2,
+                "symmetry": sym,
+                "bulk_size": bulk,
+                "cells": "quad",
+            },
+            "time": {"end": 3.0e4},
+            "discrete": {"chem_steps": 16},
+            "output": {"png": False},
+        }
+    )
+    r = run(s, tmp_path, log=lambda *a: None)
+    Q, _ = ref.swelling("NaCl", 2.0, 1.0, 2.0, dim=2)
+    print(
+        f"{shape}: {r['mesh']['particles']} particles, Q = {r['swelling_ratio']:.10f}, error "
+        f"{r['swelling_ratio'] / Q - 1:.2e}"
+    )
+    assert Q > 1.07
+    assert r["swelling_ratio"] == pytest.approx(Q, rel=3e-7)  # issue target 1e-3; measured 3.0e-8, 1.4e-8
+    c_gel, _ = ref.salt_donnan("NaCl", 1.0, 2.0 / Q)
+    assert [r["gel_center"]["Na"], r["gel_center"]["Cl"]] == pytest.approx(c_gel, rel=1e-5)
+    with meshio.xdmf.TimeSeriesReader(str(tmp_path / "particles.xdmf")) as rd:
+        x0, cells = rd.read_points_cells()
+        _, pd, _ = rd.read_data(rd.num_steps - 1)
+    assert [c.type for c in cells] == ["quad"]
+    x = x0[:, :2] + pd["displacement [m]"][:, :2]
+    if shape == "sphere":  # the arc's particles on the swollen circle R sqrt(Q)
+        arc = np.abs(np.hypot(x0[:, 0], x0[:, 1]) / (D / 2) - 1) < 1e-9
+        assert arc.sum() > 5
+        assert np.hypot(x[arc, 0], x[arc, 1]) == pytest.approx(D / 2 * math.sqrt(Q), rel=1e-6)
+    else:  # the strip's corner at (L/2, t/2) sqrt(Q)
+        k = np.argmax(x0[:, 0] + x0[:, 1])
+        assert x0[k, :2] == pytest.approx([gel[0] / 2, gel[1] / 2], rel=1e-12)
+        assert x[k] == pytest.approx(x0[k, :2] * math.sqrt(Q), rel=1e-6)
+
+
+# --------------------------------------------------------------------- Tanaka-Fillmore, full series
+def test_bead_follows_the_full_tanaka_fillmore_series(tmp_path):
+    """demos/bead.toml (a 3D eighth sphere on the porous-media level, tetrahedra of a/4, the
+    osmotic pressure stepped by 0.1 %, the ions held): the remaining fraction of its volume
+    change within 1 % of the change of Tanaka-Fillmore's full series with the shear modulus
+    (closed_forms, M and G of the prestretched gel from closed_forms' energy) over
+    t/tau = 0.01 .. 3, tau = a^2 / (pi^2 k M); the end at the stress balance's Q (24 s at
+    load 9 on 2 cores)."""
+    import csv
+
+    from scipy.optimize import brentq
+
+    from gelfem import api
+
+    s = api.run(ROOT / "demos" / "bead.toml", tmp_path, {"output.xdmf": False, "output.png": False})
+    pi0 = ref.donnan_1to1(2.0, 2.0)["pressure"]
+    l0 = ref.prestretch(pi0)
+    mat = (1.0e4, 0.5, 0.02, 1.8e-5, 293.0, ref.NETWORK_K["neo-hookean"])
+    lam = brentq(lambda x: ref.stress(l0 * x, l0**3 * x**3, *mat) - 1.001 * pi0, 0.99, 1.01, xtol=1e-16)
+    M, G = ref.moduli(l0)
+    a, Dc = D / 2, 1e-14 * M  # the bead's radius; D = k M, its diffusivity
+    tau = a**2 / (math.pi**2 * Dc)
+    with open(tmp_path / "history.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    t = np.array([float(r["t [s]"]) for r in rows])
+    q = np.array([float(r["swelling_ratio"]) for r in rows])
+    remaining = 1 - (q - 1) / (lam**3 - 1)
+    window = (t / tau >= 0.01) & (t / tau <= 3)
+    err = np.abs(remaining - ref.tanaka_fillmore_remaining(Dc * t / a**2, G / M))[window]
+    print(f"bead: {window.sum()} times, largest error {err.max():.4f} of the change")
+    assert window.sum() >= 30
+    assert s["swelling_ratio"] == pytest.approx(lam**3, rel=1e-7)  # measured 4.5e-9
+    assert err.max() < 0.01  # the issue's 1 %; measured 0.0086
