@@ -137,10 +137,13 @@ def compute(
 
     t0 = time.perf_counter()
     with _progress_shown(progress), compiler_logs_hidden():
-        scene, choice = resolve(scene_of(path_or_scene, overrides))
+        original = scene_of(path_or_scene, overrides)
+        scene, choice = resolve(original)
         held = None if checked else _preflight(scene, out, resume)
         try:
             summary = _compute(scene, choice, out, resume, t0)
+            if choice and original.auto.verify:
+                _verified(original, scene, choice, summary, out)
             comm = _comm()
             if summary_file and out is not None and (comm is None or comm.rank == 0):
                 write_summary(Path(out) / "summary.json", summary)
@@ -148,6 +151,17 @@ def compute(
             if held is not None:
                 held.release()
         return summary
+
+
+def _verified(original: Scene, scene: Scene, choice: dict, summary: dict, out) -> None:
+    """``auto.verify``: the next level up, coarse, against the chosen run (``gelfem.verify``)."""
+    from .verify import verify
+
+    result = verify(original, scene, choice, summary, out)
+    choice["verify"] = result
+    choice["verified_error"] = result["verified_error"]
+    if "warning" in result:
+        summary.setdefault("warnings", []).append(result["warning"])
 
 
 def _progress_shown(flag: bool | None):

@@ -50,11 +50,14 @@ DOMAINS = ("gel+bath", "gel")
 
 @dataclass(frozen=True)
 class Variant:
-    """What one value of an option adds to a level: blocks (after the level's own), and
-    optionally another domain."""
+    """What one value of an option adds to a level: blocks (after the level's own), optionally
+    another domain, and what the level then leaves out besides its own ``leaves_out`` (names
+    of ``gelfem.estimates``) and costs besides its ``cost`` (auto ranks the settings by it)."""
 
     blocks: tuple = ()
     domain: str | None = None
+    leaves_out: tuple[str, ...] = ()
+    cost: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -188,7 +191,7 @@ def _statistical_level(options) -> Level:
         description="Flory-Rehner + Donnan equilibrium swelling (numpy/scipy)",
         resumable=False,  # no time: nothing to continue
         answers=("equilibrium",),
-        leaves_out=("electroneutrality",),
+        leaves_out=("electroneutrality", "homogeneous_state", "maxwell_stress"),
         cost=0,
         deforms=False,
         solvers=("lu", "iterative", "kronecker"),
@@ -206,10 +209,11 @@ def _homogeneous_and_gel_levels() -> tuple[Level, ...]:
     from .scene import check_porous_media
 
     either = {"bath.transport": {"stirred": Variant(), "diffusion": Variant()}}  # nothing moves
-    at_rest = {"stirred": Variant(), "diffusion": Variant((BathElectroneutrality(),), "gel+bath")}
+    stirred = Variant(leaves_out=("stirred_bath",))  # Donnan values of the far bath on the surface
+    at_rest = {"stirred": stirred, "diffusion": Variant((BathElectroneutrality(),), "gel+bath", cost=0.5)}
     moving = {
-        "stirred": Variant(),
-        "diffusion": Variant((BathElectroneutrality(), BathMeshMotion()), "gel+bath"),
+        "stirred": stirred,
+        "diffusion": Variant((BathElectroneutrality(), BathMeshMotion()), "gel+bath", cost=0.5),
     }
 
     return (
@@ -221,7 +225,7 @@ def _homogeneous_and_gel_levels() -> tuple[Level, ...]:
             description="the gel alone: Nernst-Planck, potential from electroneutrality, Donnan "
             "surface values",
             answers=("equilibrium", "kinetics"),
-            leaves_out=("electroneutrality", "rigid_gel"),
+            leaves_out=("electroneutrality", "rigid_gel", "maxwell_stress"),
             cost=1,
             preconditioner="multiplier",
             options={"bath.transport": at_rest},
@@ -242,7 +246,7 @@ def _homogeneous_and_gel_levels() -> tuple[Level, ...]:
             checks=(check_porous_media,),
             description="electroneutral gel + network + Darcy solvent (TPM), swelling kinetics",
             answers=("equilibrium", "kinetics", "deformation"),
-            leaves_out=("electroneutrality",),
+            leaves_out=("electroneutrality", "electro_osmosis", "maxwell_stress"),
             cost=2,
             preconditioner="porous",
             options={"bath.transport": moving},
@@ -257,7 +261,10 @@ def _gel_in_bath_levels() -> tuple[Level, ...]:
     from .fem.blocks.network import BathMeshMotion, NetworkMechanics
     from .fem.blocks.solvent import DarcySolvent, InstantSolvent
 
-    solvent = {"instant": Variant((InstantSolvent(),)), "darcy": Variant((DarcySolvent(),))}
+    solvent = {
+        "instant": Variant((InstantSolvent(),), leaves_out=("instant_solvent",)),
+        "darcy": Variant((DarcySolvent(),), cost=0.5),
+    }
     on_mesh = {"diffusion": Variant()}  # the bath at rest on the mesh, its double layer resolved
     return (
         Level(
@@ -267,7 +274,7 @@ def _gel_in_bath_levels() -> tuple[Level, ...]:
             couplings=("monolithic", "staggered"),
             description="Nernst-Planck + Poisson, space-time dG(q)",
             answers=("equilibrium", "kinetics", "double_layer"),
-            leaves_out=("rigid_gel",),
+            leaves_out=("rigid_gel", "maxwell_stress"),
             cost=3,
             solvers=("lu", "iterative", "kronecker"),
             preconditioner="potential",
@@ -283,6 +290,7 @@ def _gel_in_bath_levels() -> tuple[Level, ...]:
             description="the chemo-electric level coupled to the gel's displacement (and, with "
             'mechanics.solvent = "darcy", the solvent\'s permeation)',
             answers=("equilibrium", "kinetics", "deformation", "double_layer"),
+            leaves_out=("maxwell_stress",),  # until mechanics.maxwell_stress
             cost=4,
             solvers=("lu", "iterative", "kronecker"),
             preconditioner="potential",
@@ -307,7 +315,13 @@ def _other_levels() -> tuple[Level, ...]:
             checks=(check_charged_species, _check_lattice_dimension, _check_chemical_times),
             description="particles and Hrennikoff beams (numpy/scipy)",
             answers=("equilibrium", "kinetics", "deformation"),
-            leaves_out=("electroneutrality",),
+            leaves_out=(
+                "electroneutrality",
+                "stirred_bath",
+                "instant_solvent",
+                "maxwell_stress",
+                "staggered_coupling",
+            ),
             cost=5,
             deforms=True,
             solvers=("lu", "iterative", "kronecker"),

@@ -98,7 +98,8 @@ def _sides(key: str, value) -> tuple[float, ...]:
     if not isinstance(value, (list, tuple)) or not all(
         isinstance(v, (int, float)) and not isinstance(v, bool) for v in value
     ):
-        raise SceneError(f"{key}: must be a list of numbers (m), got {_short(value)}")
+        unit = BOUNDS[key][2].split()[0] if key in BOUNDS else "m"
+        raise SceneError(f"{key}: must be a list of numbers ({unit}), got {_short(value)}")
     return tuple(_float(key, v) for v in value)
 
 
@@ -645,6 +646,8 @@ def _validate_auto(s: Scene) -> None:
     for item in s.ask or ():
         _choice("ask", item, ASK_ITEMS)
     _positive("auto.tolerance", s.auto.tolerance)
+    for t in s.auto.times:
+        _within("auto.times", t)
 
 
 def _validate_bath(s: Scene) -> None:

@@ -357,6 +357,20 @@ class Discrete:
 @dataclass(frozen=True)
 class Auto:
     tolerance: float = key(1e-2, 'relative error that model = "auto" may leave out', allowed="> 0")
+    times: tuple[float, ...] = key(
+        (),
+        "the times the kinetics are asked about (ask = kinetics or deformation): the estimates "
+        "take their largest error over them; an equilibrium question ignores them",
+        "s",
+        bounds=(1e-15, 1e12),
+        default_text="the scene's run, log spaced from time.dt_initial to time.end",
+    )
+    verify: bool = key(
+        False,
+        "after the chosen level runs, run the next level up on a coarse mesh and loose tolerance "
+        "and report the measured difference (model_choice.verified_error); warn (exit 0) when it "
+        "exceeds auto.tolerance",
+    )
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,8 @@
-"""model = "auto": the choices follow the estimates, the estimates are what they claim (Debye
-length from its formula, measured level errors below / above them), the run records its
-choice, bad `ask` input exits 2."""
+"""model = "auto": the choices (levels and settings) follow the estimates, the estimates are
+what they claim (the Debye length and the equilibrium swelling from closed forms; calibration
+rows of demos/benchmark_auto.py: each cheaper level's difference from the full model measured
+by running both), every omission has an estimate, ``auto.verify`` runs the next level up and
+warns, the run records its choice, bad `ask` input exits 2."""
 
 import dataclasses
 import json
@@ -24,42 +26,88 @@ def auto(ask, geometry=None, **over):
     return scn.parse(d)
 
 
+DIFFUSION = {"bath.transport": "diffusion"}
+
+
 @pytest.mark.parametrize(
-    "ask,geometry,over,level",
+    "ask,geometry,over,level,settings",
     [
-        (["equilibrium"], None, {}, "statistical"),
-        (["kinetics"], None, {}, "porous-media"),  # |Q - 1| = 0.079: it swells
-        (["kinetics"], None, {"gel": STIFF}, "electroneutral"),
-        (["deformation"], None, {}, "porous-media"),
-        (["double_layer"], None, {"gel": STIFF}, "chemo-electric"),
-        (["double_layer", "kinetics"], None, {}, "chemo-electro-mechanical"),
-        (["kinetics"], NANO_1D, {"gel": STIFF}, "chemo-electric"),  # Debye S/V = 0.064
-        (["equilibrium"], NANO_1D, {"gel": STIFF}, "chemo-electric"),
-        (["kinetics"], None, {"gel": STIFF, "auto": {"tolerance": 1e-7}}, "chemo-electro-mechanical"),
-        (["kinetics"], None, {"auto": {"tolerance": 0.1}}, "electroneutral"),
+        (["equilibrium"], None, {}, "statistical", {}),
+        # the trapped ions swell the gel early (Q_t - 1 = 0.34): a rigid gel misses 3.6 %
+        (["kinetics"], None, {}, "porous-media", DIFFUSION),
+        (["kinetics"], None, {"gel": STIFF}, "electroneutral", DIFFUSION),  # a stirred bath: 0.6
+        (["deformation"], None, {}, "porous-media", DIFFUSION),
+        (["double_layer"], None, {"gel": STIFF}, "chemo-electric", {}),
+        (["double_layer", "kinetics"], None, {}, "chemo-electro-mechanical", {"mechanics.solvent": "darcy"}),
+        # an equilibrium question: the instant solvent is exact there
+        (["double_layer"], PAPER_1D, {}, "chemo-electro-mechanical", {"mechanics.solvent": "instant"}),
+        (["kinetics"], NANO_1D, {"gel": STIFF}, "chemo-electric", {}),  # Debye S/V = 0.064
+        (["equilibrium"], NANO_1D, {"gel": STIFF}, "chemo-electric", {}),
+        # only the Maxwell stress (2.2e-8) is left out
+        (["kinetics"], None, {"gel": STIFF, "auto": {"tolerance": 1e-7}}, "chemo-electro-mechanical", {}),
+        (["kinetics"], None, {"auto": {"tolerance": 0.1}}, "electroneutral", DIFFUSION),
+        (
+            ["kinetics"],
+            None,
+            {"bath": {"transport": "stirred"}},
+            "porous-media",
+            {"bath.transport": "stirred"},
+        ),
     ],
 )
-def test_choice_follows_the_estimates(ask, geometry, over, level):
+def test_choice_follows_the_estimates(ask, geometry, over, level, settings):
     s = auto(ask, geometry, **over)
     chosen, info = choose(s)
     assert chosen == level, info["reason"]
-    assert set(info) >= {"asked", "chosen", "reason", "estimated_error", "alternatives"}
+    assert set(info) >= {"asked", "times", "chosen", "settings", "reason", "estimated_error", "alternatives"}
     assert info["estimated_error"] <= s.auto.tolerance
-    # every cheaper level either cannot answer or is estimated above the tolerance
+    decided = {k: v["value"] for k, v in info["settings"].items()}
+    assert decided.items() >= settings.items()
+    assert {"time.scheme", "time.tolerance"} <= set(decided)
+    assert all(v["why"] for v in info["settings"].values())
+    # every cheaper candidate either cannot answer or is estimated above the tolerance
     for alt in info["alternatives"]:
-        if alt["level"] == level:
+        if alt["level"] == level and all(decided.get(k) == v for k, v in alt["settings"].items()):
             break
         assert not alt["answers"] or alt["estimated_error"] > s.auto.tolerance
+
+
+def test_a_tolerance_below_every_omission_is_refused():
+    """Every level leaves something out (the Maxwell stress, 2.2e-8 here, at least): a
+    tolerance below it is met by none, and auto says so instead of reporting 0."""
+    with pytest.raises(scn.SceneError, match="cannot be answered"):
+        choose(auto(["kinetics"], None, gel=STIFF, auto={"tolerance": 1e-9}))
+
+
+def test_every_omission_has_an_estimate_and_none_is_zero_where_it_acts():
+    """Each name a level or one of its settings leaves out is an estimate; on a scene that has
+    all of it (a soft gel, k = 1e-12, asked at 1 s and 100 s, in a bath at rest) no candidate
+    that omits something reports 0."""
+    from gelfem import levels
+    from gelfem.auto import candidates
+
+    s = auto(["kinetics", "deformation"], PAPER_1D, gel={"permeability": 1e-12}, auto={"times": [1.0, 100.0]})
+    est = estimates(s)
+    for lv in levels.levels().values():
+        named = set(lv.leaves_out) | {
+            k for opt in lv.options.values() for v in opt.values() for k in v.leaves_out
+        }
+        assert named <= set(est), lv.name
+    for cand in candidates(s):
+        if cand.level.name != "statistical":  # its omissions are the double layer's (> 0)
+            assert cand.leaves_out and all(est[k] > 0 for k in cand.leaves_out), cand.label
+    assert est["homogeneous_state"] == 0.0  # a free gel swells homogeneously: nothing omitted
 
 
 def test_estimates_are_the_debye_fraction_and_the_swelling():
     """Debye length from its formula (eps RT / (2 F^2 I)) at the gel's ionic strength in the
     initial bath (the smallest of the scene), the closed 1:1 Donnan form, times S/V; the
-    rigid-gel estimate is the plane-strain swelling Q - 1 of the stress balance written in
-    closed_forms (not gelfem's swelling_ratio, which auto calls)."""
+    rigid-gel estimate of an equilibrium question (the asked times ignored) is the plane-strain
+    swelling Q - 1 of the stress balance written in closed_forms (not gelfem's swelling_ratio,
+    which auto calls)."""
     import closed_forms as ref
 
-    s = auto(["kinetics"], {"dim": 2, "gel": [0.005, 0.004]})
+    s = auto(["equilibrium"], {"dim": 2, "gel": [0.005, 0.004]}, auto={"times": [1.0]})  # times ignored
     F, R, T, eps = 96485.33212, 8.314462618, 293.0, 80 * 8.8541878128e-12
     c_minus = (math.sqrt(2.0**2 + 4 * 2.0**2) - 2.0) / 2
     strength = (c_minus + (c_minus + 2.0)) / 2
@@ -151,7 +199,10 @@ def test_run_records_the_choice(tmp_path):
     assert s["model"] == "statistical"
     mc = s["model_choice"]
     assert mc["asked"] == ["equilibrium"] and mc["chosen"] == "statistical"
-    assert mc["estimated_error"] == pytest.approx(mc["estimates"]["electroneutrality"])
+    # the double layer, the Maxwell stress in it; a free gel is homogeneous (0)
+    est = mc["estimates"]
+    assert mc["estimated_error"] == pytest.approx(est["electroneutrality"] + est["maxwell_stress"])
+    assert est["homogeneous_state"] == 0.0 and mc["times"] == []
     assert [a["level"] for a in mc["alternatives"]][:2] == ["statistical", "electroneutral"]
 
 
@@ -164,6 +215,9 @@ def test_run_records_the_choice(tmp_path):
         ('model = "statistical"\nask = ["colour"]\n', "ask"),
         ('model = "auto"\nask = "kinetics"\n', "ask"),
         ('model = "auto"\nask = ["kinetics"]\n[auto]\ntolerance = -1.0\n', "auto.tolerance"),
+        ('model = "auto"\nask = ["kinetics"]\n[auto]\ntimes = [-1.0]\n', "auto.times"),
+        ('model = "auto"\nask = ["kinetics"]\n[auto]\ntimes = 10.0\n', "auto.times"),
+        ('model = "auto"\nask = ["kinetics"]\n[auto]\nverify = 1\n', "auto.verify"),
         (
             'model = "auto"\nask = ["equilibrium"]\n[gel]\nshear_modulus = 10.0\nfixed_charge = 1000.0\n',
             "ask",
@@ -199,3 +253,121 @@ def test_pressure_stabilisation_goes_only_to_the_porous_medium(ask, level, kept)
     scene, info = resolve(auto(ask, numerics={"pressure_stabilisation": 0.25}))
     assert (info["chosen"], scene.model) == (level, level)
     assert scene.numerics.pressure_stabilisation == kept
+
+
+def _benchmark():
+    import importlib.util
+
+    from conftest import ROOT
+
+    spec = importlib.util.spec_from_file_location("benchmark_auto", ROOT / "demos" / "benchmark_auto.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_calibration_rows_and_the_two_scenes_of_the_issue(tmp_path):
+    """Seven rows of the calibration (demos/benchmark_auto.py): the stiff 5 mm gel asked for
+    its kinetics at 100 s and 300 s in its bath at rest, and the paper's gel (G = 10 kPa, k =
+    1e-14) asked for kinetics and deformation at 1 .. 300 s. Each cheaper candidate's
+    difference from the full model (chemo-electro-mechanical, Darcy, the bath at rest) is
+    measured by running both; the estimate is within [1/3, 30] of it, or the measured
+    difference is within 3x the meshes' own (the numerical floor). The choice of auto for
+    both scenes is within the tolerance of the full model: the electroneutral level on the
+    diffusion bath (measured 1.5e-3), and the full model itself with its Darcy solvent, where
+    the instant solvent it replaced is off by 18 % (measured)."""
+    bench = _benchmark()
+    rows = bench.measure("stiff_5mm_kinetics", tmp_path / "stiff") + bench.measure(
+        "paper_k1e-14", tmp_path / "paper"
+    )
+    for r in rows:
+        print(f"{r['scene']} {r['level']}: {r['estimate']:.2e} / {r['measured']:.2e}, floor {r['floor']:.1e}")
+    verdicts = [bench.verdict(r) for r in rows]
+    assert set(verdicts) <= {"in", "floor"}, list(zip(verdicts, rows))
+    assert verdicts.count("in") >= 6
+    row = {(r["scene"], r["level"]): r for r in rows}
+
+    stiff = bench.scene_of("stiff_5mm_kinetics")
+    level, info = choose(stiff)
+    assert (level, info["settings"]["bath.transport"]["value"]) == ("electroneutral", "diffusion")
+    assert (
+        row["stiff_5mm_kinetics", "electroneutral (transport diffusion)"]["measured"] < stiff.auto.tolerance
+    )
+    assert (
+        row["stiff_5mm_kinetics", "electroneutral (transport stirred)"]["measured"] > 0.3
+    )  # the issue's 38 %
+
+    paper = bench.scene_of("paper_k1e-14")
+    paper = dataclasses.replace(paper, ask=("double_layer", "kinetics", "deformation"))
+    level, info = choose(paper)
+    assert (level, info["settings"]["mechanics.solvent"]["value"]) == ("chemo-electro-mechanical", "darcy")
+    instant = row["paper_k1e-14", "chemo-electro-mechanical (transport diffusion, solvent instant)"]
+    assert instant["measured"] > 0.1
+
+
+def verify_scene(**over):
+    d = {
+        "model": "auto",
+        "ask": ["kinetics"],
+        "geometry": dict(PAPER_1D, growth=1.3, bulk_size=1.25e-4),
+        "gel": dict(STIFF),
+        "auto": {"times": [100.0, 300.0], "verify": True},
+        "time": {"end": 300.0, "tolerance": 1e-3},
+        "output": {"png": False, "xdmf": False},
+    }
+    for k, v in over.items():
+        if isinstance(v, dict):
+            d[k].update(v)
+        else:
+            d[k] = v
+    return scn.parse(d)
+
+
+def test_verify_runs_the_next_level_up(tmp_path):
+    """auto.verify on two scenes: the stiff gel's kinetics (auto: electroneutral on the
+    diffusion bath; verified by the porous medium on that bath, coarse: measured 1.3e-3, its
+    estimate 1.1e-3) and the paper gel's equilibrium (auto: the statistical theory; verified
+    by the chemo-electro-mechanical level to its steady state, coarse: measured 3.0e-6,
+    estimate 3.6e-6). Both within the tolerance: no warning. The cost of verifying, against
+    the chosen run, is reported (measured 2.9x and 3.5x the chosen run's wall time)."""
+    import gelfem
+
+    s = gelfem.run(verify_scene(), tmp_path / "kinetics")
+    mc = s["model_choice"]
+    assert s["model"] == "electroneutral"
+    v = mc["verify"]
+    print("kinetics verify:", v)
+    assert v["level"] == "porous-media (transport diffusion)" and v["compared"] == "at the asked times"
+    assert 0 < mc["verified_error"] < 1e-2 and "warning" not in v
+    assert v["wall_s"] > 0 and v["cost_ratio"] > 0
+    saved = json.loads((tmp_path / "kinetics" / "summary.json").read_text())
+    assert saved["model_choice"]["verified_error"] == pytest.approx(mc["verified_error"])
+
+    eq = gelfem.run(verify_scene(ask=["equilibrium"], gel={"shear_modulus": 1e4}), tmp_path / "eq")
+    v = eq["model_choice"]["verify"]
+    print("equilibrium verify:", v)
+    assert eq["model"] == "statistical" and v["level"].startswith("chemo-electro-mechanical")
+    assert v["compared"] == "at the end" and 0 < v["verified_error"] < 1e-4
+
+
+def test_verify_warns_and_exits_0_naming_the_level(tmp_path):
+    """At auto.tolerance = 1e-3 the stiff gel's kinetics go to the porous medium on the
+    diffusion bath (estimated 2.8e-6: what it omits is tiny); the next level up, the full model
+    with its resolved double layer, differs from it by 1.5e-3 on the coarse mesh (the gel-only
+    and the Debye-graded meshes' own difference): verify warns, names the full model, and the
+    run exits 0."""
+    f = tmp_path / "s.toml"
+    f.write_text(
+        'model = "auto"\nask = ["kinetics"]\n[geometry]\ndim = 1\nbath = [0.015]\ngel = [0.005]\n'
+        'symmetry = "half"\ngrowth = 1.3\nbulk_size = 1.25e-4\n[gel]\nshear_modulus = 1e6\n'
+        "[auto]\ntolerance = 1e-3\ntimes = [100.0, 300.0]\nverify = true\n"
+        "[time]\nend = 300.0\ntolerance = 1e-3\n[output]\npng = false\nxdmf = false\n"
+    )
+    p = run_cli(["run", f, "--out", tmp_path / "o"])
+    assert p.returncode == 0, p.stderr[-2000:]
+    s = json.loads((tmp_path / "o" / "summary.json").read_text())
+    mc = s["model_choice"]
+    print("verify:", mc["verify"])
+    assert s["model"] == "porous-media" and mc["verified_error"] > 1e-3
+    assert "auto verify" in p.stderr and "chemo-electro-mechanical" in mc["verify"]["warning"]
+    assert any("auto verify" in w for w in s["warnings"])
