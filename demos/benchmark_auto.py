@@ -45,7 +45,7 @@ def slab(gel: float, bulk: float | None = None) -> dict:
         "gel": [gel],
         "symmetry": "half",
         "growth": 1.3,
-        "bulk_size": bulk or gel / 40,
+        "bulk_size": bulk or gel / 25,
     }
 
 
@@ -153,6 +153,9 @@ def scene_of(name: str, model: str = "auto", **over):
     }
     if species:
         d["species"] = species
+    if times[0] / 100 < 1e-6:  # slabs below 1 us: the Newton stop the runner asks for there
+        stops = {"newton_atol": 1e-14, "newton_rtol": 1e-12, "newton_stol": 1e-12}
+        d["numerics"] = {**stops, "newton_max_it": 40}
     for key, value in over.items():
         section, _, k = key.partition(".")
         d.setdefault(section, {})[k] = value
@@ -191,7 +194,8 @@ def full_candidate(scene):
 
 def measure(name: str, out: Path) -> list[dict]:
     """The scene's rows: each cheaper candidate's measured difference from the full model at
-    the asked times, its estimate, and the full model's numerical floor."""
+    the asked times, its estimate, and the numerical floor: the full model's mesh against one
+    twice as coarse, and for a row below the band also the level's own."""
     base = scene_of(name)
     times = np.array(base.auto.times)
     rows, est = auto._ranked(base)
@@ -209,7 +213,8 @@ def measure(name: str, out: Path) -> list[dict]:
         omitted = [k for k in cand.leaves_out if k not in full.leaves_out]
         estimate = sum(est[k] for k in omitted)
         t0 = time.perf_counter()
-        h = run_history(auto._as(base, cand), out / cand.label.replace(" ", "_").replace(",", ""))
+        where = out / cand.label.replace(" ", "_").replace(",", "")
+        h = run_history(auto._as(base, cand), where)
         wall = time.perf_counter() - t0
         values = asked_values(h, base.ask, times)
         measured = difference(values, ref)
@@ -218,7 +223,7 @@ def measure(name: str, out: Path) -> list[dict]:
             again = auto._as(scene_of(name, **{"geometry.bulk_size": 2 * bulk}), cand)
             own = max(
                 floor,
-                difference(asked_values(run_history(again, out / "coarse_level"), base.ask, times), values),
+                difference(asked_values(run_history(again, where / "coarse"), base.ask, times), values),
             )
         out_rows.append(
             {

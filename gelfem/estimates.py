@@ -28,8 +28,11 @@ The estimates:
   Delta_a |U_i,stirred - U_i,rest| / c_a,rest(t), and the volume, max |V_stirred - V_rest| / V;
 * ``instant_solvent`` (where it permeates): max |V_i(t) - V(t)| / V(t);
 * ``electro_osmosis`` (Darcy's law without the electric body force on the pore fluid's
-  charge): with beta = k RT c_A^2 / sum z^2 D c the body force slows the flow to k / (1 +
-  beta), so max |V(t; k M_eff) - V(t; k M_eff / (1 + beta))| / V;
+  charge, w = -k grad mu_w instead of -k (grad mu_w + RT sum_a c_a grad mu_a)): the
+  exchanging ions' drag on the fluid moves min(k RT sum_a |Delta c_a| / D_a, RT sum_a |Delta
+  c_a| / M_eff) U_i(t) of volume, and with beta = k RT c_A^2 / sum z^2 D c the streaming
+  back-flow slows the permeation to k / (1 + beta): max_t of their sum, |V(t; k M_eff) -
+  V(t; k M_eff / (1 + beta))| / V the latter;
 * ``maxwell_stress``: the electric stress eps E^2 ~ eps psi_D^2 / lambda_D^2 (PHYSICS.md:
   r = eps psi_D^2 / (lambda_D^2 Delta pi) relative to the osmotic pressure) acts over the
   layer lambda_D S/V of the gel: it strains the gel by r Delta pi lambda_D S/V / M_eff =
@@ -74,6 +77,8 @@ class Scales:
     maxwell: float  # eps psi_D^2 / lambda_D, Pa m (the layer's electric stress times its width)
     permeability: float
     at_rest: bool  # the scene's bath is at rest (not stirred)
+    temperature: float
+    diffusivities: tuple  # D of each species
 
 
 def asked_times(scene) -> np.ndarray:
@@ -146,6 +151,21 @@ def _ions_stirred_against_rest(sc: Scales) -> float:
     return worst
 
 
+def _ion_forces_on_the_fluid(sc: Scales, v: np.ndarray) -> float:
+    """Darcy's law without the ions' electrochemical forces on the pore fluid, RT sum_a c_a
+    grad mu_a: (i) the exchanging ions drag the fluid, RT sum_a j_a / D_a per volume, which
+    over the exchange moves k RT sum_a |Delta c_a| / D_a of volume (at most the pressure
+    RT sum_a |Delta c_a| can strain the gel, over M_eff), reached as the ions exchange; (ii)
+    the streaming back-flow slows permeation to k / (1 + beta)."""
+    t = sc.times
+    rt = GAS_CONSTANT * sc.temperature
+    moved = sum(abs(a - b) / d for a, b, d in zip(sc.c_initial, sc.c_final, sc.diffusivities))
+    pushed = sum(abs(a - b) for a, b in zip(sc.c_initial, sc.c_final))
+    drag = min(sc.permeability * rt * moved, rt * pushed / sc.modulus) * ion_degree(sc, t, sc.at_rest) / v
+    slower = np.abs(volume(sc, t, sc.at_rest, 1 + sc.beta) / v - 1)
+    return float(np.max(drag + slower))
+
+
 def omissions(scene, sc: Scales) -> dict:
     """Every estimate by name (see the module docstring)."""
     t, rest = sc.times, sc.at_rest
@@ -163,7 +183,7 @@ def omissions(scene, sc: Scales) -> dict:
         "rigid_gel": float(np.max(np.abs(v - 1))),
         "stirred_bath": stirred,
         "instant_solvent": float(np.max(np.abs(volume_instant(sc, t, rest) / v - 1))),
-        "electro_osmosis": float(np.max(np.abs(volume(sc, t, rest, 1 + sc.beta) / v - 1))),
+        "electro_osmosis": _ion_forces_on_the_fluid(sc, v),
         "maxwell_stress": sc.maxwell * sc.surface_per_volume / sc.modulus,
         "homogeneous_state": q1 if glued else 0.0,
         "staggered_coupling": q1 * steps if d.coupling_passes == 1 else d.coupling_tolerance,
@@ -206,6 +226,8 @@ def scales(scene, swelling: float) -> Scales:
         maxwell=eps * final.potential**2 / debye,
         permeability=scene.gel.permeability,
         at_rest=scene.bath.transport != "stirred",
+        temperature=T,
+        diffusivities=tuple(s.D for s in sp),
     )
 
 

@@ -216,7 +216,13 @@ def check_auto(cwd: Path) -> None:
             2 * debye * dim / 0.005, rel=1e-6
         ), name
         Q, _ = ref.swelling("NaCl", SALT0, SALT, C_A0, dim=dim)
-        assert s["model_choice"]["estimates"]["rigid_gel"] == pytest.approx(Q - 1, rel=1e-8), name
+        rigid = s["model_choice"]["estimates"]["rigid_gel"]
+        if name.startswith("kinetics"):  # asked at 10 s and 100 s: the swelling got part way
+            assert s["model_choice"]["times"] == [10.0, 100.0]
+            assert 0 < rigid < Q - 1, name
+            assert s["model_choice"]["settings"]["bath.transport"]["value"] == "diffusion"
+        else:  # an equilibrium question: all of it
+            assert rigid == pytest.approx(Q - 1, rel=1e-8), name
     assert _summary(out / "equilibrium" / "summary.json")["swelling_ratio"] == pytest.approx(
         ref.swelling("NaCl", SALT0, SALT, C_A0, dim=2)[0], rel=1e-10
     )
