@@ -12,6 +12,7 @@
 # its mesh and one twice as coarse: a measured difference below it is not the omission's.
 #
 #     python demos/benchmark_auto.py [--out out/benchmark_auto] [--only NAME ...]
+#     python demos/benchmark_auto.py --estimate-again OLD.csv --out DIR   (new estimates only)
 #
 # Writes benchmark_auto.csv and benchmark_auto.png (log-log, y = x and the factor-3 band) in
 # --out. Scenes are 1D (half) but two coarse 2D ones, a run of a few seconds each.
@@ -214,12 +215,16 @@ def measure(name: str, out: Path) -> list[dict]:
         estimate = sum(est[k] for k in omitted)
         t0 = time.perf_counter()
         where = out / cand.label.replace(" ", "_").replace(",", "")
-        h = run_history(auto._as(base, cand), where)
+        try:
+            h = run_history(auto._as(base, cand), where)
+        except Exception as err:  # a level that cannot run the scene: a row that says so
+            print(f"{name}, {cand.label}: failed ({str(err).splitlines()[-1][:120]})", flush=True)
+            h = None
         wall = time.perf_counter() - t0
-        values = asked_values(h, base.ask, times)
-        measured = difference(values, ref)
+        values = None if h is None else asked_values(h, base.ask, times)
+        measured = math.nan if h is None else difference(values, ref)
         own = floor
-        if estimate < measured / 3:  # the level's own mesh error: is the difference numerical?
+        if h is not None and estimate < measured / 3:  # numerical? the level's own mesh
             again = auto._as(scene_of(name, **{"geometry.bulk_size": 2 * bulk}), cand)
             own = max(
                 floor,
@@ -243,6 +248,12 @@ def measure(name: str, out: Path) -> list[dict]:
 
 
 def verdict(row: dict) -> str:
+    if not math.isfinite(float(row["measured"])):
+        return "failed"
+    return _band(row)
+
+
+def _band(row: dict) -> str:
     """in (the band: 1/3 <= estimate/measured <= 30), floor (below the band, but the measured
     difference is within 3x the numerical floor: the meshes' own, not the omission's), low or
     high."""
@@ -277,23 +288,58 @@ def picture(rows: list[dict], png: Path) -> None:
     fig.savefig(png, dpi=120)
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--out", type=Path, default=Path("out") / "benchmark_auto")
-    ap.add_argument("--only", nargs="*", default=None)
-    args = ap.parse_args()
-    names = args.only or list(SCENES)
-    rows = []
-    for name in names:
-        t0 = time.perf_counter()
-        rows += measure(name, args.out / name)
-        print(f"{name}: {time.perf_counter() - t0:.0f} s", flush=True)
-    args.out.mkdir(parents=True, exist_ok=True)
-    with open(args.out / "benchmark_auto.csv", "w", newline="") as f:
+def write_csv(rows: list[dict], path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=[*rows[0], "verdict"])
         w.writeheader()
         for r in rows:
             w.writerow({**r, "verdict": verdict(r)})
+
+
+def estimated_again(rows: list[dict]) -> list[dict]:
+    """The rows of a written CSV with their estimates from today's gelfem.estimates (the
+    measured differences and floors as they were measured): after a change of an estimate."""
+    out = []
+    for r in rows:
+        base = scene_of(r["scene"])
+        found, est = auto._ranked(base)
+        full = full_candidate(base)
+        cand = next(c for c, *_ in found if c.label == r["level"])
+        omitted = [k for k in cand.leaves_out if k not in full.leaves_out]
+        estimate = sum(est[k] for k in omitted)
+        measured = float(r["measured"])
+        out.append(
+            {
+                **{k: v for k, v in r.items() if k != "verdict"},
+                "omits": " + ".join(k for k in omitted if est[k] > 0) or "-",
+                "estimate": estimate,
+                "measured": measured,
+                "ratio": estimate / measured if measured > 0 else math.inf,
+                "floor": float(r["floor"]),
+            }
+        )
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--out", type=Path, default=Path("out") / "benchmark_auto")
+    ap.add_argument("--only", nargs="*", default=None)
+    ap.add_argument("--estimate-again", type=Path, default=None, help="a CSV written before: new estimates")
+    args = ap.parse_args()
+    names = args.only or list(SCENES)
+    rows = []
+    if args.estimate_again:
+        with open(args.estimate_again, newline="") as f:
+            rows = estimated_again(list(csv.DictReader(f)))
+        write_csv(rows, args.out / "benchmark_auto.csv")
+        names = []
+    for name in names:
+        t0 = time.perf_counter()
+        rows += measure(name, args.out / name)
+        write_csv(rows, args.out / "benchmark_auto.csv")  # after every scene
+        print(f"{name}: {time.perf_counter() - t0:.0f} s", flush=True)
     for r in rows:
         print(
             f"{r['scene']:20s} {r['level']:55s} est {r['estimate']:9.2e} meas {r['measured']:9.2e} "

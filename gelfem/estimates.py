@@ -30,9 +30,10 @@ The estimates:
 * ``electro_osmosis`` (Darcy's law without the electric body force on the pore fluid's
   charge, w = -k grad mu_w instead of -k (grad mu_w + RT sum_a c_a grad mu_a)): the
   exchanging ions' drag on the fluid moves min(k RT sum_a |Delta c_a| / D_a, RT sum_a |Delta
-  c_a| / M_eff) U_i(t) of volume, and with beta = k RT c_A^2 / sum z^2 D c the streaming
+  c_a| / M_eff) U_i(t) of volume (0 at equilibrium), and with beta = k RT c_A^2 / sum z^2 D c the streaming
   back-flow slows the permeation to k / (1 + beta): max_t of their sum, |V(t; k M_eff) -
-  V(t; k M_eff / (1 + beta))| / V the latter;
+  V(t; k M_eff / (1 + beta))| / V the latter (the instant solvent, Darcy's k -> infinity
+  limit without these forces, leaves them out too);
 * ``maxwell_stress``: the electric stress eps E^2 ~ eps psi_D^2 / lambda_D^2 (PHYSICS.md:
   r = eps psi_D^2 / (lambda_D^2 Delta pi) relative to the osmotic pressure) acts over the
   layer lambda_D S/V of the gel: it strains the gel by r Delta pi lambda_D S/V / M_eff =
@@ -155,13 +156,16 @@ def _ion_forces_on_the_fluid(sc: Scales, v: np.ndarray) -> float:
     """Darcy's law without the ions' electrochemical forces on the pore fluid, RT sum_a c_a
     grad mu_a: (i) the exchanging ions drag the fluid, RT sum_a j_a / D_a per volume, which
     over the exchange moves k RT sum_a |Delta c_a| / D_a of volume (at most the pressure
-    RT sum_a |Delta c_a| can strain the gel, over M_eff), reached as the ions exchange; (ii)
-    the streaming back-flow slows permeation to k / (1 + beta)."""
+    RT sum_a |Delta c_a| can strain the gel, over M_eff), reached as the ions exchange (and
+    gone at equilibrium, where the fluid is at rest); (ii) the streaming back-flow slows
+    permeation to k / (1 + beta). The instant solvent, the k -> infinity limit of Darcy's law
+    without these forces, leaves them out too."""
     t = sc.times
     rt = GAS_CONSTANT * sc.temperature
     moved = sum(abs(a - b) / d for a, b, d in zip(sc.c_initial, sc.c_final, sc.diffusivities))
     pushed = sum(abs(a - b) for a, b in zip(sc.c_initial, sc.c_final))
-    drag = min(sc.permeability * rt * moved, rt * pushed / sc.modulus) * ion_degree(sc, t, sc.at_rest) / v
+    exchanging = np.where(np.isfinite(t), ion_degree(sc, t, sc.at_rest), 0.0)  # none at equilibrium
+    drag = min(sc.permeability * rt * moved, rt * pushed / sc.modulus) * exchanging / v
     slower = np.abs(volume(sc, t, sc.at_rest, 1 + sc.beta) / v - 1)
     return float(np.max(drag + slower))
 

@@ -262,7 +262,8 @@ def _gel_in_bath_levels() -> tuple[Level, ...]:
     from .fem.blocks.solvent import DarcySolvent, InstantSolvent
 
     solvent = {
-        "instant": Variant((InstantSolvent(),), leaves_out=("instant_solvent",)),
+        # the k -> infinity limit of Darcy's law without the ions' forces on the fluid
+        "instant": Variant((InstantSolvent(),), leaves_out=("instant_solvent", "electro_osmosis")),
         "darcy": Variant((DarcySolvent(),), cost=0.5),
     }
     on_mesh = {"diffusion": Variant()}  # the bath at rest on the mesh, its double layer resolved
@@ -319,6 +320,7 @@ def _other_levels() -> tuple[Level, ...]:
                 "electroneutrality",
                 "stirred_bath",
                 "instant_solvent",
+                "electro_osmosis",
                 "maxwell_stress",
                 "staggered_coupling",
             ),
