@@ -94,7 +94,7 @@ SCENES = {
     ),
     "salt_100mM": (
         slab(5e-4),
-        {"shear_modulus": 1e4, "fixed_charge": 50.0},
+        {"shear_modulus": 1e5, "fixed_charge": 50.0},
         {"salt_initial": 200.0, "salt": 100.0},
         None,
         KD,

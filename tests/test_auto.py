@@ -267,15 +267,18 @@ def _benchmark():
 
 
 def test_calibration_rows_and_the_two_scenes_of_the_issue(tmp_path):
-    """Seven rows of the calibration (demos/benchmark_auto.py): the stiff 5 mm gel asked for
-    its kinetics at 100 s and 300 s in its bath at rest, and the paper's gel (G = 10 kPa, k =
-    1e-14) asked for kinetics and deformation at 1 .. 300 s. Each cheaper candidate's
-    difference from the full model (chemo-electro-mechanical, Darcy, the bath at rest) is
-    measured by running both; the estimate is within [1/3, 30] of it, or the measured
-    difference is within 3x the meshes' own (the numerical floor). The choice of auto for
-    both scenes is within the tolerance of the full model: the electroneutral level on the
-    diffusion bath (measured 1.5e-3), and the full model itself with its Darcy solvent, where
-    the instant solvent it replaced is off by 18 % (measured)."""
+    """Nine rows of the calibration (demos/benchmark_auto.py): the stiff 5 mm gel asked for
+    its kinetics at 100 s and 300 s in its bath at rest (six cheaper candidates), and the
+    paper's gel (G = 10 kPa, k = 1e-14) asked for kinetics and deformation at 1 .. 300 s
+    (three). Each cheaper candidate's difference from the full model (chemo-electro-mechanical,
+    Darcy, the bath at rest) is measured by running both; the estimate is within [1/3, 30] of
+    it (seven rows, measured 2026-12-25: ratios 0.47 .. 6.1), or the measured difference is
+    within 3x the meshes' own (the numerical floor: the porous medium on the diffusion bath
+    against the Debye-graded full model, 2.3e-3 / 2.4e-3 against its own coarse mesh's 2e-3).
+    The choice of auto for both scenes of the issue is within the tolerance of the full model:
+    the electroneutral level on the diffusion bath (measured 2.4e-3; the stirred bath it
+    rejected: 40 %), and the full model itself with its Darcy solvent, where the instant
+    solvent it rejected is off by 18 % (measured)."""
     bench = _benchmark()
     rows = bench.measure("stiff_5mm_kinetics", tmp_path / "stiff") + bench.measure(
         "paper_k1e-14", tmp_path / "paper"
@@ -301,7 +304,7 @@ def test_calibration_rows_and_the_two_scenes_of_the_issue(tmp_path):
     paper = dataclasses.replace(paper, ask=("double_layer", "kinetics", "deformation"))
     level, info = choose(paper)
     assert (level, info["settings"]["mechanics.solvent"]["value"]) == ("chemo-electro-mechanical", "darcy")
-    instant = row["paper_k1e-14", "chemo-electro-mechanical (transport diffusion, solvent instant)"]
+    instant = row["paper_k1e-14", "chemo-electro-mechanical (solvent instant)"]
     assert instant["measured"] > 0.1
 
 
@@ -327,9 +330,10 @@ def test_verify_runs_the_next_level_up(tmp_path):
     """auto.verify on two scenes: the stiff gel's kinetics (auto: electroneutral on the
     diffusion bath; verified by the porous medium on that bath, coarse: measured 1.3e-3, its
     estimate 1.1e-3) and the paper gel's equilibrium (auto: the statistical theory; verified
-    by the chemo-electro-mechanical level to its steady state, coarse: measured 3.0e-6,
+    by the chemo-electro-mechanical level to its steady state, coarse: measured 3.0e-6 .. 3.7e-6,
     estimate 3.6e-6). Both within the tolerance: no warning. The cost of verifying, against
-    the chosen run, is reported (measured 2.9x and 3.5x the chosen run's wall time)."""
+    the chosen run, is reported (measured 0.5 .. 2.9x the electroneutral run, 3.5 .. 21x the
+    statistical theory's fraction of a second; the machine's load varied)."""
     import gelfem
 
     s = gelfem.run(verify_scene(), tmp_path / "kinetics")
@@ -353,9 +357,9 @@ def test_verify_runs_the_next_level_up(tmp_path):
 def test_verify_warns_and_exits_0_naming_the_level(tmp_path):
     """At auto.tolerance = 1e-3 the stiff gel's kinetics go to the porous medium on the
     diffusion bath (estimated 2.8e-6: what it omits is tiny); the next level up, the full model
-    with its resolved double layer, differs from it by 1.5e-3 on the coarse mesh (the gel-only
-    and the Debye-graded meshes' own difference): verify warns, names the full model, and the
-    run exits 0."""
+    with its resolved double layer, differs from it by 1.6e-3 on the coarse mesh (the gel-only
+    and the Debye-graded meshes' own difference; verifying cost 1.9x the chosen run): verify
+    warns, names the full model, and the run exits 0."""
     f = tmp_path / "s.toml"
     f.write_text(
         'model = "auto"\nask = ["kinetics"]\n[geometry]\ndim = 1\nbath = [0.015]\ngel = [0.005]\n'
