@@ -15,7 +15,9 @@
 #     python demos/benchmark_auto.py --estimate-again OLD.csv --out DIR   (new estimates only)
 #
 # Writes benchmark_auto.csv and benchmark_auto.png (log-log, y = x and the factor-3 band) in
-# --out. Scenes are 1D (half) but two coarse 2D ones, a run of a few seconds each.
+# --out. Scenes are 1D (half) but one coarse 2D one, a run of a few seconds each. (A 2D
+# quarter in its bath at rest is not among them: its Debye-resolved full model with the Darcy
+# solvent did not finish its first slab in 8 min at a machine load of ~11, 2026-12-25.)
 
 # %%
 import argparse
@@ -101,12 +103,13 @@ SCENES = {
         [1.0, 10.0],
     ),
     "cacl2_1mM": (slab(5e-3), {"shear_modulus": 1e5}, {}, CACL2, KD, [30.0, 300.0]),
+    # stirred baths: the porous medium on it is the full model, the rigid gel the cheaper one
     "stirred_paper": (
         slab(5e-3),
         {"shear_modulus": 1e4},
         {"transport": "stirred"},
         None,
-        KD,
+        ["kinetics"],
         [10.0, 100.0, 300.0],
     ),
     "stirred_k1e-12": (
@@ -114,7 +117,7 @@ SCENES = {
         {"shear_modulus": 1e5, "permeability": 1e-12},
         {"transport": "stirred"},
         None,
-        KD,
+        ["kinetics"],
         [10.0, 300.0],
     ),
     "stirred_2d": (
@@ -122,16 +125,8 @@ SCENES = {
         {"shear_modulus": 1e4, "permeability": 1e-12},
         {"transport": "stirred"},
         None,
-        KD,
-        [10.0, 100.0],
-    ),
-    "rest_2d_stiff": (
-        {"dim": 2, "bulk_size": 1e-3},
-        {"shear_modulus": 1e6},
-        {},
-        None,
         ["kinetics"],
-        [30.0, 100.0],
+        [10.0, 100.0],
     ),
 }
 # the test holds these (tests/test_auto.py)
