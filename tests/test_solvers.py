@@ -282,6 +282,35 @@ def test_electroneutral_iterative_on_two_ranks_equals_serial_lu(tmp_path):
     assert 5 <= par["linear_iterations_mean"] <= 15
 
 
+def bath_scene(solver, bulk_size, end=0.1):
+    """The electroneutral level with its bath at rest on the mesh (``bath.transport =
+    "diffusion"``: the bath's side of the potential "phi_bath" a second multiplier), 2D
+    quarter, the first 0.1 s after the bath exchange (fixed 10-ms dG(1) slabs)."""
+    d = en_scene(solver, bulk_size, end)
+    d["geometry"]["bath"] = [0.015, 0.015]
+    d["bath"]["transport"] = "diffusion"
+    d["time"]["dt_initial"] = 0.01
+    return d
+
+
+def test_diffusion_bath_iterative_equals_lu_and_iterations_bounded():
+    """Both multipliers (phi, phi_bath: lumped rows) eliminated by their diagonal, the ions'
+    Schur complement by one plain-aggregation GAMG cycle (BoomerAMG did not converge on it):
+    bulk 1 mm and 0.5 mm, iterative = LU and Krylov iterations per Newton step bounded
+    (reached: iterative = LU, Newton iterations equal; 9.7 and 8.8 per Newton step; the 3D
+    eighth cube at 2 and 1 mm: 9.0 and 9.8, demos/performance.md)."""
+    means = []
+    for h in (1e-3, 5e-4):
+        lu = run_level(bath_scene("lu", h))
+        it = run_level(bath_scene("iterative", h))
+        assert en_values(it) == pytest.approx(en_values(lu), rel=1e-8)
+        assert it["newton_iterations"] == lu["newton_iterations"]
+        means.append(it["linear_iterations_mean"])
+    print("Krylov iterations per Newton step:", means)
+    assert max(means) <= 30, means
+    assert means[1] / means[0] <= 1.2, means
+
+
 def pm_scene(solver, bulk_size, dt=1e-3, slabs=3, stabilisation=0.25, geo=GEL_2D):
     """The paper's gel at the porous-media level (k = 1e-14 m^4/(N s)), equal slabs of dt."""
     return {

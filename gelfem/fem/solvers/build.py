@@ -38,12 +38,13 @@ def potential_schur(prob: Problem, space, w, copies: int, sl=None, dt=None) -> d
 
 
 def multiplier(prob: Problem, space, w, copies: int, sl=None, dt=None) -> dict:
-    """The electroneutral level: the potential (a diagonal multiplier block) eliminated
-    exactly, the ions' Schur complement by BoomerAMG."""
+    """The electroneutral level: the potential (a diagonal multiplier block, with a bath on
+    the mesh the bath's side too) eliminated exactly, the ions' Schur complement by AMG."""
     splits = fieldsplit.multiplier_split(prob.layout, copies)
     if splits is None:
         return {}
-    return {"splits": splits, "split_options": fieldsplit.multiplier_options()}
+    bath = "phi_bath" in prob.layout
+    return {"splits": splits, "split_options": fieldsplit.multiplier_options(bath)}
 
 
 def porous(prob: Problem, space, w, copies: int, sl=None, dt=None) -> dict:

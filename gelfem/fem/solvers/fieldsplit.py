@@ -13,7 +13,9 @@ electroneutral level (no Debye layer; the potential a multiplier of electroneutr
 rows are lumped, so its block is diagonal) splits the other way round (:func:`multiplier_split`,
 :func:`multiplier_options`): the potential first, eliminated exactly by its diagonal, then
 the ions' Schur complement, assembled exactly (``selfp`` is exact for a diagonal block), by
-one BoomerAMG cycle. The porous medium (:func:`porous_split`, :func:`porous_options`)
+one BoomerAMG cycle; with its bath on the mesh (``bath.transport = "diffusion"``) the bath's
+side of the potential joins the potential's split and the ions' complement takes one
+plain-aggregation GAMG cycle instead. The porous medium (:func:`porous_split`, :func:`porous_options`)
 eliminates its displacement (BoomerAMG) and preconditions the chemistry's Schur complement
 by a fixed-stress matrix that the caller assembles (``porous_media.fixed_stress``; bounded
 iterations need ``numerics.pressure_stabilisation``, README). A split's PETSc index set is every
@@ -54,28 +56,63 @@ def split_components(layout, copies: int) -> dict[str, list[int]] | None:
     return {"eliminated": rest, "potential": phi}
 
 
+MULTIPLIERS = (POTENTIAL, "phi_bath")  # lumped electroneutrality rows: diagonal blocks
+
+
 def multiplier_split(layout, copies: int) -> dict[str, list[int]] | None:
     """{"potential": [...], "ions": [...]} over ``copies`` temporal copies of ``layout``;
-    None unless every field is the potential or an ion's electrochemical potential ``mu_``."""
+    None unless every field is a multiplier of electroneutrality (the gel's potential and,
+    with a bath on the mesh, the bath's side "phi_bath": each row one node's lumped charge,
+    so their block together is diagonal) or an ion's electrochemical potential ``mu_``."""
     names = layout.names
-    if POTENTIAL not in names or any(n != POTENTIAL and not n.startswith("mu_") for n in names):
+    if POTENTIAL not in names or any(n not in MULTIPLIERS and not n.startswith("mu_") for n in names):
         return None
-    phi = layout.unrolled([POTENTIAL], copies)
+    phi = layout.unrolled([n for n in MULTIPLIERS if n in names], copies)
     return {"potential": phi, "ions": sorted(set(range(layout.size * copies)) - set(phi))}
 
 
-def multiplier_options() -> dict:
+def multiplier_options(bath: bool = False) -> dict:
     """PETSc options (without prefix) of the electroneutral level's block preconditioner:
     GMRES around a full Schur factorisation, the potential's (diagonal) block by Jacobi
-    (exact), the ions' Schur complement A11 - A10 diag(A00)^-1 A01 (exact here) by BoomerAMG."""
+    (exact), the ions' Schur complement A11 - A10 diag(A00)^-1 A01 (exact here) by BoomerAMG.
+    ``bath``: a bath on the mesh ("phi_bath"): there the ions' complement is singular in the
+    charge mode wherever the bath's mass is (electroneutrality leaves mass to the salt only),
+    and BoomerAMG does not converge on it (measured: no convergence in 1000 FGMRES iterations
+    on the 2D quarter's first 1-ms slab); FGMRES around one cycle of plain-aggregation GAMG with
+    GMRES(3) smoothers (block Jacobi, ILU per rank) converges in 8-11 (the porous medium's
+    inner solver, ``porous_options``)."""
+    if not bath:
+        return {
+            **_outer_schur("gmres"),
+            "pc_fieldsplit_schur_precondition": "selfp",
+            "fieldsplit_potential_ksp_type": "preonly",
+            "fieldsplit_potential_pc_type": "jacobi",
+            "fieldsplit_ions_ksp_type": "preonly",
+            "fieldsplit_ions_pc_type": "hypre",
+            "fieldsplit_ions_pc_hypre_type": "boomeramg",
+        }
     return {
-        **_outer_schur("gmres"),
+        **_outer_schur("fgmres"),  # the GMRES smoothers make the preconditioner nonlinear
         "pc_fieldsplit_schur_precondition": "selfp",
         "fieldsplit_potential_ksp_type": "preonly",
         "fieldsplit_potential_pc_type": "jacobi",
-        "fieldsplit_ions_ksp_type": "preonly",
-        "fieldsplit_ions_pc_type": "hypre",
-        "fieldsplit_ions_pc_hypre_type": "boomeramg",
+        **_aggregation_amg("fieldsplit_ions_"),
+    }
+
+
+def _aggregation_amg(prefix: str) -> dict:
+    """One cycle of plain-aggregation GAMG with GMRES(3) smoothers (ILU on each rank's rows)
+    as the split ``prefix``'s solver: for the nonsymmetric dG(q) slab blocks, singular in a
+    mode that has no mass, where BoomerAMG fails."""
+    return {
+        f"{prefix}ksp_type": "preonly",
+        f"{prefix}pc_type": "gamg",
+        f"{prefix}pc_gamg_agg_nsmooths": 0,
+        f"{prefix}pc_gamg_threshold": 0.05,
+        f"{prefix}mg_levels_ksp_type": "gmres",
+        f"{prefix}mg_levels_ksp_max_it": 3,
+        f"{prefix}mg_levels_pc_type": "bjacobi",  # ILU on each rank's rows
+        f"{prefix}mg_levels_sub_pc_type": "ilu",
     }
 
 
@@ -337,12 +374,5 @@ def porous_options(layout, copies: int, nested: bool = False) -> dict:
         f"{chem_pc}pc_fieldsplit_schur_precondition": "selfp",
         f"{chem_pc}fieldsplit_0_ksp_type": "preonly",
         f"{chem_pc}fieldsplit_0_pc_type": "jacobi",
-        f"{inner}ksp_type": "preonly",
-        f"{inner}pc_type": "gamg",
-        f"{inner}pc_gamg_agg_nsmooths": 0,
-        f"{inner}pc_gamg_threshold": 0.05,
-        f"{inner}mg_levels_ksp_type": "gmres",
-        f"{inner}mg_levels_ksp_max_it": 3,
-        f"{inner}mg_levels_pc_type": "bjacobi",  # ILU on each rank's rows
-        f"{inner}mg_levels_sub_pc_type": "ilu",
+        **_aggregation_amg(inner),
     }
