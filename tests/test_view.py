@@ -124,6 +124,15 @@ def test_1d_run_from_xdmf_and_bad_field(tmp_path):
     assert v["range"][0] < -0.01 < v["range"][1] < 1e-6  # Donnan potential in the gel; bath 0
     p = run_cli(["view", out, "--out", tmp_path / "x.png", "--field", "nonsense"])
     assert p.returncode == 2 and "--field" in p.stderr and "Traceback" not in p.stderr
+    # several times: a GIF name for --animate, not with --time, and a 1D run has no shape
+    for args, key in (
+        (["--animate", "--out", tmp_path / "a.png"], "--out"),
+        (["--animate", "--time", "1", "--out", tmp_path / "a.gif"], "--time"),
+        (["--animate", "--out", tmp_path / "a.gif"], "1D run"),
+    ):
+        p = run_cli(["view", out, *args])
+        assert p.returncode == 2 and key in p.stderr.strip().splitlines()[-1], p.stderr[-500:]
+        assert "Traceback" not in p.stderr
 
 
 DISK_SCENE = """model = "porous-media"
