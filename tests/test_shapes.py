@@ -628,8 +628,8 @@ def test_bead_follows_the_full_tanaka_fillmore_series(tmp_path):
     osmotic pressure stepped by 0.1 %, the ions held): the remaining fraction of its volume
     change within 1 % of the change of Tanaka-Fillmore's full series with the shear modulus
     (closed_forms, M and G of the prestretched gel from closed_forms' energy) over
-    t/tau = 0.01 .. 3, tau = a^2 / (pi^2 k M); the end at the stress balance's Q (24 s at
-    load 9 on 2 cores)."""
+    t/tau = 0.01 .. 3, tau = a^2 / (pi^2 k M); the end at the stress balance's Q. Heavy
+    (tests/heavy.txt); measured 0.0086 (dolfinx 0.5), 0.0080 (0.9)."""
     import csv
 
     from scipy.optimize import brentq
@@ -654,4 +654,4 @@ def test_bead_follows_the_full_tanaka_fillmore_series(tmp_path):
     print(f"bead: {window.sum()} times, largest error {err.max():.4f} of the change")
     assert window.sum() >= 30
     assert s["swelling_ratio"] == pytest.approx(lam**3, rel=1e-7)  # measured 4.5e-9
-    assert err.max() < 0.01  # the issue's 1 %; measured 0.0086
+    assert err.max() < 0.01  # the issue's 1 %
