@@ -172,9 +172,11 @@ class NetworkMechanics(Block):
         return deformation_fields(prob)
 
     def outputs(self, prob):
+        from ..output.bending import shape_outputs
         from ..output.swelling import ElectricTraction, Recorder
 
-        return (Recorder(), ElectricTraction()) if prob.scene.mechanics.maxwell_stress else (Recorder(),)
+        traction = (ElectricTraction(),) if prob.scene.mechanics.maxwell_stress else ()
+        return (Recorder(), *traction, *shape_outputs(prob))
 
 
 class BathMeshMotion(Block):
