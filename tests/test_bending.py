@@ -35,7 +35,12 @@ interface), from the Flory-Rehner balance with a neo-Hookean network:
     lambda_t = lambda_0 lambda (in plane), J_t = lambda_0^3 lambda^2, phi = phi_p / J_t,
     c+- = (sqrt(c_A^2 + 4 c_s^2) +- c_A)/2, c_A = c_A0 / lambda^2,
 lambda_0 the isotropic prestretch of the prepared gel to the reference (the same balance in
-3D at 1 mM). Linear theory: kappa = (eps_y- - eps_y+) / h (positive: the y- face longer).
+3D at 1 mM). Linear theory: kappa = (eps_y- - eps_y+) / h (positive: the y- face longer),
+for a strain linear through the thickness; in general (a beam with an eigenstrain profile)
+kappa = -12/h^3 int eps(y) y dy, here from the local strains of every node of the far half.
+The computed profile is not linear (flatter near the faces), so the faces' form is 13 % off;
+the thickness form is the test's reference, against the strip's 2 w_tip/L^2 (to 5 %) and the
+fitted w'' of its far half (to 10 %: that fit takes in the free end's Saint-Venant zone).
 The faces' strains are taken as changes since t = 0 (the double layers' own stress bends a
 mesh that is not exactly symmetric by a little before the current flows).
 """
@@ -158,8 +163,9 @@ def test_strip_bends_between_reversible_electrodes_as_the_linear_theory(tmp_path
     rows = np.genfromtxt(tmp_path / "history.csv", delimiter=",", names=True)
     faces, thickness = linear_theory(snap, first, prestretch())
     kappa = summary["strip"]["curvature"] - rows["curvature_1m"][0]
+    mean = summary["strip"]["mean_curvature"] - rows["mean_curvature_1m"][0]  # 2 w_tip / L^2
     tip = summary["strip"]["tip_deflection"] - rows["tip_deflection_m"][0]
-    assert faces < 0 and thickness < 0 and kappa < 0 and tip < 0
-    assert kappa == pytest.approx(thickness, rel=0.1)  # measured 7.0 %
-    assert kappa == pytest.approx(faces, rel=0.2)  # measured 13 %: the profile is not linear
-    assert tip == pytest.approx(kappa * L**2 / 2, rel=0.1)  # the uniform curvature's tip
+    assert faces < 0 and thickness < 0 and kappa < 0 and mean < 0 and tip < 0
+    assert mean == pytest.approx(thickness, rel=0.05)  # measured 2.3 % (1.7 % at lambda_D = h/20)
+    assert kappa == pytest.approx(thickness, rel=0.1)  # measured 7.0 % (6.5 %): the end zones
+    assert kappa == pytest.approx(faces, rel=0.2)  # measured 13 % (10 %): the profile is not linear

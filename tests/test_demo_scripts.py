@@ -28,7 +28,17 @@ DEMOS = ROOT / "demos"
 FULL = bool(os.environ.get("GELFEM_DEMOS_FULL"))
 RT_F = 8.314462618 * 293.0 / 96485.33212  # V
 C_A0, SALT0, SALT = 2.0, 2.0, 1.0  # mM: the paper's gel and baths
-FE = ("swelling", "fixed_domain", "electroneutral", "porous_media", "swelling_darcy", "auto", "bead", "strip")
+FE = (
+    "swelling",
+    "fixed_domain",
+    "electroneutral",
+    "porous_media",
+    "swelling_darcy",
+    "auto",
+    "bead",
+    "strip",
+    "bending",
+)
 SCRIPTS = FE + ("statistical", "discrete_elements")
 
 
@@ -320,6 +330,30 @@ def check_strip(cwd: Path) -> None:
     assert 1 < _summary(out / "summary.json")["swelling_ratio"] < Q  # held at the clamp
     _gif_frames(out / "strip.gif", out / "fields.pvd")
     _figure(out / "strip_panels.png")
+
+
+def check_bending(cwd: Path) -> None:
+    """The strip between electrodes: it curves towards y- while the current flows, as the
+    linear theory of its faces' salt (the hand-written balance of tests/test_bending.py)
+    says, and relaxes towards straight after the current stops."""
+    import test_bending as tb
+    from gelfem.view import read_xdmf
+
+    out = cwd / "out" / "demo_bending"
+    r = _summary(out / "bending_result.json")
+    assert r["curvature_on"] < 0 and r["tip_deflection_on"] < 0
+    on, first = read_xdmf(out / "fields.xdmf", r["t_on"]), read_xdmf(out / "fields.xdmf", 0.0)
+    _, kappa = tb.linear_theory(on, first, tb.prestretch())  # through the thickness
+    print(
+        f"bending: curvature {r['curvature_on']:.5f}, 2 w/L^2 {r['mean_curvature_on']:.5f}, "
+        f"linear theory {kappa:.5f} 1/m"
+    )
+    assert r["mean_curvature_on"] == pytest.approx(kappa, rel=0.05)  # measured 2.3 % (CI)
+    assert r["curvature_on"] == pytest.approx(kappa, rel=0.1)  # 7.0 %
+    assert abs(r["tip_deflection_end"]) < 0.1 * abs(r["tip_deflection_on"])  # relaxed
+    _gif_frames(out / "bending.gif", out / "fields.pvd")
+    _figure(out / "bending_deflection.png")
+    _figure(out / "bending_panels.png")
 
 
 CHECKS = {name: globals()[f"check_{name}"] for name in SCRIPTS}
