@@ -51,6 +51,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
+from conftest import summaries_serial_and_two_ranks
 from gelfem import scene as scn
 from gelfem.view import read_xdmf
 
@@ -169,3 +170,14 @@ def test_strip_bends_between_reversible_electrodes_as_the_linear_theory(tmp_path
     assert mean == pytest.approx(thickness, rel=0.05)  # measured 2.3 % (1.7 % at lambda_D = h/20)
     assert kappa == pytest.approx(thickness, rel=0.1)  # measured 7.0 % (6.5 %): the end zones
     assert kappa == pytest.approx(faces, rel=0.2)  # measured 13 % (10 %): the profile is not linear
+
+
+@pytest.mark.mpi
+def test_strip_bending_under_two_ranks_is_the_serial(tmp_path):
+    """The strip's outputs gather the gel's nodes of every rank: mpirun -n 2 gives the serial."""
+    d = strip_scene(end=0.03)
+    d["output"]["xdmf"] = False
+    ser, par = summaries_serial_and_two_ranks(tmp_path, d)
+    assert ser["strip"]["tip_deflection"] < 0
+    for key, v in ser["strip"].items():
+        assert par["strip"][key] == pytest.approx(v, rel=1e-6), key  # 7e-9 measured at t = 0.3 s
