@@ -69,6 +69,8 @@ OWN_TESTS = {
     "cube_de.toml",
     "fiber.toml",  # test_de.py::test_fiber_demo_swells_to_statistical_ratio
     "bending.toml",  # test_bending.py (its scene), test_demo_scripts.py::check_bending
+    "bead.toml",  # test_demo_scripts.py::check_bead (Tanaka-Fillmore's series)
+    "strip.toml",  # test_demo_scripts.py::check_strip (the free strip's stretch)
 }
 
 # the paper's gel (c_A0 = 2 mM, bath 2 -> 1 mM NaCl) by closed_forms, not by gelfem
