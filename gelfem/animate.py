@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import importlib.util
 import json
-import subprocess
 import sys
 from pathlib import Path
 
@@ -24,10 +23,13 @@ from .view import (
     _read,
     default_field,
     find_output,
+    fresh_main,
     gelfem_fields,
     nearest,
+    needs_fresh_interpreter,
     pick_field,
     pyvista_module,
+    run_fresh,
 )
 
 CMAP = "viridis"
@@ -188,14 +190,9 @@ def write(run: Path, out: Path, field: str | None, times, animated: bool) -> Pat
     run, out = Path(run), Path(out)
     if not run.is_dir():
         raise SceneError(f"RUN_DIR: {run} is not a directory")
-    if "dolfinx" in sys.modules and "vtkmodules" not in sys.modules:
+    if needs_fresh_interpreter():
         a = {"run": str(run), "out": str(out), "field": field, "times": times, "animated": animated}
-        args = json.dumps(a)
-        p = subprocess.run([sys.executable, "-m", "gelfem.animate", args], capture_output=True, text=True)
-        if p.returncode == 2:
-            raise SceneError(p.stderr.strip().splitlines()[-1])
-        if p.returncode != 0:
-            raise RuntimeError(f"gelfem view failed: {p.stderr[-2000:]}")
+        run_fresh("gelfem.animate", a)
         return out
     info = animate(run, out, field) if animated else panels(run, out, times, field)
     out.with_suffix(".json").write_text(json.dumps(info, indent=1) + "\n")
@@ -215,14 +212,10 @@ def parse_times(text: str | None):
     return times
 
 
-def _main(argv) -> int:
-    a = json.loads(argv[0])
-    try:
-        write(Path(a["run"]), Path(a["out"]), a["field"], a["times"], a["animated"])
-    except SceneError as err:
-        print(err, file=sys.stderr)
-        return 2
-    return 0
+def _main(argv) -> int:  # the fresh interpreter of ``write``
+    return fresh_main(
+        argv, lambda a: write(Path(a["run"]), Path(a["out"]), a["field"], a["times"], a["animated"])
+    )
 
 
 if __name__ == "__main__":

@@ -367,6 +367,33 @@ def _gel_bounds(grid):
     return np.column_stack([pts.min(axis=0), pts.max(axis=0)]).ravel()
 
 
+def needs_fresh_interpreter() -> bool:
+    """Whether pictures must be drawn in a fresh interpreter (dolfinx already imported, VTK
+    not: see the module docstring)."""
+    return "dolfinx" in sys.modules and "vtkmodules" not in sys.modules
+
+
+def run_fresh(module: str, args: dict) -> None:
+    """``python -m module JSON``: a picture drawn in a fresh interpreter; its exit 2 is the
+    SceneError it raised there."""
+    p = subprocess.run([sys.executable, "-m", module, json.dumps(args)], capture_output=True, text=True)
+    if p.returncode == 2:
+        raise SceneError(p.stderr.strip().splitlines()[-1])
+    if p.returncode != 0:
+        raise RuntimeError(f"gelfem view failed: {p.stderr[-2000:]}")
+
+
+def fresh_main(argv, call) -> int:
+    """The fresh interpreter's side of ``run_fresh``: ``call`` the JSON arguments; a
+    SceneError is one line on stderr and exit 2."""
+    try:
+        call(json.loads(argv[0]))
+    except SceneError as err:
+        print(err, file=sys.stderr)
+        return 2
+    return 0
+
+
 def render(
     run: Path, png: Path, field: str | None = None, time: float | None = None, camera_bounds=None
 ) -> Path:
@@ -374,15 +401,9 @@ def render(
     run, png = Path(run), Path(png)
     if not run.is_dir():
         raise SceneError(f"RUN_DIR: {run} is not a directory")
-    if "dolfinx" in sys.modules and "vtkmodules" not in sys.modules:
-        args = json.dumps(
-            {"run": str(run), "png": str(png), "field": field, "time": time, "camera_bounds": camera_bounds}
-        )
-        p = subprocess.run([sys.executable, "-m", "gelfem.view", args], capture_output=True, text=True)
-        if p.returncode == 2:
-            raise SceneError(p.stderr.strip().splitlines()[-1])
-        if p.returncode != 0:
-            raise RuntimeError(f"gelfem view failed: {p.stderr[-2000:]}")
+    if needs_fresh_interpreter():
+        a = {"run": str(run), "png": str(png), "field": field, "time": time, "camera_bounds": camera_bounds}
+        run_fresh("gelfem.view", a)
         return png
     info = _draw(run, png, field, time, camera_bounds)
     png.with_suffix(".json").write_text(json.dumps(info, indent=1) + "\n")
@@ -400,13 +421,9 @@ def picture_3d(run: Path, name: str = "view3d.png") -> Path | None:
 
 
 def _main(argv) -> int:  # the fresh interpreter of ``render``
-    a = json.loads(argv[0])
-    try:
-        render(Path(a["run"]), Path(a["png"]), a["field"], a["time"], a["camera_bounds"])
-    except SceneError as err:
-        print(err, file=sys.stderr)
-        return 2
-    return 0
+    return fresh_main(
+        argv, lambda a: render(Path(a["run"]), Path(a["png"]), a["field"], a["time"], a["camera_bounds"])
+    )
 
 
 if __name__ == "__main__":
