@@ -29,8 +29,9 @@ from pathlib import Path
 import numpy as np
 
 import gelfem
-from gelfem import auto
+from gelfem import auto, levels
 from gelfem import scene as scn
+from gelfem.geometry.box import mesh_spec
 
 CACL2 = [
     {"name": "Ca", "z": 2, "D": 7.9e-8, "stoichiometry": 1},
@@ -188,43 +189,54 @@ def full_candidate(scene):
     return [c for c, answers, _, why in rows if answers and why is None][-1]
 
 
+def matched(name: str, full, **over):
+    """The scene ``name`` with the full model's surface cells (``geometry.interface_size``):
+    every level on the same nodes, so that the meshes' own errors, alike in both, cancel from
+    the difference (the Debye-graded full model's are ~3e-4 at 10 s on its cells of a 25th of
+    the gel; a level with the double layer as a jump, on its default surface cells of an 8th
+    of those, differs from it by ~2e-3 on those alone)."""
+    first = auto._as(scene_of(name, **over), full)
+    if not levels.compose(first).resolves_debye:
+        return lambda cand: auto._as(scene_of(name, **over), cand)
+    h0 = mesh_spec(first).interface_size
+    return lambda cand: auto._as(scene_of(name, **over, **{"geometry.interface_size": h0}), cand)
+
+
+def _asked(scene, where: Path, base):
+    """What ``scene`` answers at the asked times, or None when its level cannot run it."""
+    try:
+        return asked_values(run_history(scene, where), base.ask, base.auto.times)
+    except Exception as err:  # a level that cannot run the scene: a row that says so
+        print(f"{where}: failed ({str(err).splitlines()[-1][:120]})", flush=True)
+        return None
+
+
 def measure(name: str, out: Path) -> list[dict]:
     """The scene's rows: each cheaper candidate's measured difference from the full model at
-    the asked times, its estimate, and the numerical floor: the full model's mesh against one
-    twice as coarse, and for a row below the band also the level's own."""
+    the asked times (both on the same mesh), its estimate, and the numerical floor: how much
+    that difference changes on a mesh twice as coarse."""
     base = scene_of(name)
-    times = np.array(base.auto.times)
     rows, est = auto._ranked(base)
     full = full_candidate(base)
+    on_fine = matched(name, full)
+    on_coarse = matched(name, full, **{"geometry.bulk_size": 2 * base.geometry.bulk_size})
     t0 = time.perf_counter()
-    ref = asked_values(run_history(auto._as(base, full), out / "full"), base.ask, times)
+    ref = _asked(on_fine(full), out / "full", base)
     full_wall = time.perf_counter() - t0
-    bulk = base.geometry.bulk_size
-    coarse = auto._as(scene_of(name, **{"geometry.bulk_size": 2 * bulk}), full)
-    floor = difference(asked_values(run_history(coarse, out / "coarse"), base.ask, times), ref)
+    ref_coarse = _asked(on_coarse(full), out / "coarse", base)
     out_rows = []
     for cand, answers, _, why in rows:
         if cand is full or not answers or why is not None or cand.cost >= full.cost:
             continue
         omitted = [k for k in cand.leaves_out if k not in full.leaves_out]
         estimate = sum(est[k] for k in omitted)
-        t0 = time.perf_counter()
         where = out / cand.label.replace(" ", "_").replace(",", "")
-        try:
-            h = run_history(auto._as(base, cand), where)
-        except Exception as err:  # a level that cannot run the scene: a row that says so
-            print(f"{name}, {cand.label}: failed ({str(err).splitlines()[-1][:120]})", flush=True)
-            h = None
+        t0 = time.perf_counter()
+        values = _asked(on_fine(cand), where, base)
         wall = time.perf_counter() - t0
-        values = None if h is None else asked_values(h, base.ask, times)
-        measured = math.nan if h is None else difference(values, ref)
-        own = floor
-        if h is not None and estimate < measured / 3:  # numerical? the level's own mesh
-            again = auto._as(scene_of(name, **{"geometry.bulk_size": 2 * bulk}), cand)
-            own = max(
-                floor,
-                difference(asked_values(run_history(again, where / "coarse"), base.ask, times), values),
-            )
+        measured = math.nan if values is None else difference(values, ref)
+        coarse = None if values is None else _asked(on_coarse(cand), where / "coarse", base)
+        floor = math.nan if coarse is None else abs(difference(coarse, ref_coarse) - measured)
         out_rows.append(
             {
                 "scene": name,
@@ -234,7 +246,7 @@ def measure(name: str, out: Path) -> list[dict]:
                 "estimate": estimate,
                 "measured": measured,
                 "ratio": estimate / measured if measured > 0 else math.inf,
-                "floor": own,
+                "floor": floor,
                 "wall_s": round(wall, 2),
                 "full_wall_s": round(full_wall, 2),
             }
