@@ -22,6 +22,7 @@
 # %%
 import argparse
 import csv
+import dataclasses
 import math
 import time
 from pathlib import Path
@@ -150,9 +151,6 @@ def scene_of(name: str, model: str = "auto", **over):
     }
     if species:
         d["species"] = species
-    if times[0] / 100 < 1e-6:  # slabs below 1 us: the Newton stop the runner asks for there
-        stops = {"newton_atol": 1e-14, "newton_rtol": 1e-12, "newton_stol": 1e-12}
-        d["numerics"] = {**stops, "newton_max_it": 40}
     for key, value in over.items():
         section, _, k = key.partition(".")
         d.setdefault(section, {})[k] = value
@@ -196,10 +194,22 @@ def matched(name: str, full, **over):
     the gel; a level with the double layer as a jump, on its default surface cells of an 8th
     of those, differs from it by ~2e-3 on those alone)."""
     first = auto._as(scene_of(name, **over), full)
-    if not levels.compose(first).resolves_debye:
-        return lambda cand: auto._as(scene_of(name, **over), cand)
-    h0 = mesh_spec(first).interface_size
-    return lambda cand: auto._as(scene_of(name, **over, **{"geometry.interface_size": h0}), cand)
+    cells = {"geometry.interface_size": mesh_spec(first).interface_size} if _debye(first) else {}
+    return lambda cand: with_stops(auto._as(scene_of(name, **over, **cells), cand))
+
+
+def _debye(scene) -> bool:
+    return levels.compose(scene).resolves_debye
+
+
+def with_stops(scene):
+    """Slabs below 1 us on a level that resolves the double layer: the Newton stops the runner
+    asks for there (a level without it keeps the defaults: the tight ones are below its
+    residual's round-off floor)."""
+    if scene.time.dt_initial >= 1e-6 or not _debye(scene):
+        return scene
+    stops = {"newton_atol": 1e-14, "newton_rtol": 1e-12, "newton_stol": 1e-12, "newton_max_it": 40}
+    return dataclasses.replace(scene, numerics=dataclasses.replace(scene.numerics, **stops))
 
 
 def _asked(scene, where: Path, base):

@@ -56,15 +56,27 @@ def resolution_warning(smesh: SceneMesh, scene: Scene) -> str | None:
 
 
 def tolerance_warning(scene: Scene) -> str | None:
-    """Slabs far below 1 ms with the default Newton stops: measured to stop far from the
-    solution (1-ns slabs: interface potential -19.3 mV instead of -8.49 mV)."""
+    """Slabs far below 1 ms with the default Newton stops on a level that resolves the double
+    layer: measured to stop far from the solution (1-ns slabs: interface potential -19.3 mV
+    instead of -8.49 mV). A level without it has no Debye-layer rows: the tight stops are below
+    its residual's round-off floor there (the 2 um porous gel in a stirred bath: ~1e-11, so
+    Newton never met newton_atol = 1e-14 at 3e-7 s and the run stopped), the defaults hold."""
+    from .. import levels
+
     n = scene.numerics
-    if scene.time.dt_initial < 1e-6 and (n.newton_atol > 1e-13 or n.newton_stol > 1e-11):
+    tight = n.newton_atol <= 1e-13 and n.newton_stol <= 1e-11
+    if scene.time.dt_initial < 1e-6 and levels.compose(scene).resolves_debye and not tight:
         return (
             "WARNING: time.dt_initial < 1e-6 s with numerics.newton_atol/newton_stol of "
             f"{n.newton_atol:g}/{n.newton_stol:g}: the residual stop is loose in the "
             "Debye-layer rows for such slabs; use newton_atol = 1e-14, newton_rtol = 1e-12, "
             "newton_stol = 1e-12, newton_max_it = 40"
+        )
+    if not levels.compose(scene).resolves_debye and n.newton_atol < 1e-12:
+        return (
+            f"WARNING: numerics.newton_atol = {n.newton_atol:g} on the {scene.model} level, "
+            "which has no Debye-layer rows: below ~1e-11 the residual's round-off floor may "
+            "keep Newton from meeting it; the defaults (1e-11) suffice there"
         )
     return None
 
