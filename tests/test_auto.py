@@ -375,3 +375,37 @@ def test_verify_warns_and_exits_0_naming_the_level(tmp_path):
     assert s["model"] == "porous-media" and mc["verified_error"] > 1e-3
     assert "auto verify" in p.stderr and "chemo-electro-mechanical" in mc["verify"]["warning"]
     assert any("auto verify" in w for w in s["warnings"])
+
+
+def test_the_2um_gel_in_a_stirred_bath_runs_from_its_first_slab(tmp_path):
+    """The calibration's one failed row before: the porous medium in a stirred bath on the
+    2 um gel (G = 100 kPa) from 1e-7 s slabs. With the stops the runner advised for slabs below
+    1 us (newton_atol 1e-14) Newton stalled at its residual's round-off floor (~1e-11, measured)
+    and the run stopped at 3e-7 s. The runner now asks them only of a level that resolves the
+    double layer, warns where they are set on one that does not, and with the defaults the run
+    reaches the swelling equilibrium: V/V0 of the 1D stress balance written in closed_forms
+    (reached 3.9e-14 relative, 2026-12-25; 6 s)."""
+    import closed_forms as ref
+    from gelfem import auto as auto_module
+    from gelfem.fem.driver import tolerance_warning
+
+    bench = _benchmark()
+    base = bench.scene_of("gel_2um", **{"time.end": 3e-2, "time.dt_max": 3e-3})
+    rows, _ = auto_module._ranked(base)
+    porous, full = (next(c for c, *_ in rows if c.label == label) for label in bench_labels())
+    scene = auto_module._as(base, porous)
+    assert scene.time.dt_initial == pytest.approx(1e-7) and tolerance_warning(scene) is None
+    assert bench.with_stops(scene) is scene  # no tight stops for a level without the double layer
+    tight = dataclasses.replace(scene.numerics, newton_atol=1e-14, newton_stol=1e-12)
+    assert "round-off" in tolerance_warning(dataclasses.replace(scene, numerics=tight))
+    assert "Debye-layer rows" in tolerance_warning(auto_module._as(base, full))
+    import gelfem
+
+    summary = gelfem.run(scene, tmp_path / "o")
+    Q, _ = ref.swelling("NaCl", 2.0, 1.0, 2.0, dim=1, G=1e5)
+    print("V/V0", summary["swelling_ratio"], "closed form", Q)
+    assert summary["swelling_ratio"] == pytest.approx(Q, rel=4e-13)
+
+
+def bench_labels():
+    return "porous-media (transport stirred)", "chemo-electro-mechanical (solvent darcy)"
