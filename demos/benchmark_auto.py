@@ -105,6 +105,22 @@ SCENES = {
         [1.0, 10.0],
     ),
     "cacl2_1mM": (slab(5e-3), {"shear_modulus": 1e5}, {}, CACL2, KD, [30.0, 300.0]),
+    # 2D: a quarter of a 2 um x 1.6 um gel in its bath at rest, cells of a tenth of the gel
+    "rest_2d_2um": (
+        {
+            "dim": 2,
+            "gel": [2e-6, 1.6e-6],
+            "bath": [6e-6, 5.6e-6],
+            "symmetry": "quarter",
+            "growth": 1.3,
+            "bulk_size": 2e-7,
+        },
+        {"shear_modulus": 1e5},
+        {},
+        None,
+        KD,
+        [1e-5, 1e-4],
+    ),
     # stirred baths: the porous medium on it is the full model, the rigid gel the cheaper one
     "stirred_paper": (
         slab(5e-3),
