@@ -6,18 +6,19 @@
 # takes one), then every cheaper candidate of auto that answers the scene's `ask`. Measured:
 # the largest relative difference from the full model of what is asked (the gel-mean ions
 # for kinetics, V/V0 for deformation; a rigid level has V/V0 = 1) at the asked times
-# (`auto.times`, histories interpolated in log t). Estimated: the sum of the estimates of
-# what the candidate leaves out and the full model does not (`gelfem.estimates`, from the
-# scene alone). The numerical floor of a scene is the full model's own difference between
-# its mesh and one twice as coarse: a measured difference below it is not the omission's.
+# (`auto.times`, histories interpolated in log t), every level on the full model's mesh (its
+# surface cells, `geometry.interface_size`: the meshes' own errors, alike in both, cancel).
+# Estimated: the sum of the estimates of what the candidate leaves out and the full model does
+# not (`gelfem.estimates`, from the scene alone). The numerical floor of a row is how much its
+# measured difference changes on a mesh twice as coarse: a measured difference below it is
+# not the omission's.
 #
 #     python demos/benchmark_auto.py [--out out/benchmark_auto] [--only NAME ...]
 #     python demos/benchmark_auto.py --estimate-again OLD.csv --out DIR   (new estimates only)
 #
 # Writes benchmark_auto.csv and benchmark_auto.png (log-log, y = x and the factor-3 band) in
-# --out. Scenes are 1D (half) but one coarse 2D one, a run of a few seconds each. (A 2D
-# quarter in its bath at rest is not among them: its Debye-resolved full model with the Darcy
-# solvent did not finish its first slab in 8 min at a machine load of ~11, 2026-12-25.)
+# --out. Scenes are 1D (half) but two 2D quarters: a coarse one in a stirred bath, and a 2 um
+# gel in its bath at rest (its Debye-graded full model: 2162 cells, ~2 min).
 
 # %%
 import argparse
