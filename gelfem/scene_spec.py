@@ -301,7 +301,8 @@ class Numerics:
     # Newton stops (PETSc SNES: any one suffices). The residual norm is not uniform across the
     # Debye-layer rows (tiny cells): for slabs far below 1 ms (the double layer relaxing right
     # after the bath exchange) 1e-11 stops far from the solution; use 1e-14 / 1e-12 / 1e-12
-    # there (the runner warns). Adaptive runs from 1 ms on are converged with the defaults.
+    # there (the runner warns). Adaptive runs from 1 ms on are converged with the defaults. A
+    # level without the double layer keeps them: its round-off floor is ~1e-11 (runner warns).
     newton_rtol: float = key(1e-10, "Newton stop: relative residual", bounds=(1e-300, 1.0))
     newton_atol: float = key(1e-11, "Newton stop: absolute residual", bounds=(1e-300, 1.0))
     newton_stol: float = key(1e-9, "Newton stop: relative size of the last update", bounds=(1e-300, 1.0))

@@ -271,12 +271,12 @@ def test_calibration_rows_and_the_two_scenes_of_the_issue(tmp_path):
     its kinetics at 100 s and 300 s in its bath at rest (six cheaper candidates), and the
     paper's gel (G = 10 kPa, k = 1e-14) asked for kinetics and deformation at 1 .. 300 s
     (three). Each cheaper candidate's difference from the full model (chemo-electro-mechanical,
-    Darcy, the bath at rest) is measured by running both; the estimate is within [1/3, 30] of
-    it (seven rows, measured 2026-12-25: ratios 0.47 .. 6.1), or the measured difference is
-    within 3x the meshes' own (the numerical floor: the porous medium on the diffusion bath
-    against the Debye-graded full model, 2.3e-3 / 2.4e-3 against its own coarse mesh's 2e-3).
+    Darcy, the bath at rest) is measured by running both on the same mesh (the full model's
+    surface cells); every estimate is within [1/3, 30] of it (measured 2026-12-25: ratios
+    0.99 .. 6.2; the porous medium on the diffusion bath 0.99 and 3.9, which on its own
+    coarser surface cells measured the meshes' 2.3e-3 instead of the omission's 3.2e-4).
     The choice of auto for both scenes of the issue is within the tolerance of the full model:
-    the electroneutral level on the diffusion bath (measured 2.4e-3; the stirred bath it
+    the electroneutral level on the diffusion bath (measured 1.8e-4; the stirred bath it
     rejected: 40 %), and the full model itself with its Darcy solvent, where the instant
     solvent it rejected is off by 18 % (measured)."""
     bench = _benchmark()
@@ -286,8 +286,8 @@ def test_calibration_rows_and_the_two_scenes_of_the_issue(tmp_path):
     for r in rows:
         print(f"{r['scene']} {r['level']}: {r['estimate']:.2e} / {r['measured']:.2e}, floor {r['floor']:.1e}")
     verdicts = [bench.verdict(r) for r in rows]
-    assert set(verdicts) <= {"in", "floor"}, list(zip(verdicts, rows))
-    assert verdicts.count("in") >= 6
+    assert verdicts == ["in"] * 9, list(zip(verdicts, rows))
+    assert all(r["floor"] < 0.05 * r["measured"] for r in rows)  # the meshes' share: at most 4.7e-3 of it
     row = {(r["scene"], r["level"]): r for r in rows}
 
     stiff = bench.scene_of("stiff_5mm_kinetics")
