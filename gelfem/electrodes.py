@@ -99,20 +99,37 @@ def _check_one(key: str, e: Electrode, s) -> None:
         raise SceneError(f"{key}.name: {e.name!r} is not allowed; 1-16 letters, digits, _ or -")
 
 
+def takes_electrodes(level) -> bool:
+    """Whether a level, as registered or with one of its options' choices, takes electrodes."""
+    return _has_electrodes(level.blocks) or _on_mesh_takes(level)
+
+
+def _has_electrodes(blocks) -> bool:
+    return any(getattr(b, "takes_electrodes", False) for b in blocks)
+
+
+def _on_mesh_takes(level) -> bool:
+    return any(_has_electrodes(v.blocks) for v in level.options.get("bath.transport", {}).values())
+
+
 def _check_level(s) -> None:
     from . import levels
 
     level = levels.get(s.model).composed(s)
-    if any(getattr(b, "takes_electrodes", False) for b in level.blocks):
+    if _has_electrodes(level.blocks):
         if s.numerics.coupling != "monolithic":
             raise SceneError(
                 'numerics.coupling: electrodes need "monolithic" (the staggered stepper has none)'
             )
         return
-    takes = [
-        lv.name
-        for lv in levels.by_cost(lambda lv: any(getattr(b, "takes_electrodes", False) for b in lv.blocks))
-    ]
+    if _on_mesh_takes(levels.get(s.model)):
+        transport = s.bath.transport or next(iter(levels.get(s.model).options["bath.transport"]))
+        raise SceneError(
+            f"bath.transport: {transport!r} cannot take electrodes on model = {s.model!r} "
+            '(a stirred bath has no field between the electrode and the gel); allowed: "diffusion" '
+            "(the bath at rest on the mesh, reversible electrodes)"
+        )
+    takes = [lv.name for lv in levels.by_cost(takes_electrodes)]
     if level.chooser:
         why = "it does not choose a level for them yet: name the model"
     elif level.domain == "gel":
@@ -121,7 +138,7 @@ def _check_level(s) -> None:
         why = "no block of it does"
     raise SceneError(
         f"electrodes: model = {s.model!r} cannot take electrodes ({why}); the levels that take "
-        f"them resolve the Debye layer: {', '.join(takes)}"
+        f"them: {', '.join(takes)} (the electroneutral ones with bath.transport = \"diffusion\")"
     )
 
 

@@ -203,6 +203,7 @@ def _statistical_level(options) -> Level:
 
 
 def _homogeneous_and_gel_levels() -> tuple[Level, ...]:
+    from .fem.blocks.bath_electrodes import BathElectrodes
     from .fem.blocks.electroneutral import BathElectroneutrality, ElectrochemicalTransport, Electroneutrality
     from .fem.blocks.membrane import ReservoirFace
     from .fem.blocks.network import BathMeshMotion, NetworkMechanics
@@ -213,11 +214,15 @@ def _homogeneous_and_gel_levels() -> tuple[Level, ...]:
     stirred = Variant(leaves_out=("stirred_bath",))  # Donnan values of the far bath on the surface
     at_rest = {
         "stirred": stirred,
-        "diffusion": Variant((BathElectroneutrality(), ReservoirFace()), "gel+bath", cost=0.5),
+        "diffusion": Variant(
+            (BathElectroneutrality(), ReservoirFace(), BathElectrodes()), "gel+bath", cost=0.5
+        ),
     }
     moving = {
         "stirred": stirred,
-        "diffusion": Variant((BathElectroneutrality(), BathMeshMotion()), "gel+bath", cost=0.5),
+        "diffusion": Variant(
+            (BathElectroneutrality(), BathMeshMotion(), BathElectrodes()), "gel+bath", cost=0.5
+        ),
     }
 
     return (

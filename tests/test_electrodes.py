@@ -255,7 +255,7 @@ BAD = [
     (
         {"boundary": "x-", "kind": "blocking"},
         {"model": "electroneutral"},
-        "electrodes: model = 'electroneutral'",
+        "bath.transport: 'stirred' cannot take electrodes",
     ),
     ({"boundary": "x-", "kind": "blocking"}, {"model": "statistical"}, "electrodes: model = 'statistical'"),
     (

@@ -21,7 +21,13 @@ from ...units import FARADAY
 
 
 class ElectrodeHistory(Output):
+    """``field``: the potential at the electrodes (the bath's, "phi_bath", on the stagnant
+    electroneutral rung, whose electrodes are reversible: no Poisson charge forms)."""
+
     order = 40
+
+    def __init__(self, field: str = "phi") -> None:
+        self.field = field
 
     def _setup(self, run):
         from dolfinx import fem
@@ -36,13 +42,16 @@ class ElectrodeHistory(Output):
         ds = electrode_measure(prob)
         m = prob.measures()
         U = prob.one.split(prob.w1)
-        V, _ = compat.sub_space_collapse(prob.one.sub("phi"))
+        V, _ = compat.sub_space_collapse(prob.one.sub(self.field))
         self.electrodes = prob.scene.electrodes
         self.labels = [label(e, k) for k, e in enumerate(self.electrodes)]
         self.area = [self._integrate(compat.form(1.0 * ds(k + 1))) for k in range(len(self.electrodes))]
-        self.phi_mean = [compat.form(U["phi"] * ds(k + 1)) for k in range(len(self.electrodes))]
+        self.phi_mean = [compat.form(U[self.field] * ds(k + 1)) for k in range(len(self.electrodes))]
         self.charge_forms = []
         for e in self.electrodes:
+            if e.kind != "blocking":
+                self.charge_forms.append(None)
+                continue
             w = fem.Function(V)
             w.x.array[prob.face_dofs(V, e.boundary)] = 1.0
             w.x.scatter_forward()
@@ -61,6 +70,8 @@ class ElectrodeHistory(Output):
         return self.comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM)
 
     def _charge(self, k: int) -> float:
+        if self.charge_forms[k] is None:
+            return 0.0
         return self.coulomb * self._integrate(self.charge_forms[k])
 
     def start(self, run):
