@@ -25,7 +25,10 @@ number.
 
 ELECTRODES = (
     "Electrodes on the bath's boundary, one table each (none by default), on the levels that "
-    "resolve the Debye layer (chemo-electric, chemo-electro-mechanical; the others exit 2). "
+    "resolve the Debye layer (chemo-electric, chemo-electro-mechanical) and, reversible ones "
+    'only, on the electroneutral and porous-media levels with bath.transport = "diffusion" (the '
+    "bath at rest on the mesh, without its double layer); the others exit 2. With "
+    'model = "auto", ask = ["actuation"] asks for the deformation under them. '
     "Blocking: the potential V(t) is held and no ion passes; reversible: the current density "
     "i(t) flows into the cell, the bath's composition is held and the potential is free (see "
     "[levels.md](levels.md)). The potential needs a reference: a face left to the far bath "

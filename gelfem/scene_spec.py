@@ -383,7 +383,7 @@ class Auto:
     tolerance: float = key(1e-2, 'relative error that model = "auto" may leave out', allowed="> 0")
     times: tuple[float, ...] = key(
         (),
-        "the times the kinetics are asked about (ask = kinetics or deformation): the estimates "
+        "the times the kinetics are asked about (ask = kinetics, deformation or actuation): the estimates "
         "take their largest error over them; an equilibrium question ignores them",
         "s",
         bounds=(1e-15, 1e12),
@@ -430,7 +430,8 @@ class Electrode:
     kind: str = key(
         doc="blocking: the potential psi = V(t) is held, no ion passes (its double layer forms "
         "in the bath); reversible: the current density i(t) flows in, carried by the ions, the "
-        "bath's composition is held there and the potential is free",
+        "bath's composition is held there and the potential is free (the only kind on the "
+        'electroneutral levels, with bath.transport = "diffusion")',
         choices=ELECTRODE_KINDS,
     )
     waveform: str = key("step", "its programme: step, ramp, sine or table", choices=WAVEFORMS)
@@ -484,7 +485,8 @@ SECTIONS = {
     "output": Output,
     "auto": Auto,
 }
-ASK_ITEMS = ("equilibrium", "kinetics", "deformation", "double_layer")
+ASK_ITEMS = ("equilibrium", "kinetics", "deformation", "double_layer", "actuation")  # actuation: the
+# deformation under [[electrodes]]
 
 
 def _bounds() -> tuple[dict, dict]:
