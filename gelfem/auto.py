@@ -92,12 +92,38 @@ def estimates(scene) -> dict:
 
 
 def _applicable(scene, cand) -> str | None:
-    """Why a candidate cannot run this scene (None: it can): its level's own checks."""
+    """Why a candidate cannot run this scene (None: it can): its level's own checks, and
+    those of the scene's electrodes on it (``gelfem.electrodes``)."""
+    from .electrodes import validate_electrodes
+
+    s = _as(scene, cand)
     try:
-        cand.level.validate(_as(scene, cand))
+        cand.level.validate(s)
+        validate_electrodes(s)
     except SceneError as err:
         return str(err)
     return None
+
+
+def _no_electrode_level(asked: list, alternatives: list) -> None:
+    """SceneError: no level that takes the scene's electrodes answers ``asked``, with why the
+    cheapest that answers it cannot."""
+    why = next((a["not_applicable"] for a in alternatives if a["answers"] and "not_applicable" in a), "")
+    raise SceneError(
+        f"ask: no level that takes the scene's electrodes answers {', '.join(asked)} "
+        f"(the cheapest that answers it: {why.split('; ')[0]})"
+    )
+
+
+def _electrode_reason(scene) -> str:
+    """model_choice's word on the scene's electrodes ("" without them)."""
+    kinds = sorted({e.kind for e in scene.electrodes})
+    if not kinds:
+        return ""
+    why = f"; it takes the scene's {' and '.join(kinds)} electrodes"
+    if "blocking" in kinds:
+        why += " (a blocking electrode needs its double layer: a Debye-resolved level)"
+    return why
 
 
 def _as(scene, cand):
@@ -143,6 +169,8 @@ def choose(scene) -> tuple[str, dict]:
         for c, answers, error, why in rows
     ]
     ok = [r for r in rows if r[1] and r[3] is None and r[2] <= tol]
+    if scene.electrodes and not any(r[1] and r[3] is None for r in rows):
+        _no_electrode_level(asked, alternatives)
     if not ok:
         worst = min(alternatives, key=lambda a: (not a["answers"], a["estimated_error"]))
         raise SceneError(
@@ -156,6 +184,7 @@ def choose(scene) -> tuple[str, dict]:
         f"cheapest level answering {', '.join(asked)}; it leaves out "
         + ", ".join(f"{k} (estimated {est[k]:.2g})" if k in est else k for k in left)
         + f", within tolerance {tol:g}"
+        + _electrode_reason(scene)
     )
     return cand.level.name, {
         "asked": asked,
@@ -188,7 +217,7 @@ def _settings_why(scene, cand, rows, tol: float) -> dict:
         kept = [(c, e) for c, e in others if all(dict(c.settings).get(k) == v for k, v in rest.items())]
         others = kept or others
         if not others:
-            why = "the only value this level takes here"
+            why = _only_value(cand, key, value, rows)
         else:
             other, e = min(others, key=lambda r: r[0].cost)
             cheaper = other.cost < cand.cost
@@ -200,6 +229,15 @@ def _settings_why(scene, cand, rows, tol: float) -> dict:
         out["bath.transport"] = {"value": scene.bath.transport, "why": "set in the scene"}
     out.update(_numerics(scene, tol))
     return out
+
+
+def _only_value(cand, key: str, value, rows) -> str:
+    """Why a setting has the only value the level takes: the first reason another value fails."""
+    for c, _, _, why in rows:
+        other = dict(c.settings).get(key)
+        if c.level is cand.level and other not in (None, value) and why is not None:
+            return f"the only value this level takes here ({other}: {why.split(';')[0]})"
+    return "the only value this level takes here"
 
 
 def _numerics(scene, tol: float) -> dict:

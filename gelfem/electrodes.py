@@ -116,6 +116,8 @@ def _check_level(s) -> None:
     from . import levels
 
     level = levels.get(s.model).composed(s)
+    if level.chooser:
+        return  # auto: its candidates are checked with this (gelfem.auto)
     if _has_electrodes(level.blocks):
         if s.numerics.coupling != "monolithic":
             raise SceneError(
@@ -130,9 +132,7 @@ def _check_level(s) -> None:
             "(the bath at rest on the mesh, reversible electrodes)"
         )
     takes = [lv.name for lv in levels.by_cost(takes_electrodes)]
-    if level.chooser:
-        why = "it does not choose a level for them yet: name the model"
-    elif level.domain == "gel":
+    if level.domain == "gel":
         why = "its domain is the gel alone, without the bath they sit in"
     else:
         why = "no block of it does"

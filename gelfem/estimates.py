@@ -53,7 +53,7 @@ import numpy as np
 
 from .units import GAS_CONSTANT, VACUUM_PERMITTIVITY
 
-KINETIC_ASKS = ("kinetics", "deformation")
+KINETIC_ASKS = ("kinetics", "deformation", "actuation")
 DEFAULT_TIMES = 30  # asked times when auto.times is not given: log spaced over the scene's run
 
 

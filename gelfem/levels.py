@@ -212,19 +212,9 @@ def _homogeneous_and_gel_levels() -> tuple[Level, ...]:
 
     either = {"bath.transport": {"stirred": Variant(), "diffusion": Variant()}}  # nothing moves
     stirred = Variant(leaves_out=("stirred_bath",))  # Donnan values of the far bath on the surface
-    at_rest = {
-        "stirred": stirred,
-        "diffusion": Variant(
-            (BathElectroneutrality(), ReservoirFace(), BathElectrodes()), "gel+bath", cost=0.5
-        ),
-    }
-    moving = {
-        "stirred": stirred,
-        "diffusion": Variant(
-            (BathElectroneutrality(), BathMeshMotion(), BathElectrodes()), "gel+bath", cost=0.5
-        ),
-    }
-
+    bath = (BathElectroneutrality(), BathElectrodes())  # at rest on the mesh, reversible electrodes
+    at_rest = {"stirred": stirred, "diffusion": Variant((*bath, ReservoirFace()), "gel+bath", cost=0.5)}
+    moving = {"stirred": stirred, "diffusion": Variant((*bath, BathMeshMotion()), "gel+bath", cost=0.5)}
     return (
         _statistical_level(either),
         Level(
@@ -254,7 +244,8 @@ def _homogeneous_and_gel_levels() -> tuple[Level, ...]:
             ),
             checks=(check_porous_media,),
             description="electroneutral gel + network + Darcy solvent (TPM), swelling kinetics",
-            answers=("equilibrium", "kinetics", "deformation"),
+            # actuation: with bath.transport = "diffusion" and reversible electrodes
+            answers=("equilibrium", "kinetics", "deformation", "actuation"),
             leaves_out=("electroneutrality", "electro_osmosis", "maxwell_stress"),
             cost=2,
             preconditioner="porous",
@@ -301,7 +292,7 @@ def _gel_in_bath_levels() -> tuple[Level, ...]:
             (IonTransport(), Poisson(), NetworkMechanics(), BathMeshMotion(), Electrodes()),
             description="the chemo-electric level coupled to the gel's displacement (and, with "
             'mechanics.solvent = "darcy", the solvent\'s permeation)',
-            answers=("equilibrium", "kinetics", "deformation", "double_layer"),
+            answers=("equilibrium", "kinetics", "deformation", "double_layer", "actuation"),
             leaves_out=("maxwell_stress",),  # auto leaves the (opt-in) Maxwell stress off
             cost=4,
             solvers=("lu", "iterative", "kronecker"),

@@ -549,6 +549,11 @@ def check_ask(s: Scene) -> None:
         raise SceneError(f"ask: missing; model = {s.model!r} needs a list from {', '.join(ASK_ITEMS)}")
     if not s.ask:
         raise SceneError(f"ask: model = {s.model!r} needs at least one of {', '.join(ASK_ITEMS)}")
+    if "actuation" in s.ask and not s.electrodes:
+        raise SceneError(
+            "ask: actuation is the deformation under [[electrodes]], and the scene has none; add "
+            "[[electrodes]] or ask for deformation"
+        )
 
 
 def check_porous_media(s: Scene) -> None:

@@ -72,6 +72,45 @@ def test_choice_follows_the_estimates(ask, geometry, over, level, settings):
         assert not alt["answers"] or alt["estimated_error"] > s.auto.tolerance
 
 
+QUARTER = {"dim": 2, "symmetry": "quarter"}
+
+
+@pytest.mark.parametrize(
+    "kind,level,refused",
+    [
+        # the stagnant porous-media rung takes reversible electrodes (not in a stirred bath)
+        ("reversible", "porous-media", {("porous-media", "stirred"): "bath.transport: 'stirred'"}),
+        # a blocking electrode needs its double layer: the Debye-resolved deforming level
+        (
+            "blocking",
+            "chemo-electro-mechanical",
+            {("porous-media", "diffusion"): 'electrodes[0].kind: "blocking" needs the double layer'},
+        ),
+    ],
+)
+def test_actuation_is_the_cheapest_deforming_level_taking_the_electrodes(kind, level, refused):
+    electrode = {"boundary": "x+", "kind": kind, "amplitude": 0.1}
+    s = scn.parse({"model": "auto", "ask": ["actuation"], "geometry": QUARTER, "electrodes": [electrode]})
+    chosen, info = choose(s)
+    assert chosen == level, info["reason"]
+    assert f"it takes the scene's {kind} electrodes" in info["reason"]
+    assert ("needs its double layer" in info["reason"]) == (kind == "blocking")
+    if level == "porous-media":
+        assert info["settings"]["bath.transport"]["value"] == "diffusion"
+        assert (
+            "stirred: bath.transport: 'stirred' cannot take electrodes"
+            in info["settings"]["bath.transport"]["why"]
+        )
+        for omitted in ("electroneutrality", "electro_osmosis", "maxwell_stress"):
+            assert f"{omitted} (estimated" in info["reason"]
+    for alt in info["alternatives"]:
+        key = (alt["level"], alt["settings"].get("bath.transport"))
+        if key in refused:
+            assert alt["not_applicable"].startswith(refused[key])
+        if alt["level"] in ("statistical", "electroneutral", "chemo-electric"):  # rigid: no actuation
+            assert not alt["answers"]
+
+
 def test_a_tolerance_below_every_omission_is_refused():
     """Every level leaves something out (the Maxwell stress, 2.2e-8 here, at least): a
     tolerance below it is met by none, and auto says so instead of reporting 0."""
@@ -221,6 +260,13 @@ def test_run_records_the_choice(tmp_path):
         (
             'model = "auto"\nask = ["equilibrium"]\n[gel]\nshear_modulus = 10.0\nfixed_charge = 1000.0\n',
             "ask",
+        ),
+        ('model = "auto"\nask = ["actuation"]\n', "ask: actuation is the deformation under [[electrodes]]"),
+        (  # a stirred bath: no level takes electrodes in it
+            'model = "auto"\nask = ["kinetics"]\n[geometry]\ndim = 2\nsymmetry = "quarter"\n[bath]\n'
+            'transport = "stirred"\n[[electrodes]]\nboundary = "x+"\nkind = "reversible"\n',
+            "ask: no level that takes the scene's electrodes answers kinetics (the cheapest that answers it: "
+            "bath.transport: 'stirred' cannot take electrodes",
         ),
     ],
 )
