@@ -42,7 +42,7 @@ def coarse(scene):
     pictures or fields; to the steady state for an equilibrium question."""
     g = scene.geometry
     bulk = (g.bulk_size if g.bulk_size is not None else min(g.gel) / 25) * COARSER
-    kinetic = any(a in ("kinetics", "deformation") for a in scene.ask)
+    kinetic = any(a in ("kinetics", "deformation", "actuation") for a in scene.ask)
     t = replace(scene.time, tolerance=min(scene.time.tolerance * LOOSER, 0.05))
     if not kinetic:
         t = replace(t, end=t.steady_limit, steady=True)
@@ -107,7 +107,7 @@ def _asked(h: dict, ask, times) -> dict:
     if "kinetics" in ask:
         for k in (k for k in h if k.startswith("gel_mean_")):
             out[k] = np.interp(np.log(times), np.log(t[keep]), h[k][keep])
-    if "deformation" in ask:
+    if "deformation" in ask or "actuation" in ask:
         v = h.get("swelling_ratio")
         out["V"] = np.ones(len(times)) if v is None else np.interp(np.log(times), np.log(t[keep]), v[keep])
     return out
@@ -115,7 +115,7 @@ def _asked(h: dict, ask, times) -> dict:
 
 def _final(summary: dict, ask) -> dict:
     out = {f"centre_{k}": np.array([v]) for k, v in (summary.get("gel_center") or {}).items()}
-    if "deformation" in ask or "equilibrium" in ask:
+    if any(a in ask for a in ("deformation", "actuation", "equilibrium")):
         v = summary.get("swelling_ratio")
         out["V"] = np.array([1.0 if v is None else v])
     return out
