@@ -80,17 +80,17 @@ def square(model: str) -> dict:
     return {
         "model": model,
         "geometry": {"dim": 2, "gel": [0.002, 0.002], "bath": [0.006, 0.006], "symmetry": "quarter"}
-        | {"bulk_size": 5e-4},
+        | {"bulk_size": 1e-3},
         "gel": {"fixed_charge": 2.0, "shear_modulus": 1e4, "permeability": 1e-14},
         "bath": {"salt_initial": 1.0, "salt": 1.0, "transport": "diffusion"},
-        "time": {"end": 1e-4, "dt_initial": 1e-6, "scheme": "dG1"},
+        "time": {"end": 3e-5, "dt_initial": 1e-6, "scheme": "dG1"},
         "output": {"xdmf": False, "png": False},
         "electrodes": [{"boundary": "x+", "kind": "reversible", "amplitude": 0.1}],
     }
 
 
 def test_the_porous_media_rung_takes_the_electrode_too(tmp_path):
-    """Before the gel moves (1e-4 s << its poroelastic time) the deforming rung's electrode
+    """Before the gel moves (3e-5 s << its poroelastic time) the deforming rung's electrode
     potential is the fixed-domain rung's on the same mesh; the current is i times the face
     (3 mm of the quarter)."""
     runs = {}
@@ -100,7 +100,7 @@ def test_the_porous_media_rung_takes_the_electrode_too(tmp_path):
     fixed, moving = (runs[m]["electrodes"]["electrode0"] for m in ("electroneutral", "porous-media"))
     assert moving["current"] == pytest.approx(0.1 * 0.003, rel=1e-12)
     assert moving["potential"] > 0
-    assert moving["potential"] == pytest.approx(fixed["potential"], rel=1e-4)  # measured 2.4e-5
+    assert moving["potential"] == pytest.approx(fixed["potential"], rel=3e-5)  # measured 3.6e-6
 
 
 @pytest.mark.mpi
