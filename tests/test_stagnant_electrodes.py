@@ -30,6 +30,9 @@ def rung(i=0.1, end=2e-6, model="electroneutral", **wave) -> dict:
     d = ohmic_cell(i, end=end, **wave)
     d["model"] = model
     d["bath"]["transport"] = "diffusion"
+    # the potential follows from the ions' rows, whose fluxes a slab scales by its length:
+    # slabs of 1e-9 s leave it ~1e-6 V loose at newton_atol = 1e-14 (2.6e-3 of this drop)
+    d["time"]["dt_initial"] = 1e-7
     return d
 
 
@@ -38,10 +41,10 @@ def test_ohmic_limit_on_the_stagnant_rung(tmp_path):
     summary, h = run(rung(i), tmp_path)
     e = summary["electrodes"]["electrode0"]
     drop = i * series_resistance()
-    assert e["potential"] == pytest.approx(drop, rel=1e-4)  # measured 6.9e-6
+    assert e["potential"] == pytest.approx(drop, rel=5e-5)  # measured 7.4e-6
     assert e["kind"] == "reversible" and e["current_density"] == i and e["current"] == i
-    late = h["t"] > 2e-7  # the first slabs after the step: dG(1) overshoots by up to 2.6e-3
-    assert np.abs(h["electrode0_potential"][late] / drop - 1).max() < 1e-4  # measured 6.9e-6
+    late = h["t"] > 0
+    assert np.abs(h["electrode0_potential"][late] / drop - 1).max() < 5e-5  # measured 7.4e-6
 
 
 def test_a_sine_current_on_the_rung_passes_its_integral_ohmically(tmp_path):
@@ -53,7 +56,7 @@ def test_a_sine_current_on_the_rung_passes_its_integral_ohmically(tmp_path):
     late = h["t"] > 2e-8  # after the first slabs, as on the chemo-electric level
     ohm = amp * np.sin(w * h["t"][late]) * series_resistance()
     err = np.abs(h["electrode0_potential"][late] - ohm).max() / (amp * series_resistance())
-    assert err <= 1e-3  # measured 1.9e-4
+    assert err <= 5e-4  # measured 5.1e-5
 
 
 def test_the_rung_follows_the_chemo_electric_potential_history(tmp_path):
@@ -69,7 +72,7 @@ def test_the_rung_follows_the_chemo_electric_potential_history(tmp_path):
         runs[model] = h["electrode0_potential"][at]
     rung_psi, ce = runs["electroneutral"], runs["chemo-electric"]
     assert ce[-1] > 1.02 * ce[0]  # the concentration polarisation grows the drop by 2.4 %
-    # measured 2.7e-5 (at 1e-5 s; 2.3e-6 at 0.1 s): O(lambda_D / L) = 1e-5 (with 1e-4 m
+    # measured 2.7e-5 (at 1e-5 s; 3.2e-6 at 0.1 s): O(lambda_D / L) = 1e-5 (with 1e-4 m
     # cells, 4.4e-4: the meshes' errors in the diffusion layer at the electrode)
     assert np.abs(rung_psi / ce - 1).max() < 2e-4
 
@@ -108,13 +111,12 @@ def test_the_rung_serial_equals_two_ranks(tmp_path):
     ser, par = summaries_serial_and_two_ranks(tmp_path, rung(end=5e-7))
     assert ser["steps"] == par["steps"]
     h_ser, h_par = history(tmp_path / "ser"), history(tmp_path / "par")
-    late = h_ser["t"] > 2e-7  # the first slabs' overshoot differs by up to 3.7e-4 between the two
-    # (slabs a Newton iteration sooner or later below newton_atol): only the settled rows
+    # measured 8.9e-7 (the potential's looseness at newton_atol, see rung)
     for col, v in h_ser.items():
         if col.startswith("electrode"):
-            assert h_par[col][late] == pytest.approx(v[late], rel=1e-5, abs=1e-20), col  # measured 3.3e-6
+            assert h_par[col] == pytest.approx(v, rel=5e-6, abs=1e-14 + 5e-6 * np.abs(v).max()), col
     assert par["electrodes"]["electrode0"]["potential"] == pytest.approx(
-        ser["electrodes"]["electrode0"]["potential"], rel=1e-5
+        ser["electrodes"]["electrode0"]["potential"], rel=5e-6
     )
 
 
