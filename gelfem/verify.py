@@ -1,9 +1,11 @@
 """``[auto] verify = true``: after the level auto chose has run, run the next candidate up (the
-next one in cost that answers the scene's ``ask``, runs it and is estimated closer) on a mesh
-twice as coarse with a time tolerance four times as loose, and measure the difference of what is asked: the
-gel-mean ions (kinetics) and V/V0 (deformation; 1 for a rigid level) at the asked times,
-from both runs' histories (interpolated in log t), or the final gel-centre ions and V/V0 when
-a run has no history (the statistical theory; a run without ``out``). The result goes to
+next one in cost that answers the scene's ``ask``, runs it and is estimated closer) and the
+chosen one again, both on one mesh twice as coarse (the next level's surface cells for both:
+the meshes' own errors, alike in both, cancel from the difference, which is then the
+omission's) with a time tolerance four times as loose, and measure the difference of what is
+asked: the gel-mean ions (kinetics) and V/V0 (deformation; 1 for a rigid level) at the asked
+times, from both runs' histories (interpolated in log t), or the final gel-centre ions and
+V/V0 when a run has no history (the statistical theory). The result goes to
 ``model_choice.verified_error``; above ``auto.tolerance`` gelfem warns (the run still exits
 0) and names the next level up as the one that would meet it.
 """
@@ -54,21 +56,33 @@ def coarse(scene):
     )
 
 
+def matched(scene, up_scene):
+    """``scene`` on the surface cells of ``up_scene``'s mesh (``geometry.interface_size``)."""
+    from .geometry.box import mesh_spec
+
+    if scene.geometry.mesh or scene.geometry.geo:
+        return scene
+    return replace(scene, geometry=replace(scene.geometry, interface_size=mesh_spec(up_scene).interface_size))
+
+
 def verify(original, chosen_scene, info: dict, summary: dict, out) -> dict:
-    """Run the next level up and measure (``original``: the scene as written, model auto)."""
+    """Run the next level up and the chosen one on its mesh, and measure (``original``: the
+    scene as written, model auto)."""
     from .api import compute
 
     up = next_up(original, info)
     if up is None:
         return {"level": None, "verified_error": 0.0, "note": "no level above the chosen one runs this scene"}
     scene = auto._as(coarse(original), up)
+    mine_scene = auto._as(matched(coarse(original), scene), auto.chosen_candidate(original, info))
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         other = compute(scene, Path(tmp) / "verify", checked=False)
+        mine_summary = compute(mine_scene, Path(tmp) / "chosen", checked=False)
         cost = time.perf_counter() - t0
-        mine = _history(None if out is None else Path(out))
+        mine = _history(Path(tmp) / "chosen")
         theirs = _history(Path(tmp) / "verify")
-    error, how = _difference(original, summary, mine, other, theirs)
+    error, how = _difference(original, mine_summary, mine, other, theirs)
     chosen_wall = float(summary.get("wall_time") or 0.0)
     result = {
         "level": up.label,

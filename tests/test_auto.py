@@ -374,12 +374,12 @@ def verify_scene(**over):
 
 def test_verify_runs_the_next_level_up(tmp_path):
     """auto.verify on two scenes: the stiff gel's kinetics (auto: electroneutral on the
-    diffusion bath; verified by the porous medium on that bath, coarse: measured 1.3e-3, its
-    estimate 1.1e-3) and the paper gel's equilibrium (auto: the statistical theory; verified
-    by the chemo-electro-mechanical level to its steady state, coarse: measured 3.0e-6 .. 3.7e-6,
-    estimate 3.6e-6). Both within the tolerance: no warning. The cost of verifying, against
-    the chosen run, is reported (measured 0.5 .. 2.9x the electroneutral run, 3.5 .. 21x the
-    statistical theory's fraction of a second; the machine's load varied)."""
+    diffusion bath; verified by the porous medium on that bath, both on one coarse mesh:
+    measured 2.4e-4, its estimate 1.1e-3) and the paper gel's equilibrium (auto: the
+    statistical theory; verified by the chemo-electro-mechanical level to its steady state,
+    coarse: measured 3.7e-6, estimate 3.6e-6). Both within the tolerance: no warning. The
+    cost of verifying, against the chosen run, is reported (both coarse runs: measured 0.75x
+    the electroneutral run, 32x the statistical theory's 0.03 s)."""
     import gelfem
 
     s = gelfem.run(verify_scene(), tmp_path / "kinetics")
@@ -401,24 +401,28 @@ def test_verify_runs_the_next_level_up(tmp_path):
 
 
 def test_verify_warns_and_exits_0_naming_the_level(tmp_path):
-    """At auto.tolerance = 1e-3 the stiff gel's kinetics go to the porous medium on the
-    diffusion bath (estimated 2.8e-6: what it omits is tiny); the next level up, the full model
-    with its resolved double layer, differs from it by 1.6e-3 on the coarse mesh (the gel-only
-    and the Debye-graded meshes' own difference; verifying cost 1.9x the chosen run): verify
-    warns, names the full model, and the run exits 0."""
+    """The paper gel at k = 1e-10 (kinetics and deformation at 0.1, 1, 10 s, auto.tolerance
+    0.1): auto chooses the porous medium on the diffusion bath, estimated 6.4e-2 (electro-
+    osmosis, k RT c_A^2 / sum z^2 D c); the next level up, the full model with the Darcy
+    solvent, on the same coarse mesh, differs from it by more than the tolerance (the
+    calibration measures 0.13 for this pair on matched meshes: electro-osmosis is underestimated
+    2x here, inside the band): verify warns, names the full model, and the run exits 0."""
     f = tmp_path / "s.toml"
     f.write_text(
-        'model = "auto"\nask = ["kinetics"]\n[geometry]\ndim = 1\nbath = [0.015]\ngel = [0.005]\n'
-        'symmetry = "half"\ngrowth = 1.3\nbulk_size = 1.25e-4\n[gel]\nshear_modulus = 1e6\n'
-        "[auto]\ntolerance = 1e-3\ntimes = [100.0, 300.0]\nverify = true\n"
-        "[time]\nend = 300.0\ntolerance = 1e-3\n[output]\npng = false\nxdmf = false\n"
+        'model = "auto"\nask = ["kinetics", "deformation"]\n[geometry]\ndim = 1\nbath = [0.015]\n'
+        'gel = [0.005]\nsymmetry = "half"\ngrowth = 1.3\nbulk_size = 2e-4\n'
+        "[gel]\nshear_modulus = 1e4\npermeability = 1e-10\n"
+        "[auto]\ntolerance = 0.1\ntimes = [0.1, 1.0, 10.0]\nverify = true\n"
+        "[time]\nend = 10.0\ndt_initial = 1e-3\ndt_max = 0.5\ntolerance = 1e-3\n"
+        "[output]\npng = false\nxdmf = false\n"
     )
     p = run_cli(["run", f, "--out", tmp_path / "o"])
     assert p.returncode == 0, p.stderr[-2000:]
     s = json.loads((tmp_path / "o" / "summary.json").read_text())
     mc = s["model_choice"]
-    print("verify:", mc["verify"])
-    assert s["model"] == "porous-media" and mc["verified_error"] > 1e-3
+    print("verify:", mc["verify"], "estimated", mc["estimated_error"])
+    assert s["model"] == "porous-media" and mc["estimated_error"] < 0.1
+    assert 0.1 < mc["verified_error"] < 0.3
     assert "auto verify" in p.stderr and "chemo-electro-mechanical" in mc["verify"]["warning"]
     assert any("auto verify" in w for w in s["warnings"])
 
