@@ -161,3 +161,9 @@ if rank0():
 # solvent enters from the surface, and the bead grows by 0.007 % in radius (the warp shows
 # it only in the numbers). `gelfem view out/demo_bead --animate --out bead.gif` draws every
 # saved time.
+#
+# With the ions coupled and fast (in Donnan equilibrium as the bead swells) the same series
+# holds with the constrained modulus M_eff = M + RT c_A^2 / sqrt(c_A^2 + 4 c_s^2), G
+# unchanged; a long cylinder has a series of its own (Bessel modes J1(alpha r / a),
+# alpha J0(alpha) = 2 (G/M) J1(alpha)). Both are checked in `tests/test_shape_kinetics.py`:
+# [verification](verification.md#a-bead-and-a-cylinder-against-their-series).
