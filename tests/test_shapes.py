@@ -171,6 +171,48 @@ def test_free_sphere_and_disk_swell_to_the_statistical_ratio(shape, dim, gel, sy
     assert Q == pytest.approx(Q_ref, rel=1e-9)  # issue target 1e-4; measured 6.7e-13, 2.4e-13
 
 
+def test_chemo_electro_mechanical_disk_swells_to_the_statistical_ratio():
+    """The free disk (2D quarter, plane strain) in its bath on the chemo-electro-mechanical
+    level, at the true Debye length (lambda_D = 9.6 nm in 1 mM: the double layer's share
+    lambda_D S/V = 2 lambda_D / R = 7.7e-6), its mesh graded from 1 um at the surface (growth
+    2): the bath changed 2 -> 1 mM and marched to the steady state, V/V0 is the statistical Q
+    written in closed_forms to 1e-4. The layer is not resolved (h0 ~ 100 lambda_D); what is
+    left is the interface cells' share, first order in h0 (equilibrium solves at growth 1.5:
+    -5.1e-4, -2.6e-4, -1.3e-4 at h0 = 10, 5, 2.5 um): -6.2e-5 here (dolfinx 0.5.2 and 0.9.0).
+    Heavy (tests/heavy.txt)."""
+    from mpi4py import MPI
+
+    from gelfem.fem import problem as ce
+    from gelfem.fem.blocks.network import gel_forms
+    from gelfem.fem.mesh import load_mesh
+    from gelfem.fem.output import probes
+    from gelfem.fem.stepping.march import march
+
+    geometry = {"dim": 2, "shape": "sphere", "gel": [D], "bath": [0.015] * 2, "symmetry": "quarter"}
+    geometry.update(interface_size=1e-6, growth=2.0, bulk_size=2.5e-4)
+    s = scn.parse(
+        {
+            "model": "chemo-electro-mechanical",
+            "geometry": geometry,
+            "time": {"scheme": "dG1"},
+            "output": {"xdmf": False, "png": False},
+        }
+    )
+    p = ce.build(s, load_mesh(s))
+    ce.donnan_guess(p, 2.0)
+    ce.exchange_bath(p, 2.0, 1.0)
+    f = gel_forms(p, p.measures().dx)
+    for st in march(p, 2e4, 1e-2, 1e4, 1e-2, 400):  # the bath's slowest mode: ~250 s
+        pass
+    assert st.t == pytest.approx(2e4)
+    Q_ref, _ = ref.swelling("NaCl", 2.0, 1.0, 2.0, dim=2)
+    Q = probes.integrate(f["volume"], MPI.COMM_WORLD) / probes.integrate(f["volume0"], MPI.COMM_WORLD)
+    share = 2 * ref.debye_length(1.0) / (D / 2)
+    print(f"disk, chemo-electro-mechanical: Q = {Q:.10f}, statistical {Q_ref:.10f}, {Q / Q_ref - 1:.2e}")
+    assert share < 1e-5 and Q_ref > 1.07
+    assert Q == pytest.approx(Q_ref, rel=1e-4)  # the issue's 1e-4; measured -6.2e-5
+
+
 # --------------------------------------------------------------------- the user's geometry
 BOX = {"dim": 2, "symmetry": "quarter", "interface_size": 5e-4, "bulk_size": 5e-4}
 RESULTS = ("gel_center", "gel_mean", "donnan_potential", "interface_potential", "species_totals_change")
