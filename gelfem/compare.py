@@ -14,7 +14,9 @@ does); rank 0 writes:
 
 * ``compare.csv``: one row per level; ``reference`` names the level each row is compared
   with (deforming levels: the statistical theory; fixed-domain levels: the chemo-electric
-  level, else the electroneutral one), ``diff_*`` are relative differences to it;
+  level, else the electroneutral one), ``diff_*`` are relative differences to it; a scene
+  with ``[[electrodes]]`` adds their potentials, currents, charges, the cell voltage and a
+  strip's bending, compared with the chemo-electric level (``compare_electrodes``);
 * ``figure7.png`` / ``figure7.csv``, ``swelling.png``, ``compare.pvd`` (``compare_figures``).
 """
 
@@ -25,6 +27,7 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from . import compare_electrodes as electrodes
 from . import levels, stop
 from .scene import Scene, SceneError, override
 
@@ -179,6 +182,7 @@ def rows(runs: list[LevelRun], species: tuple[str, ...]) -> list[dict]:
                 fixed_charge=fixed_charge(r),
                 interface_potential=s.get("interface_potential"),
             )
+            row.update(electrodes.values(s))
             for sp in species:
                 row[f"gel_center_{sp}"] = (s.get("gel_center") or {}).get(sp)
             ref = _reference(r, by_name)
@@ -192,6 +196,7 @@ def rows(runs: list[LevelRun], species: tuple[str, ...]) -> list[dict]:
                 if levels.get(r.level).is_deforming:
                     row["diff_swelling_ratio"] = _rel(row["swelling_ratio"], rs.get("swelling_ratio"))
         out.append(row)
+    electrodes.add_diffs(out)
     return out
 
 
@@ -206,6 +211,7 @@ def columns(species: tuple[str, ...]) -> list[str]:
 
 def write_csv(path: Path, table: list[dict], species: tuple[str, ...]) -> None:
     cols = columns(species)
+    cols[-1:-1] = electrodes.columns(table)  # a scene with electrodes: theirs, before the reason
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(cols)
@@ -224,8 +230,10 @@ def _cell(v) -> str:
 def result_table(table: list[dict], species: tuple[str, ...]) -> str:
     """compare.csv's main columns as aligned text: level, status, wall time, V/V0, the gel
     centre's ions, the largest difference against the reference level, and why a level was
-    skipped or stopped."""
+    skipped or stopped; with electrodes, the cell voltage and a strip's tip deflection."""
     head = ["level", "status", "wall [s]", "V/V0"] + [f"{sp} [mM]" for sp in species]
+    with_electrodes = any(r.get("voltage") is not None for r in table)
+    head += ["voltage [V]", "tip [m]"] if with_electrodes else []
     head += ["vs", "max diff", "note"]
 
     def num(v, fmt):
@@ -233,11 +241,18 @@ def result_table(table: list[dict], species: tuple[str, ...]) -> str:
 
     lines = []
     for r in table:
-        diffs = [r.get(k) for k in ("diff_gel_center", "diff_fixed_charge", "diff_swelling_ratio")]
+        diffs = [
+            r.get(k) for k in ("diff_gel_center", "diff_fixed_charge", "diff_swelling_ratio", "diff_voltage")
+        ]
         diffs = [d for d in diffs if d is not None and not math.isnan(d)]
         cells = [r["level"], r["status"], num(r.get("wall_time"), ".3g"), num(r.get("swelling_ratio"), ".5g")]
         cells += [num(r.get(f"gel_center_{sp}"), ".5g") for sp in species]
-        cells += [r.get("reference") or "", num(max(diffs), ".2g") if diffs else "", r.get("reason") or ""]
+        cells += electrodes.text_cells(r) if with_electrodes else []
+        cells += [
+            r.get("reference") or r.get("electrode_reference") or "",
+            num(max(diffs), ".2g") if diffs else "",
+            r.get("reason") or "",
+        ]
         lines.append(cells)
     widths = [max(len(str(c)) for c in col) for col in zip(head, *lines)]
     rows = [head] + lines

@@ -336,3 +336,77 @@ def test_compare_runs_every_level_on_a_disk(tmp_path):
     q_cem = float(rows["chemo-electro-mechanical"]["swelling_ratio"])
     assert 1 + 0.8 * (Q - 1) < q_cem < Q  # measured 1.0684: (Q - 1) short by 13 %
     assert int(rows["discrete-element"]["particles"]) > 10
+
+
+STRIP = """model = "chemo-electro-mechanical"
+[geometry]
+dim = 2
+shape = "strip"
+gel = [6.0e-4, 1.0e-4]
+bath = [1.0e-3, 3.0e-4]
+symmetry = "none"
+interface_size = 5.0e-6
+bulk_size = 5.0e-5
+[gel]
+fixed_charge = 0.25
+shear_modulus = 1.0e4
+chi = 0.5
+polymer_fraction = 0.05
+[bath]
+salt_initial = 1.0
+salt = 1.0
+[mechanics]
+boundary = "clamped-end"
+[physics]
+permittivity_scaling = 1.1e6
+[time]
+end = 0.01
+dt_initial = 1.0e-3
+[[electrodes]]
+boundary = "y-"
+kind = "reversible"
+amplitude = 0.1
+[[electrodes]]
+boundary = "y+"
+kind = "reversible"
+amplitude = -0.1
+"""
+
+
+def test_compare_on_the_strip_between_electrodes(tmp_path):
+    """`gelfem compare --quick` on the bending strip (demos/bending.toml's scene, a step of
+    0.1 A/m^2 for 10 ms): the levels that take electrodes run side by side with their
+    electrodes' potentials, currents and charges, the cell voltage and the strip's tip
+    deflection; the gel-only levels are rows skipped with the reason. The charge passed is
+    the current's integral, i L t (L = 1 mm, the electrode's length in 2D); the two levels'
+    cell voltages agree (the strip deforms by nanometres; the deforming gel's swelling from
+    its reference, V/V0 - 1 = 6e-4, is their difference)."""
+    (tmp_path / "strip.toml").write_text(STRIP)
+    p = run_cli(["compare", tmp_path / "strip.toml", "--out", tmp_path / "cmp", "--quick"])
+    assert p.returncode == 0, p.stderr[-3000:]
+    rows = _rows(tmp_path / "cmp" / "compare.csv")
+    assert list(rows) == [
+        "statistical",
+        "electroneutral",
+        "porous-media",
+        "chemo-electric",
+        "chemo-electro-mechanical",
+        "discrete-element",
+    ]
+    for level in ("statistical", "porous-media", "discrete-element"):
+        assert rows[level]["status"] == "skipped" and "cannot take electrodes" in rows[level]["reason"]
+    assert rows["electroneutral"]["status"] == "ran" or "electrodes" in rows["electroneutral"]["reason"]
+    ce, cem = rows["chemo-electric"], rows["chemo-electro-mechanical"]
+    for r in (ce, cem):
+        assert r["status"] == "ran", r["reason"]
+        assert float(r["electrode0_current"]) == pytest.approx(0.1 * 1e-3, rel=1e-12)
+        assert float(r["electrode0_charge"]) == pytest.approx(0.1 * 1e-3 * 0.01, rel=1e-9)
+        assert float(r["electrode1_charge"]) == pytest.approx(-0.1 * 1e-3 * 0.01, rel=1e-9)
+        assert float(r["voltage"]) > 0  # the current enters at electrode0 (y-)
+    assert ce["tip_deflection"] == "" and float(cem["tip_deflection"]) < 0  # towards y-
+    assert cem["electrode_reference"] == "chemo-electric"
+    assert float(cem["voltage"]) == pytest.approx(
+        float(ce["voltage"]), rel=5e-3
+    )  # measured 5.3e-4 (7.5e-4 without --quick)
+    assert float(cem["diff_voltage"]) < 5e-3
+    assert "voltage [V]" in p.stdout and "cannot take electrodes" in p.stdout
