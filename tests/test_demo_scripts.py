@@ -38,6 +38,7 @@ FE = (
     "bead",
     "strip",
     "bending",
+    "bode",
 )
 SCRIPTS = FE + ("statistical", "discrete_elements")
 
@@ -360,6 +361,67 @@ def check_bending(cwd: Path) -> None:
     _gif_frames(out / "bending.gif", out / "fields.pvd")
     _figure(out / "bending_deflection.png")
     _figure(out / "bending_panels.png")
+
+
+def response_from_step(t: np.ndarray, s: np.ndarray, f: float) -> complex:
+    """The frequency response of a linear system from its step response s(t) (s(0) = 0,
+    steady at the last time): the Fourier transform of s', by parts
+    G = s_inf + i w int_0^T (s - s_inf) exp(-i w t) dt, with s linear between its samples
+    (each piece integrated exactly)."""
+    from scipy.integrate import quad
+
+    w, ds = 2 * math.pi * f, s - s[-1]
+    total = 0.0j
+    for k in range(len(t) - 1):
+        a, b, ya, yb = t[k], t[k + 1], ds[k], ds[k + 1]
+
+        def lin(x, a=a, b=b, ya=ya, yb=yb):
+            return ya + (yb - ya) * (x - a) / (b - a)
+
+        re = quad(lambda x: lin(x) * math.cos(w * x), a, b)[0]
+        im = quad(lambda x: -lin(x) * math.sin(w * x), a, b)[0]
+        total += complex(re, im)
+    return s[-1] + 1j * w * total
+
+
+def check_bode(cwd: Path) -> None:
+    """The strip under a sine current: after the transient its tip deflection is the linear
+    response that the step response of the same current predicts (the transform written
+    here), at each frequency in amplitude and phase. At low frequency it is the quasi-static
+    (step) deflection, its phase lag w tau, tau = int (1 - s/s_inf) dt the step's mean
+    response time (G = s_inf (1 - i w tau) + O(w^2) for any linear system). At high frequency
+    it is diffusion-limited, Warburg-like (slope near -1/2, phase near -45 deg), not the
+    first-order system of the same tau (slope -1, phase -atan(w tau) -> -90 deg)."""
+    from scipy.integrate import trapezoid
+
+    out = cwd / "out" / "demo_bode"
+    r = _summary(out / "bode_result.json")
+    h = _history(out / "step" / "history.csv")
+    t = np.array(h["t [s]"])
+    s = (np.array(h["tip_deflection [m]"]) - h["tip_deflection [m]"][0]) / 0.1  # per A/m^2
+    s_inf = s[-1]
+    assert s_inf < 0 and r["s_inf"] == pytest.approx(s_inf, rel=1e-12)  # towards y-
+    tau = trapezoid(1 - s / s_inf, t)  # the mean response time of the step
+    for f, amp, ph in zip(r["frequency"], r["amplitude"], r["phase_deg"]):
+        g = response_from_step(t, s, f)
+        g_phase = math.degrees(np.angle(g / s_inf))
+        print(f"bode: {f:g} Hz |G| {amp:.5e} ({abs(g):.5e}), phase {ph:.3f} ({g_phase:.3f}) deg")
+        # measured (CI): 3e-4, 0.02 deg to 3 Hz; 1.2e-3, 0.47 deg at 30 Hz (the step's slabs,
+        # 3.3 ms, w dt = 0.6, and the sine's 20 per period)
+        assert amp == pytest.approx(abs(g), rel=5e-3)
+        assert ph == pytest.approx(g_phase, abs=1.5)
+    f0, a0, p0 = r["frequency"][0], r["amplitude"][0], r["phase_deg"][0]
+    lag = -math.degrees(2 * math.pi * f0 * tau)
+    at = {f: (a, p) for f, a, p in zip(r["frequency"], r["amplitude"], r["phase_deg"])}
+    slope = math.log(at[30.0][0] / at[3.0][0]) / math.log(10.0)  # 3 and 30 Hz: CI and full runs
+    first_order = -math.degrees(math.atan(2 * math.pi * 30.0 * tau))
+    print(f"bode: tau {tau:.4f} s, at {f0:g} Hz {a0 / abs(s_inf):.5f} s_inf, {p0:.3f} deg ({lag:.3f})")
+    print(f"bode: slope {slope:.3f}, phase at 30 Hz {at[30.0][1]:.2f} deg (first order {first_order:.2f})")
+    assert a0 == pytest.approx(abs(s_inf), rel=1e-2)  # measured 2.5e-3 at 0.3 Hz (CI), 4e-5 at 0.1 Hz
+    assert p0 == pytest.approx(lag, rel=0.02)  # measured
+    assert slope == pytest.approx(-0.5, abs=0.2)  # measured -0.58 (3 to 30 Hz)
+    assert at[30.0][1] == pytest.approx(-45.0, abs=15.0)  # measured -55.8 (first order: -82)
+    _figure(out / "bode.png")
 
 
 CHECKS = {name: globals()[f"check_{name}"] for name in SCRIPTS}
