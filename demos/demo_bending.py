@@ -124,3 +124,15 @@ if rank0():
 # bath's: neither shows at the panels' scale (displacements drawn 1:1, one colour scale for
 # the Donnan contrast); the panels and the animation (`out/demo_bending/bending.gif`) show
 # the scene and that nothing else moves.
+#
+# ## Under a sine current: the Bode plot
+#
+# [demo_bode.py](demo_bode.py) drives the same strip with a sine current of 0.1 A/m^2 from
+# 0.1 to 100 Hz and fits the tip deflection's amplitude and phase after the transient
+# ([bode.toml](bode.toml)). Measured (dolfinx 0.5.2, 2026-12-25): the strip follows the
+# current quasi-statically below 1 Hz (1.1956e-7 m^3/A, 12 nm at 0.1 A/m^2; -13 deg at
+# 1 Hz), falls off diffusion-limited from 3 to 30 Hz (slope -0.58, phase -53 to -56 deg,
+# Warburg-like) and towards -90 deg above (-75 deg at 100 Hz). Every point is the response
+# the strip's step response predicts by the linear-systems transform, to 2e-3 and 0.5 deg.
+#
+# ![Bode plot of the tip deflection](figures/bode.png)

@@ -23,10 +23,13 @@
 #
 #     G(f) = s_inf + i w int_0^inf (s(t) - s_inf) exp(-i w t) dt,   w = 2 pi f,
 #
-# so that G -> s_inf (the quasi-static, step response) for f -> 0. Diffusion-limited
-# polarisation gives a Warburg-like response at high frequency: the salt the current
-# displaces reaches only a depth sqrt(D/w) into the strip, |G| falls off with a slope of
-# -1/2 and the phase tends to -45 deg (a first-order system would give -1 and -90 deg).
+# so that G -> s_inf (the quasi-static, step response) for f -> 0, with a phase lag w tau,
+# tau = int_0^inf (1 - s/s_inf) dt the step's mean response time (G = s_inf (1 - i w tau) +
+# O(w^2), for any linear system). At high frequency the salt the current displaces stays
+# within sqrt(D/w) of the faces; its amount is the current's time integral: |G| ~ 1/f and a
+# phase of -90 deg. In between the response is diffusion-limited: a semi-infinite diffusion
+# (the Warburg impedance) gives a slope of -1/2 and -45 deg, a single time constant tau
+# (the first-order model with the step's tau) -1 and -atan(w tau).
 #
 # The scene: [bode.toml](bode.toml), the strip of [bending.toml](bending.toml) under a sine
 # current density of 0.1 A/m^2 at y- (-0.1 at y+). The demo runs it at seven frequencies from
@@ -163,3 +166,30 @@ if rank0():
 
 # %% [markdown]
 # ![Bode plot of the tip deflection](figures/bode.png)
+#
+# Measured (dolfinx 0.5.2, 2026-12-25), the tip deflection per unit current density
+# (|w_tip| / i0 in m^3/A; the strip bends towards y-, the electrode the current enters at):
+#
+# | f [Hz] | 0.1 | 0.3 | 1 | 3 | 10 | 30 | 100 |
+# |---|---|---|---|---|---|---|---|
+# | sine runs: \|G\| [1e-8 m^3/A] | 11.957 | 11.927 | 11.600 | 9.496 | 4.451 | 2.498 | 1.022 |
+# | from the step response | 11.953 | 11.923 | 11.602 | 9.495 | 4.451 | 2.500 | 1.024 |
+# | sine runs: phase [deg] | -1.33 | -4.00 | -13.05 | -33.92 | -52.72 | -55.69 | -75.41 |
+# | from the step response | -1.33 | -3.98 | -13.03 | -33.92 | -52.75 | -55.84 | -75.91 |
+#
+# * The sine runs are the response the step predicts: to 4e-4 in amplitude and 0.035 deg
+#   in phase up to 10 Hz, 2e-3 and 0.5 deg at 100 Hz (the step's slabs of 1 ms: w dt = 0.6).
+# * Quasi-static below 1 Hz: the step's deflection is 1.1956e-7 m^3/A (12 nm at 0.1 A/m^2),
+#   the 0.1 Hz amplitude within 4e-5 of it; the lag is w tau with tau = 0.0369 s (-1.333 deg
+#   at 0.1 Hz against -1.328 deg).
+# * Diffusion-limited from 3 to 30 Hz: a slope of -0.58 and a phase of -53 to -56 deg, near
+#   the Warburg -1/2 and -45 deg and far from the first-order model's (-82 deg at 30 Hz).
+# * Above 30 Hz (sqrt(D/w) = 13 um at 100 Hz, an eighth of the thickness, near the widened
+#   Debye length of 10 um) the phase falls on towards -90 deg, the slope steepens (-0.74
+#   from 30 to 100 Hz) towards -1.
+#
+# `tests/test_demo_scripts.py` checks the shortened run (0.3, 3, 30 Hz): each frequency
+# against the transform of the step response, written in the test (1.2e-3 and 0.47 deg at
+# 30 Hz, where the step's slabs are 3.3 ms), the 0.3 Hz amplitude against the step's (2.5e-3:
+# the physical fall-off) and its lag against w tau (0.3 %), and the 3-30 Hz slope and phase
+# against the Warburg values.
