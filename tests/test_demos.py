@@ -71,6 +71,7 @@ OWN_TESTS = {
     "bending.toml",  # test_bending.py (its scene), test_demo_scripts.py::check_bending
     "bead.toml",  # test_demo_scripts.py::check_bead (Tanaka-Fillmore's series)
     "strip.toml",  # test_demo_scripts.py::check_strip (the free strip's stretch)
+    "bode.toml",  # test_demo_scripts.py::check_bode (its step response's transform)
 }
 
 # the paper's gel (c_A0 = 2 mM, bath 2 -> 1 mM NaCl) by closed_forms, not by gelfem
