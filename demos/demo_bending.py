@@ -136,3 +136,14 @@ if rank0():
 # the strip's step response predicts by the linear-systems transform, to 2e-3 and 0.5 deg.
 #
 # ![Bode plot of the tip deflection](figures/bode.png)
+#
+# ## The levels side by side
+#
+# `gelfem compare demos/bending.toml --out out/bending_compare --quick` runs the levels that
+# take electrodes, chemo-electric (the strip held rigid) and chemo-electro-mechanical, and
+# lists each one's electrode potentials, currents and charge passed, the cell voltage and
+# the strip's tip deflection (`compare.csv`); the gel-only levels (statistical,
+# electroneutral, porous-media, discrete-element) are rows skipped with the reason. After
+# 10 ms of the current (tests/test_compare.py, 2026-12-25) the two cell voltages agree to
+# 5.3e-4 (3.4672e-5 V against 3.4653e-5 V; the deforming gel's swelling from its reference,
+# V/V0 - 1 = -6e-4, is their difference) and the charge passed is i L t.
