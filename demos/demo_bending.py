@@ -145,5 +145,5 @@ if rank0():
 # the strip's tip deflection (`compare.csv`); the gel-only levels (statistical,
 # electroneutral, porous-media, discrete-element) are rows skipped with the reason. After
 # 10 ms of the current (tests/test_compare.py, 2026-12-25) the two cell voltages agree to
-# 5.3e-4 (3.4672e-5 V against 3.4653e-5 V; the deforming gel's swelling from its reference,
-# V/V0 - 1 = -6e-4, is their difference) and the charge passed is i L t.
+# 5.3e-4 (3.4672e-5 V against 3.4653e-5 V, of the order of the deforming gel's swelling from
+# its reference, V/V0 - 1 = -6e-4) and the charge passed is i L t.

@@ -379,8 +379,8 @@ def test_compare_on_the_strip_between_electrodes(tmp_path):
     electrodes' potentials, currents and charges, the cell voltage and the strip's tip
     deflection; the gel-only levels are rows skipped with the reason. The charge passed is
     the current's integral, i L t (L = 1 mm, the electrode's length in 2D); the two levels'
-    cell voltages agree (the strip deforms by nanometres; the deforming gel's swelling from
-    its reference, V/V0 - 1 = 6e-4, is their difference)."""
+    cell voltages agree (the strip deforms by nanometres; their difference is of the order of
+    the deforming gel's swelling from its reference, V/V0 - 1 = -6e-4)."""
     (tmp_path / "strip.toml").write_text(STRIP)
     p = run_cli(["compare", tmp_path / "strip.toml", "--out", tmp_path / "cmp", "--quick"])
     assert p.returncode == 0, p.stderr[-3000:]
