@@ -124,3 +124,26 @@ if rank0():
 # bath's: neither shows at the panels' scale (displacements drawn 1:1, one colour scale for
 # the Donnan contrast); the panels and the animation (`out/demo_bending/bending.gif`) show
 # the scene and that nothing else moves.
+#
+# ## Under a sine current: the Bode plot
+#
+# [demo_bode.py](demo_bode.py) drives the same strip with a sine current of 0.1 A/m^2 from
+# 0.1 to 100 Hz and fits the tip deflection's amplitude and phase after the transient
+# ([bode.toml](bode.toml)). Measured (dolfinx 0.5.2, 2026-12-25): the strip follows the
+# current quasi-statically below 1 Hz (1.1956e-7 m^3/A, 12 nm at 0.1 A/m^2; -13 deg at
+# 1 Hz), falls off diffusion-limited from 3 to 30 Hz (slope -0.58, phase -53 to -56 deg,
+# Warburg-like) and towards -90 deg above (-75 deg at 100 Hz). Every point is the response
+# the strip's step response predicts by the linear-systems transform, to 2e-3 and 0.5 deg.
+#
+# ![Bode plot of the tip deflection](figures/bode.png)
+#
+# ## The levels side by side
+#
+# `gelfem compare demos/bending.toml --out out/bending_compare --quick` runs the levels that
+# take electrodes, chemo-electric (the strip held rigid) and chemo-electro-mechanical, and
+# lists each one's electrode potentials, currents and charge passed, the cell voltage and
+# the strip's tip deflection (`compare.csv`); the gel-only levels (statistical,
+# electroneutral, porous-media, discrete-element) are rows skipped with the reason. After
+# 10 ms of the current (tests/test_compare.py, 2026-12-25) the two cell voltages agree to
+# 5.3e-4 (3.4672e-5 V against 3.4653e-5 V, of the order of the deforming gel's swelling from
+# its reference, V/V0 - 1 = -6e-4) and the charge passed is i L t.
