@@ -41,6 +41,9 @@ FE = (
     "bode",
 )
 SCRIPTS = FE + ("statistical", "discrete_elements")
+# the Bode demo's strip is demo_bending's on its solver path (a sine for a table: the waveform
+# is evaluated alike on every rank), whose two ranks are run: the Bode demo runs serial only
+PARALLEL = tuple(name for name in FE if name != "bode")
 
 
 def donnan_1to1(c_fixed: float, salt: float) -> tuple[float, float]:
@@ -442,7 +445,7 @@ def _numbers(cwd: Path) -> dict:
 
 
 @pytest.mark.mpi
-@pytest.mark.parametrize("name", FE)
+@pytest.mark.parametrize("name", PARALLEL)
 def test_demo_script_two_ranks(serial, name, tmp_path, monkeypatch):
     """Under mpirun -n 2 the demo prints once, shows the same physics and the serial numbers."""
     stdout = run_script(name, tmp_path, mpi=True, monkeypatch=monkeypatch)
