@@ -181,3 +181,82 @@ def test_strip_bending_under_two_ranks_is_the_serial(tmp_path):
     assert ser["strip"]["tip_deflection"] < 0
     for key, v in ser["strip"].items():
         assert par["strip"][key] == pytest.approx(v, rel=1e-6), key  # 7e-9 measured at t = 0.3 s
+
+
+# ---- Which way it bends: Doi, Matsumoto and Hirose's local equilibrium (levels.md) ----
+def local_equilibrium_stretch(c_s: float, l0: float) -> float:
+    """The free stretch of a gel element whose solvent equilibrated with the salt c_s next to
+    it (Doi et al.'s face): the balance above with the bath's osmotic pressure that of c_s."""
+    return free_stretch(c_s, l0, c_far=c_s)
+
+
+def doi_curvature(snap, first, l0: float) -> float:
+    """(eps_y- - eps_y+)/h of the two faces in local equilibrium with their salt, since ``first``."""
+    eps = {
+        y: local_equilibrium_stretch(face_salt(snap, y), l0)
+        - local_equilibrium_stretch(face_salt(first, y), l0)
+        for y in (-H / 2, H / 2)
+    }
+    return (eps[-H / 2] - eps[H / 2]) / H
+
+
+def test_local_equilibrium_swells_less_in_more_salt():
+    """d lambda / d c_s of the local equilibrium over the instant solvent's: both balances have
+    the same stiffness (the lambda-derivative), so the ratio is that of the drives,
+    d/dc_s RT (s - 2 c_s) over d/dc_s RT (s - 2 c_far), s = sqrt(c_A^2 + 4 c_s^2):
+    (4 c_s/s - 2) / (4 c_s/s) = 1 - s / (2 c_s) = -0.0078 at c_A = 0.25 mM, c_s = 1 mM."""
+    l0, d = prestretch(), 1e-4
+    assert local_equilibrium_stretch(1.0, l0) == pytest.approx(1.0, abs=1e-12)
+    assert local_equilibrium_stretch(1.1, l0) < 1.0 < local_equilibrium_stretch(0.9, l0)
+    local = (local_equilibrium_stretch(1 + d, l0) - local_equilibrium_stretch(1 - d, l0)) / (2 * d)
+    instant = (free_stretch(1 + d, l0) - free_stretch(1 - d, l0)) / (2 * d)
+    assert local / instant == pytest.approx(1 - math.sqrt(C_A0**2 + 4) / 2, rel=2e-7)  # 2e-8 measured
+
+
+def test_darcy_strip_bends_the_way_of_the_local_equilibrium(tmp_path):
+    """The strip with a permeating solvent (k = 1e-12, the bending mode's consolidation time
+    h^2/(4 pi^2 k M) = 12 ms) bends towards y+, Doi's way, the other way from the instant
+    solvent's. Its interior's solvent potential is the local equilibrium's,
+    m = 2 RT (c_far - c_s); its curvature exceeds Doi's by the faces' Debye layers (there m
+    departs from it, and Doi's drive is a cancellation 1/129 of the ions' pressure change):
+    measured 10.9 x Doi's at lambda_D = h/10, 3.1 x at h/20 (levels.md)."""
+    from gelfem.fem import driver
+
+    d = strip_scene(end=0.1)
+    d["mechanics"]["solvent"], d["gel"]["permeability"] = "darcy", 1e-12
+    summary = driver.run(scn.parse(d), tmp_path)
+    snap, first = read_xdmf(tmp_path / "fields.xdmf", None), read_xdmf(tmp_path / "fields.xdmf", 0.0)
+    rows = np.genfromtxt(tmp_path / "history.csv", delimiter=",", names=True)
+    l0 = prestretch()
+    doi, (_, instant) = doi_curvature(snap, first, l0), linear_theory(snap, first, l0)
+    kappa = summary["strip"]["curvature"] - rows["curvature_1m"][0]
+    mean = summary["strip"]["mean_curvature"] - rows["mean_curvature_1m"][0]
+    assert doi > 0 > instant and kappa > 0 and mean > 0
+    # the faces' Debye layers add to Doi's (levels.md): measured kappa = 10.9 doi = 0.081 |instant|
+    assert doi < kappa < 0.2 * abs(instant)
+    at = far_half(snap) & (np.abs(snap.points[:, 1]) <= 0.3 * H)  # 2 lambda_D from the faces
+    m = snap.fields["solvent potential [Pa]"][at] - first.fields["solvent potential [Pa]"][at]
+    m_eq = -2 * R * T * (local_salt(snap, at) - local_salt(first, at))
+    # measured 3.1 % (1.6 % at lambda_D = h/20)
+    assert np.linalg.norm(m - m_eq) == pytest.approx(0, abs=0.05 * np.linalg.norm(m_eq))
+
+
+def test_darcy_strip_tends_to_doi_as_the_debye_layers_thin(tmp_path):
+    """At lambda_D = h/40 (permittivity_scaling / 16, the faces' cells / 4) the Darcy strip's
+    curvature is Doi's local-equilibrium one: 2 w_tip/L^2 to 4.5 %, the fitted w'' to 30 %
+    (measured at t = 0.1 s; 3.1 x and 2.6 x at h/20, 10.9 x and 9.6 x at h/10). Heavy."""
+    from gelfem.fem import driver
+
+    d = strip_scene(end=0.13)
+    d["mechanics"]["solvent"], d["gel"]["permeability"] = "darcy", 1e-12
+    d["physics"]["permittivity_scaling"] /= 16
+    d["geometry"]["interface_size"] /= 4
+    summary = driver.run(scn.parse(d), tmp_path)
+    snap, first = read_xdmf(tmp_path / "fields.xdmf", None), read_xdmf(tmp_path / "fields.xdmf", 0.0)
+    rows = np.genfromtxt(tmp_path / "history.csv", delimiter=",", names=True)
+    doi = doi_curvature(snap, first, prestretch())
+    mean = summary["strip"]["mean_curvature"] - rows["mean_curvature_1m"][0]
+    kappa = summary["strip"]["curvature"] - rows["curvature_1m"][0]
+    assert doi > 0
+    assert mean == pytest.approx(doi, rel=0.1)
+    assert kappa == pytest.approx(doi, rel=0.5)
