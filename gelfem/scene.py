@@ -340,12 +340,13 @@ def _shape_defaults(geometry: Geometry, given: dict) -> Geometry:
 
 
 def _check_shape_cells(geometry: Geometry, cells: str) -> None:
-    if cells == "simplex" or (cells == "quad" and geometry.dim == 2):
+    """Simplices, or (Gmsh) 2D triangles recombined into quads / 3D tetrahedra subdivided into
+    hexahedra: "quad" and "hex" name the same in 3D, as on the box."""
+    if cells == "simplex" or cells == "quad" or (cells == "hex" and geometry.dim == 3):
         return
     raise SceneError(
-        f"geometry.cells: the {geometry.shape} (dim = {geometry.dim}) is meshed with simplex cells"
-        f"{' or quadrilaterals' if geometry.dim == 2 else ''}; allowed: simplex"
-        f"{', quad' if geometry.dim == 2 else ''}"
+        f"geometry.cells: the {geometry.shape} (dim = {geometry.dim}) is meshed with simplices or "
+        f"quadrilaterals; allowed: simplex, quad"
     )
 
 

@@ -89,8 +89,8 @@ class Geometry:
     cells: str = key(
         "quad",
         "quad (hex in 3D; tensor product) or simplex cells of the box; the other shapes are "
-        "meshed with simplices (in 2D quad: Gmsh recombines them), a geometry.geo script "
-        "chooses its own",
+        "meshed with simplices (quad: Gmsh recombines them in 2D, splits each tetrahedron into "
+        "four hexahedra in 3D), a geometry.geo script chooses its own",
         choices=("simplex", "quad", "hex"),
     )
     mesh: str | None = key(

@@ -338,6 +338,49 @@ def test_compare_runs_every_level_on_a_disk(tmp_path):
     assert int(rows["discrete-element"]["particles"]) > 10
 
 
+SPHERE = """model = "electroneutral"
+[geometry]
+dim = 3
+shape = "sphere"
+gel = [0.005]
+bath = [0.01, 0.01, 0.01]
+symmetry = "eighth"
+bulk_size = 2.5e-3
+[gel]
+permeability = 1.0e-12
+[bath]
+salt_initial = 2.0
+salt = 1.0
+[time]
+end = 1.0e4
+"""
+
+
+def test_compare_on_a_sphere_runs_the_gel_levels_and_the_lattice(tmp_path):
+    """`gelfem compare --quick` on an eighth of a bead (3D) with the levels that take its gel
+    alone: the statistical theory, the electroneutral and porous-media levels on the gel's
+    tetrahedra, and the discrete elements on the same gel's hexahedra (Gmsh splits every
+    tetrahedron into four). The rigid gel holds the Donnan ions of the diluted bath, every
+    deforming level the free swelling Q of the balance written above (3D). (The Debye-resolved
+    levels take a sphere too; they are compared on the disk: in 3D their graded bath is large.)
+    Heavy (tests/heavy.txt): 34 s (3D forms; the lattice of 51 particles relaxed)."""
+    (tmp_path / "sphere.toml").write_text(SPHERE)
+    levels = "statistical,electroneutral,porous-media,discrete-element"
+    out = tmp_path / "cmp"
+    p = run_cli(["compare", tmp_path / "sphere.toml", "--out", out, "--quick", "--levels", levels])
+    assert p.returncode == 0, p.stderr[-3000:]
+    rows = _rows(out / "compare.csv")
+    assert set(rows) == set(levels.split(","))
+    assert all(r["status"] == "ran" for r in rows.values()), {k: r["reason"] for k, r in rows.items()}
+    na, cl = donnan_1to1(C_A0, SALT)
+    assert float(rows["electroneutral"]["gel_center_Na"]) == pytest.approx(na, rel=1e-6)
+    assert float(rows["electroneutral"]["gel_center_Cl"]) == pytest.approx(cl, rel=1e-6)
+    Q = swelling_ratio_by_hand(dim=3)
+    for level in ("statistical", "porous-media", "discrete-element"):
+        assert float(rows[level]["swelling_ratio"]) == pytest.approx(Q, rel=1e-6), level  # DE: 3e-10
+    assert int(rows["discrete-element"]["particles"]) > 20  # 51 (--quick)
+
+
 STRIP = """model = "chemo-electro-mechanical"
 [geometry]
 dim = 2

@@ -400,12 +400,6 @@ BAD = [
     ({"shape": "strip", "gel": [D]}, None, "geometry.gel", "[length, thickness]"),
     ({"shape": "sphere", "dim": 1, "gel": [D], "bath": [0.015]}, None, "geometry.shape", "dim = 2 or 3"),
     ({"shape": "sphere", "gel": [0.02]}, None, "geometry.gel", "smaller than the bath"),
-    (
-        {"shape": "sphere", "dim": 3, "gel": [D], "bath": [0.015] * 3, "cells": "quad"},
-        None,
-        "geometry.cells",
-        "allowed: simplex",
-    ),
     ({"shape": "sphere", "gel": [D], "cells": "hex"}, None, "geometry.cells", "allowed: simplex, quad"),
     ({"geo": "box.msh"}, None, "geometry.geo", "a Gmsh .geo script"),
     ({"geo": "x.geo", "shape": "sphere", "gel": [D]}, None, "geometry.geo", "drop geometry.shape"),

@@ -133,7 +133,7 @@ def shape_spec(scene, domain: str = "gel+bath"):
         resolved = debye / 4 if levels.compose(scene).resolves_debye else hmax / SURFACE_REFINEMENT
     h0 = min(g.interface_size if g.interface_size is not None else resolved, hmax)
     bath = tuple(g.bath) if domain == "gel+bath" else None
-    quads = g.cells == "quad" and g.shape != "box"
+    quads = g.cells in ("quad", "hex") and g.shape != "box"
     return ShapeSpec(
         g.shape, g.dim, tuple(g.gel), bath, SYMMETRIC_AXES[g.symmetry], h0, hmax, g.growth, debye, quads
     )

@@ -64,7 +64,7 @@ class ShapeSpec:
     bulk_size: float
     growth: float
     debye: float
-    quads: bool = False  # 2D: the triangles recombined into quadrilaterals (all of them)
+    quads: bool = False  # the triangles recombined into quads (2D), the tetrahedra split into hexahedra (3D)
 
     @property
     def groups(self) -> dict:
@@ -104,7 +104,7 @@ def build(spec: ShapeSpec, gmsh, name: str = "shape") -> None:
     surface = facets["interface" if spec.bath is not None else "surface"]
     grade_from(gmsh, dim, surface, spec.interface_size, spec.bulk_size, spec.growth)
     if spec.quads:
-        recombine(gmsh)
+        recombine(gmsh) if dim == 2 else subdivide(gmsh)
     gmsh.model.mesh.generate(dim)
 
 
@@ -116,6 +116,13 @@ def recombine(gmsh) -> None:
     gmsh.option.setNumber("Mesh.Algorithm", 6)
     gmsh.option.setNumber("Mesh.RecombineAll", 1)
     gmsh.option.setNumber("Mesh.RecombinationAlgorithm", 3)
+    gmsh.option.setNumber("Mesh.MeshSizeFactor", 2.0)
+
+
+def subdivide(gmsh) -> None:
+    """Hexahedra only (3D): every tetrahedron split into four hexahedra (Gmsh's subdivision;
+    it halves the sizes, so the field's sizes are doubled first)."""
+    gmsh.option.setNumber("Mesh.SubdivisionAlgorithm", 2)
     gmsh.option.setNumber("Mesh.MeshSizeFactor", 2.0)
 
 
