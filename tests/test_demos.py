@@ -19,6 +19,7 @@ SHORT = {
     # the first 50 ms on a coarser bulk mesh (Debye-resolved at the interface as in the file)
     "swelling.toml": {"time.end": 0.05, "geometry.bulk_size": 1e-3, "geometry.growth": 1.6},
     "swelling_darcy.toml": {"time.end": 0.05, "geometry.bulk_size": 1e-3, "geometry.growth": 1.6},
+    "bending_darcy.toml": {"time.end": 0.03},
 }
 RUN = "import json, sys, gelfem; gelfem.run(sys.argv[1], sys.argv[2], json.loads(sys.argv[3]))"
 
@@ -95,12 +96,12 @@ def _swollen(s, Q, tol_q, tol_c):
     assert _ions(s) == pytest.approx(_donnan(1.0, 2.0 / Q), rel=tol_c)
 
 
-def _check_auto(s):  # ask equilibrium, plane: the statistical level (reached 2.9e-13, 2e-13)
+def _check_auto(s, _out):  # ask equilibrium, plane: the statistical level (reached 2.9e-13, 2e-13)
     assert s["model"] == "statistical"
     _swollen(s, Q_PLANE, 3e-12, 2e-12)
 
 
-def _check_bench_1d(s):
+def _check_bench_1d(s, _out):
     """200 s of the paper's 1D case: against the thin-double-layer limit solved in the test
     (closed_forms.gel_bath_1d: finite volumes, scipy BDF; its own mesh error 1e-7), the
     double layer being 1e-6 of the gel (reached 3.7e-5 at the centre, 7.9e-5 for the mean)."""
@@ -111,18 +112,32 @@ def _check_bench_1d(s):
     assert s["gel_center"]["Na"] - s["gel_center"]["Cl"] == pytest.approx(2.0, rel=1e-12)
 
 
-def _check_electroneutral(s):  # 3000 s = 48 diffusion times: the new Donnan state (2e-12)
+def _check_electroneutral(s, _out):  # 3000 s = 48 diffusion times: the new Donnan state (2e-12)
     assert _ions(s) == pytest.approx(_donnan(1.0, 2.0), rel=2e-11)
     assert _ions(s, "gel_mean") == pytest.approx(_donnan(1.0, 2.0), rel=2e-11)
 
 
-def _check_porous_media(s):  # 1e6 s: the plane-strain statistical state (1.4e-12, 1.2e-12)
+def _check_porous_media(s, _out):  # 1e6 s: the plane-strain statistical state (1.4e-12, 1.2e-12)
     _swollen(s, Q_PLANE, 1e-11, 1e-11)
     assert s["swelling_monotone"] is True
 
 
+def _check_bending_darcy(s, out: Path):
+    """The strip with its permeating solvent bends towards y+ (Doi's local equilibrium: the
+    face in more salt, y+, swells less than the depleted one; levels.md) from its first slab
+    with the current on: the tip deflection and the curvature grow from their t = 0 values,
+    the other way from bending.toml's instant solvent."""
+    h = np.genfromtxt(out / "history.csv", delimiter=",", names=True)
+    on = h["t_s"] > 1e-3
+    assert on.sum() >= 3
+    assert np.all(h["tip_deflection_m"][on] > h["tip_deflection_m"][0])
+    assert np.all(h["curvature_1m"][on] > h["curvature_1m"][0])
+    assert s["strip"]["mean_curvature"] > h["mean_curvature_1m"][0]
+
+
 CHECKS = {
     "auto.toml": _check_auto,
+    "bending_darcy.toml": _check_bending_darcy,
     "bench_1d.toml": _check_bench_1d,
     "electroneutral.toml": _check_electroneutral,
     "porous_media.toml": _check_porous_media,
@@ -137,7 +152,7 @@ def test_every_other_demo(tmp_path, scene):
     assert scene.name in CHECKS, f"add a physical check of demos/{scene.name} to CHECKS"
     s = _run(scene, tmp_path, overrides=_short(scene.name))
     assert FIXED_KEYS <= set(s)
-    CHECKS[scene.name](s)
+    CHECKS[scene.name](s, tmp_path)  # the summary and the run's directory
 
 
 def test_statistical_demo(tmp_path):
