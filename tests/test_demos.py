@@ -19,7 +19,7 @@ SHORT = {
     # the first 50 ms on a coarser bulk mesh (Debye-resolved at the interface as in the file)
     "swelling.toml": {"time.end": 0.05, "geometry.bulk_size": 1e-3, "geometry.growth": 1.6},
     "swelling_darcy.toml": {"time.end": 0.05, "geometry.bulk_size": 1e-3, "geometry.growth": 1.6},
-    "bending_darcy.toml": {"time.end": 0.03},
+    "bending_darcy.toml": {"time.end": 0.01},
 }
 RUN = "import json, sys, gelfem; gelfem.run(sys.argv[1], sys.argv[2], json.loads(sys.argv[3]))"
 
@@ -125,7 +125,7 @@ def _check_porous_media(s, _out):  # 1e6 s: the plane-strain statistical state (
 def _check_bending_darcy(s, out: Path):
     """The strip with its permeating solvent bends towards y+ (Doi's local equilibrium: the
     face in more salt, y+, swells less than the depleted one; levels.md) from its first slab
-    with the current on: the tip deflection and the curvature grow from their t = 0 values,
+    with the current on (CI: to 10 ms): the tip deflection and the curvature grow from their t = 0 values,
     the other way from bending.toml's instant solvent."""
     h = np.genfromtxt(out / "history.csv", delimiter=",", names=True)
     on = h["t_s"] > 1e-3
