@@ -28,6 +28,15 @@ def cli(*argv) -> tuple[int, str, str]:
     return rc, out.getvalue(), err.getvalue()
 
 
+def check_scene(path, d: dict) -> tuple[int, str]:
+    """``gelfem check`` of the scene dict ``d`` written as TOML to ``path``: (status, stderr)."""
+    from conftest import scene_toml
+
+    path.write_text(scene_toml(d))
+    rc, _, err = cli("check", path)
+    return rc, err
+
+
 def one_error_line(err: str) -> str:
     """The single 'gelfem: error: ...' line of stderr (asserts there is exactly one line)."""
     lines = [ln for ln in err.splitlines() if ln.strip()]

@@ -25,7 +25,7 @@ from scipy.optimize import brentq
 from conftest import summaries_serial_and_two_ranks
 from gelfem import scene as scn
 from gelfem.waveforms import SLABS_PER_PERIOD, Waveform
-from hostile import cli, one_error_line
+from hostile import check_scene, one_error_line
 
 F, R, EPS0 = 96485.33212, 8.314462618, 8.8541878128e-12  # CODATA 2018
 T = 293.0
@@ -268,7 +268,6 @@ BAD = [
 
 @pytest.mark.parametrize("electrode, over, message", BAD)
 def test_bad_electrodes_exit_2_naming_the_key(tmp_path, electrode, over, message):
-    from conftest import scene_toml
 
     d = {
         "model": "chemo-electric",
@@ -276,9 +275,7 @@ def test_bad_electrodes_exit_2_naming_the_key(tmp_path, electrode, over, message
         "electrodes": [electrode],
     }
     d.update(over)
-    f = tmp_path / "s.toml"
-    f.write_text(scene_toml(d))
-    rc, _, err = cli("check", f)
+    rc, err = check_scene(tmp_path / "s.toml", d)
     assert rc == 2 and message in one_error_line(err), err
 
 

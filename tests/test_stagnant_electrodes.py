@@ -141,8 +141,7 @@ BAD = [
 
 @pytest.mark.parametrize("electrode, over, message", BAD)
 def test_bad_electrodes_on_the_rung_exit_2_naming_the_key(tmp_path, electrode, over, message):
-    from conftest import scene_toml
-    from hostile import cli, one_error_line
+    from hostile import check_scene, one_error_line
 
     d = {
         "model": "electroneutral",
@@ -150,7 +149,5 @@ def test_bad_electrodes_on_the_rung_exit_2_naming_the_key(tmp_path, electrode, o
         "electrodes": [{"boundary": "x-", **electrode}],
     }
     d.update(over)
-    f = tmp_path / "s.toml"
-    f.write_text(scene_toml(d))
-    rc, _, err = cli("check", f)
+    rc, err = check_scene(tmp_path / "s.toml", d)
     assert rc == 2 and message in one_error_line(err), err
