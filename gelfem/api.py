@@ -143,7 +143,7 @@ def compute(
         try:
             summary = _compute(scene, choice, out, resume, t0)
             if choice and original.auto.verify:
-                _verified(original, scene, choice, summary, out)
+                _verified(original, choice, summary)
             comm = _comm()
             if summary_file and out is not None and (comm is None or comm.rank == 0):
                 write_summary(Path(out) / "summary.json", summary)
@@ -153,11 +153,11 @@ def compute(
         return summary
 
 
-def _verified(original: Scene, scene: Scene, choice: dict, summary: dict, out) -> None:
+def _verified(original: Scene, choice: dict, summary: dict) -> None:
     """``auto.verify``: the next level up, coarse, against the chosen run (``gelfem.verify``)."""
     from .verify import verify
 
-    result = verify(original, scene, choice, summary, out)
+    result = verify(original, choice, summary)
     choice["verify"] = result
     choice["verified_error"] = result["verified_error"]
     if "warning" in result:

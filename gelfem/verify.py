@@ -65,7 +65,7 @@ def matched(scene, up_scene):
     return replace(scene, geometry=replace(scene.geometry, interface_size=mesh_spec(up_scene).interface_size))
 
 
-def verify(original, chosen_scene, info: dict, summary: dict, out) -> dict:
+def verify(original, info: dict, summary: dict) -> dict:
     """Run the next level up and the chosen one on its mesh, and measure (``original``: the
     scene as written, model auto)."""
     from .api import compute
@@ -73,8 +73,9 @@ def verify(original, chosen_scene, info: dict, summary: dict, out) -> dict:
     up = next_up(original, info)
     if up is None:
         return {"level": None, "verified_error": 0.0, "note": "no level above the chosen one runs this scene"}
-    scene = auto._as(coarse(original), up)
-    mine_scene = auto._as(matched(coarse(original), scene), auto.chosen_candidate(original, info))
+    base = coarse(original)
+    scene = auto._as(base, up)
+    mine_scene = auto._as(matched(base, scene), auto.chosen_candidate(original, info))
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         other = compute(scene, Path(tmp) / "verify", checked=False)
