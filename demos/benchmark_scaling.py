@@ -18,6 +18,12 @@
 # run 3 times; medians -> backends.csv, every run -> backends_runs.csv): MUMPS as gelfem sets
 # it, MUMPS with the root front factorised on one rank (ICNTL(13) = 1, no ScaLAPACK),
 # SuperLU_DIST.
+# --stagnant: instead, the rung that runs at scale: the electroneutral level with its bath at
+# rest (`bath.transport = "diffusion"`), 3D eighth cube (5 mm gel in 15 mm of bath), the
+# iterative solver, three 10-ms dG(1) slabs after the bath exchange. Strong: the largest mesh
+# (bulk 0.5 mm, 176k slab unknowns) on 1, 2, 4 ranks, the 1- and 2-rank runs twice; weak: bulk
+# 2 / 1.1 / 0.7 mm (27k, 55k, 97k slab unknowns) on 1, 2, 4 ranks; speedups from the solve
+# time (the forms compiled beforehand by a warm-up run) -> stagnant.csv.
 
 # %%
 import argparse
@@ -57,6 +63,30 @@ BACKENDS = {
     "superlu_dist": {"pc_factor_mat_solver_type": "superlu_dist"},
 }
 REPEATS = 3
+
+
+GEO_3D = {"dim": 3, "bath": [0.015] * 3, "gel": [0.005] * 3, "symmetry": "eighth"}
+
+
+def stagnant_scene(bulk_size, slabs=3):
+    return {
+        "model": "electroneutral",
+        "geometry": {**GEO_3D, "bulk_size": bulk_size, "growth": 1.3},
+        "bath": {"salt_initial": 2.0, "salt": 1.0, "transport": "diffusion"},
+        "time": {"end": 0.01 * slabs, "scheme": "dG1", "adaptive": False, "dt_initial": 0.01},
+        "numerics": {"solver": "iterative"},
+        "output": {"xdmf": False, "png": False, "checkpoint_every": 0},
+    }
+
+
+def stagnant_cases(quick):
+    """(series, ranks, scene, threads): a warm-up run compiles the forms first."""
+    if quick:
+        return [("strong", p, stagnant_scene(4e-3, 1), None) for p in (1, 1, 2)]
+    rows = [("warm-up", 1, stagnant_scene(2e-3, 1), None)]
+    rows += [("strong", p, stagnant_scene(5e-4), None) for p in (1, 2, 4, 1, 2)]
+    rows += [("weak", p, stagnant_scene(h), None) for p, h in ((1, 2e-3), (2, 1.1e-3), (4, 7e-4))]
+    return rows
 
 
 def backend_cases(quick):
@@ -171,15 +201,18 @@ def launch(series, ranks, d, threads, tmp: Path, i: int) -> dict:
 
 
 def derived(rows):
-    """Speedup and efficiency of each strong/weak row against its 1-rank row."""
+    """Speedup and efficiency of each strong/weak row against its 1-rank row (the latest one
+    before it, where a series repeats its runs)."""
 
     def same(a, b):
         return all(a[k] == b[k] for k in ("series", "solver", "end"))
 
-    for r in rows:
-        base = next((b for b in rows if same(b, r) and b["ranks"] == 1), None)
+    for i, r in enumerate(rows):
+        ones = [b for b in rows[: i + 1] if same(b, r) and b["ranks"] == 1]
+        base = ones[-1] if ones else next((b for b in rows if same(b, r) and b["ranks"] == 1), None)
         if r["series"] == "strong" and base:
             r["speedup"] = base["wall_s"] / r["wall_s"]
+            r["solve_speedup"] = base["solve_s"] / r["solve_s"]
             r["efficiency"] = r["speedup"] / r["ranks"]
         elif r["series"] == "weak" and base:
             r["efficiency"] = base["solve_s"] / r["solve_s"]
@@ -193,6 +226,7 @@ def cost_model(rows):
     model = {}
     for solver in ("lu", "iterative"):
         one = [r for r in rows if r["ranks"] == 1 and r["solver"] == solver and r["threads"] != "all"]
+        one = [r for r in one if r["series"] != "warm-up"]
         one = [r for r in one if r["end"] == SHORT] or one
         if len(one) < 2:
             continue
@@ -217,6 +251,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--backends", action="store_true", help="the LU back-ends instead")
+    ap.add_argument("--stagnant", action="store_true", help="the stagnant-bath rung in 3D instead")
     ap.add_argument("--out", default="out/benchmark")
     ap.add_argument("--worker", nargs=2, help=argparse.SUPPRESS)
     a = ap.parse_args()
@@ -226,11 +261,12 @@ def main():
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
-        todo = backend_cases(quick) if a.backends else cases(quick)
+        todo = backend_cases(quick) if a.backends else stagnant_cases(quick) if a.stagnant else cases(quick)
         rows = [launch(*c, Path(tmp), i) for i, c in enumerate(todo)]
     rows = derived(rows)
     keys = list(dict.fromkeys(k for r in rows for k in r))
-    with open(out / ("backends_runs.csv" if a.backends else "scaling.csv"), "w", newline="") as f:
+    name = "backends_runs.csv" if a.backends else "stagnant.csv" if a.stagnant else "scaling.csv"
+    with open(out / name, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=keys)
         w.writeheader()
         w.writerows(rows)
@@ -247,7 +283,8 @@ def main():
             )
         return
     model = cost_model(rows)
-    (out / "cost_model.json").write_text(json.dumps(model, indent=1))
+    model_file = out / ("stagnant_cost_model.json" if a.stagnant else "cost_model.json")
+    model_file.write_text(json.dumps(model, indent=1))
     for r in rows:
         if "speedup" in r or "efficiency" in r:
             speedup = r.get("speedup", float("nan"))

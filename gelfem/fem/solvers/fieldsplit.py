@@ -79,7 +79,7 @@ def multiplier_options(bath: bool = False) -> dict:
     charge mode wherever the bath's mass is (electroneutrality leaves mass to the salt only),
     and BoomerAMG does not converge on it (measured: no convergence in 1000 FGMRES iterations
     on the 2D quarter's first 1-ms slab); FGMRES around one cycle of plain-aggregation GAMG with
-    GMRES(3) smoothers (block Jacobi, ILU per rank) converges in 8-11 (the porous medium's
+    GMRES(3) smoothers (ILU per rank with overlap 1) converges in 8-11 (the porous medium's
     inner solver, ``porous_options``)."""
     if not bath:
         return {
@@ -101,9 +101,12 @@ def multiplier_options(bath: bool = False) -> dict:
 
 
 def _aggregation_amg(prefix: str) -> dict:
-    """One cycle of plain-aggregation GAMG with GMRES(3) smoothers (ILU on each rank's rows)
-    as the split ``prefix``'s solver: for the nonsymmetric dG(q) slab blocks, singular in a
-    mode that has no mass, where BoomerAMG fails."""
+    """One cycle of plain-aggregation GAMG with GMRES(3) smoothers (ILU on each rank's rows
+    and one layer of its neighbours': additive Schwarz with overlap 1) as the split
+    ``prefix``'s solver: for the nonsymmetric dG(q) slab blocks, singular in a mode that has
+    no mass, where BoomerAMG fails. Without the overlap (block Jacobi) the Krylov count grew
+    with the ranks: 10.3 / 13.8 / 15.2 on 1 / 2 / 4 ranks (3D stagnant rung, 64k slab
+    unknowns), against 10.3 / 9.8 / 11.6 with it (demos/performance.md)."""
     return {
         f"{prefix}ksp_type": "preonly",
         f"{prefix}pc_type": "gamg",
@@ -111,7 +114,8 @@ def _aggregation_amg(prefix: str) -> dict:
         f"{prefix}pc_gamg_threshold": 0.05,
         f"{prefix}mg_levels_ksp_type": "gmres",
         f"{prefix}mg_levels_ksp_max_it": 3,
-        f"{prefix}mg_levels_pc_type": "bjacobi",  # ILU on each rank's rows
+        f"{prefix}mg_levels_pc_type": "asm",  # ILU on each rank's rows and their neighbours'
+        f"{prefix}mg_levels_pc_asm_overlap": 1,
         f"{prefix}mg_levels_sub_pc_type": "ilu",
     }
 
@@ -343,8 +347,8 @@ def porous_options(layout, copies: int, nested: bool = False) -> dict:
     coarsening), the chemistry's Schur complement by the fixed-stress matrix (the caller's
     ``schur`` form), itself split as the electroneutral level: the potential (lumped
     multiplier rows, diagonal) by Jacobi, then the ions' and the solvent's ``selfp``
-    complement by one GAMG cycle with plain aggregation and GMRES(3) smoothers (block
-    Jacobi, ILU per rank).
+    complement by one GAMG cycle with plain aggregation and GMRES(3) smoothers (ILU per
+    rank with overlap 1).
     BoomerAMG there fails on slabs far shorter than h^2 / (k M), where that block is a
     nonsymmetric (dG) mass matrix singular in the charge mode (measured: 555 iterations
     against GAMG's 22 at bulk 0.5 mm on 1-ms slabs).
