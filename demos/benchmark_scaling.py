@@ -177,6 +177,7 @@ def worker(scene_file: str, row_file: str) -> None:
             "memory_rank0": s["memory_peak"]["rank0"],
             "memory_max": s["memory_peak"]["max"],
             "gel_center_Na": s["gel_center"]["Na"],
+            "gel_mean_Cl": s["gel_mean"]["Cl"],
         }
         Path(row_file).write_text(json.dumps(row))
 

@@ -99,6 +99,23 @@ def test_scaling_benchmark_rows_agree_across_ranks(tmp_path):
     json.loads((tmp_path / "cost_model.json").read_text())  # written (one size in --quick: no fit)
 
 
+@pytest.mark.mpi
+def test_stagnant_scaling_rows_agree_and_krylov_counts_do_not_grow_with_ranks(tmp_path):
+    """--stagnant --quick: the 3D stagnant-bath rung (electroneutral, bath.transport =
+    "diffusion", iterative) on a coarse eighth cube, 1 rank twice and 2 ranks: the same
+    gel-mean Cl- (the co-ions leaving) and Newton count, and the Krylov count on 2 ranks at
+    most 1.5x the serial one (reached 5.3-6 / 4.67 with the overlapping ILU smoothers,
+    8.33 / 4.67 = 1.79 with block Jacobi ones)."""
+    _run("benchmark_scaling.py", tmp_path, "--stagnant", timeout=600)
+    rows = list(csv.DictReader(open(tmp_path / "stagnant.csv")))
+    assert [r["ranks"] for r in rows] == ["1", "1", "2"]
+    cl = [float(r["gel_mean_Cl"]) for r in rows]
+    assert max(cl) == pytest.approx(min(cl), rel=1e-9)
+    assert len({r["newton"] for r in rows}) == 1
+    it = {r["ranks"]: float(r["krylov_mean"]) for r in rows}
+    assert it["2"] <= 1.5 * it["1"], it
+
+
 def test_scaling_benchmark_backends_solve_the_same_problem(tmp_path):
     """--backends (--quick: 1D, 1 and 2 ranks): every LU back-end row ends at the same
     gel-centre Na+ with the same Newton iterations, and the medians table names them all.
