@@ -289,7 +289,8 @@ def _gel_in_bath_levels() -> tuple[Level, ...]:
         Level(
             "chemo-electro-mechanical",
             "gel+bath",
-            (IonTransport(), Poisson(), NetworkMechanics(), BathMeshMotion(), Electrodes()),
+            # FloatingFace: a second bath (a membrane; with the Darcy solvent, its pressure)
+            (IonTransport(), Poisson(), NetworkMechanics(), BathMeshMotion(), Electrodes(), FloatingFace()),
             description="the chemo-electric level coupled to the gel's displacement (and, with "
             'mechanics.solvent = "darcy", the solvent\'s permeation)',
             answers=("equilibrium", "kinetics", "deformation", "double_layer", "actuation"),

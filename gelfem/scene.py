@@ -716,7 +716,12 @@ def _validate_other_bath(s: Scene) -> None:
             ("other_face", "other_salt") if b.other_salt is None else ("other_salt", "other_face")
         )
         raise SceneError(f"bath.{missing}: a second bath needs both; bath.{given} is given without it")
+    _within("bath.other_pressure", b.other_pressure)
+    _within("bath.other_current", b.other_current)
     if b.other_face is None:
+        for name in ("other_pressure", "other_current"):
+            if getattr(b, name) != 0:
+                raise SceneError(f"bath.{name}: a second bath's value needs bath.other_face (and other_salt)")
         return
     _choice("bath.other_face", b.other_face, choices("bath.other_face")[: 2 * g.dim])
     _within("bath.other_salt", b.other_salt)
@@ -741,16 +746,36 @@ def _validate_two_baths(s: Scene) -> None:
         )
     lv = levels.compose(s)
     if lv.domain != "gel+bath" or not lv.finite_element or not all(b.two_baths for b in lv.blocks):
-        takes = 'chemo-electric, or electroneutral with bath.transport = "diffusion"'
+        takes = (
+            'chemo-electric, chemo-electro-mechanical with mechanics.solvent = "darcy", or '
+            'electroneutral with bath.transport = "diffusion"'
+        )
         raise SceneError(
             f"bath.other_face: a second bath is for a fixed gel between baths on the mesh ({takes}); "
             f"model = {s.model!r}{' with its bath stirred' if lv.domain == 'gel' else ''} cannot take it"
         )
+    _check_other_drives(s, lv)
     n = s.numerics
     if n.coupling != "monolithic" or n.solver != "lu":
         raise SceneError(
             "bath.other_face: a second bath's face condition (zero net current) is solved monolithic "
             f"with LU; got numerics.coupling = {n.coupling!r}, numerics.solver = {n.solver!r}"
+        )
+
+
+def _check_other_drives(s: Scene, lv) -> None:
+    """A pressure on the second bath needs a permeating solvent, a current the Debye-resolved
+    face (its multiplier row carries the current)."""
+    if s.bath.other_pressure != 0 and not any(b.permeates for b in lv.blocks):
+        raise SceneError(
+            f"bath.other_pressure: a pressure difference drives the solvent through the gel; model = "
+            f"{s.model!r} has no permeating solvent (use chemo-electro-mechanical, "
+            'mechanics.solvent = "darcy")'
+        )
+    if s.bath.other_current != 0 and lv.block("floating_face") is None:
+        raise SceneError(
+            f"bath.other_current: a current through the membrane is for the Debye-resolved levels "
+            f"(chemo-electric, chemo-electro-mechanical); model = {s.model!r} holds zero current"
         )
 
 

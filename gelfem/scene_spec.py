@@ -201,6 +201,22 @@ class Bath:
         bounds=(1e-6, 1e5),
         default_text="none (one bath)",
     )
+    other_pressure: float = key(
+        0.0,
+        "hydrostatic pressure of the second bath (on other_face) above the first's, held in the "
+        'solvent\'s chemical potential on that face (mechanics.solvent = "darcy"): it drives '
+        "the solvent through the membrane (before and after t = 0)",
+        "Pa",
+        bounds=(-1e9, 1e9),
+    )
+    other_current: float = key(
+        0.0,
+        "current density through the membrane towards the second bath, leaving the cell through "
+        "other_face, before and after t = 0 (the Debye-resolved levels; 0: the open-circuit "
+        "membrane potential)",
+        "A/m^2",
+        bounds=(-1e6, 1e6),
+    )
 
 
 @dataclass(frozen=True)

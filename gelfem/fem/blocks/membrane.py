@@ -13,7 +13,10 @@ through the membrane, and its potential would be the one applied.
   (ell^2 d phi/dn = sigma_face), and its own row is the discrete current into the face's
   nodes, sum_a z_a (the Nernst-Planck residual of species a with the test function of the
   face node): the ions' rows the Dirichlet condition replaced, summed with their charges.
-  Zero conduction current through every face node, exactly in the discrete sense.
+  Zero conduction current through every face node, exactly in the discrete sense; or, with
+  ``bath.other_current`` = i, that current density out of the cell through the face (the
+  row's source, i L / (F D_ref c_ref) nondimensional): the membrane potential then holds the
+  membrane's resistance too.
 * The stagnant-bath rung (``ReservoirFace``, electroneutral with ``bath.transport =
   "diffusion"``): its variables are electrochemical potentials (the potential is in them),
   so the face exchanges ions with the second bath through a stiff transfer law, j_a . n =
@@ -82,15 +85,24 @@ class FloatingFace(Block):
     def setup(self, scene, mesh, scales):
         if not _active(scene):
             return None
+        from ...units import FARADAY
+
         log = scene.numerics.variable == "log"
-        return _constants(
+        ions = _constants(
             mesh, [math.log(c) if log else c for c in other_concentrations(scene, scales.concentration)]
         )
+        per = FARADAY * scales.diffusivity * scales.concentration / scales.length
+        return {"ions": ions, "current": _constants(mesh, [scene.bath.other_current / per])[0]}
 
     def _rows(self, prob, U, V):
         """The face's field in Poisson's row (the multiplier's other half)."""
         ds = prob.face_measure(prob.scene.bath.other_face)
         return -prob.data.length * U["sigma_face"] * V["phi"] * ds
+
+    def _current(self, prob, V):
+        """The current leaving through the face, in the multiplier's row (0: open circuit)."""
+        ds = prob.face_measure(prob.scene.bath.other_face)
+        return prob.data.length * prob.parts[self.name]["current"] * V["sigma_face"] * ds
 
     def _current_tests(self, prob, V) -> dict:
         """Test functions z_a mu (mu the multiplier's): the ions' rows summed with their charges."""
@@ -99,13 +111,17 @@ class FloatingFace(Block):
     def steady(self, prob, U, V, m):
         if not _active(prob.scene):
             return 0
-        return self._rows(prob, U, V) + prob.transport.steady(prob, U, self._current_tests(prob, V), m)
+        rows = self._rows(prob, U, V) + self._current(prob, V)
+        return rows + prob.transport.steady(prob, U, self._current_tests(prob, V), m)
 
     def slab(self, prob, Us, Vs, old, sl, dt, m, src):
         if not _active(prob.scene):
             return 0
         tests = [self._current_tests(prob, V) for V in Vs]
-        r = sum(self._rows(prob, Us[i], Vs[i]) for i in range(sl.q + 1))
+        r = sum(
+            self._rows(prob, Us[i], Vs[i]) + dt * sl.weights[i] * self._current(prob, Vs[i])
+            for i in range(sl.q + 1)
+        )
         return r + prob.transport.slab(prob, Us, tests, old, sl, dt, m, None)
 
     def dirichlet(self, prob, space, copies):
@@ -116,7 +132,7 @@ class FloatingFace(Block):
 
         face, bcs = prob.scene.bath.other_face, []
         for j in range(copies):
-            for f, value in zip(prob.transport_fields, prob.parts[self.name]):
+            for f, value in zip(prob.transport_fields, prob.parts[self.name]["ions"]):
                 sub = space.sub(f, j)
                 bcs.append(fem.dirichletbc(value, prob.face_dofs(sub, face), sub))
             sub = space.sub("sigma_face", j)

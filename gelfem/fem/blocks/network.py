@@ -63,6 +63,7 @@ class NetworkMechanics(Block):
 
     name = "mechanics"
     deforms = True
+    two_baths = True  # a membrane between two baths (its pore pressure: the solvent's)
 
     def __init__(self, switch_at_exchange: bool = False) -> None:
         self.switch_at_exchange = switch_at_exchange
@@ -184,6 +185,7 @@ class BathMeshMotion(Block):
     extension stiffened in small cells; d = 0 on `outer`."""
 
     name = "bath_motion"
+    two_baths = True  # d = 0 on every outer face, the second bath's too
 
     def setup(self, scene, mesh, scales):
         from mpi4py import MPI

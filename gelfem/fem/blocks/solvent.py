@@ -44,6 +44,7 @@ class SolventData:
     carry_ions: bool  # ions carried by the solvent (False: with the network, tests only)
     displacement_scale: float  # nondimensional displacement of the statistical swelling
     stabilisation: float  # c of the pressure stabilisation (0: none)
+    other: object = None  # Constant: m on a second bath's face (``other_solvent_potential``)
 
 
 # a bath on the mesh: its solvent at rest as a medium this many times more permeable than the
@@ -74,6 +75,7 @@ class DarcySolvent(Block):
 
     name = "solvent"
     permeates = True
+    two_baths = True  # m = 0 on the first bath's faces, the second bath's m on its face
 
     def __init__(self, carry_ions: bool = True, electro_osmosis: bool = True, bath_at_rest: bool = True):
         self.carry_ions = carry_ions  # False only to compare with the instant solvent
@@ -89,7 +91,18 @@ class DarcySolvent(Block):
     def setup(self, scene, mesh, scales):
         k = scene.gel.permeability * scales.pressure / scales.diffusivity
         c = scene.numerics.pressure_stabilisation
-        return SolventData(k, self.carry_ions, swelling_displacement(scene, scales.length), c)
+        other = None
+        if scene.bath.other_face is not None:
+            from dolfinx import fem
+            from petsc4py import PETSc
+
+            other = fem.Constant(mesh, PETSc.ScalarType(0.0))
+        return SolventData(k, self.carry_ions, swelling_displacement(scene, scales.length), c, other)
+
+    def set_bath(self, prob, salt):
+        other = prob.parts[self.name].other
+        if other is not None:
+            other.value = other_solvent_potential(prob.scene, salt) / prob.scales.pressure
 
     def drive(self, prob, U, bath: bool = False):
         """The pore fluid's driving force per k~: Grad m plus the ions' electrochemical forces
@@ -173,14 +186,19 @@ class DarcySolvent(Block):
 
     def dirichlet(self, prob, space, copies):
         """m = 0 on `outer`: the bath's far value (the gel's surface of a gel-only domain: the
-        stirred bath's composition reaches it)."""
+        stirred bath's composition reaches it); with a second bath, m = 0 on the first bath's
+        faces and the second bath's m on its face (``other_solvent_potential``)."""
         from dolfinx import fem
         from petsc4py import PETSc
 
-        bcs = []
+        bcs, other = [], prob.parts[self.name].other
         for j in range(copies):
             sub = space.sub("m", j)
-            bcs.append(fem.dirichletbc(PETSc.ScalarType(0.0), prob.outer_dofs(sub), sub))
+            if other is None:
+                bcs.append(fem.dirichletbc(PETSc.ScalarType(0.0), prob.outer_dofs(sub), sub))
+                continue
+            bcs.append(fem.dirichletbc(PETSc.ScalarType(0.0), prob.bath_dofs(sub), sub))
+            bcs.append(fem.dirichletbc(other, prob.face_dofs(sub, prob.scene.bath.other_face), sub))
         return bcs
 
     def initial(self, prob, start):
@@ -206,7 +224,20 @@ class DarcySolvent(Block):
     def outputs(self, prob):
         from ..output.swelling import SolventSummary
 
-        return (SolventSummary(),)
+        if prob.scene.bath.other_face is None:
+            return (SolventSummary(),)
+        from ..output.permeation import SolventFlux
+
+        return (SolventSummary(), SolventFlux(self))
+
+    def mean_flux(self, prob, axis: int):
+        """UFL integrand whose integral over the gel is the solvent's volume flux along
+        ``axis`` (m/s, per reference area) times the gel's reference volume: the Darcy flux
+        w = -k K (grad mu_w + sum_a c_a grad mu_a) of ``_terms``, dimensional (w~ D_ref / L)."""
+        sd = prob.parts[self.name]
+        U = prob.split(prob.w1)
+        w = prob.pullback(U).flux(self.drive(prob, U))
+        return -sd.permeability * prob.scales.diffusivity / prob.data.length * w[axis]
 
     def failure_hint(self, prob):
         """Why Newton may fail from t = 0+ with a very permeable gel: the solvent's
@@ -239,6 +270,18 @@ class InstantSolvent(Block):
         from ..output.hooks import Values
 
         return (Values(solvent="instant", permeability=None),)
+
+
+def other_solvent_potential(scene, salt: float) -> float:
+    """The second bath's solvent chemical potential relative to the first bath's far field
+    (Pa; the field m's value on its face, times p_ref): mu_w = p - R T sum_a c_a of each bath,
+    other_pressure - R T sum_a (c_a,other - c_a,first) with the first bath at ``salt``."""
+    from ...theory.donnan import bath_concentrations
+    from ...units import GAS_CONSTANT
+
+    b = scene.bath
+    first, other = (sum(bath_concentrations(scene.species, c)) for c in (salt, b.other_salt))
+    return b.other_pressure - GAS_CONSTANT * scene.physics.temperature * (other - first)
 
 
 def constrained_modulus(prob) -> float:
