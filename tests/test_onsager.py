@@ -89,7 +89,7 @@ def membrane(pressure: float = 0.0, current: float = 0.0) -> dict:
         "numerics": {
             "newton_rtol": 1e-14,
             "newton_atol": 1e-15,
-            "petsc": {"snes_divergence_tolerance": -1},
+            "petsc": {"snes_divergence_tolerance": 1e30},  # (-1 is "the default" in PETSc 3.22)
         },
         "species": NACL,
         # the steady state is the t < 0 solve (both baths held then); one slab of 1e6 s (13
@@ -133,7 +133,8 @@ def _coefficient(runs, drive: str, which: int, size: float) -> float:
 
 def test_saxen_relation_holds(runs):
     """(dpsi/dp)_{I=0} = -(Q/I)_{dp=0} to 1e-6 (reached 4.0e-7: the bath layers' share of the
-    cell, 2 LAYER / GEL = 4e-7, whose ions the crossing solvent does not carry)."""
+    cell, 2 LAYER / GEL = 4e-7, whose ions the crossing solvent does not carry: measured with
+    thicker layers, the ratio is GEL / (GEL + 2 LAYER) to 1e-7 for LAYER = 2e-8 ... 1e-4 m)."""
     streaming = _coefficient(runs, "p", 0, DP)
     osmotic = _coefficient(runs, "i", 1, CURRENT)
     print("streaming potential per Pa", streaming, "electro-osmotic flux per A/m^2", osmotic)
@@ -145,7 +146,7 @@ def test_coefficients_are_the_linear_electrokinetic_membrane(runs):
     """Each coefficient against the closed form to 3e-5 (reached: dpsi/dp 1.6e-7, Q/dp 2.0e-8,
     Q/I 2.4e-7, dpsi/I 3.4e-6, the bath layers' resistance 1.6e-6 of it); the coupling is not
     small (k F^2 X^2 / kappa = 0.83), and the responses are linear: half the drive gives the
-    same one-sided coefficient to 5e-10 (reached 6.5e-12, 5.1e-11)."""
+    same one-sided coefficient to 5e-10 (reached up to 5.1e-11)."""
     ref = closed_form()
     assert ref["coupling"] > 0.5
     got = {
@@ -197,3 +198,19 @@ def test_scene_errors_name_the_key(change, key):
             d[section] = {k: v for k, v in d[section].items() if v is not None}
     with pytest.raises(scn.SceneError, match=key.replace(".", r"\.")):
         scn.parse(d)
+
+
+def test_bad_values_exit_2_naming_the_key(tmp_path):
+    """``gelfem check``: a pressure on a level without a permeating solvent, and a current
+    out of bounds, exit 2 with one line naming the key (no traceback)."""
+    from hostile import check_scene, one_error_line
+
+    rigid = membrane(pressure=DP)
+    rigid["model"] = "chemo-electric"
+    del rigid["mechanics"]
+    for name, d, key in (
+        ("rigid", rigid, "bath.other_pressure"),
+        ("current", membrane(current=1e7), "bath.other_current"),
+    ):
+        rc, err = check_scene(tmp_path / f"{name}.toml", d)
+        assert rc == 2 and key in one_error_line(err), err
