@@ -191,6 +191,34 @@ def test_mumps_options_of_the_scene_reach_the_factorisation():
     s.destroy()
 
 
+@pytest.mark.parametrize("line_search", ["basic", "bt", "l2"])
+def test_a_line_search_damps_newton_from_its_own_iterate(line_search):
+    """atan(u - a) = 0 from u - a = 3: full Newton steps overshoot and diverge (|u - a| > 1.39
+    does), a backtracking (bt) or l2 line search converges to the root a. Its trial points are
+    evaluated without moving SNES's iterate (they once overwrote it: every trial then started
+    from the last trial, and bt failed at once)."""
+    import numpy as np
+    import ufl
+    from dolfinx import fem, mesh
+    from mpi4py import MPI
+
+    from gelfem import compat
+    from gelfem.fem.solvers.newton import NewtonSolver
+
+    m = mesh.create_unit_interval(MPI.COMM_WORLD, 4)
+    V = compat.function_space(m, compat.element("Lagrange", compat.cell_name(m), 1))
+    u, v, a = fem.Function(V), ufl.TestFunction(V), 0.5
+    u.x.array[:] = a + 3.0
+    s = NewtonSolver(ufl.atan(u - a) * v * ufl.dx, u, [], options={"snes_linesearch_type": line_search})
+    res = s.solve()
+    s.destroy()
+    if line_search == "basic":
+        assert not res.converged  # measured: |u - a| 3e292 after 9 iterations (LU then fails)
+        return
+    assert res.converged, res
+    assert np.abs(u.x.array - a).max() < 1e-15  # measured: 0 (bt, 6 iterations), 1.1e-16 (l2, 4)
+
+
 # a shortened 3D case: the eighth cube, Debye-resolved (h_min = Debye/4), with the Debye
 # length widened (permittivity x 1e4: 0.64 um) so that a 0.2 mm gel has few cells
 GEO_3D = {

@@ -103,7 +103,11 @@ class NewtonSolver:
         self.J = compat.form(ufl.derivative(residual, w, du), jit)
         self.A = fem.petsc.create_matrix(self.J)
         self.b = fem.petsc.create_vector(self.F)
-        self.x = compat.petsc_vec(w)
+        self.x = compat.petsc_vec(w)  # the forms' state: each callback's point is copied in
+        # SNES iterates on a vector of its own: a line search's trial points (bt, l2) must not
+        # overwrite its iterate (with w's own vector they did, and every trial moved from the
+        # last one's point instead of the iterate's)
+        self._iterate = self.x.duplicate()
         self._bc_gap = self.b.duplicate()
         self.prefix = f"gelfem_{next(_COUNTER)}_"
         # its options leave PETSc's database (512 entries at most on Debian 12) when it is
@@ -286,16 +290,22 @@ class NewtonSolver:
         self._krylov = []
         if faults.newton():  # a divergence injected by the test switch (gelfem.faults)
             return NewtonResult(False, 0, -100, 1, ())
+        self.x.copy(self._iterate)
         try:
-            self.snes.solve(None, self.x)
+            self.snes.solve(None, self._iterate)
         except PETSc.Error:
-            compat.ghost_update_forward(self.x)
+            self._take_iterate()
             its = self.snes.getIterationNumber()
             return NewtonResult(False, its, -100, self.linear_solves - before, self.krylov)
-        compat.ghost_update_forward(self.x)
+        self._take_iterate()
         reason = self.snes.getConvergedReason()
         its = self.snes.getIterationNumber()
         return NewtonResult(reason > 0, its, reason, self.linear_solves - before, self.krylov)
+
+    def _take_iterate(self) -> None:
+        """w := SNES's iterate (the last callback may have been at a line search's trial)."""
+        self._iterate.copy(self.x)
+        compat.ghost_update_forward(self.x)
 
     @property
     def krylov(self) -> tuple[int, ...]:
@@ -308,6 +318,7 @@ class NewtonSolver:
         self.snes.destroy()
         self.A.destroy()
         self.b.destroy()
+        self._iterate.destroy()
         self._bc_gap.destroy()
         scale = getattr(self, "_phi_scale", None)
         for obj in [

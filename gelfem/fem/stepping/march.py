@@ -110,9 +110,12 @@ class _Slabs:
         self.dt_const.value = step / sc.time
         self.t_const.value = t / sc.time
         pr.slab_start(self.prob, t, step)
-        if first and self.guess is not None:
-            pr.predict(self.prob, self.sl, self.guess[0], step / self.guess[1])
-        else:  # a retry, the first slab, a checkpoint's slab (exact resumes)
+        ratio = step / self.guess[1] if self.guess is not None else 0.0
+        if first and 0.0 < ratio <= self.prob.scene.time.dt_ratio:
+            pr.predict(self.prob, self.sl, self.guess[0], ratio)
+        else:  # a retry, the first slab, a checkpoint's slab (exact resumes), or a slab far
+            # longer than the last (after retries: the polynomial continued 1e4-fold was no
+            # guess, J <= 0 at 1e-8 m^4/(N s), and its Jacobian broke the LU factorisation)
             pr.spread_start(self.prob)
 
     def solve(self, t: float, step: float, n: int):
