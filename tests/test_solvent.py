@@ -296,9 +296,10 @@ def test_instant_is_the_default_and_bad_solvent_is_named(tmp_path):
 
 def test_too_permeable_a_gel_stops_with_the_reason_and_the_instant_limit(tmp_path):
     """k = 1e-8 (k G / D = 1e3, the paper's D = 1e-7 m^2/s): Newton cannot follow the solvent
-    at t = 0+ (slabs shrink to 4e-12 s by t = 6e-8 s); the run stops with exit 3 and one line
-    saying why and naming the instant solvent. At k = 1e-9 the same scene runs now (the
-    electro-osmotic back-flow; without it the limit was 5e-10: test_stagnant_bath)."""
+    at t = 0+ (the first slab converges when shortened to 6e-8 s, then slabs shrink to the
+    floor, 4e-12 s); the run stops with exit 3 and one line saying why and naming the
+    instant solvent. Up to k = 5e-9 the 1D scene runs (the electro-osmotic back-flow; without
+    it the limit was 5e-10: test_stagnant_bath)."""
     d = scene_dict(gel={"permeability": 1e-8}, time={"end": 1.0})
     f = tmp_path / "fast.toml"
     f.write_text(scene_toml(d))

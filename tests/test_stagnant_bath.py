@@ -106,15 +106,16 @@ def test_porous_medium_in_a_bath_at_rest_is_the_full_model_with_darcy(tmp_path):
     assert np.all(ratio <= 1 + 1e-3), ratio
 
 
-PERMEABILITIES = (1e-16, 1e-14, 1e-12, 1e-10, 1e-9)  # m^4/(N s)
+PERMEABILITIES = (1e-16, 1e-14, 1e-12, 1e-10, 1e-9, 5e-9)  # m^4/(N s)
 
 
 def test_darcy_solvent_converges_from_the_start_over_seven_decades_of_permeability(tmp_path):
     """The chemo-electro-mechanical level with its Darcy solvent (the bath's solvent at rest,
     electro-osmosis in Darcy's law) on the paper's 1D gel: Newton converges from t = 0+ for
-    k = 1e-16 .. 1e-9 (k >= 1e-9 failed in the first slab without the electro-osmotic
-    back-flow), and the swelling is what permeation gives: V/V0 rises monotonically, stays
-    below the statistical ratio, and grows with k at every time."""
+    k = 1e-16 .. 5e-9 (k >= 1e-9 failed in the first slab without the electro-osmotic
+    back-flow; 7e-9 and 1e-8 fail still: test_solvent.py), and the swelling is what
+    permeation gives: V/V0 rises monotonically, stays below the statistical ratio, and grows
+    with k at every time."""
     t = np.geomspace(1e-3, 1.0, 25)
     curves = []
     for k in PERMEABILITIES:
@@ -136,6 +137,47 @@ def test_darcy_solvent_converges_from_the_start_over_seven_decades_of_permeabili
     curves = np.array(curves)
     print("V/V0 at 1 s per k:", dict(zip(PERMEABILITIES, curves[:, -1])))
     assert np.all(np.diff(curves, axis=0) > 0)  # more permeable, more swollen, at every time
+
+
+QUARTER_2D = {
+    "dim": 2,
+    "bath": [0.015, 0.015],
+    "gel": [0.005, 0.005],
+    "symmetry": "quarter",
+    "growth": 2.0,
+    "bulk_size": 1e-3,
+}  # the paper's quarter gel in its bath, Debye-resolved (h_min = Debye/4), coarse grading
+
+
+def test_darcy_solvent_converges_from_the_start_on_the_2d_quarter_gel(tmp_path):
+    """The paper's 2D quarter gel in its bath at rest (chemo-electro-mechanical, Darcy solvent
+    with electro-osmosis, Debye layer resolved): Newton converges from t = 0+ to 10 ms for
+    k = 1e-16 and 1e-12 m^4/(N s), and the early swelling is permeation's: V/V0 rises
+    monotonically from 1, stays below the statistical ratio and is larger for the more
+    permeable gel (measured at 10 ms: V/V0 - 1 = 7.9e-8 and 2.2e-4). At 5e-9 the first slab
+    fails in 2D (1D runs to 5e-9; see test_too_permeable_a_gel_stops_with_the_reason...)."""
+    ends = []
+    for k in (1e-16, 1e-12):
+        s = scn.parse(
+            {
+                "model": "chemo-electro-mechanical",
+                "geometry": dict(QUARTER_2D),
+                "gel": {"permeability": k, "shear_modulus": 1e4},
+                "mechanics": {"solvent": "darcy"},
+                "time": {"end": 0.01, "tolerance": 1e-2, "dt_max": 0.0025},
+                "output": {"png": False, "xdmf": False},
+            }
+        )
+        summary = gelfem.run(s, tmp_path / f"k{k:g}")
+        h = np.genfromtxt(tmp_path / f"k{k:g}" / "history.csv", delimiter=",", names=True)
+        assert summary["final_time"] == pytest.approx(0.01)
+        assert summary["mesh"]["h_min_over_debye"] < 0.3  # the double layer resolved
+        q = h["swelling_ratio"]
+        assert np.all(np.diff(q) >= -1e-9 * q[:-1]), k  # monotone (to round-off)
+        assert 1.0 < q[-1] < summary["statistical"]["swelling_ratio"]
+        ends.append(q[-1])
+    print("2D quarter, V/V0 - 1 at 10 ms per k:", [e - 1 for e in ends])
+    assert ends[1] - 1 > 10 * (ends[0] - 1)  # permeation sets the pace
 
 
 @pytest.mark.mpi
