@@ -62,6 +62,8 @@ def porous(prob: Problem, space, w, copies: int, sl=None, dt=None) -> dict:
         "splits": fieldsplit.porous_split(prob.layout, copies),
         "split_options": fieldsplit.porous_options(prob.layout, copies, nested),
         "schur": (m.scale * fixed_stress(prob, Us, Vs, sl, m.dxl, du, w),),
+        # no factors to keep: full Newton on a new Jacobian (stepping.slab_retry)
+        "keeps_jacobian": False,
         **({"inner_splits": {"chemistry": fieldsplit.porous_inner(prob.layout, copies)}} if nested else {}),
     }
 

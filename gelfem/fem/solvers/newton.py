@@ -95,8 +95,12 @@ class NewtonSolver:
         python_pc=None,
         space=None,
         inner_splits: dict | None = None,
+        keeps_jacobian: bool = True,
     ):
         self.w = w
+        # False: no factorisation to keep (AMG sub-solves only): full Newton on a new
+        # Jacobian (``stepping.slab_retry``)
+        self.keeps_jacobian = keeps_jacobian
         self.bcs = list(bcs)
         du = ufl.TrialFunction(w.function_space)
         self.F = compat.form(residual, jit)

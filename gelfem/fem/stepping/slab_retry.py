@@ -4,7 +4,12 @@ gel-only ones).
 
 A slab is solved first on the kept Jacobian and its LU factors (modified Newton); a kept
 Jacobian that needs more than ``MAX_STALE`` iterations, or fails, is refreshed once; if that
-fails too, full Newton solves the same slab. A converged slab whose jump indicator exceeds
+fails too, full Newton solves the same slab. A solver that keeps no factorisation
+(``NewtonSolver.keeps_jacobian``: the porous medium's AMG split) takes full Newton on a new
+Jacobian at once: there modified Newton saves only an assembly and an AMG set-up, and on the
+first slab the start state's Jacobian diverges (measured on the 3D eighth cube: SNES DTOL
+after 5 steps of 80 Krylov iterations each, LU alike); a Jacobian that solved a slab is kept
+for the next slab of that length, as with LU. A converged slab whose jump indicator exceeds
 4 tol is redone at half its length; a failure of full Newton retries at a quarter of the
 length, and below ``Rules.dt_floor`` the run stops with ``SolverFailure``. A new slab
 length always means a fresh Jacobian.
@@ -73,6 +78,8 @@ def solve_slab(
         if step != jacobian_dt:
             solver.refresh()
             jacobian_dt = step
+            # a new Jacobian on a solver that keeps no factors: full Newton (module docstring)
+            solver.reuse = solver.reuse and solver.keeps_jacobian
         start(step, first)
         first = False
         res = solver.solve()
