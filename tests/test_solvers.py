@@ -396,4 +396,3 @@ def test_porous_media_p2_iterative_equals_lu_in_3d_on_full_newton():
     assert pm_values(it) == pytest.approx(pm_values(lu), rel=2e-11, abs=0)
     assert it["newton_iterations"] == lu["newton_iterations"]
     assert 20 <= it["linear_iterations_mean"] <= 31
-
