@@ -92,14 +92,14 @@ def main() -> None:
     ap.add_argument("--dim", type=int, default=3)
     ap.add_argument("--bulk", default="5e-4,2.5e-4,1.25e-4")
     ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--pairs", default=",".join(PAIRS), help="comma-separated: " + "; ".join(PAIRS))
+    ap.add_argument("--pairs", default=";".join(PAIRS), help="separated by ';': " + "; ".join(PAIRS))
     ap.add_argument("--out", default="out/benchmark")
     a = ap.parse_args()
     dim, bulks = a.dim, [float(b) for b in a.bulk.split(",")]
     if a.quick or os.environ.get("CI"):
         dim, bulks = 2, [5e-4, 2.5e-4]
     rows = []
-    for pair in a.pairs.split(","):
+    for pair in a.pairs.split(";"):
         for exact in (False, True):
             series = []
             for bulk in bulks:

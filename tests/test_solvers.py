@@ -382,17 +382,17 @@ def test_porous_media_iterative_equals_lu_in_3d():
 
 def test_porous_media_p2_iterative_equals_lu_in_3d_on_full_newton():
     """P2 displacement / P1 solvent (the stable pair, no stabilisation) on the eighth gel cube
-    at bulk 1 mm, three 1-ms slabs: iterative = LU (reached 2e-12 or better) with equal
-    Newton iterations. The AMG split takes full Newton: the first slab's kept Jacobian (the
-    start state's) diverges after 5 steps (SNES DTOL, LU alike), and those cost 80 Krylov
-    iterations each. Reached: 28.7 Krylov iterations per Newton step (50.2 with the attempt);
-    the first step takes 73 of them, every later one 20-26 (demos/performance.md)."""
+    at bulk 1 mm, three 1-ms slabs: iterative = LU (reached 1.5e-12, Debian 13 1.3e-12), equal
+    Newton iterations. The AMG split takes full Newton on a new Jacobian: the first slab's
+    kept Jacobian (the start state's) diverges after 5 steps (SNES DTOL, LU alike) of 73-84
+    Krylov iterations. Reached: 28.7 Krylov iterations per Newton step (Debian 13 28.9; 50.2
+    with that attempt); the first step takes 73, every later one 20-26 (performance.md)."""
     runs = []
     for solver in ("lu", "iterative"):
         d = pm_scene(solver, 1e-3, geo=GEL_3D, stabilisation=0.0)
         d["numerics"]["displacement_degree"] = 2
         runs.append(run_level(d))
     lu, it = runs
-    assert pm_values(it) == pytest.approx(pm_values(lu), rel=2e-11, abs=0)
+    assert pm_values(it) == pytest.approx(pm_values(lu), rel=1.5e-11, abs=0)
     assert it["newton_iterations"] == lu["newton_iterations"]
     assert 20 <= it["linear_iterations_mean"] <= 31
