@@ -13,9 +13,10 @@ class Scripted:
     """A NewtonSolver stand-in: each solve() returns the next scripted (converged, iterations);
     a solve after refresh() assembles one Jacobian (linear_solves = 1)."""
 
-    def __init__(self, outcomes, reuse=True):
+    def __init__(self, outcomes, reuse=True, keeps_jacobian=True):
         self.outcomes = list(outcomes)
         self.reuse = reuse
+        self.keeps_jacobian = keeps_jacobian  # False: no factors to keep (an AMG split)
         self.stale = True  # a Jacobian is kept (of the length solve_slab is told)
         self.log = []  # (reuse, fresh) of each solve
 
@@ -30,8 +31,8 @@ class Scripted:
         return NewtonResult(converged, its, 2 if converged else -3, int(fresh), (its,))
 
 
-def run(outcomes, jumps=None, step=1.0, kept=1.0, rules=None):
-    solver = Scripted(outcomes)
+def run(outcomes, jumps=None, step=1.0, kept=1.0, rules=None, keeps_jacobian=True):
+    solver = Scripted(outcomes, keeps_jacobian=keeps_jacobian)
     starts = []
     jumps = list(jumps or [0.0] * 10)
     done = solve_slab(
@@ -65,6 +66,16 @@ def test_stale_then_fresh_then_full_newton():
     assert solver.reuse is True  # modified Newton again for the next slab
     assert done.step == 1.0 and done.retries == 0 and done.linear_solves == 2
     assert [f for _, f in starts] == [True, False, False]  # only the first attempt may predict
+
+
+def test_solver_without_factors_takes_full_newton_on_a_new_jacobian():
+    # the porous medium's AMG split: no modified-Newton attempt on a new Jacobian (the 3D start
+    # state's diverged, 5 wasted steps); the converged slab's Jacobian is kept for the next
+    done, solver, _ = run([(True, 4)], kept=None, keeps_jacobian=False)
+    assert solver.log == [(False, True)] and done.linear_solves == 1 and done.jacobian_dt == 1.0
+    assert solver.reuse is True  # the next slab of this length: modified Newton, as with LU
+    done, solver, _ = run([(True, 2)], kept=1.0, keeps_jacobian=False)
+    assert solver.log == [(True, False)] and done.linear_solves == 0
 
 
 def test_stale_jacobian_at_the_limit_is_accepted():
