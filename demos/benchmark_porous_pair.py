@@ -16,7 +16,7 @@
 # each with the default AMG sub-solves and with exact (MUMPS) sub-solves. The figures go
 # to `out/benchmark/porous_pair.csv`. A benchmark, not a test: run it by hand,
 #
-#     python demos/benchmark_porous_pair.py [--dim 3] [--bulk 5e-4,2.5e-4,1.25e-4] [--quick]
+#     python demos/benchmark_porous_pair.py [--dim 3] [--bulk 1e-3,5e-4,2.5e-4] [--quick]
 #
 # (`--quick`: 2D, two coarse meshes, seconds; the suite runs that.)
 
@@ -90,7 +90,7 @@ def demo_scene() -> Path:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--dim", type=int, default=3)
-    ap.add_argument("--bulk", default="5e-4,2.5e-4,1.25e-4")
+    ap.add_argument("--bulk", default="1e-3,5e-4,2.5e-4")
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--pairs", default=";".join(PAIRS), help="separated by ';': " + "; ".join(PAIRS))
     ap.add_argument("--out", default="out/benchmark")
