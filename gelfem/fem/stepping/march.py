@@ -111,7 +111,7 @@ class _Slabs:
         self.t_const.value = t / sc.time
         pr.slab_start(self.prob, t, step)
         ratio = step / self.guess[1] if self.guess is not None else 0.0
-        if first and 0.0 < ratio <= self.prob.scene.time.dt_ratio:
+        if first and 0.0 < ratio <= self.prob.scene.time.dt_ratio * (1 + 1e-9):  # (round-off)
             pr.predict(self.prob, self.sl, self.guess[0], ratio)
         else:  # a retry, the first slab, a checkpoint's slab (exact resumes), or a slab far
             # longer than the last (after retries: the polynomial continued 1e4-fold was no
