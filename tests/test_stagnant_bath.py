@@ -10,6 +10,7 @@ import pytest
 import closed_forms as ref
 import gelfem
 from gelfem import scene as scn
+from test_solvers import GEO_2D
 
 UNEQUAL = [{"name": "Na", "z": 1, "D": 6.65e-8}, {"name": "Cl", "z": -1, "D": 1.015e-7}]
 COLUMNS = ("gel_mean_Na_molm3", "gel_mean_Cl_molm3", "gel_centre_Na_molm3", "gel_centre_Cl_molm3")
@@ -139,16 +140,6 @@ def test_darcy_solvent_converges_from_the_start_over_seven_decades_of_permeabili
     assert np.all(np.diff(curves, axis=0) > 0)  # more permeable, more swollen, at every time
 
 
-QUARTER_2D = {
-    "dim": 2,
-    "bath": [0.015, 0.015],
-    "gel": [0.005, 0.005],
-    "symmetry": "quarter",
-    "growth": 2.0,
-    "bulk_size": 1e-3,
-}  # the paper's quarter gel in its bath, Debye-resolved (h_min = Debye/4), coarse grading
-
-
 def test_darcy_solvent_converges_from_the_start_on_the_2d_quarter_gel(tmp_path):
     """The paper's 2D quarter gel in its bath at rest (chemo-electro-mechanical, Darcy solvent
     with electro-osmosis, Debye layer resolved): Newton converges from t = 0+ to 10 ms for
@@ -161,7 +152,7 @@ def test_darcy_solvent_converges_from_the_start_on_the_2d_quarter_gel(tmp_path):
         s = scn.parse(
             {
                 "model": "chemo-electro-mechanical",
-                "geometry": dict(QUARTER_2D),
+                "geometry": dict(GEO_2D),  # the paper's quarter, Debye-resolved, coarse
                 "gel": {"permeability": k, "shear_modulus": 1e4},
                 "mechanics": {"solvent": "darcy"},
                 "time": {"end": 0.01, "tolerance": 1e-2, "dt_max": 0.0025},
