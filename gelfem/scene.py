@@ -207,7 +207,7 @@ def _petsc_options(key: str, value) -> tuple[tuple[str, Any], ...]:
                 f"{key}.{name}: must be a string, a number (32-bit for integers) "
                 f"or true/false, got {_short(v)}"
             )
-        if isinstance(v, str) and not re.fullmatch(r"[A-Za-z0-9_.+-]{1,80}", v):
+        if isinstance(v, str) and not re.fullmatch(r"[A-Za-z0-9_.+:-]{0,80}", v):
             raise SceneError(f"{key}.{name}: {_short(v)} is not a PETSc option value")
         if name.endswith("mat_solver_type") and isinstance(v, str):
             # PETSc finds a factor package in any case, but SuperLU_DIST's clean-up compares
@@ -705,6 +705,8 @@ def _validate_bath(s: Scene) -> None:
     _within("bath.salt", s.bath.salt)
     if s.bath.transport is not None:
         _choice("bath.transport", s.bath.transport, choices("bath.transport"))
+    if s.bath.unstirred_layer is not None:
+        _within("bath.unstirred_layer", s.bath.unstirred_layer)
     _validate_other_bath(s)
 
 

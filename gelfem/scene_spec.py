@@ -185,6 +185,15 @@ class Bath:
         choices=("stirred", "diffusion"),
         default_text="the level's own: stirred on the gel-only levels, diffusion on the gel + bath ones",
     )
+    unstirred_layer: float | None = key(
+        None,
+        "a bath on the mesh: the old bath left at the gel's surface when the bath is exchanged "
+        "at t = 0 (nodes closer to the gel than this keep their state); beyond it the new bath",
+        "m",
+        bounds=(0.0, 10.0),
+        default_text="1e-6 on the Debye-resolved levels with a Darcy solvent (an exchange up to "
+        "the surface drives an electro-osmotic flash in the double layer), 0 otherwise",
+    )
     other_face: str | None = key(
         None,
         "a second bath on this outer face of the bath's box (geometry.symmetry = none): a "

@@ -128,7 +128,7 @@ def _check_bending_darcy(s, out: Path):
     with the current on (CI: to 10 ms): the tip deflection and the curvature grow from their t = 0 values,
     the other way from bending.toml's instant solvent."""
     h = np.genfromtxt(out / "history.csv", delimiter=",", names=True)
-    on = h["t_s"] > 1e-3
+    on = (h["t_s"] > 1e-3) & (h["t_s"] <= 0.5)  # the current on (after 0.5 s the strip relaxes)
     assert on.sum() >= 3
     assert np.all(h["tip_deflection_m"][on] > h["tip_deflection_m"][0])
     assert np.all(h["curvature_1m"][on] > h["curvature_1m"][0])

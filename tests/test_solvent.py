@@ -295,19 +295,19 @@ def test_instant_is_the_default_and_bad_solvent_is_named(tmp_path):
 
 
 def test_too_permeable_a_gel_stops_with_the_reason_and_the_instant_limit(tmp_path):
-    """k = 1e-8 (k G / D = 1e3, the paper's D = 1e-7 m^2/s): Newton cannot follow the solvent
-    at t = 0+ (the first slab converges when shortened to 6e-8 s, then slabs shrink to the
-    floor, 4e-12 s); the run stops with exit 3 and one line saying why and naming the
-    instant solvent. Up to k = 5e-9 the 1D scene runs (the electro-osmotic back-flow; without
-    it the limit was 5e-10: test_stagnant_bath)."""
-    d = scene_dict(gel={"permeability": 1e-8}, time={"end": 1.0})
+    """k = 1e-7 (k G / D = 1e4, the paper's D = 1e-7 m^2/s; beyond the 1e-8 the issue asks
+    for): Newton cannot follow the solvent at t = 0+ (slabs shrink to the floor by 4 us);
+    the run stops with exit 3 and one line saying why and naming the instant solvent. Up to
+    k = 1e-8 the 1D scene runs (test_stagnant_bath: the electro-osmotic back-flow, and the
+    default unstirred layer of 1 um; without them the limits were 5e-10 and 5e-9)."""
+    d = scene_dict(gel={"permeability": 1e-7}, time={"end": 1.0})
     f = tmp_path / "fast.toml"
     f.write_text(scene_toml(d))
     p = run_cli(["run", f, "--out", tmp_path / "o"])
     assert p.returncode == 3 and "Traceback" not in p.stderr
     line = [x for x in p.stderr.splitlines() if "Newton failed" in x]
     assert len(line) == 1, p.stderr[-2000:]
-    assert "k G = 0.0001 m^2/s, 1e+03 times the fastest ion's D" in line[0]
+    assert "k G = 0.001 m^2/s, 1e+04 times the fastest ion's D" in line[0]
     assert 'mechanics.solvent = "instant"' in line[0]
 
 

@@ -107,16 +107,20 @@ def test_porous_medium_in_a_bath_at_rest_is_the_full_model_with_darcy(tmp_path):
     assert np.all(ratio <= 1 + 1e-3), ratio
 
 
-PERMEABILITIES = (1e-16, 1e-14, 1e-12, 1e-10, 1e-9, 5e-9)  # m^4/(N s)
+PERMEABILITIES = (1e-16, 1e-14, 1e-12, 1e-10, 1e-9, 5e-9, 7e-9, 1e-8)  # m^4/(N s)
+SATURATED = 5e-9  # from here the electroviscous limit k / (1 + beta) ~ kappa / rho^2 holds
 
 
-def test_darcy_solvent_converges_from_the_start_over_seven_decades_of_permeability(tmp_path):
+def test_darcy_solvent_converges_from_the_start_over_eight_decades_of_permeability(tmp_path):
     """The chemo-electro-mechanical level with its Darcy solvent (the bath's solvent at rest,
     electro-osmosis in Darcy's law) on the paper's 1D gel: Newton converges from t = 0+ for
-    k = 1e-16 .. 5e-9 (k >= 1e-9 failed in the first slab without the electro-osmotic
-    back-flow; 7e-9 and 1e-8 fail still: test_solvent.py), and the swelling is what
-    permeation gives: V/V0 rises monotonically, stays below the statistical ratio, and grows
-    with k at every time."""
+    k = 1e-16 .. 1e-8 (k >= 1e-9 failed in the first slab without the electro-osmotic
+    back-flow, k >= 7e-9 without the default unstirred layer of 1 um), and the swelling is
+    what permeation gives: V/V0 rises monotonically, stays below the statistical ratio, and
+    grows with k at every time up to 5e-9. Beyond, the streaming potential's back-flow
+    holds the effective permeability at k / (1 + beta), beta = k F^2 c_A^2 / kappa ~ 100:
+    the curves of 5e-9, 7e-9 and 1e-8 agree to 1 % of the swelling from 2 ms on (reached
+    0.37 %; 2.6 % at 1 ms, within the unstirred layer's ~ layer / sqrt(D t) = 3 % then)."""
     t = np.geomspace(1e-3, 1.0, 25)
     curves = []
     for k in PERMEABILITIES:
@@ -137,7 +141,12 @@ def test_darcy_solvent_converges_from_the_start_over_seven_decades_of_permeabili
         curves.append(np.interp(t, h["t_s"], q))
     curves = np.array(curves)
     print("V/V0 at 1 s per k:", dict(zip(PERMEABILITIES, curves[:, -1])))
-    assert np.all(np.diff(curves, axis=0) > 0)  # more permeable, more swollen, at every time
+    rising = curves[: PERMEABILITIES.index(SATURATED) + 1]
+    assert np.all(np.diff(rising, axis=0) > 0)  # more permeable, more swollen, at every time
+    top = curves[PERMEABILITIES.index(SATURATED) :] - 1
+    spread = np.abs(top / top[0] - 1).max(axis=0)
+    print("saturated curves, spread relative to V/V0 - 1 at 5e-9, per time:", spread)
+    assert spread[0] < 0.1 and spread[t >= 2e-3].max() < 1e-2
 
 
 def test_darcy_solvent_converges_from_the_start_on_the_2d_quarter_gel(tmp_path):
@@ -190,3 +199,33 @@ def test_diffusion_bath_serial_equals_two_ranks(tmp_path):
         assert a["gel_center"][k] == pytest.approx(b["gel_center"][k], rel=1e-8)
         assert a["gel_mean"][k] == pytest.approx(b["gel_mean"][k], rel=1e-8)
     assert a["gel_mean"]["Cl"] < 0.97 * ref.donnan_1to1(2.0, 2.0)["c_minus"]  # the co-ions leave
+
+
+def test_unstirred_layer_default_and_shape_distance():
+    """The default unstirred layer is 1 um where the double layer is resolved and the solvent
+    permeates, 0 elsewhere (a set value wins); the built-in shapes' distance, against points
+    placed by hand (a box: its faces' normal distance; a disk, a sphere, a cylinder)."""
+    from gelfem import levels
+    from gelfem.fem import problem as pr
+
+    def layer(model, **over):
+        s = scene(model, **over)
+        return pr.unstirred_layer(s, levels.compose(s))
+
+    assert layer("chemo-electro-mechanical", mechanics={"solvent": "darcy"}) == 1e-6
+    assert layer("chemo-electro-mechanical") == 0.0  # the instant solvent
+    assert layer("chemo-electric") == 0.0
+    assert layer("electroneutral", bath={"transport": "diffusion"}) == 0.0
+    assert layer("chemo-electric", bath={"unstirred_layer": 2e-5}) == 2e-5
+    box = pr._shape_distance(
+        "box", 2, (0.004, 0.002), np.array([[0.003, 0.0], [0.0, -0.0015], [0.0025, 0.0012]])
+    )
+    assert box == pytest.approx([1e-3, 5e-4, 5e-4])
+    disk = pr._shape_distance("sphere", 2, (0.004,), np.array([[0.003, 0.004], [0.0, 0.0021]]))
+    assert disk == pytest.approx([3e-3, 1e-4])
+    ball = pr._shape_distance("sphere", 3, (0.004,), np.array([[0.002, 0.002, 0.001]]))
+    assert ball == pytest.approx([1e-3])
+    cyl = pr._shape_distance("cylinder", 3, (0.004, 0.01), np.array([[0.0, 0.003, 0.0], [0.0, 0.0, 0.0052]]))
+    assert cyl == pytest.approx([1e-3, 2e-4])
+    with pytest.raises(scn.SceneError, match="bath.unstirred_layer"):
+        scene("chemo-electric", bath={"unstirred_layer": -1e-6})

@@ -20,7 +20,7 @@ from mpi4py import MPI
 from .. import compat
 from ..theory.donnan import bath_concentrations, donnan_state
 from ..units import VACUUM_PERMITTIVITY, Scales
-from .blocks.base import GEL
+from .blocks.base import BATH, GEL
 from .forms import npp
 from .layout import FieldSpace, Layout
 from .stepping.dg_time import scheme_degree, slab
@@ -221,12 +221,33 @@ class Problem:
         return (side * x + half) / (2 * half)
 
     def first_bath(self, name: str) -> np.ndarray:
-        """Nodes of ``name`` in the (first) bath: outside the gel, and with a second bath not
-        between the gel and its face (the bath exchanged at t = 0)."""
+        """Nodes of ``name`` in the (first) bath: outside the gel, farther from it than the
+        unstirred layer (``unstirred_layer``), and with a second bath not between the gel
+        and its face (the bath exchanged at t = 0)."""
         outside = ~self.inside(name)
+        layer = unstirred_layer(self.scene, self.level)
+        if layer > 0:
+            outside &= self.gel_distance(name) > layer
         if self.scene.bath.other_face is None:
             return outside
         return outside & ~(self.towards_other(name) > 1 + 1e-9)
+
+    def gel_distance(self, name: str) -> np.ndarray:
+        """m: a lower bound of each node's distance to the gel, exact normal to its faces: a
+        built-in shape's (centred at the origin; a box's largest distance along an axis); a
+        user's mesh or script: the distance to the nearest node of the gel's surface, gathered
+        from every rank (a tangentially coarse surface overestimates it between its nodes)."""
+        g = self.scene.geometry
+        x = np.asarray(self.one.coordinates(name))[:, : g.dim]
+        if g.mesh is None and g.geo is None:
+            return _shape_distance(g.shape, g.dim, g.gel, x)
+        from scipy.spatial import cKDTree
+
+        surface = self.inside(name) & self.nodes_of(name, BATH)
+        points = np.vstack(self.comm.allgather(x[surface]))
+        if len(points) == 0:
+            return np.full(len(x), np.inf)
+        return cKDTree(points).query(x)[0]
 
     def dofs_off(self, sub, tag: int) -> np.ndarray:
         """Dofs of the sub-space ``sub`` (parent numbering) at nodes that touch no cell of
@@ -356,6 +377,36 @@ def build(
     return Problem(
         scene, level, smesh, sc, data, layout, one, slabs, w, w1, fixed, D_field, in_gel, q, closed, parts
     )
+
+
+def _shape_distance(shape: str, dim: int, gel: tuple, x: np.ndarray) -> np.ndarray:
+    """Distance (a lower bound: exact normal to the faces) of points ``x`` outside the
+    built-in gel ``shape`` centred at the origin (``geometry.shapes``)."""
+    from ..geometry.shapes import extents
+
+    half = np.asarray(extents(shape, dim, gel)) / 2
+    if shape == "box" or shape == "strip" or dim == 1:
+        return (np.abs(x) - half).max(axis=1)
+    if shape == "sphere" or dim == 2:  # a disk in 2D
+        return np.linalg.norm(x, axis=1) - half[0]
+    return np.maximum(np.linalg.norm(x[:, :2], axis=1) - half[0], np.abs(x[:, 2]) - half[2])
+
+
+def unstirred_layer(scene, level) -> float:
+    """m: ``bath.unstirred_layer``, by default 1 um on a Debye-resolved level with a Darcy
+    solvent and 0 otherwise. There an exchange up to the gel's surface puts the new bath's
+    composition a Debye length from the old gel: the ions' forces across the double layer
+    drive the solvent (electro-osmosis) at ~ k R T c / lambda_D, metres per second at
+    k = 1e-8 m^4/(N s), and Newton cannot follow that flash (the paper's gel in 1D and 2D
+    failed from k = 5e-9 with no layer, and 1e-7 m of layer; 1e-6 m runs to k = 1e-8).
+    The layer's old salt is ~1e-4 of a 15 mm bath's and reaches the gel by diffusion
+    within ~ layer^2 / D = 1e-5 s."""
+    layer = scene.bath.unstirred_layer
+    if layer is not None:
+        return layer
+    blocks = level.blocks
+    flash = any(b.resolves_debye for b in blocks) and any(b.permeates for b in blocks)
+    return 1e-6 if flash else 0.0
 
 
 def dirichlet(prob: Problem, space: FieldSpace, copies: int) -> list:

@@ -242,11 +242,9 @@ class DarcySolvent(Block):
     def failure_hint(self, prob):
         """Why Newton may fail from t = 0+ with a very permeable gel: the solvent's
         consolidation coefficient k G far above the ions' D (measured on the paper's gel in
-        its bath, D = 1e-7 m^2/s, G = 1e4 Pa: 1D runs up to k = 5e-9 m^4/(N s), k G / D = 500,
-        and fails at 7e-9 and 1e-8; the 2D quarter fails at 5e-9 in its first slab). At 1e-8
-        the first slab converges only when shortened to 6e-8 s; after it the slab Newton
-        stalls (its residual ~1e-4 near the interface is not reduced, also with a bt line
-        search and exact linear solves), so slabs shrink to the floor."""
+        its bath, D = 1e-7 m^2/s, G = 1e4 Pa, behind the default unstirred layer of 1 um:
+        1D runs up to k = 1e-8 m^4/(N s), k G / D = 1e3, and fails at 1e-7 within 4 us,
+        its slabs shrinking to the floor)."""
         scene = prob.scene
         if prob.level.domain != "gel+bath":
             return None
