@@ -151,13 +151,15 @@ def test_darcy_solvent_converges_from_the_start_over_eight_decades_of_permeabili
 
 def test_darcy_solvent_converges_from_the_start_on_the_2d_quarter_gel(tmp_path):
     """The paper's 2D quarter gel in its bath at rest (chemo-electro-mechanical, Darcy solvent
-    with electro-osmosis, Debye layer resolved): Newton converges from t = 0+ to 10 ms for
-    k = 1e-16 and 1e-12 m^4/(N s), and the early swelling is permeation's: V/V0 rises
-    monotonically from 1, stays below the statistical ratio and is larger for the more
-    permeable gel (measured at 10 ms: V/V0 - 1 = 7.9e-8 and 2.2e-4). At 5e-9 the first slab
-    fails in 2D (1D runs to 5e-9; see test_too_permeable_a_gel_stops_with_the_reason...)."""
+    with electro-osmosis, Debye layer resolved, the default unstirred layer of 1 um): Newton
+    converges from t = 0+ to 10 ms for k = 1e-16, 1e-12, 5e-9 and 1e-8 m^4/(N s), and the
+    early swelling is permeation's: V/V0 rises monotonically from 1, stays below the
+    statistical ratio and is larger for the more permeable gel up to the electroviscous
+    limit (measured at 10 ms: V/V0 - 1 = 4.8e-8, 2.1e-4, 1.56e-3 and 1.54e-3: the last two
+    agree to 1.7 %, the slab control's tolerance is 1e-2). Without the unstirred layer 5e-9
+    failed in its first slab. 10 min on one core, 1e-8 most of it."""
     ends = []
-    for k in (1e-16, 1e-12):
+    for k in (1e-16, 1e-12, 5e-9, 1e-8):
         s = scn.parse(
             {
                 "model": "chemo-electro-mechanical",
@@ -178,6 +180,8 @@ def test_darcy_solvent_converges_from_the_start_on_the_2d_quarter_gel(tmp_path):
         ends.append(q[-1])
     print("2D quarter, V/V0 - 1 at 10 ms per k:", [e - 1 for e in ends])
     assert ends[1] - 1 > 10 * (ends[0] - 1)  # permeation sets the pace
+    assert ends[2] - 1 > 5 * (ends[1] - 1)
+    assert (ends[3] - 1) / (ends[2] - 1) == pytest.approx(1.0, abs=0.05)  # saturated
 
 
 @pytest.mark.mpi
