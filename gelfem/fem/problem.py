@@ -397,8 +397,9 @@ def unstirred_layer(scene, level) -> float:
     solvent and 0 otherwise. There an exchange up to the gel's surface puts the new bath's
     composition a Debye length from the old gel: the ions' forces across the double layer
     drive the solvent (electro-osmosis) at ~ k R T c / lambda_D, metres per second at
-    k = 1e-8 m^4/(N s), and Newton cannot follow that flash (the paper's gel in 1D and 2D
-    failed from k = 5e-9 with no layer, and 1e-7 m of layer; 1e-6 m runs to k = 1e-8).
+    k = 1e-8 m^4/(N s), and Newton cannot follow that flash (the paper's gel failed from
+    k = 7e-9 in 1D and 5e-9 in 2D with no layer, at 1e-8 with 0.1 or 0.3 um; with 1 um both
+    run to 1e-8).
     The layer's old salt is ~1e-4 of a 15 mm bath's and reaches the gel by diffusion
     within ~ layer^2 / D = 1e-5 s."""
     layer = scene.bath.unstirred_layer
