@@ -26,7 +26,7 @@ import traceback  # noqa: E402
 
 from . import faults, guard, outdir, outfile  # noqa: E402
 from .collective import Serial, agree, leave  # noqa: E402
-from .errors import RunFailure, is_run_failure  # noqa: E402
+from .errors import RunFailure, is_run_failure, one_line  # noqa: E402
 from .scene import SceneError, load, usable_path  # noqa: E402
 from .summary import dolfinx_version  # noqa: E402
 
@@ -605,9 +605,9 @@ def _command(args, comm) -> int:
     except Exception as err:  # solver failures: clear message, files so far stay readable
         if is_run_failure(err):
             if comm.rank == 0:
-                print(f"gelfem: run stopped: {err}", file=sys.stderr, flush=True)
+                print(f"gelfem: run stopped: {one_line(err)}", file=sys.stderr, flush=True)
             else:
-                _UNSAID["line"] = f"gelfem: run stopped on rank {comm.rank}: {err}"
+                _UNSAID["line"] = f"gelfem: run stopped on rank {comm.rank}: {one_line(err)}"
             return 3
         if comm.size > 1:
             # a fault on one rank only: end every rank rather than leave them at a barrier

@@ -129,12 +129,12 @@ def run_levels(scene: Scene, out: Path, names, quick: bool = False, log=print) -
             r.reason = f"does not apply: {err}"
             log(f"gelfem compare: {name} skipped ({err})")
         except Exception as err:
-            from .errors import is_run_failure
+            from .errors import is_run_failure, one_line
 
             if not is_run_failure(err) or isinstance(err, stop.Interrupted):
                 raise  # a bug, or a signal: it ends `gelfem compare`
-            r.reason = f"run stopped: {err}"
-            log(f"gelfem compare: {name} stopped ({err})")
+            r.reason = f"run stopped: {one_line(err)}"
+            log(f"gelfem compare: {name} stopped ({one_line(err)})")
     return runs
 
 

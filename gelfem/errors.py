@@ -6,4 +6,13 @@ class RunFailure(RuntimeError):
 
 
 def is_run_failure(err: BaseException) -> bool:
-    return isinstance(err, RunFailure)
+    """A RunFailure, or the form compiler's cache holding a half-written entry (FFCx waits
+    for a compile that a killed process left unfinished, then times out; its message names
+    the file to remove): the run cannot go on, and the user can fix it."""
+    stale_cache = isinstance(err, TimeoutError) and "JIT compilation timed out" in str(err)
+    return isinstance(err, RunFailure) or stale_cache
+
+
+def one_line(err: BaseException) -> str:
+    """The error's message on one line (FFCx's spans several)."""
+    return " ".join(str(err).split())

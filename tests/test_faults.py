@@ -248,3 +248,31 @@ def test_the_switch_reads_its_faults_and_refuses_malformed_ones(tmp_path, monkey
     f.write_text(SCENES["statistical"])
     rc, _, err = _run(monkeypatch, "check", f, fault="write:zero")
     assert rc == 2 and err.startswith("gelfem: error: GELFEM_FAULTS: 'write:zero'")
+
+
+@pytest.mark.slow
+def test_a_half_written_form_cache_entry_stops_with_one_line(tmp_path, monkeypatch):
+    """A compile that a killed run left unfinished (FFCx's .c file, no library and no ready
+    marker) makes the next run wait for it, then time out: exit 3 and one line that names
+    the file to remove, no traceback. The cache is a fresh one of this test's
+    (XDG_CACHE_HOME)."""
+    from pathlib import Path
+
+    from conftest import run_cli
+    from tiny import EN_1D
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    scene = tmp_path / "en.toml"
+    scene.write_text(EN_1D.replace("end = 2.0", "end = 0.01") + "png = false\nxdmf = false\n")
+    assert run_cli(["run", scene, "--out", tmp_path / "a"]).returncode == 0
+    sources = list(Path(tmp_path / "cache").rglob("libffcx_forms_*.c"))
+    assert sources
+    for c in sources:  # as a process killed while compiling leaves them: no library, no marker
+        c.write_text("")
+        for made in [*c.parent.glob(c.stem + "*.so"), c.with_suffix(".c.cached")]:
+            made.unlink(missing_ok=True)
+    p = run_cli(["run", scene, "--out", tmp_path / "b"])
+    assert p.returncode == 3 and "Traceback" not in p.stderr, p.stderr[-2000:]
+    lines = [x for x in p.stderr.splitlines() if x.startswith("gelfem: run stopped:")]
+    assert len(lines) == 1 and "JIT compilation timed out" in lines[0], p.stderr[-2000:]
+    assert str(tmp_path / "cache") in lines[0]  # the file to remove
