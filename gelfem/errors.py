@@ -9,7 +9,11 @@ def is_run_failure(err: BaseException) -> bool:
     """A RunFailure, or the form compiler's cache holding a half-written entry (FFCx waits
     for a compile that a killed process left unfinished, then times out; its message names
     the file to remove): the run cannot go on, and the user can fix it."""
-    stale_cache = isinstance(err, TimeoutError) and "JIT compilation timed out" in str(err)
+    # under mpirun dolfinx re-raises it as a RuntimeError on every rank, naming it on rank 0
+    msg = str(err)
+    stale_cache = isinstance(err, (TimeoutError, RuntimeError)) and (
+        "JIT compilation timed out" in msg or msg.endswith("Compilation failed on root node.")
+    )
     return isinstance(err, RunFailure) or stale_cache
 
 
