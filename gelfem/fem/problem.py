@@ -405,8 +405,7 @@ def unstirred_layer(scene, level) -> float:
     layer = scene.bath.unstirred_layer
     if layer is not None:
         return layer
-    blocks = level.blocks
-    flash = any(b.resolves_debye for b in blocks) and any(b.permeates for b in blocks)
+    flash = level.resolves_debye and any(b.permeates for b in level.blocks)
     return 1e-6 if flash else 0.0
 
 
